@@ -1,0 +1,76 @@
+cmake_minimum_required(VERSION 3.25)
+project(toonkit VERSION 0.1.0 LANGUAGES CXX)
+
+set(CMAKE_CXX_STANDARD 20)
+set(CMAKE_CXX_STANDARD_REQUIRED ON)
+set(CMAKE_EXPORT_COMPILE_COMMANDS ON)
+if(NOT CMAKE_BUILD_TYPE)
+  set(CMAKE_BUILD_TYPE Release)
+endif()
+
+option(TOONKIT_BUILD_TESTS "Build the unit and end-to-end tests" ON)
+option(TOONKIT_WERROR "Treat warnings as errors" OFF)
+option(TOONKIT_SANITIZE "Build with AddressSanitizer and UndefinedBehaviorSanitizer" OFF)
+
+find_package(glm REQUIRED)
+# OpenImageIO's CMake package on Debian 12 names /usr/include/opencv4 even without OpenCV
+# installed, so it is found through pkg-config instead.
+find_package(PkgConfig REQUIRED)
+pkg_check_modules(OIIO REQUIRED IMPORTED_TARGET OpenImageIO)
+find_package(yaml-cpp REQUIRED)
+find_package(nlohmann_json REQUIRED)
+find_package(CLI11 REQUIRED)
+find_package(Threads REQUIRED)
+
+set(TOONKIT_WARNINGS -Wall -Wextra -Wpedantic)
+if(TOONKIT_WERROR)
+  list(APPEND TOONKIT_WARNINGS -Werror)
+endif()
+if(TOONKIT_SANITIZE)
+  add_compile_options(-fsanitize=address,undefined -fno-omit-frame-pointer -fno-sanitize-recover=undefined)
+  add_link_options(-fsanitize=address,undefined)
+endif()
+if(CMAKE_BUILD_TYPE STREQUAL "Release")
+  add_compile_options(-O3 -march=x86-64-v2)
+endif()
+
+add_library(toonkit_core STATIC
+  src/toonkit/util/error.cpp
+  src/toonkit/util/fileutil.cpp
+  src/toonkit/util/threadpool.cpp
+  src/toonkit/material/material.cpp
+  src/toonkit/material/unity_mat.cpp
+  src/toonkit/material/json_material.cpp
+  src/toonkit/model/hbtoon.cpp
+  src/toonkit/model/outline.cpp
+  src/toonkit/scene/gltf_loader.cpp
+  src/toonkit/scene/gltf_writer.cpp
+  src/toonkit/scene/primitives.cpp
+  src/toonkit/raster/rasterizer.cpp
+  src/toonkit/raster/renderer.cpp
+  src/toonkit/image/image.cpp
+  src/toonkit/image/compare.cpp
+)
+target_include_directories(toonkit_core PUBLIC src)
+target_compile_options(toonkit_core PRIVATE ${TOONKIT_WARNINGS})
+target_compile_definitions(toonkit_core PUBLIC
+  TOONKIT_SOURCE_DIR="${CMAKE_SOURCE_DIR}")
+target_link_libraries(toonkit_core PUBLIC glm::glm PkgConfig::OIIO yaml-cpp
+  nlohmann_json::nlohmann_json Threads::Threads)
+
+add_executable(toonkit
+  src/cli/main.cpp
+  src/cli/cmd_render.cpp
+  src/cli/cmd_diff.cpp
+  src/cli/common.cpp
+)
+target_compile_options(toonkit PRIVATE ${TOONKIT_WARNINGS})
+target_link_libraries(toonkit PRIVATE toonkit_core CLI11::CLI11)
+
+add_executable(toonkit_gen_assets tools/gen_assets.cpp)
+target_link_libraries(toonkit_gen_assets PRIVATE toonkit_core)
+
+if(TOONKIT_BUILD_TESTS)
+  enable_testing()
+  add_subdirectory(tests)
+endif()

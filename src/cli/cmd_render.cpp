@@ -1,0 +1,78 @@
+#include <chrono>
+#include <cstdio>
+#include <iostream>
+#include <memory>
+
+#include "cli/common.h"
+#include "toonkit/image/image.h"
+#include "toonkit/raster/renderer.h"
+
+namespace toonkit::cli {
+
+namespace {
+struct RenderArgs {
+    SceneOptions scene;
+    std::string output;
+    int samples = 1;
+    std::string background;
+    bool stats = false;
+    unsigned threads = 0;
+    int shadowMapSize = 2048;
+};
+double msSince(std::chrono::steady_clock::time_point t) {
+    return std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t).count();
+}
+}  // namespace
+
+Command addRenderCommand(CLI::App& root) {
+    auto args = std::make_shared<RenderArgs>();
+    CLI::App* app = root.add_subcommand("render", "Render a glTF scene with HBToon materials (toonkit's rasterizer)");
+    addSceneOptions(*app, args->scene);
+    app->add_option("-o,--output", args->output, "output image: .png (8-bit), .exr (float) or .tif (16-bit)")->required();
+    app->add_option("--samples", args->samples, "samples per pixel: 1, 4, 9 or 16 (n×n grid)")->capture_default_str();
+    app->add_option("--background", args->background, "background colour R,G,B in 0..1 (default: black, alpha 0)");
+    app->add_option("--shadow-map-size", args->shadowMapSize, "shadow map resolution")->capture_default_str();
+    app->add_option("--threads", args->threads, "worker threads (0 = all cores)")->capture_default_str();
+    app->add_flag("--stats", args->stats, "print one JSON line of timings (load_ms, render_ms, write_ms, ...) on stdout");
+    return {app, [args]() {
+                if (!isSupportedOutputImage(args->output))
+                    usageError("-o " + args->output + ": unsupported output format (use .png, .exr or .tif)");
+                RenderOptions ro;
+                ro.width = args->scene.width;
+                ro.height = args->scene.height;
+                ro.samples = args->samples;
+                ro.shadowMapSize = args->shadowMapSize;
+                if (!args->background.empty()) ro.background = parseBackground(args->background);
+                validateRenderOptions(ro);
+                if (args->threads > 256) usageError("--threads must be at most 256");
+
+                auto t0 = std::chrono::steady_clock::now();
+                LoadedScene loaded = loadSceneAndMaterials(args->scene, "render");
+                double loadMs = msSince(t0);
+
+                ThreadPool pool(args->threads);
+                Renderer renderer(pool);
+                RenderStats rs;
+                auto t1 = std::chrono::steady_clock::now();
+                Image image = renderer.render(loaded.scene, loaded.materials, ro, &rs);
+                double renderMs = msSince(t1);
+
+                auto t2 = std::chrono::steady_clock::now();
+                writeImage(args->output, image);
+                double writeMs = msSince(t2);
+                if (args->stats) {
+                    std::printf(
+                        "{\"load_ms\": %.3f, \"render_ms\": %.3f, \"write_ms\": %.3f, \"vertex_ms\": %.3f, "
+                        "\"shadow_ms\": %.3f, \"outline_toon_ms\": %.3f, \"shade_ms\": %.3f, \"resolve_ms\": %.3f, "
+                        "\"triangles\": %zu, \"shaded_pixels\": %llu, \"width\": %d, \"height\": %d, "
+                        "\"samples\": %d, \"threads\": %u}\n",
+                        loadMs, renderMs, writeMs, rs.vertexMs, rs.shadowMs, rs.outlineAndToonMs, rs.shadeMs,
+                        rs.resolveMs, loaded.scene.triangleCount(), static_cast<unsigned long long>(rs.shadedPixels),
+                        ro.width, ro.height, ro.samples, pool.threadCount());
+                }
+                std::cerr << "toonkit render: wrote " << args->output << " (" << ro.width << "x" << ro.height << ")\n";
+                return 0;
+            }};
+}
+
+}  // namespace toonkit::cli

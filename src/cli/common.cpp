@@ -1,0 +1,57 @@
+#include "cli/common.h"
+
+#include <cmath>
+#include <iostream>
+#include <sstream>
+
+#include "toonkit/util/error.h"
+
+namespace toonkit::cli {
+
+void addSceneOptions(CLI::App& app, SceneOptions& o) {
+    app.add_option("SCENE", o.scene, "glTF 2.0 scene (.gltf or .glb)")->required();
+    app.add_option("--material", o.materials,
+                   "NAME=FILE binds a Unity .mat or toonkit .json to the glTF material NAME; FILE alone binds it "
+                   "to every other material. Repeatable.")
+        ->type_name("[NAME=]FILE")
+        ->expected(1)
+        ->take_all();
+    app.add_option("--width", o.width, "image width in pixels")->capture_default_str();
+    app.add_option("--height", o.height, "image height in pixels")->capture_default_str();
+    app.add_option("--light-intensity", o.lightIntensity,
+                   "override the directional light's intensity (Unity units, 1 = Unity's default light)");
+}
+
+LoadedScene loadSceneAndMaterials(const SceneOptions& o, const std::string& command) {
+    if (o.lightIntensity && !(std::isfinite(*o.lightIntensity) && *o.lightIntensity >= 0 && *o.lightIntensity <= 1e6))
+        usageError("--light-intensity must be a finite number between 0 and 1e6");
+    Diagnostics diag;
+    SceneLoadOptions lo;
+    lo.lightIntensity = o.lightIntensity;
+    LoadedScene out;
+    out.scene = loadGltfScene(o.scene, lo, diag);
+    out.materials = bindMaterials(out.scene, parseMaterialBindings(o.materials), diag);
+    diag.print("toonkit " + command);
+    std::cerr << "toonkit " << command << ": light: " << out.scene.light.rule << "\n";
+    return out;
+}
+
+glm::vec3 parseBackground(const std::string& text) {
+    std::stringstream ss(text);
+    std::string part;
+    std::vector<float> v;
+    while (std::getline(ss, part, ',')) {
+        try {
+            size_t used = 0;
+            float f = std::stof(part, &used);
+            if (used != part.size() || !std::isfinite(f) || f < 0 || f > 1) throw std::invalid_argument(part);
+            v.push_back(f);
+        } catch (const std::exception&) {
+            usageError("--background " + text + ": each of R,G,B must be a number from 0 to 1");
+        }
+    }
+    if (v.size() != 3) usageError("--background " + text + ": expected R,G,B, three numbers from 0 to 1");
+    return {v[0], v[1], v[2]};
+}
+
+}  // namespace toonkit::cli

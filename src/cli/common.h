@@ -1,0 +1,42 @@
+#pragma once
+#include <CLI/CLI.hpp>
+#include <functional>
+#include <glm/glm.hpp>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include "toonkit/material/material.h"
+#include "toonkit/scene/scene.h"
+
+namespace toonkit::cli {
+
+// A subcommand: its parser, and what runs once the options are parsed and checked.
+struct Command {
+    CLI::App* app;
+    std::function<int()> run;
+};
+
+Command addRenderCommand(CLI::App& root);
+Command addDiffCommand(CLI::App& root);
+Command addExportCommand(CLI::App& root);
+
+// Options shared by every command that loads a scene.
+struct SceneOptions {
+    std::string scene;
+    std::vector<std::string> materials;
+    int width = 640, height = 480;
+    std::optional<float> lightIntensity;
+};
+void addSceneOptions(CLI::App& app, SceneOptions& o);
+
+struct LoadedScene {
+    Scene scene;
+    std::vector<Material> materials;
+};
+// Loads the scene and binds the materials, printing warnings, notes and the light rule.
+LoadedScene loadSceneAndMaterials(const SceneOptions& o, const std::string& command);
+
+glm::vec3 parseBackground(const std::string& text);
+
+}  // namespace toonkit::cli

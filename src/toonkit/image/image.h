@@ -1,0 +1,33 @@
+#pragma once
+// Images in memory (float RGBA, rows top to bottom) and their files, through OpenImageIO.
+
+#include <string>
+#include <vector>
+
+namespace toonkit {
+
+struct Image {
+    int width = 0, height = 0;
+    std::vector<float> rgba;  // 4 floats per pixel
+    Image() = default;
+    Image(int w, int h) : width(w), height(h), rgba(static_cast<size_t>(w) * h * 4, 0.0f) {}
+    float* at(int x, int y) { return &rgba[(static_cast<size_t>(y) * width + x) * 4]; }
+    const float* at(int x, int y) const { return &rgba[(static_cast<size_t>(y) * width + x) * 4]; }
+};
+
+// The value 8-bit files store for v: round(255 · clamp(v, 0, 1)).
+inline unsigned char quantize8(float v) {
+    v = v < 0 ? 0 : (v > 1 ? 1 : v);
+    return static_cast<unsigned char>(v * 255.0f + 0.5f);
+}
+
+// Reads any format OpenImageIO reads; grey and RGB gain alpha 1. Throws toonkit::Error
+// naming the file.
+Image readImage(const std::string& path);
+
+// By extension: .png (8-bit RGBA), .tif/.tiff (16-bit RGBA), .exr (32-bit float RGBA).
+// Written to a temporary file, then renamed.
+void writeImage(const std::string& path, const Image& image);
+bool isSupportedOutputImage(const std::string& path);
+
+}  // namespace toonkit

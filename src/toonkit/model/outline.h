@@ -1,0 +1,31 @@
+#pragma once
+// The inverted-hull outline: where each hull vertex lands in clip space, for the seed's
+// object-space hull and toonkit's world- and screen-space variants, and the "smooth"
+// outline normals that close hulls of hard-edged meshes.
+
+#include <glm/glm.hpp>
+#include <span>
+#include <vector>
+
+#include "toonkit/material/material.h"
+
+namespace toonkit {
+
+struct OutlineTransform {
+    glm::mat4 worldFromObject;
+    glm::mat3 worldNormalFromObject;  // inverse transpose of worldFromObject's 3×3
+    glm::mat4 clipFromWorld;          // OpenGL clip space: z from -w (near) to +w (far)
+    float aspect;                     // image width / height
+};
+
+// The clip position of a hull vertex, depth offset included (z_clip += _DepthOffset).
+// `objectNormal` is the vertex's outline normal (its own, or the smoothed one).
+glm::vec4 outlineClipPosition(const Material& m, const OutlineTransform& xf, const glm::vec3& objectPosition,
+                              const glm::vec3& objectNormal);
+
+// For every vertex, the normalised sum of the normals of all vertices at the same position
+// (each coordinate within 1e-6). Zero-length sums fall back to the vertex's own normal.
+std::vector<glm::vec3> smoothOutlineNormals(std::span<const glm::vec3> positions,
+                                            std::span<const glm::vec3> normals);
+
+}  // namespace toonkit

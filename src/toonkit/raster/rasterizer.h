@@ -1,0 +1,58 @@
+#pragma once
+// toonkit's triangle rasterizer: homogeneous clipping, fixed-point edge functions with the
+// top-left fill rule (8 sub-pixel bits), a float depth buffer with a LESS test, and screen
+// tiles rasterized in parallel. Within a tile triangles are visited in submission order, so
+// the result does not depend on the thread count.
+//
+// It writes visibility, not colour: per pixel the depth and the id of the nearest
+// triangle. Shading happens afterwards, once per visible pixel (see renderer.h).
+
+#include <cstdint>
+#include <glm/glm.hpp>
+#include <span>
+#include <vector>
+
+#include "toonkit/util/threadpool.h"
+
+namespace toonkit {
+
+enum class Cull { None, Back, Front };
+
+struct DepthTarget {
+    int width = 0, height = 0;
+    std::vector<float> depth;  // window depth in [0, 1]; 1 = far plane / empty
+    std::vector<uint32_t> id;  // 0 = empty; else DrawCall::idBase + triangle index + 1
+    bool writeIds = true;
+    void reset(int w, int h, bool ids);
+};
+
+struct DrawCall {
+    std::span<const glm::vec4> clipPositions;  // one per vertex
+    std::span<const uint32_t> indices;          // three per triangle
+    Cull cull = Cull::Back;
+    bool mirrored = false;  // the object's transform flips handedness: front faces wind the other way
+    uint32_t idBase = 0;
+};
+
+struct RasterStats {
+    uint64_t trianglesIn = 0;
+    uint64_t trianglesSetUp = 0;  // after culling and clipping (clipped pieces counted)
+    uint64_t fragmentsTested = 0;
+    uint64_t fragmentsWritten = 0;
+};
+
+class Rasterizer {
+public:
+    static constexpr int kTileSize = 64;
+    static constexpr int kSubpixelBits = 8;
+
+    explicit Rasterizer(ThreadPool& pool) : pool_(pool) {}
+
+    // Draws every call in order into `target` (depth test LESS, depth written).
+    RasterStats draw(std::span<const DrawCall> draws, DepthTarget& target);
+
+private:
+    ThreadPool& pool_;
+};
+
+}  // namespace toonkit

@@ -1,0 +1,285 @@
+#include "toonkit/raster/renderer.h"
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <glm/gtc/matrix_inverse.hpp>
+#include <glm/gtc/matrix_transform.hpp>
+
+#include "toonkit/model/hbtoon.h"
+#include "toonkit/model/outline.h"
+
+namespace toonkit {
+
+namespace {
+
+using Clock = std::chrono::steady_clock;
+double msSince(Clock::time_point t) {
+    return std::chrono::duration<double, std::milli>(Clock::now() - t).count();
+}
+
+bool isMirrored(const glm::mat4& m) { return glm::determinant(glm::mat3(m)) < 0; }
+
+// World-space data of one mesh, computed once per frame.
+struct MeshFrame {
+    std::vector<glm::vec3> worldPositions, worldNormals;
+    std::vector<glm::vec4> clip, lightClip, outlineClip;
+};
+
+}  // namespace
+
+void validateRenderOptions(const RenderOptions& o) {
+    if (o.width <= 0 || o.height <= 0) usageError("--width/--height must be positive, got " + std::to_string(o.width) + "x" + std::to_string(o.height));
+    if (o.width > kMaxImageSide || o.height > kMaxImageSide)
+        usageError("--width/--height " + std::to_string(o.width) + "x" + std::to_string(o.height) + " is over the cap of " +
+                   std::to_string(kMaxImageSide) + " pixels per side");
+    if (o.samples != 1 && o.samples != 4 && o.samples != 9 && o.samples != 16)
+        usageError("--samples must be 1, 4, 9 or 16 (an n×n grid per pixel), got " + std::to_string(o.samples));
+    int n = static_cast<int>(std::lround(std::sqrt(o.samples)));
+    if (int64_t(o.width) * o.height * n * n > kMaxRenderPixels)
+        usageError("--width × --height × --samples = " + std::to_string(int64_t(o.width) * o.height * n * n) +
+                   " pixels is over the cap of " + std::to_string(kMaxRenderPixels) + " (the memory a render may take)");
+    if (o.shadowMapSize < 16 || o.shadowMapSize > 16384)
+        usageError("--shadow-map-size must be between 16 and 16384, got " + std::to_string(o.shadowMapSize));
+}
+
+FrameSetup computeFrameSetup(const Scene& scene, int width, int height, int shadowMapSize) {
+    FrameSetup f;
+    f.aspect = float(width) / float(height);
+    const Bounds bounds = scene.worldBounds();
+    Camera cam = scene.camera.fromFile ? scene.camera : defaultCameraFraming(bounds, f.aspect);
+    f.cameraPosition = cam.position();
+    f.viewFromWorld = glm::inverse(cam.worldFromCamera);
+    f.yfov = cam.yfov;
+    f.znear = cam.znear;
+    f.zfar = cam.zfar;
+    if (f.zfar <= 0) {
+        // Infinite in the file: the farthest corner of the scene bounds is far enough.
+        float far = 0;
+        for (int i = 0; i < 8; ++i) {
+            glm::vec3 c((i & 1) ? bounds.hi.x : bounds.lo.x, (i & 2) ? bounds.hi.y : bounds.lo.y,
+                        (i & 4) ? bounds.hi.z : bounds.lo.z);
+            far = std::max(far, -glm::vec3(f.viewFromWorld * glm::vec4(c, 1)).z);
+        }
+        f.zfar = std::max(far * 1.01f, f.znear * 2);
+    }
+    f.clipFromView = glm::perspective(f.yfov, f.aspect, f.znear, f.zfar);
+    f.clipFromWorld = f.clipFromView * f.viewFromWorld;
+
+    // Light space: looking along -L. The map covers the part of the scene the camera sees
+    // (frustum ∩ scene bounds, across the light), and every caster along the light.
+    const glm::vec3 L = scene.light.towardsLight;
+    glm::vec3 up = std::abs(L.y) < 0.99f ? glm::vec3(0, 1, 0) : glm::vec3(1, 0, 0);
+    glm::mat4 lightFromWorld = glm::lookAt(glm::vec3(0), -L, up);
+    Bounds sceneLs, frustumLs;
+    for (int i = 0; i < 8; ++i) {
+        glm::vec3 c((i & 1) ? bounds.hi.x : bounds.lo.x, (i & 2) ? bounds.hi.y : bounds.lo.y,
+                    (i & 4) ? bounds.hi.z : bounds.lo.z);
+        sceneLs.extend(glm::vec3(lightFromWorld * glm::vec4(c, 1)));
+    }
+    glm::mat4 worldFromClip = glm::inverse(f.clipFromWorld);
+    for (int i = 0; i < 8; ++i) {
+        glm::vec4 ndc((i & 1) ? 1 : -1, (i & 2) ? 1 : -1, (i & 4) ? 1 : -1, 1);
+        glm::vec4 w = worldFromClip * ndc;
+        frustumLs.extend(glm::vec3(lightFromWorld * (w / w.w)));
+    }
+    glm::vec3 lo = sceneLs.lo, hi = sceneLs.hi;
+    glm::vec2 flo = glm::max(glm::vec2(lo), glm::vec2(frustumLs.lo)), fhi = glm::min(glm::vec2(hi), glm::vec2(frustumLs.hi));
+    if (flo.x < fhi.x && flo.y < fhi.y) {
+        lo.x = flo.x;
+        lo.y = flo.y;
+        hi.x = fhi.x;
+        hi.y = fhi.y;
+    }
+    glm::vec3 pad = glm::max(hi - lo, glm::vec3(1e-3f)) * 0.01f;
+    lo -= pad;
+    hi += pad;
+    // lookAt's view space looks along -z: near = -hi.z, far = -lo.z.
+    glm::mat4 lightClipFromLight = glm::ortho(lo.x, hi.x, lo.y, hi.y, -hi.z, -lo.z);
+    f.lightClipFromWorld = lightClipFromLight * lightFromWorld;
+    f.shadowTexelWorld = std::max(hi.x - lo.x, hi.y - lo.y) / float(shadowMapSize);
+    return f;
+}
+
+Image Renderer::render(const Scene& scene, const std::vector<Material>& materials, const RenderOptions& options,
+                       RenderStats* statsOut) {
+    validateRenderOptions(options);
+    if (materials.size() != scene.materialSlots.size())
+        throw Error("internal: " + std::to_string(materials.size()) + " materials for " +
+                    std::to_string(scene.materialSlots.size()) + " material slots");
+    RenderStats stats;
+    const int ss = static_cast<int>(std::lround(std::sqrt(options.samples)));
+    const int W = options.width * ss, H = options.height * ss;
+    const FrameSetup frame = computeFrameSetup(scene, W, H, options.shadowMapSize);
+
+    // Per-vertex work, once per pass.
+    auto t0 = Clock::now();
+    std::vector<MeshFrame> meshes(scene.meshes.size());
+    pool_.parallelFor(scene.meshes.size(), [&](size_t i, unsigned) {
+        const MeshInstance& mesh = scene.meshes[i];
+        const Material& mat = materials[mesh.materialSlot];
+        MeshFrame& mf = meshes[i];
+        const size_t n = mesh.objectPositions.size();
+        glm::mat3 normalFromObject = glm::inverseTranspose(glm::mat3(mesh.worldFromObject));
+        mf.worldPositions.resize(n);
+        mf.worldNormals.resize(n);
+        mf.clip.resize(n);
+        if (options.shadows) mf.lightClip.resize(n);
+        for (size_t v = 0; v < n; ++v) {
+            glm::vec4 world = mesh.worldFromObject * glm::vec4(mesh.objectPositions[v], 1);
+            mf.worldPositions[v] = glm::vec3(world);
+            glm::vec3 nw = normalFromObject * mesh.objectNormals[v];
+            float len = glm::length(nw);
+            mf.worldNormals[v] = len > 0 ? nw / len : glm::vec3(0, 0, 1);
+            mf.clip[v] = frame.clipFromWorld * world;
+            if (options.shadows) mf.lightClip[v] = frame.lightClipFromWorld * world;
+        }
+        if (options.outlines && mat.enableOutline) {
+            OutlineTransform xf{mesh.worldFromObject, normalFromObject, frame.clipFromWorld, frame.aspect};
+            std::vector<glm::vec3> smooth;
+            if (mat.outlineNormals == OutlineNormals::Smooth)
+                smooth = smoothOutlineNormals(mesh.objectPositions, mesh.objectNormals);
+            const auto& outlineNormals = smooth.empty() ? mesh.objectNormals : smooth;
+            mf.outlineClip.resize(n);
+            for (size_t v = 0; v < n; ++v)
+                mf.outlineClip[v] = outlineClipPosition(mat, xf, mesh.objectPositions[v], outlineNormals[v]);
+        }
+    });
+
+    stats.vertexMs = msSince(t0);
+
+    // Shadow pass: every object casts, whatever its material says.
+    DepthTarget shadowMap;
+    if (options.shadows) {
+        auto ts = Clock::now();
+        shadowMap.reset(options.shadowMapSize, options.shadowMapSize, false);
+        std::vector<DrawCall> draws;
+        for (size_t i = 0; i < scene.meshes.size(); ++i)
+            draws.push_back({meshes[i].lightClip, scene.meshes[i].indices, Cull::None, false, 0});
+        stats.shadowPass = raster_.draw(draws, shadowMap);
+        stats.shadowMs = msSince(ts);
+    }
+
+    // Outline hulls first (front faces culled), then the toon pass (back faces culled).
+    auto tm = Clock::now();
+    struct DrawInfo {
+        uint32_t idBase;
+        size_t mesh;
+        bool outline;
+    };
+    std::vector<DrawCall> draws;
+    std::vector<DrawInfo> infos;
+    uint32_t nextId = 0;
+    for (size_t i = 0; i < scene.meshes.size(); ++i) {
+        if (meshes[i].outlineClip.empty()) continue;
+        bool mirrored = isMirrored(scene.meshes[i].worldFromObject);
+        draws.push_back({meshes[i].outlineClip, scene.meshes[i].indices, Cull::Front, mirrored, nextId});
+        infos.push_back({nextId, i, true});
+        nextId += static_cast<uint32_t>(scene.meshes[i].triangleCount());
+    }
+    for (size_t i = 0; i < scene.meshes.size(); ++i) {
+        bool mirrored = isMirrored(scene.meshes[i].worldFromObject);
+        draws.push_back({meshes[i].clip, scene.meshes[i].indices, Cull::Back, mirrored, nextId});
+        infos.push_back({nextId, i, false});
+        nextId += static_cast<uint32_t>(scene.meshes[i].triangleCount());
+    }
+    DepthTarget visibility;
+    visibility.reset(W, H, true);
+    stats.mainPass = raster_.draw(draws, visibility);
+    stats.outlineAndToonMs = msSince(tm);
+
+    // Shading, once per visible pixel.
+    auto tsh = Clock::now();
+    Image hi(W, H);
+    const glm::vec4 background = options.background ? glm::vec4(*options.background, 1) : glm::vec4(0);
+    const glm::vec3 lightColor = scene.light.radiance();
+    const glm::vec3 L = scene.light.towardsLight;
+    const int S = options.shadowMapSize;
+    auto shadowAt = [&](const glm::vec3& worldPos, const glm::vec3& worldNormal) -> float {
+        if (!options.shadows) return 1.0f;
+        // Normal offset and a one-texel bias keep lit surfaces from shadowing themselves.
+        glm::vec3 n = glm::length(worldNormal) > 0 ? glm::normalize(worldNormal) : L;
+        glm::vec3 p = worldPos + (n * 1.5f + L * 1.0f) * frame.shadowTexelWorld;
+        glm::vec4 c = frame.lightClipFromWorld * glm::vec4(p, 1);
+        float u = (c.x * 0.5f + 0.5f) * S, v = (0.5f - c.y * 0.5f) * S;
+        int tx = static_cast<int>(std::floor(u)), ty = static_cast<int>(std::floor(v));
+        if (tx < 0 || ty < 0 || tx >= S || ty >= S) return 1.0f;
+        float depth = c.z * 0.5f + 0.5f;
+        return depth <= shadowMap.depth[static_cast<size_t>(ty) * S + tx] ? 1.0f : 0.0f;
+    };
+    std::vector<uint64_t> shadedPerRow(H, 0);
+    pool_.parallelFor(static_cast<size_t>(H), [&](size_t yIndex, unsigned) {
+        const int y = static_cast<int>(yIndex);
+        const float ndcY = 1.0f - 2.0f * (y + 0.5f) / H;
+        for (int x = 0; x < W; ++x) {
+            uint32_t id = visibility.id[static_cast<size_t>(y) * W + x];
+            float* out = hi.at(x, y);
+            if (id == 0) {
+                for (int c = 0; c < 4; ++c) out[c] = background[c];
+                continue;
+            }
+            ++shadedPerRow[y];
+            uint32_t key = id - 1;
+            auto it = std::upper_bound(infos.begin(), infos.end(), key,
+                                       [](uint32_t k, const DrawInfo& d) { return k < d.idBase; });
+            const DrawInfo& info = *(it - 1);
+            const MeshInstance& mesh = scene.meshes[info.mesh];
+            const Material& mat = materials[mesh.materialSlot];
+            glm::vec4 color;
+            if (info.outline) {
+                color = mat.outlineColor;
+            } else {
+                const size_t tri = key - info.idBase;
+                const uint32_t* idx = &mesh.indices[tri * 3];
+                const MeshFrame& mf = meshes[info.mesh];
+                // Perspective-correct barycentrics straight from the clip-space vertices
+                // (2D homogeneous), valid for pieces of triangles clipped at the near plane.
+                const float ndcX = 2.0f * (x + 0.5f) / W - 1.0f;
+                const glm::vec4 &c0 = mf.clip[idx[0]], &c1 = mf.clip[idx[1]], &c2 = mf.clip[idx[2]];
+                glm::dmat3 M(glm::dvec3(c0.x, c0.y, c0.w), glm::dvec3(c1.x, c1.y, c1.w), glm::dvec3(c2.x, c2.y, c2.w));
+                glm::dvec3 k = glm::inverse(M) * glm::dvec3(ndcX, ndcY, 1.0);
+                double sum = k.x + k.y + k.z;
+                glm::vec3 b = sum != 0 ? glm::vec3(k / sum) : glm::vec3(1.0f / 3);
+                ShadeInput in;
+                in.worldPosition = b.x * mf.worldPositions[idx[0]] + b.y * mf.worldPositions[idx[1]] +
+                                   b.z * mf.worldPositions[idx[2]];
+                in.worldNormal = b.x * mf.worldNormals[idx[0]] + b.y * mf.worldNormals[idx[1]] +
+                                 b.z * mf.worldNormals[idx[2]];
+                in.cameraPosition = frame.cameraPosition;
+                in.towardsLight = L;
+                in.lightColor = lightColor;
+                in.shadow = mat.enableCastShadows ? shadowAt(in.worldPosition, in.worldNormal) : 1.0f;
+                color = shadeHBToon(mat, in);
+            }
+            for (int c = 0; c < 4; ++c) out[c] = glm::clamp(color[c], 0.0f, 1.0f);
+        }
+    });
+    for (auto n : shadedPerRow) stats.shadedPixels += n;
+    stats.shadeMs = msSince(tsh);
+
+    auto tr = Clock::now();
+    Image result;
+    if (ss == 1) {
+        result = std::move(hi);
+    } else {
+        result = Image(options.width, options.height);
+        const float inv = 1.0f / float(ss * ss);
+        pool_.parallelFor(static_cast<size_t>(options.height), [&](size_t y, unsigned) {
+            for (int x = 0; x < options.width; ++x) {
+                float acc[4] = {0, 0, 0, 0};
+                for (int sy = 0; sy < ss; ++sy)
+                    for (int sx = 0; sx < ss; ++sx) {
+                        const float* p = hi.at(x * ss + sx, static_cast<int>(y) * ss + sy);
+                        for (int c = 0; c < 4; ++c) acc[c] += p[c];
+                    }
+                float* o = result.at(x, static_cast<int>(y));
+                for (int c = 0; c < 4; ++c) o[c] = acc[c] * inv;
+            }
+        });
+    }
+    stats.resolveMs = msSince(tr);
+    if (statsOut) *statsOut = stats;
+    return result;
+}
+
+}  // namespace toonkit

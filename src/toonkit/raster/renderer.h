@@ -1,0 +1,61 @@
+#pragma once
+// A frame of the HBToon model: shadow map from the directional light, the inverted-hull
+// outline pass, the toon pass, then shading once per visible pixel with shadeHBToon().
+
+#include <optional>
+#include <vector>
+
+#include "toonkit/image/image.h"
+#include "toonkit/material/material.h"
+#include "toonkit/raster/rasterizer.h"
+#include "toonkit/scene/scene.h"
+
+namespace toonkit {
+
+struct RenderOptions {
+    int width = 640, height = 480;
+    int samples = 1;  // per pixel: 1, 4, 9 or 16 (an n×n grid, box-filtered)
+    std::optional<glm::vec3> background;  // none: black with alpha 0
+    int shadowMapSize = 2048;
+    bool shadows = true;   // off: s = 1 everywhere and no shadow pass (benchmarks)
+    bool outlines = true;  // off: no outline pass (benchmarks)
+};
+
+// Limits on what one render may ask for, named in messages.
+constexpr int kMaxImageSide = 16384;
+constexpr int64_t kMaxRenderPixels = int64_t(1) << 27;  // after supersampling: 128 Mpixel, ~1.5 GiB of buffers
+
+struct RenderStats {
+    double vertexMs = 0, shadowMs = 0, outlineAndToonMs = 0, shadeMs = 0, resolveMs = 0;
+    double renderMs() const { return vertexMs + shadowMs + outlineAndToonMs + shadeMs + resolveMs; }
+    RasterStats shadowPass, mainPass;
+    uint64_t shadedPixels = 0;
+};
+
+// Everything about the camera and light that the passes share; exporters use it too, so
+// that Blender and POV-Ray see exactly what toonkit sees.
+struct FrameSetup {
+    glm::mat4 viewFromWorld, clipFromView, clipFromWorld;
+    glm::vec3 cameraPosition;
+    float aspect, znear, zfar, yfov;
+    glm::mat4 lightClipFromWorld;  // orthographic, fitted to what the camera sees
+    float shadowTexelWorld;        // world size of one shadow-map texel
+};
+FrameSetup computeFrameSetup(const Scene& scene, int width, int height, int shadowMapSize);
+
+// Checks the options (sizes, samples) and throws a usage error naming the option.
+void validateRenderOptions(const RenderOptions& options);
+
+class Renderer {
+public:
+    explicit Renderer(ThreadPool& pool) : pool_(pool), raster_(pool) {}
+    // `materials` has one entry per scene material slot.
+    Image render(const Scene& scene, const std::vector<Material>& materials, const RenderOptions& options,
+                 RenderStats* stats = nullptr);
+
+private:
+    ThreadPool& pool_;
+    Rasterizer raster_;
+};
+
+}  // namespace toonkit

@@ -1,0 +1,98 @@
+#include <cmath>
+#include <glm/gtc/constants.hpp>
+
+#include "toonkit/scene/gltf_writer.h"
+
+namespace toonkit {
+
+MeshData makeUvSphere(float radius, int segments, int rings) {
+    MeshData m;
+    const float pi = glm::pi<float>();
+    for (int r = 0; r <= rings; ++r) {
+        float v = float(r) / rings, theta = v * pi;
+        for (int s = 0; s <= segments; ++s) {
+            float u = float(s) / segments, phi = u * 2 * pi;
+            glm::vec3 n(std::sin(theta) * std::cos(phi), std::cos(theta), -std::sin(theta) * std::sin(phi));
+            m.normals.push_back(n);
+            m.positions.push_back(n * radius);
+        }
+    }
+    const int row = segments + 1;
+    for (int r = 0; r < rings; ++r)
+        for (int s = 0; s < segments; ++s) {
+            uint32_t a = r * row + s, b = a + 1, c = a + row, d = c + 1;
+            if (r != 0) m.indices.insert(m.indices.end(), {a, c, b});
+            if (r != rings - 1) m.indices.insert(m.indices.end(), {b, c, d});
+        }
+    return m;
+}
+
+MeshData makeBox(glm::vec3 h) {
+    MeshData m;
+    const glm::vec3 normals[6] = {{1, 0, 0}, {-1, 0, 0}, {0, 1, 0}, {0, -1, 0}, {0, 0, 1}, {0, 0, -1}};
+    for (const auto& n : normals) {
+        glm::vec3 u = std::abs(n.y) > 0.5f ? glm::vec3(1, 0, 0) : glm::vec3(0, 1, 0);
+        glm::vec3 v = glm::cross(n, u);
+        uint32_t base = static_cast<uint32_t>(m.positions.size());
+        const float sgn[4][2] = {{-1, -1}, {1, -1}, {1, 1}, {-1, 1}};
+        for (auto& sg : sgn) {
+            m.positions.push_back((n + sg[0] * u + sg[1] * v) * h);
+            m.normals.push_back(n);
+        }
+        // u × v = n, so (−u−v) → (u−v) → (u+v) is counter-clockwise seen from outside.
+        m.indices.insert(m.indices.end(), {base, base + 1, base + 2, base, base + 2, base + 3});
+    }
+    return m;
+}
+
+MeshData makePlane(float s) {
+    MeshData m;
+    m.positions = {{-s, 0, -s}, {-s, 0, s}, {s, 0, s}, {s, 0, -s}};
+    m.normals.assign(4, glm::vec3(0, 1, 0));
+    m.indices = {0, 1, 2, 0, 2, 3};
+    return m;
+}
+
+MeshData makeIcosahedron(float radius) {
+    const float t = (1.0f + std::sqrt(5.0f)) / 2.0f;
+    std::vector<glm::vec3> v = {{-1, t, 0}, {1, t, 0}, {-1, -t, 0}, {1, -t, 0}, {0, -1, t}, {0, 1, t},
+                                {0, -1, -t}, {0, 1, -t}, {t, 0, -1}, {t, 0, 1}, {-t, 0, -1}, {-t, 0, 1}};
+    for (auto& p : v) p = glm::normalize(p) * radius;
+    const uint32_t f[20][3] = {{0, 11, 5}, {0, 5, 1}, {0, 1, 7}, {0, 7, 10}, {0, 10, 11}, {1, 5, 9}, {5, 11, 4},
+                               {11, 10, 2}, {10, 7, 6}, {7, 1, 8}, {3, 9, 4}, {3, 4, 2}, {3, 2, 6}, {3, 6, 8},
+                               {3, 8, 9}, {4, 9, 5}, {2, 4, 11}, {6, 2, 10}, {8, 6, 7}, {9, 8, 1}};
+    MeshData m;
+    for (const auto& tri : f) {
+        glm::vec3 a = v[tri[0]], b = v[tri[1]], c = v[tri[2]];
+        glm::vec3 n = glm::normalize(glm::cross(b - a, c - a));
+        uint32_t base = static_cast<uint32_t>(m.positions.size());
+        m.positions.insert(m.positions.end(), {a, b, c});
+        m.normals.insert(m.normals.end(), {n, n, n});
+        m.indices.insert(m.indices.end(), {base, base + 1, base + 2});
+    }
+    return m;
+}
+
+MeshData makeTorus(float R, float r, int segments, int sides) {
+    MeshData m;
+    const float pi = glm::pi<float>();
+    for (int i = 0; i <= segments; ++i) {
+        float u = 2 * pi * i / segments;
+        glm::vec3 center(R * std::cos(u), 0, -R * std::sin(u));
+        for (int j = 0; j <= sides; ++j) {
+            float w = 2 * pi * j / sides;
+            glm::vec3 n(std::cos(w) * std::cos(u), std::sin(w), -std::cos(w) * std::sin(u));
+            m.positions.push_back(center + r * n);
+            m.normals.push_back(n);
+        }
+    }
+    const int row = sides + 1;
+    for (int i = 0; i < segments; ++i)
+        for (int j = 0; j < sides; ++j) {
+            uint32_t a = i * row + j, b = a + 1, c = a + row, d = c + 1;
+            m.indices.insert(m.indices.end(), {a, c, d, a, d, b});
+        }
+    return m;
+}
+
+}  // namespace toonkit

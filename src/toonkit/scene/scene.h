@@ -1,0 +1,97 @@
+#pragma once
+// A scene as toonkit renders it: triangle meshes placed in the world, one perspective
+// camera, one directional light, and named material slots that HBToon materials bind to.
+
+#include <glm/glm.hpp>
+#include <limits>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include "toonkit/material/material.h"
+#include "toonkit/util/error.h"
+
+namespace toonkit {
+
+struct Bounds {
+    glm::vec3 lo{std::numeric_limits<float>::max()};
+    glm::vec3 hi{-std::numeric_limits<float>::max()};
+    void extend(const glm::vec3& p) {
+        lo = glm::min(lo, p);
+        hi = glm::max(hi, p);
+    }
+    bool empty() const { return lo.x > hi.x; }
+    glm::vec3 center() const { return (lo + hi) * 0.5f; }
+    float radius() const { return glm::length(hi - lo) * 0.5f; }
+};
+
+// One glTF primitive under one node.
+struct MeshInstance {
+    std::string name;  // node name / mesh name, for messages
+    int materialSlot;  // index into Scene::materialSlots
+    std::vector<glm::vec3> objectPositions;
+    std::vector<glm::vec3> objectNormals;  // unit length
+    std::vector<uint32_t> indices;         // three per triangle
+    glm::mat4 worldFromObject{1};
+    size_t triangleCount() const { return indices.size() / 3; }
+};
+
+struct MaterialSlot {
+    std::string name;  // the glTF material's name ("" for primitives without one)
+    glm::vec4 baseColor{1};
+};
+
+struct Camera {
+    glm::mat4 worldFromCamera{1};  // camera looks along its -Z, +Y up (glTF)
+    float yfov = glm::radians(45.0f);
+    float znear = 0.1f;
+    float zfar = 0;  // 0: infinite in the file, chosen from the scene bounds when rendering
+    bool fromFile = false;
+    glm::vec3 position() const { return glm::vec3(worldFromCamera[3]); }
+};
+
+struct DirectionalLight {
+    glm::vec3 towardsLight{0, 1, 0};  // unit, world space
+    glm::vec3 color{1};
+    float intensity = 1;  // Unity's unitless intensity
+    std::string rule;     // how colour and intensity were chosen, for a person to read
+    glm::vec3 radiance() const { return color * intensity; }
+};
+
+struct Scene {
+    std::string path;
+    std::string generator;
+    std::vector<MeshInstance> meshes;
+    std::vector<MaterialSlot> materialSlots;
+    Camera camera;
+    DirectionalLight light;
+    Bounds worldBounds() const;
+    size_t triangleCount() const;
+};
+
+struct SceneLoadOptions {
+    // Overrides the light's intensity whatever the file says (--light-intensity).
+    std::optional<float> lightIntensity;
+};
+
+// glTF 2.0 (.gltf with embedded or external buffers, .glb) through tinygltf.
+Scene loadGltfScene(const std::string& path, const SceneLoadOptions& options, Diagnostics& diag);
+
+// Unity's default directional light: rotation (50°, -30°, 0) in Unity's left-handed frame,
+// brought to glTF's right-handed one by negating z; colour (1, 0.957, 0.839), intensity 1.
+DirectionalLight unityDefaultLight();
+// With no camera in the file: looks at the bounds' centre from the +Z, +Y, +X side.
+Camera defaultCameraFraming(const Bounds& bounds, float aspect);
+
+// Resolves --material bindings: NAME=FILE binds one glTF material by name, a FILE alone
+// binds every material not named otherwise. Unbound slots get HBToon's defaults with
+// _Color = baseColorFactor. Throws on names not in the scene.
+struct MaterialBinding {
+    std::string slotName;  // empty: every slot
+    std::string file;
+};
+std::vector<MaterialBinding> parseMaterialBindings(const std::vector<std::string>& args);
+std::vector<Material> bindMaterials(const Scene& scene, const std::vector<MaterialBinding>& bindings,
+                                    Diagnostics& diag);
+
+}  // namespace toonkit

@@ -1,0 +1,70 @@
+#include "toonkit/util/fileutil.h"
+
+#include <unistd.h>
+
+#include <algorithm>
+#include <atomic>
+#include <cerrno>
+#include <cstring>
+#include <filesystem>
+#include <fstream>
+#include <sstream>
+
+#include "toonkit/util/error.h"
+
+namespace fs = std::filesystem;
+
+namespace toonkit {
+
+std::string readTextFile(const std::string& path) {
+    std::error_code ec;
+    if (!fs::exists(path, ec)) fail(path, "no such file");
+    if (fs::is_directory(path, ec)) fail(path, "is a folder, not a file");
+    std::ifstream in(path, std::ios::binary);
+    if (!in) fail(path, std::string("cannot open: ") + std::strerror(errno));
+    std::ostringstream ss;
+    ss << in.rdbuf();
+    return ss.str();
+}
+
+void writeFileAtomically(const std::string& path,
+                         const std::function<void(const std::string&)>& write) {
+    static std::atomic<unsigned> counter{0};
+    fs::path target(path);
+    fs::path dir = target.parent_path().empty() ? fs::path(".") : target.parent_path();
+    std::error_code ec;
+    if (!fs::is_directory(dir, ec)) fail(path, "output folder '" + dir.string() + "' does not exist");
+    // The extension is kept so that writers that choose a format by extension still can.
+    fs::path tmp = dir / (".tmp-" + target.stem().string() + "-" + std::to_string(getpid()) + "-" +
+                          std::to_string(counter++) + target.extension().string());
+    try {
+        write(tmp.string());
+    } catch (...) {
+        fs::remove(tmp, ec);
+        throw;
+    }
+    fs::rename(tmp, target, ec);
+    if (ec) {
+        fs::remove(tmp, ec);
+        fail(path, "cannot write: " + ec.message());
+    }
+}
+
+void writeTextFileAtomically(const std::string& path, const std::string& contents) {
+    writeFileAtomically(path, [&](const std::string& tmp) {
+        std::ofstream out(tmp, std::ios::binary);
+        out << contents;
+        out.close();
+        if (!out) fail(path, std::string("cannot write: ") + std::strerror(errno));
+    });
+}
+
+std::string fileExtensionLower(const std::string& path) {
+    std::string ext = fs::path(path).extension().string();
+    std::transform(ext.begin(), ext.end(), ext.begin(), [](unsigned char c) { return std::tolower(c); });
+    return ext;
+}
+
+std::string fileStem(const std::string& path) { return fs::path(path).stem().string(); }
+
+}  // namespace toonkit

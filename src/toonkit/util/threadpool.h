@@ -1,0 +1,44 @@
+#pragma once
+#include <atomic>
+#include <condition_variable>
+#include <cstdint>
+#include <cstddef>
+#include <functional>
+#include <mutex>
+#include <thread>
+#include <vector>
+
+namespace toonkit {
+
+// A fixed set of worker threads that run parallel loops. The calling thread takes part,
+// so a pool of N threads uses N-1 workers. Results must not depend on which thread runs
+// which index: callers write to disjoint memory per index.
+class ThreadPool {
+public:
+    explicit ThreadPool(unsigned threadCount = 0);  // 0: all hardware threads
+    ~ThreadPool();
+    ThreadPool(const ThreadPool&) = delete;
+    ThreadPool& operator=(const ThreadPool&) = delete;
+
+    unsigned threadCount() const { return threadCount_; }
+
+    // Calls fn(i, threadIndex) for every i in [0, count), indices handed out dynamically.
+    void parallelFor(size_t count, const std::function<void(size_t, unsigned)>& fn);
+
+private:
+    void workerLoop(unsigned threadIndex);
+    void runShare(unsigned threadIndex);
+
+    unsigned threadCount_;
+    std::vector<std::thread> workers_;
+    std::mutex mutex_;
+    std::condition_variable wake_, done_;
+    const std::function<void(size_t, unsigned)>* job_ = nullptr;
+    size_t jobCount_ = 0;
+    std::atomic<size_t> next_{0};
+    unsigned busy_ = 0;
+    uint64_t generation_ = 0;
+    bool stopping_ = false;
+};
+
+}  // namespace toonkit

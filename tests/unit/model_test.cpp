@@ -1,0 +1,259 @@
+// The HBToon model against values worked out by hand from ../shared/docs/hbtoon-model.md.
+#include <gtest/gtest.h>
+
+#include <glm/gtc/matrix_transform.hpp>
+
+#include "toonkit/model/hbtoon.h"
+#include "toonkit/model/outline.h"
+
+using namespace toonkit;
+
+namespace {
+
+Material plain() {
+    Material m;
+    m.color = {0.2f, 0.4f, 0.6f, 1};
+    m.ambientColor = {0.1f, 0.1f, 0.1f, 1};
+    return m;
+}
+
+// N = L = V = +z, white light, lit.
+ShadeInput facing() {
+    ShadeInput in;
+    in.worldPosition = {0, 0, 0};
+    in.worldNormal = {0, 0, 1};
+    in.cameraPosition = {0, 0, 10};
+    in.towardsLight = {0, 0, 1};
+    in.lightColor = {1, 1, 1};
+    return in;
+}
+
+void expectColor(const glm::vec4& got, const glm::vec4& want, float eps = 1e-5f) {
+    for (int c = 0; c < 4; ++c) EXPECT_NEAR(got[c], want[c], eps) << "channel " << c;
+}
+
+}  // namespace
+
+TEST(Smoothstep, MatchesCg) {
+    EXPECT_FLOAT_EQ(smoothstep(0, 1, -1), 0);
+    EXPECT_FLOAT_EQ(smoothstep(0, 1, 2), 1);
+    EXPECT_FLOAT_EQ(smoothstep(0, 1, 0.5f), 0.5f);
+    EXPECT_FLOAT_EQ(smoothstep(0, 1, 0.25f), 0.15625f);  // 0.25² (3 − 0.5)
+}
+
+TEST(HBToon, FlatColourWhenShadowsOffIsColourPlusAmbient) {
+    Material m = plain();
+    m.enableShadows = false;
+    expectColor(shadeHBToon(m, facing()), {0.3f, 0.5f, 0.7f, 2.0f});
+}
+
+TEST(HBToon, LitToonDiffuseDropsColourAlphaThenAddsAmbient) {
+    Material m = plain();
+    // li = 1: final = colour × (light, 0), so alpha becomes 0 before ambient is added.
+    expectColor(shadeHBToon(m, facing()), {0.3f, 0.5f, 0.7f, 1.0f});
+}
+
+TEST(HBToon, DiffuseIsSmoothstepAroundThreshold) {
+    Material m = plain();
+    m.shadowThreshold = 0.5f;
+    m.shadowSmoothness = 0.2f;
+    ShadeInput in = facing();
+    in.towardsLight = glm::normalize(glm::vec3(0.8f, 0, 0.6f));  // N·L = 0.6
+    // smoothstep(0.3, 0.7, 0.6): t = 0.75, 0.5625 × 1.5 = 0.84375
+    auto t = shadeHBToonTerms(m, in);
+    EXPECT_NEAR(t.d, 0.6f, 1e-6f);
+    EXPECT_NEAR(t.diffuse, 0.84375f, 1e-5f);
+    expectColor(t.color, {0.2f * 0.84375f + 0.1f, 0.4f * 0.84375f + 0.1f, 0.6f * 0.84375f + 0.1f, 1.0f});
+}
+
+TEST(HBToon, LightColourScalesDiffuse) {
+    Material m = plain();
+    ShadeInput in = facing();
+    in.lightColor = {0.5f, 1.0f, 2.0f};
+    expectColor(shadeHBToon(m, in), {0.2f * 0.5f + 0.1f, 0.4f + 0.1f, 1.2f + 0.1f, 1.0f});
+}
+
+TEST(HBToon, ShadowMultipliesInsideTheRamp) {
+    Material m = plain();
+    m.shadowThreshold = 0.2f;  // at T = 0, d = 0 sits mid-ramp: smoothstep(-S, S, 0) = 0.5
+    ShadeInput in = facing();
+    in.shadow = 0;
+    EXPECT_FLOAT_EQ(shadeHBToonTerms(m, in).diffuse, 0.0f);
+    expectColor(shadeHBToon(m, in), {0.1f, 0.1f, 0.1f, 1.0f});
+}
+
+TEST(HBToon, QuirkNegativeThresholdLightsShadowedAreas) {
+    Material m = plain();
+    m.shadowThreshold = -0.2f;
+    ShadeInput in = facing();
+    in.shadow = 0;  // d = 0 > T + S
+    EXPECT_FLOAT_EQ(shadeHBToonTerms(m, in).diffuse, 1.0f);
+}
+
+TEST(HBToon, MaterialThatDoesNotReceiveShadowsIgnoresShadow) {
+    Material m = plain();
+    m.enableCastShadows = false;
+    ShadeInput in = facing();
+    in.shadow = 0;
+    EXPECT_FLOAT_EQ(shadeHBToonTerms(m, in).diffuse, 1.0f);
+}
+
+TEST(HBToon, QuirkNormalIsNotRenormalised) {
+    Material m = plain();
+    m.shadowThreshold = 0.5f;
+    m.shadowSmoothness = 0.1f;
+    ShadeInput in = facing();
+    in.worldNormal = {0, 0, 0.5f};  // as an interpolated normal can be shorter than 1
+    auto t = shadeHBToonTerms(m, in);
+    EXPECT_NEAR(t.d, 0.5f, 1e-6f);
+    EXPECT_NEAR(t.diffuse, 0.5f, 1e-6f);
+}
+
+TEST(HBToon, SpecularFullWhereNEqualsH) {
+    Material m = plain();
+    m.enableSpecular = true;
+    m.specularColor = {1, 0.5f, 0.25f, 1};
+    auto t = shadeHBToonTerms(m, facing());
+    EXPECT_FLOAT_EQ(t.specular, 1.0f);
+    expectColor(t.color, {0.2f + 1 + 0.1f, 0.4f + 0.5f + 0.1f, 0.6f + 0.25f + 0.1f, 2.0f});
+}
+
+TEST(HBToon, QuirkSpecularShapedByRedChannelOnly) {
+    Material m = plain();
+    m.enableSpecular = true;
+    m.specularSmoothness = 0.01f;
+    m.specularColor = {0.005f, 1, 1, 1};
+    // p = 1, so si = smoothstep(0, 0.02, 0.005 × 1) = 0.15625, whatever green and blue are.
+    auto t = shadeHBToonTerms(m, facing());
+    EXPECT_NEAR(t.specular, 0.15625f, 1e-5f);
+    m.specularColor = {0, 1, 1, 1};
+    EXPECT_FLOAT_EQ(shadeHBToonTerms(m, facing()).specular, 0.0f);
+}
+
+TEST(HBToon, SpecularExponentIsIntensitySquared) {
+    Material m = plain();
+    m.enableSpecular = true;
+    m.specularIntensity = 2;  // exponent 4
+    m.specularSmoothness = 0.02f;
+    m.specularColor = {0.02f, 1, 1, 1};
+    ShadeInput in = facing();
+    // N·H = 0.9 with L = V = H: put N off axis and keep L = V = +z. N·L = 0.9 keeps li = 1.
+    in.worldNormal = glm::vec3(std::sqrt(1 - 0.81f), 0, 0.9f);
+    // p = 0.9^4 = 0.6561; x = 0.02 × 0.6561 = 0.013122; smoothstep(-0.01, 0.03, x): t = 0.57805
+    float x = 0.02f * 0.6561f, tt = (x + 0.01f) / 0.04f;
+    EXPECT_NEAR(shadeHBToonTerms(m, in).specular, tt * tt * (3 - 2 * tt), 1e-5f);
+}
+
+TEST(HBToon, SpecularZeroWhereBaseNotPositive) {
+    Material m = plain();
+    m.enableSpecular = true;
+    m.specularIntensity = 0;  // pow(x, 0) = 1 for x > 0, but the base is 0 in shadow
+    m.specularSmoothness = 0.001f;
+    m.shadowThreshold = 0.2f;
+    ShadeInput in = facing();
+    in.shadow = 0;
+    EXPECT_FLOAT_EQ(shadeHBToonTerms(m, in).specular, 0.0f);
+    in.shadow = 1;
+    EXPECT_FLOAT_EQ(shadeHBToonTerms(m, in).specular, 1.0f);
+}
+
+TEST(HBToon, RimFromOneMinusVDotN) {
+    Material m = plain();
+    m.enableRim = true;
+    m.rimAmount = 0.8f;
+    m.rimSmoothness = 0.1f;
+    m.rimIntensity = 0.5f;
+    m.rimColor = {1, 0, 0, 1};
+    ShadeInput in = facing();
+    in.worldNormal = {0.6f, 0, 0.8f};
+    in.towardsLight = {0.6f, 0, 0.8f};  // N·L = 1, li = 1
+    // 1 − V·N = 0.2; smoothstep(0.1, 0.3, 0.2) = 0.5; × li × RI = 0.25
+    auto t = shadeHBToonTerms(m, in);
+    EXPECT_NEAR(t.rim, 0.25f, 1e-5f);
+    EXPECT_NEAR(t.color.r, 0.2f + 0.25f + 0.1f, 1e-5f);
+}
+
+TEST(HBToon, RimMaskedByDiffuse) {
+    Material m = plain();
+    m.enableRim = true;
+    m.rimAmount = 1;
+    ShadeInput in = facing();
+    in.worldNormal = {1, 0, 0};
+    in.towardsLight = {-1, 0, 0};  // dark side: li = 0
+    EXPECT_FLOAT_EQ(shadeHBToonTerms(m, in).rim, 0.0f);
+}
+
+TEST(HBToon, TogglesOffLeaveTermsOut) {
+    Material m = plain();
+    m.specularColor = {1, 1, 1, 1};
+    m.rimAmount = 1;
+    m.enableSpecular = false;
+    m.enableRim = false;
+    expectColor(shadeHBToon(m, facing()), {0.3f, 0.5f, 0.7f, 1.0f});
+}
+
+// --- outline hull -------------------------------------------------------------------
+
+namespace {
+OutlineTransform identityTransform() {
+    return {glm::mat4(1), glm::mat3(1), glm::mat4(1), 1.0f};
+}
+}  // namespace
+
+TEST(Outline, ObjectSpaceInflatesAlongNormalisedNormalAndOffsetsClipZ) {
+    Material m;
+    m.outlineSize = 0.1f;
+    m.depthOffset = 0.05f;
+    glm::vec4 c = outlineClipPosition(m, identityTransform(), {1, 0, 0}, {2, 0, 0});
+    EXPECT_NEAR(c.x, 1.1f, 1e-6f);
+    EXPECT_NEAR(c.z, 0.05f, 1e-6f);
+    EXPECT_NEAR(c.w, 1.0f, 1e-6f);
+}
+
+TEST(Outline, ObjectSpaceWidthScalesWithTheObjectWorldDoesNot) {
+    Material m;
+    m.outlineSize = 0.1f;
+    OutlineTransform xf = identityTransform();
+    xf.worldFromObject = glm::scale(glm::mat4(1), glm::vec3(2));
+    xf.worldNormalFromObject = glm::mat3(0.5f);
+    EXPECT_NEAR(outlineClipPosition(m, xf, {1, 0, 0}, {1, 0, 0}).x, 2.2f, 1e-6f);
+    m.outlineSpace = OutlineSpace::World;
+    EXPECT_NEAR(outlineClipPosition(m, xf, {1, 0, 0}, {1, 0, 0}).x, 2.1f, 1e-6f);
+}
+
+TEST(Outline, ScreenSpaceWidthIsFractionOfImageHeightAtAnyDistance) {
+    Material m;
+    m.outlineSpace = OutlineSpace::Screen;
+    m.outlineSize = 0.01f;
+    const float aspect = 2.0f, H = 200;
+    OutlineTransform xf = identityTransform();
+    xf.aspect = aspect;
+    xf.clipFromWorld = glm::perspective(glm::radians(60.0f), aspect, 0.1f, 100.0f);
+    for (float dist : {2.0f, 20.0f}) {
+        for (glm::vec3 n : {glm::vec3(1, 0, 0), glm::vec3(0, 1, 0)}) {
+            glm::vec3 p(0.3f, 0.2f, -dist);
+            glm::vec4 base = xf.clipFromWorld * glm::vec4(p, 1);
+            glm::vec4 c = outlineClipPosition(m, xf, p, n);
+            // Offset in pixels: NDC × (W/2, H/2) with W = aspect × H.
+            float dx = (c.x / c.w - base.x / base.w) * aspect * H / 2;
+            float dy = (c.y / c.w - base.y / base.w) * H / 2;
+            EXPECT_NEAR(std::hypot(dx, dy), 0.01f * H, 1e-3f) << "distance " << dist;
+        }
+    }
+}
+
+TEST(Outline, SmoothNormalsAverageCoincidentVertices) {
+    std::vector<glm::vec3> pos = {{1, 1, 1}, {1, 1, 1 + 5e-7f}, {1, 1, 1}, {0, 0, 0}};
+    std::vector<glm::vec3> nrm = {{1, 0, 0}, {0, 1, 0}, {0, 0, 1}, {0, 0, 1}};
+    auto s = smoothOutlineNormals(pos, nrm);
+    glm::vec3 want = glm::normalize(glm::vec3(1, 1, 1));
+    for (int i = 0; i < 3; ++i) EXPECT_NEAR(glm::distance(s[i], want), 0, 1e-6f) << i;
+    EXPECT_NEAR(glm::distance(s[3], glm::vec3(0, 0, 1)), 0, 1e-6f);
+}
+
+TEST(Outline, SmoothNormalsKeepOwnNormalWhenSumIsZero) {
+    std::vector<glm::vec3> pos = {{0, 0, 0}, {0, 0, 0}};
+    std::vector<glm::vec3> nrm = {{1, 0, 0}, {-1, 0, 0}};
+    auto s = smoothOutlineNormals(pos, nrm);
+    EXPECT_EQ(s[0], glm::vec3(1, 0, 0));
+}
