@@ -1,8 +1,53 @@
 find_package(GTest REQUIRED)
 add_executable(toonkit_tests
   unit/model_test.cpp
+  unit/material_test.cpp
+  unit/gltf_test.cpp
+  unit/raster_test.cpp
+  unit/compare_test.cpp
 )
 target_link_libraries(toonkit_tests PRIVATE toonkit_core GTest::gtest_main)
 target_compile_definitions(toonkit_tests PRIVATE TOONKIT_TEST_DATA="${CMAKE_CURRENT_SOURCE_DIR}/data")
+target_include_directories(toonkit_tests PRIVATE unit)
 include(GoogleTest)
 gtest_discover_tests(toonkit_tests)
+
+# --- end to end: golden renders -------------------------------------------------------
+set(ASSETS ${CMAKE_SOURCE_DIR}/assets)
+set(GOLDEN ${CMAKE_CURRENT_SOURCE_DIR}/golden)
+set(MATS ${CMAKE_CURRENT_SOURCE_DIR}/data/materials)
+function(toonkit_golden name)
+  add_test(NAME golden.${name}
+    COMMAND ${GOLDEN}/run_case.sh $<TARGET_FILE:toonkit> ${GOLDEN}/${name} ${CMAKE_CURRENT_BINARY_DIR}/golden/${name} -- ${ARGN})
+endfunction()
+toonkit_golden(sphere_ground ${ASSETS}/sphere_ground.gltf --width 320 --height 240
+  --material Ball=${ASSETS}/materials/ball.json --material Ground=${ASSETS}/materials/ground.json)
+toonkit_golden(lowpoly_seed_outline ${ASSETS}/lowpoly.gltf --width 320 --height 240
+  --material ${MATS}/toon_full.mat)
+toonkit_golden(scales_defaults ${ASSETS}/scales.gltf --width 320 --height 240)
+toonkit_golden(scales_supersampled ${ASSETS}/scales.gltf --width 320 --height 240 --samples 4
+  --material Toon=${MATS}/flat.json --material Ring=${MATS}/nested.json --background 0.2,0.25,0.3)
+
+# --- end to end: the command line refuses bad input cleanly ----------------------------
+set(EXPECT ${CMAKE_CURRENT_SOURCE_DIR}/cli/expect.sh)
+set(CLI_OUT ${CMAKE_CURRENT_BINARY_DIR}/cli)
+file(MAKE_DIRECTORY ${CLI_OUT})
+function(toonkit_cli name exit regex output)
+  add_test(NAME cli.${name} COMMAND ${EXPECT} ${exit} ${regex} ${output} -- $<TARGET_FILE:toonkit> ${ARGN})
+endfunction()
+set(SG ${ASSETS}/sphere_ground.gltf)
+toonkit_cli(missing_scene 1 "nope.gltf: no such file" ${CLI_OUT}/a.png render ${CLI_OUT}/nope.gltf -o ${CLI_OUT}/a.png)
+toonkit_cli(zero_width 2 "--width" ${CLI_OUT}/b.png render ${SG} --width 0 -o ${CLI_OUT}/b.png)
+toonkit_cli(negative_height 2 "--height" ${CLI_OUT}/b.png render ${SG} --height -3 -o ${CLI_OUT}/b.png)
+toonkit_cli(non_numeric_width 2 "--width" ${CLI_OUT}/b.png render ${SG} --width wide -o ${CLI_OUT}/b.png)
+toonkit_cli(absurd_size 2 "cap of 16384" ${CLI_OUT}/b.png render ${SG} --width 100000 --height 100000 -o ${CLI_OUT}/b.png)
+toonkit_cli(unknown_option 2 "--frobnicate" ${CLI_OUT}/b.png render ${SG} --frobnicate -o ${CLI_OUT}/b.png)
+toonkit_cli(bad_samples 2 "--samples" ${CLI_OUT}/b.png render ${SG} --samples 3 -o ${CLI_OUT}/b.png)
+toonkit_cli(unknown_material_name 2 "no material named 'Nope'" ${CLI_OUT}/b.png render ${SG} --material Nope=${MATS}/flat.json -o ${CLI_OUT}/b.png)
+toonkit_cli(nan_material 1 "nan.mat.*finite" ${CLI_OUT}/b.png render ${SG} --material ${MATS}/nan.mat -o ${CLI_OUT}/b.png)
+toonkit_cli(empty_material 1 "empty.mat" ${CLI_OUT}/b.png render ${SG} --material ${MATS}/empty.mat -o ${CLI_OUT}/b.png)
+toonkit_cli(other_shader 1 "other_shader.mat.*not an HBToon material" ${CLI_OUT}/b.png render ${SG} --material ${MATS}/other_shader.mat -o ${CLI_OUT}/b.png)
+toonkit_cli(bad_output_format 2 "unsupported output format" ${CLI_OUT}/b.jpg2 render ${SG} -o ${CLI_OUT}/b.jpg2)
+toonkit_cli(bad_background 2 "--background" ${CLI_OUT}/b.png render ${SG} --background 1,2 -o ${CLI_OUT}/b.png)
+toonkit_cli(diff_missing 2 "nope.png" - diff ${CLI_OUT}/nope.png ${CLI_OUT}/nope2.png)
+toonkit_cli(no_subcommand 2 "subcommand" - )

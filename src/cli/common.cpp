@@ -14,7 +14,7 @@ void addSceneOptions(CLI::App& app, SceneOptions& o) {
                    "NAME=FILE binds a Unity .mat or toonkit .json to the glTF material NAME; FILE alone binds it "
                    "to every other material. Repeatable.")
         ->type_name("[NAME=]FILE")
-        ->expected(1)
+        ->allow_extra_args(false)
         ->take_all();
     app.add_option("--width", o.width, "image width in pixels")->capture_default_str();
     app.add_option("--height", o.height, "image height in pixels")->capture_default_str();

@@ -109,6 +109,11 @@ std::vector<Material> parseJsonMaterials(const std::string& text, const std::str
         auto pos = what.find("] ");
         fail(path, "not valid JSON: " + (pos == std::string::npos ? what : what.substr(pos + 2)),
              lineAtByte(text, e.byte));
+    } catch (const json::exception& e) {
+        // e.g. a number too large for a double ("1e999")
+        std::string what = e.what();
+        auto pos = what.find("] ");
+        fail(path, "not valid JSON: " + (pos == std::string::npos ? what : what.substr(pos + 2)));
     }
     std::vector<Material> out;
     if (j.is_object() && j.contains("materials")) {

@@ -28,6 +28,16 @@ struct MeshFrame {
 
 }  // namespace
 
+glm::vec3 perspectiveBarycentrics(const glm::vec4& c0, const glm::vec4& c1, const glm::vec4& c2, glm::vec2 ndc) {
+    // Solve [c0 c1 c2]_(x,y,w) · k = (ndc, 1); k is proportional to the barycentrics.
+    glm::dmat3 M(glm::dvec3(c0.x, c0.y, c0.w), glm::dvec3(c1.x, c1.y, c1.w), glm::dvec3(c2.x, c2.y, c2.w));
+    double det = glm::determinant(M);
+    if (det == 0) return glm::vec3(1.0f / 3);
+    glm::dvec3 k = glm::inverse(M) * glm::dvec3(ndc.x, ndc.y, 1.0);
+    double sum = k.x + k.y + k.z;
+    return sum != 0 ? glm::vec3(k / sum) : glm::vec3(1.0f / 3);
+}
+
 void validateRenderOptions(const RenderOptions& o) {
     if (o.width <= 0 || o.height <= 0) usageError("--width/--height must be positive, got " + std::to_string(o.width) + "x" + std::to_string(o.height));
     if (o.width > kMaxImageSide || o.height > kMaxImageSide)
@@ -98,6 +108,7 @@ FrameSetup computeFrameSetup(const Scene& scene, int width, int height, int shad
     glm::mat4 lightClipFromLight = glm::ortho(lo.x, hi.x, lo.y, hi.y, -hi.z, -lo.z);
     f.lightClipFromWorld = lightClipFromLight * lightFromWorld;
     f.shadowTexelWorld = std::max(hi.x - lo.x, hi.y - lo.y) / float(shadowMapSize);
+    f.shadowDepthRange = hi.z - lo.z;
     return f;
 }
 
@@ -195,16 +206,25 @@ Image Renderer::render(const Scene& scene, const std::vector<Material>& material
     const glm::vec3 lightColor = scene.light.radiance();
     const glm::vec3 L = scene.light.towardsLight;
     const int S = options.shadowMapSize;
+    // A ray tracer's answer is the target: closed meshes shadow their own far side, lit
+    // surfaces do not shadow themselves. A slope-scaled depth bias (no normal offset, which
+    // would light a band past the terminator) keeps grazing lit surfaces free of acne.
+    const float depthRange = frame.shadowDepthRange;
     auto shadowAt = [&](const glm::vec3& worldPos, const glm::vec3& worldNormal) -> float {
         if (!options.shadows) return 1.0f;
-        // Normal offset and a one-texel bias keep lit surfaces from shadowing themselves.
-        glm::vec3 n = glm::length(worldNormal) > 0 ? glm::normalize(worldNormal) : L;
-        glm::vec3 p = worldPos + (n * 1.5f + L * 1.0f) * frame.shadowTexelWorld;
-        glm::vec4 c = frame.lightClipFromWorld * glm::vec4(p, 1);
+        // Facing away from the light, a closed mesh shadows itself, as a ray tracer finds (and
+        // POV-Ray, which skips a light where N·L <= 0). A shadow map cannot say so within a
+        // texel of the light-space silhouette, which would speckle a band past the terminator.
+        float len = glm::length(worldNormal);
+        float cosTheta = len > 0 ? glm::dot(worldNormal, L) / len : 1.0f;
+        if (cosTheta <= 0) return 0.0f;
+        float slope = std::min(std::sqrt(std::max(0.0f, 1 - cosTheta * cosTheta)) / cosTheta, 8.0f);
+        float biasWorld = frame.shadowTexelWorld * (1.0f + slope);
+        glm::vec4 c = frame.lightClipFromWorld * glm::vec4(worldPos, 1);
         float u = (c.x * 0.5f + 0.5f) * S, v = (0.5f - c.y * 0.5f) * S;
         int tx = static_cast<int>(std::floor(u)), ty = static_cast<int>(std::floor(v));
         if (tx < 0 || ty < 0 || tx >= S || ty >= S) return 1.0f;
-        float depth = c.z * 0.5f + 0.5f;
+        float depth = c.z * 0.5f + 0.5f - biasWorld / depthRange;
         return depth <= shadowMap.depth[static_cast<size_t>(ty) * S + tx] ? 1.0f : 0.0f;
     };
     std::vector<uint64_t> shadedPerRow(H, 0);
@@ -232,14 +252,9 @@ Image Renderer::render(const Scene& scene, const std::vector<Material>& material
                 const size_t tri = key - info.idBase;
                 const uint32_t* idx = &mesh.indices[tri * 3];
                 const MeshFrame& mf = meshes[info.mesh];
-                // Perspective-correct barycentrics straight from the clip-space vertices
-                // (2D homogeneous), valid for pieces of triangles clipped at the near plane.
                 const float ndcX = 2.0f * (x + 0.5f) / W - 1.0f;
-                const glm::vec4 &c0 = mf.clip[idx[0]], &c1 = mf.clip[idx[1]], &c2 = mf.clip[idx[2]];
-                glm::dmat3 M(glm::dvec3(c0.x, c0.y, c0.w), glm::dvec3(c1.x, c1.y, c1.w), glm::dvec3(c2.x, c2.y, c2.w));
-                glm::dvec3 k = glm::inverse(M) * glm::dvec3(ndcX, ndcY, 1.0);
-                double sum = k.x + k.y + k.z;
-                glm::vec3 b = sum != 0 ? glm::vec3(k / sum) : glm::vec3(1.0f / 3);
+                const glm::vec3 b = perspectiveBarycentrics(mf.clip[idx[0]], mf.clip[idx[1]], mf.clip[idx[2]],
+                                                            glm::vec2(ndcX, ndcY));
                 ShadeInput in;
                 in.worldPosition = b.x * mf.worldPositions[idx[0]] + b.y * mf.worldPositions[idx[1]] +
                                    b.z * mf.worldPositions[idx[2]];

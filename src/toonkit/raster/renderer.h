@@ -40,8 +40,14 @@ struct FrameSetup {
     float aspect, znear, zfar, yfov;
     glm::mat4 lightClipFromWorld;  // orthographic, fitted to what the camera sees
     float shadowTexelWorld;        // world size of one shadow-map texel
+    float shadowDepthRange;        // world depth the shadow map's [0, 1] spans
 };
 FrameSetup computeFrameSetup(const Scene& scene, int width, int height, int shadowMapSize);
+
+// Perspective-correct barycentrics of the point at `ndc` in the triangle given by its clip
+// positions, straight from clip space (2D homogeneous rasterization, Olano & Greer 1997):
+// valid for triangles that cross the near plane too.
+glm::vec3 perspectiveBarycentrics(const glm::vec4& c0, const glm::vec4& c1, const glm::vec4& c2, glm::vec2 ndc);
 
 // Checks the options (sizes, samples) and throws a usage error naming the option.
 void validateRenderOptions(const RenderOptions& options);

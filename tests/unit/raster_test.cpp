@@ -1,0 +1,216 @@
+#include <gtest/gtest.h>
+
+#include <glm/gtc/matrix_transform.hpp>
+
+#include "test_paths.h"
+#include "toonkit/raster/rasterizer.h"
+#include "toonkit/raster/renderer.h"
+#include "toonkit/scene/gltf_writer.h"
+
+using namespace toonkit;
+
+namespace {
+
+// Clip position of a raster-space point (pixels, y down) at depth z (NDC) on a W×H target.
+glm::vec4 clipAt(float px, float py, float z, int W, int H, float w = 1) {
+    return glm::vec4((px / W * 2 - 1) * w, (1 - py / H * 2) * w, z * w, w);
+}
+
+struct Fixture {
+    ThreadPool pool{2};
+    Rasterizer raster{pool};
+    DepthTarget target;
+    std::vector<glm::vec4> clip;
+    std::vector<uint32_t> idx;
+    void run(int W, int H, Cull cull = Cull::None) {
+        target.reset(W, H, true);
+        DrawCall d{clip, idx, cull, false, 0};
+        raster.draw(std::span<const DrawCall>(&d, 1), target);
+    }
+    int covered(uint32_t id) const {
+        int n = 0;
+        for (uint32_t v : target.id) n += v == id;
+        return n;
+    }
+};
+
+}  // namespace
+
+TEST(Raster, RightTriangleCoversItsPixelCentres) {
+    Fixture f;
+    // Legs of 10 px from (2, 2): centres (x+0.5, y+0.5) with x' + y' < 10 inside, on the
+    // hypotenuse only if top-left. Count by brute force with the same rule.
+    f.clip = {clipAt(2, 2, 0, 32, 32), clipAt(2, 12, 0, 32, 32), clipAt(12, 2, 0, 32, 32)};
+    f.idx = {0, 1, 2};
+    f.run(32, 32);
+    int expect = 0;
+    for (int y = 0; y < 32; ++y)
+        for (int x = 0; x < 32; ++x) {
+            float u = x + 0.5f - 2, v = y + 0.5f - 2;
+            expect += u > 0 && v > 0 && u + v < 10;
+        }
+    EXPECT_EQ(f.covered(1), expect);
+    EXPECT_EQ(f.target.id[3 * 32 + 3], 1u);
+    EXPECT_EQ(f.target.id[20 * 32 + 20], 0u);
+}
+
+TEST(Raster, SharedEdgeIsDrawnExactlyOnce) {
+    // A square split along its diagonal, corners on pixel centres: every centre on the
+    // shared edge and the square's edges belongs to exactly one triangle.
+    ThreadPool pool(1);
+    Rasterizer raster(pool);
+    const int W = 16;
+    std::vector<glm::vec4> clip = {clipAt(2.5f, 2.5f, 0, W, W), clipAt(2.5f, 12.5f, 0, W, W),
+                                   clipAt(12.5f, 12.5f, 0, W, W), clipAt(12.5f, 2.5f, 0, W, W)};
+    std::vector<int> hits(W * W, 0);
+    for (auto tri : {std::vector<uint32_t>{0, 1, 2}, std::vector<uint32_t>{0, 2, 3}}) {
+        DepthTarget t;
+        t.reset(W, W, true);
+        DrawCall d{clip, tri, Cull::None, false, 0};
+        raster.draw(std::span<const DrawCall>(&d, 1), t);
+        for (int i = 0; i < W * W; ++i) hits[i] += t.id[i] != 0;
+    }
+    int total = 0;
+    for (int i = 0; i < W * W; ++i) {
+        EXPECT_LE(hits[i], 1) << "pixel " << i % W << "," << i / W << " drawn twice";
+        total += hits[i];
+    }
+    // Top-left rule on a 10×10 square with centres on its border: left and top edges in.
+    EXPECT_EQ(total, 100);
+}
+
+TEST(Raster, FanAroundAVertexIsWatertight) {
+    // Eight triangles around a centre at odd sub-pixel positions: no gaps, no overlaps.
+    ThreadPool pool(1);
+    Rasterizer raster(pool);
+    const int W = 40;
+    std::vector<glm::vec4> clip = {clipAt(20.3f, 19.7f, 0, W, W)};
+    for (int i = 0; i < 8; ++i) {
+        float a = i * glm::pi<float>() / 4 + 0.1f;
+        clip.push_back(clipAt(20.3f + 15.2f * std::cos(a), 19.7f + 14.9f * std::sin(a), 0, W, W));
+    }
+    std::vector<int> hits(W * W, 0);
+    for (uint32_t i = 0; i < 8; ++i) {
+        std::vector<uint32_t> tri = {0, 1 + i, 1 + (i + 1) % 8};
+        DepthTarget t;
+        t.reset(W, W, true);
+        DrawCall d{clip, tri, Cull::None, false, 0};
+        raster.draw(std::span<const DrawCall>(&d, 1), t);
+        for (int p = 0; p < W * W; ++p) hits[p] += t.id[p] != 0;
+    }
+    for (int p = 0; p < W * W; ++p) EXPECT_LE(hits[p], 1);
+    for (int y = 15; y < 25; ++y)
+        for (int x = 15; x < 25; ++x) EXPECT_EQ(hits[y * W + x], 1) << x << "," << y;
+}
+
+TEST(Raster, DepthTestKeepsNearestWhateverTheOrder) {
+    for (bool nearFirst : {true, false}) {
+        Fixture f;
+        float zNear = -0.5f, zFar = 0.5f;
+        float z0 = nearFirst ? zNear : zFar, z1 = nearFirst ? zFar : zNear;
+        f.clip = {clipAt(0, 0, z0, 8, 8), clipAt(0, 16, z0, 8, 8), clipAt(16, 0, z0, 8, 8),
+                  clipAt(0, 0, z1, 8, 8), clipAt(0, 16, z1, 8, 8), clipAt(16, 0, z1, 8, 8)};
+        f.idx = {0, 1, 2, 3, 4, 5};
+        f.run(8, 8);
+        EXPECT_EQ(f.target.id[0], nearFirst ? 1u : 2u);
+        EXPECT_NEAR(f.target.depth[0], 0.25f, 1e-6f);  // NDC −0.5 → window 0.25
+    }
+}
+
+TEST(Raster, BackFacesAreCulled) {
+    Fixture f;
+    // Counter-clockwise in NDC (y up) is front: in raster terms (0,0) → (0,8) → (8,0) is
+    // clockwise on screen, i.e. counter-clockwise with y up.
+    f.clip = {clipAt(0, 0, 0, 8, 8), clipAt(0, 8, 0, 8, 8), clipAt(8, 0, 0, 8, 8)};
+    f.idx = {0, 1, 2};
+    f.run(8, 8, Cull::Back);
+    EXPECT_GT(f.covered(1), 0);
+    f.idx = {0, 2, 1};
+    f.run(8, 8, Cull::Back);
+    EXPECT_EQ(f.covered(1), 0);
+    f.run(8, 8, Cull::Front);
+    EXPECT_GT(f.covered(1), 0);
+}
+
+TEST(Raster, TriangleCrossingTheNearPlaneIsClipped) {
+    Fixture f;
+    glm::mat4 proj = glm::perspective(glm::radians(90.0f), 1.0f, 0.1f, 10.0f);
+    // A floor quad running from behind the camera to far in front.
+    f.clip = {proj * glm::vec4(-1, -1, 1, 1), proj * glm::vec4(1, -1, 1, 1), proj * glm::vec4(1, -1, -9, 1),
+              proj * glm::vec4(-1, -1, -9, 1)};
+    f.idx = {0, 1, 2, 0, 2, 3};
+    f.run(32, 32);
+    // The lower half of the image sees the floor; the upper half does not.
+    EXPECT_NE(f.target.id[31 * 32 + 16], 0u);
+    EXPECT_EQ(f.target.id[2 * 32 + 16], 0u);
+    for (float d : f.target.depth) EXPECT_TRUE(d >= 0 && d <= 1);
+}
+
+TEST(Raster, PerspectiveCorrectBarycentrics) {
+    glm::mat4 proj = glm::perspective(glm::radians(60.0f), 1.0f, 0.1f, 100.0f);
+    glm::vec3 p0(-1, -1, -2), p1(1, -1, -10), p2(0, 1, -6);
+    glm::vec4 c0 = proj * glm::vec4(p0, 1), c1 = proj * glm::vec4(p1, 1), c2 = proj * glm::vec4(p2, 1);
+    // A point on the triangle with known barycentrics, projected, must give them back.
+    glm::vec3 want(0.2f, 0.5f, 0.3f);
+    glm::vec3 p = want.x * p0 + want.y * p1 + want.z * p2;
+    glm::vec4 c = proj * glm::vec4(p, 1);
+    glm::vec3 got = perspectiveBarycentrics(c0, c1, c2, glm::vec2(c) / c.w);
+    EXPECT_NEAR(got.x, want.x, 1e-5f);
+    EXPECT_NEAR(got.y, want.y, 1e-5f);
+    EXPECT_NEAR(got.z, want.z, 1e-5f);
+    // Screen-space (affine) interpolation would be wrong here: check the test can tell.
+    glm::vec2 s0 = glm::vec2(c0) / c0.w, s1 = glm::vec2(c1) / c1.w, s2 = glm::vec2(c2) / c2.w, s = glm::vec2(c) / c.w;
+    float area = (s1.x - s0.x) * (s2.y - s0.y) - (s1.y - s0.y) * (s2.x - s0.x);
+    float affine0 = ((s1.x - s.x) * (s2.y - s.y) - (s1.y - s.y) * (s2.x - s.x)) / area;
+    EXPECT_GT(std::abs(affine0 - want.x), 0.05f);
+}
+
+TEST(Renderer, OutputIsIdenticalForOneAndTwoThreads) {
+    TempDir dir;
+    GltfDoc d;
+    d.meshes = {makeUvSphere(1, 40, 24), makePlane(3), makeIcosahedron(0.5f)};
+    d.nodes = {{"S", 0, "A", {1, 0.5f, 0.2f, 1}, {0, 1, 0}}, {"G", 1, "B", {0.3f, 0.6f, 0.3f, 1}},
+               {"I", 2, "A", {1, 1, 1, 1}, {1.2f, 0.5f, 0.5f}}};
+    d.camera = GltfDoc::CameraNode{{2, 2, 4}, {0, 0.8f, 0}, 0.8f, 0.1f, 30.0f};
+    d.light = GltfDoc::LightNode{glm::normalize(glm::vec3(0.4f, 1, 0.3f))};
+    writeGltf(dir / "s.gltf", d, GltfContainer::Embedded);
+    Diagnostics diag;
+    Scene s = loadGltfScene(dir / "s.gltf", {}, diag);
+    auto mats = bindMaterials(s, {}, diag);
+    for (auto& m : mats) {
+        m.enableOutline = true;
+        m.outlineSize = 0.03f;
+        m.enableSpecular = m.enableRim = true;
+        m.ambientColor = glm::vec4(0.1f, 0.1f, 0.1f, 1);
+        m.shadowThreshold = 0.3f;  // at T = 0 shadowed areas sit mid-ramp (d = 0)
+    }
+    RenderOptions o;
+    o.width = 200;
+    o.height = 150;
+    o.shadowMapSize = 512;
+    ThreadPool one(1), two(2);
+    Image a = Renderer(one).render(s, mats, o), b = Renderer(two).render(s, mats, o);
+    EXPECT_EQ(a.rgba, b.rgba);
+    // And something was drawn: shadow (ambient only) and lit pixels both present.
+    int lit = 0, dark = 0;
+    for (size_t i = 0; i < a.rgba.size(); i += 4) {
+        lit += a.rgba[i] > 0.5f;
+        dark += a.rgba[i] > 0.05f && a.rgba[i] < 0.15f;
+    }
+    EXPECT_GT(lit, 1000);
+    EXPECT_GT(dark, 100);
+}
+
+TEST(Renderer, RefusesSillySizes) {
+    RenderOptions o;
+    o.width = 0;
+    EXPECT_THROW(validateRenderOptions(o), Error);
+    o.width = 100000;
+    EXPECT_THROW(validateRenderOptions(o), Error);
+    o.width = 100;
+    o.samples = 3;
+    EXPECT_THROW(validateRenderOptions(o), Error);
+    o.samples = 16;
+    o.width = o.height = 16000;
+    EXPECT_THROW(validateRenderOptions(o), Error);
+}
