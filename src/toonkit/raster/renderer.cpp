@@ -29,13 +29,13 @@ struct MeshFrame {
 }  // namespace
 
 glm::vec3 perspectiveBarycentrics(const glm::vec4& c0, const glm::vec4& c1, const glm::vec4& c2, glm::vec2 ndc) {
-    // Solve [c0 c1 c2]_(x,y,w) · k = (ndc, 1); k is proportional to the barycentrics.
-    glm::dmat3 M(glm::dvec3(c0.x, c0.y, c0.w), glm::dvec3(c1.x, c1.y, c1.w), glm::dvec3(c2.x, c2.y, c2.w));
-    double det = glm::determinant(M);
-    if (det == 0) return glm::vec3(1.0f / 3);
-    glm::dvec3 k = glm::inverse(M) * glm::dvec3(ndc.x, ndc.y, 1.0);
-    double sum = k.x + k.y + k.z;
-    return sum != 0 ? glm::vec3(k / sum) : glm::vec3(1.0f / 3);
+    // Solve [c0 c1 c2]_(x,y,w) · k = (ndc, 1) by Cramer's rule; k is proportional to the
+    // barycentrics, so the common determinant cancels.
+    const glm::vec3 a(c0.x, c0.y, c0.w), b(c1.x, c1.y, c1.w), c(c2.x, c2.y, c2.w), p(ndc.x, ndc.y, 1.0f);
+    const glm::vec3 bc = glm::cross(b, c), ca = glm::cross(c, a), ab = glm::cross(a, b);
+    const glm::vec3 k(glm::dot(p, bc), glm::dot(p, ca), glm::dot(p, ab));
+    const float sum = k.x + k.y + k.z;
+    return sum != 0 ? k / sum : glm::vec3(1.0f / 3);
 }
 
 void validateRenderOptions(const RenderOptions& o) {
@@ -126,33 +126,51 @@ Image Renderer::render(const Scene& scene, const std::vector<Material>& material
     // Per-vertex work, once per pass.
     auto t0 = Clock::now();
     std::vector<MeshFrame> meshes(scene.meshes.size());
-    pool_.parallelFor(scene.meshes.size(), [&](size_t i, unsigned) {
+    // Smooth outline normals first (per mesh), then every vertex in blocks across threads.
+    std::vector<std::vector<glm::vec3>> smoothNormals(scene.meshes.size());
+    std::vector<glm::mat3> normalFromObject(scene.meshes.size());
+    struct Block {
+        size_t mesh, first, count;
+    };
+    std::vector<Block> blocks;
+    constexpr size_t kBlock = 16384;
+    for (size_t i = 0; i < scene.meshes.size(); ++i) {
         const MeshInstance& mesh = scene.meshes[i];
         const Material& mat = materials[mesh.materialSlot];
-        MeshFrame& mf = meshes[i];
         const size_t n = mesh.objectPositions.size();
-        glm::mat3 normalFromObject = glm::inverseTranspose(glm::mat3(mesh.worldFromObject));
+        normalFromObject[i] = glm::inverseTranspose(glm::mat3(mesh.worldFromObject));
+        MeshFrame& mf = meshes[i];
         mf.worldPositions.resize(n);
         mf.worldNormals.resize(n);
         mf.clip.resize(n);
         if (options.shadows) mf.lightClip.resize(n);
-        for (size_t v = 0; v < n; ++v) {
+        if (options.outlines && mat.enableOutline) mf.outlineClip.resize(n);
+        for (size_t first = 0; first < n; first += kBlock) blocks.push_back({i, first, std::min(kBlock, n - first)});
+    }
+    pool_.parallelFor(scene.meshes.size(), [&](size_t i, unsigned) {
+        const MeshInstance& mesh = scene.meshes[i];
+        if (!meshes[i].outlineClip.empty() && materials[mesh.materialSlot].outlineNormals == OutlineNormals::Smooth)
+            smoothNormals[i] = smoothOutlineNormals(mesh.objectPositions, mesh.objectNormals);
+    });
+    pool_.parallelFor(blocks.size(), [&](size_t b, unsigned) {
+        const Block& block = blocks[b];
+        const MeshInstance& mesh = scene.meshes[block.mesh];
+        const Material& mat = materials[mesh.materialSlot];
+        MeshFrame& mf = meshes[block.mesh];
+        const glm::mat3& nfo = normalFromObject[block.mesh];
+        for (size_t v = block.first; v < block.first + block.count; ++v) {
             glm::vec4 world = mesh.worldFromObject * glm::vec4(mesh.objectPositions[v], 1);
             mf.worldPositions[v] = glm::vec3(world);
-            glm::vec3 nw = normalFromObject * mesh.objectNormals[v];
+            glm::vec3 nw = nfo * mesh.objectNormals[v];
             float len = glm::length(nw);
             mf.worldNormals[v] = len > 0 ? nw / len : glm::vec3(0, 0, 1);
             mf.clip[v] = frame.clipFromWorld * world;
             if (options.shadows) mf.lightClip[v] = frame.lightClipFromWorld * world;
         }
-        if (options.outlines && mat.enableOutline) {
-            OutlineTransform xf{mesh.worldFromObject, normalFromObject, frame.clipFromWorld, frame.aspect};
-            std::vector<glm::vec3> smooth;
-            if (mat.outlineNormals == OutlineNormals::Smooth)
-                smooth = smoothOutlineNormals(mesh.objectPositions, mesh.objectNormals);
-            const auto& outlineNormals = smooth.empty() ? mesh.objectNormals : smooth;
-            mf.outlineClip.resize(n);
-            for (size_t v = 0; v < n; ++v)
+        if (!mf.outlineClip.empty()) {
+            OutlineTransform xf{mesh.worldFromObject, nfo, frame.clipFromWorld, frame.aspect};
+            const auto& outlineNormals = smoothNormals[block.mesh].empty() ? mesh.objectNormals : smoothNormals[block.mesh];
+            for (size_t v = block.first; v < block.first + block.count; ++v)
                 mf.outlineClip[v] = outlineClipPosition(mat, xf, mesh.objectPositions[v], outlineNormals[v]);
         }
     });
@@ -174,7 +192,7 @@ Image Renderer::render(const Scene& scene, const std::vector<Material>& material
     // Outline hulls first (front faces culled), then the toon pass (back faces culled).
     auto tm = Clock::now();
     struct DrawInfo {
-        uint32_t idBase;
+        uint32_t idBase, idEnd;
         size_t mesh;
         bool outline;
     };
@@ -185,13 +203,13 @@ Image Renderer::render(const Scene& scene, const std::vector<Material>& material
         if (meshes[i].outlineClip.empty()) continue;
         bool mirrored = isMirrored(scene.meshes[i].worldFromObject);
         draws.push_back({meshes[i].outlineClip, scene.meshes[i].indices, Cull::Front, mirrored, nextId});
-        infos.push_back({nextId, i, true});
+        infos.push_back({nextId, nextId + static_cast<uint32_t>(scene.meshes[i].triangleCount()), i, true});
         nextId += static_cast<uint32_t>(scene.meshes[i].triangleCount());
     }
     for (size_t i = 0; i < scene.meshes.size(); ++i) {
         bool mirrored = isMirrored(scene.meshes[i].worldFromObject);
         draws.push_back({meshes[i].clip, scene.meshes[i].indices, Cull::Back, mirrored, nextId});
-        infos.push_back({nextId, i, false});
+        infos.push_back({nextId, nextId + static_cast<uint32_t>(scene.meshes[i].triangleCount()), i, false});
         nextId += static_cast<uint32_t>(scene.meshes[i].triangleCount());
     }
     DepthTarget visibility;
@@ -231,6 +249,7 @@ Image Renderer::render(const Scene& scene, const std::vector<Material>& material
     pool_.parallelFor(static_cast<size_t>(H), [&](size_t yIndex, unsigned) {
         const int y = static_cast<int>(yIndex);
         const float ndcY = 1.0f - 2.0f * (y + 0.5f) / H;
+        const DrawInfo* current = &infos.front();
         for (int x = 0; x < W; ++x) {
             uint32_t id = visibility.id[static_cast<size_t>(y) * W + x];
             float* out = hi.at(x, y);
@@ -240,9 +259,12 @@ Image Renderer::render(const Scene& scene, const std::vector<Material>& material
             }
             ++shadedPerRow[y];
             uint32_t key = id - 1;
-            auto it = std::upper_bound(infos.begin(), infos.end(), key,
-                                       [](uint32_t k, const DrawInfo& d) { return k < d.idBase; });
-            const DrawInfo& info = *(it - 1);
+            if (key < current->idBase || key >= current->idEnd) {
+                auto it = std::upper_bound(infos.begin(), infos.end(), key,
+                                           [](uint32_t k, const DrawInfo& d) { return k < d.idBase; });
+                current = &*(it - 1);
+            }
+            const DrawInfo& info = *current;
             const MeshInstance& mesh = scene.meshes[info.mesh];
             const Material& mat = materials[mesh.materialSlot];
             glm::vec4 color;

@@ -1,0 +1,11 @@
+#!/usr/bin/env bash
+# The README's first command: install, build, and render the bundled demo scene.
+set -euo pipefail
+cd "$(dirname "$0")/.."
+tools/install-deps.sh
+tools/build.sh
+mkdir -p out
+./build/toonkit render assets/sphere_ground.gltf \
+  --material Ball=assets/materials/ball.json --material Ground=assets/materials/ground.json \
+  --width 640 --height 480 --samples 4 -o out/demo.png
+echo "toonkit: the demo render is $(pwd)/out/demo.png"
