@@ -22,7 +22,8 @@ find_package(nlohmann_json REQUIRED)
 find_package(CLI11 REQUIRED)
 find_package(Threads REQUIRED)
 
-set(TOONKIT_WARNINGS -Wall -Wextra -Wpedantic)
+# -Wrestrict has false positives on std::string concatenation in GCC 12 (GCC bug 105329).
+set(TOONKIT_WARNINGS -Wall -Wextra -Wpedantic -Wno-restrict)
 if(TOONKIT_WERROR)
   list(APPEND TOONKIT_WARNINGS -Werror)
 endif()
@@ -34,7 +35,20 @@ if(CMAKE_BUILD_TYPE STREQUAL "Release")
   add_compile_options(-O3 -march=x86-64-v2)
 endif()
 
+set(TOONKIT_TEMPLATES pov_templates/hbtoon.inc)
+set(TOONKIT_TEMPLATES_CPP ${CMAKE_BINARY_DIR}/generated/templates.cpp)
+list(TRANSFORM TOONKIT_TEMPLATES PREPEND ${CMAKE_SOURCE_DIR}/ OUTPUT_VARIABLE TOONKIT_TEMPLATE_PATHS)
+add_custom_command(OUTPUT ${TOONKIT_TEMPLATES_CPP}
+  COMMAND ${CMAKE_COMMAND} -DOUT=${TOONKIT_TEMPLATES_CPP} "-DFILES=${TOONKIT_TEMPLATES}"
+          -DROOT=${CMAKE_SOURCE_DIR} -P ${CMAKE_SOURCE_DIR}/cmake/embed_templates.cmake
+  DEPENDS ${TOONKIT_TEMPLATE_PATHS} ${CMAKE_SOURCE_DIR}/cmake/embed_templates.cmake
+  COMMENT "Embedding exporter templates")
+
 add_library(toonkit_core STATIC
+  ${TOONKIT_TEMPLATES_CPP}
+  src/toonkit/export/pov_exporter.cpp
+  src/toonkit/export/render_external.cpp
+  src/toonkit/validate/subprocess.cpp
   src/toonkit/util/error.cpp
   src/toonkit/util/fileutil.cpp
   src/toonkit/util/threadpool.cpp
@@ -63,6 +77,7 @@ add_executable(toonkit
   src/cli/cmd_render.cpp
   src/cli/cmd_diff.cpp
   src/cli/common.cpp
+  src/cli/cmd_export.cpp
 )
 target_compile_options(toonkit PRIVATE ${TOONKIT_WARNINGS})
 target_link_libraries(toonkit PRIVATE toonkit_core CLI11::CLI11)

@@ -1,0 +1,91 @@
+#include <filesystem>
+#include <fstream>
+#include <iostream>
+#include <memory>
+#include <sstream>
+
+#include "cli/common.h"
+#include "toonkit/export/pov_exporter.h"
+#include "toonkit/export/render_external.h"
+#include "toonkit/export/templates.h"
+#include "toonkit/image/image.h"
+#include "toonkit/raster/renderer.h"
+#include "toonkit/util/fileutil.h"
+
+namespace fs = std::filesystem;
+
+namespace toonkit::cli {
+
+namespace {
+
+struct ExportArgs {
+    SceneOptions scene;
+    std::string output, render, background;
+    double timeout = 300;
+};
+
+void checkCommon(const ExportArgs& a, const std::string& ext) {
+    if (fileExtensionLower(a.output) != ext) usageError("-o " + a.output + ": the output must end in " + ext);
+    if (!a.render.empty() && fileExtensionLower(a.render) != ".png")
+        usageError("--render " + a.render + ": the rendered image must be a .png");
+    if (!(a.timeout > 0 && a.timeout <= 86400)) usageError("--timeout must be between 0 and 86400 seconds");
+    RenderOptions ro;
+    ro.width = a.scene.width;
+    ro.height = a.scene.height;
+    validateRenderOptions(ro);
+}
+
+void addExportOptions(CLI::App* app, ExportArgs& a, const std::string& what) {
+    addSceneOptions(*app, a.scene);
+    app->add_option("-o,--output", a.output, what)->required();
+    app->add_option("--background", a.background, "background colour R,G,B in 0..1 (default: black)");
+    app->add_option("--render", a.render, "also render the export to this PNG with the real renderer");
+    app->add_option("--timeout", a.timeout, "seconds the renderer may take before it is stopped")->capture_default_str();
+}
+
+}  // namespace
+
+Command addExportCommand(CLI::App& root) {
+    CLI::App* app = root.add_subcommand("export", "Export a scene and its HBToon materials to POV-Ray or Blender");
+    app->require_subcommand(1);
+
+    auto pov = std::make_shared<ExportArgs>();
+    CLI::App* povApp = app->add_subcommand(
+        "pov",
+        "Write a POV-Ray 3.7 scene (OUT.pov), hbtoon.inc beside it, and OUT_meshes.inc for large meshes.\n"
+        "Render it with: povray +IOUT.pov +OIMAGE.png +W<width> +H<height> -D");
+    addExportOptions(povApp, *pov, "output scene (.pov)");
+
+    auto run = [pov]() {
+        checkCommon(*pov, ".pov");
+        LoadedScene loaded = loadSceneAndMaterials(pov->scene, "export pov");
+        PovExportOptions o;
+        o.width = pov->scene.width;
+        o.height = pov->scene.height;
+        if (!pov->background.empty()) o.background = parseBackground(pov->background);
+        size_t vertices = 0;
+        for (const auto& m : loaded.scene.meshes) vertices += m.objectPositions.size();
+        fs::path out(pov->output);
+        fs::path dir = out.parent_path().empty() ? fs::path(".") : out.parent_path();
+        if (vertices > kPovInlineVertexLimit) o.meshInclude = out.stem().string() + "_meshes.inc";
+        std::ostringstream scene, meshes;
+        writePovScene(scene, &meshes, loaded.scene, loaded.materials, o);
+        // The macros first, so the scene never names an include that is not there.
+        writeTextFileAtomically((dir / o.macrosInclude).string(), exportTemplate("pov_templates/hbtoon.inc"));
+        if (!o.meshInclude.empty()) writeTextFileAtomically((dir / o.meshInclude).string(), meshes.str());
+        writeTextFileAtomically(pov->output, scene.str());
+        std::cerr << "toonkit export pov: wrote " << pov->output << ", " << (dir / o.macrosInclude).string()
+                  << (o.meshInclude.empty() ? "" : ", " + (dir / o.meshInclude).string()) << "\n";
+        if (!pov->render.empty()) {
+            ExternalRender r = renderPov(pov->output, pov->render, o.width, o.height, pov->timeout);
+            std::cerr << "toonkit export pov: " << r.summary << "\n";
+        }
+        return 0;
+    };
+    return {app, [povApp, run]() {
+                if (povApp->parsed()) return run();
+                return 2;
+            }};
+}
+
+}  // namespace toonkit::cli

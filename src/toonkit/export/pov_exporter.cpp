@@ -1,0 +1,159 @@
+#include "toonkit/export/pov_exporter.h"
+
+#include <cstdio>
+#include <glm/gtc/matrix_inverse.hpp>
+#include <ostream>
+
+#include "toonkit/model/outline.h"
+#include "toonkit/raster/renderer.h"
+
+namespace toonkit {
+
+namespace {
+
+std::string num(double v) {
+    char buf[32];
+    std::snprintf(buf, sizeof buf, "%.9g", v);
+    return buf;
+}
+std::string vec(const glm::vec3& v) { return "<" + num(v.x) + ", " + num(v.y) + ", " + num(v.z) + ">"; }
+std::string rgb(const glm::vec4& c) { return vec(glm::vec3(c)); }
+
+std::string identifier(const std::string& name, size_t index) {
+    std::string out = "TK_";
+    for (char c : name) out += std::isalnum(static_cast<unsigned char>(c)) ? c : '_';
+    return out + "_" + std::to_string(index);
+}
+
+void writeMesh2(std::ostream& out, const std::string& id, const std::vector<glm::vec3>& positions,
+                const std::vector<glm::vec3>* normals, const std::vector<uint32_t>& indices) {
+    out << "#declare " << id << " = mesh2 {\n  vertex_vectors { " << positions.size();
+    for (size_t i = 0; i < positions.size(); ++i) out << (i % 4 ? ", " : ",\n    ") << vec(positions[i]);
+    out << "\n  }\n";
+    if (normals) {
+        out << "  normal_vectors { " << normals->size();
+        for (size_t i = 0; i < normals->size(); ++i) out << (i % 4 ? ", " : ",\n    ") << vec((*normals)[i]);
+        out << "\n  }\n";
+    }
+    out << "  face_indices { " << indices.size() / 3;
+    for (size_t t = 0; t < indices.size(); t += 3)
+        out << ((t / 3) % 6 ? ", " : ",\n    ") << "<" << indices[t] << ", " << indices[t + 1] << ", " << indices[t + 2] << ">";
+    out << "\n  }\n}\n";
+}
+
+}  // namespace
+
+glm::vec3 povHighlightHalfVector(const MeshInstance& mesh, const glm::vec3& cameraPosition, const glm::vec3& L) {
+    glm::mat3 normalFromObject = glm::inverseTranspose(glm::mat3(mesh.worldFromObject));
+    glm::vec3 best = glm::normalize(L + glm::normalize(cameraPosition - glm::vec3(mesh.worldFromObject[3])));
+    float bestDot = -2;
+    for (size_t v = 0; v < mesh.objectPositions.size(); ++v) {
+        glm::vec3 p = glm::vec3(mesh.worldFromObject * glm::vec4(mesh.objectPositions[v], 1));
+        glm::vec3 n = glm::normalize(normalFromObject * mesh.objectNormals[v]);
+        glm::vec3 V = glm::normalize(cameraPosition - p);
+        if (glm::dot(n, V) <= 0) continue;
+        glm::vec3 H = glm::normalize(L + V);
+        float d = glm::dot(n, H);
+        if (d > bestDot) {
+            bestDot = d;
+            best = H;
+        }
+    }
+    return best;
+}
+
+std::vector<glm::vec3> outlineHullWorldPositions(const MeshInstance& mesh, const Material& m, const glm::mat4& clipFromWorld,
+                                                 float aspect) {
+    OutlineTransform xf{mesh.worldFromObject, glm::inverseTranspose(glm::mat3(mesh.worldFromObject)), clipFromWorld, aspect};
+    std::vector<glm::vec3> smooth;
+    if (m.outlineNormals == OutlineNormals::Smooth) smooth = smoothOutlineNormals(mesh.objectPositions, mesh.objectNormals);
+    const auto& normals = smooth.empty() ? mesh.objectNormals : smooth;
+    const glm::mat4 worldFromClip = glm::inverse(clipFromWorld);
+    std::vector<glm::vec3> out(mesh.objectPositions.size());
+    for (size_t v = 0; v < out.size(); ++v) {
+        // Unprojecting the hull's clip position keeps its pixel and moves it along the camera
+        // ray to the offset depth: what a depth test sees of z_clip += _DepthOffset.
+        glm::vec4 c = outlineClipPosition(m, xf, mesh.objectPositions[v], normals[v]);
+        glm::vec4 w = worldFromClip * c;
+        out[v] = glm::vec3(w) / w.w;
+    }
+    return out;
+}
+
+void writePovScene(std::ostream& out, std::ostream* meshesOut, const Scene& s, const std::vector<Material>& materials,
+                   const PovExportOptions& o) {
+    const FrameSetup f = computeFrameSetup(s, o.width, o.height, 2048);
+    const glm::mat4 worldFromView = glm::inverse(f.viewFromWorld);
+    const glm::vec3 right = glm::normalize(glm::vec3(worldFromView[0]));
+    const glm::vec3 up = glm::normalize(glm::vec3(worldFromView[1]));
+    const glm::vec3 forward = -glm::normalize(glm::vec3(worldFromView[2]));
+    const glm::vec3 L = s.light.towardsLight;
+    const Bounds b = s.worldBounds();
+
+    out << "// Exported by toonkit from " << s.path << " (" << o.width << "x" << o.height << ").\n"
+        << "// Render: povray +I<this file> +O<image>.png +W" << o.width << " +H" << o.height << " -D\n"
+        << "// '#version 3.6' with no assumed_gamma turns POV-Ray's gamma correction off, so the\n"
+        << "// image holds the HBToon model's own numbers (Unity's Gamma colour space) whatever\n"
+        << "// File_Gamma says; POV-Ray reports it as a parse warning. Keep antialiasing off (-A)\n"
+        << "// for pixel comparisons.\n"
+        << "#version 3.6;\n"
+        << "global_settings { ambient_light 1 max_trace_level 64 }\n"
+        << "#include \"" << o.macrosInclude << "\"\n";
+    if (!o.meshInclude.empty()) out << "#include \"" << o.meshInclude << "\"\n";
+    out << "\n// toonkit's camera: the same position, field of view and aspect.\n"
+        << "camera {\n  perspective\n  location " << vec(f.cameraPosition) << "\n  right " << vec(right * f.aspect)
+        << "\n  up " << vec(up) << "\n  direction " << vec(forward * (0.5f / std::tan(f.yfov / 2))) << "\n}\n";
+    if (o.background) out << "background { color rgb " << vec(*o.background) << " }\n";
+    else out << "background { color rgbt <0, 0, 0, 1> }\n";
+    float far = std::max(b.radius(), 1.0f) * 100;
+    out << "\n// " << s.light.rule << "\n"
+        << "// The light is white: its colour x intensity " << vec(s.light.radiance())
+        << " is part of each HBToon texture.\n"
+        << "#declare TK_LightDir = " << vec(L) << ";\n"
+        << "#declare TK_LightColor = " << vec(s.light.radiance()) << ";\n"
+        << "light_source { " << vec(b.center()) << " + TK_LightDir * " << num(far) << " color rgb 1 parallel point_at "
+        << vec(b.center()) << " }\n";
+
+    std::ostream& meshes = meshesOut && !o.meshInclude.empty() ? *meshesOut : out;
+    if (&meshes != &out) meshes << "// Meshes for the toonkit export of " << s.path << " (world space).\n";
+    for (size_t i = 0; i < s.meshes.size(); ++i) {
+        const MeshInstance& mesh = s.meshes[i];
+        const Material& m = materials[mesh.materialSlot];
+        glm::mat3 normalFromObject = glm::inverseTranspose(glm::mat3(mesh.worldFromObject));
+        std::vector<glm::vec3> positions(mesh.objectPositions.size()), normals(mesh.objectPositions.size());
+        for (size_t v = 0; v < positions.size(); ++v) {
+            positions[v] = glm::vec3(mesh.worldFromObject * glm::vec4(mesh.objectPositions[v], 1));
+            normals[v] = glm::normalize(normalFromObject * mesh.objectNormals[v]);
+        }
+        // A mirroring transform flips the winding; the hull's inside must stay inside.
+        std::vector<uint32_t> indices = mesh.indices;
+        if (glm::determinant(glm::mat3(mesh.worldFromObject)) < 0)
+            for (size_t t = 0; t < indices.size(); t += 3) std::swap(indices[t + 1], indices[t + 2]);
+        std::string id = identifier(mesh.name, i);
+        writeMesh2(meshes, id, positions, &normals, indices);
+        glm::vec3 H = povHighlightHalfVector(mesh, f.cameraPosition, L);
+        out << "\n// " << mesh.name << ": HBToon material '" << m.name << "'\n"
+            << "object { " << id << "\n  texture { HBToon_Texture(" << rgb(m.color) << ", " << rgb(m.ambientColor) << ", "
+            << m.enableShadows << ", " << num(m.shadowThreshold) << ", " << num(m.shadowSmoothness) << ",\n    "
+            << m.enableSpecular << ", " << rgb(m.specularColor) << ", " << num(m.specularSmoothness) << ", "
+            << num(m.specularIntensity) << ",\n    " << m.enableRim << ", " << rgb(m.rimColor) << ", "
+            << num(m.rimSmoothness) << ", " << num(m.rimAmount) << ", " << num(m.rimIntensity) << ",\n    "
+            << m.enableCastShadows << ", TK_LightDir, TK_LightColor, " << vec(H) << ") }\n}\n";
+        if (m.enableOutline) {
+            std::string hullId = id + "_hull";
+            std::vector<glm::vec3> hull = outlineHullWorldPositions(mesh, m, f.clipFromWorld, f.aspect);
+            // POV-Ray's triangle normal is (p1 - p2) x ... the other way round from glTF's
+            // counter-clockwise front, so the hull is written clockwise: its normals then
+            // point out, and interior_texture is what a ray sees on the hull's back faces.
+            std::vector<uint32_t> hullIndices = indices;
+            for (size_t t = 0; t < hullIndices.size(); t += 3) std::swap(hullIndices[t + 1], hullIndices[t + 2]);
+            writeMesh2(meshes, hullId, hull, nullptr, hullIndices);
+            out << "// Outline hull built by toonkit: _OutlineSpace " << toString(m.outlineSpace) << ", _OutlineNormals "
+                << toString(m.outlineNormals) << ", _OutlineSize " << num(m.outlineSize) << ", _DepthOffset "
+                << num(m.depthOffset) << " (as a move along the camera ray).\n"
+                << "object { " << hullId << " HBToon_OutlineTexture(" << rgb(m.outlineColor) << ") no_shadow }\n";
+        }
+    }
+}
+
+}  // namespace toonkit

@@ -1,0 +1,38 @@
+#pragma once
+// POV-Ray 3.7 export: a scene whose camera, light and meshes are toonkit's, textured with
+// pov_templates/hbtoon.inc's HBToon_Texture and outlined with hulls toonkit builds.
+
+#include <iosfwd>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include "toonkit/material/material.h"
+#include "toonkit/scene/scene.h"
+
+namespace toonkit {
+
+struct PovExportOptions {
+    int width = 640, height = 480;
+    std::optional<glm::vec3> background;
+    std::string macrosInclude = "hbtoon.inc";
+    // When set, the meshes are declared in this include (written to `meshes`) and the
+    // scene includes it; otherwise they are written into the scene.
+    std::string meshInclude;
+};
+
+// Meshes of more vertices than this go into an include file beside the scene.
+constexpr size_t kPovInlineVertexLimit = 20000;
+
+void writePovScene(std::ostream& scene, std::ostream* meshes, const Scene& s, const std::vector<Material>& materials,
+                   const PovExportOptions& options);
+
+// The half vector used for an object's N.H: H at the visible vertex where N.H is largest.
+glm::vec3 povHighlightHalfVector(const MeshInstance& mesh, const glm::vec3& cameraPosition, const glm::vec3& towardsLight);
+
+// World-space hull vertices exactly where toonkit's outline pass puts them (inflation in the
+// material's outline space, then the clip-z depth offset as a move along the camera ray).
+std::vector<glm::vec3> outlineHullWorldPositions(const MeshInstance& mesh, const Material& m, const glm::mat4& clipFromWorld,
+                                                 float aspect);
+
+}  // namespace toonkit

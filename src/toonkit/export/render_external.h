@@ -1,0 +1,23 @@
+#pragma once
+// Rendering an exported scene with the real POV-Ray or Blender, under a timeout, in a private
+// temporary folder. Failures throw toonkit::Error (ErrorKind::External) that say which renderer
+// failed and why, with the last lines of its log.
+
+#include <string>
+#include <vector>
+
+namespace toonkit {
+
+struct ExternalRender {
+    std::vector<std::string> command;  // as run, for reports
+    double seconds = 0;
+    std::string summary;
+};
+
+// povray +I<scene> +O<image> +W +H -D -A, run in the scene's folder.
+ExternalRender renderPov(const std::string& scenePath, const std::string& imagePath, int width, int height,
+                         double timeoutSeconds);
+
+std::string shellQuote(const std::vector<std::string>& argv);
+
+}  // namespace toonkit

@@ -1,0 +1,47 @@
+#pragma once
+// Running the external renderers: a timeout, output captured to a log, and a result that
+// says which of "missing", "crashed", "hung" or "failed" happened.
+
+#include <string>
+#include <vector>
+
+namespace toonkit {
+
+struct ProcessResult {
+    enum class Status { Ok, NotFound, Failed, Crashed, TimedOut };
+    Status status = Status::Ok;
+    int exitCode = 0;
+    int signal = 0;
+    double seconds = 0;
+    std::string logPath;
+    std::string describe(const std::string& program) const;  // one line for a person
+};
+
+// Runs argv (argv[0] looked up on PATH) with stdout and stderr to `logPath`, killing its
+// whole process group after `timeoutSeconds`.
+ProcessResult runProcess(const std::vector<std::string>& argv, double timeoutSeconds, const std::string& logPath,
+                         const std::string& workingDir = "");
+
+// The last `lines` lines of a text file, for error messages.
+std::string tailOfFile(const std::string& path, int lines);
+
+// Whether `program` is on PATH.
+bool programOnPath(const std::string& program);
+
+// A fresh private folder under $TMPDIR (or /tmp), removed with everything in it on destruction.
+class TempFolder {
+public:
+    explicit TempFolder(const std::string& prefix = "toonkit");
+    ~TempFolder();
+    TempFolder(const TempFolder&) = delete;
+    TempFolder& operator=(const TempFolder&) = delete;
+    const std::string& path() const { return path_; }
+    std::string file(const std::string& name) const { return path_ + "/" + name; }
+    void keep() { keep_ = true; }
+
+private:
+    std::string path_;
+    bool keep_ = false;
+};
+
+}  // namespace toonkit
