@@ -6,6 +6,8 @@
 //                           smoothness, received shadows inside the ramp, Blinn-Phong specular
 //                           (with the shader's red-channel quirk), rim light masked by the
 //                           diffuse term, ambient added last.
+//   HBToon_TextureFlat(...) the same for a flat part of a mesh (one normal), with an exact
+//                           per-point highlight.
 //   HBToon()                the same, from named parameters (HBToon_Color etc., see below),
 //                           each with the shader's default.
 //   HBToon_OutlineHull(...) an inverted-hull outline for a mesh given as arrays: a transparent
@@ -145,6 +147,19 @@ HBToon__Defaults()
                       EnableSpecular, SpecularColor, SpecularSmoothness, SpecularIntensity,
                       EnableRim, RimColor, RimSmoothness, RimAmount, RimIntensity,
                       ReceiveShadows, LightDir, LightColor, Half)
+  HBToon_TextureFlat(Color, AmbientColor, EnableShadows, ShadowThreshold, ShadowSmoothness,
+                     EnableSpecular, SpecularColor, SpecularSmoothness, SpecularIntensity,
+                     EnableRim, RimColor, RimSmoothness, RimAmount, RimIntensity,
+                     ReceiveShadows, LightDir, LightColor, Half, <0, 0, 0>, <0, 0, 0>)
+#end
+
+// The same for a flat part of a mesh whose normal is FlatNormal everywhere (a face of a
+// hard-edged cube): N.H is then a function of position alone, computed per point from the
+// camera at CameraLocation, so the highlight is exact. FlatNormal <0, 0, 0>: use Half.
+#macro HBToon_TextureFlat(Color, AmbientColor, EnableShadows, ShadowThreshold, ShadowSmoothness,
+                      EnableSpecular, SpecularColor, SpecularSmoothness, SpecularIntensity,
+                      EnableRim, RimColor, RimSmoothness, RimAmount, RimIntensity,
+                      ReceiveShadows, LightDir, LightColor, Half, FlatNormal, CameraLocation)
   #local C_ = <1, 1, 1> * Color;
   #local Amb_ = <1, 1, 1> * AmbientColor;
   #local SpecC_ = <1, 1, 1> * SpecularColor;
@@ -163,6 +178,24 @@ HBToon__Defaults()
   #local H_ = vnormalize(Half);
   #local N_ = HBToon_TableKeys;
   #local Li0_ = HBToon_Smoothstep(T_ - S_, T_ + S_, 0);  // the shadowed state: d = 0
+  #if (vlength(FlatNormal) > 0)
+    // slope-like value 0.5 + asin(N.H)/pi with H = normalize(L + normalize(C - P))
+    #local FN_ = vnormalize(FlatNormal);
+    #local Nx_ = FN_.x; #local Ny_ = FN_.y; #local Nz_ = FN_.z;
+    #local Lx_ = L_.x; #local Ly_ = L_.y; #local Lz_ = L_.z;
+    #local Cx_ = CameraLocation.x; #local Cy_ = CameraLocation.y; #local Cz_ = CameraLocation.z;
+    #local HBT_Vlen = function(x, y, z) { sqrt((Cx_ - x) * (Cx_ - x) + (Cy_ - y) * (Cy_ - y) + (Cz_ - z) * (Cz_ - z)) }
+    #local HBT_Hx = function(x, y, z) { Lx_ + (Cx_ - x) / HBT_Vlen(x, y, z) }
+    #local HBT_Hy = function(x, y, z) { Ly_ + (Cy_ - y) / HBT_Vlen(x, y, z) }
+    #local HBT_Hz = function(x, y, z) { Lz_ + (Cz_ - z) / HBT_Vlen(x, y, z) }
+    #local HBT_NdotH = function(x, y, z) {
+      (Nx_ * HBT_Hx(x, y, z) + Ny_ * HBT_Hy(x, y, z) + Nz_ * HBT_Hz(x, y, z))
+      / sqrt(HBT_Hx(x, y, z) * HBT_Hx(x, y, z) + HBT_Hy(x, y, z) * HBT_Hy(x, y, z) + HBT_Hz(x, y, z) * HBT_Hz(x, y, z)) }
+    #local HBT_HPattern = function(x, y, z) { 0.5 + asin(max(-1, min(1, HBT_NdotH(x, y, z)))) / pi }
+    #local Flat_ = 1;
+  #else
+    #local Flat_ = 0;
+  #end
 
   // Keys: N.L (slope of L) dense across the diffuse band; N.V (aoi) across the rim band;
   // N.H (slope of H) across the highlight's edge for li = 1 and for li = li0.
@@ -203,7 +236,7 @@ HBToon__Defaults()
       #local I_ = I_ + 1;
     #end
   } }
-  #local A_Spec_ = pigment { slope { H_ } color_map {
+  #local A_Spec_ = pigment { #if (Flat_) function { HBT_HPattern(x, y, z) } #else slope { H_ } #end color_map {
     #local I_ = 0;
     #while (I_ < NKH_)
       #local NH_ = HBToon__CosOfSlope(KH_[I_]);
@@ -232,7 +265,7 @@ HBToon__Defaults()
     #local J_ = 0;
     #while (J_ < NKL_)
       #local Li_ = HBToon_Smoothstep(T_ - S_, T_ + S_, HBToon__CosOfSlope(KL_[J_]));
-      [KL_[J_] slope { H_ } color_map {
+      [KL_[J_] #if (Flat_) function { HBT_HPattern(x, y, z) } #else slope { H_ } #end color_map {
         #local I_ = 0;
         #while (I_ < NKH_)
           #local NH_ = HBToon__CosOfSlope(KH_[I_]);
@@ -298,7 +331,10 @@ HBToon__Defaults()
       dimension_size(Faces, 1),
       #local I_ = 0;
       #while (I_ < dimension_size(Faces, 1))
-        Faces[I_],
+        // POV-Ray's triangle normal is opposite to the counter-clockwise convention, so the
+        // faces are turned round: the hull's normals point out, and interior_texture shows
+        // where a ray meets its back faces.
+        <Faces[I_].x, Faces[I_].z, Faces[I_].y>,
         #local I_ = I_ + 1;
       #end
     }

@@ -5,6 +5,7 @@ add_executable(toonkit_tests
   unit/gltf_test.cpp
   unit/raster_test.cpp
   unit/compare_test.cpp
+  unit/pov_export_test.cpp
 )
 target_link_libraries(toonkit_tests PRIVATE toonkit_core GTest::gtest_main)
 target_compile_definitions(toonkit_tests PRIVATE TOONKIT_TEST_DATA="${CMAKE_CURRENT_SOURCE_DIR}/data")
@@ -51,3 +52,24 @@ toonkit_cli(bad_output_format 2 "unsupported output format" ${CLI_OUT}/b.jpg2 re
 toonkit_cli(bad_background 2 "--background" ${CLI_OUT}/b.png render ${SG} --background 1,2 -o ${CLI_OUT}/b.png)
 toonkit_cli(diff_missing 2 "nope.png" - diff ${CLI_OUT}/nope.png ${CLI_OUT}/nope2.png)
 toonkit_cli(no_subcommand 2 "subcommand" - )
+
+# --- end to end: the external renderers agree with toonkit ----------------------------
+set(E2E ${CMAKE_CURRENT_SOURCE_DIR}/e2e/external.sh)
+function(toonkit_external renderer name)
+  add_test(NAME ${renderer}.${name}
+    COMMAND ${E2E} ${renderer} $<TARGET_FILE:toonkit> ${CMAKE_CURRENT_BINARY_DIR}/${renderer}/${name}
+            ${CMAKE_SOURCE_DIR}/thresholds/${renderer}.json -- ${ARGN})
+  set_tests_properties(${renderer}.${name} PROPERTIES SKIP_RETURN_CODE 77 TIMEOUT 600)
+endfunction()
+set(SCENE_SG ${ASSETS}/sphere_ground.gltf --width 320 --height 240
+  --material Ball=${ASSETS}/materials/ball.json --material Ground=${ASSETS}/materials/ground.json)
+toonkit_external(pov sphere_ground ${SCENE_SG})
+toonkit_external(pov lowpoly ${ASSETS}/lowpoly.gltf --width 320 --height 240 --material ${MATS}/toon_full.mat)
+toonkit_external(pov scales ${ASSETS}/scales.gltf --width 320 --height 240
+  --material Toon=${MATS}/toon_full.mat --material Ring=${MATS}/nested.json)
+
+# hbtoon.inc on its own, in a hand-written scene
+add_test(NAME pov.include_standalone
+  COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/e2e/pov_include.sh ${CMAKE_SOURCE_DIR}/pov_templates/hbtoon.inc
+          ${CMAKE_CURRENT_SOURCE_DIR}/e2e/hand_written.pov ${CMAKE_CURRENT_BINARY_DIR}/pov/include)
+set_tests_properties(pov.include_standalone PROPERTIES SKIP_RETURN_CODE 77)

@@ -1,5 +1,7 @@
 #include "toonkit/export/pov_exporter.h"
 
+#include <algorithm>
+#include <charconv>
 #include <cstdio>
 #include <glm/gtc/matrix_inverse.hpp>
 #include <ostream>
@@ -11,10 +13,11 @@ namespace toonkit {
 
 namespace {
 
-std::string num(double v) {
+// The shortest text that reads back as the same float.
+std::string num(float v) {
     char buf[32];
-    std::snprintf(buf, sizeof buf, "%.9g", v);
-    return buf;
+    auto r = std::to_chars(buf, buf + sizeof buf, v);
+    return std::string(buf, r.ptr);
 }
 std::string vec(const glm::vec3& v) { return "<" + num(v.x) + ", " + num(v.y) + ", " + num(v.z) + ">"; }
 std::string rgb(const glm::vec4& c) { return vec(glm::vec3(c)); }
@@ -130,15 +133,41 @@ void writePovScene(std::ostream& out, std::ostream* meshesOut, const Scene& s, c
         if (glm::determinant(glm::mat3(mesh.worldFromObject)) < 0)
             for (size_t t = 0; t < indices.size(); t += 3) std::swap(indices[t + 1], indices[t + 2]);
         std::string id = identifier(mesh.name, i);
-        writeMesh2(meshes, id, positions, &normals, indices);
-        glm::vec3 H = povHighlightHalfVector(mesh, f.cameraPosition, L);
-        out << "\n// " << mesh.name << ": HBToon material '" << m.name << "'\n"
-            << "object { " << id << "\n  texture { HBToon_Texture(" << rgb(m.color) << ", " << rgb(m.ambientColor) << ", "
-            << m.enableShadows << ", " << num(m.shadowThreshold) << ", " << num(m.shadowSmoothness) << ",\n    "
-            << m.enableSpecular << ", " << rgb(m.specularColor) << ", " << num(m.specularSmoothness) << ", "
-            << num(m.specularIntensity) << ",\n    " << m.enableRim << ", " << rgb(m.rimColor) << ", "
-            << num(m.rimSmoothness) << ", " << num(m.rimAmount) << ", " << num(m.rimIntensity) << ",\n    "
-            << m.enableCastShadows << ", TK_LightDir, TK_LightColor, " << vec(H) << ") }\n}\n";
+        // Hard-edged meshes (every triangle's three normals equal) are split by normal, so
+        // each flat part gets an exact per-point highlight (HBToon_TextureFlat).
+        std::vector<std::pair<glm::vec3, std::vector<uint32_t>>> parts;
+        bool flat = true;
+        for (size_t t = 0; t < indices.size() && flat; t += 3) {
+            const glm::vec3 &a = normals[indices[t]], &b = normals[indices[t + 1]], &c = normals[indices[t + 2]];
+            flat = glm::length(a - b) < 1e-5f && glm::length(a - c) < 1e-5f;
+        }
+        if (flat && indices.size() / 3 <= 4096) {
+            for (size_t t = 0; t < indices.size(); t += 3) {
+                const glm::vec3& n = normals[indices[t]];
+                auto it = std::find_if(parts.begin(), parts.end(), [&](const auto& p) { return glm::length(p.first - n) < 1e-4f; });
+                if (it == parts.end()) {
+                    parts.push_back({n, {}});
+                    it = parts.end() - 1;
+                }
+                it->second.insert(it->second.end(), {indices[t], indices[t + 1], indices[t + 2]});
+            }
+        } else {
+            parts.push_back({glm::vec3(0), indices});
+        }
+        const glm::vec3 H = povHighlightHalfVector(mesh, f.cameraPosition, L);
+        out << "\n// " << mesh.name << ": HBToon material '" << m.name << "'"
+            << (parts.size() > 1 ? ", hard-edged: " + std::to_string(parts.size()) + " flat parts" : std::string()) << "\n";
+        for (size_t p = 0; p < parts.size(); ++p) {
+            std::string partId = parts.size() > 1 ? id + "_part" + std::to_string(p) : id;
+            writeMesh2(meshes, partId, positions, &normals, parts[p].second);
+            out << "object { " << partId << "\n  texture { HBToon_TextureFlat(" << rgb(m.color) << ", " << rgb(m.ambientColor)
+                << ", " << m.enableShadows << ", " << num(m.shadowThreshold) << ", " << num(m.shadowSmoothness) << ",\n    "
+                << m.enableSpecular << ", " << rgb(m.specularColor) << ", " << num(m.specularSmoothness) << ", "
+                << num(m.specularIntensity) << ",\n    " << m.enableRim << ", " << rgb(m.rimColor) << ", "
+                << num(m.rimSmoothness) << ", " << num(m.rimAmount) << ", " << num(m.rimIntensity) << ",\n    "
+                << m.enableCastShadows << ", TK_LightDir, TK_LightColor, " << vec(H) << ", " << vec(parts[p].first) << ", "
+                << vec(f.cameraPosition) << ") }\n}\n";
+        }
         if (m.enableOutline) {
             std::string hullId = id + "_hull";
             std::vector<glm::vec3> hull = outlineHullWorldPositions(mesh, m, f.clipFromWorld, f.aspect);

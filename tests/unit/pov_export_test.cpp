@@ -1,0 +1,160 @@
+// The POV-Ray exporter's text, read from the stream it writes to.
+#include <gtest/gtest.h>
+
+#include <regex>
+#include <sstream>
+
+#include "test_paths.h"
+#include "toonkit/export/pov_exporter.h"
+#include "toonkit/export/templates.h"
+#include "toonkit/scene/gltf_writer.h"
+#include <glm/gtc/matrix_transform.hpp>
+
+using namespace toonkit;
+
+namespace {
+
+struct Exported {
+    Scene scene;
+    std::vector<Material> materials;
+    std::string text;
+};
+
+Exported exportScene(GltfDoc doc, const std::function<void(Material&)>& edit = {}) {
+    TempDir dir;
+    writeGltf(dir / "s.gltf", doc, GltfContainer::Embedded);
+    Exported e;
+    Diagnostics diag;
+    e.scene = loadGltfScene(dir / "s.gltf", {}, diag);
+    e.materials = bindMaterials(e.scene, {}, diag);
+    if (edit)
+        for (auto& m : e.materials) edit(m);
+    std::ostringstream out;
+    PovExportOptions o;
+    o.width = 320;
+    o.height = 240;
+    writePovScene(out, nullptr, e.scene, e.materials, o);
+    e.text = out.str();
+    return e;
+}
+
+GltfDoc sphereDoc() {
+    GltfDoc d;
+    d.meshes = {makeUvSphere(1, 12, 8)};
+    d.nodes = {{"Ball", 0, "Ball", {0.8f, 0.4f, 0.2f, 1}, {0, 1, 0}}};
+    d.camera = GltfDoc::CameraNode{{0, 1, 5}, {0, 1, 0}, 0.6f, 0.1f, 20.0f};
+    d.light = GltfDoc::LightNode{glm::vec3(0, 1, 0)};
+    return d;
+}
+
+size_t count(const std::string& text, const std::string& what) {
+    size_t n = 0;
+    for (size_t p = text.find(what); p != std::string::npos; p = text.find(what, p + 1)) ++n;
+    return n;
+}
+
+}  // namespace
+
+TEST(PovExport, LegacyGammaModeAndTheMacrosInclude) {
+    auto e = exportScene(sphereDoc());
+    EXPECT_NE(e.text.find("#version 3.6;"), std::string::npos);
+    EXPECT_FALSE(std::regex_search(e.text, std::regex("global_settings[^}]*assumed_gamma")))
+        << "assumed_gamma would turn gamma correction back on";
+    EXPECT_NE(e.text.find("ambient_light 1"), std::string::npos);
+    EXPECT_NE(e.text.find("#include \"hbtoon.inc\""), std::string::npos);
+}
+
+TEST(PovExport, CameraHasToonkitsFieldOfViewAndAspect) {
+    auto e = exportScene(sphereDoc());
+    // up is unit length, right is aspect long, direction is 0.5 / tan(yfov / 2).
+    std::smatch m;
+    ASSERT_TRUE(std::regex_search(e.text, m, std::regex(R"(right <([-\d.e]+), ([-\d.e]+), ([-\d.e]+)>)")));
+    EXPECT_NEAR(std::stod(m[1]), 320.0 / 240.0, 1e-5);
+    ASSERT_TRUE(std::regex_search(e.text, m, std::regex(R"(direction <([-\d.e]+), ([-\d.e]+), ([-\d.e]+)>)")));
+    EXPECT_NEAR(std::stod(m[3]), -0.5 / std::tan(0.3), 1e-4);
+    EXPECT_NE(e.text.find("location <0, 1, 5>"), std::string::npos);
+}
+
+TEST(PovExport, ParallelWhiteLightAndLightColourInTheTexture) {
+    auto e = exportScene(sphereDoc());
+    EXPECT_NE(e.text.find("#declare TK_LightDir = <0, 1, 0>;"), std::string::npos);
+    EXPECT_NE(e.text.find("color rgb 1 parallel point_at"), std::string::npos);
+    EXPECT_EQ(count(e.text, "light_source"), 1u);
+}
+
+TEST(PovExport, MeshWithItsNormalsAndOneTexturePerObject) {
+    auto e = exportScene(sphereDoc());
+    const auto& mesh = e.scene.meshes[0];
+    EXPECT_NE(e.text.find("vertex_vectors { " + std::to_string(mesh.objectPositions.size())), std::string::npos);
+    EXPECT_NE(e.text.find("normal_vectors { " + std::to_string(mesh.objectPositions.size())), std::string::npos);
+    EXPECT_NE(e.text.find("face_indices { " + std::to_string(mesh.triangleCount())), std::string::npos);
+    EXPECT_EQ(count(e.text, "HBToon_TextureFlat("), 1u);
+}
+
+TEST(PovExport, MaterialParametersReachTheMacroInOrder) {
+    auto e = exportScene(sphereDoc(), [](Material& m) {
+        m.shadowThreshold = 0.25f;
+        m.shadowSmoothness = 0.125f;
+        m.enableSpecular = true;
+        m.specularIntensity = 7.5f;
+        m.enableRim = true;
+        m.rimAmount = 0.375f;
+        m.enableCastShadows = false;
+    });
+    std::smatch m;
+    ASSERT_TRUE(std::regex_search(e.text, m, std::regex(R"(HBToon_TextureFlat\(<0.8, 0.4, 0.2>, <0.5, 0.5, 0.5>, 1, 0.25, 0.125,\s+1, <1, 1, 1>, 0.001, 7.5,\s+1, <1, 1, 1>, 0.01, 0.375, 1,\s+0, TK_LightDir)")))
+        << e.text.substr(e.text.find("HBToon_TextureFlat"), 300);
+}
+
+TEST(PovExport, OutlineHullOnlyWhenEnabledAndCastsNoShadow) {
+    EXPECT_EQ(exportScene(sphereDoc()).text.find("_hull"), std::string::npos);
+    auto e = exportScene(sphereDoc(), [](Material& m) {
+        m.enableOutline = true;
+        m.outlineSize = 0.05f;
+        m.outlineColor = {0.1f, 0.2f, 0.3f, 1};
+    });
+    EXPECT_NE(e.text.find("HBToon_OutlineTexture(<0.1, 0.2, 0.3>) no_shadow"), std::string::npos);
+    EXPECT_NE(e.text.find("_OutlineSpace object"), std::string::npos);
+}
+
+TEST(PovExport, HullVerticesAreInflatedAndPushedBackAlongTheCameraRay) {
+    auto e = exportScene(sphereDoc(), [](Material& m) {
+        m.enableOutline = true;
+        m.outlineSize = 0.1f;
+        m.depthOffset = 0.0f;
+    });
+    const MeshInstance& mesh = e.scene.meshes[0];
+    glm::mat4 clip = glm::perspective(0.6f, 4.0f / 3.0f, 0.1f, 20.0f) *
+                     glm::lookAt(glm::vec3(0, 1, 5), glm::vec3(0, 1, 0), glm::vec3(0, 1, 0));
+    auto hull = outlineHullWorldPositions(mesh, e.materials[0], clip, 4.0f / 3.0f);
+    for (size_t v = 0; v < hull.size(); ++v)
+        EXPECT_NEAR(glm::distance(hull[v], glm::vec3(0, 1, 0)), 1.1f, 1e-4f) << v;
+    Material pushed = e.materials[0];
+    pushed.depthOffset = 0.1f;
+    auto back = outlineHullWorldPositions(mesh, pushed, clip, 4.0f / 3.0f);
+    glm::vec3 cam(0, 1, 5);
+    for (size_t v = 0; v < hull.size(); ++v) {
+        // Same pixel (same direction from the camera), farther away.
+        EXPECT_GT(glm::distance(back[v], cam), glm::distance(hull[v], cam));
+        EXPECT_NEAR(glm::dot(glm::normalize(back[v] - cam), glm::normalize(hull[v] - cam)), 1.0f, 1e-5f);
+    }
+}
+
+TEST(PovExport, HardEdgedMeshIsSplitIntoFlatPartsWithTheirNormals) {
+    GltfDoc d = sphereDoc();
+    d.meshes = {makeBox({0.5f, 0.5f, 0.5f})};
+    auto e = exportScene(d);
+    EXPECT_EQ(count(e.text, "HBToon_TextureFlat("), 6u);
+    EXPECT_NE(e.text.find("hard-edged: 6 flat parts"), std::string::npos);
+    EXPECT_NE(e.text.find("<0, 1, 0>, <0, 1, 5>) }"), std::string::npos) << "the top face's normal and the camera";
+}
+
+TEST(PovExport, IncludeFollowsPovRayConventions) {
+    const std::string& inc = exportTemplate("pov_templates/hbtoon.inc");
+    EXPECT_NE(inc.find("#ifndef (HBToon_Inc_Temp)"), std::string::npos) << "include guard";
+    EXPECT_NE(inc.find("#version HBToon_Inc_Temp;"), std::string::npos) << "restores the caller's version";
+    EXPECT_NE(inc.find("#macro HBToon_Texture("), std::string::npos);
+    EXPECT_NE(inc.find("#macro HBToon()"), std::string::npos) << "named parameters";
+    EXPECT_NE(inc.find("#macro HBToon_OutlineHull("), std::string::npos);
+    EXPECT_EQ(inc.rfind("// hbtoon.inc", 0), 0u) << "documentation at the top";
+}
