@@ -35,18 +35,20 @@ if(CMAKE_BUILD_TYPE STREQUAL "Release")
   add_compile_options(-O3 -march=x86-64-v2)
 endif()
 
-set(TOONKIT_TEMPLATES pov_templates/hbtoon.inc)
+set(TOONKIT_TEMPLATES pov_templates/hbtoon.inc blender_scripts/hbtoon_blender.py)
 set(TOONKIT_TEMPLATES_CPP ${CMAKE_BINARY_DIR}/generated/templates.cpp)
 list(TRANSFORM TOONKIT_TEMPLATES PREPEND ${CMAKE_SOURCE_DIR}/ OUTPUT_VARIABLE TOONKIT_TEMPLATE_PATHS)
+string(REPLACE ";" "|" TOONKIT_TEMPLATES_ARG "${TOONKIT_TEMPLATES}")
 add_custom_command(OUTPUT ${TOONKIT_TEMPLATES_CPP}
-  COMMAND ${CMAKE_COMMAND} -DOUT=${TOONKIT_TEMPLATES_CPP} "-DFILES=${TOONKIT_TEMPLATES}"
+  COMMAND ${CMAKE_COMMAND} -DOUT=${TOONKIT_TEMPLATES_CPP} -DFILES=${TOONKIT_TEMPLATES_ARG}
           -DROOT=${CMAKE_SOURCE_DIR} -P ${CMAKE_SOURCE_DIR}/cmake/embed_templates.cmake
   DEPENDS ${TOONKIT_TEMPLATE_PATHS} ${CMAKE_SOURCE_DIR}/cmake/embed_templates.cmake
-  COMMENT "Embedding exporter templates")
+  COMMENT "Embedding exporter templates" VERBATIM)
 
 add_library(toonkit_core STATIC
   ${TOONKIT_TEMPLATES_CPP}
   src/toonkit/export/pov_exporter.cpp
+  src/toonkit/export/blender_exporter.cpp
   src/toonkit/export/render_external.cpp
   src/toonkit/validate/subprocess.cpp
   src/toonkit/util/error.cpp

@@ -5,6 +5,7 @@
 #include <sstream>
 
 #include "cli/common.h"
+#include "toonkit/export/blender_exporter.h"
 #include "toonkit/export/pov_exporter.h"
 #include "toonkit/export/render_external.h"
 #include "toonkit/export/templates.h"
@@ -82,8 +83,33 @@ Command addExportCommand(CLI::App& root) {
         }
         return 0;
     };
-    return {app, [povApp, run]() {
+    auto bl = std::make_shared<ExportArgs>();
+    CLI::App* blApp = app->add_subcommand(
+        "blender",
+        "Write a Blender 3.4 Python script that builds the scene with HBToon node materials.\n"
+        "  blender -b --factory-startup -P OUT.py -- -o IMAGE.png      renders it (EEVEE)\n"
+        "  blender -b --factory-startup -P OUT.py -- --save FILE.blend saves it for artists");
+    addExportOptions(blApp, *bl, "output script (.py)");
+    auto runBlender = [bl]() {
+        checkCommon(*bl, ".py");
+        LoadedScene loaded = loadSceneAndMaterials(bl->scene, "export blender");
+        BlenderExportOptions o;
+        o.width = bl->scene.width;
+        o.height = bl->scene.height;
+        if (!bl->background.empty()) o.background = parseBackground(bl->background);
+        std::ostringstream script;
+        writeBlenderScene(script, loaded.scene, loaded.materials, o);
+        writeTextFileAtomically(bl->output, script.str());
+        std::cerr << "toonkit export blender: wrote " << bl->output << "\n";
+        if (!bl->render.empty()) {
+            ExternalRender r = renderBlender(bl->output, bl->render, bl->timeout);
+            std::cerr << "toonkit export blender: " << r.summary << "\n";
+        }
+        return 0;
+    };
+    return {app, [povApp, run, blApp, runBlender]() {
                 if (povApp->parsed()) return run();
+                if (blApp->parsed()) return runBlender();
                 return 2;
             }};
 }

@@ -69,4 +69,12 @@ ExternalRender renderPov(const std::string& scenePath, const std::string& imageP
                        timeoutSeconds);
 }
 
+ExternalRender renderBlender(const std::string& scriptPath, const std::string& imagePath, double timeoutSeconds) {
+    TempFolder tmp("toonkit-blender");
+    std::string produced = tmp.file("render.png");
+    std::vector<std::string> argv = {"blender", "-b", "--factory-startup", "--python-exit-code", "1",
+                                     "-P", fs::absolute(scriptPath).string(), "--", "-o", produced};
+    return runRenderer("blender", argv, tmp.path(), produced, imagePath, tmp.file("blender.log"), timeoutSeconds);
+}
+
 }  // namespace toonkit

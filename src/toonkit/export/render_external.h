@@ -18,6 +18,9 @@ struct ExternalRender {
 ExternalRender renderPov(const std::string& scenePath, const std::string& imagePath, int width, int height,
                          double timeoutSeconds);
 
+// blender -b --factory-startup --python-exit-code 1 -P <script> -- -o <image>
+ExternalRender renderBlender(const std::string& scriptPath, const std::string& imagePath, double timeoutSeconds);
+
 std::string shellQuote(const std::vector<std::string>& argv);
 
 }  // namespace toonkit

@@ -1,0 +1,422 @@
+# hbtoon_blender.py: builds HBToon materials and toonkit scenes in Blender 3.4 (EEVEE).
+# Part of toonkit. toonkit's exporter writes a script that is TOONKIT_DATA (the scene or the
+# material library, as JSON) followed by this file; run it as
+#     blender -b --factory-startup -P SCRIPT.py -- -o IMAGE.png     render the scene
+#     blender -b --factory-startup -P SCRIPT.py -- --save FILE.blend save it for artists
+#     (no arguments, or from Blender's Text Editor)                   only build it
+#
+# The HBToon model (Unity's "Custom/HBToon", docs/hbtoon-model.md in toonkit) is one node
+# group, "HBToon", whose inputs are the shader's properties under their Unity names. It
+# computes the toon colour with node math on the Geometry node's Normal and Incoming and
+# feeds an Emission shader. Received shadows come from EEVEE itself: Shader to RGB of a
+# white Diffuse BSDF under the sun reads (N.L / pi) x shadow, which gives the shadow factor.
+# Colour management is "Raw": the written numbers are the model's (Unity's Gamma space).
+
+import json
+import math
+import os
+import sys
+
+import bpy
+import mathutils
+
+GROUP_NAME = "HBToon"
+SMOOTHSTEP_NAME = "HBToon Smoothstep"
+
+# (Unity name, kind, default, min, max, description). The order is the shader's.
+PARAMS = [
+    ("_Color", "color", (1, 1, 1, 1), 0, 1, "Base colour"),
+    ("_AmbientColor", "color", (0.5, 0.5, 0.5, 1), 0, 1, "Ambient colour, added last"),
+    ("_EnableShadows", "toggle", 1, 0, 1, "Toon diffuse lighting on; off = flat colour"),
+    ("_ShadowThreshold", "float", 0, -1, 1, "Where the light/shadow border sits, in N.L"),
+    ("_ShadowSmoothness", "float", 0.01, 0.01, 0.5, "Half-width of the smoothstep around the threshold"),
+    ("_EnableSpecularLight", "toggle", 0, 0, 1, "Specular highlight"),
+    ("_SpecularColor", "color", (1, 1, 1, 1), 0, 1, "Specular colour; only red shapes the highlight (as in Unity)"),
+    ("_SpecularSmoothness", "float", 0.001, 0.001, 0.02, "Half-width of the highlight's smoothstep"),
+    ("_SpecularIntensity", "float", 32, 0, 32, "The Blinn-Phong exponent is its square"),
+    ("_EnableRimlight", "toggle", 0, 0, 1, "Rim light"),
+    ("_RimColor", "color", (1, 1, 1, 1), 0, 1, "Rim colour"),
+    ("_RimSmoothness", "float", 0.01, 0.01, 0.5, "Half-width of the rim's smoothstep"),
+    ("_RimAmount", "float", 0.5, 0, 1, "How much of the rim is lit"),
+    ("_RimIntensity", "float", 1, 0, 1, "Rim strength"),
+    ("_EnableCastShadows", "toggle", 1, 0, 1, "This material receives shadows"),
+]
+
+
+# --- node helpers -------------------------------------------------------------------------
+class Builder:
+    """Adds nodes to a tree and wires them; inputs are sockets or constants."""
+
+    def __init__(self, tree):
+        self.tree = tree
+        self.x = 0
+
+    def node(self, kind, **props):
+        n = self.tree.nodes.new(kind)
+        for k, v in props.items():
+            setattr(n, k, v)
+        n.location = (self.x, -len(self.tree.nodes) * 30 % 1200)
+        self.x += 40
+        return n
+
+    def feed(self, socket, value):
+        if isinstance(value, bpy.types.NodeSocket):
+            self.tree.links.new(value, socket)
+        else:
+            socket.default_value = value
+
+    def math(self, op, a, b=0.0, clamp=False):
+        n = self.node("ShaderNodeMath", operation=op, use_clamp=clamp)
+        self.feed(n.inputs[0], a)
+        self.feed(n.inputs[1], b)
+        return n.outputs[0]
+
+    def vmath(self, op, a, b=None, scale=None):
+        n = self.node("ShaderNodeVectorMath", operation=op)
+        self.feed(n.inputs[0], a)
+        if b is not None:
+            self.feed(n.inputs[1], b)
+        if scale is not None:
+            self.feed(n.inputs["Scale"], scale)
+        out = "Value" if op in ("DOT_PRODUCT", "LENGTH", "DISTANCE") else "Vector"
+        return n.outputs[out]
+
+    def mix_rgb(self, blend, fac, a, b):
+        n = self.node("ShaderNodeMixRGB", blend_type=blend)
+        self.feed(n.inputs["Fac"], fac)
+        self.feed(n.inputs["Color1"], a)
+        self.feed(n.inputs["Color2"], b)
+        return n.outputs["Color"]
+
+    def smoothstep(self, a, b, x):
+        n = self.node("ShaderNodeGroup")
+        n.node_tree = smoothstep_group()
+        self.feed(n.inputs["A"], a)
+        self.feed(n.inputs["B"], b)
+        self.feed(n.inputs["X"], x)
+        return n.outputs["Result"]
+
+
+def new_input(tree, kind, name, default=None, lo=None, hi=None, description=""):
+    s = tree.inputs.new(kind, name)
+    if default is not None:
+        s.default_value = default
+    if lo is not None:
+        s.min_value = lo
+    if hi is not None:
+        s.max_value = hi
+    s.description = description
+    return s
+
+
+def smoothstep_group():
+    """smoothstep(a, b, x) = t^2 (3 - 2t), t = clamp((x - a) / (b - a)): Cg's, exactly."""
+    if SMOOTHSTEP_NAME in bpy.data.node_groups:
+        return bpy.data.node_groups[SMOOTHSTEP_NAME]
+    g = bpy.data.node_groups.new(SMOOTHSTEP_NAME, "ShaderNodeTree")
+    for name in ("A", "B", "X"):
+        new_input(g, "NodeSocketFloat", name)
+    g.outputs.new("NodeSocketFloat", "Result")
+    b = Builder(g)
+    gi = b.node("NodeGroupInput")
+    go = b.node("NodeGroupOutput")
+    t = b.math("DIVIDE", b.math("SUBTRACT", gi.outputs["X"], gi.outputs["A"]),
+               b.math("SUBTRACT", gi.outputs["B"], gi.outputs["A"]), clamp=True)
+    r = b.math("MULTIPLY", b.math("MULTIPLY", t, t), b.math("SUBTRACT", 3.0, b.math("MULTIPLY", 2.0, t)))
+    b.feed(go.inputs["Result"], r)
+    return g
+
+
+def hbtoon_group():
+    """The reusable HBToon node group: the shader's inputs in, the toon colour out."""
+    if GROUP_NAME in bpy.data.node_groups:
+        return bpy.data.node_groups[GROUP_NAME]
+    g = bpy.data.node_groups.new(GROUP_NAME, "ShaderNodeTree")
+    for name, kind, default, lo, hi, desc in PARAMS:
+        if kind == "color":
+            new_input(g, "NodeSocketColor", name, default, description=desc)
+        else:
+            new_input(g, "NodeSocketFloat", name, float(default), lo, hi, desc)
+    new_input(g, "NodeSocketVector", "Light Direction", (0.0, 0.0, 1.0),
+              description="Unit vector towards the sun, world space (set from the scene's sun)")
+    new_input(g, "NodeSocketColor", "Light Color", (1, 1, 1, 1),
+              description="The sun's colour x intensity (Unity units; 1 = Unity's default light)")
+    g.outputs.new("NodeSocketColor", "Color")
+    b = Builder(g)
+    i = b.node("NodeGroupInput").outputs
+    out = b.node("NodeGroupOutput")
+    geo = b.node("ShaderNodeNewGeometry")
+    N, V = geo.outputs["Normal"], geo.outputs["Incoming"]
+    L = i["Light Direction"]
+
+    # Shadow factor s from EEVEE's own shadow map: (N.L / pi) x s under a sun of strength 1,
+    # thresholded at half so it is 0 or 1 as a ray tracer's; 0 where N.L <= 0 (self-shadowed).
+    nl = b.vmath("DOT_PRODUCT", N, L)
+    diffuse = b.node("ShaderNodeBsdfDiffuse")
+    diffuse.inputs["Color"].default_value = (1, 1, 1, 1)
+    b.feed(diffuse.inputs["Normal"], N)
+    to_rgb = b.node("ShaderNodeShaderToRGB")
+    b.feed(to_rgb.inputs["Shader"], diffuse.outputs["BSDF"])
+    bw = b.node("ShaderNodeRGBToBW")
+    b.feed(bw.inputs["Color"], to_rgb.outputs["Color"])
+    lit = b.math("GREATER_THAN", b.math("MULTIPLY", bw.outputs["Val"], math.pi),
+                 b.math("MULTIPLY", b.math("MAXIMUM", nl, 1e-4), 0.5))
+    s = b.math("MULTIPLY", lit, b.math("GREATER_THAN", nl, 0.0))
+    # d = N.L x (receives ? s : 1)
+    receive = i["_EnableCastShadows"]
+    factor = b.math("SUBTRACT", 1.0, b.math("MULTIPLY", receive, b.math("SUBTRACT", 1.0, s)))
+    d = b.math("MULTIPLY", nl, factor)
+
+    T, S = i["_ShadowThreshold"], i["_ShadowSmoothness"]
+    li = b.smoothstep(b.math("SUBTRACT", T, S), b.math("ADD", T, S), d)
+
+    # specular: p = pow(N.H li, SI^2), 0 where the base is <= 0; si = smoothstep on red x p
+    H = b.vmath("NORMALIZE", b.vmath("ADD", L, V))
+    base = b.math("MULTIPLY", b.vmath("DOT_PRODUCT", N, H), li)
+    si2 = b.math("MULTIPLY", i["_SpecularIntensity"], i["_SpecularIntensity"])
+    p = b.math("MULTIPLY", b.math("POWER", b.math("MAXIMUM", base, 0.0), si2), b.math("GREATER_THAN", base, 0.0))
+    spec_rgb = b.node("ShaderNodeSeparateColor")
+    b.feed(spec_rgb.inputs["Color"], i["_SpecularColor"])
+    SS = i["_SpecularSmoothness"]
+    si = b.smoothstep(b.math("SUBTRACT", 0.01, SS), b.math("ADD", 0.01, SS),
+                      b.math("MULTIPLY", spec_rgb.outputs["Red"], p))
+
+    # rim, masked by li
+    RA, RS = i["_RimAmount"], i["_RimSmoothness"]
+    one_minus_ra = b.math("SUBTRACT", 1.0, RA)
+    ri = b.smoothstep(b.math("SUBTRACT", one_minus_ra, RS), b.math("ADD", one_minus_ra, RS),
+                      b.math("SUBTRACT", 1.0, b.vmath("DOT_PRODUCT", V, N)))
+    ri = b.math("MULTIPLY", b.math("MULTIPLY", ri, li), i["_RimIntensity"])
+
+    # final = colour (x light when _EnableShadows) + specular + rim + ambient
+    light = b.vmath("SCALE", i["Light Color"], scale=li)
+    lit_color = b.vmath("MULTIPLY", i["_Color"], light)
+    final = b.mix_rgb("MIX", i["_EnableShadows"], i["_Color"], lit_color)
+    final = b.vmath("ADD", final, b.vmath("SCALE", i["_SpecularColor"],
+                                           scale=b.math("MULTIPLY", si, i["_EnableSpecularLight"])))
+    final = b.vmath("ADD", final, b.vmath("SCALE", i["_RimColor"], scale=b.math("MULTIPLY", ri, i["_EnableRimlight"])))
+    final = b.vmath("ADD", final, i["_AmbientColor"])
+    b.feed(out.inputs["Color"], final)
+    return g
+
+
+def hbtoon_material(spec, light_dir, light_color):
+    """A material named after the HBToon material: group -> Emission -> output."""
+    name = spec["name"]
+    mat = bpy.data.materials.new(name)
+    mat.use_nodes = True
+    mat.use_backface_culling = True
+    mat.blend_method = "OPAQUE"
+    mat["toonkit"] = "HBToon material; edit the HBToon group node's inputs"
+    tree = mat.node_tree
+    tree.nodes.clear()
+    b = Builder(tree)
+    grp = b.node("ShaderNodeGroup")
+    grp.node_tree = hbtoon_group()
+    grp.label = "HBToon"
+    for pname, kind, default, lo, hi, desc in PARAMS:
+        value = spec["properties"].get(pname, default)
+        if kind == "color":
+            value = tuple(value) + (1.0,) * (4 - len(value))
+        grp.inputs[pname].default_value = value
+    grp.inputs["Light Direction"].default_value = light_dir
+    grp.inputs["Light Color"].default_value = tuple(light_color) + (1.0,)
+    emission = b.node("ShaderNodeEmission")
+    emission.inputs["Strength"].default_value = 1.0
+    b.feed(emission.inputs["Color"], grp.outputs["Color"])
+    output = b.node("ShaderNodeOutputMaterial")
+    b.feed(output.inputs["Surface"], emission.outputs["Emission"])
+    return mat
+
+
+def outline_material(name, color):
+    mat = bpy.data.materials.new(name)
+    mat.use_nodes = True
+    mat.use_backface_culling = True  # the hull is flipped: culling leaves its back faces
+    mat.shadow_method = "NONE"       # only the object itself casts
+    tree = mat.node_tree
+    tree.nodes.clear()
+    b = Builder(tree)
+    emission = b.node("ShaderNodeEmission")
+    emission.inputs["Color"].default_value = tuple(color[:3]) + (1.0,)
+    emission.inputs["Strength"].default_value = 1.0
+    output = b.node("ShaderNodeOutputMaterial")
+    b.feed(output.inputs["Surface"], emission.outputs["Emission"])
+    return mat
+
+
+# --- the scene ----------------------------------------------------------------------------
+# glTF is Y-up, Blender Z-up: world coordinates are turned by +90 degrees about X.
+GLTF_TO_BLENDER = mathutils.Matrix(((1, 0, 0, 0), (0, 0, -1, 0), (0, 1, 0, 0), (0, 0, 0, 1)))
+
+
+def matrix16(m):
+    return mathutils.Matrix([m[0:4], m[4:8], m[8:12], m[12:16]]).transposed()  # column-major in
+
+
+def build_mesh(name, positions, normals, indices, flip=False):
+    mesh = bpy.data.meshes.new(name)
+    verts = [positions[i:i + 3] for i in range(0, len(positions), 3)]
+    faces = [indices[i:i + 3] for i in range(0, len(indices), 3)]
+    if flip:
+        faces = [(a, c, b) for a, b, c in faces]
+    mesh.from_pydata(verts, [], faces)
+    mesh.validate(clean_customdata=False)
+    if normals is not None:
+        # The exact (glTF) normals, as custom split normals.
+        mesh.use_auto_smooth = True
+        mesh.polygons.foreach_set("use_smooth", [True] * len(mesh.polygons))
+        mesh.normals_split_custom_set_from_vertices([normals[i:i + 3] for i in range(0, len(normals), 3)])
+    mesh.update()
+    return mesh
+
+
+def setup_render(data):
+    scene = bpy.context.scene
+    scene.render.engine = "BLENDER_EEVEE"
+    scene.render.resolution_x = data["width"]
+    scene.render.resolution_y = data["height"]
+    scene.render.resolution_percentage = 100
+    scene.render.pixel_aspect_x = scene.render.pixel_aspect_y = 1
+    scene.render.dither_intensity = 0
+    scene.render.filter_size = 0.01
+    scene.render.film_transparent = data.get("background") is None
+    scene.render.image_settings.file_format = "PNG"
+    scene.render.image_settings.color_mode = "RGBA"
+    scene.render.image_settings.color_depth = "8"
+    scene.view_settings.view_transform = "Raw"
+    scene.view_settings.look = "None"
+    scene.view_settings.exposure = 0
+    scene.view_settings.gamma = 1
+    scene.sequencer_colorspace_settings.name = "Raw"
+    ee = scene.eevee
+    ee.taa_render_samples = 1
+    ee.use_soft_shadows = False
+    ee.shadow_cascade_size = "4096"
+    ee.use_shadow_high_bitdepth = True
+    ee.use_bloom = False
+    ee.use_ssr = False
+    ee.use_gtao = False
+    ee.use_volumetric_lights = False
+    ee.light_threshold = 0.0
+    # The world lights nothing; with --background it is seen by camera rays only.
+    world = bpy.data.worlds.new("toonkit world")
+    scene.world = world
+    world.use_nodes = True
+    tree = world.node_tree
+    tree.nodes.clear()
+    b = Builder(tree)
+    bg = b.node("ShaderNodeBackground")
+    bg.inputs["Strength"].default_value = 1.0
+    color = data.get("background") or (0, 0, 0)
+    bg.inputs["Color"].default_value = tuple(color) + (1.0,)
+    black = b.node("ShaderNodeBackground")
+    black.inputs["Color"].default_value = (0, 0, 0, 1)
+    black.inputs["Strength"].default_value = 0.0
+    path = b.node("ShaderNodeLightPath")
+    mix = b.node("ShaderNodeMixShader")
+    b.feed(mix.inputs["Fac"], path.outputs["Is Camera Ray"])
+    b.feed(mix.inputs[1], black.outputs["Background"])
+    b.feed(mix.inputs[2], bg.outputs["Background"])
+    out = b.node("ShaderNodeOutputWorld")
+    b.feed(out.inputs["Surface"], mix.outputs["Shader"])
+
+
+def build_scene(data):
+    # Start from an empty scene.
+    for obj in list(bpy.data.objects):
+        bpy.data.objects.remove(obj, do_unlink=True)
+    scene = bpy.context.scene
+    setup_render(data)
+
+    light = data["light"]
+    L = (GLTF_TO_BLENDER.to_3x3() @ mathutils.Vector(light["direction"])).normalized()
+    sun_data = bpy.data.lights.new("Sun", "SUN")
+    sun_data.energy = 1.0        # the model's light colour is inside HBToon; this sun only casts
+    sun_data.color = (1, 1, 1)
+    sun_data.angle = 0.0         # hard shadows
+    sun_data.use_shadow = True
+    sun_data.shadow_buffer_bias = data.get("shadow_bias", 0.2)
+    sun_data.shadow_cascade_count = 1
+    sun_data.shadow_cascade_max_distance = data["shadow_distance"]
+    sun_data.shadow_cascade_fade = 0.0
+    sun_data.specular_factor = 0.0
+    sun = bpy.data.objects.new("Sun", sun_data)
+    scene.collection.objects.link(sun)
+    # A sun shines along its local -Z: turn +Z onto L.
+    sun.matrix_world = L.to_track_quat("Z", "Y").to_matrix().to_4x4()
+    sun["toonkit"] = "Moving the sun changes the shadows; HBToon's Light Direction input sets the shading"
+
+    cam = data["camera"]
+    cam_data = bpy.data.cameras.new("Camera")
+    cam_data.sensor_fit = "VERTICAL"
+    cam_data.angle = cam["yfov"]
+    cam_data.clip_start = cam["znear"]
+    cam_data.clip_end = cam["zfar"]
+    cam_obj = bpy.data.objects.new("Camera", cam_data)
+    scene.collection.objects.link(cam_obj)
+    cam_obj.matrix_world = GLTF_TO_BLENDER @ matrix16(cam["matrix"])
+    scene.camera = cam_obj
+
+    light_color = light["color"]
+    materials = [hbtoon_material(m, L, light_color) for m in data["materials"]]
+    for o in data["objects"]:
+        mesh = build_mesh(o["name"], o["positions"], o["normals"], o["indices"])
+        mesh.materials.append(materials[o["material"]])
+        obj = bpy.data.objects.new(o["name"], mesh)
+        scene.collection.objects.link(obj)
+        obj.matrix_world = GLTF_TO_BLENDER @ matrix16(o["matrix"])
+        hull = o.get("hull")
+        if hull:
+            hull_mesh = build_mesh(o["name"] + " outline", hull["positions"], None, o["indices"], flip=True)
+            hull_mesh.materials.append(outline_material(o["name"] + " outline", hull["color"]))
+            hull_obj = bpy.data.objects.new(o["name"] + " outline", hull_mesh)
+            scene.collection.objects.link(hull_obj)
+            hull_obj.matrix_world = GLTF_TO_BLENDER  # the hull is baked in world space
+            hull_obj.visible_shadow = False
+            hull_obj["toonkit"] = hull["description"]
+
+
+def build_library(data):
+    """A material library: every material as a node tree on the shared HBToon group."""
+    L = (GLTF_TO_BLENDER.to_3x3() @ mathutils.Vector(data.get("light_direction", (0.321, 0.766, 0.557)))).normalized()
+    for m in data["materials"]:
+        mat = hbtoon_material(m, L, data.get("light_color", (1, 1, 1)))
+        mat.use_fake_user = True  # kept in the .blend for appending even when unused
+
+
+def parse_args(argv):
+    args = argv[argv.index("--") + 1:] if "--" in argv else []
+    out = {"image": None, "save": None}
+    k = 0
+    while k < len(args):
+        if args[k] in ("-o", "--output") and k + 1 < len(args):
+            out["image"] = args[k + 1]
+            k += 2
+        elif args[k] == "--save" and k + 1 < len(args):
+            out["save"] = args[k + 1]
+            k += 2
+        else:
+            raise SystemExit("toonkit script: unknown argument %r (use -o IMAGE.png or --save FILE.blend)" % args[k])
+    return out
+
+
+def main(data):
+    args = parse_args(sys.argv)
+    if data["kind"] == "scene":
+        build_scene(data)
+    else:
+        build_library(data)
+    if args["save"]:
+        bpy.ops.wm.save_as_mainfile(filepath=os.path.abspath(args["save"]))
+        print("toonkit: saved", args["save"])
+    if args["image"]:
+        if data["kind"] != "scene":
+            raise SystemExit("toonkit script: a material library has nothing to render")
+        bpy.context.scene.render.filepath = os.path.abspath(args["image"])
+        bpy.ops.render.render(write_still=True)
+        print("toonkit: rendered", args["image"])
+
+
+if __name__ == "__main__":
+    main(json.loads(TOONKIT_DATA))

@@ -1,0 +1,27 @@
+#pragma once
+// Blender 3.4 export: one self-contained Python script, TOONKIT_DATA (JSON) followed by
+// blender_scripts/hbtoon_blender.py, that builds the scene or a material library with every
+// HBToon material as a node tree on the shared "HBToon" node group, and renders with EEVEE.
+
+#include <iosfwd>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include "toonkit/material/material.h"
+#include "toonkit/scene/scene.h"
+
+namespace toonkit {
+
+struct BlenderExportOptions {
+    int width = 640, height = 480;
+    std::optional<glm::vec3> background;
+};
+
+void writeBlenderScene(std::ostream& out, const Scene& s, const std::vector<Material>& materials,
+                       const BlenderExportOptions& options);
+
+// A library script: adds every material (with fake users, for appending from the .blend).
+void writeBlenderLibrary(std::ostream& out, const std::vector<Material>& materials);
+
+}  // namespace toonkit
