@@ -6,6 +6,7 @@ add_executable(toonkit_tests
   unit/raster_test.cpp
   unit/compare_test.cpp
   unit/pov_export_test.cpp
+  unit/blender_export_test.cpp
 )
 target_link_libraries(toonkit_tests PRIVATE toonkit_core GTest::gtest_main)
 target_compile_definitions(toonkit_tests PRIVATE TOONKIT_TEST_DATA="${CMAKE_CURRENT_SOURCE_DIR}/data")
@@ -73,3 +74,13 @@ add_test(NAME pov.include_standalone
   COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/e2e/pov_include.sh ${CMAKE_SOURCE_DIR}/pov_templates/hbtoon.inc
           ${CMAKE_CURRENT_SOURCE_DIR}/e2e/hand_written.pov ${CMAKE_CURRENT_BINARY_DIR}/pov/include)
 set_tests_properties(pov.include_standalone PROPERTIES SKIP_RETURN_CODE 77)
+
+toonkit_external(blender sphere_ground ${SCENE_SG})
+toonkit_external(blender lowpoly ${ASSETS}/lowpoly.gltf --width 320 --height 240 --material ${MATS}/toon_full.mat)
+toonkit_external(blender scales ${ASSETS}/scales.gltf --width 320 --height 240
+  --material Toon=${MATS}/toon_full.mat --material Ring=${MATS}/nested.json)
+# The saved .blend holds the HBToon group, and its inputs drive the render.
+add_test(NAME blender.saved_blend_group_drives_render
+  COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/e2e/blender_blend.sh $<TARGET_FILE:toonkit> ${SG}
+          ${CMAKE_CURRENT_BINARY_DIR}/blender/blend ${CMAKE_CURRENT_SOURCE_DIR}/e2e/check_blend.py)
+set_tests_properties(blender.saved_blend_group_drives_render PROPERTIES SKIP_RETURN_CODE 77 TIMEOUT 300)

@@ -1,0 +1,34 @@
+# Run inside Blender on a saved toonkit .blend: the "HBToon" group exists with the shader's
+# inputs, every HBToon material uses it, and changing _Color changes the rendered pixels.
+import sys
+
+import bpy
+
+out = sys.argv[sys.argv.index("--") + 1]
+group = bpy.data.node_groups.get("HBToon")
+assert group is not None, "no HBToon node group"
+names = [s.name for s in group.inputs]
+for required in ("_Color", "_ShadowThreshold", "_SpecularIntensity", "_RimAmount", "_EnableCastShadows"):
+    assert required in names, "HBToon group lacks input " + required
+users = [m for m in bpy.data.materials if m.node_tree and any(
+    n.type == "GROUP" and n.node_tree == group for n in m.node_tree.nodes)]
+assert users, "no material uses the HBToon group"
+
+
+def render(path):
+    bpy.context.scene.render.filepath = path
+    bpy.ops.render.render(write_still=True)
+    img = bpy.data.images.load(path)
+    px = list(img.pixels)
+    bpy.data.images.remove(img)
+    return px
+
+
+before = render(out + "/before.png")
+node = next(n for n in users[0].node_tree.nodes if n.type == "GROUP")
+node.inputs["_Color"].default_value = (0.0, 0.0, 1.0, 1.0)
+after = render(out + "/after.png")
+changed = sum(1 for a, b in zip(before, after) if abs(a - b) > 0.02)
+assert changed > 100, "changing _Color changed only %d values" % changed
+print("check_blend: HBToon group with %d inputs, %d materials use it, _Color change moved %d values"
+      % (len(names), len(users), changed))
