@@ -35,7 +35,8 @@ if(CMAKE_BUILD_TYPE STREQUAL "Release")
   add_compile_options(-O3 -march=x86-64-v2)
 endif()
 
-set(TOONKIT_TEMPLATES pov_templates/hbtoon.inc blender_scripts/hbtoon_blender.py)
+set(TOONKIT_TEMPLATES pov_templates/hbtoon.inc blender_scripts/hbtoon_blender.py
+  thresholds/pov.json thresholds/blender.json thresholds/toonkit.json)
 set(TOONKIT_TEMPLATES_CPP ${CMAKE_BINARY_DIR}/generated/templates.cpp)
 list(TRANSFORM TOONKIT_TEMPLATES PREPEND ${CMAKE_SOURCE_DIR}/ OUTPUT_VARIABLE TOONKIT_TEMPLATE_PATHS)
 string(REPLACE ";" "|" TOONKIT_TEMPLATES_ARG "${TOONKIT_TEMPLATES}")
@@ -51,6 +52,7 @@ add_library(toonkit_core STATIC
   src/toonkit/export/blender_exporter.cpp
   src/toonkit/export/render_external.cpp
   src/toonkit/validate/subprocess.cpp
+  src/toonkit/validate/validate.cpp
   src/toonkit/util/error.cpp
   src/toonkit/util/fileutil.cpp
   src/toonkit/util/threadpool.cpp
@@ -80,6 +82,8 @@ add_executable(toonkit
   src/cli/cmd_diff.cpp
   src/cli/common.cpp
   src/cli/cmd_export.cpp
+  src/cli/cmd_validate.cpp
+  src/cli/cmd_convert.cpp
 )
 target_compile_options(toonkit PRIVATE ${TOONKIT_WARNINGS})
 target_link_libraries(toonkit PRIVATE toonkit_core CLI11::CLI11)

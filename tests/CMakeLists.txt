@@ -84,3 +84,13 @@ add_test(NAME blender.saved_blend_group_drives_render
   COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/e2e/blender_blend.sh $<TARGET_FILE:toonkit> ${SG}
           ${CMAKE_CURRENT_BINARY_DIR}/blender/blend ${CMAKE_CURRENT_SOURCE_DIR}/e2e/check_blend.py)
 set_tests_properties(blender.saved_blend_group_drives_render PROPERTIES SKIP_RETURN_CODE 77 TIMEOUT 300)
+
+# --- end to end: the pipeline commands ---------------------------------------------------
+add_test(NAME pipeline.convert
+  COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/e2e/convert.sh $<TARGET_FILE:toonkit> ${CMAKE_CURRENT_SOURCE_DIR}/data/convert_batch
+          ${CMAKE_CURRENT_BINARY_DIR}/pipeline/convert ${CMAKE_SOURCE_DIR}/../shared/unity_materials)
+set_tests_properties(pipeline.convert PROPERTIES TIMEOUT 300)
+add_test(NAME pipeline.validate
+  COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/e2e/validate.sh $<TARGET_FILE:toonkit> ${CMAKE_CURRENT_BINARY_DIR}/pipeline/validate
+          -- ${SCENE_SG})
+set_tests_properties(pipeline.validate PROPERTIES SKIP_RETURN_CODE 77 TIMEOUT 600)

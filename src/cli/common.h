@@ -20,6 +20,8 @@ struct Command {
 Command addRenderCommand(CLI::App& root);
 Command addDiffCommand(CLI::App& root);
 Command addExportCommand(CLI::App& root);
+Command addValidateCommand(CLI::App& root);
+Command addConvertCommand(CLI::App& root);
 
 // Options shared by every command that loads a scene.
 struct SceneOptions {

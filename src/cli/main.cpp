@@ -13,7 +13,8 @@ int main(int argc, char** argv) {
     app.require_subcommand(1);
     app.set_version_flag("--version", "toonkit 0.1.0");
     std::vector<cli::Command> commands = {cli::addRenderCommand(app), cli::addDiffCommand(app),
-                                         cli::addExportCommand(app)};
+                                         cli::addExportCommand(app), cli::addValidateCommand(app),
+                                         cli::addConvertCommand(app)};
     std::string active = "toonkit";
     try {
         app.parse(argc, argv);

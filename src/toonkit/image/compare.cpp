@@ -98,8 +98,9 @@ double deltaE2000(const float a[3], const float b[3]) {
     return std::sqrt(std::pow(dL / Sl, 2) + std::pow(dC / Sc, 2) + std::pow(dH / Sh, 2) + Rt * (dC / Sc) * (dH / Sh));
 }
 
-CompareThresholds loadThresholds(const std::string& path) {
-    std::string text = readTextFile(path);
+CompareThresholds loadThresholds(const std::string& path) { return parseThresholds(readTextFile(path), path); }
+
+CompareThresholds parseThresholds(const std::string& text, const std::string& path) {
     json j;
     try {
         j = json::parse(text);

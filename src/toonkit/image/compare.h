@@ -26,6 +26,7 @@ struct CompareThresholds {
 
 // Reads thresholds from JSON ({"name":..., "pixel_threshold":..., ...}); unknown keys refused.
 CompareThresholds loadThresholds(const std::string& path);
+CompareThresholds parseThresholds(const std::string& text, const std::string& where);
 std::string thresholdsJson(const CompareThresholds& t);
 
 enum class Verdict { Pass, Warning, Failure };

@@ -38,6 +38,17 @@ glm::vec3 perspectiveBarycentrics(const glm::vec4& c0, const glm::vec4& c1, cons
     return sum != 0 ? k / sum : glm::vec3(1.0f / 3);
 }
 
+const char* toString(ToonBand b) {
+    switch (b) {
+        case ToonBand::Shadow: return "shadow";
+        case ToonBand::Lit: return "lit";
+        case ToonBand::Specular: return "specular";
+        case ToonBand::Rim: return "rim";
+        case ToonBand::Outline: return "outline";
+    }
+    return "?";
+}
+
 void validateRenderOptions(const RenderOptions& o) {
     if (o.width <= 0 || o.height <= 0) usageError("--width/--height must be positive, got " + std::to_string(o.width) + "x" + std::to_string(o.height));
     if (o.width > kMaxImageSide || o.height > kMaxImageSide)
@@ -245,6 +256,8 @@ Image Renderer::render(const Scene& scene, const std::vector<Material>& material
         float depth = c.z * 0.5f + 0.5f - biasWorld / depthRange;
         return depth <= shadowMap.depth[static_cast<size_t>(ty) * S + tx] ? 1.0f : 0.0f;
     };
+    std::vector<uint32_t>* labels = ss == 1 ? options.labels : nullptr;
+    if (labels) labels->assign(static_cast<size_t>(W) * H, 0u);
     std::vector<uint64_t> shadedPerRow(H, 0);
     pool_.parallelFor(static_cast<size_t>(H), [&](size_t yIndex, unsigned) {
         const int y = static_cast<int>(yIndex);
@@ -268,8 +281,10 @@ Image Renderer::render(const Scene& scene, const std::vector<Material>& material
             const MeshInstance& mesh = scene.meshes[info.mesh];
             const Material& mat = materials[mesh.materialSlot];
             glm::vec4 color;
+            uint32_t label = 0;
             if (info.outline) {
                 color = mat.outlineColor;
+                label = pixelLabel(mesh.materialSlot, ToonBand::Outline);
             } else {
                 const size_t tri = key - info.idBase;
                 const uint32_t* idx = &mesh.indices[tri * 3];
@@ -286,8 +301,14 @@ Image Renderer::render(const Scene& scene, const std::vector<Material>& material
                 in.towardsLight = L;
                 in.lightColor = lightColor;
                 in.shadow = mat.enableCastShadows ? shadowAt(in.worldPosition, in.worldNormal) : 1.0f;
-                color = shadeHBToon(mat, in);
+                const ShadeTerms terms = shadeHBToonTerms(mat, in);
+                color = terms.color;
+                ToonBand band = terms.diffuse > 0.5f ? ToonBand::Lit : ToonBand::Shadow;
+                if (mat.enableRim && terms.rim >= 0.5f * mat.rimIntensity && terms.rim > 0) band = ToonBand::Rim;
+                if (mat.enableSpecular && terms.specular >= 0.5f) band = ToonBand::Specular;
+                label = pixelLabel(mesh.materialSlot, band);
             }
+            if (labels) (*labels)[static_cast<size_t>(y) * W + x] = label;
             for (int c = 0; c < 4; ++c) out[c] = glm::clamp(color[c], 0.0f, 1.0f);
         }
     });

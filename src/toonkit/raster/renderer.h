@@ -19,7 +19,15 @@ struct RenderOptions {
     int shadowMapSize = 2048;
     bool shadows = true;   // off: s = 1 everywhere and no shadow pass (benchmarks)
     bool outlines = true;  // off: no outline pass (benchmarks)
+    // When set (and samples == 1): per pixel, which material and which toon band it shows,
+    // as pixelLabel() encodes it. For the validation report's per-region colour differences.
+    std::vector<uint32_t>* labels = nullptr;
 };
+
+enum class ToonBand : uint32_t { Shadow = 0, Lit = 1, Specular = 2, Rim = 3, Outline = 4 };
+const char* toString(ToonBand b);
+// 0 is the background; otherwise (material slot + 1) × 8 + band.
+inline uint32_t pixelLabel(int slot, ToonBand band) { return (static_cast<uint32_t>(slot) + 1) * 8 + static_cast<uint32_t>(band); }
 
 // Limits on what one render may ask for, named in messages.
 constexpr int kMaxImageSide = 16384;

@@ -1,0 +1,379 @@
+#include "toonkit/validate/validate.h"
+
+#include <chrono>
+#include <cmath>
+#include <filesystem>
+#include <map>
+#include <nlohmann/json.hpp>
+#include <sstream>
+
+#include "toonkit/export/blender_exporter.h"
+#include "toonkit/export/pov_exporter.h"
+#include "toonkit/export/render_external.h"
+#include "toonkit/export/templates.h"
+#include "toonkit/image/image.h"
+#include "toonkit/raster/renderer.h"
+#include "toonkit/util/fileutil.h"
+
+namespace fs = std::filesystem;
+using nlohmann::json;
+
+namespace toonkit {
+
+namespace {
+
+std::string fmt(const char* f, double v) {
+    char buf[64];
+    std::snprintf(buf, sizeof buf, f, v);
+    return buf;
+}
+
+std::string htmlEscape(const std::string& s) {
+    std::string o;
+    for (char c : s) {
+        switch (c) {
+            case '&': o += "&amp;"; break;
+            case '<': o += "&lt;"; break;
+            case '>': o += "&gt;"; break;
+            case '"': o += "&quot;"; break;
+            default: o += c;
+        }
+    }
+    return o;
+}
+
+std::vector<RegionStat> regionStats(const Image& ref, const Image& cand, const std::vector<uint32_t>& labels,
+                                    const std::vector<std::string>& materialNames) {
+    struct Acc {
+        uint64_t n = 0;
+        double sumDE = 0, maxDE = 0, sumRef[3] = {0, 0, 0}, sumCand[3] = {0, 0, 0};
+    };
+    std::map<uint32_t, Acc> acc;
+    for (size_t i = 0; i < labels.size(); ++i) {
+        if (!labels[i]) continue;
+        Acc& a = acc[labels[i]];
+        const float* r = &ref.rgba[i * 4];
+        const float* c = &cand.rgba[i * 4];
+        double de = deltaE2000(r, c);
+        ++a.n;
+        a.sumDE += de;
+        a.maxDE = std::max(a.maxDE, de);
+        for (int k = 0; k < 3; ++k) {
+            a.sumRef[k] += r[k];
+            a.sumCand[k] += c[k];
+        }
+    }
+    std::vector<RegionStat> out;
+    for (const auto& [label, a] : acc) {
+        RegionStat st;
+        int slot = static_cast<int>(label / 8) - 1;
+        st.material = slot >= 0 && slot < static_cast<int>(materialNames.size()) ? materialNames[slot] : "?";
+        st.band = toString(static_cast<ToonBand>(label % 8));
+        st.pixels = a.n;
+        st.meanDeltaE = a.sumDE / a.n;
+        st.maxDeltaE = a.maxDE;
+        float mr[3], mc[3];
+        for (int k = 0; k < 3; ++k) {
+            mr[k] = static_cast<float>(a.sumRef[k] / a.n);
+            mc[k] = static_cast<float>(a.sumCand[k] / a.n);
+            st.meanSigned[k] = (mc[k] - mr[k]) * 255.0;
+        }
+        st.deltaEOfMeans = deltaE2000(mr, mc);
+        out.push_back(st);
+    }
+    return out;
+}
+
+std::string sceneArgs(const ValidateConfig& c) {
+    std::vector<std::string> a = {c.scenePath};
+    for (const auto& m : c.materialArgs) a.insert(a.end(), {"--material", m});
+    a.insert(a.end(), {"--width", std::to_string(c.width), "--height", std::to_string(c.height)});
+    return shellQuote(a);
+}
+
+}  // namespace
+
+CompareThresholds builtinThresholds(const std::string& renderer) {
+    std::string name = "thresholds/" + renderer + ".json";
+    return parseThresholds(exportTemplate(name), "toonkit's built-in " + name);
+}
+
+bool RendererResult::passed() const {
+    if (!ran) return false;
+    return !diff || diff->verdict != Verdict::Failure;
+}
+
+bool ValidateReport::passed() const {
+    for (const auto& r : results)
+        if (!r.passed()) return false;
+    return !results.empty();
+}
+
+ValidateReport runValidation(const ValidateConfig& cfg, const Scene& scene, const std::vector<Material>& materials,
+                             const std::function<void(const std::string&)>& progress) {
+    ValidateReport report;
+    report.config = cfg;
+    for (const auto& m : materials) report.materialNames.push_back(m.name);
+    fs::create_directories(cfg.reportDir);
+    const fs::path dir = fs::absolute(cfg.reportDir);
+    using Clock = std::chrono::steady_clock;
+    const auto start = Clock::now();
+    auto elapsed = [&] { return fmt("%.1f s", std::chrono::duration<double>(Clock::now() - start).count()); };
+
+    // toonkit first: every other render is held against it.
+    RendererResult tk;
+    tk.name = "toonkit";
+    tk.image = "toonkit.png";
+    tk.commands = {cfg.toonkitExecutable + " render " + sceneArgs(cfg) + " -o " + (dir / tk.image).string()};
+    progress("[" + elapsed() + "] toonkit: rendering " + std::to_string(cfg.width) + "x" + std::to_string(cfg.height));
+    std::vector<uint32_t> labels;
+    Image reference;
+    {
+        auto t = Clock::now();
+        ThreadPool pool;
+        Renderer renderer(pool);
+        RenderOptions ro;
+        ro.width = cfg.width;
+        ro.height = cfg.height;
+        ro.labels = &labels;
+        reference = renderer.render(scene, materials, ro);
+        writeImage((dir / tk.image).string(), reference);
+        // Compared as stored (8-bit), like the other renderers' files.
+        reference = readImage((dir / tk.image).string());
+        tk.seconds = std::chrono::duration<double>(Clock::now() - t).count();
+        tk.ran = true;
+    }
+    progress("[" + elapsed() + "] toonkit: done in " + fmt("%.2f s", tk.seconds));
+    report.results.push_back(tk);
+
+    for (const auto& name : cfg.renderers) {
+        if (name == "toonkit") continue;
+        RendererResult r;
+        r.name = name;
+        r.image = name + ".png";
+        r.thresholds = cfg.thresholdsDir.empty() ? builtinThresholds(name)
+                                                 : loadThresholds((fs::path(cfg.thresholdsDir) / (name + ".json")).string());
+        const fs::path sub = dir / name;
+        fs::create_directories(sub);
+        progress("[" + elapsed() + "] " + name + ": exporting and rendering (timeout " + fmt("%.0f s", cfg.timeoutSeconds) + ")");
+        try {
+            ExternalRender er;
+            if (name == "blender") {
+                std::ostringstream script;
+                BlenderExportOptions o;
+                o.width = cfg.width;
+                o.height = cfg.height;
+                writeBlenderScene(script, scene, materials, o);
+                std::string path = (sub / "scene.py").string();
+                writeTextFileAtomically(path, script.str());
+                r.commands = {cfg.toonkitExecutable + " export blender " + sceneArgs(cfg) + " -o " + path,
+                              "blender -b --factory-startup -P " + path + " -- -o " + (dir / r.image).string()};
+                er = renderBlender(path, (dir / r.image).string(), cfg.timeoutSeconds);
+            } else if (name == "pov") {
+                std::ostringstream povScene, meshes;
+                PovExportOptions o;
+                o.width = cfg.width;
+                o.height = cfg.height;
+                size_t vertices = 0;
+                for (const auto& m : scene.meshes) vertices += m.objectPositions.size();
+                if (vertices > kPovInlineVertexLimit) o.meshInclude = "scene_meshes.inc";
+                writePovScene(povScene, &meshes, scene, materials, o);
+                writeTextFileAtomically((sub / o.macrosInclude).string(), exportTemplate("pov_templates/hbtoon.inc"));
+                if (!o.meshInclude.empty()) writeTextFileAtomically((sub / o.meshInclude).string(), meshes.str());
+                std::string path = (sub / "scene.pov").string();
+                writeTextFileAtomically(path, povScene.str());
+                r.commands = {cfg.toonkitExecutable + " export pov " + sceneArgs(cfg) + " -o " + path,
+                              "cd " + sub.string() + " && povray +Iscene.pov +O" + (dir / r.image).string() + " +W" +
+                                  std::to_string(cfg.width) + " +H" + std::to_string(cfg.height) + " -D -A"};
+                er = renderPov(path, (dir / r.image).string(), cfg.width, cfg.height, cfg.timeoutSeconds);
+            } else {
+                throw Error("unknown renderer '" + name + "' (known: toonkit, blender, pov)", ErrorKind::Usage);
+            }
+            r.seconds = er.seconds;
+            r.ran = true;
+        } catch (const Error& e) {
+            if (e.kind() == ErrorKind::Usage) throw;
+            r.failure = e.what();
+        }
+        if (r.ran) {
+            Image img = readImage((dir / r.image).string());
+            if (img.width != reference.width || img.height != reference.height) {
+                r.ran = false;
+                r.failure = name + " wrote a " + std::to_string(img.width) + "x" + std::to_string(img.height) +
+                            " image, not " + std::to_string(reference.width) + "x" + std::to_string(reference.height);
+            } else {
+                DiffResult d = compareImages(reference, img, r.thresholds);
+                writeImage((dir / (name + "_diff.png")).string(), d.diffImage);
+                writeImage((dir / (name + "_heatmap.png")).string(), d.heatMap);
+                writeImage((dir / (name + "_mask.png")).string(), d.mask);
+                r.regions = regionStats(reference, img, labels, report.materialNames);
+                r.diff = std::move(d);
+            }
+        }
+        std::string line = "[" + elapsed() + "] " + name + ": ";
+        if (!r.ran) line += "FAILED: " + r.failure.substr(0, r.failure.find('\n'));
+        else
+            line += std::string(toString(r.diff->verdict)) + " (rendered in " + fmt("%.1f s", r.seconds) + ", mean " +
+                    fmt("%.3f/255", r.diff->meanAbs) + ", differing " + fmt("%.3f%%", r.diff->differingPercent) + ")";
+        progress(line);
+        report.results.push_back(std::move(r));
+    }
+    return report;
+}
+
+namespace {
+
+json reportJson(const ValidateReport& rep) {
+    json j;
+    j["scene"] = rep.config.scenePath;
+    j["materials"] = rep.config.materialArgs;
+    j["width"] = rep.config.width;
+    j["height"] = rep.config.height;
+    j["verdict"] = rep.passed() ? "PASS" : "FAILURE";
+    j["renderers"] = json::array();
+    for (const auto& r : rep.results) {
+        json e;
+        e["name"] = r.name;
+        e["status"] = r.ran ? "rendered" : "failed";
+        if (!r.ran) e["failure"] = r.failure;
+        e["seconds"] = r.seconds;
+        e["image"] = r.image;
+        e["commands"] = r.commands;
+        if (r.name != "toonkit") {
+            e["pair"] = "toonkit-vs-" + r.name;
+            e["verdict"] = !r.ran ? "FAILURE" : toString(r.diff->verdict);
+            e["thresholds"] = json::parse(thresholdsJson(r.thresholds));
+            if (r.diff) {
+                json d = json::parse(diffResultJson(*r.diff, r.thresholds, "toonkit.png", r.image));
+                e["metrics"] = d["metrics"];
+                e["reasons"] = d["reasons"];
+                e["flat_regions"] = d["regions"];
+                e["images"] = {{"diff", r.name + "_diff.png"}, {"heatmap", r.name + "_heatmap.png"}, {"mask", r.name + "_mask.png"}};
+                json regs = json::array();
+                for (const auto& g : r.regions)
+                    regs.push_back({{"material", g.material}, {"band", g.band}, {"pixels", g.pixels},
+                                    {"mean_delta_e2000", g.meanDeltaE}, {"max_delta_e2000", g.maxDeltaE},
+                                    {"delta_e2000_of_means", g.deltaEOfMeans},
+                                    {"mean_signed_255", {g.meanSigned[0], g.meanSigned[1], g.meanSigned[2]}}});
+                e["material_bands"] = regs;
+            }
+        }
+        j["renderers"].push_back(e);
+    }
+    return j;
+}
+
+std::string reportHtml(const ValidateReport& rep) {
+    std::ostringstream h;
+    h << "<!doctype html><html><head><meta charset=\"utf-8\"><title>toonkit validate: " << htmlEscape(rep.config.scenePath)
+      << "</title><style>\n"
+      << "body{font:14px/1.45 system-ui,sans-serif;margin:24px;color:#222;background:#fafafa}"
+      << "h1{font-size:20px;margin:0 0 4px}h2{font-size:17px;margin:28px 0 8px}"
+      << ".verdict{display:inline-block;padding:2px 10px;border-radius:4px;color:#fff;font-weight:600}"
+      << ".PASS{background:#2e7d32}.WARNING{background:#ed6c02}.FAILURE{background:#c62828}"
+      << ".card{background:#fff;border:1px solid #ddd;border-radius:6px;padding:14px 18px;margin:14px 0}"
+      << ".cmp{position:relative;display:inline-block;line-height:0;border:1px solid #ccc}"
+      << ".cmp img{display:block;image-rendering:pixelated}.imgs img{background:#000}"
+      << ".cmp img.top{position:absolute;left:0;top:0;clip-path:inset(0 0 0 var(--pos,50%))}"
+      << ".cmp input{position:absolute;left:0;bottom:-26px;width:100%}"
+      << ".imgs{display:flex;gap:14px;flex-wrap:wrap;align-items:flex-start;margin-bottom:30px}"
+      << ".imgs figure{margin:0}.imgs figcaption{font-size:12px;color:#555;margin-top:4px;line-height:1.3}"
+      << ".cmp+figcaption{margin-top:32px}"
+      << "table{border-collapse:collapse;font-size:13px}td,th{border-bottom:1px solid #eee;padding:3px 10px;text-align:right}"
+      << "th{background:#f3f3f3}td:first-child,td:nth-child(2),th:first-child,th:nth-child(2){text-align:left}"
+      << "code,pre{font:12px ui-monospace,monospace;background:#f4f4f4;padding:2px 4px;border-radius:3px}"
+      << "pre{padding:8px;white-space:pre-wrap}.bad{color:#c62828;font-weight:600}\n"
+      << "</style></head><body>\n";
+    std::string verdict = rep.passed() ? "PASS" : "FAILURE";
+    h << "<h1>toonkit validate <span class=\"verdict " << verdict << "\">" << verdict << "</span></h1>\n"
+      << "<div>Scene <code>" << htmlEscape(rep.config.scenePath) << "</code>, " << rep.config.width << "×" << rep.config.height
+      << "; materials: " << htmlEscape([&] {
+             std::string s;
+             for (const auto& n : rep.materialNames) s += (s.empty() ? "" : ", ") + n;
+             return s;
+         }()) << "</div>\n";
+    // Failures first.
+    std::vector<const RendererResult*> order;
+    for (const auto& r : rep.results)
+        if (r.name != "toonkit" && !r.passed()) order.push_back(&r);
+    for (const auto& r : rep.results)
+        if (r.name != "toonkit" && r.passed()) order.push_back(&r);
+    h << "<div class=\"card\"><table><tr><th>pair</th><th>verdict</th><th>mean |Δ| (1/255)</th><th>differing pixels</th>"
+      << "<th>largest region bias</th><th>max ΔE2000 of a band</th><th>render time</th></tr>\n";
+    for (const RendererResult* r : order) {
+        std::string v = !r->ran ? "FAILURE" : toString(r->diff->verdict);
+        h << "<tr><td><a href=\"#" << r->name << "\">toonkit vs " << r->name << "</a></td><td><span class=\"verdict " << v
+          << "\">" << v << "</span></td>";
+        if (r->diff) {
+            double maxBand = 0;
+            for (const auto& g : r->regions) maxBand = std::max(maxBand, g.deltaEOfMeans);
+            h << "<td>" << fmt("%.3f", r->diff->meanAbs) << " (≤ " << fmt("%.2f", r->thresholds.failMeanAbs) << ")</td><td>"
+              << fmt("%.3f%%", r->diff->differingPercent) << " (≤ " << fmt("%.2f%%", r->thresholds.failDifferingPercent)
+              << ")</td><td>" << fmt("%.3f", r->diff->maxRegionBias) << " (≤ " << fmt("%.2f", r->thresholds.failRegionBias)
+              << ")</td><td>" << fmt("%.3f", maxBand) << "</td><td>" << fmt("%.1f s", r->seconds) << "</td>";
+        } else {
+            h << "<td colspan=5 class=\"bad\">" << htmlEscape(r->failure.substr(0, r->failure.find('\n'))) << "</td>";
+        }
+        h << "</tr>\n";
+    }
+    h << "</table></div>\n";
+
+    for (const RendererResult* r : order) {
+        std::string v = !r->ran ? "FAILURE" : toString(r->diff->verdict);
+        h << "<div class=\"card\" id=\"" << r->name << "\"><h2>toonkit vs " << r->name << " <span class=\"verdict " << v << "\">"
+          << v << "</span></h2>\n";
+        if (!r->ran) {
+            h << "<p class=\"bad\">" << r->name << " did not render:</p><pre>" << htmlEscape(r->failure) << "</pre>\n";
+        } else {
+            for (const auto& reason : r->diff->reasons) h << "<div>" << htmlEscape(reason) << "</div>\n";
+            h << "<div class=\"imgs\">\n<figure><div class=\"cmp\"><img src=\"toonkit.png\" alt=\"toonkit\"><img class=\"top\" src=\""
+              << r->image << "\" alt=\"" << r->name
+              << "\"><input type=\"range\" min=\"0\" max=\"100\" value=\"50\" aria-label=\"slider\" "
+                 "oninput=\"this.parentNode.style.setProperty('--pos',this.value+'%')\"></div>"
+              << "<figcaption>left of the slider: toonkit, right: " << r->name << "</figcaption></figure>\n"
+              << "<figure><img src=\"" << r->image << "\"><figcaption>" << r->name << "</figcaption></figure>\n"
+              << "<figure><img src=\"" << r->name << "_diff.png\"><figcaption>|difference| × 8</figcaption></figure>\n"
+              << "<figure><img src=\"" << r->name << "_heatmap.png\"><figcaption>heat map after the ±" << r->thresholds.shiftRadius
+              << " px position tolerance:<br>blue→yellow→red up to " << r->thresholds.pixelThreshold
+              << "/255, magenta over it</figcaption></figure>\n"
+              << "<figure><img src=\"" << r->name << "_mask.png\"><figcaption>mask: red = passed only thanks to the position "
+              << "tolerance<br>(a pixel of silhouette or band border), grey = flat regions judged by their mean</figcaption></figure>\n"
+              << "</div>\n";
+            h << "<p>What was masked and why: a pixel that differs by more than " << r->thresholds.pixelThreshold
+              << "/255 is forgiven only if the other image has its colour within ±" << r->thresholds.shiftRadius
+              << " px (red in the mask): two correct renderers place silhouettes and toon-band borders a pixel apart. "
+              << r->diff->rawOverThreshold - r->diff->differingPixels << " pixels were forgiven that way, "
+              << r->diff->differingPixels << " were not. Colour errors are not masked: each flat region of toonkit's image ("
+              << r->diff->regions.size() << " of at least " << r->thresholds.minRegionPixels
+              << " pixels) is judged by its mean difference.</p>\n";
+            h << "<h3>Per material and toon band</h3><table><tr><th>material</th><th>band</th><th>pixels</th><th>mean ΔE2000</th>"
+              << "<th>ΔE2000 of the means</th><th>max ΔE2000</th><th>mean Δ R,G,B (1/255)</th></tr>\n";
+            for (const auto& g : r->regions)
+                h << "<tr><td>" << htmlEscape(g.material) << "</td><td>" << g.band << "</td><td>" << g.pixels << "</td><td>"
+                  << fmt("%.3f", g.meanDeltaE) << "</td><td>" << fmt("%.3f", g.deltaEOfMeans) << "</td><td>"
+                  << fmt("%.2f", g.maxDeltaE) << "</td><td>" << fmt("%+.2f", g.meanSigned[0]) << ", "
+                  << fmt("%+.2f", g.meanSigned[1]) << ", " << fmt("%+.2f", g.meanSigned[2]) << "</td></tr>\n";
+            h << "</table>\n";
+        }
+        h << "<h3>Reproduce</h3><pre>";
+        for (const auto& c : r->commands) h << htmlEscape(c) << "\n";
+        h << "</pre></div>\n";
+    }
+    const RendererResult& tk = rep.results.front();
+    h << "<div class=\"card\"><h2>toonkit</h2><img src=\"toonkit.png\"><p>rendered in " << fmt("%.2f s", tk.seconds)
+      << "</p><pre>" << htmlEscape(tk.commands.front()) << "</pre></div>\n";
+    h << "<p style=\"color:#777\">Written by toonkit validate. Thresholds per renderer pair are documented in "
+         "toonkit's thresholds/*.json with how they were calibrated; report.json holds every number here.</p>\n"
+      << "</body></html>\n";
+    return h.str();
+}
+
+}  // namespace
+
+void writeValidateReport(const ValidateReport& rep) {
+    const fs::path dir = rep.config.reportDir;
+    writeTextFileAtomically((dir / "report.json").string(), reportJson(rep).dump(2) + "\n");
+    writeTextFileAtomically((dir / "index.html").string(), reportHtml(rep));
+}
+
+}  // namespace toonkit
