@@ -263,6 +263,7 @@ Image Renderer::render(const Scene& scene, const std::vector<Material>& material
         const int y = static_cast<int>(yIndex);
         const float ndcY = 1.0f - 2.0f * (y + 0.5f) / H;
         const DrawInfo* current = &infos.front();
+        uint64_t shaded = 0;  // counted locally: neighbouring rows' counters share cache lines
         for (int x = 0; x < W; ++x) {
             uint32_t id = visibility.id[static_cast<size_t>(y) * W + x];
             float* out = hi.at(x, y);
@@ -270,7 +271,7 @@ Image Renderer::render(const Scene& scene, const std::vector<Material>& material
                 for (int c = 0; c < 4; ++c) out[c] = background[c];
                 continue;
             }
-            ++shadedPerRow[y];
+            ++shaded;
             uint32_t key = id - 1;
             if (key < current->idBase || key >= current->idEnd) {
                 auto it = std::upper_bound(infos.begin(), infos.end(), key,
@@ -311,6 +312,7 @@ Image Renderer::render(const Scene& scene, const std::vector<Material>& material
             if (labels) (*labels)[static_cast<size_t>(y) * W + x] = label;
             for (int c = 0; c < 4; ++c) out[c] = glm::clamp(color[c], 0.0f, 1.0f);
         }
+        shadedPerRow[y] = shaded;
     });
     for (auto n : shadedPerRow) stats.shadedPixels += n;
     stats.shadeMs = msSince(tsh);

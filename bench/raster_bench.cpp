@@ -1,0 +1,202 @@
+// toonkit's rasterizer under Google Benchmark, at 1920×1080. Scenes are built in memory.
+//   build/bench/toonkit_bench --benchmark_repetitions=5 --benchmark_report_aggregates_only=true
+// Each benchmark runs with 1 and 2 threads (the /threads:N suffix is toonkit's pool size).
+#include <benchmark/benchmark.h>
+
+#include <glm/gtc/matrix_transform.hpp>
+#include <map>
+#include <memory>
+
+#include "toonkit/raster/renderer.h"
+#include "toonkit/scene/gltf_writer.h"
+
+using namespace toonkit;
+
+namespace {
+
+MeshInstance instance(const MeshData& d, int slot, glm::mat4 m, const std::string& name) {
+    MeshInstance i;
+    i.name = name;
+    i.materialSlot = slot;
+    i.objectPositions = d.positions;
+    i.objectNormals = d.normals;
+    i.indices = d.indices;
+    i.worldFromObject = m;
+    return i;
+}
+
+Camera lookFrom(glm::vec3 eye, glm::vec3 at, float yfov = 0.75f) {
+    Camera c;
+    c.fromFile = true;
+    c.worldFromCamera = glm::inverse(glm::lookAt(eye, at, glm::vec3(0, 1, 0)));
+    c.yfov = yfov;
+    c.znear = 0.1f;
+    c.zfar = 50;
+    return c;
+}
+
+struct BenchScene {
+    Scene scene;
+    std::vector<Material> materials;
+};
+
+Material toon(bool outline) {
+    Material m;
+    m.color = {1, 0.74f, 0.46f, 1};
+    m.ambientColor = {0.2f, 0.1f, 0.15f, 1};
+    m.shadowThreshold = 0.1f;
+    m.enableSpecular = m.enableRim = true;
+    m.specularIntensity = 18;
+    m.enableOutline = outline;
+    m.outlineSize = 0.02f;
+    return m;
+}
+
+// ~1,000,000-triangle sphere over a ground plane.
+const BenchScene& headline(float sphereScale = 1.0f, float distance = 3.8f) {
+    static std::map<std::pair<float, float>, std::unique_ptr<BenchScene>> cache;
+    auto& slot = cache[{sphereScale, distance}];
+    if (!slot) {
+        slot = std::make_unique<BenchScene>();
+        Scene& s = slot->scene;
+        MeshData sphere = makeUvSphere(1, 708, 708);
+        s.meshes.push_back(instance(sphere, 0, glm::translate(glm::mat4(1), {0, 1.05f, 0}) *
+                                                   glm::scale(glm::mat4(1), glm::vec3(sphereScale)), "sphere"));
+        s.meshes.push_back(instance(makePlane(6), 1, glm::mat4(1), "ground"));
+        s.materialSlots = {{"Ball", glm::vec4(1)}, {"Ground", glm::vec4(1)}};
+        glm::vec3 dir = glm::normalize(glm::vec3(2.2f, 0.9f, 3.0f));
+        s.camera = lookFrom(glm::vec3(0, 0.9f, 0) + dir * distance, {0, 0.95f, 0});
+        s.light.towardsLight = glm::normalize(glm::vec3(0.45f, 0.8f, 0.35f));
+        slot->materials = {toon(true), toon(false)};
+        slot->materials[1].color = {0.45f, 0.65f, 0.4f, 1};
+    }
+    return *slot;
+}
+
+// 10,000 large overlapping triangles facing the camera, near to far or far to near.
+const BenchScene& overlapping(bool frontToBack) {
+    static std::unique_ptr<BenchScene> cache[2];
+    auto& slot = cache[frontToBack];
+    if (!slot) {
+        slot = std::make_unique<BenchScene>();
+        MeshData d;
+        const int n = 10000;
+        for (int i = 0; i < n; ++i) {
+            int k = frontToBack ? i : n - 1 - i;
+            float z = -1.0f - 8.0f * k / n;
+            float ox = std::sin(i * 1.3f) * 0.3f, oy = std::cos(i * 0.7f) * 0.3f;
+            uint32_t b = static_cast<uint32_t>(d.positions.size());
+            float r = -z * 0.12f;  // about 130 px across at 1080p
+            d.positions.insert(d.positions.end(), {{ox - r, oy - r, z}, {ox + r * 1.2f, oy - r, z}, {ox, oy + r, z}});
+            d.normals.insert(d.normals.end(), 3, glm::vec3(0, 0, 1));
+            d.indices.insert(d.indices.end(), {b, b + 1, b + 2});
+        }
+        slot->scene.meshes.push_back(instance(d, 0, glm::mat4(1), "layers"));
+        slot->scene.materialSlots = {{"Layer", glm::vec4(1)}};
+        slot->scene.camera = lookFrom({0, 0, 0}, {0, 0, -1}, 1.2f);
+        slot->scene.light.towardsLight = glm::normalize(glm::vec3(0.2f, 0.3f, 1));
+        slot->materials = {toon(false)};
+    }
+    return *slot;
+}
+
+const BenchScene& fullScreen() {
+    static std::unique_ptr<BenchScene> slot;
+    if (!slot) {
+        slot = std::make_unique<BenchScene>();
+        MeshData d;
+        d.positions = {{-10, -10, -1}, {10, -10, -1}, {10, 10, -1}, {-10, 10, -1}};
+        d.normals.assign(4, glm::vec3(0, 0, 1));
+        d.indices = {0, 1, 2, 0, 2, 3};
+        slot->scene.meshes.push_back(instance(d, 0, glm::mat4(1), "quad"));
+        slot->scene.materialSlots = {{"Fill", glm::vec4(1)}};
+        slot->scene.camera = lookFrom({0, 0, 0}, {0, 0, -1});
+        slot->scene.light.towardsLight = glm::normalize(glm::vec3(0.2f, 0.3f, 1));
+        slot->materials = {toon(false)};
+    }
+    return *slot;
+}
+
+void run(benchmark::State& state, const BenchScene& bs, RenderOptions o) {
+    ThreadPool pool(static_cast<unsigned>(state.range(0)));
+    Renderer renderer(pool);
+    o.width = 1920;
+    o.height = 1080;
+    RenderStats st;
+    double shadow = 0, main = 0, shade = 0, vertex = 0;
+    for (auto _ : state) {
+        Image img = renderer.render(bs.scene, bs.materials, o, &st);
+        benchmark::DoNotOptimize(img.rgba.data());
+        shadow += st.shadowMs;
+        main += st.outlineAndToonMs;
+        shade += st.shadeMs;
+        vertex += st.vertexMs;
+    }
+    const double n = static_cast<double>(state.iterations());
+    state.counters["vertex_ms"] = vertex / n;
+    state.counters["shadow_ms"] = shadow / n;
+    state.counters["raster_ms"] = main / n;
+    state.counters["shade_ms"] = shade / n;
+    const double tris = static_cast<double>(bs.scene.triangleCount()) * ((o.shadows ? 1 : 0) + (o.outlines ? 2 : 1));
+    state.counters["triangles/s"] = benchmark::Counter(tris, benchmark::Counter::kIsIterationInvariantRate);
+    state.counters["shaded_px/s"] =
+        benchmark::Counter(static_cast<double>(st.shadedPixels), benchmark::Counter::kIsIterationInvariantRate);
+}
+
+void BM_Headline(benchmark::State& s) { run(s, headline(), {}); }
+void BM_NoShadowNoOutline(benchmark::State& s) {
+    RenderOptions o;
+    o.shadows = o.outlines = false;
+    run(s, headline(), o);
+}
+void BM_Tiny20px(benchmark::State& s) { run(s, headline(0.02f, 20.0f), {}); }
+void BM_FullScreenFill(benchmark::State& s) {
+    RenderOptions o;
+    o.shadows = false;
+    run(s, fullScreen(), o);
+}
+void BM_Overlap_FrontToBack(benchmark::State& s) {
+    RenderOptions o;
+    o.shadows = false;
+    run(s, overlapping(true), o);
+}
+void BM_Overlap_BackToFront(benchmark::State& s) {
+    RenderOptions o;
+    o.shadows = false;
+    run(s, overlapping(false), o);
+}
+
+// The 2048² shadow pass alone, through the rasterizer.
+void BM_ShadowPass2048(benchmark::State& state) {
+    const BenchScene& bs = headline();
+    ThreadPool pool(static_cast<unsigned>(state.range(0)));
+    Rasterizer raster(pool);
+    FrameSetup f = computeFrameSetup(bs.scene, 1920, 1080, 2048);
+    std::vector<std::vector<glm::vec4>> clip(bs.scene.meshes.size());
+    for (size_t i = 0; i < clip.size(); ++i)
+        for (const auto& p : bs.scene.meshes[i].objectPositions)
+            clip[i].push_back(f.lightClipFromWorld * bs.scene.meshes[i].worldFromObject * glm::vec4(p, 1));
+    std::vector<DrawCall> draws;
+    for (size_t i = 0; i < clip.size(); ++i) draws.push_back({clip[i], bs.scene.meshes[i].indices, Cull::None, false, 0});
+    DepthTarget target;
+    for (auto _ : state) {
+        target.reset(2048, 2048, false);
+        raster.draw(draws, target);
+        benchmark::DoNotOptimize(target.depth.data());
+    }
+    state.counters["triangles/s"] = benchmark::Counter(static_cast<double>(bs.scene.triangleCount()),
+                                                       benchmark::Counter::kIsIterationInvariantRate);
+}
+
+}  // namespace
+
+#define TOONKIT_BENCH(fn) BENCHMARK(fn)->Arg(1)->Arg(2)->ArgName("threads")->Unit(benchmark::kMillisecond)->UseRealTime()
+TOONKIT_BENCH(BM_Headline);
+TOONKIT_BENCH(BM_NoShadowNoOutline);
+TOONKIT_BENCH(BM_Tiny20px);
+TOONKIT_BENCH(BM_FullScreenFill);
+TOONKIT_BENCH(BM_ShadowPass2048);
+TOONKIT_BENCH(BM_Overlap_FrontToBack);
+TOONKIT_BENCH(BM_Overlap_BackToFront);
+
+BENCHMARK_MAIN();
