@@ -94,3 +94,8 @@ add_test(NAME pipeline.validate
   COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/e2e/validate.sh $<TARGET_FILE:toonkit> ${CMAKE_CURRENT_BINARY_DIR}/pipeline/validate
           -- ${SCENE_SG})
 set_tests_properties(pipeline.validate PROPERTIES SKIP_RETURN_CODE 77 TIMEOUT 600)
+
+# --- the bundled glTF files pass the Khronos glTF-Validator (npm package gltf-validator) ----
+add_test(NAME assets.gltf_validator
+  COMMAND sh -c "if [ -d '${CMAKE_BINARY_DIR}/npm/node_modules/gltf-validator' ] && command -v node >/dev/null; then NODE_PATH='${CMAKE_BINARY_DIR}/npm/node_modules' node '${CMAKE_SOURCE_DIR}/tools/validate_gltf.js' ${ASSETS}/sphere_ground.gltf ${ASSETS}/lowpoly.gltf ${ASSETS}/scales.gltf; else echo 'SKIPPED: gltf-validator is not installed (npm install --prefix build/npm gltf-validator)'; exit 77; fi")
+set_tests_properties(assets.gltf_validator PROPERTIES SKIP_RETURN_CODE 77)

@@ -342,18 +342,26 @@ Scene loadGltfScene(const std::string& path, const SceneLoadOptions& options, Di
     std::error_code ec;
     if (!std::filesystem::exists(path, ec)) fail(path, "no such file");
     if (std::filesystem::is_directory(path, ec)) fail(path, "is a folder, not a glTF file");
-    if (std::filesystem::file_size(path, ec) == 0) fail(path, "empty file, not a glTF scene");
     std::string ext = fileExtensionLower(path);
     if (ext != ".gltf" && ext != ".glb") fail(path, "not a glTF file (expected .gltf or .glb)");
+    std::string bytes = readTextFile(path);
+    std::string baseDir = std::filesystem::path(path).parent_path().string();
+    return loadGltfSceneFromMemory(bytes, path, baseDir, ext == ".glb", options, diag);
+}
 
+Scene loadGltfSceneFromMemory(const std::string& bytes, const std::string& path, const std::string& baseDir, bool binary,
+                              const SceneLoadOptions& options, Diagnostics& diag) {
+    if (bytes.empty()) fail(path, "empty file, not a glTF scene");
     tinygltf::TinyGLTF gltf;
     gltf.SetImageLoader(skipImage, nullptr);
     tinygltf::Model model;
     std::string err, warn;
     bool ok = false;
     try {
-        ok = ext == ".glb" ? gltf.LoadBinaryFromFile(&model, &err, &warn, path)
-                           : gltf.LoadASCIIFromFile(&model, &err, &warn, path);
+        const auto* data = reinterpret_cast<const unsigned char*>(bytes.data());
+        ok = binary ? gltf.LoadBinaryFromMemory(&model, &err, &warn, data, static_cast<unsigned int>(bytes.size()), baseDir)
+                    : gltf.LoadASCIIFromString(&model, &err, &warn, bytes.data(), static_cast<unsigned int>(bytes.size()),
+                                               baseDir);
     } catch (const std::exception& e) {
         fail(path, std::string("not a valid glTF file: ") + e.what());
     }

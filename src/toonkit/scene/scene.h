@@ -76,6 +76,10 @@ struct SceneLoadOptions {
 
 // glTF 2.0 (.gltf with embedded or external buffers, .glb) through tinygltf.
 Scene loadGltfScene(const std::string& path, const SceneLoadOptions& options, Diagnostics& diag);
+// The same from bytes already read; `path` names the file in messages, `baseDir` is where
+// external buffers are looked up.
+Scene loadGltfSceneFromMemory(const std::string& bytes, const std::string& path, const std::string& baseDir, bool binary,
+                              const SceneLoadOptions& options, Diagnostics& diag);
 
 // Unity's default directional light: rotation (50°, -30°, 0) in Unity's left-handed frame,
 // brought to glTF's right-handed one by negating z; colour (1, 0.957, 0.839), intensity 1.
