@@ -99,3 +99,12 @@ set_tests_properties(pipeline.validate PROPERTIES SKIP_RETURN_CODE 77 TIMEOUT 60
 add_test(NAME assets.gltf_validator
   COMMAND sh -c "if [ -d '${CMAKE_BINARY_DIR}/npm/node_modules/gltf-validator' ] && command -v node >/dev/null; then NODE_PATH='${CMAKE_BINARY_DIR}/npm/node_modules' node '${CMAKE_SOURCE_DIR}/tools/validate_gltf.js' ${ASSETS}/sphere_ground.gltf ${ASSETS}/lowpoly.gltf ${ASSETS}/scales.gltf; else echo 'SKIPPED: gltf-validator is not installed (npm install --prefix build/npm gltf-validator)'; exit 77; fi")
 set_tests_properties(assets.gltf_validator PROPERTIES SKIP_RETURN_CODE 77)
+
+# --- the outline options (hard-edged cube closed by smooth normals, world and screen widths) ---
+set(SCENE_OUTLINES ${ASSETS}/outlines.gltf --width 320 --height 240
+  --material CubeSmooth=${ASSETS}/materials/outline_cube_smooth.json
+  --material WorldWidth=${ASSETS}/materials/outline_world_width.json
+  --material ScreenWidth=${ASSETS}/materials/outline_screen_width.json)
+toonkit_golden(outline_modes ${SCENE_OUTLINES})
+toonkit_external(pov outline_modes ${SCENE_OUTLINES})
+toonkit_external(blender outline_modes ${SCENE_OUTLINES})

@@ -55,6 +55,24 @@ void scales(const fs::path& dir) {
     writeGltf((dir / "scales.gltf").string(), d, GltfContainer::Embedded);
 }
 
+// The outline options: a rotated hard-edged cube (smooth normals close its hull), two
+// spheres of different scale (world width), two of the same size at different distances
+// (screen width). Each group has its own material name.
+void outlines(const fs::path& dir) {
+    GltfDoc d;
+    d.meshes = {makeBox({0.5f, 0.5f, 0.5f}), makeUvSphere(1.0f, 48, 32), makePlane(8.0f)};
+    glm::quat spin = glm::angleAxis(glm::radians(35.0f), glm::normalize(glm::vec3(0.3f, 1, 0.2f)));
+    d.nodes = {{"Cube", 0, "CubeSmooth", {0.9f, 0.6f, 0.3f, 1}, {-1.8f, 0.7f, 0.6f}, spin},
+               {"SmallWorld", 1, "WorldWidth", {0.4f, 0.7f, 0.9f, 1}, {-0.3f, 0.3f, 1.2f}, {1, 0, 0, 0}, glm::vec3(0.3f)},
+               {"BigWorld", 1, "WorldWidth", {0.4f, 0.7f, 0.9f, 1}, {0.9f, 0.9f, 0.4f}, {1, 0, 0, 0}, glm::vec3(0.9f)},
+               {"NearScreen", 1, "ScreenWidth", {0.9f, 0.4f, 0.6f, 1}, {1.5f, 0.45f, 2.0f}, {1, 0, 0, 0}, glm::vec3(0.45f)},
+               {"FarScreen", 1, "ScreenWidth", {0.9f, 0.4f, 0.6f, 1}, {-0.8f, 0.45f, -3.0f}, {1, 0, 0, 0}, glm::vec3(0.45f)},
+               {"Ground", 2, "Ground", {0.7f, 0.7f, 0.65f, 1}, {0, 0, 0}}};
+    d.camera = GltfDoc::CameraNode{{0.5f, 2.6f, 6.0f}, {0, 0.6f, 0}, 0.7f, 0.1f, 60.0f};
+    d.light = sun();
+    writeGltf((dir / "outlines.gltf").string(), d, GltfContainer::Embedded);
+}
+
 void bench(const fs::path& dir) {
     // ~1,000,000 triangles: 708 segments × 708 rings ≈ 2 × 708 × 707.
     for (bool withGround : {true}) {
@@ -85,6 +103,7 @@ int main(int argc, char** argv) {
         sphereGround(argv[1]);
         lowPoly(argv[1]);
         scales(argv[1]);
+        outlines(argv[1]);
     } catch (const Error& e) {
         std::cerr << "toonkit_gen_assets: " << e.what() << "\n";
         return 1;

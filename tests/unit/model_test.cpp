@@ -257,3 +257,19 @@ TEST(Outline, SmoothNormalsKeepOwnNormalWhenSumIsZero) {
     auto s = smoothOutlineNormals(pos, nrm);
     EXPECT_EQ(s[0], glm::vec3(1, 0, 0));
 }
+
+TEST(Outline, SmoothNormalsCloseTheHullOfAHardEdgedCube) {
+    // makeBox-like corner: three faces meet with three split normals at one position.
+    std::vector<glm::vec3> pos = {{0.5f, 0.5f, 0.5f}, {0.5f, 0.5f, 0.5f}, {0.5f, 0.5f, 0.5f}};
+    std::vector<glm::vec3> nrm = {{1, 0, 0}, {0, 1, 0}, {0, 0, 1}};
+    Material m;
+    m.outlineSize = 0.1f;
+    OutlineTransform xf{glm::mat4(1), glm::mat3(1), glm::mat4(1), 1.0f};
+    // Vertex normals split the corner into three points: the hull has a seam.
+    glm::vec4 a = outlineClipPosition(m, xf, pos[0], nrm[0]), b = outlineClipPosition(m, xf, pos[1], nrm[1]);
+    EXPECT_GT(glm::distance(a, b), 0.1f);
+    // Smooth normals put all three at one point: the hull is closed.
+    auto smooth = smoothOutlineNormals(pos, nrm);
+    glm::vec4 s0 = outlineClipPosition(m, xf, pos[0], smooth[0]);
+    for (int i = 1; i < 3; ++i) EXPECT_EQ(outlineClipPosition(m, xf, pos[i], smooth[i]), s0);
+}
