@@ -22,8 +22,11 @@ find_package(nlohmann_json REQUIRED)
 find_package(CLI11 REQUIRED)
 find_package(Threads REQUIRED)
 
-# -Wrestrict has false positives on std::string concatenation in GCC 12 (GCC bug 105329).
-set(TOONKIT_WARNINGS -Wall -Wextra -Wpedantic -Wno-restrict)
+set(TOONKIT_WARNINGS -Wall -Wextra -Wpedantic)
+if(CMAKE_CXX_COMPILER_ID STREQUAL "GNU")
+  # -Wrestrict has false positives on std::string concatenation in GCC 12 (GCC bug 105329).
+  list(APPEND TOONKIT_WARNINGS -Wno-restrict)
+endif()
 if(TOONKIT_WERROR)
   list(APPEND TOONKIT_WARNINGS -Werror)
 endif()

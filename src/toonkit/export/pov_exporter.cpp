@@ -141,8 +141,8 @@ void writePovScene(std::ostream& out, std::ostream* meshesOut, const Scene& s, c
             const glm::vec3 &a = normals[indices[t]], &b = normals[indices[t + 1]], &c = normals[indices[t + 2]];
             flat = glm::length(a - b) < 1e-5f && glm::length(a - c) < 1e-5f;
         }
-        if (flat && indices.size() / 3 <= 4096) {
-            for (size_t t = 0; t < indices.size(); t += 3) {
+        if (flat) {
+            for (size_t t = 0; t < indices.size() && parts.size() <= kPovMaxFlatParts; t += 3) {
                 const glm::vec3& n = normals[indices[t]];
                 auto it = std::find_if(parts.begin(), parts.end(), [&](const auto& p) { return glm::length(p.first - n) < 1e-4f; });
                 if (it == parts.end()) {
@@ -151,7 +151,11 @@ void writePovScene(std::ostream& out, std::ostream* meshesOut, const Scene& s, c
                 }
                 it->second.insert(it->second.end(), {indices[t], indices[t + 1], indices[t + 2]});
             }
-        } else {
+        }
+        // Each part costs POV-Ray a texture to parse (about 0.1 s): a faceted sphere with a
+        // normal per face falls back to one half vector for the whole mesh.
+        if (parts.empty() || parts.size() > kPovMaxFlatParts) {
+            parts.clear();
             parts.push_back({glm::vec3(0), indices});
         }
         const glm::vec3 H = povHighlightHalfVector(mesh, f.cameraPosition, L);

@@ -23,6 +23,8 @@ struct PovExportOptions {
 
 // Meshes of more vertices than this go into an include file beside the scene.
 constexpr size_t kPovInlineVertexLimit = 20000;
+// Hard-edged meshes with at most this many distinct face normals get exact highlights.
+constexpr size_t kPovMaxFlatParts = 48;
 
 void writePovScene(std::ostream& scene, std::ostream* meshes, const Scene& s, const std::vector<Material>& materials,
                    const PovExportOptions& options);
