@@ -8,6 +8,7 @@
 
 #include "toonkit/image/compare.h"
 #include "toonkit/image/image.h"
+#include "toonkit/util/error.h"
 
 extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
     static const std::string path = "/tmp/toonkit-fuzz-image-" + std::to_string(getpid()) + ".png";
