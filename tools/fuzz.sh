@@ -10,9 +10,12 @@ seconds=${1:-600}
 shift || true
 targets=("$@")
 ((${#targets[@]})) || targets=(fuzz_unity_mat fuzz_json_material fuzz_gltf fuzz_image)
-cmake -S . -B build-fuzz -G Ninja -DCMAKE_BUILD_TYPE=RelWithDebInfo -DCMAKE_CXX_COMPILER=clang++ \
-  -DTOONKIT_FUZZ=ON -DTOONKIT_BUILD_TESTS=OFF -DTOONKIT_BUILD_BENCH=OFF >/dev/null
-cmake --build build-fuzz --target "${targets[@]}"
+# TOONKIT_FUZZ_NO_BUILD=1: use the targets already built (to run several scripts at once).
+if [[ ${TOONKIT_FUZZ_NO_BUILD:-0} != 1 ]]; then
+  cmake -S . -B build-fuzz -G Ninja -DCMAKE_BUILD_TYPE=RelWithDebInfo -DCMAKE_CXX_COMPILER=clang++ \
+    -DTOONKIT_FUZZ=ON -DTOONKIT_BUILD_TESTS=OFF -DTOONKIT_BUILD_BENCH=OFF >/dev/null
+  cmake --build build-fuzz --target "${targets[@]}"
+fi
 for t in "${targets[@]}"; do
   corpus=build-fuzz/corpus/$t findings=build-fuzz/findings/$t
   mkdir -p "$corpus" "$findings"

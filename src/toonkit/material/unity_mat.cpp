@@ -45,6 +45,18 @@ double scalarNumber(const YAML::Node& n, const std::string& path, const std::str
 
 Material parseUnityMat(const std::string& text, const std::string& path, Diagnostics& diag) {
     if (text.find_first_not_of(" \t\r\n") == std::string::npos) fail(path, "empty file, not a Unity material");
+    // yaml-cpp 0.7 can loop without end on binary input (NUL bytes inside a flow mapping,
+    // found by fuzzing) and recurses once per nesting level, so such text never reaches it.
+    if (text.size() > (16u << 20)) fail(path, "too large for a Unity material (over 16 MiB)");
+    int depth = 0, maxDepth = 0, line = 1;
+    for (unsigned char c : text) {
+        if (c == '\n') ++line;
+        if (c < 0x20 && c != '\n' && c != '\r' && c != '\t')
+            fail(path, "not a Unity material: binary data (control character " + std::to_string(c) + ")", line);
+        if (c == '[' || c == '{') maxDepth = std::max(maxDepth, ++depth);
+        if ((c == ']' || c == '}') && depth > 0) --depth;
+    }
+    if (maxDepth > 64) fail(path, "not a Unity material: brackets nested more than 64 deep");
     std::vector<YAML::Node> docs;
     try {
         docs = YAML::LoadAll(text);
