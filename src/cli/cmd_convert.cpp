@@ -12,6 +12,7 @@
 
 #include "cli/common.h"
 #include "toonkit/export/blender_exporter.h"
+#include "toonkit/export/pov_exporter.h"
 #include "toonkit/export/templates.h"
 #include "toonkit/material/io.h"
 #include "toonkit/util/fileutil.h"
@@ -36,13 +37,6 @@ std::string sanitize(const std::string& name) {
     if (s.empty() || std::isdigit(static_cast<unsigned char>(s[0]))) s = "M_" + s;
     return s;
 }
-
-std::string povNum(float v) {
-    char buf[32];
-    std::snprintf(buf, sizeof buf, "%.9g", v);
-    return buf;
-}
-std::string povVec(const glm::vec4& c) { return "<" + povNum(c.r) + ", " + povNum(c.g) + ", " + povNum(c.b) + ">"; }
 
 void progressBar(size_t done, size_t total, const std::string& what) {
     if (isatty(2)) {
@@ -169,17 +163,12 @@ Command addConvertCommand(CLI::App& root) {
                     for (const auto& c : converted) {
                         const Material& m = c.material;
                         inc << "\n// " << m.name << " (from " << fs::path(c.source).filename().string() << ")\n"
-                            << "#declare HBToon_Mat_" << c.id << " = texture { HBToon_Texture(" << povVec(m.color) << ", "
-                            << povVec(m.ambientColor) << ", " << m.enableShadows << ", " << povNum(m.shadowThreshold) << ", "
-                            << povNum(m.shadowSmoothness) << ", " << m.enableSpecular << ", " << povVec(m.specularColor) << ", "
-                            << povNum(m.specularSmoothness) << ", " << povNum(m.specularIntensity) << ", " << m.enableRim
-                            << ", " << povVec(m.rimColor) << ", " << povNum(m.rimSmoothness) << ", " << povNum(m.rimAmount)
-                            << ", " << povNum(m.rimIntensity) << ", " << m.enableCastShadows
+                            << "#declare HBToon_Mat_" << c.id << " = texture { HBToon_Texture(" << povMaterialArguments(m)
                             << ", HBToon_LightDir, HBToon_LightColor, HBToon_Half) }\n";
                         if (m.enableOutline)
-                            inc << "#declare HBToon_Outline_" << c.id << " = " << povVec(m.outlineColor)
-                                << ";  // _OutlineSize " << povNum(m.outlineSize) << ": HBToon_OutlineHull(V, N, F, "
-                                << povNum(m.outlineSize) << ", HBToon_Outline_" << c.id << ")\n";
+                            inc << "#declare HBToon_Outline_" << c.id << " = " << povColor(m.outlineColor)
+                                << ";  // _OutlineSize " << m.outlineSize << ": HBToon_OutlineHull(V, N, F, " << m.outlineSize
+                                << ", HBToon_Outline_" << c.id << ")\n";
                     }
                     inc << "\n#version HBToon_Materials_Inc_Temp;\n#end\n";
                     writeTextFileAtomically((out / "hbtoon.inc").string(), exportTemplate("pov_templates/hbtoon.inc"));

@@ -64,19 +64,10 @@ Command addExportCommand(CLI::App& root) {
         o.width = pov->scene.width;
         o.height = pov->scene.height;
         if (!pov->background.empty()) o.background = parseBackground(pov->background);
-        size_t vertices = 0;
-        for (const auto& m : loaded.scene.meshes) vertices += m.objectPositions.size();
-        fs::path out(pov->output);
-        fs::path dir = out.parent_path().empty() ? fs::path(".") : out.parent_path();
-        if (vertices > kPovInlineVertexLimit) o.meshInclude = out.stem().string() + "_meshes.inc";
-        std::ostringstream scene, meshes;
-        writePovScene(scene, &meshes, loaded.scene, loaded.materials, o);
-        // The macros first, so the scene never names an include that is not there.
-        writeTextFileAtomically((dir / o.macrosInclude).string(), exportTemplate("pov_templates/hbtoon.inc"));
-        if (!o.meshInclude.empty()) writeTextFileAtomically((dir / o.meshInclude).string(), meshes.str());
-        writeTextFileAtomically(pov->output, scene.str());
-        std::cerr << "toonkit export pov: wrote " << pov->output << ", " << (dir / o.macrosInclude).string()
-                  << (o.meshInclude.empty() ? "" : ", " + (dir / o.meshInclude).string()) << "\n";
+        std::vector<std::string> written = writePovFiles(pov->output, loaded.scene, loaded.materials, o);
+        std::string list;
+        for (const auto& w : written) list += (list.empty() ? "" : ", ") + w;
+        std::cerr << "toonkit export pov: wrote " << list << "\n";
         if (!pov->render.empty()) {
             ExternalRender r = renderPov(pov->output, pov->render, o.width, o.height, pov->timeout);
             std::cerr << "toonkit export pov: " << r.summary << "\n";

@@ -4,7 +4,12 @@
 #include <charconv>
 #include <cstdio>
 #include <glm/gtc/matrix_inverse.hpp>
+#include <filesystem>
 #include <ostream>
+#include <sstream>
+
+#include "toonkit/export/templates.h"
+#include "toonkit/util/fileutil.h"
 
 #include "toonkit/model/outline.h"
 #include "toonkit/raster/renderer.h"
@@ -45,6 +50,38 @@ void writeMesh2(std::ostream& out, const std::string& id, const std::vector<glm:
 }
 
 }  // namespace
+
+std::string povMaterialArguments(const Material& m) {
+    return rgb(m.color) + ", " + rgb(m.ambientColor) + ", " + std::to_string(m.enableShadows) + ", " +
+           num(m.shadowThreshold) + ", " + num(m.shadowSmoothness) + ",\n    " + std::to_string(m.enableSpecular) + ", " +
+           rgb(m.specularColor) + ", " + num(m.specularSmoothness) + ", " + num(m.specularIntensity) + ",\n    " +
+           std::to_string(m.enableRim) + ", " + rgb(m.rimColor) + ", " + num(m.rimSmoothness) + ", " + num(m.rimAmount) +
+           ", " + num(m.rimIntensity) + ",\n    " + std::to_string(m.enableCastShadows);
+}
+
+std::string povColor(const glm::vec4& c) { return rgb(c); }
+
+std::vector<std::string> writePovFiles(const std::string& scenePath, const Scene& s, const std::vector<Material>& materials,
+                                       PovExportOptions o) {
+    namespace fs = std::filesystem;
+    const fs::path out(scenePath);
+    const fs::path dir = out.parent_path().empty() ? fs::path(".") : out.parent_path();
+    size_t vertices = 0;
+    for (const auto& m : s.meshes) vertices += m.objectPositions.size();
+    if (vertices > kPovInlineVertexLimit) o.meshInclude = out.stem().string() + "_meshes.inc";
+    std::ostringstream scene, meshes;
+    writePovScene(scene, &meshes, s, materials, o);
+    // The macros first, so the scene never names an include that is not there.
+    std::vector<std::string> written = {(dir / o.macrosInclude).string()};
+    writeTextFileAtomically(written.back(), exportTemplate("pov_templates/hbtoon.inc"));
+    if (!o.meshInclude.empty()) {
+        written.push_back((dir / o.meshInclude).string());
+        writeTextFileAtomically(written.back(), meshes.str());
+    }
+    writeTextFileAtomically(scenePath, scene.str());
+    written.insert(written.begin(), scenePath);
+    return written;
+}
 
 glm::vec3 povHighlightHalfVector(const MeshInstance& mesh, const glm::vec3& cameraPosition, const glm::vec3& L) {
     glm::mat3 normalFromObject = glm::inverseTranspose(glm::mat3(mesh.worldFromObject));
@@ -164,12 +201,8 @@ void writePovScene(std::ostream& out, std::ostream* meshesOut, const Scene& s, c
         for (size_t p = 0; p < parts.size(); ++p) {
             std::string partId = parts.size() > 1 ? id + "_part" + std::to_string(p) : id;
             writeMesh2(meshes, partId, positions, &normals, parts[p].second);
-            out << "object { " << partId << "\n  texture { HBToon_TextureFlat(" << rgb(m.color) << ", " << rgb(m.ambientColor)
-                << ", " << m.enableShadows << ", " << num(m.shadowThreshold) << ", " << num(m.shadowSmoothness) << ",\n    "
-                << m.enableSpecular << ", " << rgb(m.specularColor) << ", " << num(m.specularSmoothness) << ", "
-                << num(m.specularIntensity) << ",\n    " << m.enableRim << ", " << rgb(m.rimColor) << ", "
-                << num(m.rimSmoothness) << ", " << num(m.rimAmount) << ", " << num(m.rimIntensity) << ",\n    "
-                << m.enableCastShadows << ", TK_LightDir, TK_LightColor, " << vec(H) << ", " << vec(parts[p].first) << ", "
+            out << "object { " << partId << "\n  texture { HBToon_TextureFlat(" << povMaterialArguments(m)
+                << ", TK_LightDir, TK_LightColor, " << vec(H) << ", " << vec(parts[p].first) << ", "
                 << vec(f.cameraPosition) << ") }\n}\n";
         }
         if (m.enableOutline) {

@@ -29,6 +29,16 @@ constexpr size_t kPovMaxFlatParts = 48;
 void writePovScene(std::ostream& scene, std::ostream* meshes, const Scene& s, const std::vector<Material>& materials,
                    const PovExportOptions& options);
 
+// Writes SCENE.pov, hbtoon.inc beside it and, for large meshes, SCENE_meshes.inc, each
+// atomically. Returns the paths written, the scene first.
+std::vector<std::string> writePovFiles(const std::string& scenePath, const Scene& s, const std::vector<Material>& materials,
+                                       PovExportOptions options);
+
+// HBToon_Texture's material arguments (colour … _EnableCastShadows) for one material, and a
+// colour as POV-Ray's <r, g, b>: shared by the scene and the material library.
+std::string povMaterialArguments(const Material& m);
+std::string povColor(const glm::vec4& c);
+
 // The half vector used for an object's N.H: H at the visible vertex where N.H is largest.
 glm::vec3 povHighlightHalfVector(const MeshInstance& mesh, const glm::vec3& cameraPosition, const glm::vec3& towardsLight);
 

@@ -170,18 +170,11 @@ ValidateReport runValidation(const ValidateConfig& cfg, const Scene& scene, cons
                               "blender -b --factory-startup -P " + path + " -- -o " + (dir / r.image).string()};
                 er = renderBlender(path, (dir / r.image).string(), cfg.timeoutSeconds);
             } else if (name == "pov") {
-                std::ostringstream povScene, meshes;
                 PovExportOptions o;
                 o.width = cfg.width;
                 o.height = cfg.height;
-                size_t vertices = 0;
-                for (const auto& m : scene.meshes) vertices += m.objectPositions.size();
-                if (vertices > kPovInlineVertexLimit) o.meshInclude = "scene_meshes.inc";
-                writePovScene(povScene, &meshes, scene, materials, o);
-                writeTextFileAtomically((sub / o.macrosInclude).string(), exportTemplate("pov_templates/hbtoon.inc"));
-                if (!o.meshInclude.empty()) writeTextFileAtomically((sub / o.meshInclude).string(), meshes.str());
                 std::string path = (sub / "scene.pov").string();
-                writeTextFileAtomically(path, povScene.str());
+                writePovFiles(path, scene, materials, o);
                 r.commands = {cfg.toonkitExecutable + " export pov " + sceneArgs(cfg) + " -o " + path,
                               "cd " + sub.string() + " && povray +Iscene.pov +O" + (dir / r.image).string() + " +W" +
                                   std::to_string(cfg.width) + " +H" + std::to_string(cfg.height) + " -D -A"};
