@@ -245,6 +245,120 @@ def outline_material(name, color):
     return mat
 
 
+# --- the live outline hull (Geometry Nodes) ---------------------------------------------
+OUTLINE_GROUP_NAME = "HBToon Outline"
+
+
+def gn_input(tree, kind, name, default=None):
+    s = tree.inputs.new(kind, name)
+    if default is not None:
+        s.default_value = default
+    return s
+
+
+def enabled_input(node, socket_type, name=None):
+    for s in node.inputs:
+        if s.enabled and s.type == socket_type and (name is None or s.name == name):
+            return s
+    raise KeyError("%s has no enabled %s input %s" % (node.bl_idname, socket_type, name))
+
+
+def enabled_output(node, socket_type, name=None):
+    for s in node.outputs:
+        if s.enabled and s.type == socket_type and (name is None or s.name == name):
+            return s
+    raise KeyError("%s has no enabled %s output %s" % (node.bl_idname, socket_type, name))
+
+
+def outline_group():
+    """The inverted hull as a Geometry Nodes modifier, live on its source object's mesh:
+    each vertex moves by _OutlineSize along its glTF normal (the point attribute
+    "hbtoon_normal") normalised in object space, or, with World, by _OutlineSize world units
+    along the normal transformed to world space; Smooth sums the normals of coincident
+    vertices first (closing hulls of hard-edged meshes). Faces are flipped, so EEVEE's
+    back-face culling leaves what a front-face-culled hull shows."""
+    if OUTLINE_GROUP_NAME in bpy.data.node_groups:
+        return bpy.data.node_groups[OUTLINE_GROUP_NAME]
+    g = bpy.data.node_groups.new(OUTLINE_GROUP_NAME, "GeometryNodeTree")
+    gn_input(g, "NodeSocketGeometry", "Geometry")
+    gn_input(g, "NodeSocketObject", "Object")
+    gn_input(g, "NodeSocketFloat", "_OutlineSize", 0.0)
+    gn_input(g, "NodeSocketBool", "World Space", False)
+    gn_input(g, "NodeSocketBool", "Smooth Normals", False)
+    gn_input(g, "NodeSocketMaterial", "Outline Material")
+    g.outputs.new("NodeSocketGeometry", "Geometry")
+    b = Builder(g)
+    gi = b.node("NodeGroupInput")
+    go = b.node("NodeGroupOutput")
+    info = b.node("GeometryNodeObjectInfo", transform_space="ORIGINAL")
+    b.feed(info.inputs["Object"], gi.outputs["Object"])
+    geo = info.outputs["Geometry"]
+    attr = b.node("GeometryNodeInputNamedAttribute", data_type="FLOAT_VECTOR")
+    attr.inputs["Name"].default_value = "hbtoon_normal"
+    n = enabled_output(attr, "VECTOR")
+    # Smooth: an id per distinct position (its nearest point after merging by 1e-6), then
+    # the sum of the normals that share it.
+    merged = b.node("GeometryNodeMergeByDistance")
+    b.feed(merged.inputs["Geometry"], geo)
+    merged.inputs["Distance"].default_value = 1e-6
+    pos = b.node("GeometryNodeInputPosition")
+    nearest = b.node("GeometryNodeSampleNearest", domain="POINT")
+    b.feed(nearest.inputs["Geometry"], merged.outputs["Geometry"])
+    b.feed(enabled_input(nearest, "VECTOR"), pos.outputs["Position"])
+    acc = b.node("GeometryNodeAccumulateField", data_type="FLOAT_VECTOR", domain="POINT")
+    b.feed(enabled_input(acc, "VECTOR"), n)
+    b.feed(enabled_input(acc, "INT"), nearest.outputs["Index"])
+    total = enabled_output(acc, "VECTOR", "Total")
+    pick = b.node("GeometryNodeSwitch", input_type="VECTOR")
+    b.feed(pick.inputs[0], gi.outputs["Smooth Normals"])
+    b.feed(enabled_input(pick, "VECTOR", "False"), n)
+    b.feed(enabled_input(pick, "VECTOR", "True"), total)
+    n = enabled_output(pick, "VECTOR")
+    # object space: size * normalize(n); world space: size * S^-1 normalize(S^-1 n)
+    size = gi.outputs["_OutlineSize"]
+    obj_offset = b.vmath("SCALE", b.vmath("NORMALIZE", n), scale=size)
+    inv_s = b.vmath("DIVIDE", (1.0, 1.0, 1.0), info.outputs["Scale"])
+    world_dir = b.vmath("NORMALIZE", b.vmath("MULTIPLY", n, inv_s))
+    world_offset = b.vmath("SCALE", b.vmath("MULTIPLY", world_dir, inv_s), scale=size)
+    space = b.node("GeometryNodeSwitch", input_type="VECTOR")
+    b.feed(space.inputs[0], gi.outputs["World Space"])
+    b.feed(enabled_input(space, "VECTOR", "False"), obj_offset)
+    b.feed(enabled_input(space, "VECTOR", "True"), world_offset)
+    setpos = b.node("GeometryNodeSetPosition")
+    b.feed(setpos.inputs["Geometry"], geo)
+    b.feed(setpos.inputs["Offset"], enabled_output(space, "VECTOR"))
+    flip = b.node("GeometryNodeFlipFaces")
+    b.feed(flip.inputs["Mesh"], setpos.outputs["Geometry"])
+    # The source's materials come along with its geometry: the hull gets its own.
+    setmat = b.node("GeometryNodeSetMaterial")
+    b.feed(setmat.inputs["Geometry"], flip.outputs["Mesh"])
+    b.feed(setmat.inputs["Material"], gi.outputs["Outline Material"])
+    b.feed(go.inputs["Geometry"], setmat.outputs["Geometry"])
+    return g
+
+
+def add_live_hull(scene, obj, hull):
+    """A hull object that follows `obj`: its mesh comes from obj through the modifier."""
+    mesh = bpy.data.meshes.new(obj.name + " outline")
+    material = outline_material(obj.name + " outline", hull["color"])
+    mesh.materials.append(material)
+    hull_obj = bpy.data.objects.new(obj.name + " outline", mesh)
+    scene.collection.objects.link(hull_obj)
+    mod = hull_obj.modifiers.new("HBToon Outline", "NODES")
+    mod.node_group = outline_group()
+    ids = {s.name: s.identifier for s in mod.node_group.inputs}
+    mod[ids["Object"]] = obj
+    mod[ids["_OutlineSize"]] = float(hull["size"])
+    mod[ids["World Space"]] = hull["space"] == "world"
+    mod[ids["Smooth Normals"]] = hull["normals"] == "smooth"
+    mod[ids["Outline Material"]] = material
+    follow = hull_obj.constraints.new("COPY_TRANSFORMS")
+    follow.target = obj
+    hull_obj.visible_shadow = False
+    hull_obj["toonkit"] = hull["description"]
+    return hull_obj
+
+
 # --- the scene ----------------------------------------------------------------------------
 # glTF is Y-up, Blender Z-up: world coordinates are turned by +90 degrees about X.
 GLTF_TO_BLENDER = mathutils.Matrix(((1, 0, 0, 0), (0, 0, -1, 0), (0, 1, 0, 0), (0, 0, 0, 1)))
@@ -367,7 +481,11 @@ def build_scene(data):
         scene.collection.objects.link(obj)
         obj.matrix_world = GLTF_TO_BLENDER @ matrix16(o["matrix"])
         hull = o.get("hull")
-        if hull:
+        if hull and hull.get("live"):
+            attr = mesh.attributes.new("hbtoon_normal", "FLOAT_VECTOR", "POINT")
+            attr.data.foreach_set("vector", o["normals"])
+            add_live_hull(scene, obj, hull)
+        elif hull:
             hull_mesh = build_mesh(o["name"] + " outline", hull["positions"], None, o["indices"], flip=True)
             hull_mesh.materials.append(outline_material(o["name"] + " outline", hull["color"]))
             hull_obj = bpy.data.objects.new(o["name"] + " outline", hull_mesh)

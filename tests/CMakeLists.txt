@@ -80,10 +80,12 @@ toonkit_external(blender sphere_ground ${SCENE_SG})
 toonkit_external(blender lowpoly ${ASSETS}/lowpoly.gltf --width 320 --height 240 --material ${MATS}/toon_full.mat)
 toonkit_external(blender scales ${ASSETS}/scales.gltf --width 320 --height 240
   --material Toon=${MATS}/toon_full.mat --material Ring=${MATS}/nested.json)
-# The saved .blend holds the HBToon group, and its inputs drive the render.
+# The saved .blend holds the HBToon group, its inputs drive the render, and the outline hull
+# is live (its modifier follows _OutlineSize).
 add_test(NAME blender.saved_blend_group_drives_render
-  COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/e2e/blender_blend.sh $<TARGET_FILE:toonkit> ${SG}
-          ${CMAKE_CURRENT_BINARY_DIR}/blender/blend ${CMAKE_CURRENT_SOURCE_DIR}/e2e/check_blend.py)
+  COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/e2e/blender_blend.sh $<TARGET_FILE:toonkit>
+          ${CMAKE_CURRENT_BINARY_DIR}/blender/blend ${CMAKE_CURRENT_SOURCE_DIR}/e2e/check_blend.py --
+          ${SG} --material Ball=${ASSETS}/materials/ball.json --material Ground=${ASSETS}/materials/ground.json)
 set_tests_properties(blender.saved_blend_group_drives_render PROPERTIES SKIP_RETURN_CODE 77 TIMEOUT 300)
 
 # --- end to end: the pipeline commands ---------------------------------------------------

@@ -30,5 +30,27 @@ node.inputs["_Color"].default_value = (0.0, 0.0, 1.0, 1.0)
 after = render(out + "/after.png")
 changed = sum(1 for a, b in zip(before, after) if abs(a - b) > 0.02)
 assert changed > 100, "changing _Color changed only %d values" % changed
+# The outline hull is live: its modifier rebuilds it from the object, so a larger
+# _OutlineSize moves its vertices.
+hulls = [o for o in bpy.data.objects if any(m.type == "NODES" and m.node_group and m.node_group.name == "HBToon Outline"
+                                            for m in o.modifiers)]
+assert hulls, "no live outline hull (HBToon Outline modifier)"
+mod = next(m for m in hulls[0].modifiers if m.type == "NODES")
+ident = next(s.identifier for s in mod.node_group.inputs if s.name == "_OutlineSize")
+
+
+def first_vertex(obj):
+    dg = bpy.context.evaluated_depsgraph_get()
+    return obj.evaluated_get(dg).to_mesh().vertices[0].co.copy()
+
+
+a = first_vertex(hulls[0])
+mod[ident] = mod[ident] + 0.1
+hulls[0].update_tag()
+bpy.context.view_layer.update()
+moved = (first_vertex(hulls[0]) - a).length
+assert moved > 0.05, "changing _OutlineSize moved the hull by only %g" % moved
+
+print("check_blend: live outline hull moved %.3f when _OutlineSize grew by 0.1;" % moved, end=" ")
 print("check_blend: HBToon group with %d inputs, %d materials use it, _Color change moved %d values"
       % (len(names), len(users), changed))

@@ -2,6 +2,7 @@
 #include <gtest/gtest.h>
 
 #include <nlohmann/json.hpp>
+#include <functional>
 #include <sstream>
 
 #include "test_paths.h"
@@ -103,19 +104,40 @@ TEST(BlenderExport, EveryParameterUnderItsUnityName) {
             EXPECT_NE(s.text.find(std::string("(\"") + p.unityName + "\","), std::string::npos) << p.unityName;
 }
 
-TEST(BlenderExport, OutlineHullIsBakedOnlyWhenEnabled) {
+TEST(BlenderExport, OutlineHullIsLiveForObjectAndWorldWidths) {
     EXPECT_FALSE(exportScript().data["objects"][0].contains("hull"));
     Script s = exportScript([](Material& m) {
         m.enableOutline = true;
         m.outlineSize = 0.05f;
         m.outlineColor = {0.1f, 0.2f, 0.3f, 1};
+        m.outlineSpace = OutlineSpace::World;
+        m.outlineNormals = OutlineNormals::Smooth;
     });
     const json& hull = s.data["objects"][0]["hull"];
-    EXPECT_EQ(hull["positions"].size(), s.data["objects"][0]["positions"].size());
+    EXPECT_TRUE(hull["live"].get<bool>());
+    EXPECT_FALSE(hull.contains("positions")) << "a live hull is built by the modifier, not baked";
+    EXPECT_EQ(hull["space"], "world");
+    EXPECT_EQ(hull["normals"], "smooth");
+    EXPECT_NEAR(hull["size"].get<double>(), 0.05, 1e-6);
     EXPECT_NEAR(hull["color"][2].get<double>(), 0.3, 1e-6);
-    EXPECT_NE(hull["description"].get<std::string>().find("_OutlineSpace object"), std::string::npos);
+    EXPECT_NE(s.text.find("OUTLINE_GROUP_NAME = \"HBToon Outline\""), std::string::npos);
     EXPECT_NE(s.text.find("mat.shadow_method = \"NONE\""), std::string::npos);
     EXPECT_NE(s.text.find("use_backface_culling = True"), std::string::npos);
+}
+
+TEST(BlenderExport, ScreenWidthOrDepthOffsetHullIsBakedForTheCamera) {
+    for (auto edit : {std::function<void(Material&)>([](Material& m) { m.outlineSpace = OutlineSpace::Screen; }),
+                      std::function<void(Material&)>([](Material& m) { m.depthOffset = 0.05f; })}) {
+        Script s = exportScript([&](Material& m) {
+            m.enableOutline = true;
+            m.outlineSize = 0.02f;
+            edit(m);
+        });
+        const json& hull = s.data["objects"][0]["hull"];
+        EXPECT_FALSE(hull["live"].get<bool>());
+        EXPECT_EQ(hull["positions"].size(), s.data["objects"][0]["positions"].size());
+        EXPECT_NE(hull["description"].get<std::string>().find("baked"), std::string::npos);
+    }
 }
 
 TEST(BlenderExport, ColourManagementWritesTheModelsNumbers) {

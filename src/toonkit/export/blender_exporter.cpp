@@ -93,13 +93,23 @@ void writeBlenderScene(std::ostream& out, const Scene& s, const std::vector<Mate
             json hull = json::array();
             for (const auto& p : outlineHullWorldPositions(mesh, m, f.clipFromWorld, f.aspect))
                 hull.insert(hull.end(), {p.x, p.y, p.z});
-            o["hull"] = {{"positions", std::move(hull)},
+            // Object and world widths without a depth offset stay live (a Geometry Nodes
+            // modifier on the object's own mesh); a screen width or a depth offset depends on
+            // the camera, so that hull is baked for the exported one.
+            const bool live = m.outlineSpace != OutlineSpace::Screen && m.depthOffset == 0;
+            std::string settings = "_OutlineSpace " + std::string(toString(m.outlineSpace)) + ", _OutlineNormals " +
+                                   std::string(toString(m.outlineNormals)) + ", _OutlineSize " +
+                                   std::to_string(m.outlineSize) + ", _DepthOffset " + std::to_string(m.depthOffset);
+            o["hull"] = {{"live", live},
+                         {"size", m.outlineSize},
+                         {"space", std::string(toString(m.outlineSpace))},
+                         {"normals", std::string(toString(m.outlineNormals))},
                          {"color", json::array({m.outlineColor.r, m.outlineColor.g, m.outlineColor.b})},
-                         {"description", "HBToon outline hull, baked by toonkit for the exported camera: _OutlineSpace " +
-                                             std::string(toString(m.outlineSpace)) + ", _OutlineNormals " +
-                                             std::string(toString(m.outlineNormals)) + ", _OutlineSize " +
-                                             std::to_string(m.outlineSize) + ", _DepthOffset " +
-                                             std::to_string(m.depthOffset) + " (a move along the camera ray)"}};
+                         {"description", live ? "HBToon outline hull, live: the HBToon Outline modifier rebuilds it from the "
+                                                "object's mesh (" + settings + ")"
+                                              : "HBToon outline hull, baked by toonkit for the exported camera (" + settings +
+                                                    "; the depth offset as a move along the camera ray)"}};
+            if (!live) o["hull"]["positions"] = std::move(hull);
         }
         data["objects"].push_back(std::move(o));
     }
