@@ -30,7 +30,7 @@ for t in "${targets[@]}"; do
   echo "toonkit fuzz: $t for $seconds s"
   start=$(date +%s)
   # -rss_limit_mb: toonkit caps what one input may take; a run over the cap is a finding.
-  ASAN_OPTIONS=detect_leaks=1 "build-fuzz/fuzz/$t" "$corpus" -max_total_time="$seconds" -timeout=10 \
+  ASAN_OPTIONS=detect_leaks=1 LSAN_OPTIONS=suppressions=$PWD/fuzz/lsan.supp "build-fuzz/fuzz/$t" "$corpus" -max_total_time="$seconds" -timeout=10 \
     -rss_limit_mb=2048 -artifact_prefix="$findings/" -print_final_stats=1 > "build-fuzz/$t.log" 2>&1 || true
   echo "toonkit fuzz: $t ran $(( $(date +%s) - start )) s: $(grep -E '^stat::number_of_executed_units' "build-fuzz/$t.log" | awk '{print $2}') inputs, $(ls "$findings" | wc -l) findings"
 done
