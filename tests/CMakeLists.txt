@@ -54,6 +54,15 @@ toonkit_cli(bad_output_format 2 "unsupported output format" ${CLI_OUT}/b.jpg2 re
 toonkit_cli(bad_background 2 "--background" ${CLI_OUT}/b.png render ${SG} --background 1,2 -o ${CLI_OUT}/b.png)
 toonkit_cli(diff_missing 2 "nope.png" - diff ${CLI_OUT}/nope.png ${CLI_OUT}/nope2.png)
 toonkit_cli(no_subcommand 2 "subcommand" - )
+set(BAD ${CMAKE_CURRENT_SOURCE_DIR}/data/bad)
+toonkit_cli(gltf_truncated 1 "truncated.gltf: cannot load glTF" ${CLI_OUT}/c.png render ${BAD}/truncated.gltf -o ${CLI_OUT}/c.png)
+toonkit_cli(gltf_cycle 1 "cycle.gltf: .*cycle" ${CLI_OUT}/c.png render ${BAD}/cycle.gltf -o ${CLI_OUT}/c.png)
+toonkit_cli(gltf_missing_buffer 1 "missing_buffer.gltf: .*missing.bin" ${CLI_OUT}/c.png render ${BAD}/missing_buffer.gltf -o ${CLI_OUT}/c.png)
+toonkit_cli(gltf_instancing_bomb 1 "instancing_bomb.gltf: .*more than 1000000 nodes" ${CLI_OUT}/c.png render ${BAD}/instancing_bomb.gltf -o ${CLI_OUT}/c.png)
+toonkit_cli(existing_output_survives 1 "nan.mat" ${GOLDEN}/sphere_ground/ref.png render ${SG} --material ${MATS}/nan.mat -o ${GOLDEN}/sphere_ground/ref.png)
+toonkit_cli(export_pov_bad_material 1 "nan.mat" ${CLI_OUT}/d.pov export pov ${SG} --material ${MATS}/nan.mat -o ${CLI_OUT}/d.pov)
+toonkit_cli(validate_unknown_renderer 2 "unknown renderer 'maya'" - validate ${SG} --renderers toonkit,maya --report ${CLI_OUT}/v)
+toonkit_cli(convert_missing_input 1 "nope.mat: no such file" - convert ${CLI_OUT}/nope.mat -o ${CLI_OUT}/conv)
 
 # --- end to end: the external renderers agree with toonkit ----------------------------
 set(E2E ${CMAKE_CURRENT_SOURCE_DIR}/e2e/external.sh)

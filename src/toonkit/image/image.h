@@ -17,7 +17,8 @@ struct Image {
 
 // The value 8-bit files store for v: round(255 · clamp(v, 0, 1)).
 inline unsigned char quantize8(float v) {
-    v = v < 0 ? 0 : (v > 1 ? 1 : v);
+    if (!(v > 0)) return 0;  // also NaN
+    if (v > 1) v = 1;
     return static_cast<unsigned char>(v * 255.0f + 0.5f);
 }
 

@@ -159,6 +159,8 @@ void setupChunk(Chunk& chunk, int width, int height) {
         const uint32_t* idx = &draw.indices[t * 3];
         glm::vec4 v0 = draw.clipPositions[idx[0]], v1 = draw.clipPositions[idx[1]], v2 = draw.clipPositions[idx[2]];
         uint32_t id = draw.idBase + static_cast<uint32_t>(t) + 1;
+        if (!std::isfinite(v0.x + v0.y + v0.z + v0.w + v1.x + v1.y + v1.z + v1.w + v2.x + v2.y + v2.z + v2.w))
+            continue;  // overflowed geometry draws nothing rather than undefined pixels
         unsigned c0 = outcode(v0), c1 = outcode(v1), c2 = outcode(v2);
         if (c0 & c1 & c2) continue;  // wholly outside one plane
         if ((c0 | c1 | c2) == 0) {

@@ -144,6 +144,13 @@ public:
         }
         auto posIt = prim.attributes.find("POSITION");
         if (posIt == prim.attributes.end()) fail(path_, label + " has no POSITION");
+        // Every instance holds its own copy, so the cap counts instanced vertices.
+        if (posIt->second >= 0 && posIt->second < static_cast<int>(model_.accessors.size())) {
+            instancedVertices_ += model_.accessors[posIt->second].count;
+            if (instancedVertices_ > kMaxSceneVertices)
+                fail(path_, "the scene instances more than " + std::to_string(kMaxSceneVertices) +
+                                " vertices, the cap on what one render may take");
+        }
         MeshInstance inst;
         inst.name = node.name.empty() ? (mesh.name.empty() ? label : mesh.name) : node.name;
         inst.worldFromObject = worldFromObject;
@@ -253,9 +260,19 @@ public:
         if (nodeIndex < 0 || nodeIndex >= static_cast<int>(model_.nodes.size()))
             fail(path_, "node " + std::to_string(nodeIndex) + " does not exist");
         if (depth > 1000) fail(path_, "the node hierarchy is deeper than 1000 or has a cycle");
+        if (++visits_ > kMaxNodeVisits)
+            fail(path_, "the node hierarchy instances more than " + std::to_string(kMaxNodeVisits) +
+                            " nodes (shared children nested too deep); refused");
         const auto& node = model_.nodes[nodeIndex];
         glm::mat4 world = parent * localMatrix(node);
-        if (node.mesh >= 0) {
+        bool finite = true;
+        for (int c = 0; c < 4; ++c)
+            for (int r = 0; r < 4; ++r) finite &= std::isfinite(world[c][r]);
+        if (!finite) fail(path_, "node " + std::to_string(nodeIndex) + " has a transform that is not finite");
+        if (node.mesh >= 0 && std::abs(glm::determinant(glm::mat3(world))) < 1e-30f) {
+            diag_.warn(path_ + ": node " + std::to_string(nodeIndex) + (node.name.empty() ? "" : " '" + node.name + "'") +
+                       " has a degenerate transform (a scale of 0); its mesh is skipped");
+        } else if (node.mesh >= 0) {
             if (node.mesh >= static_cast<int>(model_.meshes.size()))
                 fail(path_, "node " + std::to_string(nodeIndex) + " refers to mesh " + std::to_string(node.mesh) +
                                 ", which does not exist");
@@ -279,6 +296,10 @@ public:
         for (int child : node.children) visit(scene, child, world, depth + 1);
     }
 
+    static constexpr size_t kMaxNodeVisits = 1000000;
+    static constexpr size_t kMaxSceneVertices = 60000000;
+    size_t instancedVertices_ = 0;
+    size_t visits_ = 0;
     int cameraIndex_ = -1, lightIndex_ = -1;
     glm::mat4 cameraWorld_{1}, lightWorld_{1};
 
@@ -390,6 +411,9 @@ Scene loadGltfSceneFromMemory(const std::string& bytes, const std::string& path,
     if (loader.cameraIndex_ >= 0) {
         const auto& p = model.cameras[loader.cameraIndex_].perspective;
         scene.camera.fromFile = true;
+        for (int c = 0; c < 3; ++c)
+            if (!(glm::length(glm::vec3(loader.cameraWorld_[c])) > 1e-12f))
+                fail(path, "the camera's node has a degenerate transform (a scale of 0)");
         scene.camera.worldFromCamera = withoutScale(loader.cameraWorld_);
         scene.camera.yfov = static_cast<float>(p.yfov);
         scene.camera.znear = static_cast<float>(p.znear);
