@@ -57,6 +57,39 @@ Material parseUnityMat(const std::string& text, const std::string& path, Diagnos
         if ((c == ']' || c == '}') && depth > 0) --depth;
     }
     if (maxDepth > 64) fail(path, "not a Unity material: brackets nested more than 64 deep");
+    // yaml-cpp 0.7 also loops without end on a tagged node followed by ',' outside a flow
+    // collection ("!a, b", found by fuzzing); such a line is malformed YAML anyway.
+    {
+        int flow = 0, lineNo = 1;
+        bool tagged = false, quoted = false, directive = !text.empty() && text[0] == '%';
+        char quote = 0, prev = ' ';
+        for (size_t i = 0; i < text.size(); ++i) {
+            const char c = text[i];
+            if (c == '\n') {
+                ++lineNo;
+                tagged = false;
+                prev = ' ';
+                directive = i + 1 < text.size() && text[i + 1] == '%';  // "%TAG !u! tag:unity3d.com,2011:"
+                continue;
+            }
+            if (directive) continue;
+            if (quoted) {
+                if (c == quote) quoted = false;
+            } else if (c == '"' || c == '\'') {
+                quoted = true;
+                quote = c;
+            } else if (c == '[' || c == '{') {
+                ++flow;
+            } else if ((c == ']' || c == '}') && flow > 0) {
+                --flow;
+            } else if (c == '!' && (prev == ' ' || prev == '-' || prev == ':' || prev == '\t') && flow == 0) {
+                tagged = true;
+            } else if (c == ',' && flow == 0 && tagged) {
+                fail(path, "not a Unity material: malformed YAML (a tag followed by ',' outside [ ] or { })", lineNo);
+            }
+            prev = c;
+        }
+    }
     std::vector<YAML::Node> docs;
     try {
         docs = YAML::LoadAll(text);
