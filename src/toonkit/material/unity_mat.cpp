@@ -57,8 +57,9 @@ Material parseUnityMat(const std::string& text, const std::string& path, Diagnos
         if ((c == ']' || c == '}') && depth > 0) --depth;
     }
     if (maxDepth > 64) fail(path, "not a Unity material: brackets nested more than 64 deep");
-    // yaml-cpp 0.7 also loops without end on a tagged node followed by ',' outside a flow
-    // collection ("!a, b", found by fuzzing); such a line is malformed YAML anyway.
+    // yaml-cpp 0.7 also loops without end on a node that starts with ',' outside a flow
+    // collection ("--- ,", "&a ,") and on a tagged or anchored one followed by ',' ("!a, b"),
+    // all found by fuzzing; such lines are malformed YAML anyway.
     {
         int flow = 0, lineNo = 1;
         bool tagged = false, quoted = false, directive = !text.empty() && text[0] == '%';
@@ -82,9 +83,9 @@ Material parseUnityMat(const std::string& text, const std::string& path, Diagnos
                 ++flow;
             } else if ((c == ']' || c == '}') && flow > 0) {
                 --flow;
-            } else if (c == '!' && (prev == ' ' || prev == '-' || prev == ':' || prev == '\t') && flow == 0) {
+            } else if ((c == '!' || c == '&') && (prev == ' ' || prev == '-' || prev == ':' || prev == '\t') && flow == 0) {
                 tagged = true;
-            } else if (c == ',' && flow == 0 && tagged) {
+            } else if (c == ',' && flow == 0 && (tagged || prev == ' ' || prev == '\t')) {
                 fail(path, "not a Unity material: malformed YAML (a tag followed by ',' outside [ ] or { })", lineNo);
             }
             prev = c;
