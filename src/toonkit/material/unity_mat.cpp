@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <set>
+#include <string_view>
 
 #include "toonkit/material/io.h"
 #include "toonkit/util/fileutil.h"
@@ -41,56 +42,116 @@ double scalarNumber(const YAML::Node& n, const std::string& path, const std::str
     }
 }
 
+// yaml-cpp 0.7 loops without end on some malformed YAML (the fuzzer found NUL bytes in a flow
+// map, a tagged node followed by ',', a document starting with ',', an unterminated quote in
+// a document header). Unity writes a small, regular subset of YAML, so text is first checked
+// line by line against that subset and only then handed to yaml-cpp; anything else is
+// refused with the line that is not Unity's.
+bool isKeyChar(char c) { return std::isalnum(static_cast<unsigned char>(c)) || c == '_' || c == '.' || c == ' ' || c == '-' || c == '/'; }
+
+// A scalar inside a flow map or list: plain, or quoted on one line.
+bool flowScalarOk(std::string_view v) {
+    if (v.empty()) return true;
+    if (v.front() == '\'' || v.front() == '"') return v.size() >= 2 && v.back() == v.front();
+    for (char c : v)
+        if (c == '{' || c == '}' || c == '[' || c == ']' || c == ',' || c == '!' || c == '&' || c == '*' || c == '#') return false;
+    return true;
+}
+
+// "{a: 1, b: 2}", "[]", "{}" or "[a, b]", no nesting.
+bool flowOk(std::string_view v) {
+    const char close = v.front() == '{' ? '}' : ']';
+    if (v.size() < 2 || v.back() != close) return false;
+    std::string_view inner = v.substr(1, v.size() - 2);
+    size_t startPos = 0;
+    while (startPos <= inner.size()) {
+        size_t comma = inner.find(',', startPos);
+        std::string_view item = inner.substr(startPos, comma == std::string_view::npos ? std::string_view::npos : comma - startPos);
+        while (!item.empty() && item.front() == ' ') item.remove_prefix(1);
+        while (!item.empty() && item.back() == ' ') item.remove_suffix(1);
+        if (close == '}' && !item.empty()) {
+            size_t colon = item.find(": ");
+            if (colon == std::string_view::npos || colon == 0) return false;
+            for (char c : item.substr(0, colon))
+                if (!isKeyChar(c)) return false;
+            if (!flowScalarOk(item.substr(colon + 2))) return false;
+        } else if (!flowScalarOk(item)) {
+            return false;
+        }
+        if (comma == std::string_view::npos) break;
+        startPos = comma + 1;
+    }
+    return true;
+}
+
+bool valueOk(std::string_view v) {
+    if (v.empty()) return true;
+    if (v.front() == '{' || v.front() == '[') return flowOk(v);
+    if (v.front() == '\'' || v.front() == '"') return v.size() >= 2 && v.back() == v.front();
+    static const std::string_view kBadStart = ",]}!&*|>%@`#";
+    if (kBadStart.find(v.front()) != std::string_view::npos) return false;
+    return v.find(" #") == std::string_view::npos && v.find(": ") == std::string_view::npos;
+}
+
+bool lineOk(std::string_view line) {
+    while (!line.empty() && line.back() == '\r') line.remove_suffix(1);
+    size_t i = 0;
+    while (i < line.size() && line[i] == ' ') ++i;
+    std::string_view body = line.substr(i);
+    if (body.empty() || body.front() == '#') return true;
+    if (i == 0 && (body.rfind("%YAML ", 0) == 0 || body.rfind("%TAG ", 0) == 0)) return true;
+    if (i == 0 && body.rfind("--- !u!", 0) == 0) {
+        // "--- !u!21 &2100000" with an optional " stripped"
+        size_t k = 7, d = k;
+        while (k < body.size() && std::isdigit(static_cast<unsigned char>(body[k]))) ++k;
+        if (k == d || body.substr(k, 2) != " &") return false;
+        k += 2;
+        d = k;
+        while (k < body.size() && (std::isdigit(static_cast<unsigned char>(body[k])) || body[k] == '-')) ++k;
+        return k > d && (k == body.size() || body.substr(k) == " stripped");
+    }
+    if (body == "---") return true;
+    bool item = false;
+    while (body.rfind("- ", 0) == 0 || body == "-") {
+        item = true;
+        body = body.size() > 2 ? body.substr(2) : std::string_view();
+    }
+    if (body.empty()) return item;
+    size_t colon = body.find(':');
+    bool isKey = colon != std::string_view::npos && colon > 0 && (colon + 1 == body.size() || body[colon + 1] == ' ');
+    if (isKey) {
+        for (char c : body.substr(0, colon))
+            if (!isKeyChar(c)) return false;
+        std::string_view value = colon + 1 < body.size() ? body.substr(colon + 2) : std::string_view();
+        return valueOk(value);
+    }
+    return item && valueOk(body);
+}
+
+void checkUnitySerializationSubset(const std::string& text, const std::string& path) {
+    if (text.size() > (16u << 20)) fail(path, "too large for a Unity material (over 16 MiB)");
+    int lineNo = 1;
+    size_t lineStart = 0;
+    for (size_t i = 0; i <= text.size(); ++i) {
+        if (i < text.size()) {
+            unsigned char c = static_cast<unsigned char>(text[i]);
+            if (c < 0x20 && c != '\n' && c != '\r' && c != '\t')
+                fail(path, "not a Unity material: binary data (control character " + std::to_string(c) + ")", lineNo);
+            if (c != '\n') continue;
+        }
+        std::string_view line(text.data() + lineStart, i - lineStart);
+        if (line.find('\t') != std::string_view::npos) fail(path, "not a Unity material: a tab in the indentation or a value", lineNo);
+        if (!lineOk(line)) fail(path, "not a Unity material: this line is not Unity's YAML", lineNo);
+        ++lineNo;
+        lineStart = i + 1;
+    }
+}
+
 }  // namespace
 
 Material parseUnityMat(const std::string& text, const std::string& path, Diagnostics& diag) {
     if (text.find_first_not_of(" \t\r\n") == std::string::npos) fail(path, "empty file, not a Unity material");
-    // yaml-cpp 0.7 can loop without end on binary input (NUL bytes inside a flow mapping,
-    // found by fuzzing) and recurses once per nesting level, so such text never reaches it.
-    if (text.size() > (16u << 20)) fail(path, "too large for a Unity material (over 16 MiB)");
-    int depth = 0, maxDepth = 0, line = 1;
-    for (unsigned char c : text) {
-        if (c == '\n') ++line;
-        if (c < 0x20 && c != '\n' && c != '\r' && c != '\t')
-            fail(path, "not a Unity material: binary data (control character " + std::to_string(c) + ")", line);
-        if (c == '[' || c == '{') maxDepth = std::max(maxDepth, ++depth);
-        if ((c == ']' || c == '}') && depth > 0) --depth;
-    }
-    if (maxDepth > 64) fail(path, "not a Unity material: brackets nested more than 64 deep");
-    // yaml-cpp 0.7 also loops without end on a node that starts with ',' outside a flow
-    // collection ("--- ,", "&a ,") and on a tagged or anchored one followed by ',' ("!a, b"),
-    // all found by fuzzing; such lines are malformed YAML anyway.
-    {
-        int flow = 0, lineNo = 1;
-        bool tagged = false, quoted = false, directive = !text.empty() && text[0] == '%';
-        char quote = 0, prev = ' ';
-        for (size_t i = 0; i < text.size(); ++i) {
-            const char c = text[i];
-            if (c == '\n') {
-                ++lineNo;
-                tagged = false;
-                prev = ' ';
-                directive = i + 1 < text.size() && text[i + 1] == '%';  // "%TAG !u! tag:unity3d.com,2011:"
-                continue;
-            }
-            if (directive) continue;
-            if (quoted) {
-                if (c == quote) quoted = false;
-            } else if (c == '"' || c == '\'') {
-                quoted = true;
-                quote = c;
-            } else if (c == '[' || c == '{') {
-                ++flow;
-            } else if ((c == ']' || c == '}') && flow > 0) {
-                --flow;
-            } else if ((c == '!' || c == '&') && (prev == ' ' || prev == '-' || prev == ':' || prev == '\t') && flow == 0) {
-                tagged = true;
-            } else if (c == ',' && flow == 0 && (tagged || prev == ' ' || prev == '\t')) {
-                fail(path, "not a Unity material: malformed YAML (a tag followed by ',' outside [ ] or { })", lineNo);
-            }
-            prev = c;
-        }
-    }
+    checkUnitySerializationSubset(text, path);
     std::vector<YAML::Node> docs;
     try {
         docs = YAML::LoadAll(text);
