@@ -179,3 +179,12 @@ TEST(SeedCorpus, AllHBToonMaterialsLoadAndWavyIsRefused) {
     EXPECT_EQ(loaded, 27);
     EXPECT_EQ(refused, 1);
 }
+
+TEST(UnityMat, ReadsUnity2017FirstSecondEntries) {
+    Diagnostics diag;
+    Material m = loadOne("unity2017.mat", diag);
+    EXPECT_EQ(m.name, "OldFormat");
+    EXPECT_FLOAT_EQ(m.shadowThreshold, 0.3f);
+    EXPECT_TRUE(m.enableOutline);
+    EXPECT_EQ(m.color, glm::vec4(0.2f, 0.4f, 0.6f, 1));
+}

@@ -187,9 +187,16 @@ Material parseUnityMat(const std::string& text, const std::string& path, Diagnos
         if (!seq) return out;
         if (!seq.IsSequence()) fail(path, std::string(section) + " is not a list", lineOf(seq));
         for (const auto& item : seq) {
+            // Unity 2017 and older write "- first: {name: _X}  second: value".
+            if (item.IsMap() && item["first"] && item["second"] && item["first"].IsMap() && item["first"]["name"] &&
+                item["first"]["name"].IsScalar()) {
+                out.push_back({item["first"]["name"].Scalar(), item["second"]});
+                continue;
+            }
             if (!item.IsMap() || item.size() != 1) fail(path, std::string("malformed entry in ") + section, lineOf(item));
             auto it = item.begin();
-            out.push_back({it->first.as<std::string>(), it->second});
+            if (!it->first.IsScalar()) fail(path, std::string("malformed entry in ") + section, lineOf(item));
+            out.push_back({it->first.Scalar(), it->second});
         }
         return out;
     };
