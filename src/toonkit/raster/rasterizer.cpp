@@ -86,6 +86,9 @@ int clipPolygon(std::array<glm::vec4, 12>& poly, int n, unsigned planes) {
     return n;
 }
 
+// Round half away from zero, as std::lround, without its libm call and errno handling.
+inline int32_t roundToInt(float v) { return static_cast<int32_t>(v + (v >= 0 ? 0.5f : -0.5f)); }
+
 class Setup {
 public:
     Setup(int width, int height) : width_(width), height_(height) {}
@@ -100,8 +103,8 @@ public:
             float invW = 1.0f / v[i]->w;
             float sx = (v[i]->x * invW * 0.5f + 0.5f) * width_;
             float sy = (0.5f - v[i]->y * invW * 0.5f) * height_;
-            X[i] = static_cast<int32_t>(std::lround(sx * kSub));
-            Y[i] = static_cast<int32_t>(std::lround(sy * kSub));
+            X[i] = roundToInt(sx * kSub);
+            Y[i] = roundToInt(sy * kSub);
             Z[i] = v[i]->z * invW * 0.5f + 0.5f;
         }
         int64_t area = int64_t(X[1] - X[0]) * (Y[2] - Y[0]) - int64_t(Y[1] - Y[0]) * (X[2] - X[0]);
