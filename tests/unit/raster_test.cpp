@@ -6,6 +6,9 @@
 #include "toonkit/raster/rasterizer.h"
 #include "toonkit/raster/renderer.h"
 #include "toonkit/scene/gltf_writer.h"
+#include "toonkit/material/io.h"
+#include <fstream>
+#include <sstream>
 
 using namespace toonkit;
 
@@ -213,4 +216,29 @@ TEST(Renderer, RefusesSillySizes) {
     o.samples = 16;
     o.width = o.height = 16000;
     EXPECT_THROW(validateRenderOptions(o), Error);
+}
+
+TEST(Renderer, MatThenJsonRendersTheSameImageAsTheMat) {
+    TempDir dir;
+    GltfDoc d;
+    d.meshes = {makeUvSphere(1, 32, 20), makePlane(3)};
+    d.nodes = {{"S", 0, "Ball", {1, 1, 1, 1}, {0, 1, 0}}, {"G", 1, "Ground", {0.5f, 0.5f, 0.5f, 1}}};
+    d.camera = GltfDoc::CameraNode{{2, 2, 4}, {0, 0.8f, 0}, 0.8f, 0.1f, 30.0f};
+    d.light = GltfDoc::LightNode{glm::normalize(glm::vec3(0.4f, 1, 0.3f))};
+    writeGltf(dir / "s.gltf", d, GltfContainer::Embedded);
+    Diagnostics diag;
+    Scene s = loadGltfScene(dir / "s.gltf", {}, diag);
+    const std::string mat = testData("materials/toon_full.mat");
+    auto fromMat = bindMaterials(s, parseMaterialBindings({mat}), diag);
+    std::ostringstream json;
+    writeJsonMaterial(json, loadMaterialFile(mat, diag).front());
+    std::ofstream(dir / "toon_full.json") << json.str();
+    auto fromJson = bindMaterials(s, parseMaterialBindings({dir / "toon_full.json"}), diag);
+    RenderOptions o;
+    o.width = 160;
+    o.height = 120;
+    o.shadowMapSize = 512;
+    ThreadPool pool(2);
+    Renderer r(pool);
+    EXPECT_EQ(r.render(s, fromMat, o).rgba, r.render(s, fromJson, o).rgba);
 }
