@@ -25,7 +25,13 @@ struct ExportArgs {
     double timeout = 300;
 };
 
-void checkCommon(const ExportArgs& a, const std::string& ext) {
+struct Prepared {
+    LoadedScene loaded;
+    std::optional<glm::vec3> background;
+};
+
+// What both exporters do first: check the options, load the scene and bind its materials.
+Prepared prepare(const ExportArgs& a, const std::string& ext, const std::string& command) {
     if (fileExtensionLower(a.output) != ext) usageError("-o " + a.output + ": the output must end in " + ext);
     if (!a.render.empty() && fileExtensionLower(a.render) != ".png")
         usageError("--render " + a.render + ": the rendered image must be a .png");
@@ -34,6 +40,10 @@ void checkCommon(const ExportArgs& a, const std::string& ext) {
     ro.width = a.scene.width;
     ro.height = a.scene.height;
     validateRenderOptions(ro);
+    Prepared p;
+    if (!a.background.empty()) p.background = parseBackground(a.background);
+    p.loaded = loadSceneAndMaterials(a.scene, command);
+    return p;
 }
 
 void addExportOptions(CLI::App* app, ExportArgs& a, const std::string& what) {
@@ -58,13 +68,12 @@ Command addExportCommand(CLI::App& root) {
     addExportOptions(povApp, *pov, "output scene (.pov)");
 
     auto run = [pov]() {
-        checkCommon(*pov, ".pov");
-        LoadedScene loaded = loadSceneAndMaterials(pov->scene, "export pov");
+        Prepared p = prepare(*pov, ".pov", "export pov");
         PovExportOptions o;
         o.width = pov->scene.width;
         o.height = pov->scene.height;
-        if (!pov->background.empty()) o.background = parseBackground(pov->background);
-        std::vector<std::string> written = writePovFiles(pov->output, loaded.scene, loaded.materials, o);
+        o.background = p.background;
+        std::vector<std::string> written = writePovFiles(pov->output, p.loaded.scene, p.loaded.materials, o);
         std::string list;
         for (const auto& w : written) list += (list.empty() ? "" : ", ") + w;
         std::cerr << "toonkit export pov: wrote " << list << "\n";
@@ -82,15 +91,12 @@ Command addExportCommand(CLI::App& root) {
         "  blender -b --factory-startup -P OUT.py -- --save FILE.blend saves it for artists");
     addExportOptions(blApp, *bl, "output script (.py)");
     auto runBlender = [bl]() {
-        checkCommon(*bl, ".py");
-        LoadedScene loaded = loadSceneAndMaterials(bl->scene, "export blender");
+        Prepared p = prepare(*bl, ".py", "export blender");
         BlenderExportOptions o;
         o.width = bl->scene.width;
         o.height = bl->scene.height;
-        if (!bl->background.empty()) o.background = parseBackground(bl->background);
-        std::ostringstream script;
-        writeBlenderScene(script, loaded.scene, loaded.materials, o);
-        writeTextFileAtomically(bl->output, script.str());
+        o.background = p.background;
+        writeBlenderSceneFile(bl->output, p.loaded.scene, p.loaded.materials, o);
         std::cerr << "toonkit export blender: wrote " << bl->output << "\n";
         if (!bl->render.empty()) {
             ExternalRender r = renderBlender(bl->output, bl->render, bl->timeout);

@@ -4,6 +4,9 @@
 #include <glm/gtc/type_ptr.hpp>
 #include <nlohmann/json.hpp>
 #include <ostream>
+#include <sstream>
+
+#include "toonkit/util/fileutil.h"
 
 #include "toonkit/export/pov_exporter.h"
 #include "toonkit/export/templates.h"
@@ -114,6 +117,13 @@ void writeBlenderScene(std::ostream& out, const Scene& s, const std::vector<Mate
         data["objects"].push_back(std::move(o));
     }
     writeScript(out, data, "toonkit scene export of " + s.path);
+}
+
+void writeBlenderSceneFile(const std::string& path, const Scene& s, const std::vector<Material>& materials,
+                           const BlenderExportOptions& options) {
+    std::ostringstream script;
+    writeBlenderScene(script, s, materials, options);
+    writeTextFileAtomically(path, script.str());
 }
 
 void writeBlenderLibrary(std::ostream& out, const std::vector<Material>& materials) {

@@ -33,7 +33,6 @@ ExternalRender runRenderer(const std::string& name, const std::vector<std::strin
                            const std::string& producedImage, const std::string& imagePath, const std::string& logPath,
                            double timeout) {
     ExternalRender r;
-    r.command = argv;
     ProcessResult p = runProcess(argv, timeout, logPath, cwd);
     r.seconds = p.seconds;
     if (p.status != ProcessResult::Status::Ok) {

@@ -9,7 +9,6 @@
 namespace toonkit {
 
 struct ExternalRender {
-    std::vector<std::string> command;  // as run, for reports
     double seconds = 0;
     std::string summary;
 };

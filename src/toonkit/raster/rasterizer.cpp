@@ -41,10 +41,6 @@ struct Chunk {
     RasterStats stats;
 };
 
-struct ClipVertex {
-    glm::vec4 p;
-};
-
 // Signed distance to the clip planes: >= 0 inside.
 inline float planeDistance(const glm::vec4& p, int plane) {
     switch (plane) {

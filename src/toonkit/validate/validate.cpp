@@ -159,13 +159,11 @@ ValidateReport runValidation(const ValidateConfig& cfg, const Scene& scene, cons
         try {
             ExternalRender er;
             if (name == "blender") {
-                std::ostringstream script;
                 BlenderExportOptions o;
                 o.width = cfg.width;
                 o.height = cfg.height;
-                writeBlenderScene(script, scene, materials, o);
                 std::string path = (sub / "scene.py").string();
-                writeTextFileAtomically(path, script.str());
+                writeBlenderSceneFile(path, scene, materials, o);
                 r.commands = {cfg.toonkitExecutable + " export blender " + sceneArgs(cfg) + " -o " + path,
                               "blender -b --factory-startup -P " + path + " -- -o " + (dir / r.image).string()};
                 er = renderBlender(path, (dir / r.image).string(), cfg.timeoutSeconds);
