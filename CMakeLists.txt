@@ -21,6 +21,17 @@ find_package(yaml-cpp REQUIRED)
 find_package(nlohmann_json REQUIRED)
 find_package(CLI11 REQUIRED)
 find_package(Threads REQUIRED)
+# jemalloc with transparent huge pages for the executables: a 1M-triangle frame touches
+# ~150 MB of fresh memory, and 4 KiB page faults were more than half of a render's time
+# on the measured machines (README, "Performance"). Not under the sanitizers, which bring
+# their own allocator.
+if(NOT TOONKIT_SANITIZE AND NOT TOONKIT_FUZZ)
+  pkg_check_modules(JEMALLOC REQUIRED IMPORTED_TARGET jemalloc)
+  add_library(toonkit_malloc OBJECT src/toonkit/util/malloc_conf.cpp)
+  target_link_libraries(toonkit_malloc PUBLIC PkgConfig::JEMALLOC)
+else()
+  add_library(toonkit_malloc INTERFACE)
+endif()
 
 set(TOONKIT_WARNINGS -Wall -Wextra -Wpedantic)
 if(CMAKE_CXX_COMPILER_ID STREQUAL "GNU")
@@ -37,8 +48,14 @@ elseif(TOONKIT_SANITIZE)
   add_compile_options(-fsanitize=address,undefined -fno-omit-frame-pointer -fno-sanitize-recover=undefined)
   add_link_options(-fsanitize=address,undefined)
 endif()
+# x86-64-v3 (AVX2, any x86 CPU since 2013-2017) is what the rasterizer and the batched
+# shading are measured with; TOONKIT_ARCH=x86-64-v2 builds for older ones. -ffp-contract=off
+# keeps the results the same bits whatever the architecture level: no fused multiply-adds.
+# Nothing reads errno or floating-point exception flags, so the vectorizer may ignore both.
+set(TOONKIT_ARCH "x86-64-v3" CACHE STRING "-march level of Release builds")
+add_compile_options(-ffp-contract=off -fno-math-errno -fno-trapping-math)
 if(CMAKE_BUILD_TYPE STREQUAL "Release")
-  add_compile_options(-O3 -march=x86-64-v2)
+  add_compile_options(-O3 -march=${TOONKIT_ARCH})
 endif()
 
 set(TOONKIT_TEMPLATES pov_templates/hbtoon.inc blender_scripts/hbtoon_blender.py
@@ -66,6 +83,7 @@ add_library(toonkit_core STATIC
   src/toonkit/material/unity_mat.cpp
   src/toonkit/material/json_material.cpp
   src/toonkit/model/hbtoon.cpp
+  src/toonkit/model/hbtoon_batch.cpp
   src/toonkit/model/outline.cpp
   src/toonkit/scene/gltf_loader.cpp
   src/toonkit/scene/gltf_writer.cpp
@@ -92,7 +110,7 @@ add_executable(toonkit
   src/cli/cmd_convert.cpp
 )
 target_compile_options(toonkit PRIVATE ${TOONKIT_WARNINGS})
-target_link_libraries(toonkit PRIVATE toonkit_core CLI11::CLI11)
+target_link_libraries(toonkit PRIVATE toonkit_core CLI11::CLI11 toonkit_malloc)
 
 add_executable(toonkit_gen_assets tools/gen_assets.cpp)
 target_link_libraries(toonkit_gen_assets PRIVATE toonkit_core)
@@ -106,7 +124,7 @@ option(TOONKIT_BUILD_BENCH "Build the Google Benchmark suite" ON)
 if(TOONKIT_BUILD_BENCH)
   find_package(benchmark REQUIRED)
   add_executable(toonkit_bench bench/raster_bench.cpp)
-  target_link_libraries(toonkit_bench PRIVATE toonkit_core benchmark::benchmark)
+  target_link_libraries(toonkit_bench PRIVATE toonkit_core benchmark::benchmark toonkit_malloc)
   set_target_properties(toonkit_bench PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/bench)
 endif()
 

@@ -3,7 +3,10 @@
 
 #include <glm/gtc/matrix_transform.hpp>
 
+#include <random>
+
 #include "toonkit/model/hbtoon.h"
+#include "toonkit/model/hbtoon_batch.h"
 #include "toonkit/model/outline.h"
 
 using namespace toonkit;
@@ -272,4 +275,92 @@ TEST(Outline, SmoothNormalsCloseTheHullOfAHardEdgedCube) {
     auto smooth = smoothOutlineNormals(pos, nrm);
     glm::vec4 s0 = outlineClipPosition(m, xf, pos[0], smooth[0]);
     for (int i = 1; i < 3; ++i) EXPECT_EQ(outlineClipPosition(m, xf, pos[i], smooth[i]), s0);
+}
+
+// The pow() cut-offs of prepareMaterial() only skip work: against the formula itself, for
+// bases packed around both cut-offs and the whole range, over exponents, smoothness and red.
+TEST(HBToon, SpecularCutOffsNeverChangeTheResult) {
+    for (float si : {1.0f, 1.5f, 4.0f, 18.2f, 60.0f})
+        for (float ss : {0.0005f, 0.001f, 0.005f, 0.05f})
+            for (float red : {0.05f, 0.575f, 1.0f}) {
+                Material m = plain();
+                m.specularIntensity = si;
+                m.specularSmoothness = ss;
+                m.specularColor = {red, 0.5f, 0.5f, 1};
+                const PreparedMaterial pm = prepareMaterial(m);
+                const float e = si * si;
+                std::vector<float> bases;
+                for (int i = 0; i <= 20000; ++i) bases.push_back(i / 19000.0f);
+                for (float edge : {pm.specularBaseZero, pm.specularBaseOne})
+                    if (std::isfinite(edge))
+                        for (int k = -2000; k <= 2000; ++k) bases.push_back(edge * (1 + k * 1e-6f));
+                for (float base : bases) {
+                    const float p = base > 0 ? std::pow(base, e) : 0.0f;
+                    const float direct = smoothstep(0.01f - ss, 0.01f + ss, red * p);
+                    ASSERT_EQ(hbtoonSpecular(pm, base), direct) << "SI " << si << " SS " << ss << " red " << red << " base " << base;
+                }
+            }
+}
+
+// The batched shading the renderer uses gives the same bits as shadeHBToonTerms, for random
+// materials (every toggle combination) and random inputs.
+TEST(HBToon, BatchGivesTheSameBitsAsTheScalarModel) {
+    std::mt19937 rng(7);
+    std::uniform_real_distribution<float> u(0, 1), s(-1, 1);
+    for (int trial = 0; trial < 64; ++trial) {
+        Material m;
+        m.color = {u(rng), u(rng), u(rng), u(rng)};
+        m.ambientColor = {u(rng) * 0.3f, u(rng) * 0.3f, u(rng) * 0.3f, u(rng)};
+        m.enableShadows = trial & 1;
+        m.enableSpecular = trial & 2;
+        m.enableRim = trial & 4;
+        m.enableCastShadows = trial & 8;
+        m.shadowThreshold = s(rng) * 0.5f;
+        m.shadowSmoothness = 0.001f + u(rng) * 0.2f;
+        m.specularColor = {u(rng), u(rng), u(rng), 1};
+        m.specularSmoothness = 0.0005f + u(rng) * 0.05f;
+        m.specularIntensity = 1 + u(rng) * 30;
+        m.rimColor = {u(rng), u(rng), u(rng), 1};
+        m.rimAmount = u(rng);
+        m.rimSmoothness = 0.001f + u(rng) * 0.1f;
+        m.rimIntensity = u(rng);
+        const PreparedMaterial pm = prepareMaterial(m);
+        ShadeBatchLight light{{s(rng) * 5, 2 + u(rng), 4 + u(rng)}, glm::normalize(glm::vec3(s(rng), 1, s(rng))),
+                              {1 + u(rng), 1, u(rng) + 0.5f}};
+        ShadeBatch batch;
+        std::vector<ShadeInput> inputs;
+        for (int i = 0; i < kShadeBatch - trial % 5; ++i) {
+            ShadeInput in;
+            in.worldPosition = {s(rng), s(rng), s(rng)};
+            in.worldNormal = glm::normalize(glm::vec3(s(rng), s(rng), s(rng))) * (0.9f + 0.1f * u(rng));
+            in.cameraPosition = light.cameraPosition;
+            in.towardsLight = light.towardsLight;
+            in.lightColor = light.lightColor;
+            in.shadow = u(rng) < 0.3f ? 0.0f : 1.0f;
+            batch.px[i] = in.worldPosition.x;
+            batch.py[i] = in.worldPosition.y;
+            batch.pz[i] = in.worldPosition.z;
+            batch.nx[i] = in.worldNormal.x;
+            batch.ny[i] = in.worldNormal.y;
+            batch.nz[i] = in.worldNormal.z;
+            batch.shadow[i] = in.shadow;
+            inputs.push_back(in);
+        }
+        batch.count = static_cast<int>(inputs.size());
+        shadeHBToonBatch(pm, light, batch);
+        for (int i = 0; i < batch.count; ++i) {
+            const ShadeTerms t = shadeHBToonTerms(m, inputs[i]);
+            ASSERT_EQ(batch.r[i], t.color.r) << trial << " " << i;
+            ASSERT_EQ(batch.g[i], t.color.g) << trial << " " << i;
+            ASSERT_EQ(batch.b[i], t.color.b) << trial << " " << i;
+            ASSERT_EQ(batch.a[i], t.color.a) << trial << " " << i;
+            ASSERT_EQ(batch.diffuse[i], t.diffuse);
+            ASSERT_EQ(batch.specular[i], t.specular);
+            ASSERT_EQ(batch.rim[i], t.rim);
+            ToonBand band = t.diffuse > 0.5f ? ToonBand::Lit : ToonBand::Shadow;
+            if (m.enableRim && t.rim >= 0.5f * m.rimIntensity && t.rim > 0) band = ToonBand::Rim;
+            if (m.enableSpecular && t.specular >= 0.5f) band = ToonBand::Specular;
+            ASSERT_EQ(batch.band[i], static_cast<uint32_t>(band));
+        }
+    }
 }

@@ -25,21 +25,44 @@ constexpr int kSub = 1 << Rasterizer::kSubpixelBits;
 constexpr float kGuard = 4.0f;
 
 struct SetupTriangle {
-    int32_t x[3], y[3];  // raster position in 1/256 pixel, y down
+    int32_t x[3], y[3];  // raster position in 1/256 pixel, y down, counter-clockwise on screen
     float z0, dzdx, dzdy;  // window depth at vertex 0 and its gradient per pixel
     float fx0, fy0;        // vertex 0 in pixels
-    int16_t minX, minY, maxX, maxY;  // inclusive pixel bounds
+    int32_t minX, minY, maxX, maxY;  // inclusive pixel bounds
     uint32_t id;
+    bool small;  // extents under 64 px: edge functions fit in 32 bits
 };
 
-struct Chunk {
-    const DrawCall* draw;
-    size_t firstTriangle, triangleCount;
-    std::vector<SetupTriangle> tris;
-    std::vector<uint32_t> binOffsets;  // per tile, into binned
-    std::vector<uint32_t> binned;      // triangle indices into tris, grouped by tile
+constexpr uint32_t kNonFinite = 1u << 6;
+
+}  // namespace
+
+// A vertex as the setup sees it, computed once per vertex rather than once per triangle.
+struct Rasterizer::ScreenVertex {
+    int32_t x, y;   // raster position in 1/256 pixel (only when code == 0)
+    float z;        // window depth (only when code == 0)
+    uint32_t code;  // outcode against the clip planes, or kNonFinite
+};
+
+struct Rasterizer::Chunk {
+    const DrawCall* draw = nullptr;
+    const ScreenVertex* screen = nullptr;
+    size_t firstTriangle = 0, triangleCount = 0;
+    std::vector<uint32_t> binOffsets;  // per band, into binned
+    std::vector<uint32_t> binned;      // references grouped by band: triangle - firstTriangle, or kClipped | clipped index
+    std::vector<SetupTriangle> clipped;  // pieces of triangles cut by the clip planes, set up in phase one
+    std::vector<uint32_t> refs;          // scratch: survivors in order
+    std::vector<uint16_t> bandRange;     // scratch: first and last band of each survivor
+    std::vector<uint32_t> cursor;        // scratch: per band, the next free slot in binned
     RasterStats stats;
 };
+
+Rasterizer::Rasterizer(ThreadPool& pool) : pool_(pool) {}
+Rasterizer::~Rasterizer() = default;
+
+namespace {
+
+using ScreenVertex = Rasterizer::ScreenVertex;
 
 // Signed distance to the clip planes: >= 0 inside.
 inline float planeDistance(const glm::vec4& p, int plane) {
@@ -85,140 +108,169 @@ int clipPolygon(std::array<glm::vec4, 12>& poly, int n, unsigned planes) {
 // Round half away from zero, as std::lround, without its libm call and errno handling.
 inline int32_t roundToInt(float v) { return static_cast<int32_t>(v + (v >= 0 ? 0.5f : -0.5f)); }
 
-class Setup {
-public:
-    Setup(int width, int height) : width_(width), height_(height) {}
+// Projects a vertex inside the guard band to raster space.
+inline void projectInside(const glm::vec4& p, int width, int height, int32_t& x, int32_t& y, float& z) {
+    float invW = 1.0f / p.w;
+    float sx = (p.x * invW * 0.5f + 0.5f) * width;
+    float sy = (0.5f - p.y * invW * 0.5f) * height;
+    x = roundToInt(sx * kSub);
+    y = roundToInt(sy * kSub);
+    z = p.z * invW * 0.5f + 0.5f;
+}
 
-    // Projects, culls and appends one (already clipped) triangle.
-    void emit(const glm::vec4& a, const glm::vec4& b, const glm::vec4& c, const DrawCall& draw, uint32_t id,
-              Chunk& out) {
-        const glm::vec4* v[3] = {&a, &b, &c};
-        int32_t X[3], Y[3];
-        float Z[3];
-        for (int i = 0; i < 3; ++i) {
-            float invW = 1.0f / v[i]->w;
-            float sx = (v[i]->x * invW * 0.5f + 0.5f) * width_;
-            float sy = (0.5f - v[i]->y * invW * 0.5f) * height_;
-            X[i] = roundToInt(sx * kSub);
-            Y[i] = roundToInt(sy * kSub);
-            Z[i] = v[i]->z * invW * 0.5f + 0.5f;
-        }
-        int64_t area = int64_t(X[1] - X[0]) * (Y[2] - Y[0]) - int64_t(Y[1] - Y[0]) * (X[2] - X[0]);
-        if (area == 0) return;
-        // glTF's front faces are counter-clockwise in NDC (y up), so negative area here (y down).
-        bool front = (area < 0) != draw.mirrored;
-        if ((draw.cull == Cull::Back && !front) || (draw.cull == Cull::Front && front)) return;
-        if (area < 0) {
-            std::swap(X[1], X[2]);
-            std::swap(Y[1], Y[2]);
-            std::swap(Z[1], Z[2]);
-        }
-        int32_t minX = std::min({X[0], X[1], X[2]}), maxX = std::max({X[0], X[1], X[2]});
-        int32_t minY = std::min({Y[0], Y[1], Y[2]}), maxY = std::max({Y[0], Y[1], Y[2]});
-        // Pixel centres at (i + 0.5): the first centre >= min and the last <= max.
-        int px0 = std::max(0, (minX - kSub / 2 + kSub - 1) >> Rasterizer::kSubpixelBits);
-        int py0 = std::max(0, (minY - kSub / 2 + kSub - 1) >> Rasterizer::kSubpixelBits);
-        int px1 = std::min(width_ - 1, (maxX - kSub / 2) >> Rasterizer::kSubpixelBits);
-        int py1 = std::min(height_ - 1, (maxY - kSub / 2) >> Rasterizer::kSubpixelBits);
-        if (px0 > px1 || py0 > py1) return;
-
-        SetupTriangle t;
-        std::copy(X, X + 3, t.x);
-        std::copy(Y, Y + 3, t.y);
-        float fx[3], fy[3];
-        for (int i = 0; i < 3; ++i) {
-            fx[i] = X[i] / float(kSub);
-            fy[i] = Y[i] / float(kSub);
-        }
-        double det = double(fx[1] - fx[0]) * (fy[2] - fy[0]) - double(fy[1] - fy[0]) * (fx[2] - fx[0]);
-        double dz1 = Z[1] - Z[0], dz2 = Z[2] - Z[0];
-        t.dzdx = static_cast<float>((dz1 * (fy[2] - fy[0]) - dz2 * (fy[1] - fy[0])) / det);
-        t.dzdy = static_cast<float>((dz2 * (fx[1] - fx[0]) - dz1 * (fx[2] - fx[0])) / det);
-        t.z0 = Z[0];
-        t.fx0 = fx[0];
-        t.fy0 = fy[0];
-        t.minX = static_cast<int16_t>(px0);
-        t.minY = static_cast<int16_t>(py0);
-        t.maxX = static_cast<int16_t>(px1);
-        t.maxY = static_cast<int16_t>(py1);
-        t.id = id;
-        out.tris.push_back(t);
+inline ScreenVertex project(const glm::vec4& p, int width, int height) {
+    ScreenVertex s{0, 0, 0, 0};
+    if (!std::isfinite(p.x) || !std::isfinite(p.y) || !std::isfinite(p.z) || !std::isfinite(p.w)) {
+        s.code = kNonFinite;  // overflowed geometry draws nothing rather than undefined pixels
+        return s;
     }
+    s.code = outcode(p);
+    if (s.code == 0) projectInside(p, width, height, s.x, s.y, s.z);
+    return s;
+}
 
-private:
-    int width_, height_;
+constexpr uint32_t kClipped = 1u << 31;
+constexpr int kBandShift = 5;
+static_assert(Rasterizer::kBandHeight == 1 << kBandShift);
+
+// Pixel centres at (i + 0.5) inside a triangle's bounds: the first centre >= min and the
+// last <= max, clamped to the target. Empty (x0 > x1 or y0 > y1) for most sub-pixel triangles.
+struct PixelBounds {
+    int x0, y0, x1, y1;
+    bool empty() const { return x0 > x1 || y0 > y1; }
 };
+inline PixelBounds pixelBounds(const int32_t X[3], const int32_t Y[3], int width, int height) {
+    const int32_t minX = std::min({X[0], X[1], X[2]}), maxX = std::max({X[0], X[1], X[2]});
+    const int32_t minY = std::min({Y[0], Y[1], Y[2]}), maxY = std::max({Y[0], Y[1], Y[2]});
+    constexpr int s = Rasterizer::kSubpixelBits;
+    return {std::max(0, (minX - kSub / 2 + kSub - 1) >> s), std::max(0, (minY - kSub / 2 + kSub - 1) >> s),
+            std::min(width - 1, (maxX - kSub / 2) >> s), std::min(height - 1, (maxY - kSub / 2) >> s)};
+}
 
-void setupChunk(Chunk& chunk, int width, int height) {
-    Setup setup(width, height);
+inline int64_t signedArea(const int32_t X[3], const int32_t Y[3]) {
+    return int64_t(X[1] - X[0]) * (Y[2] - Y[0]) - int64_t(Y[1] - Y[0]) * (X[2] - X[0]);
+}
+
+// glTF's front faces are counter-clockwise in NDC (y up), so negative area here (y down).
+inline bool culled(int64_t area, const DrawCall& draw) {
+    if (area == 0) return true;
+    const bool front = (area < 0) != draw.mirrored;
+    return (draw.cull == Cull::Back && !front) || (draw.cull == Cull::Front && front);
+}
+
+// The edge and depth set-up of a triangle that passed culling. Swaps it to a consistent
+// winding first.
+inline SetupTriangle setUp(int32_t X[3], int32_t Y[3], float Z[3], int64_t area, const PixelBounds& px, uint32_t id) {
+    if (area < 0) {
+        std::swap(X[1], X[2]);
+        std::swap(Y[1], Y[2]);
+        std::swap(Z[1], Z[2]);
+    }
+    SetupTriangle t;
+    std::copy(X, X + 3, t.x);
+    std::copy(Y, Y + 3, t.y);
+    float fx[3], fy[3];
+    for (int i = 0; i < 3; ++i) {
+        fx[i] = X[i] / float(kSub);
+        fy[i] = Y[i] / float(kSub);
+    }
+    double det = double(fx[1] - fx[0]) * (fy[2] - fy[0]) - double(fy[1] - fy[0]) * (fx[2] - fx[0]);
+    double dz1 = Z[1] - Z[0], dz2 = Z[2] - Z[0];
+    t.dzdx = static_cast<float>((dz1 * (fy[2] - fy[0]) - dz2 * (fy[1] - fy[0])) / det);
+    t.dzdy = static_cast<float>((dz2 * (fx[1] - fx[0]) - dz1 * (fx[2] - fx[0])) / det);
+    t.z0 = Z[0];
+    t.fx0 = fx[0];
+    t.fy0 = fy[0];
+    t.minX = static_cast<int32_t>(px.x0);
+    t.minY = static_cast<int32_t>(px.y0);
+    t.maxX = static_cast<int32_t>(px.x1);
+    t.maxY = static_cast<int32_t>(px.y1);
+    t.id = id;
+    constexpr int32_t kSmall = 1 << 14;
+    const int32_t w = std::max({X[0], X[1], X[2]}) - std::min({X[0], X[1], X[2]});
+    const int32_t h = std::max({Y[0], Y[1], Y[2]}) - std::min({Y[0], Y[1], Y[2]});
+    t.small = w < kSmall && h < kSmall;
+    return t;
+}
+
+// Phase one for a chunk: culls, clips, and lists every surviving triangle under each band
+// it touches.
+void binChunk(Rasterizer::Chunk& chunk, int width, int height, int bands) {
     const DrawCall& draw = *chunk.draw;
-    chunk.tris.clear();
-    chunk.tris.reserve(chunk.triangleCount);
+    const ScreenVertex* sv = chunk.screen;
+    chunk.refs.clear();
+    chunk.bandRange.clear();
+    chunk.clipped.clear();
+    chunk.binOffsets.assign(static_cast<size_t>(bands) + 1, 0);
+    uint32_t* count = chunk.binOffsets.data() + 1;
+    auto keep = [&](uint32_t ref, const PixelBounds& px) {
+        const int b0 = px.y0 >> kBandShift, b1 = px.y1 >> kBandShift;
+        chunk.refs.push_back(ref);
+        chunk.bandRange.push_back(static_cast<uint16_t>(b0));
+        chunk.bandRange.push_back(static_cast<uint16_t>(b1));
+        for (int b = b0; b <= b1; ++b) ++count[b];
+    };
     for (size_t t = chunk.firstTriangle; t < chunk.firstTriangle + chunk.triangleCount; ++t) {
         const uint32_t* idx = &draw.indices[t * 3];
-        glm::vec4 v0 = draw.clipPositions[idx[0]], v1 = draw.clipPositions[idx[1]], v2 = draw.clipPositions[idx[2]];
-        uint32_t id = draw.idBase + static_cast<uint32_t>(t) + 1;
-        if (!std::isfinite(v0.x + v0.y + v0.z + v0.w + v1.x + v1.y + v1.z + v1.w + v2.x + v2.y + v2.z + v2.w))
-            continue;  // overflowed geometry draws nothing rather than undefined pixels
-        unsigned c0 = outcode(v0), c1 = outcode(v1), c2 = outcode(v2);
-        if (c0 & c1 & c2) continue;  // wholly outside one plane
-        if ((c0 | c1 | c2) == 0) {
-            setup.emit(v0, v1, v2, draw, id, chunk);
+        const ScreenVertex &a = sv[idx[0]], &b = sv[idx[1]], &c = sv[idx[2]];
+        const uint32_t any = a.code | b.code | c.code;
+        if (any == 0) {
+            const int32_t X[3] = {a.x, b.x, c.x}, Y[3] = {a.y, b.y, c.y};
+            if (culled(signedArea(X, Y), draw)) continue;
+            const PixelBounds px = pixelBounds(X, Y, width, height);
+            if (!px.empty()) keep(static_cast<uint32_t>(t - chunk.firstTriangle), px);
             continue;
         }
-        std::array<glm::vec4, 12> poly{v0, v1, v2};
-        int n = clipPolygon(poly, 3, c0 | c1 | c2);
-        for (int i = 1; i + 1 < n; ++i) setup.emit(poly[0], poly[i], poly[i + 1], draw, id, chunk);
+        if ((any & kNonFinite) || (a.code & b.code & c.code)) continue;  // nothing to draw, or wholly outside one plane
+        std::array<glm::vec4, 12> poly{draw.clipPositions[idx[0]], draw.clipPositions[idx[1]], draw.clipPositions[idx[2]]};
+        const int n = clipPolygon(poly, 3, any);
+        std::array<int32_t, 12> px, py;
+        std::array<float, 12> pz;
+        for (int i = 0; i < n; ++i) projectInside(poly[i], width, height, px[i], py[i], pz[i]);
+        const uint32_t id = draw.idBase + static_cast<uint32_t>(t) + 1;
+        for (int i = 1; i + 1 < n; ++i) {
+            int32_t X[3] = {px[0], px[i], px[i + 1]}, Y[3] = {py[0], py[i], py[i + 1]};
+            float Z[3] = {pz[0], pz[i], pz[i + 1]};
+            const int64_t area = signedArea(X, Y);
+            if (culled(area, draw)) continue;
+            const PixelBounds bounds = pixelBounds(X, Y, width, height);
+            if (bounds.empty()) continue;
+            keep(kClipped | static_cast<uint32_t>(chunk.clipped.size()), bounds);
+            chunk.clipped.push_back(setUp(X, Y, Z, area, bounds, id));
+        }
     }
+    for (int b = 0; b < bands; ++b) chunk.binOffsets[b + 1] += chunk.binOffsets[b];
+    chunk.binned.resize(chunk.binOffsets[bands]);
+    std::vector<uint32_t>& next = chunk.cursor;
+    next.assign(chunk.binOffsets.begin(), chunk.binOffsets.end() - 1);
+    for (size_t i = 0; i < chunk.refs.size(); ++i)
+        for (int b = chunk.bandRange[2 * i]; b <= chunk.bandRange[2 * i + 1]; ++b) chunk.binned[next[b]++] = chunk.refs[i];
     chunk.stats.trianglesIn = chunk.triangleCount;
-    chunk.stats.trianglesSetUp = chunk.tris.size();
+    chunk.stats.trianglesSetUp = chunk.refs.size();
 }
 
-void binChunk(Chunk& chunk, int tilesX, int tilesY) {
-    const int shift = 6;  // kTileSize == 64
-    static_assert(Rasterizer::kTileSize == 64);
-    const size_t tileCount = static_cast<size_t>(tilesX) * tilesY;
-    chunk.binOffsets.assign(tileCount + 1, 0);
-    for (const auto& t : chunk.tris)
-        for (int ty = t.minY >> shift; ty <= t.maxY >> shift; ++ty)
-            for (int tx = t.minX >> shift; tx <= t.maxX >> shift; ++tx) ++chunk.binOffsets[ty * tilesX + tx + 1];
-    for (size_t i = 0; i < tileCount; ++i) chunk.binOffsets[i + 1] += chunk.binOffsets[i];
-    chunk.binned.resize(chunk.binOffsets[tileCount]);
-    std::vector<uint32_t> cursor(chunk.binOffsets.begin(), chunk.binOffsets.end() - 1);
-    for (uint32_t i = 0; i < chunk.tris.size(); ++i) {
-        const auto& t = chunk.tris[i];
-        for (int ty = t.minY >> shift; ty <= t.maxY >> shift; ++ty)
-            for (int tx = t.minX >> shift; tx <= t.maxX >> shift; ++tx) chunk.binned[cursor[ty * tilesX + tx]++] = i;
-    }
-}
-
-// Rasterizes one triangle inside the tile's pixel rectangle [x0, x1] × [y0, y1].
-inline void rasterTriangle(const SetupTriangle& t, int x0, int y0, int x1, int y1, DepthTarget& target,
-                           RasterStats& stats) {
-    const int minX = std::max<int>(t.minX, x0), maxX = std::min<int>(t.maxX, x1);
-    const int minY = std::max<int>(t.minY, y0), maxY = std::min<int>(t.maxY, y1);
-    if (minX > maxX || minY > maxY) return;
-    int64_t A[3], B[3], C[3];
+// Scans [minX, maxX] × [minY, maxY] with the edge functions in `Int` (int32_t when the
+// triangle is small enough that no edge value can overflow it, int64_t otherwise).
+template <typename Int>
+inline void scanTriangle(const SetupTriangle& t, int minX, int minY, int maxX, int maxY, DepthTarget& target,
+                         RasterStats& stats) {
+    Int row[3], stepX[3], stepY[3];
+    const Int px = Int(minX) * kSub + kSub / 2, py = Int(minY) * kSub + kSub / 2;
     for (int e = 0; e < 3; ++e) {
         int a = e, b = (e + 1) % 3;
-        int64_t dx = t.x[b] - t.x[a], dy = t.y[b] - t.y[a];
+        Int dx = Int(t.x[b]) - t.x[a], dy = Int(t.y[b]) - t.y[a];
         // E(p) = dx * (py - ay) - dy * (px - ax); inside where E >= 0 on top-left edges, > 0 elsewhere.
-        A[e] = -dy;
-        B[e] = dx;
         bool topLeft = dy < 0 || (dy == 0 && dx > 0);
-        C[e] = dy * t.x[a] - dx * t.y[a] - (topLeft ? 0 : 1);
+        row[e] = dx * (py - t.y[a]) - dy * (px - t.x[a]) - (topLeft ? 0 : 1);
+        stepX[e] = -dy * kSub;
+        stepY[e] = dx * kSub;
     }
-    const int64_t px = int64_t(minX) * kSub + kSub / 2, py = int64_t(minY) * kSub + kSub / 2;
-    int64_t row[3];
-    for (int e = 0; e < 3; ++e) row[e] = A[e] * px + B[e] * py + C[e];
-    const int64_t stepX[3] = {A[0] * kSub, A[1] * kSub, A[2] * kSub};
-    const int64_t stepY[3] = {B[0] * kSub, B[1] * kSub, B[2] * kSub};
     const int W = target.width;
     float* depth = target.depth.data();
     uint32_t* ids = target.writeIds ? target.id.data() : nullptr;
     uint64_t tested = 0, written = 0;
     for (int y = minY; y <= maxY; ++y) {
-        int64_t e0 = row[0], e1 = row[1], e2 = row[2];
+        Int e0 = row[0], e1 = row[1], e2 = row[2];
         float zRow = t.z0 + t.dzdx * (minX + 0.5f - t.fx0) + t.dzdy * (y + 0.5f - t.fy0);
         size_t base = static_cast<size_t>(y) * W;
         for (int x = minX; x <= maxX; ++x) {
@@ -243,31 +295,86 @@ inline void rasterTriangle(const SetupTriangle& t, int x0, int y0, int x1, int y
     stats.fragmentsWritten += written;
 }
 
+// Rasterizes the rows [y0, y1] of one set-up triangle.
+inline void scanRows(const SetupTriangle& t, int y0, int y1, DepthTarget& target, RasterStats& stats) {
+    const int minY = std::max<int>(t.minY, y0), maxY = std::min<int>(t.maxY, y1);
+    if (minY > maxY) return;
+    if (t.small) scanTriangle<int32_t>(t, t.minX, minY, t.maxX, maxY, target, stats);
+    else scanTriangle<int64_t>(t, t.minX, minY, t.maxX, maxY, target, stats);
+}
+
+// Phase two for one band of rows: every chunk's triangles in order.
+void rasterBand(std::span<const Rasterizer::Chunk> chunks, int band, DepthTarget& target, RasterStats& stats) {
+    const int y0 = band * Rasterizer::kBandHeight, y1 = std::min(target.height, y0 + Rasterizer::kBandHeight) - 1;
+    for (const auto& c : chunks) {
+        const DrawCall& draw = *c.draw;
+        for (uint32_t k = c.binOffsets[band]; k < c.binOffsets[band + 1]; ++k) {
+            const uint32_t ref = c.binned[k];
+            if (ref & kClipped) {
+                scanRows(c.clipped[ref & ~kClipped], y0, y1, target, stats);
+                continue;
+            }
+            const size_t tri = c.firstTriangle + ref;
+            const uint32_t* idx = &draw.indices[tri * 3];
+            const ScreenVertex &a = c.screen[idx[0]], &b = c.screen[idx[1]], &v = c.screen[idx[2]];
+            int32_t X[3] = {a.x, b.x, v.x}, Y[3] = {a.y, b.y, v.y};
+            float Z[3] = {a.z, b.z, v.z};
+            const PixelBounds px = pixelBounds(X, Y, target.width, target.height);
+            const SetupTriangle t = setUp(X, Y, Z, signedArea(X, Y), px, draw.idBase + static_cast<uint32_t>(tri) + 1);
+            scanRows(t, y0, y1, target, stats);
+        }
+    }
+}
+
 }  // namespace
 
 RasterStats Rasterizer::draw(std::span<const DrawCall> draws, DepthTarget& target) {
-    constexpr size_t kChunkTriangles = 8192;
-    std::vector<Chunk> chunks;
-    for (const auto& d : draws) {
-        size_t n = d.indices.size() / 3;
-        for (size_t first = 0; first < n; first += kChunkTriangles)
-            chunks.push_back(Chunk{&d, first, std::min(kChunkTriangles, n - first), {}, {}, {}, {}});
+    const int bands = (target.height + kBandHeight - 1) / kBandHeight;
+
+    // Every vertex projected once, in blocks across the threads.
+    screen_.resize(draws.size());
+    struct Block {
+        size_t draw, first, count;
+    };
+    constexpr size_t kBlock = 16384;
+    std::vector<Block> blocks;
+    for (size_t d = 0; d < draws.size(); ++d) {
+        const size_t n = draws[d].clipPositions.size();
+        screen_[d].resize(n);
+        for (size_t first = 0; first < n; first += kBlock) blocks.push_back({d, first, std::min(kBlock, n - first)});
     }
-    const int tilesX = (target.width + kTileSize - 1) / kTileSize;
-    const int tilesY = (target.height + kTileSize - 1) / kTileSize;
-    pool_.parallelFor(chunks.size(), [&](size_t i, unsigned) {
-        setupChunk(chunks[i], target.width, target.height);
-        binChunk(chunks[i], tilesX, tilesY);
+    pool_.parallelFor(blocks.size(), [&](size_t i, unsigned) {
+        const Block& b = blocks[i];
+        const glm::vec4* clip = draws[b.draw].clipPositions.data();
+        ScreenVertex* out = screen_[b.draw].data();
+        for (size_t v = b.first; v < b.first + b.count; ++v) out[v] = project(clip[v], target.width, target.height);
     });
 
-    std::vector<RasterStats> tileStats(static_cast<size_t>(tilesX) * tilesY);
-    pool_.parallelFor(tileStats.size(), [&](size_t tile, unsigned) {
-        const int tx = static_cast<int>(tile % tilesX), ty = static_cast<int>(tile / tilesX);
-        const int x0 = tx * kTileSize, y0 = ty * kTileSize;
-        const int x1 = std::min(target.width, x0 + kTileSize) - 1, y1 = std::min(target.height, y0 + kTileSize) - 1;
-        for (const auto& c : chunks)
-            for (uint32_t k = c.binOffsets[tile]; k < c.binOffsets[tile + 1]; ++k)
-                rasterTriangle(c.tris[c.binned[k]], x0, y0, x1, y1, target, tileStats[tile]);
+    // Small chunks keep each chunk's bands few, so a band skips most references quickly.
+    constexpr size_t kChunkTriangles = 4096;
+    size_t chunkCount = 0;
+    for (const auto& d : draws) chunkCount += (d.indices.size() / 3 + kChunkTriangles - 1) / kChunkTriangles;
+    if (chunks_.size() < chunkCount) chunks_.resize(chunkCount);
+    size_t ci = 0;
+    for (size_t d = 0; d < draws.size(); ++d) {
+        size_t n = draws[d].indices.size() / 3;
+        for (size_t first = 0; first < n; first += kChunkTriangles) {
+            Chunk& c = chunks_[ci++];
+            c.draw = &draws[d];
+            c.screen = screen_[d].data();
+            c.firstTriangle = first;
+            c.triangleCount = std::min(kChunkTriangles, n - first);
+            c.stats = {};
+        }
+    }
+    std::span<Chunk> chunks(chunks_.data(), chunkCount);
+    pool_.parallelFor(chunks.size(), [&](size_t i, unsigned) { binChunk(chunks[i], target.width, target.height, bands); });
+
+    std::vector<RasterStats> bandStats(static_cast<size_t>(bands));
+    pool_.parallelFor(bandStats.size(), [&](size_t band, unsigned) {
+        RasterStats local;  // neighbouring bands' counters share cache lines
+        rasterBand(chunks, static_cast<int>(band), target, local);
+        bandStats[band] = local;
     });
 
     RasterStats total;
@@ -275,7 +382,7 @@ RasterStats Rasterizer::draw(std::span<const DrawCall> draws, DepthTarget& targe
         total.trianglesIn += c.stats.trianglesIn;
         total.trianglesSetUp += c.stats.trianglesSetUp;
     }
-    for (const auto& s : tileStats) {
+    for (const auto& s : bandStats) {
         total.fragmentsTested += s.fragmentsTested;
         total.fragmentsWritten += s.fragmentsWritten;
     }

@@ -1,8 +1,13 @@
 #pragma once
 // toonkit's triangle rasterizer: homogeneous clipping, fixed-point edge functions with the
 // top-left fill rule (8 sub-pixel bits), a float depth buffer with a LESS test, and screen
-// tiles rasterized in parallel. Within a tile triangles are visited in submission order, so
-// the result does not depend on the thread count.
+// bands of kBandHeight rows rasterized in parallel. Within a band triangles are visited in
+// submission order, so the result does not depend on the thread count.
+//
+// Two phases, both parallel: chunks of triangles are culled and binned (a 4-byte reference
+// per triangle and band it touches), then each band sets up and scans its triangles. Most
+// triangles of a dense mesh cover one pixel or none, so nothing bigger than a reference is
+// written per triangle.
 //
 // It writes visibility, not colour: per pixel the depth and the id of the nearest
 // triangle. Shading happens afterwards, once per visible pixel (see renderer.h).
@@ -43,16 +48,23 @@ struct RasterStats {
 
 class Rasterizer {
 public:
-    static constexpr int kTileSize = 64;
+    static constexpr int kBandHeight = 32;
     static constexpr int kSubpixelBits = 8;
 
-    explicit Rasterizer(ThreadPool& pool) : pool_(pool) {}
+    explicit Rasterizer(ThreadPool& pool);
+    ~Rasterizer();
 
-    // Draws every call in order into `target` (depth test LESS, depth written).
+    // Draws every call in order into `target` (depth test LESS, depth written). One draw at
+    // a time: the scratch buffers are kept between draws.
     RasterStats draw(std::span<const DrawCall> draws, DepthTarget& target);
+
+    struct ScreenVertex;
+    struct Chunk;
 
 private:
     ThreadPool& pool_;
+    std::vector<std::vector<ScreenVertex>> screen_;  // per draw call
+    std::vector<Chunk> chunks_;
 };
 
 }  // namespace toonkit

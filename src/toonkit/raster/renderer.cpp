@@ -7,6 +7,7 @@
 #include <glm/gtc/matrix_transform.hpp>
 
 #include "toonkit/model/hbtoon.h"
+#include "toonkit/model/hbtoon_batch.h"
 #include "toonkit/model/outline.h"
 
 namespace toonkit {
@@ -26,6 +27,127 @@ struct MeshFrame {
     std::vector<glm::vec4> clip, lightClip, outlineClip;
 };
 
+// The toon pixels of one row that share a material, gathered for shadeHBToonBatch(): the
+// three vertices of each pixel's triangle, then perspective-correct interpolation in
+// branch-free loops (perspectiveBarycentrics(), lane by lane).
+struct ToonRowBatch {
+    int pixelX[kShadeBatch];
+    float cx[3][kShadeBatch], cy[3][kShadeBatch], cw[3][kShadeBatch];  // clip x, y, w
+    float vp[3][3][kShadeBatch], vn[3][3][kShadeBatch];  // [vertex][axis]: world position, normal
+    ShadeBatch shade;
+
+    int count() const { return shade.count; }
+    bool full() const { return shade.count == kShadeBatch; }
+    void clear() { shade.count = 0; }
+
+    void add(int x, const MeshFrame& mf, const uint32_t* idx) {
+        const int i = shade.count++;
+        pixelX[i] = x;
+        for (int k = 0; k < 3; ++k) {
+            const glm::vec4& c = mf.clip[idx[k]];
+            cx[k][i] = c.x;
+            cy[k][i] = c.y;
+            cw[k][i] = c.w;
+            const glm::vec3& p = mf.worldPositions[idx[k]];
+            const glm::vec3& n = mf.worldNormals[idx[k]];
+            for (int a = 0; a < 3; ++a) {
+                vp[k][a][i] = p[a];
+                vn[k][a][i] = n[a];
+            }
+        }
+    }
+
+    void interpolate(float ndcY, int width) {
+        const int n = shade.count;
+        float b0[kShadeBatch], b1[kShadeBatch], b2[kShadeBatch];
+        for (int i = 0; i < n; ++i) {
+            const float ndcX = 2.0f * (pixelX[i] + 0.5f) / width - 1.0f;
+            const float ax = cx[0][i], ay = cy[0][i], aw = cw[0][i];
+            const float bx = cx[1][i], by = cy[1][i], bw = cw[1][i];
+            const float qx = cx[2][i], qy = cy[2][i], qw = cw[2][i];
+            // cross(b, c), cross(c, a), cross(a, b) of the (x, y, w) rows, dotted with (ndc, 1).
+            const float k0 = ndcX * (by * qw - qy * bw) + ndcY * (bw * qx - qw * bx) + 1.0f * (bx * qy - qx * by);
+            const float k1 = ndcX * (qy * aw - ay * qw) + ndcY * (qw * ax - aw * qx) + 1.0f * (qx * ay - ax * qy);
+            const float k2 = ndcX * (ay * bw - by * aw) + ndcY * (aw * bx - bw * ax) + 1.0f * (ax * by - bx * ay);
+            const float sum = k0 + k1 + k2;
+            const bool ok = sum != 0;
+            b0[i] = ok ? k0 / sum : 1.0f / 3;
+            b1[i] = ok ? k1 / sum : 1.0f / 3;
+            b2[i] = ok ? k2 / sum : 1.0f / 3;
+        }
+        float* outP[3] = {shade.px, shade.py, shade.pz};
+        float* outN[3] = {shade.nx, shade.ny, shade.nz};
+        for (int a = 0; a < 3; ++a) {
+            float* __restrict p = outP[a];
+            float* __restrict q = outN[a];
+            for (int i = 0; i < n; ++i) {
+                p[i] = b0[i] * vp[0][a][i] + b1[i] * vp[1][a][i] + b2[i] * vp[2][a][i];
+                q[i] = b0[i] * vn[0][a][i] + b1[i] * vn[1][a][i] + b2[i] * vn[2][a][i];
+            }
+        }
+    }
+};
+
+// Received shadows for a batch: a ray tracer's answer is the target, so closed meshes shadow
+// their own far side and lit surfaces do not shadow themselves. Facing away from the light
+// (N·L <= 0) counts as shadowed, as a ray tracer finds (and POV-Ray, which skips a light
+// there): a shadow map cannot say so within a texel of the light-space silhouette, which
+// would speckle a band past the terminator. A slope-scaled depth bias (no normal offset,
+// which would light a band past the terminator) keeps grazing lit surfaces free of acne.
+struct ShadowLookup {
+    const DepthTarget* map;  // null: no shadow pass, everything lit
+    const FrameSetup& frame;
+    int size;
+    glm::vec3 L;
+
+    void fill(ShadeBatch& b) const {
+        const int n = b.count;
+        if (!map) {
+            for (int i = 0; i < n; ++i) b.shadow[i] = 1.0f;
+            return;
+        }
+        const glm::mat4& M = frame.lightClipFromWorld;
+        // Locals and restrict pointers: what the vectorizer needs to see that nothing aliases.
+        const float m00 = M[0][0], m10 = M[1][0], m20 = M[2][0], m30 = M[3][0];
+        const float m01 = M[0][1], m11 = M[1][1], m21 = M[2][1], m31 = M[3][1];
+        const float m02 = M[0][2], m12 = M[1][2], m22 = M[2][2], m32 = M[3][2];
+        const float Lx = L.x, Ly = L.y, Lz = L.z;
+        const float S = static_cast<float>(size);
+        const int side = size;
+        const float texel = frame.shadowTexelWorld, range = frame.shadowDepthRange;
+        int texelIndex[kShadeBatch];
+        float depth[kShadeBatch], lit[kShadeBatch];
+        const float *__restrict bnx = b.nx, *__restrict bny = b.ny, *__restrict bnz = b.nz;
+        const float *__restrict bpx = b.px, *__restrict bpy = b.py, *__restrict bpz = b.pz;
+        for (int i = 0; i < n; ++i) {
+            const float nx = bnx[i], ny = bny[i], nz = bnz[i];
+            const float len = std::sqrt(nx * nx + ny * ny + nz * nz);
+            const float cosTheta = len > 0 ? (nx * Lx + ny * Ly + nz * Lz) / len : 1.0f;
+            const float sin2 = 1 - cosTheta * cosTheta;
+            const float tangent = std::sqrt((0.0f < sin2) ? sin2 : 0.0f) / cosTheta;  // std::max(0, sin2)
+            const float slope = 8.0f < tangent ? 8.0f : tangent;
+            const float biasWorld = texel * (1.0f + slope);
+            // lightClipFromWorld × (p, 1), in glm's order of operations.
+            const float px = bpx[i], py = bpy[i], pz = bpz[i];
+            const float cx = (m00 * px + m10 * py) + (m20 * pz + m30 * 1.0f);
+            const float cy = (m01 * px + m11 * py) + (m21 * pz + m31 * 1.0f);
+            const float cz = (m02 * px + m12 * py) + (m22 * pz + m32 * 1.0f);
+            const float u = (cx * 0.5f + 0.5f) * S, v = (0.5f - cy * 0.5f) * S;
+            const float fu = std::floor(u), fv = std::floor(v);
+            const bool inside = (fu >= 0) & (fv >= 0) & (fu < S) & (fv < S);
+            texelIndex[i] = inside ? static_cast<int>(fv) * side + static_cast<int>(fu) : -1;
+            depth[i] = cz * 0.5f + 0.5f - biasWorld / range;
+            lit[i] = cosTheta <= 0 ? 0.0f : 1.0f;
+        }
+        const float* shadowDepth = map->depth.data();
+        for (int i = 0; i < n; ++i) {
+            float s = lit[i];
+            if (s > 0 && texelIndex[i] >= 0) s = depth[i] <= shadowDepth[texelIndex[i]] ? 1.0f : 0.0f;
+            b.shadow[i] = s;
+        }
+    }
+};
+
 }  // namespace
 
 glm::vec3 perspectiveBarycentrics(const glm::vec4& c0, const glm::vec4& c1, const glm::vec4& c2, glm::vec2 ndc) {
@@ -36,17 +158,6 @@ glm::vec3 perspectiveBarycentrics(const glm::vec4& c0, const glm::vec4& c1, cons
     const glm::vec3 k(glm::dot(p, bc), glm::dot(p, ca), glm::dot(p, ab));
     const float sum = k.x + k.y + k.z;
     return sum != 0 ? k / sum : glm::vec3(1.0f / 3);
-}
-
-const char* toString(ToonBand b) {
-    switch (b) {
-        case ToonBand::Shadow: return "shadow";
-        case ToonBand::Lit: return "lit";
-        case ToonBand::Specular: return "specular";
-        case ToonBand::Rim: return "rim";
-        case ToonBand::Outline: return "outline";
-    }
-    return "?";
 }
 
 void validateRenderOptions(const RenderOptions& o) {
@@ -232,47 +343,48 @@ Image Renderer::render(const Scene& scene, const std::vector<Material>& material
     auto tsh = Clock::now();
     Image hi(W, H);
     const glm::vec4 background = options.background ? glm::vec4(*options.background, 1) : glm::vec4(0);
-    const glm::vec3 lightColor = scene.light.radiance();
-    const glm::vec3 L = scene.light.towardsLight;
-    const int S = options.shadowMapSize;
-    // A ray tracer's answer is the target: closed meshes shadow their own far side, lit
-    // surfaces do not shadow themselves. A slope-scaled depth bias (no normal offset, which
-    // would light a band past the terminator) keeps grazing lit surfaces free of acne.
-    const float depthRange = frame.shadowDepthRange;
-    auto shadowAt = [&](const glm::vec3& worldPos, const glm::vec3& worldNormal) -> float {
-        if (!options.shadows) return 1.0f;
-        // Facing away from the light, a closed mesh shadows itself, as a ray tracer finds (and
-        // POV-Ray, which skips a light where N·L <= 0). A shadow map cannot say so within a
-        // texel of the light-space silhouette, which would speckle a band past the terminator.
-        float len = glm::length(worldNormal);
-        float cosTheta = len > 0 ? glm::dot(worldNormal, L) / len : 1.0f;
-        if (cosTheta <= 0) return 0.0f;
-        float slope = std::min(std::sqrt(std::max(0.0f, 1 - cosTheta * cosTheta)) / cosTheta, 8.0f);
-        float biasWorld = frame.shadowTexelWorld * (1.0f + slope);
-        glm::vec4 c = frame.lightClipFromWorld * glm::vec4(worldPos, 1);
-        float u = (c.x * 0.5f + 0.5f) * S, v = (0.5f - c.y * 0.5f) * S;
-        int tx = static_cast<int>(std::floor(u)), ty = static_cast<int>(std::floor(v));
-        if (tx < 0 || ty < 0 || tx >= S || ty >= S) return 1.0f;
-        float depth = c.z * 0.5f + 0.5f - biasWorld / depthRange;
-        return depth <= shadowMap.depth[static_cast<size_t>(ty) * S + tx] ? 1.0f : 0.0f;
-    };
+    const ShadeBatchLight light{frame.cameraPosition, scene.light.towardsLight, scene.light.radiance()};
+    std::vector<PreparedMaterial> prepared;
+    for (const Material& m : materials) prepared.push_back(prepareMaterial(m));
     std::vector<uint32_t>* labels = ss == 1 ? options.labels : nullptr;
     if (labels) labels->assign(static_cast<size_t>(W) * H, 0u);
+    ShadowLookup shadowLookup{options.shadows ? &shadowMap : nullptr, frame, options.shadowMapSize, scene.light.towardsLight};
     std::vector<uint64_t> shadedPerRow(H, 0);
     pool_.parallelFor(static_cast<size_t>(H), [&](size_t yIndex, unsigned) {
         const int y = static_cast<int>(yIndex);
         const float ndcY = 1.0f - 2.0f * (y + 0.5f) / H;
         const DrawInfo* current = &infos.front();
         uint64_t shaded = 0;  // counted locally: neighbouring rows' counters share cache lines
+        uint32_t* labelRow = labels ? labels->data() + static_cast<size_t>(y) * W : nullptr;
+        const uint32_t* idRow = visibility.id.data() + static_cast<size_t>(y) * W;
+        ToonRowBatch batch;
+        int batchSlot = -1;
+        auto flush = [&] {
+            if (batch.count() == 0) return;
+            const Material& mat = materials[batchSlot];
+            batch.interpolate(ndcY, W);
+            if (mat.enableCastShadows) shadowLookup.fill(batch.shade);
+            shadeHBToonBatch(prepared[batchSlot], light, batch.shade);
+            const ShadeBatch& sb = batch.shade;
+            for (int i = 0; i < sb.count; ++i) {
+                float* out = hi.at(batch.pixelX[i], y);
+                out[0] = glm::clamp(sb.r[i], 0.0f, 1.0f);
+                out[1] = glm::clamp(sb.g[i], 0.0f, 1.0f);
+                out[2] = glm::clamp(sb.b[i], 0.0f, 1.0f);
+                out[3] = glm::clamp(sb.a[i], 0.0f, 1.0f);
+                if (labelRow) labelRow[batch.pixelX[i]] = pixelLabel(batchSlot, static_cast<ToonBand>(sb.band[i]));
+            }
+            batch.clear();
+        };
         for (int x = 0; x < W; ++x) {
-            uint32_t id = visibility.id[static_cast<size_t>(y) * W + x];
-            float* out = hi.at(x, y);
+            const uint32_t id = idRow[x];
             if (id == 0) {
+                float* out = hi.at(x, y);
                 for (int c = 0; c < 4; ++c) out[c] = background[c];
                 continue;
             }
             ++shaded;
-            uint32_t key = id - 1;
+            const uint32_t key = id - 1;
             if (key < current->idBase || key >= current->idEnd) {
                 auto it = std::upper_bound(infos.begin(), infos.end(), key,
                                            [](uint32_t k, const DrawInfo& d) { return k < d.idBase; });
@@ -280,38 +392,20 @@ Image Renderer::render(const Scene& scene, const std::vector<Material>& material
             }
             const DrawInfo& info = *current;
             const MeshInstance& mesh = scene.meshes[info.mesh];
-            const Material& mat = materials[mesh.materialSlot];
-            glm::vec4 color;
-            uint32_t label = 0;
             if (info.outline) {
-                color = mat.outlineColor;
-                label = pixelLabel(mesh.materialSlot, ToonBand::Outline);
-            } else {
-                const size_t tri = key - info.idBase;
-                const uint32_t* idx = &mesh.indices[tri * 3];
-                const MeshFrame& mf = meshes[info.mesh];
-                const float ndcX = 2.0f * (x + 0.5f) / W - 1.0f;
-                const glm::vec3 b = perspectiveBarycentrics(mf.clip[idx[0]], mf.clip[idx[1]], mf.clip[idx[2]],
-                                                            glm::vec2(ndcX, ndcY));
-                ShadeInput in;
-                in.worldPosition = b.x * mf.worldPositions[idx[0]] + b.y * mf.worldPositions[idx[1]] +
-                                   b.z * mf.worldPositions[idx[2]];
-                in.worldNormal = b.x * mf.worldNormals[idx[0]] + b.y * mf.worldNormals[idx[1]] +
-                                 b.z * mf.worldNormals[idx[2]];
-                in.cameraPosition = frame.cameraPosition;
-                in.towardsLight = L;
-                in.lightColor = lightColor;
-                in.shadow = mat.enableCastShadows ? shadowAt(in.worldPosition, in.worldNormal) : 1.0f;
-                const ShadeTerms terms = shadeHBToonTerms(mat, in);
-                color = terms.color;
-                ToonBand band = terms.diffuse > 0.5f ? ToonBand::Lit : ToonBand::Shadow;
-                if (mat.enableRim && terms.rim >= 0.5f * mat.rimIntensity && terms.rim > 0) band = ToonBand::Rim;
-                if (mat.enableSpecular && terms.specular >= 0.5f) band = ToonBand::Specular;
-                label = pixelLabel(mesh.materialSlot, band);
+                const glm::vec4 color = materials[mesh.materialSlot].outlineColor;
+                float* out = hi.at(x, y);
+                for (int c = 0; c < 4; ++c) out[c] = glm::clamp(color[c], 0.0f, 1.0f);
+                if (labelRow) labelRow[x] = pixelLabel(mesh.materialSlot, ToonBand::Outline);
+                continue;
             }
-            if (labels) (*labels)[static_cast<size_t>(y) * W + x] = label;
-            for (int c = 0; c < 4; ++c) out[c] = glm::clamp(color[c], 0.0f, 1.0f);
+            if (mesh.materialSlot != batchSlot || batch.full()) {
+                flush();
+                batchSlot = mesh.materialSlot;
+            }
+            batch.add(x, meshes[info.mesh], &mesh.indices[(key - info.idBase) * 3]);
         }
+        flush();
         shadedPerRow[y] = shaded;
     });
     for (auto n : shadedPerRow) stats.shadedPixels += n;

@@ -7,6 +7,7 @@
 
 #include "toonkit/image/image.h"
 #include "toonkit/material/material.h"
+#include "toonkit/model/hbtoon.h"
 #include "toonkit/raster/rasterizer.h"
 #include "toonkit/scene/scene.h"
 
@@ -24,8 +25,6 @@ struct RenderOptions {
     std::vector<uint32_t>* labels = nullptr;
 };
 
-enum class ToonBand : uint32_t { Shadow = 0, Lit = 1, Specular = 2, Rim = 3, Outline = 4 };
-const char* toString(ToonBand b);
 // 0 is the background; otherwise (material slot + 1) × 8 + band.
 inline uint32_t pixelLabel(int slot, ToonBand band) { return (static_cast<uint32_t>(slot) + 1) * 8 + static_cast<uint32_t>(band); }
 

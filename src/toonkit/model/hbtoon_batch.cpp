@@ -1,0 +1,115 @@
+#include "toonkit/model/hbtoon_batch.h"
+
+#include <cmath>
+
+namespace toonkit {
+
+namespace {
+
+// glm's clamp(x, 0, 1) and smoothstep, written out so the loops stay branch-free.
+inline float clamp01(float x) {
+    const float lo = (x < 0.0f) ? 0.0f : x;
+    return (1.0f < lo) ? 1.0f : lo;
+}
+inline float smoothstepLane(float a, float b, float x) {
+    const float t = clamp01((x - a) / (b - a));
+    return t * t * (3.0f - 2.0f * t);
+}
+
+// The final colour, with the material's toggles as template parameters so that the loop
+// has no branches and vectorizes.
+using ColorLoop = void (*)(const Material&, const glm::vec3&, int, const float*, const float*, const float*, float*,
+                           ShadeBatch&);
+template <bool Shadows, bool Specular, bool Rim>
+void colorLoop(const Material& m, const glm::vec3& LC, int n, const float* __restrict diffuse, const float* __restrict vn,
+               const float* __restrict specular, float* __restrict rimTerm, ShadeBatch& bt) {
+    const float RA = m.rimAmount, RS = m.rimSmoothness, RI = m.rimIntensity;
+    const glm::vec4 C = m.color, SC = m.specularColor, RC = m.rimColor, A = m.ambientColor;
+    float *__restrict outR = bt.r, *__restrict outG = bt.g, *__restrict outB = bt.b, *__restrict outA = bt.a;
+    for (int i = 0; i < n; ++i) {
+        const float li = diffuse[i];
+        const float rim = smoothstepLane((1 - RA) - RS, (1 - RA) + RS, 1 - vn[i]) * li * RI;
+        float r = C.r, g = C.g, b = C.b, a = C.a;
+        if constexpr (Shadows) {
+            r = r * (li * LC.r);
+            g = g * (li * LC.g);
+            b = b * (li * LC.b);
+            a = a * 0.0f;
+        }
+        if constexpr (Specular) {
+            const float si = specular[i];
+            r += si * SC.r;
+            g += si * SC.g;
+            b += si * SC.b;
+            a += si * SC.a;
+        }
+        if constexpr (Rim) {
+            r += rim * RC.r;
+            g += rim * RC.g;
+            b += rim * RC.b;
+            a += rim * RC.a;
+        }
+        outR[i] = r + A.r;
+        outG[i] = g + A.g;
+        outB[i] = b + A.b;
+        outA[i] = a + A.a;
+        rimTerm[i] = rim;
+    }
+}
+constexpr ColorLoop kColorLoops[8] = {colorLoop<false, false, false>, colorLoop<false, false, true>,
+                                      colorLoop<false, true, false>,  colorLoop<false, true, true>,
+                                      colorLoop<true, false, false>,  colorLoop<true, false, true>,
+                                      colorLoop<true, true, false>,   colorLoop<true, true, true>};
+
+}  // namespace
+
+void shadeHBToonBatch(const PreparedMaterial& pm, const ShadeBatchLight& light, ShadeBatch& bt) {
+    const Material& m = *pm.material;
+    const int n = bt.count;
+    const float Lx = light.towardsLight.x, Ly = light.towardsLight.y, Lz = light.towardsLight.z;
+    const float Cx = light.cameraPosition.x, Cy = light.cameraPosition.y, Cz = light.cameraPosition.z;
+    const float T = m.shadowThreshold, S = m.shadowSmoothness;
+    const bool receives = m.enableCastShadows;
+    float* __restrict diffuse = bt.diffuse;
+    float* __restrict specular = bt.specular;
+    float* __restrict rimTerm = bt.rim;
+    float* __restrict base = bt.scratchBase;
+    float* __restrict vn = bt.scratchVN;
+    if (!receives)
+        for (int i = 0; i < n; ++i) bt.shadow[i] = 1.0f;  // nl × 1 is nl: the same bits as not multiplying
+
+    for (int i = 0; i < n; ++i) {
+        float vx = Cx - bt.px[i], vy = Cy - bt.py[i], vz = Cz - bt.pz[i];
+        const float invV = 1.0f / std::sqrt(vx * vx + vy * vy + vz * vz);
+        vx *= invV;
+        vy *= invV;
+        vz *= invV;
+        const float nl = bt.nx[i] * Lx + bt.ny[i] * Ly + bt.nz[i] * Lz;
+        const float d = nl * bt.shadow[i];
+        const float li = smoothstepLane(T - S, T + S, d);
+        float hx = Lx + vx, hy = Ly + vy, hz = Lz + vz;
+        const float invH = 1.0f / std::sqrt(hx * hx + hy * hy + hz * hz);
+        hx *= invH;
+        hy *= invH;
+        hz *= invH;
+        diffuse[i] = li;
+        base[i] = (bt.nx[i] * hx + bt.ny[i] * hy + bt.nz[i] * hz) * li;
+        vn[i] = vx * bt.nx[i] + vy * bt.ny[i] + vz * bt.nz[i];
+    }
+
+    // The specular's pow(), only where the cut-offs of prepareMaterial() do not decide it.
+    for (int i = 0; i < n; ++i) specular[i] = hbtoonSpecular(pm, base[i]);
+
+    const float RI = m.rimIntensity;
+    const bool spec = m.enableSpecular, rimOn = m.enableRim;
+    const ColorLoop loop = kColorLoops[(m.enableShadows ? 4 : 0) + (spec ? 2 : 0) + (rimOn ? 1 : 0)];
+    loop(m, light.lightColor, n, diffuse, vn, specular, rimTerm, bt);
+    for (int i = 0; i < n; ++i) {
+        uint32_t band = diffuse[i] > 0.5f ? uint32_t(ToonBand::Lit) : uint32_t(ToonBand::Shadow);
+        if (rimOn && rimTerm[i] >= 0.5f * RI && rimTerm[i] > 0) band = uint32_t(ToonBand::Rim);
+        if (spec && specular[i] >= 0.5f) band = uint32_t(ToonBand::Specular);
+        bt.band[i] = band;
+    }
+}
+
+}  // namespace toonkit
