@@ -172,12 +172,9 @@ void BM_ShadowPass2048(benchmark::State& state) {
     ThreadPool pool(static_cast<unsigned>(state.range(0)));
     Rasterizer raster(pool);
     FrameSetup f = computeFrameSetup(bs.scene, 1920, 1080, 2048);
-    std::vector<std::vector<glm::vec4>> clip(bs.scene.meshes.size());
-    for (size_t i = 0; i < clip.size(); ++i)
-        for (const auto& p : bs.scene.meshes[i].objectPositions)
-            clip[i].push_back(f.lightClipFromWorld * bs.scene.meshes[i].worldFromObject * glm::vec4(p, 1));
     std::vector<DrawCall> draws;
-    for (size_t i = 0; i < clip.size(); ++i) draws.push_back({clip[i], bs.scene.meshes[i].indices, Cull::None, false, 0});
+    for (const auto& m : bs.scene.meshes)
+        draws.push_back({m.objectPositions, f.lightClipFromWorld * m.worldFromObject, {}, m.indices, Cull::None, false, 0});
     DepthTarget target;
     for (auto _ : state) {
         target.reset(2048, 2048, false);

@@ -65,10 +65,16 @@ Command addRenderCommand(CLI::App& root) {
                         "{\"load_ms\": %.3f, \"render_ms\": %.3f, \"write_ms\": %.3f, \"vertex_ms\": %.3f, "
                         "\"shadow_ms\": %.3f, \"outline_toon_ms\": %.3f, \"shade_ms\": %.3f, \"resolve_ms\": %.3f, "
                         "\"triangles\": %zu, \"shaded_pixels\": %llu, \"width\": %d, \"height\": %d, "
-                        "\"samples\": %d, \"threads\": %u}\n",
+                        "\"samples\": %d, \"threads\": %u, \"shadow_triangles_drawn\": %llu, \"main_triangles_drawn\": %llu, "
+                        "\"main_fragments_tested\": %llu, \"shadow_phases_ms\": [%.3f, %.3f, %.3f], \"main_phases_ms\": [%.3f, %.3f, %.3f]}\n",
                         loadMs, renderMs, writeMs, rs.vertexMs, rs.shadowMs, rs.outlineAndToonMs, rs.shadeMs,
                         rs.resolveMs, loaded.scene.triangleCount(), static_cast<unsigned long long>(rs.shadedPixels),
-                        ro.width, ro.height, ro.samples, pool.threadCount());
+                        ro.width, ro.height, ro.samples, pool.threadCount(),
+                        static_cast<unsigned long long>(rs.shadowPass.trianglesSetUp),
+                        static_cast<unsigned long long>(rs.mainPass.trianglesSetUp),
+                        static_cast<unsigned long long>(rs.mainPass.fragmentsTested), rs.shadowPass.projectMs,
+                        rs.shadowPass.binMs, rs.shadowPass.rasterMs, rs.mainPass.projectMs, rs.mainPass.binMs,
+                        rs.mainPass.rasterMs);
                 }
                 std::cerr << "toonkit render: wrote " << args->output << " (" << ro.width << "x" << ro.height << ")\n";
                 return 0;

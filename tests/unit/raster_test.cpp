@@ -27,7 +27,7 @@ struct Fixture {
     std::vector<uint32_t> idx;
     void run(int W, int H, Cull cull = Cull::None) {
         target.reset(W, H, true);
-        DrawCall d{clip, idx, cull, false, 0};
+        DrawCall d{{}, glm::mat4(1.0f), clip, idx, cull, false, 0};
         raster.draw(std::span<const DrawCall>(&d, 1), target);
     }
     int covered(uint32_t id) const {
@@ -69,7 +69,7 @@ TEST(Raster, SharedEdgeIsDrawnExactlyOnce) {
     for (auto tri : {std::vector<uint32_t>{0, 1, 2}, std::vector<uint32_t>{0, 2, 3}}) {
         DepthTarget t;
         t.reset(W, W, true);
-        DrawCall d{clip, tri, Cull::None, false, 0};
+        DrawCall d{{}, glm::mat4(1.0f), clip, tri, Cull::None, false, 0};
         raster.draw(std::span<const DrawCall>(&d, 1), t);
         for (int i = 0; i < W * W; ++i) hits[i] += t.id[i] != 0;
     }
@@ -97,7 +97,7 @@ TEST(Raster, FanAroundAVertexIsWatertight) {
         std::vector<uint32_t> tri = {0, 1 + i, 1 + (i + 1) % 8};
         DepthTarget t;
         t.reset(W, W, true);
-        DrawCall d{clip, tri, Cull::None, false, 0};
+        DrawCall d{{}, glm::mat4(1.0f), clip, tri, Cull::None, false, 0};
         raster.draw(std::span<const DrawCall>(&d, 1), t);
         for (int p = 0; p < W * W; ++p) hits[p] += t.id[p] != 0;
     }

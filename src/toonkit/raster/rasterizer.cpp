@@ -3,8 +3,12 @@
 #include <algorithm>
 #include <array>
 #include <atomic>
+#include <chrono>
 #include <cmath>
 #include <limits>
+#if defined(__AVX2__)
+#include <immintrin.h>
+#endif
 
 namespace toonkit {
 
@@ -26,8 +30,9 @@ constexpr float kGuard = 4.0f;
 
 struct SetupTriangle {
     int32_t x[3], y[3];  // raster position in 1/256 pixel, y down, counter-clockwise on screen
-    float z0, dzdx, dzdy;  // window depth at vertex 0 and its gradient per pixel
-    float fx0, fy0;        // vertex 0 in pixels
+    // Window depth as z0 + E2 · dz1 + E0 · dz2, from the edge functions: E0 / area and
+    // E2 / area are the barycentric weights of vertices 2 and 1.
+    float z0, dz1, dz2;
     int32_t minX, minY, maxX, maxY;  // inclusive pixel bounds
     uint32_t id;
     bool small;  // extents under 64 px: edge functions fit in 32 bits
@@ -118,6 +123,10 @@ inline void projectInside(const glm::vec4& p, int width, int height, int32_t& x,
     z = p.z * invW * 0.5f + 0.5f;
 }
 
+inline glm::vec4 clipPosition(const DrawCall& draw, uint32_t v) {
+    return draw.clipPositions.empty() ? draw.clipFromPosition * glm::vec4(draw.positions[v], 1.0f) : draw.clipPositions[v];
+}
+
 inline ScreenVertex project(const glm::vec4& p, int width, int height) {
     ScreenVertex s{0, 0, 0, 0};
     if (!std::isfinite(p.x) || !std::isfinite(p.y) || !std::isfinite(p.z) || !std::isfinite(p.w)) {
@@ -165,26 +174,19 @@ inline SetupTriangle setUp(int32_t X[3], int32_t Y[3], float Z[3], int64_t area,
         std::swap(X[1], X[2]);
         std::swap(Y[1], Y[2]);
         std::swap(Z[1], Z[2]);
+        area = -area;
     }
     SetupTriangle t;
     std::copy(X, X + 3, t.x);
     std::copy(Y, Y + 3, t.y);
-    float fx[3], fy[3];
-    for (int i = 0; i < 3; ++i) {
-        fx[i] = X[i] / float(kSub);
-        fy[i] = Y[i] / float(kSub);
-    }
-    double det = double(fx[1] - fx[0]) * (fy[2] - fy[0]) - double(fy[1] - fy[0]) * (fx[2] - fx[0]);
-    double dz1 = Z[1] - Z[0], dz2 = Z[2] - Z[0];
-    t.dzdx = static_cast<float>((dz1 * (fy[2] - fy[0]) - dz2 * (fy[1] - fy[0])) / det);
-    t.dzdy = static_cast<float>((dz2 * (fx[1] - fx[0]) - dz1 * (fx[2] - fx[0])) / det);
+    const float invArea = 1.0f / static_cast<float>(area);
     t.z0 = Z[0];
-    t.fx0 = fx[0];
-    t.fy0 = fy[0];
-    t.minX = static_cast<int32_t>(px.x0);
-    t.minY = static_cast<int32_t>(px.y0);
-    t.maxX = static_cast<int32_t>(px.x1);
-    t.maxY = static_cast<int32_t>(px.y1);
+    t.dz1 = (Z[1] - Z[0]) * invArea;
+    t.dz2 = (Z[2] - Z[0]) * invArea;
+    t.minX = px.x0;
+    t.minY = px.y0;
+    t.maxX = px.x1;
+    t.maxY = px.y1;
     t.id = id;
     constexpr int32_t kSmall = 1 << 14;
     const int32_t w = std::max({X[0], X[1], X[2]}) - std::min({X[0], X[1], X[2]});
@@ -222,7 +224,7 @@ void binChunk(Rasterizer::Chunk& chunk, int width, int height, int bands) {
             continue;
         }
         if ((any & kNonFinite) || (a.code & b.code & c.code)) continue;  // nothing to draw, or wholly outside one plane
-        std::array<glm::vec4, 12> poly{draw.clipPositions[idx[0]], draw.clipPositions[idx[1]], draw.clipPositions[idx[2]]};
+        std::array<glm::vec4, 12> poly{clipPosition(draw, idx[0]), clipPosition(draw, idx[1]), clipPosition(draw, idx[2])};
         const int n = clipPolygon(poly, 3, any);
         std::array<int32_t, 12> px, py;
         std::array<float, 12> pz;
@@ -271,11 +273,10 @@ inline void scanTriangle(const SetupTriangle& t, int minX, int minY, int maxX, i
     uint64_t tested = 0, written = 0;
     for (int y = minY; y <= maxY; ++y) {
         Int e0 = row[0], e1 = row[1], e2 = row[2];
-        float zRow = t.z0 + t.dzdx * (minX + 0.5f - t.fx0) + t.dzdy * (y + 0.5f - t.fy0);
         size_t base = static_cast<size_t>(y) * W;
         for (int x = minX; x <= maxX; ++x) {
             if ((e0 | e1 | e2) >= 0) {
-                float z = zRow + t.dzdx * (x - minX);
+                const float z = t.z0 + static_cast<float>(e2) * t.dz1 + static_cast<float>(e0) * t.dz2;
                 ++tested;
                 if (z < depth[base + x] && z >= 0.0f) {
                     depth[base + x] = z;
@@ -295,12 +296,147 @@ inline void scanTriangle(const SetupTriangle& t, int minX, int minY, int maxX, i
     stats.fragmentsWritten += written;
 }
 
+#if defined(__AVX2__)
+// scanTriangle<int32_t> eight pixels of a row at a time: the same integer edge values and
+// the same float operations for depth, so the same pixels and bits, without a branch per
+// pixel. Masked loads and stores keep it inside [minX, maxX].
+inline void scanSmallAvx2(const SetupTriangle& t, int minX, int minY, int maxX, int maxY, DepthTarget& target,
+                          RasterStats& stats) {
+    int32_t row[3], stepX[3], stepY[3];
+    const int32_t px = minX * kSub + kSub / 2, py = minY * kSub + kSub / 2;
+    for (int e = 0; e < 3; ++e) {
+        int a = e, b = (e + 1) % 3;
+        int32_t dx = t.x[b] - t.x[a], dy = t.y[b] - t.y[a];
+        bool topLeft = dy < 0 || (dy == 0 && dx > 0);
+        row[e] = dx * (py - t.y[a]) - dy * (px - t.x[a]) - (topLeft ? 0 : 1);
+        stepX[e] = -dy * kSub;
+        stepY[e] = dx * kSub;
+    }
+    const __m256i lane = _mm256_setr_epi32(0, 1, 2, 3, 4, 5, 6, 7);
+    const __m256i laneStep0 = _mm256_mullo_epi32(lane, _mm256_set1_epi32(stepX[0]));
+    const __m256i laneStep1 = _mm256_mullo_epi32(lane, _mm256_set1_epi32(stepX[1]));
+    const __m256i laneStep2 = _mm256_mullo_epi32(lane, _mm256_set1_epi32(stepX[2]));
+    const __m256i block0 = _mm256_set1_epi32(stepX[0] * 8), block1 = _mm256_set1_epi32(stepX[1] * 8),
+                  block2 = _mm256_set1_epi32(stepX[2] * 8);
+    const __m256 z0 = _mm256_set1_ps(t.z0), dz1 = _mm256_set1_ps(t.dz1), dz2 = _mm256_set1_ps(t.dz2);
+    const __m256 zero = _mm256_setzero_ps();
+    const __m256i id = _mm256_set1_epi32(static_cast<int32_t>(t.id));
+    const __m256i minusOne = _mm256_set1_epi32(-1);
+    const int W = target.width;
+    float* depth = target.depth.data();
+    uint32_t* ids = target.writeIds ? target.id.data() : nullptr;
+    uint64_t tested = 0, written = 0;
+    for (int y = minY; y <= maxY; ++y) {
+        __m256i e0 = _mm256_add_epi32(_mm256_set1_epi32(row[0]), laneStep0);
+        __m256i e1 = _mm256_add_epi32(_mm256_set1_epi32(row[1]), laneStep1);
+        __m256i e2 = _mm256_add_epi32(_mm256_set1_epi32(row[2]), laneStep2);
+        const size_t base = static_cast<size_t>(y) * W;
+        for (int x = minX; x <= maxX; x += 8) {
+            const __m256i inRange = _mm256_cmpgt_epi32(_mm256_set1_epi32(maxX - x + 1), lane);
+            const __m256i inside =
+                _mm256_and_si256(inRange, _mm256_cmpgt_epi32(_mm256_or_si256(_mm256_or_si256(e0, e1), e2), minusOne));
+            const int insideBits = _mm256_movemask_ps(_mm256_castsi256_ps(inside));
+            if (insideBits) {
+                const __m256 z = _mm256_add_ps(_mm256_add_ps(z0, _mm256_mul_ps(_mm256_cvtepi32_ps(e2), dz1)),
+                                               _mm256_mul_ps(_mm256_cvtepi32_ps(e0), dz2));
+                float* d = depth + base + x;
+                const __m256 stored = _mm256_maskload_ps(d, inside);
+                const __m256 pass = _mm256_and_ps(_mm256_castsi256_ps(inside),
+                                                  _mm256_and_ps(_mm256_cmp_ps(z, stored, _CMP_LT_OQ),
+                                                                _mm256_cmp_ps(z, zero, _CMP_GE_OQ)));
+                const __m256i passMask = _mm256_castps_si256(pass);
+                _mm256_maskstore_ps(d, passMask, z);
+                if (ids) _mm256_maskstore_epi32(reinterpret_cast<int*>(ids + base + x), passMask, id);
+                tested += static_cast<unsigned>(__builtin_popcount(insideBits));
+                written += static_cast<unsigned>(__builtin_popcount(_mm256_movemask_ps(pass)));
+            }
+            e0 = _mm256_add_epi32(e0, block0);
+            e1 = _mm256_add_epi32(e1, block1);
+            e2 = _mm256_add_epi32(e2, block2);
+        }
+        row[0] += stepY[0];
+        row[1] += stepY[1];
+        row[2] += stepY[2];
+    }
+    stats.fragmentsTested += tested;
+    stats.fragmentsWritten += written;
+}
+#endif
+
+// One row of a large triangle: the depth test over the covered span [k0, k1] (pixels from
+// the row's first), depth from the plane. Branch-free so that it vectorizes.
+template <bool WriteIds>
+inline uint64_t fillSpan(float* __restrict depth, uint32_t* __restrict ids, int k0, int k1, float zRow, float dzdx,
+                         uint32_t id) {
+    uint64_t written = 0;
+    for (int k = k0; k <= k1; ++k) {
+        const float z = zRow + dzdx * static_cast<float>(k);
+        const bool pass = (z < depth[k]) & (z >= 0.0f);
+        depth[k] = pass ? z : depth[k];
+        if constexpr (WriteIds) ids[k] = pass ? id : ids[k];
+        written += pass;
+    }
+    return written;
+}
+
+// Triangles of 64 px and more: per row, the span where all three edge functions pass,
+// solved exactly in 64-bit integers, then a vectorized depth test along it.
+inline void scanLarge(const SetupTriangle& t, int minX, int minY, int maxX, int maxY, DepthTarget& target,
+                      RasterStats& stats) {
+    int64_t row[3], stepX[3], stepY[3];
+    const int64_t px = int64_t(minX) * kSub + kSub / 2, py = int64_t(minY) * kSub + kSub / 2;
+    for (int e = 0; e < 3; ++e) {
+        int a = e, b = (e + 1) % 3;
+        int64_t dx = int64_t(t.x[b]) - t.x[a], dy = int64_t(t.y[b]) - t.y[a];
+        bool topLeft = dy < 0 || (dy == 0 && dx > 0);
+        row[e] = dx * (py - t.y[a]) - dy * (px - t.x[a]) - (topLeft ? 0 : 1);
+        stepX[e] = -dy * kSub;
+        stepY[e] = dx * kSub;
+    }
+    const float dzdx = static_cast<float>(stepX[2]) * t.dz1 + static_cast<float>(stepX[0]) * t.dz2;
+    const int W = target.width;
+    float* depth = target.depth.data();
+    uint32_t* ids = target.writeIds ? target.id.data() : nullptr;
+    uint64_t tested = 0, written = 0;
+    const int64_t last = maxX - minX;
+    for (int y = minY; y <= maxY; ++y) {
+        int64_t k0 = 0, k1 = last;
+        for (int e = 0; e < 3 && k0 <= k1; ++e) {
+            const int64_t R = row[e], S = stepX[e];  // E(k) = R + k S >= 0
+            if (S > 0) {
+                if (R < 0) k0 = std::max(k0, (-R + S - 1) / S);
+            } else if (S < 0) {
+                if (R < 0) k1 = -1;
+                else k1 = std::min(k1, R / -S);
+            } else if (R < 0) {
+                k1 = -1;
+            }
+        }
+        if (k0 <= k1) {
+            const float zRow = t.z0 + static_cast<float>(row[2]) * t.dz1 + static_cast<float>(row[0]) * t.dz2;
+            const size_t base = static_cast<size_t>(y) * W + minX;
+            written += ids ? fillSpan<true>(depth + base, ids + base, int(k0), int(k1), zRow, dzdx, t.id)
+                           : fillSpan<false>(depth + base, nullptr, int(k0), int(k1), zRow, dzdx, t.id);
+            tested += static_cast<uint64_t>(k1 - k0 + 1);
+        }
+        row[0] += stepY[0];
+        row[1] += stepY[1];
+        row[2] += stepY[2];
+    }
+    stats.fragmentsTested += tested;
+    stats.fragmentsWritten += written;
+}
+
 // Rasterizes the rows [y0, y1] of one set-up triangle.
 inline void scanRows(const SetupTriangle& t, int y0, int y1, DepthTarget& target, RasterStats& stats) {
     const int minY = std::max<int>(t.minY, y0), maxY = std::min<int>(t.maxY, y1);
     if (minY > maxY) return;
+#if defined(__AVX2__)
+    if (t.small) scanSmallAvx2(t, t.minX, minY, t.maxX, maxY, target, stats);
+#else
     if (t.small) scanTriangle<int32_t>(t, t.minX, minY, t.maxX, maxY, target, stats);
-    else scanTriangle<int64_t>(t, t.minX, minY, t.maxX, maxY, target, stats);
+#endif
+    else scanLarge(t, t.minX, minY, t.maxX, maxY, target, stats);
 }
 
 // Phase two for one band of rows: every chunk's triangles in order.
@@ -331,6 +467,9 @@ void rasterBand(std::span<const Rasterizer::Chunk> chunks, int band, DepthTarget
 RasterStats Rasterizer::draw(std::span<const DrawCall> draws, DepthTarget& target) {
     const int bands = (target.height + kBandHeight - 1) / kBandHeight;
 
+    using Clock = std::chrono::steady_clock;
+    auto ms = [](Clock::time_point a, Clock::time_point b) { return std::chrono::duration<double, std::milli>(b - a).count(); };
+    const auto t0 = Clock::now();
     // Every vertex projected once, in blocks across the threads.
     screen_.resize(draws.size());
     struct Block {
@@ -339,18 +478,26 @@ RasterStats Rasterizer::draw(std::span<const DrawCall> draws, DepthTarget& targe
     constexpr size_t kBlock = 16384;
     std::vector<Block> blocks;
     for (size_t d = 0; d < draws.size(); ++d) {
-        const size_t n = draws[d].clipPositions.size();
+        const size_t n = draws[d].clipPositions.empty() ? draws[d].positions.size() : draws[d].clipPositions.size();
         screen_[d].resize(n);
         for (size_t first = 0; first < n; first += kBlock) blocks.push_back({d, first, std::min(kBlock, n - first)});
     }
     pool_.parallelFor(blocks.size(), [&](size_t i, unsigned) {
         const Block& b = blocks[i];
-        const glm::vec4* clip = draws[b.draw].clipPositions.data();
+        const DrawCall& draw = draws[b.draw];
         ScreenVertex* out = screen_[b.draw].data();
-        for (size_t v = b.first; v < b.first + b.count; ++v) out[v] = project(clip[v], target.width, target.height);
+        if (!draw.clipPositions.empty()) {
+            for (size_t v = b.first; v < b.first + b.count; ++v)
+                out[v] = project(draw.clipPositions[v], target.width, target.height);
+        } else {
+            const glm::mat4& m = draw.clipFromPosition;
+            for (size_t v = b.first; v < b.first + b.count; ++v)
+                out[v] = project(m * glm::vec4(draw.positions[v], 1.0f), target.width, target.height);
+        }
     });
 
     // Small chunks keep each chunk's bands few, so a band skips most references quickly.
+    const auto t1 = Clock::now();
     constexpr size_t kChunkTriangles = 4096;
     size_t chunkCount = 0;
     for (const auto& d : draws) chunkCount += (d.indices.size() / 3 + kChunkTriangles - 1) / kChunkTriangles;
@@ -370,6 +517,7 @@ RasterStats Rasterizer::draw(std::span<const DrawCall> draws, DepthTarget& targe
     std::span<Chunk> chunks(chunks_.data(), chunkCount);
     pool_.parallelFor(chunks.size(), [&](size_t i, unsigned) { binChunk(chunks[i], target.width, target.height, bands); });
 
+    const auto t2 = Clock::now();
     std::vector<RasterStats> bandStats(static_cast<size_t>(bands));
     pool_.parallelFor(bandStats.size(), [&](size_t band, unsigned) {
         RasterStats local;  // neighbouring bands' counters share cache lines
@@ -377,7 +525,11 @@ RasterStats Rasterizer::draw(std::span<const DrawCall> draws, DepthTarget& targe
         bandStats[band] = local;
     });
 
+    const auto t3 = Clock::now();
     RasterStats total;
+    total.projectMs = ms(t0, t1);
+    total.binMs = ms(t1, t2);
+    total.rasterMs = ms(t2, t3);
     for (const auto& c : chunks) {
         total.trianglesIn += c.stats.trianglesIn;
         total.trianglesSetUp += c.stats.trianglesSetUp;

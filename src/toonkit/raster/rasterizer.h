@@ -32,7 +32,12 @@ struct DepthTarget {
 };
 
 struct DrawCall {
-    std::span<const glm::vec4> clipPositions;  // one per vertex
+    // Vertex positions in clip space: `positions` transformed by `clipFromPosition` in the
+    // projection phase (nothing stored per vertex), or, when the caller has them (outline
+    // hulls), `clipPositions`, one per vertex.
+    std::span<const glm::vec3> positions;
+    glm::mat4 clipFromPosition{1.0f};
+    std::span<const glm::vec4> clipPositions;
     std::span<const uint32_t> indices;          // three per triangle
     Cull cull = Cull::Back;
     bool mirrored = false;  // the object's transform flips handedness: front faces wind the other way
@@ -44,6 +49,7 @@ struct RasterStats {
     uint64_t trianglesSetUp = 0;  // after culling and clipping (clipped pieces counted)
     uint64_t fragmentsTested = 0;
     uint64_t fragmentsWritten = 0;
+    double projectMs = 0, binMs = 0, rasterMs = 0;  // wall time of the three phases
 };
 
 class Rasterizer {

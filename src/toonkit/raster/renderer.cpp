@@ -23,8 +23,12 @@ bool isMirrored(const glm::mat4& m) { return glm::determinant(glm::mat3(m)) < 0;
 
 // World-space data of one mesh, computed once per frame.
 struct MeshFrame {
-    std::vector<glm::vec3> worldPositions, worldNormals;
-    std::vector<glm::vec4> clip, lightClip, outlineClip;
+    // What shading reads of a vertex, in one place: clip x, y, w, world position, world normal.
+    struct ShadeVertex {
+        float cx, cy, cw, p[3], n[3];
+    };
+    std::vector<ShadeVertex> shade;
+    std::vector<glm::vec4> outlineClip;
 };
 
 // The toon pixels of one row that share a material, gathered for shadeHBToonBatch(): the
@@ -44,15 +48,13 @@ struct ToonRowBatch {
         const int i = shade.count++;
         pixelX[i] = x;
         for (int k = 0; k < 3; ++k) {
-            const glm::vec4& c = mf.clip[idx[k]];
-            cx[k][i] = c.x;
-            cy[k][i] = c.y;
-            cw[k][i] = c.w;
-            const glm::vec3& p = mf.worldPositions[idx[k]];
-            const glm::vec3& n = mf.worldNormals[idx[k]];
+            const MeshFrame::ShadeVertex& v = mf.shade[idx[k]];
+            cx[k][i] = v.cx;
+            cy[k][i] = v.cy;
+            cw[k][i] = v.cw;
             for (int a = 0; a < 3; ++a) {
-                vp[k][a][i] = p[a];
-                vn[k][a][i] = n[a];
+                vp[k][a][i] = v.p[a];
+                vn[k][a][i] = v.n[a];
             }
         }
     }
@@ -139,11 +141,13 @@ struct ShadowLookup {
             depth[i] = cz * 0.5f + 0.5f - biasWorld / range;
             lit[i] = cosTheta <= 0 ? 0.0f : 1.0f;
         }
+        // Branch-free, so that the texel loads (cache misses, mostly) overlap.
         const float* shadowDepth = map->depth.data();
         for (int i = 0; i < n; ++i) {
-            float s = lit[i];
-            if (s > 0 && texelIndex[i] >= 0) s = depth[i] <= shadowDepth[texelIndex[i]] ? 1.0f : 0.0f;
-            b.shadow[i] = s;
+            const int t = texelIndex[i];
+            const float stored = shadowDepth[t < 0 ? 0 : t];
+            const float s = t < 0 ? 1.0f : (depth[i] <= stored ? 1.0f : 0.0f);
+            b.shadow[i] = lit[i] > 0 ? s : lit[i];
         }
     }
 };
@@ -251,6 +255,7 @@ Image Renderer::render(const Scene& scene, const std::vector<Material>& material
     // Smooth outline normals first (per mesh), then every vertex in blocks across threads.
     std::vector<std::vector<glm::vec3>> smoothNormals(scene.meshes.size());
     std::vector<glm::mat3> normalFromObject(scene.meshes.size());
+    std::vector<glm::mat4> clipFromObject(scene.meshes.size());
     struct Block {
         size_t mesh, first, count;
     };
@@ -261,11 +266,9 @@ Image Renderer::render(const Scene& scene, const std::vector<Material>& material
         const Material& mat = materials[mesh.materialSlot];
         const size_t n = mesh.objectPositions.size();
         normalFromObject[i] = glm::inverseTranspose(glm::mat3(mesh.worldFromObject));
+        clipFromObject[i] = frame.clipFromWorld * mesh.worldFromObject;
         MeshFrame& mf = meshes[i];
-        mf.worldPositions.resize(n);
-        mf.worldNormals.resize(n);
-        mf.clip.resize(n);
-        if (options.shadows) mf.lightClip.resize(n);
+        mf.shade.resize(n);
         if (options.outlines && mat.enableOutline) mf.outlineClip.resize(n);
         for (size_t first = 0; first < n; first += kBlock) blocks.push_back({i, first, std::min(kBlock, n - first)});
     }
@@ -281,13 +284,14 @@ Image Renderer::render(const Scene& scene, const std::vector<Material>& material
         MeshFrame& mf = meshes[block.mesh];
         const glm::mat3& nfo = normalFromObject[block.mesh];
         for (size_t v = block.first; v < block.first + block.count; ++v) {
-            glm::vec4 world = mesh.worldFromObject * glm::vec4(mesh.objectPositions[v], 1);
-            mf.worldPositions[v] = glm::vec3(world);
+            const glm::vec4 object(mesh.objectPositions[v], 1);
+            const glm::vec4 world = mesh.worldFromObject * object;
             glm::vec3 nw = nfo * mesh.objectNormals[v];
             float len = glm::length(nw);
-            mf.worldNormals[v] = len > 0 ? nw / len : glm::vec3(0, 0, 1);
-            mf.clip[v] = frame.clipFromWorld * world;
-            if (options.shadows) mf.lightClip[v] = frame.lightClipFromWorld * world;
+            const glm::vec3 worldNormal = len > 0 ? nw / len : glm::vec3(0, 0, 1);
+            // The expression the rasterizer evaluates for this draw, so the same bits.
+            const glm::vec4 clip = clipFromObject[block.mesh] * object;
+            mf.shade[v] = {clip.x, clip.y, clip.w, {world.x, world.y, world.z}, {worldNormal.x, worldNormal.y, worldNormal.z}};
         }
         if (!mf.outlineClip.empty()) {
             OutlineTransform xf{mesh.worldFromObject, nfo, frame.clipFromWorld, frame.aspect};
@@ -306,7 +310,8 @@ Image Renderer::render(const Scene& scene, const std::vector<Material>& material
         shadowMap.reset(options.shadowMapSize, options.shadowMapSize, false);
         std::vector<DrawCall> draws;
         for (size_t i = 0; i < scene.meshes.size(); ++i)
-            draws.push_back({meshes[i].lightClip, scene.meshes[i].indices, Cull::None, false, 0});
+            draws.push_back({scene.meshes[i].objectPositions, frame.lightClipFromWorld * scene.meshes[i].worldFromObject, {},
+                             scene.meshes[i].indices, Cull::None, false, 0});
         stats.shadowPass = raster_.draw(draws, shadowMap);
         stats.shadowMs = msSince(ts);
     }
@@ -324,13 +329,14 @@ Image Renderer::render(const Scene& scene, const std::vector<Material>& material
     for (size_t i = 0; i < scene.meshes.size(); ++i) {
         if (meshes[i].outlineClip.empty()) continue;
         bool mirrored = isMirrored(scene.meshes[i].worldFromObject);
-        draws.push_back({meshes[i].outlineClip, scene.meshes[i].indices, Cull::Front, mirrored, nextId});
+        draws.push_back({{}, glm::mat4(1.0f), meshes[i].outlineClip, scene.meshes[i].indices, Cull::Front, mirrored, nextId});
         infos.push_back({nextId, nextId + static_cast<uint32_t>(scene.meshes[i].triangleCount()), i, true});
         nextId += static_cast<uint32_t>(scene.meshes[i].triangleCount());
     }
     for (size_t i = 0; i < scene.meshes.size(); ++i) {
         bool mirrored = isMirrored(scene.meshes[i].worldFromObject);
-        draws.push_back({meshes[i].clip, scene.meshes[i].indices, Cull::Back, mirrored, nextId});
+        draws.push_back({scene.meshes[i].objectPositions, clipFromObject[i], {}, scene.meshes[i].indices, Cull::Back,
+                         mirrored, nextId});
         infos.push_back({nextId, nextId + static_cast<uint32_t>(scene.meshes[i].triangleCount()), i, false});
         nextId += static_cast<uint32_t>(scene.meshes[i].triangleCount());
     }
