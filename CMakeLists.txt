@@ -88,6 +88,7 @@ add_library(toonkit_core STATIC
   src/toonkit/scene/gltf_loader.cpp
   src/toonkit/scene/gltf_writer.cpp
   src/toonkit/scene/primitives.cpp
+  src/toonkit/scene/topology.cpp
   src/toonkit/raster/rasterizer.cpp
   src/toonkit/raster/renderer.cpp
   src/toonkit/image/image.cpp

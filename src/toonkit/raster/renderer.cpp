@@ -303,7 +303,8 @@ Image Renderer::render(const Scene& scene, const std::vector<Material>& material
 
     stats.vertexMs = msSince(t0);
 
-    // Shadow pass: every object casts, whatever its material says.
+    // Shadow pass: every object casts, whatever its material says. A closed surface casts
+    // through its faces towards the light alone (the others are never nearest to it).
     DepthTarget shadowMap;
     if (options.shadows) {
         auto ts = Clock::now();
@@ -311,7 +312,8 @@ Image Renderer::render(const Scene& scene, const std::vector<Material>& material
         std::vector<DrawCall> draws;
         for (size_t i = 0; i < scene.meshes.size(); ++i)
             draws.push_back({scene.meshes[i].objectPositions, frame.lightClipFromWorld * scene.meshes[i].worldFromObject, {},
-                             scene.meshes[i].indices, Cull::None, false, 0});
+                             scene.meshes[i].indices, scene.meshes[i].closed ? Cull::Back : Cull::None,
+                             isMirrored(scene.meshes[i].worldFromObject), 0});
         stats.shadowPass = raster_.draw(draws, shadowMap);
         stats.shadowMs = msSince(ts);
     }

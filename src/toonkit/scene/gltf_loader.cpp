@@ -16,6 +16,7 @@
 
 #include "toonkit/material/io.h"
 #include "toonkit/scene/scene.h"
+#include "toonkit/scene/topology.h"
 #include "toonkit/util/fileutil.h"
 
 namespace toonkit {
@@ -216,6 +217,7 @@ public:
             inst.materialSlot = static_cast<int>(scene.materialSlots.size());
             scene.materialSlots.push_back({slotName, baseColor});
         }
+        inst.closed = isClosedSurface(inst.objectPositions, inst.indices);
         if (!inst.indices.empty()) scene.meshes.push_back(std::move(inst));
     }
 

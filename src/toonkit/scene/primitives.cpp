@@ -11,8 +11,11 @@ MeshData makeUvSphere(float radius, int segments, int rings) {
     for (int r = 0; r <= rings; ++r) {
         float v = float(r) / rings, theta = v * pi;
         for (int s = 0; s <= segments; ++s) {
-            float u = float(s) / segments, phi = u * 2 * pi;
+            // The seam column repeats the first and the poles are exact, so shared positions
+            // are the same bits and the surface is closed (isClosedSurface).
+            float u = float(s % segments) / segments, phi = u * 2 * pi;
             glm::vec3 n(std::sin(theta) * std::cos(phi), std::cos(theta), -std::sin(theta) * std::sin(phi));
+            if (r == 0 || r == rings) n = glm::vec3(0, r == 0 ? 1.0f : -1.0f, 0);
             m.normals.push_back(n);
             m.positions.push_back(n * radius);
         }

@@ -33,6 +33,9 @@ struct MeshInstance {
     std::vector<glm::vec3> objectNormals;  // unit length
     std::vector<uint32_t> indices;         // three per triangle
     glm::mat4 worldFromObject{1};
+    // A closed, consistently wound surface (isClosedSurface): the shadow pass culls its
+    // faces away from the light. False is always safe.
+    bool closed = false;
     size_t triangleCount() const { return indices.size() / 3; }
 };
 
