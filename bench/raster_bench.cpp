@@ -128,15 +128,15 @@ void run(benchmark::State& state, const BenchScene& bs, RenderOptions o) {
         Image img = renderer.render(bs.scene, bs.materials, o, &st);
         benchmark::DoNotOptimize(img.rgba.data());
         shadow += st.shadowMs;
-        main += st.outlineAndToonMs;
-        shade += st.shadeMs;
+        main += st.mainMs;
+        shade += st.shadeCpuMs;
         vertex += st.vertexMs;
     }
     const double n = static_cast<double>(state.iterations());
     state.counters["vertex_ms"] = vertex / n;
     state.counters["shadow_ms"] = shadow / n;
-    state.counters["raster_ms"] = main / n;
-    state.counters["shade_ms"] = shade / n;
+    state.counters["main_ms"] = main / n;
+    state.counters["shade_cpu_ms"] = shade / n;
     const double tris = static_cast<double>(bs.scene.triangleCount()) * ((o.shadows ? 1 : 0) + (o.outlines ? 2 : 1));
     state.counters["triangles/s"] = benchmark::Counter(tris, benchmark::Counter::kIsIterationInvariantRate);
     state.counters["shaded_px/s"] =

@@ -63,11 +63,11 @@ Command addRenderCommand(CLI::App& root) {
                 if (args->stats) {
                     std::printf(
                         "{\"load_ms\": %.3f, \"render_ms\": %.3f, \"write_ms\": %.3f, \"vertex_ms\": %.3f, "
-                        "\"shadow_ms\": %.3f, \"outline_toon_ms\": %.3f, \"shade_ms\": %.3f, \"resolve_ms\": %.3f, "
+                        "\"shadow_ms\": %.3f, \"main_ms\": %.3f, \"shade_cpu_ms\": %.3f, \"resolve_ms\": %.3f, "
                         "\"triangles\": %zu, \"shaded_pixels\": %llu, \"width\": %d, \"height\": %d, "
                         "\"samples\": %d, \"threads\": %u, \"shadow_triangles_drawn\": %llu, \"main_triangles_drawn\": %llu, "
                         "\"main_fragments_tested\": %llu, \"shadow_phases_ms\": [%.3f, %.3f, %.3f], \"main_phases_ms\": [%.3f, %.3f, %.3f]}\n",
-                        loadMs, renderMs, writeMs, rs.vertexMs, rs.shadowMs, rs.outlineAndToonMs, rs.shadeMs,
+                        loadMs, renderMs, writeMs, rs.vertexMs, rs.shadowMs, rs.mainMs, rs.shadeCpuMs,
                         rs.resolveMs, loaded.scene.triangleCount(), static_cast<unsigned long long>(rs.shadedPixels),
                         ro.width, ro.height, ro.samples, pool.threadCount(),
                         static_cast<unsigned long long>(rs.shadowPass.trianglesSetUp),

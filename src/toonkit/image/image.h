@@ -1,16 +1,42 @@
 #pragma once
 // Images in memory (float RGBA, rows top to bottom) and their files, through OpenImageIO.
 
+#include <memory>
 #include <string>
+#include <utility>
 #include <vector>
 
 namespace toonkit {
 
+// std::allocator, except that resize() and the sized constructor leave floats
+// uninitialised: a renderer that writes every pixel need not clear 33 MB first.
+template <typename T>
+struct NoInitAllocator : std::allocator<T> {
+    template <typename U>
+    struct rebind {
+        using other = NoInitAllocator<U>;
+    };
+    NoInitAllocator() = default;
+    template <typename U>
+    NoInitAllocator(const NoInitAllocator<U>&) noexcept {}
+    template <typename U>
+    void construct(U* p) noexcept {
+        ::new (static_cast<void*>(p)) U;
+    }
+    template <typename U, typename... Args>
+    void construct(U* p, Args&&... args) {
+        ::new (static_cast<void*>(p)) U(std::forward<Args>(args)...);
+    }
+};
+
 struct Image {
+    struct Uninitialized {};
     int width = 0, height = 0;
-    std::vector<float> rgba;  // 4 floats per pixel
+    std::vector<float, NoInitAllocator<float>> rgba;  // 4 floats per pixel
     Image() = default;
     Image(int w, int h) : width(w), height(h), rgba(static_cast<size_t>(w) * h * 4, 0.0f) {}
+    // Every pixel must be written before it is read.
+    Image(int w, int h, Uninitialized) : width(w), height(h), rgba(static_cast<size_t>(w) * h * 4) {}
     float* at(int x, int y) { return &rgba[(static_cast<size_t>(y) * width + x) * 4]; }
     const float* at(int x, int y) const { return &rgba[(static_cast<size_t>(y) * width + x) * 4]; }
 };

@@ -40,6 +40,13 @@ struct SetupTriangle {
 
 constexpr uint32_t kNonFinite = 1u << 6;
 
+// Where a band's pixels go: rows from y0, `width` pixels apart (ids may be null).
+struct BandBuffer {
+    float* depth;
+    uint32_t* ids;
+    int width, y0;
+};
+
 }  // namespace
 
 // A vertex as the setup sees it, computed once per vertex rather than once per triangle.
@@ -254,7 +261,7 @@ void binChunk(Rasterizer::Chunk& chunk, int width, int height, int bands) {
 // Scans [minX, maxX] × [minY, maxY] with the edge functions in `Int` (int32_t when the
 // triangle is small enough that no edge value can overflow it, int64_t otherwise).
 template <typename Int>
-inline void scanTriangle(const SetupTriangle& t, int minX, int minY, int maxX, int maxY, DepthTarget& target,
+inline void scanTriangle(const SetupTriangle& t, int minX, int minY, int maxX, int maxY, const BandBuffer& target,
                          RasterStats& stats) {
     Int row[3], stepX[3], stepY[3];
     const Int px = Int(minX) * kSub + kSub / 2, py = Int(minY) * kSub + kSub / 2;
@@ -268,12 +275,12 @@ inline void scanTriangle(const SetupTriangle& t, int minX, int minY, int maxX, i
         stepY[e] = dx * kSub;
     }
     const int W = target.width;
-    float* depth = target.depth.data();
-    uint32_t* ids = target.writeIds ? target.id.data() : nullptr;
+    float* depth = target.depth;
+    uint32_t* ids = target.ids;
     uint64_t tested = 0, written = 0;
     for (int y = minY; y <= maxY; ++y) {
         Int e0 = row[0], e1 = row[1], e2 = row[2];
-        size_t base = static_cast<size_t>(y) * W;
+        size_t base = static_cast<size_t>(y - target.y0) * W;
         for (int x = minX; x <= maxX; ++x) {
             if ((e0 | e1 | e2) >= 0) {
                 const float z = t.z0 + static_cast<float>(e2) * t.dz1 + static_cast<float>(e0) * t.dz2;
@@ -300,7 +307,7 @@ inline void scanTriangle(const SetupTriangle& t, int minX, int minY, int maxX, i
 // scanTriangle<int32_t> eight pixels of a row at a time: the same integer edge values and
 // the same float operations for depth, so the same pixels and bits, without a branch per
 // pixel. Masked loads and stores keep it inside [minX, maxX].
-inline void scanSmallAvx2(const SetupTriangle& t, int minX, int minY, int maxX, int maxY, DepthTarget& target,
+inline void scanSmallAvx2(const SetupTriangle& t, int minX, int minY, int maxX, int maxY, const BandBuffer& target,
                           RasterStats& stats) {
     int32_t row[3], stepX[3], stepY[3];
     const int32_t px = minX * kSub + kSub / 2, py = minY * kSub + kSub / 2;
@@ -323,14 +330,14 @@ inline void scanSmallAvx2(const SetupTriangle& t, int minX, int minY, int maxX, 
     const __m256i id = _mm256_set1_epi32(static_cast<int32_t>(t.id));
     const __m256i minusOne = _mm256_set1_epi32(-1);
     const int W = target.width;
-    float* depth = target.depth.data();
-    uint32_t* ids = target.writeIds ? target.id.data() : nullptr;
+    float* depth = target.depth;
+    uint32_t* ids = target.ids;
     uint64_t tested = 0, written = 0;
     for (int y = minY; y <= maxY; ++y) {
         __m256i e0 = _mm256_add_epi32(_mm256_set1_epi32(row[0]), laneStep0);
         __m256i e1 = _mm256_add_epi32(_mm256_set1_epi32(row[1]), laneStep1);
         __m256i e2 = _mm256_add_epi32(_mm256_set1_epi32(row[2]), laneStep2);
-        const size_t base = static_cast<size_t>(y) * W;
+        const size_t base = static_cast<size_t>(y - target.y0) * W;
         for (int x = minX; x <= maxX; x += 8) {
             const __m256i inRange = _mm256_cmpgt_epi32(_mm256_set1_epi32(maxX - x + 1), lane);
             const __m256i inside =
@@ -381,7 +388,7 @@ inline uint64_t fillSpan(float* __restrict depth, uint32_t* __restrict ids, int 
 
 // Triangles of 64 px and more: per row, the span where all three edge functions pass,
 // solved exactly in 64-bit integers, then a vectorized depth test along it.
-inline void scanLarge(const SetupTriangle& t, int minX, int minY, int maxX, int maxY, DepthTarget& target,
+inline void scanLarge(const SetupTriangle& t, int minX, int minY, int maxX, int maxY, const BandBuffer& target,
                       RasterStats& stats) {
     int64_t row[3], stepX[3], stepY[3];
     const int64_t px = int64_t(minX) * kSub + kSub / 2, py = int64_t(minY) * kSub + kSub / 2;
@@ -395,8 +402,8 @@ inline void scanLarge(const SetupTriangle& t, int minX, int minY, int maxX, int 
     }
     const float dzdx = static_cast<float>(stepX[2]) * t.dz1 + static_cast<float>(stepX[0]) * t.dz2;
     const int W = target.width;
-    float* depth = target.depth.data();
-    uint32_t* ids = target.writeIds ? target.id.data() : nullptr;
+    float* depth = target.depth;
+    uint32_t* ids = target.ids;
     uint64_t tested = 0, written = 0;
     const int64_t last = maxX - minX;
     for (int y = minY; y <= maxY; ++y) {
@@ -414,7 +421,7 @@ inline void scanLarge(const SetupTriangle& t, int minX, int minY, int maxX, int 
         }
         if (k0 <= k1) {
             const float zRow = t.z0 + static_cast<float>(row[2]) * t.dz1 + static_cast<float>(row[0]) * t.dz2;
-            const size_t base = static_cast<size_t>(y) * W + minX;
+            const size_t base = static_cast<size_t>(y - target.y0) * W + minX;
             written += ids ? fillSpan<true>(depth + base, ids + base, int(k0), int(k1), zRow, dzdx, t.id)
                            : fillSpan<false>(depth + base, nullptr, int(k0), int(k1), zRow, dzdx, t.id);
             tested += static_cast<uint64_t>(k1 - k0 + 1);
@@ -428,7 +435,7 @@ inline void scanLarge(const SetupTriangle& t, int minX, int minY, int maxX, int 
 }
 
 // Rasterizes the rows [y0, y1] of one set-up triangle.
-inline void scanRows(const SetupTriangle& t, int y0, int y1, DepthTarget& target, RasterStats& stats) {
+inline void scanRows(const SetupTriangle& t, int y0, int y1, const BandBuffer& target, RasterStats& stats) {
     const int minY = std::max<int>(t.minY, y0), maxY = std::min<int>(t.maxY, y1);
     if (minY > maxY) return;
 #if defined(__AVX2__)
@@ -440,8 +447,9 @@ inline void scanRows(const SetupTriangle& t, int y0, int y1, DepthTarget& target
 }
 
 // Phase two for one band of rows: every chunk's triangles in order.
-void rasterBand(std::span<const Rasterizer::Chunk> chunks, int band, DepthTarget& target, RasterStats& stats) {
-    const int y0 = band * Rasterizer::kBandHeight, y1 = std::min(target.height, y0 + Rasterizer::kBandHeight) - 1;
+void rasterBand(std::span<const Rasterizer::Chunk> chunks, int band, int width, int height, const BandBuffer& target,
+                RasterStats& stats) {
+    const int y0 = band * Rasterizer::kBandHeight, y1 = std::min(height, y0 + Rasterizer::kBandHeight) - 1;
     for (const auto& c : chunks) {
         const DrawCall& draw = *c.draw;
         for (uint32_t k = c.binOffsets[band]; k < c.binOffsets[band + 1]; ++k) {
@@ -455,7 +463,7 @@ void rasterBand(std::span<const Rasterizer::Chunk> chunks, int band, DepthTarget
             const ScreenVertex &a = c.screen[idx[0]], &b = c.screen[idx[1]], &v = c.screen[idx[2]];
             int32_t X[3] = {a.x, b.x, v.x}, Y[3] = {a.y, b.y, v.y};
             float Z[3] = {a.z, b.z, v.z};
-            const PixelBounds px = pixelBounds(X, Y, target.width, target.height);
+            const PixelBounds px = pixelBounds(X, Y, width, height);
             const SetupTriangle t = setUp(X, Y, Z, signedArea(X, Y), px, draw.idBase + static_cast<uint32_t>(tri) + 1);
             scanRows(t, y0, y1, target, stats);
         }
@@ -465,7 +473,16 @@ void rasterBand(std::span<const Rasterizer::Chunk> chunks, int band, DepthTarget
 }  // namespace
 
 RasterStats Rasterizer::draw(std::span<const DrawCall> draws, DepthTarget& target) {
-    const int bands = (target.height + kBandHeight - 1) / kBandHeight;
+    return run(draws, target.width, target.height, &target, nullptr);
+}
+
+RasterStats Rasterizer::drawBands(std::span<const DrawCall> draws, int width, int height, const BandSink& sink) {
+    return run(draws, width, height, nullptr, &sink);
+}
+
+RasterStats Rasterizer::run(std::span<const DrawCall> draws, int width, int height, DepthTarget* target,
+                            const BandSink* sink) {
+    const int bands = (height + kBandHeight - 1) / kBandHeight;
 
     using Clock = std::chrono::steady_clock;
     auto ms = [](Clock::time_point a, Clock::time_point b) { return std::chrono::duration<double, std::milli>(b - a).count(); };
@@ -488,11 +505,11 @@ RasterStats Rasterizer::draw(std::span<const DrawCall> draws, DepthTarget& targe
         ScreenVertex* out = screen_[b.draw].data();
         if (!draw.clipPositions.empty()) {
             for (size_t v = b.first; v < b.first + b.count; ++v)
-                out[v] = project(draw.clipPositions[v], target.width, target.height);
+                out[v] = project(draw.clipPositions[v], width, height);
         } else {
             const glm::mat4& m = draw.clipFromPosition;
             for (size_t v = b.first; v < b.first + b.count; ++v)
-                out[v] = project(m * glm::vec4(draw.positions[v], 1.0f), target.width, target.height);
+                out[v] = project(m * glm::vec4(draw.positions[v], 1.0f), width, height);
         }
     });
 
@@ -515,13 +532,36 @@ RasterStats Rasterizer::draw(std::span<const DrawCall> draws, DepthTarget& targe
         }
     }
     std::span<Chunk> chunks(chunks_.data(), chunkCount);
-    pool_.parallelFor(chunks.size(), [&](size_t i, unsigned) { binChunk(chunks[i], target.width, target.height, bands); });
+    pool_.parallelFor(chunks.size(), [&](size_t i, unsigned) { binChunk(chunks[i], width, height, bands); });
 
     const auto t2 = Clock::now();
     std::vector<RasterStats> bandStats(static_cast<size_t>(bands));
-    pool_.parallelFor(bandStats.size(), [&](size_t band, unsigned) {
+    const size_t bandPixels = static_cast<size_t>(kBandHeight) * width;
+    if (sink) {
+        scratch_.resize(pool_.threadCount());
+        for (auto& sc : scratch_) {
+            sc.depth.resize(bandPixels);
+            sc.ids.resize(bandPixels);
+        }
+    }
+    pool_.parallelFor(bandStats.size(), [&](size_t band, unsigned thread) {
         RasterStats local;  // neighbouring bands' counters share cache lines
-        rasterBand(chunks, static_cast<int>(band), target, local);
+        const int y0 = static_cast<int>(band) * kBandHeight, rows = std::min(kBandHeight, height - y0);
+        if (target) {
+            const size_t offset = static_cast<size_t>(y0) * width;
+            const BandBuffer out{target->depth.data() + offset, target->writeIds ? target->id.data() + offset : nullptr,
+                                 width, y0};
+            rasterBand(chunks, static_cast<int>(band), width, height, out, local);
+        } else {
+            // A band-sized buffer per thread, cleared per band and kept in cache: no
+            // full-frame visibility buffer is ever allocated.
+            Scratch& sc = scratch_[thread];
+            std::fill_n(sc.depth.begin(), static_cast<size_t>(rows) * width, 1.0f);
+            std::fill_n(sc.ids.begin(), static_cast<size_t>(rows) * width, 0u);
+            rasterBand(chunks, static_cast<int>(band), width, height, BandBuffer{sc.depth.data(), sc.ids.data(), width, y0},
+                       local);
+            (*sink)(BandView{y0, rows, width, sc.depth.data(), sc.ids.data()}, thread);
+        }
         bandStats[band] = local;
     });
 

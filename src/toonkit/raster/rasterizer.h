@@ -13,6 +13,7 @@
 // triangle. Shading happens afterwards, once per visible pixel (see renderer.h).
 
 #include <cstdint>
+#include <functional>
 #include <glm/glm.hpp>
 #include <span>
 #include <vector>
@@ -44,6 +45,14 @@ struct DrawCall {
     uint32_t idBase = 0;
 };
 
+// Rows [y0, y0 + rows) of a drawBands() image: depth and ids (0 = empty, as DepthTarget)
+// of pixel (x, y) at [(y - y0) * width + x].
+struct BandView {
+    int y0, rows, width;
+    const float* depth;
+    const uint32_t* ids;
+};
+
 struct RasterStats {
     uint64_t trianglesIn = 0;
     uint64_t trianglesSetUp = 0;  // after culling and clipping (clipped pieces counted)
@@ -64,13 +73,26 @@ public:
     // a time: the scratch buffers are kept between draws.
     RasterStats draw(std::span<const DrawCall> draws, DepthTarget& target);
 
+    // The same into a width × height image that is never stored whole: each band of rows is
+    // handed to `sink` as soon as it is complete, on the thread that drew it (so `sink` must
+    // only write what belongs to those rows). The view is valid during the call only.
+    using BandSink = std::function<void(const BandView&, unsigned thread)>;
+    RasterStats drawBands(std::span<const DrawCall> draws, int width, int height, const BandSink& sink);
+
     struct ScreenVertex;
     struct Chunk;
 
 private:
+    RasterStats run(std::span<const DrawCall> draws, int width, int height, DepthTarget* target, const BandSink* sink);
+
+    struct Scratch {
+        std::vector<float> depth;
+        std::vector<uint32_t> ids;
+    };
     ThreadPool& pool_;
     std::vector<std::vector<ScreenVertex>> screen_;  // per draw call
     std::vector<Chunk> chunks_;
+    std::vector<Scratch> scratch_;  // per thread, for drawBands
 };
 
 }  // namespace toonkit

@@ -342,14 +342,8 @@ Image Renderer::render(const Scene& scene, const std::vector<Material>& material
         infos.push_back({nextId, nextId + static_cast<uint32_t>(scene.meshes[i].triangleCount()), i, false});
         nextId += static_cast<uint32_t>(scene.meshes[i].triangleCount());
     }
-    DepthTarget visibility;
-    visibility.reset(W, H, true);
-    stats.mainPass = raster_.draw(draws, visibility);
-    stats.outlineAndToonMs = msSince(tm);
-
-    // Shading, once per visible pixel.
-    auto tsh = Clock::now();
-    Image hi(W, H);
+    // Shading, once per visible pixel, band by band as the rasterizer completes them.
+    Image hi(W, H, Image::Uninitialized{});
     const glm::vec4 background = options.background ? glm::vec4(*options.background, 1) : glm::vec4(0);
     const ShadeBatchLight light{frame.cameraPosition, scene.light.towardsLight, scene.light.radiance()};
     std::vector<PreparedMaterial> prepared;
@@ -358,13 +352,12 @@ Image Renderer::render(const Scene& scene, const std::vector<Material>& material
     if (labels) labels->assign(static_cast<size_t>(W) * H, 0u);
     ShadowLookup shadowLookup{options.shadows ? &shadowMap : nullptr, frame, options.shadowMapSize, scene.light.towardsLight};
     std::vector<uint64_t> shadedPerRow(H, 0);
-    pool_.parallelFor(static_cast<size_t>(H), [&](size_t yIndex, unsigned) {
-        const int y = static_cast<int>(yIndex);
+    std::vector<double> shadeCpuMs(pool_.threadCount(), 0.0);
+    auto shadeRow = [&](int y, const uint32_t* idRow) {
         const float ndcY = 1.0f - 2.0f * (y + 0.5f) / H;
         const DrawInfo* current = &infos.front();
         uint64_t shaded = 0;  // counted locally: neighbouring rows' counters share cache lines
         uint32_t* labelRow = labels ? labels->data() + static_cast<size_t>(y) * W : nullptr;
-        const uint32_t* idRow = visibility.id.data() + static_cast<size_t>(y) * W;
         ToonRowBatch batch;
         int batchSlot = -1;
         auto flush = [&] {
@@ -415,9 +408,15 @@ Image Renderer::render(const Scene& scene, const std::vector<Material>& material
         }
         flush();
         shadedPerRow[y] = shaded;
+    };
+    stats.mainPass = raster_.drawBands(draws, W, H, [&](const BandView& band, unsigned thread) {
+        const auto t = Clock::now();
+        for (int r = 0; r < band.rows; ++r) shadeRow(band.y0 + r, band.ids + static_cast<size_t>(r) * W);
+        shadeCpuMs[thread] += msSince(t);
     });
+    stats.mainMs = msSince(tm);
+    for (double t : shadeCpuMs) stats.shadeCpuMs += t;
     for (auto n : shadedPerRow) stats.shadedPixels += n;
-    stats.shadeMs = msSince(tsh);
 
     auto tr = Clock::now();
     Image result;

@@ -33,8 +33,12 @@ constexpr int kMaxImageSide = 16384;
 constexpr int64_t kMaxRenderPixels = int64_t(1) << 27;  // after supersampling: 128 Mpixel, ~1.5 GiB of buffers
 
 struct RenderStats {
-    double vertexMs = 0, shadowMs = 0, outlineAndToonMs = 0, shadeMs = 0, resolveMs = 0;
-    double renderMs() const { return vertexMs + shadowMs + outlineAndToonMs + shadeMs + resolveMs; }
+    // Wall times of the stages; the main pass rasterizes the outline hulls and the toon
+    // pass and shades each band of rows as soon as it is drawn. shadeCpuMs is the part of
+    // it spent shading, summed over the threads.
+    double vertexMs = 0, shadowMs = 0, mainMs = 0, resolveMs = 0;
+    double shadeCpuMs = 0;
+    double renderMs() const { return vertexMs + shadowMs + mainMs + resolveMs; }
     RasterStats shadowPass, mainPass;
     uint64_t shadedPixels = 0;
 };
