@@ -6,6 +6,7 @@
 #include "cli/common.h"
 #include "toonkit/image/image.h"
 #include "toonkit/raster/renderer.h"
+#include "toonkit/util/fileutil.h"
 
 namespace toonkit::cli {
 
@@ -54,11 +55,17 @@ Command addRenderCommand(CLI::App& root) {
                 Renderer renderer(pool);
                 RenderStats rs;
                 auto t1 = std::chrono::steady_clock::now();
-                Image image = renderer.render(loaded.scene, loaded.materials, ro, &rs);
+                // A PNG is rendered to 8 bits directly: the same pixels, a quarter of the memory.
+                const bool png = fileExtensionLower(args->output) == ".png";
+                Image image;
+                Image8 image8;
+                if (png) image8 = renderer.render8(loaded.scene, loaded.materials, ro, &rs);
+                else image = renderer.render(loaded.scene, loaded.materials, ro, &rs);
                 double renderMs = msSince(t1);
 
                 auto t2 = std::chrono::steady_clock::now();
-                writeImage(args->output, image);
+                if (png) writeImage(args->output, image8);
+                else writeImage(args->output, image);
                 double writeMs = msSince(t2);
                 if (args->stats) {
                     std::printf(

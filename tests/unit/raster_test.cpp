@@ -5,6 +5,7 @@
 #include "test_paths.h"
 #include "toonkit/raster/rasterizer.h"
 #include "toonkit/raster/renderer.h"
+#include "toonkit/scene/topology.h"
 #include "toonkit/scene/gltf_writer.h"
 #include "toonkit/material/io.h"
 #include <fstream>
@@ -202,6 +203,70 @@ TEST(Renderer, OutputIsIdenticalForOneAndTwoThreads) {
     }
     EXPECT_GT(lit, 1000);
     EXPECT_GT(dark, 100);
+
+    // The 8-bit path (what `toonkit render` uses for .png) stores quantize8 of the same
+    // pixels, without and with supersampling.
+    for (int samples : {1, 4}) {
+        o.samples = samples;
+        const Image f = Renderer(two).render(s, mats, o);
+        const Image8 q = Renderer(two).render8(s, mats, o);
+        ASSERT_EQ(q.rgba.size(), f.rgba.size());
+        size_t mismatches = 0;
+        for (size_t i = 0; i < f.rgba.size(); ++i) mismatches += q.rgba[i] != quantize8(f.rgba[i]);
+        EXPECT_EQ(mismatches, 0u) << samples << " samples";
+    }
+}
+
+// Closed meshes cast through their faces towards the light only (isClosedSurface): the
+// image is the one an uncull shadow pass gives.
+TEST(Renderer, ClosedMeshShadowCullingChangesNothing) {
+    Scene s;
+    MeshData sphere = makeUvSphere(1, 40, 24), plane = makePlane(6);
+    MeshInstance a;
+    a.name = "ball";
+    a.materialSlot = 0;
+    a.objectPositions = sphere.positions;
+    a.objectNormals = sphere.normals;
+    a.indices = sphere.indices;
+    a.worldFromObject = glm::translate(glm::mat4(1), glm::vec3(0, 1.1f, 0));
+    MeshInstance g;
+    g.name = "ground";
+    g.materialSlot = 0;
+    g.objectPositions = plane.positions;
+    g.objectNormals = plane.normals;
+    g.indices = plane.indices;
+    s.meshes = {a, g};
+    s.materialSlots = {{"m", glm::vec4(1)}};
+    s.camera.fromFile = true;
+    s.camera.worldFromCamera = glm::inverse(glm::lookAt(glm::vec3(3, 2.5f, 4), glm::vec3(0, 0.8f, 0), glm::vec3(0, 1, 0)));
+    s.camera.yfov = 0.8f;
+    s.camera.znear = 0.1f;
+    s.camera.zfar = 30;
+    s.light.towardsLight = glm::normalize(glm::vec3(0.5f, 0.8f, 0.2f));
+    EXPECT_TRUE(isClosedSurface(s.meshes[0].objectPositions, s.meshes[0].indices));
+    EXPECT_FALSE(isClosedSurface(s.meshes[1].objectPositions, s.meshes[1].indices));
+    Material m;
+    m.shadowThreshold = 0.2f;
+    m.ambientColor = glm::vec4(0.1f, 0.1f, 0.1f, 1);
+    RenderOptions o;
+    o.width = 240;
+    o.height = 180;
+    o.shadowMapSize = 512;
+    ThreadPool pool(2);
+    Renderer r(pool);
+    s.meshes[0].closed = false;
+    const Image twoSided = r.render(s, {m}, o);
+    s.meshes[0].closed = true;
+    RenderStats st;
+    const Image culled = r.render(s, {m}, o, &st);
+    EXPECT_LT(st.shadowPass.trianglesSetUp, sphere.indices.size() / 3 / 2 + 50);
+    size_t differing = 0, shadowed = 0;
+    for (size_t i = 0; i < culled.rgba.size(); i += 4) {
+        differing += culled.rgba[i] != twoSided.rgba[i];
+        shadowed += culled.rgba[i] > 0.05f && culled.rgba[i] < 0.15f;
+    }
+    EXPECT_EQ(differing, 0u);
+    EXPECT_GT(shadowed, 500u);  // the ball's shadow on the ground and its own dark side
 }
 
 TEST(Renderer, RefusesSillySizes) {
@@ -241,4 +306,24 @@ TEST(Renderer, MatThenJsonRendersTheSameImageAsTheMat) {
     ThreadPool pool(2);
     Renderer r(pool);
     EXPECT_EQ(r.render(s, fromMat, o).rgba, r.render(s, fromJson, o).rgba);
+}
+
+TEST(Topology, ClosedSurfaces) {
+    // A box with a vertex per face corner: closed through shared positions.
+    MeshData box = makeBox({0.5f, 0.5f, 0.5f});
+    EXPECT_TRUE(isClosedSurface(box.positions, box.indices));
+    // One face fewer, or one face wound the other way: not closed.
+    std::vector<uint32_t> open(box.indices.begin(), box.indices.end() - 6);
+    EXPECT_FALSE(isClosedSurface(box.positions, open));
+    std::vector<uint32_t> flipped = box.indices;
+    std::swap(flipped[1], flipped[2]);
+    std::swap(flipped[4], flipped[5]);
+    EXPECT_FALSE(isClosedSurface(box.positions, flipped));
+    // Every face flipped is closed again (inside out): still safe to cull for shadows.
+    for (size_t t = 6; t < flipped.size(); t += 3) std::swap(flipped[t + 1], flipped[t + 2]);
+    EXPECT_NE(flipped, box.indices);
+    EXPECT_TRUE(isClosedSurface(box.positions, flipped));
+    EXPECT_FALSE(isClosedSurface(makePlane(2).positions, makePlane(2).indices));
+    MeshData sphere = makeUvSphere(1, 30, 17);
+    EXPECT_TRUE(isClosedSurface(sphere.positions, sphere.indices));
 }

@@ -60,35 +60,51 @@ bool isSupportedOutputImage(const std::string& path) {
     return ext == ".png" || ext == ".tif" || ext == ".tiff" || ext == ".exr";
 }
 
+namespace {
+
+// Opens `tmp` for `path`'s format, writes `pixels` of `type` and closes it.
+void writeWithOiio(const std::string& path, const std::string& tmp, int width, int height, OIIO::TypeDesc fileType,
+                   OIIO::TypeDesc pixelType, const void* pixels) {
+    auto out = OIIO::ImageOutput::create(tmp);
+    if (!out) fail(path, "cannot write image: " + oneLine(OIIO::geterror()));
+    OIIO::ImageSpec spec(width, height, 4, fileType);
+    spec.alpha_channel = 3;
+    spec.attribute("oiio:UnassociatedAlpha", 1);  // straight alpha: RGB stored as computed
+    // The numbers are the model's own (Unity's Gamma colour space): no transfer function.
+    if (fileType == OIIO::TypeDesc::UINT8) {
+        // Flat toon colours deflate well unfiltered: level 6 without libpng's adaptive row
+        // filters writes a 1080p frame in ~32 ms at half the size of level 3 with them
+        // (~60 ms), measured on the README's machine.
+        spec.attribute("png:compressionLevel", 6);
+        spec.attribute("png:filter", 8);  // PNG_FILTER_NONE
+    }
+    if (!out->open(tmp, spec)) fail(path, "cannot write image: " + oneLine(out->geterror()));
+    if (!out->write_image(pixelType, pixels) || !out->close()) fail(path, "cannot write image: " + oneLine(out->geterror()));
+}
+
+}  // namespace
+
 void writeImage(const std::string& path, const Image& image) {
     std::string ext = fileExtensionLower(path);
     if (!isSupportedOutputImage(path)) fail(path, "unsupported output format '" + ext + "' (use .png, .exr or .tif)");
     writeFileAtomically(path, [&](const std::string& tmp) {
-        auto out = OIIO::ImageOutput::create(tmp);
-        if (!out) fail(path, "cannot write image: " + oneLine(OIIO::geterror()));
-        OIIO::TypeDesc type = ext == ".png" ? OIIO::TypeDesc::UINT8
-                              : ext == ".exr" ? OIIO::TypeDesc::FLOAT : OIIO::TypeDesc::UINT16;
-        OIIO::ImageSpec spec(image.width, image.height, 4, type);
-        spec.alpha_channel = 3;
-        spec.attribute("oiio:UnassociatedAlpha", 1);  // straight alpha: RGB stored as computed
-        // The numbers are the model's own (Unity's Gamma colour space): no transfer function.
-        if (ext == ".png") {
-            // Flat toon colours deflate well unfiltered: level 6 without libpng's adaptive row
-            // filters writes a 1080p frame in ~32 ms at half the size of level 3 with them
-            // (~60 ms), measured on the README's machine.
-            spec.attribute("png:compressionLevel", 6);
-            spec.attribute("png:filter", 8);  // PNG_FILTER_NONE
-        }
-        if (!out->open(tmp, spec)) fail(path, "cannot write image: " + oneLine(out->geterror()));
-        bool ok;
         if (ext == ".png") {
             std::vector<unsigned char> bytes(image.rgba.size());
             for (size_t i = 0; i < bytes.size(); ++i) bytes[i] = quantize8(image.rgba[i]);
-            ok = out->write_image(OIIO::TypeDesc::UINT8, bytes.data());
+            writeWithOiio(path, tmp, image.width, image.height, OIIO::TypeDesc::UINT8, OIIO::TypeDesc::UINT8, bytes.data());
         } else {
-            ok = out->write_image(OIIO::TypeDesc::FLOAT, image.rgba.data());
+            writeWithOiio(path, tmp, image.width, image.height,
+                          ext == ".exr" ? OIIO::TypeDesc::FLOAT : OIIO::TypeDesc::UINT16, OIIO::TypeDesc::FLOAT,
+                          image.rgba.data());
         }
-        if (!ok || !out->close()) fail(path, "cannot write image: " + oneLine(out->geterror()));
+    });
+}
+
+void writeImage(const std::string& path, const Image8& image) {
+    const std::string ext = fileExtensionLower(path);
+    if (ext != ".png") fail(path, "8-bit images are written as .png only, not '" + ext + "'");
+    writeFileAtomically(path, [&](const std::string& tmp) {
+        writeWithOiio(path, tmp, image.width, image.height, OIIO::TypeDesc::UINT8, OIIO::TypeDesc::UINT8, image.rgba.data());
     });
 }
 

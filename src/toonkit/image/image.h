@@ -1,6 +1,7 @@
 #pragma once
 // Images in memory (float RGBA, rows top to bottom) and their files, through OpenImageIO.
 
+#include <cstdint>
 #include <memory>
 #include <string>
 #include <utility>
@@ -41,6 +42,16 @@ struct Image {
     const float* at(int x, int y) const { return &rgba[(static_cast<size_t>(y) * width + x) * 4]; }
 };
 
+// 8-bit RGBA, as a PNG stores it.
+struct Image8 {
+    int width = 0, height = 0;
+    std::vector<uint8_t, NoInitAllocator<uint8_t>> rgba;  // 4 bytes per pixel, uninitialised until written
+    Image8() = default;
+    Image8(int w, int h) : width(w), height(h), rgba(static_cast<size_t>(w) * h * 4) {}
+    uint8_t* at(int x, int y) { return &rgba[(static_cast<size_t>(y) * width + x) * 4]; }
+    const uint8_t* at(int x, int y) const { return &rgba[(static_cast<size_t>(y) * width + x) * 4]; }
+};
+
 // The value 8-bit files store for v: round(255 · clamp(v, 0, 1)).
 inline unsigned char quantize8(float v) {
     if (!(v > 0)) return 0;  // also NaN
@@ -56,5 +67,7 @@ Image readImage(const std::string& path);
 // Written to a temporary file, then renamed.
 void writeImage(const std::string& path, const Image& image);
 bool isSupportedOutputImage(const std::string& path);
+// .png only (the one 8-bit format).
+void writeImage(const std::string& path, const Image8& image);
 
 }  // namespace toonkit

@@ -239,7 +239,21 @@ FrameSetup computeFrameSetup(const Scene& scene, int width, int height, int shad
 }
 
 Image Renderer::render(const Scene& scene, const std::vector<Material>& materials, const RenderOptions& options,
-                       RenderStats* statsOut) {
+                       RenderStats* stats) {
+    Image out;
+    renderInto(scene, materials, options, stats, &out, nullptr);
+    return out;
+}
+
+Image8 Renderer::render8(const Scene& scene, const std::vector<Material>& materials, const RenderOptions& options,
+                         RenderStats* stats) {
+    Image8 out;
+    renderInto(scene, materials, options, stats, nullptr, &out);
+    return out;
+}
+
+void Renderer::renderInto(const Scene& scene, const std::vector<Material>& materials, const RenderOptions& options,
+                          RenderStats* statsOut, Image* floatOut, Image8* byteOut) {
     validateRenderOptions(options);
     if (materials.size() != scene.materialSlots.size())
         throw Error("internal: " + std::to_string(materials.size()) + " materials for " +
@@ -342,8 +356,27 @@ Image Renderer::render(const Scene& scene, const std::vector<Material>& material
         infos.push_back({nextId, nextId + static_cast<uint32_t>(scene.meshes[i].triangleCount()), i, false});
         nextId += static_cast<uint32_t>(scene.meshes[i].triangleCount());
     }
-    // Shading, once per visible pixel, band by band as the rasterizer completes them.
-    Image hi(W, H, Image::Uninitialized{});
+    // Shading, once per visible pixel, band by band as the rasterizer completes them,
+    // straight into the 8-bit result when that is what is wanted and nothing is resolved.
+    const bool direct8 = byteOut && ss == 1;
+    Image hi;
+    if (direct8) *byteOut = Image8(W, H);
+    else hi = Image(W, H, Image::Uninitialized{});
+    auto store = [&](int x, int y, float r, float g, float b, float a) {
+        if (direct8) {
+            uint8_t* o = byteOut->at(x, y);
+            o[0] = quantize8(r);
+            o[1] = quantize8(g);
+            o[2] = quantize8(b);
+            o[3] = quantize8(a);
+        } else {
+            float* o = hi.at(x, y);
+            o[0] = r;
+            o[1] = g;
+            o[2] = b;
+            o[3] = a;
+        }
+    };
     const glm::vec4 background = options.background ? glm::vec4(*options.background, 1) : glm::vec4(0);
     const ShadeBatchLight light{frame.cameraPosition, scene.light.towardsLight, scene.light.radiance()};
     std::vector<PreparedMaterial> prepared;
@@ -368,11 +401,8 @@ Image Renderer::render(const Scene& scene, const std::vector<Material>& material
             shadeHBToonBatch(prepared[batchSlot], light, batch.shade);
             const ShadeBatch& sb = batch.shade;
             for (int i = 0; i < sb.count; ++i) {
-                float* out = hi.at(batch.pixelX[i], y);
-                out[0] = glm::clamp(sb.r[i], 0.0f, 1.0f);
-                out[1] = glm::clamp(sb.g[i], 0.0f, 1.0f);
-                out[2] = glm::clamp(sb.b[i], 0.0f, 1.0f);
-                out[3] = glm::clamp(sb.a[i], 0.0f, 1.0f);
+                store(batch.pixelX[i], y, glm::clamp(sb.r[i], 0.0f, 1.0f), glm::clamp(sb.g[i], 0.0f, 1.0f),
+                      glm::clamp(sb.b[i], 0.0f, 1.0f), glm::clamp(sb.a[i], 0.0f, 1.0f));
                 if (labelRow) labelRow[batch.pixelX[i]] = pixelLabel(batchSlot, static_cast<ToonBand>(sb.band[i]));
             }
             batch.clear();
@@ -380,8 +410,7 @@ Image Renderer::render(const Scene& scene, const std::vector<Material>& material
         for (int x = 0; x < W; ++x) {
             const uint32_t id = idRow[x];
             if (id == 0) {
-                float* out = hi.at(x, y);
-                for (int c = 0; c < 4; ++c) out[c] = background[c];
+                store(x, y, background.r, background.g, background.b, background.a);
                 continue;
             }
             ++shaded;
@@ -394,9 +423,8 @@ Image Renderer::render(const Scene& scene, const std::vector<Material>& material
             const DrawInfo& info = *current;
             const MeshInstance& mesh = scene.meshes[info.mesh];
             if (info.outline) {
-                const glm::vec4 color = materials[mesh.materialSlot].outlineColor;
-                float* out = hi.at(x, y);
-                for (int c = 0; c < 4; ++c) out[c] = glm::clamp(color[c], 0.0f, 1.0f);
+                const glm::vec4 c = glm::clamp(materials[mesh.materialSlot].outlineColor, 0.0f, 1.0f);
+                store(x, y, c.r, c.g, c.b, c.a);
                 if (labelRow) labelRow[x] = pixelLabel(mesh.materialSlot, ToonBand::Outline);
                 continue;
             }
@@ -419,11 +447,11 @@ Image Renderer::render(const Scene& scene, const std::vector<Material>& material
     for (auto n : shadedPerRow) stats.shadedPixels += n;
 
     auto tr = Clock::now();
-    Image result;
-    if (ss == 1) {
-        result = std::move(hi);
-    } else {
-        result = Image(options.width, options.height);
+    if (floatOut && ss == 1) {
+        *floatOut = std::move(hi);
+    } else if (!direct8) {
+        if (floatOut) *floatOut = Image(options.width, options.height, Image::Uninitialized{});
+        else *byteOut = Image8(options.width, options.height);
         const float inv = 1.0f / float(ss * ss);
         pool_.parallelFor(static_cast<size_t>(options.height), [&](size_t y, unsigned) {
             for (int x = 0; x < options.width; ++x) {
@@ -433,14 +461,18 @@ Image Renderer::render(const Scene& scene, const std::vector<Material>& material
                         const float* p = hi.at(x * ss + sx, static_cast<int>(y) * ss + sy);
                         for (int c = 0; c < 4; ++c) acc[c] += p[c];
                     }
-                float* o = result.at(x, static_cast<int>(y));
-                for (int c = 0; c < 4; ++c) o[c] = acc[c] * inv;
+                if (floatOut) {
+                    float* o = floatOut->at(x, static_cast<int>(y));
+                    for (int c = 0; c < 4; ++c) o[c] = acc[c] * inv;
+                } else {
+                    uint8_t* o = byteOut->at(x, static_cast<int>(y));
+                    for (int c = 0; c < 4; ++c) o[c] = quantize8(acc[c] * inv);
+                }
             }
         });
     }
     stats.resolveMs = msSince(tr);
     if (statsOut) *statsOut = stats;
-    return result;
 }
 
 }  // namespace toonkit

@@ -69,8 +69,15 @@ public:
     // `materials` has one entry per scene material slot.
     Image render(const Scene& scene, const std::vector<Material>& materials, const RenderOptions& options,
                  RenderStats* stats = nullptr);
+    // The same image as quantize8() of render()'s, pixel for pixel, written as 8 bits
+    // directly (a quarter of the memory: what a PNG needs).
+    Image8 render8(const Scene& scene, const std::vector<Material>& materials, const RenderOptions& options,
+                   RenderStats* stats = nullptr);
 
 private:
+    void renderInto(const Scene& scene, const std::vector<Material>& materials, const RenderOptions& options,
+                    RenderStats* stats, Image* floatOut, Image8* byteOut);
+
     ThreadPool& pool_;
     Rasterizer raster_;
 };
