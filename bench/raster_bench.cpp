@@ -4,11 +4,13 @@
 #include <benchmark/benchmark.h>
 
 #include <glm/gtc/matrix_transform.hpp>
+#include <algorithm>
 #include <map>
 #include <memory>
 
 #include "toonkit/raster/renderer.h"
 #include "toonkit/scene/gltf_writer.h"
+#include "toonkit/scene/topology.h"
 
 using namespace toonkit;
 
@@ -22,6 +24,7 @@ MeshInstance instance(const MeshData& d, int slot, glm::mat4 m, const std::strin
     i.objectNormals = d.normals;
     i.indices = d.indices;
     i.worldFromObject = m;
+    i.closed = isClosedSurface(i.objectPositions, i.indices);  // as the glTF loader finds it
     return i;
 }
 
@@ -174,7 +177,8 @@ void BM_ShadowPass2048(benchmark::State& state) {
     FrameSetup f = computeFrameSetup(bs.scene, 1920, 1080, 2048);
     std::vector<DrawCall> draws;
     for (const auto& m : bs.scene.meshes)
-        draws.push_back({m.objectPositions, f.lightClipFromWorld * m.worldFromObject, {}, m.indices, Cull::None, false, 0});
+        draws.push_back({m.objectPositions, f.lightClipFromWorld * m.worldFromObject, {}, m.indices,
+                         m.closed ? Cull::Back : Cull::None, false, 0});  // as the renderer draws it
     DepthTarget target;
     for (auto _ : state) {
         target.reset(2048, 2048, false);
@@ -187,7 +191,11 @@ void BM_ShadowPass2048(benchmark::State& state) {
 
 }  // namespace
 
-#define TOONKIT_BENCH(fn) BENCHMARK(fn)->Arg(1)->Arg(2)->ArgName("threads")->Unit(benchmark::kMillisecond)->UseRealTime()
+double minimum(const std::vector<double>& v) { return v.empty() ? 0.0 : *std::min_element(v.begin(), v.end()); }
+
+#define TOONKIT_BENCH(fn)                                                                                       \
+    BENCHMARK(fn)->Arg(1)->Arg(2)->ArgName("threads")->Unit(benchmark::kMillisecond)->UseRealTime()->ComputeStatistics( \
+        "min", minimum)
 TOONKIT_BENCH(BM_Headline);
 TOONKIT_BENCH(BM_NoShadowNoOutline);
 TOONKIT_BENCH(BM_Tiny20px);
