@@ -1,6 +1,7 @@
 // The HBToon model against values worked out by hand from ../shared/docs/hbtoon-model.md.
 #include <gtest/gtest.h>
 
+#include <glm/gtc/matrix_inverse.hpp>
 #include <glm/gtc/matrix_transform.hpp>
 
 #include <random>
@@ -361,6 +362,35 @@ TEST(HBToon, BatchGivesTheSameBitsAsTheScalarModel) {
             if (m.enableRim && t.rim >= 0.5f * m.rimIntensity && t.rim > 0) band = ToonBand::Rim;
             if (m.enableSpecular && t.specular >= 0.5f) band = ToonBand::Specular;
             ASSERT_EQ(batch.band[i], static_cast<uint32_t>(band));
+        }
+    }
+}
+
+// The batched hull transform the renderer uses gives outlineClipPosition()'s bits in every
+// space, with the depth offset and a non-uniform, rotated object transform.
+TEST(Outline, BatchGivesTheSameBitsAsOneVertexAtATime) {
+    std::mt19937 rng(3);
+    std::uniform_real_distribution<float> s(-1, 1);
+    std::vector<glm::vec3> positions, normals;
+    for (int i = 0; i < 300; ++i) {
+        positions.push_back({s(rng), s(rng), s(rng)});
+        normals.push_back(i % 50 == 0 ? glm::vec3(0) : glm::vec3(s(rng), s(rng), s(rng)));
+    }
+    glm::mat4 world = glm::translate(glm::mat4(1), {0.3f, -1, 2}) * glm::rotate(glm::mat4(1), 0.7f, glm::vec3(0.2f, 1, 0.1f)) *
+                      glm::scale(glm::mat4(1), {1.5f, 0.5f, 2});
+    glm::mat4 clipFromWorld = glm::perspective(0.8f, 1.5f, 0.1f, 40.0f) *
+                              glm::lookAt(glm::vec3(2, 3, 6), glm::vec3(0), glm::vec3(0, 1, 0));
+    OutlineTransform xf{world, glm::inverseTranspose(glm::mat3(world)), clipFromWorld, 1.5f};
+    for (OutlineSpace space : {OutlineSpace::Object, OutlineSpace::World, OutlineSpace::Screen}) {
+        Material m;
+        m.outlineSpace = space;
+        m.outlineSize = 0.04f;
+        m.depthOffset = 0.01f;
+        std::vector<glm::vec4> batch(positions.size());
+        outlineClipPositions(m, xf, positions, normals, batch);
+        for (size_t i = 0; i < positions.size(); ++i) {
+            const glm::vec4 one = outlineClipPosition(m, xf, positions[i], normals[i]);
+            for (int c = 0; c < 4; ++c) ASSERT_EQ(batch[i][c], one[c]) << "vertex " << i << " space " << int(space);
         }
     }
 }

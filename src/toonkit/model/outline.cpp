@@ -1,5 +1,6 @@
 #include "toonkit/model/outline.h"
 
+#include <algorithm>
 #include <cmath>
 #include <cstdint>
 #include <unordered_map>
@@ -47,6 +48,47 @@ glm::vec4 outlineClipPosition(const Material& m, const OutlineTransform& xf, con
     }
     clip.z += m.depthOffset;
     return clip;
+}
+
+void outlineClipPositions(const Material& m, const OutlineTransform& xf, std::span<const glm::vec3> objectPositions,
+                          std::span<const glm::vec3> objectNormals, std::span<glm::vec4> clipOut) {
+    const size_t count = objectPositions.size();
+    if (m.outlineSpace != OutlineSpace::Object) {
+        for (size_t i = 0; i < count; ++i) clipOut[i] = outlineClipPosition(m, xf, objectPositions[i], objectNormals[i]);
+        return;
+    }
+    // p + size · safeNormalize(n), then clipFromWorld × (worldFromObject × (p, 1)), each in
+    // glm's order of operations.
+    const glm::mat4& W = xf.worldFromObject;
+    const glm::mat4& C = xf.clipFromWorld;
+    const float size = m.outlineSize, offset = m.depthOffset;
+    constexpr size_t kLanes = 64;
+    for (size_t first = 0; first < count; first += kLanes) {
+        const size_t k = std::min(kLanes, count - first);
+        float in[6][kLanes], res[4][kLanes];
+        for (size_t i = 0; i < k; ++i)
+            for (int j = 0; j < 3; ++j) {
+                in[j][i] = objectPositions[first + i][j];
+                in[3 + j][i] = objectNormals[first + i][j];
+            }
+        for (size_t i = 0; i < k; ++i) {
+            const float a = in[3][i], b = in[4][i], c = in[5][i];
+            const float len = std::sqrt(a * a + b * b + c * c);
+            const bool ok = len > 0;
+            const float x = in[0][i] + size * (ok ? a / len : 0.0f);
+            const float y = in[1][i] + size * (ok ? b / len : 0.0f);
+            const float z = in[2][i] + size * (ok ? c / len : 0.0f);
+            const float wx = (W[0][0] * x + W[1][0] * y) + (W[2][0] * z + W[3][0] * 1.0f);
+            const float wy = (W[0][1] * x + W[1][1] * y) + (W[2][1] * z + W[3][1] * 1.0f);
+            const float wz = (W[0][2] * x + W[1][2] * y) + (W[2][2] * z + W[3][2] * 1.0f);
+            const float ww = (W[0][3] * x + W[1][3] * y) + (W[2][3] * z + W[3][3] * 1.0f);
+            res[0][i] = (C[0][0] * wx + C[1][0] * wy) + (C[2][0] * wz + C[3][0] * ww);
+            res[1][i] = (C[0][1] * wx + C[1][1] * wy) + (C[2][1] * wz + C[3][1] * ww);
+            res[2][i] = (C[0][2] * wx + C[1][2] * wy) + (C[2][2] * wz + C[3][2] * ww) + offset;
+            res[3][i] = (C[0][3] * wx + C[1][3] * wy) + (C[2][3] * wz + C[3][3] * ww);
+        }
+        for (size_t i = 0; i < k; ++i) clipOut[first + i] = glm::vec4(res[0][i], res[1][i], res[2][i], res[3][i]);
+    }
 }
 
 std::vector<glm::vec3> smoothOutlineNormals(std::span<const glm::vec3> positions,

@@ -18,6 +18,11 @@ struct OutlineTransform {
     float aspect;                     // image width / height
 };
 
+// outlineClipPosition() for a run of vertices, the same bits (object-space hulls, the
+// seed's and the default, in loops the compiler vectorizes).
+void outlineClipPositions(const Material& m, const OutlineTransform& xf, std::span<const glm::vec3> objectPositions,
+                          std::span<const glm::vec3> objectNormals, std::span<glm::vec4> clipOut);
+
 // The clip position of a hull vertex, depth offset included (z_clip += _DepthOffset).
 // `objectNormal` is the vertex's outline normal (its own, or the smoothed one).
 glm::vec4 outlineClipPosition(const Material& m, const OutlineTransform& xf, const glm::vec3& objectPosition,

@@ -31,6 +31,46 @@ struct MeshFrame {
     std::vector<glm::vec4> outlineClip;
 };
 
+// Per vertex: world position, unit world normal and clip position (as worldFromObject,
+// normalFromObject and clipFromObject times the glm vectors give them, in glm's order of
+// operations, so the same bits the rasterizer computes for this draw), written to `out`.
+// Plain loops over the block so that the compiler vectorizes them.
+void transformVertices(const glm::mat4& W, const glm::mat3& N, const glm::mat4& C, const glm::vec3* positions,
+                       const glm::vec3* normals, size_t count, MeshFrame::ShadeVertex* out) {
+    constexpr size_t kLanes = 64;
+    static_assert(sizeof(MeshFrame::ShadeVertex) == 9 * sizeof(float) && sizeof(glm::vec3) == 3 * sizeof(float));
+    for (size_t first = 0; first < count; first += kLanes) {
+        const size_t m = std::min(kLanes, count - first);
+        float in[6][kLanes], res[9][kLanes];
+        for (size_t i = 0; i < m; ++i)
+            for (int k = 0; k < 3; ++k) {
+                in[k][i] = positions[first + i][k];
+                in[3 + k][i] = normals[first + i][k];
+            }
+        for (size_t i = 0; i < m; ++i) {
+            const float x = in[0][i], y = in[1][i], z = in[2][i];
+            res[0][i] = (C[0][0] * x + C[1][0] * y) + (C[2][0] * z + C[3][0] * 1.0f);
+            res[1][i] = (C[0][1] * x + C[1][1] * y) + (C[2][1] * z + C[3][1] * 1.0f);
+            res[2][i] = (C[0][3] * x + C[1][3] * y) + (C[2][3] * z + C[3][3] * 1.0f);
+            res[3][i] = (W[0][0] * x + W[1][0] * y) + (W[2][0] * z + W[3][0] * 1.0f);
+            res[4][i] = (W[0][1] * x + W[1][1] * y) + (W[2][1] * z + W[3][1] * 1.0f);
+            res[5][i] = (W[0][2] * x + W[1][2] * y) + (W[2][2] * z + W[3][2] * 1.0f);
+            const float a = in[3][i], b = in[4][i], c = in[5][i];
+            const float nx = N[0][0] * a + N[1][0] * b + N[2][0] * c;
+            const float ny = N[0][1] * a + N[1][1] * b + N[2][1] * c;
+            const float nz = N[0][2] * a + N[1][2] * b + N[2][2] * c;
+            const float len = std::sqrt(nx * nx + ny * ny + nz * nz);
+            const bool ok = len > 0;
+            res[6][i] = ok ? nx / len : 0.0f;
+            res[7][i] = ok ? ny / len : 0.0f;
+            res[8][i] = ok ? nz / len : 1.0f;
+        }
+        float* o = &out[first].cx;
+        for (size_t i = 0; i < m; ++i)
+            for (int k = 0; k < 9; ++k) o[9 * i + k] = res[k][i];
+    }
+}
+
 // The toon pixels of one row that share a material, gathered for shadeHBToonBatch(): the
 // three vertices of each pixel's triangle, then perspective-correct interpolation in
 // branch-free loops (perspectiveBarycentrics(), lane by lane).
@@ -297,21 +337,14 @@ void Renderer::renderInto(const Scene& scene, const std::vector<Material>& mater
         const Material& mat = materials[mesh.materialSlot];
         MeshFrame& mf = meshes[block.mesh];
         const glm::mat3& nfo = normalFromObject[block.mesh];
-        for (size_t v = block.first; v < block.first + block.count; ++v) {
-            const glm::vec4 object(mesh.objectPositions[v], 1);
-            const glm::vec4 world = mesh.worldFromObject * object;
-            glm::vec3 nw = nfo * mesh.objectNormals[v];
-            float len = glm::length(nw);
-            const glm::vec3 worldNormal = len > 0 ? nw / len : glm::vec3(0, 0, 1);
-            // The expression the rasterizer evaluates for this draw, so the same bits.
-            const glm::vec4 clip = clipFromObject[block.mesh] * object;
-            mf.shade[v] = {clip.x, clip.y, clip.w, {world.x, world.y, world.z}, {worldNormal.x, worldNormal.y, worldNormal.z}};
-        }
+        transformVertices(mesh.worldFromObject, nfo, clipFromObject[block.mesh], &mesh.objectPositions[block.first],
+                          &mesh.objectNormals[block.first], block.count, &mf.shade[block.first]);
         if (!mf.outlineClip.empty()) {
             OutlineTransform xf{mesh.worldFromObject, nfo, frame.clipFromWorld, frame.aspect};
             const auto& outlineNormals = smoothNormals[block.mesh].empty() ? mesh.objectNormals : smoothNormals[block.mesh];
-            for (size_t v = block.first; v < block.first + block.count; ++v)
-                mf.outlineClip[v] = outlineClipPosition(mat, xf, mesh.objectPositions[v], outlineNormals[v]);
+            outlineClipPositions(mat, xf, std::span(mesh.objectPositions).subspan(block.first, block.count),
+                                 std::span(outlineNormals).subspan(block.first, block.count),
+                                 std::span(mf.outlineClip).subspan(block.first, block.count));
         }
     });
 
