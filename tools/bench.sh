@@ -10,7 +10,8 @@
 #     1920x1080; each whole process is timed, export included.
 #
 # Writes build/bench/report.md (the README's tables) and build/bench/*.json. --quick: 2
-# repetitions, 3 CLI runs, no POV-Ray or Blender.
+# repetitions, 3 CLI runs, no POV-Ray or Blender. TOONKIT_BENCH_REUSE=1 keeps the Google
+# Benchmark results of the last run; TOONKIT_BENCH_FILTER=regex runs only those benchmarks.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 quick=0
@@ -22,9 +23,13 @@ mkdir -p "$out"
 reps=5 runs=7
 ((quick)) && reps=2 runs=3
 
-echo "toonkit bench: Google Benchmark, $reps repetitions (a few minutes)" >&2
-"$build/bench/toonkit_bench" ${TOONKIT_BENCH_FILTER:+--benchmark_filter=$TOONKIT_BENCH_FILTER} --benchmark_repetitions=$reps --benchmark_report_aggregates_only=true \
-  --benchmark_out="$out/raster.json" --benchmark_out_format=json >/dev/null
+if [[ ${TOONKIT_BENCH_REUSE:-0} == 1 && -f $out/raster.json ]]; then
+  echo "toonkit bench: reusing $out/raster.json" >&2
+else
+  echo "toonkit bench: Google Benchmark, $reps repetitions (a few minutes)" >&2
+  "$build/bench/toonkit_bench" ${TOONKIT_BENCH_FILTER:+--benchmark_filter=$TOONKIT_BENCH_FILTER} --benchmark_repetitions=$reps --benchmark_report_aggregates_only=true \
+    --benchmark_out="$out/raster.json" --benchmark_out_format=json >/dev/null
+fi
 
 scene=$out/sphere_1m.glb
 [[ -f $scene ]] || "$build/toonkit_gen_assets" --bench "$out"
@@ -50,6 +55,7 @@ if ((!quick)); then
     fi
     echo "toonkit bench: $renderer, export and render (POV-Ray ~15 s, Blender ~25 s)" >&2
     ext=$([[ $renderer == pov ]] && echo pov || echo py)
+    mkdir -p "$out/$renderer"
     start=$(date +%s.%N)
     /usr/bin/time -f '{"elapsed_s": %e, "maxrss_kb": %M}' -o "$out/time.json" \
       "$build/toonkit" export "$renderer" "$scene" "${mats[@]}" "${size[@]}" -o "$out/$renderer/scene.$ext" \
