@@ -145,6 +145,67 @@ inline ScreenVertex project(const glm::vec4& p, int width, int height) {
     return s;
 }
 
+// project() for vertices [first, first + count) of a draw, 64 at a time in branch-free
+// loops the compiler vectorizes: the same operations, so the same bits.
+void projectVertices(const DrawCall& draw, size_t first, size_t count, int width, int height, ScreenVertex* out) {
+    constexpr size_t kLanes = 64;
+    const glm::mat4& M = draw.clipFromPosition;
+    const bool precomputed = !draw.clipPositions.empty();
+    const float fw = static_cast<float>(width), fh = static_cast<float>(height);
+    for (size_t start = first; start < first + count; start += kLanes) {
+        const size_t n = std::min(kLanes, first + count - start);
+        float cx[kLanes], cy[kLanes], cz[kLanes], cw[kLanes];
+        if (precomputed) {
+            for (size_t i = 0; i < n; ++i) {
+                const glm::vec4& c = draw.clipPositions[start + i];
+                cx[i] = c.x;
+                cy[i] = c.y;
+                cz[i] = c.z;
+                cw[i] = c.w;
+            }
+        } else {
+            float px[kLanes], py[kLanes], pz[kLanes];
+            for (size_t i = 0; i < n; ++i) {
+                const glm::vec3& p = draw.positions[start + i];
+                px[i] = p.x;
+                py[i] = p.y;
+                pz[i] = p.z;
+            }
+            // clipFromPosition × (p, 1) in glm's order of operations.
+            for (size_t i = 0; i < n; ++i) {
+                const float x = px[i], y = py[i], z = pz[i];
+                cx[i] = (M[0][0] * x + M[1][0] * y) + (M[2][0] * z + M[3][0] * 1.0f);
+                cy[i] = (M[0][1] * x + M[1][1] * y) + (M[2][1] * z + M[3][1] * 1.0f);
+                cz[i] = (M[0][2] * x + M[1][2] * y) + (M[2][2] * z + M[3][2] * 1.0f);
+                cw[i] = (M[0][3] * x + M[1][3] * y) + (M[2][3] * z + M[3][3] * 1.0f);
+            }
+        }
+        int32_t sx[kLanes], sy[kLanes];
+        float sz[kLanes];
+        uint32_t code[kLanes];
+        for (size_t i = 0; i < n; ++i) {
+            const float x = cx[i], y = cy[i], z = cz[i], w = cw[i];
+            auto finite = [](float v) { return (std::bit_cast<uint32_t>(v) & 0x7f800000u) != 0x7f800000u; };
+            const bool ok = finite(x) & finite(y) & finite(z) & finite(w);
+            const uint32_t c = ((z + w < 0) ? 1u : 0u) | ((w - z < 0) ? 2u : 0u) | ((kGuard * w - x < 0) ? 4u : 0u) |
+                               ((kGuard * w + x < 0) ? 8u : 0u) | ((kGuard * w - y < 0) ? 16u : 0u) |
+                               ((kGuard * w + y < 0) ? 32u : 0u);
+            const uint32_t cc = ok ? c : kNonFinite;
+            // projectInside(), on a safe stand-in where the vertex is not projected.
+            const bool inside = cc == 0;
+            const float invW = 1.0f / (inside ? w : 1.0f);
+            const float fx = ((inside ? x : 0.0f) * invW * 0.5f + 0.5f) * fw;
+            const float fy = (0.5f - (inside ? y : 0.0f) * invW * 0.5f) * fh;
+            const float vx = fx * kSub, vy = fy * kSub;
+            sx[i] = inside ? static_cast<int32_t>(vx + (vx >= 0 ? 0.5f : -0.5f)) : 0;
+            sy[i] = inside ? static_cast<int32_t>(vy + (vy >= 0 ? 0.5f : -0.5f)) : 0;
+            sz[i] = inside ? (inside ? z : 0.0f) * invW * 0.5f + 0.5f : 0.0f;
+            code[i] = cc;
+        }
+        for (size_t i = 0; i < n; ++i) out[start + i] = ScreenVertex{sx[i], sy[i], sz[i], code[i]};
+    }
+}
+
 constexpr uint32_t kClipped = 1u << 31;
 constexpr int kBandShift = 5;
 static_assert(Rasterizer::kBandHeight == 1 << kBandShift);
@@ -501,16 +562,7 @@ RasterStats Rasterizer::run(std::span<const DrawCall> draws, int width, int heig
     }
     pool_.parallelFor(blocks.size(), [&](size_t i, unsigned) {
         const Block& b = blocks[i];
-        const DrawCall& draw = draws[b.draw];
-        ScreenVertex* out = screen_[b.draw].data();
-        if (!draw.clipPositions.empty()) {
-            for (size_t v = b.first; v < b.first + b.count; ++v)
-                out[v] = project(draw.clipPositions[v], width, height);
-        } else {
-            const glm::mat4& m = draw.clipFromPosition;
-            for (size_t v = b.first; v < b.first + b.count; ++v)
-                out[v] = project(m * glm::vec4(draw.positions[v], 1.0f), width, height);
-        }
+        projectVertices(draws[b.draw], b.first, b.count, width, height, screen_[b.draw].data());
     });
 
     // Small chunks keep each chunk's bands few, so a band skips most references quickly.
