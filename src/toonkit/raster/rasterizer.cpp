@@ -88,12 +88,6 @@ inline float planeDistance(const glm::vec4& p, int plane) {
     }
 }
 
-inline unsigned outcode(const glm::vec4& p) {
-    unsigned c = 0;
-    for (int i = 0; i < 6; ++i) c |= (planeDistance(p, i) < 0 ? 1u : 0u) << i;
-    return c;
-}
-
 // Sutherland–Hodgman in homogeneous space; returns the vertex count (at most 9).
 int clipPolygon(std::array<glm::vec4, 12>& poly, int n, unsigned planes) {
     std::array<glm::vec4, 12> tmp;
@@ -134,19 +128,10 @@ inline glm::vec4 clipPosition(const DrawCall& draw, uint32_t v) {
     return draw.clipPositions.empty() ? draw.clipFromPosition * glm::vec4(draw.positions[v], 1.0f) : draw.clipPositions[v];
 }
 
-inline ScreenVertex project(const glm::vec4& p, int width, int height) {
-    ScreenVertex s{0, 0, 0, 0};
-    if (!std::isfinite(p.x) || !std::isfinite(p.y) || !std::isfinite(p.z) || !std::isfinite(p.w)) {
-        s.code = kNonFinite;  // overflowed geometry draws nothing rather than undefined pixels
-        return s;
-    }
-    s.code = outcode(p);
-    if (s.code == 0) projectInside(p, width, height, s.x, s.y, s.z);
-    return s;
-}
-
-// project() for vertices [first, first + count) of a draw, 64 at a time in branch-free
-// loops the compiler vectorizes: the same operations, so the same bits.
+// Projects vertices [first, first + count) of a draw, 64 at a time in branch-free loops the
+// compiler vectorizes: the outcode against planeDistance()'s six planes (kNonFinite for
+// overflowed geometry, which draws nothing rather than undefined pixels), and
+// projectInside() where the code is 0.
 void projectVertices(const DrawCall& draw, size_t first, size_t count, int width, int height, ScreenVertex* out) {
     constexpr size_t kLanes = 64;
     const glm::mat4& M = draw.clipFromPosition;
@@ -187,6 +172,7 @@ void projectVertices(const DrawCall& draw, size_t first, size_t count, int width
             const float x = cx[i], y = cy[i], z = cz[i], w = cw[i];
             auto finite = [](float v) { return (std::bit_cast<uint32_t>(v) & 0x7f800000u) != 0x7f800000u; };
             const bool ok = finite(x) & finite(y) & finite(z) & finite(w);
+            // planeDistance() 0 to 5, bit by bit.
             const uint32_t c = ((z + w < 0) ? 1u : 0u) | ((w - z < 0) ? 2u : 0u) | ((kGuard * w - x < 0) ? 4u : 0u) |
                                ((kGuard * w + x < 0) ? 8u : 0u) | ((kGuard * w - y < 0) ? 16u : 0u) |
                                ((kGuard * w + y < 0) ? 32u : 0u);
