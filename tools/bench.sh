@@ -92,7 +92,7 @@ names = [("BM_Headline", "headline: 1M-triangle sphere + ground, shadow + outlin
          ("BM_Overlap_FrontToBack", "10,000 overlapping 130 px triangles, front to back"),
          ("BM_Overlap_BackToFront", "the same, back to front")]
 def ms(a, key="real_time"): return a[key]
-def rate(v): return "–" if not v else (f"{v/1e6:.1f} M" if v >= 1e6 else f"{v/1e3:.0f} k")
+def rate(v): return "–" if not v else (f"{v/1e6:.1f} M" if v >= 1e6 else f"{v/1e3:.0f} k" if v >= 1e3 else f"{v:.0f}")
 lines = []
 lines.append(f"Machine: {os.cpu_count()} cores of an {cpu()}, Debian 12, "
              f"{subprocess.run(['g++', '--version'], capture_output=True, text=True).stdout.splitlines()[0]}; "
