@@ -9,6 +9,7 @@
 #include "toonkit/scene/gltf_writer.h"
 #include "toonkit/material/io.h"
 #include <fstream>
+#include <random>
 #include <sstream>
 
 using namespace toonkit;
@@ -56,6 +57,68 @@ TEST(Raster, RightTriangleCoversItsPixelCentres) {
     EXPECT_EQ(f.covered(1), expect);
     EXPECT_EQ(f.target.id[3 * 32 + 3], 1u);
     EXPECT_EQ(f.target.id[20 * 32 + 20], 0u);
+}
+
+// Coverage of random triangles, from sub-pixel slivers to triangles larger than the image
+// (so both the 8-wide small-triangle path and the exact span path), against a brute-force
+// evaluation of the edge functions with the top-left rule at every pixel centre. Vertices
+// sit on the 1/256 px grid (a power-of-two image keeps that exact through clip space), and
+// half of them on pixel-centre lines, where the fill rule decides.
+TEST(Raster, CoverageMatchesBruteForceForEveryTriangleSize) {
+    constexpr int W = 256, H = 128;
+    std::mt19937 rng(11);
+    Fixture f;
+    int checked = 0, coveredTotal = 0;
+    for (int trial = 0; trial < 400; ++trial) {
+        const float scale = std::pow(2.0f, std::uniform_real_distribution<float>(-1, 9)(rng));  // 0.5 to 512 px
+        std::uniform_real_distribution<float> centre(-20, W + 20), offset(-scale, scale);
+        const float cx = centre(rng), cy = centre(rng) * H / W;
+        int64_t X[3], Y[3];
+        for (int k = 0; k < 3; ++k) {
+            // Inside the guard band (4× the image), where nothing is clipped: clipping adds
+            // vertices off the 1/256 grid, which the brute force would not reproduce.
+            float px = std::clamp(cx + offset(rng), -1.4f * W, 2.4f * W), py = std::clamp(cy + offset(rng), -1.4f * H, 2.4f * H);
+            if (trial % 2) {  // on the lines through pixel centres
+                px = std::floor(px) + 0.5f;
+                py = std::floor(py) + 0.5f;
+            }
+            X[k] = std::llround(px * 256);
+            Y[k] = std::llround(py * 256);
+        }
+        f.clip.clear();
+        for (int k = 0; k < 3; ++k) f.clip.push_back(clipAt(X[k] / 256.0f, Y[k] / 256.0f, 0.5f, W, H));
+        f.idx = {0, 1, 2};
+        f.run(W, H);
+        int64_t area = (X[1] - X[0]) * (Y[2] - Y[0]) - (Y[1] - Y[0]) * (X[2] - X[0]);
+        if (area == 0) {
+            EXPECT_EQ(f.covered(1), 0);
+            continue;
+        }
+        if (area < 0) {
+            std::swap(X[1], X[2]);
+            std::swap(Y[1], Y[2]);
+        }
+        int mismatches = 0;
+        for (int y = 0; y < H; ++y)
+            for (int x = 0; x < W; ++x) {
+                const int64_t px = int64_t(x) * 256 + 128, py = int64_t(y) * 256 + 128;
+                bool inside = true;
+                for (int e = 0; e < 3; ++e) {
+                    const int a = e, b = (e + 1) % 3;
+                    const int64_t dx = X[b] - X[a], dy = Y[b] - Y[a];
+                    const int64_t E = dx * (py - Y[a]) - dy * (px - X[a]);
+                    const bool topLeft = dy < 0 || (dy == 0 && dx > 0);
+                    inside = inside && (topLeft ? E >= 0 : E > 0);
+                }
+                const bool drawn = f.target.id[static_cast<size_t>(y) * W + x] == 1u;
+                mismatches += inside != drawn;
+                coveredTotal += inside;
+            }
+        EXPECT_EQ(mismatches, 0) << "trial " << trial << " scale " << scale;
+        ++checked;
+    }
+    EXPECT_GT(checked, 350);  // the rest are degenerate: three vertices snapped onto one line
+    EXPECT_GT(coveredTotal, 100000);  // the large triangles really were large
 }
 
 TEST(Raster, SharedEdgeIsDrawnExactlyOnce) {
