@@ -499,7 +499,18 @@ void rasterBand(std::span<const Rasterizer::Chunk> chunks, int band, int width, 
     const int y0 = band * Rasterizer::kBandHeight, y1 = std::min(height, y0 + Rasterizer::kBandHeight) - 1;
     for (const auto& c : chunks) {
         const DrawCall& draw = *c.draw;
-        for (uint32_t k = c.binOffsets[band]; k < c.binOffsets[band + 1]; ++k) {
+        const uint32_t end = c.binOffsets[band + 1];
+        for (uint32_t k = c.binOffsets[band]; k < end; ++k) {
+            // The loads of a triangle are a dependent chain (reference, indices, vertices):
+            // start the vertices of the one 8 ahead and the indices of the one 16 ahead.
+            if (k + 16 < end && !(c.binned[k + 16] & kClipped))
+                __builtin_prefetch(&draw.indices[(c.firstTriangle + c.binned[k + 16]) * 3]);
+            if (k + 8 < end && !(c.binned[k + 8] & kClipped)) {
+                const uint32_t* ahead = &draw.indices[(c.firstTriangle + c.binned[k + 8]) * 3];
+                __builtin_prefetch(&c.screen[ahead[0]]);
+                __builtin_prefetch(&c.screen[ahead[1]]);
+                __builtin_prefetch(&c.screen[ahead[2]]);
+            }
             const uint32_t ref = c.binned[k];
             if (ref & kClipped) {
                 scanRows(c.clipped[ref & ~kClipped], y0, y1, target, stats);
