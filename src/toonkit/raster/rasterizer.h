@@ -4,13 +4,15 @@
 // bands of kBandHeight rows rasterized in parallel. Within a band triangles are visited in
 // submission order, so the result does not depend on the thread count.
 //
-// Two phases, both parallel: chunks of triangles are culled and binned (a 4-byte reference
-// per triangle and band it touches), then each band sets up and scans its triangles. Most
+// Three phases, all parallel: every vertex is projected once, chunks of triangles are culled
+// and binned (a 4-byte reference per triangle and band it touches), then each band sets up
+// and scans its triangles. Most
 // triangles of a dense mesh cover one pixel or none, so nothing bigger than a reference is
 // written per triangle.
 //
 // It writes visibility, not colour: per pixel the depth and the id of the nearest
-// triangle. Shading happens afterwards, once per visible pixel (see renderer.h).
+// triangle. Shading happens afterwards, once per visible pixel, band by band (see
+// drawBands() and renderer.h).
 
 #include <cstdint>
 #include <functional>

@@ -1,6 +1,7 @@
 #pragma once
-// A frame of the HBToon model: shadow map from the directional light, the inverted-hull
-// outline pass, the toon pass, then shading once per visible pixel with shadeHBToon().
+// A frame of the HBToon model: shadow map from the directional light, then the main pass:
+// the inverted-hull outlines and the toon pass, each band of rows shaded as soon as it is
+// drawn, once per visible pixel, with the batched form of shadeHBToon().
 
 #include <optional>
 #include <vector>
