@@ -171,7 +171,7 @@ void projectVertices(const DrawCall& draw, size_t first, size_t count, int width
         for (size_t i = 0; i < n; ++i) {
             const float x = cx[i], y = cy[i], z = cz[i], w = cw[i];
             auto finite = [](float v) { return (std::bit_cast<uint32_t>(v) & 0x7f800000u) != 0x7f800000u; };
-            const bool ok = finite(x) & finite(y) & finite(z) & finite(w);
+            const bool ok = (int(finite(x)) & int(finite(y)) & int(finite(z)) & int(finite(w))) != 0;
             // planeDistance() 0 to 5, bit by bit.
             const uint32_t c = ((z + w < 0) ? 1u : 0u) | ((w - z < 0) ? 2u : 0u) | ((kGuard * w - x < 0) ? 4u : 0u) |
                                ((kGuard * w + x < 0) ? 8u : 0u) | ((kGuard * w - y < 0) ? 16u : 0u) |
