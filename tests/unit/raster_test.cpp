@@ -284,21 +284,19 @@ TEST(Renderer, OutputIsIdenticalForOneAndTwoThreads) {
 // image is the one an uncull shadow pass gives.
 TEST(Renderer, ClosedMeshShadowCullingChangesNothing) {
     Scene s;
-    MeshData sphere = makeUvSphere(1, 40, 24), plane = makePlane(6);
-    MeshInstance a;
-    a.name = "ball";
-    a.materialSlot = 0;
-    a.objectPositions = sphere.positions;
-    a.objectNormals = sphere.normals;
-    a.indices = sphere.indices;
-    a.worldFromObject = glm::translate(glm::mat4(1), glm::vec3(0, 1.1f, 0));
-    MeshInstance g;
-    g.name = "ground";
-    g.materialSlot = 0;
-    g.objectPositions = plane.positions;
-    g.objectNormals = plane.normals;
-    g.indices = plane.indices;
-    s.meshes = {a, g};
+    MeshData sphere = makeUvSphere(1, 40, 24);
+    auto instance = [](const MeshData& d, const char* name, const glm::mat4& worldFromObject) {
+        MeshInstance m;
+        m.name = name;
+        m.materialSlot = 0;
+        m.objectPositions = d.positions;
+        m.objectNormals = d.normals;
+        m.indices = d.indices;
+        m.worldFromObject = worldFromObject;
+        return m;
+    };
+    s.meshes = {instance(sphere, "ball", glm::translate(glm::mat4(1), glm::vec3(0, 1.1f, 0))),
+                instance(makePlane(6), "ground", glm::mat4(1))};
     s.materialSlots = {{"m", glm::vec4(1)}};
     s.camera.fromFile = true;
     s.camera.worldFromCamera = glm::inverse(glm::lookAt(glm::vec3(3, 2.5f, 4), glm::vec3(0, 0.8f, 0), glm::vec3(0, 1, 0)));

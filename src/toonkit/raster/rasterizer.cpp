@@ -305,22 +305,29 @@ void binChunk(Rasterizer::Chunk& chunk, int width, int height, int bands) {
     chunk.stats.trianglesSetUp = chunk.refs.size();
 }
 
+// The three edge functions of a set-up triangle at the pixel centre (minX, minY) and their
+// steps per pixel in x and y. E(p) = dx * (py - ay) - dy * (px - ax): inside where E >= 0
+// on top-left edges, > 0 elsewhere (the -1 below).
+template <typename Int>
+inline void edgeFunctions(const SetupTriangle& t, int minX, int minY, Int row[3], Int stepX[3], Int stepY[3]) {
+    const Int px = Int(minX) * kSub + kSub / 2, py = Int(minY) * kSub + kSub / 2;
+    for (int e = 0; e < 3; ++e) {
+        const int a = e, b = (e + 1) % 3;
+        const Int dx = Int(t.x[b]) - t.x[a], dy = Int(t.y[b]) - t.y[a];
+        const bool topLeft = dy < 0 || (dy == 0 && dx > 0);
+        row[e] = dx * (py - t.y[a]) - dy * (px - t.x[a]) - (topLeft ? 0 : 1);
+        stepX[e] = -dy * kSub;
+        stepY[e] = dx * kSub;
+    }
+}
+
 // Scans [minX, maxX] × [minY, maxY] with the edge functions in `Int` (int32_t when the
 // triangle is small enough that no edge value can overflow it, int64_t otherwise).
 template <typename Int>
 inline void scanTriangle(const SetupTriangle& t, int minX, int minY, int maxX, int maxY, const BandBuffer& target,
                          RasterStats& stats) {
     Int row[3], stepX[3], stepY[3];
-    const Int px = Int(minX) * kSub + kSub / 2, py = Int(minY) * kSub + kSub / 2;
-    for (int e = 0; e < 3; ++e) {
-        int a = e, b = (e + 1) % 3;
-        Int dx = Int(t.x[b]) - t.x[a], dy = Int(t.y[b]) - t.y[a];
-        // E(p) = dx * (py - ay) - dy * (px - ax); inside where E >= 0 on top-left edges, > 0 elsewhere.
-        bool topLeft = dy < 0 || (dy == 0 && dx > 0);
-        row[e] = dx * (py - t.y[a]) - dy * (px - t.x[a]) - (topLeft ? 0 : 1);
-        stepX[e] = -dy * kSub;
-        stepY[e] = dx * kSub;
-    }
+    edgeFunctions(t, minX, minY, row, stepX, stepY);
     const int W = target.width;
     float* depth = target.depth;
     uint32_t* ids = target.ids;
@@ -357,15 +364,7 @@ inline void scanTriangle(const SetupTriangle& t, int minX, int minY, int maxX, i
 inline void scanSmallAvx2(const SetupTriangle& t, int minX, int minY, int maxX, int maxY, const BandBuffer& target,
                           RasterStats& stats) {
     int32_t row[3], stepX[3], stepY[3];
-    const int32_t px = minX * kSub + kSub / 2, py = minY * kSub + kSub / 2;
-    for (int e = 0; e < 3; ++e) {
-        int a = e, b = (e + 1) % 3;
-        int32_t dx = t.x[b] - t.x[a], dy = t.y[b] - t.y[a];
-        bool topLeft = dy < 0 || (dy == 0 && dx > 0);
-        row[e] = dx * (py - t.y[a]) - dy * (px - t.x[a]) - (topLeft ? 0 : 1);
-        stepX[e] = -dy * kSub;
-        stepY[e] = dx * kSub;
-    }
+    edgeFunctions(t, minX, minY, row, stepX, stepY);
     const __m256i lane = _mm256_setr_epi32(0, 1, 2, 3, 4, 5, 6, 7);
     const __m256i laneStep0 = _mm256_mullo_epi32(lane, _mm256_set1_epi32(stepX[0]));
     const __m256i laneStep1 = _mm256_mullo_epi32(lane, _mm256_set1_epi32(stepX[1]));
@@ -438,15 +437,7 @@ inline uint64_t fillSpan(float* __restrict depth, uint32_t* __restrict ids, int 
 inline void scanLarge(const SetupTriangle& t, int minX, int minY, int maxX, int maxY, const BandBuffer& target,
                       RasterStats& stats) {
     int64_t row[3], stepX[3], stepY[3];
-    const int64_t px = int64_t(minX) * kSub + kSub / 2, py = int64_t(minY) * kSub + kSub / 2;
-    for (int e = 0; e < 3; ++e) {
-        int a = e, b = (e + 1) % 3;
-        int64_t dx = int64_t(t.x[b]) - t.x[a], dy = int64_t(t.y[b]) - t.y[a];
-        bool topLeft = dy < 0 || (dy == 0 && dx > 0);
-        row[e] = dx * (py - t.y[a]) - dy * (px - t.x[a]) - (topLeft ? 0 : 1);
-        stepX[e] = -dy * kSub;
-        stepY[e] = dx * kSub;
-    }
+    edgeFunctions(t, minX, minY, row, stepX, stepY);
     const float dzdx = static_cast<float>(stepX[2]) * t.dz1 + static_cast<float>(stepX[0]) * t.dz2;
     const int W = target.width;
     float* depth = target.depth;
