@@ -177,15 +177,16 @@ void projectVertices(const DrawCall& draw, size_t first, size_t count, int width
                                ((kGuard * w + x < 0) ? 8u : 0u) | ((kGuard * w - y < 0) ? 16u : 0u) |
                                ((kGuard * w + y < 0) ? 32u : 0u);
             const uint32_t cc = ok ? c : kNonFinite;
-            // projectInside(), on a safe stand-in where the vertex is not projected.
+            // projectInside(), on a safe stand-in where the vertex is not projected (so no
+            // float-to-int conversion is out of range).
             const bool inside = cc == 0;
             const float invW = 1.0f / (inside ? w : 1.0f);
             const float fx = ((inside ? x : 0.0f) * invW * 0.5f + 0.5f) * fw;
             const float fy = (0.5f - (inside ? y : 0.0f) * invW * 0.5f) * fh;
             const float vx = fx * kSub, vy = fy * kSub;
-            sx[i] = inside ? static_cast<int32_t>(vx + (vx >= 0 ? 0.5f : -0.5f)) : 0;
-            sy[i] = inside ? static_cast<int32_t>(vy + (vy >= 0 ? 0.5f : -0.5f)) : 0;
-            sz[i] = inside ? (inside ? z : 0.0f) * invW * 0.5f + 0.5f : 0.0f;
+            sx[i] = inside ? roundToInt(vx) : 0;
+            sy[i] = inside ? roundToInt(vy) : 0;
+            sz[i] = inside ? z * invW * 0.5f + 0.5f : 0.0f;
             code[i] = cc;
         }
         for (size_t i = 0; i < n; ++i) out[start + i] = ScreenVertex{sx[i], sy[i], sz[i], code[i]};
@@ -200,14 +201,17 @@ static_assert(Rasterizer::kBandHeight == 1 << kBandShift);
 // last <= max, clamped to the target. Empty (x0 > x1 or y0 > y1) for most sub-pixel triangles.
 struct PixelBounds {
     int x0, y0, x1, y1;
+    bool small;  // extents under 64 px: edge functions fit in 32 bits
     bool empty() const { return x0 > x1 || y0 > y1; }
 };
 inline PixelBounds pixelBounds(const int32_t X[3], const int32_t Y[3], int width, int height) {
     const int32_t minX = std::min({X[0], X[1], X[2]}), maxX = std::max({X[0], X[1], X[2]});
     const int32_t minY = std::min({Y[0], Y[1], Y[2]}), maxY = std::max({Y[0], Y[1], Y[2]});
     constexpr int s = Rasterizer::kSubpixelBits;
+    constexpr int32_t kSmall = 1 << 14;
     return {std::max(0, (minX - kSub / 2 + kSub - 1) >> s), std::max(0, (minY - kSub / 2 + kSub - 1) >> s),
-            std::min(width - 1, (maxX - kSub / 2) >> s), std::min(height - 1, (maxY - kSub / 2) >> s)};
+            std::min(width - 1, (maxX - kSub / 2) >> s), std::min(height - 1, (maxY - kSub / 2) >> s),
+            maxX - minX < kSmall && maxY - minY < kSmall};
 }
 
 inline int64_t signedArea(const int32_t X[3], const int32_t Y[3]) {
@@ -242,10 +246,7 @@ inline SetupTriangle setUp(int32_t X[3], int32_t Y[3], float Z[3], int64_t area,
     t.maxX = px.x1;
     t.maxY = px.y1;
     t.id = id;
-    constexpr int32_t kSmall = 1 << 14;
-    const int32_t w = std::max({X[0], X[1], X[2]}) - std::min({X[0], X[1], X[2]});
-    const int32_t h = std::max({Y[0], Y[1], Y[2]}) - std::min({Y[0], Y[1], Y[2]});
-    t.small = w < kSmall && h < kSmall;
+    t.small = px.small;
     return t;
 }
 
@@ -321,11 +322,11 @@ inline void edgeFunctions(const SetupTriangle& t, int minX, int minY, Int row[3]
     }
 }
 
-// Scans [minX, maxX] × [minY, maxY] with the edge functions in `Int` (int32_t when the
-// triangle is small enough that no edge value can overflow it, int64_t otherwise).
-template <typename Int>
-inline void scanTriangle(const SetupTriangle& t, int minX, int minY, int maxX, int maxY, const BandBuffer& target,
-                         RasterStats& stats) {
+// Scans [minX, maxX] × [minY, maxY] of a small triangle (no edge value can overflow 32
+// bits) a pixel at a time: the fallback of scanSmallAvx2() where AVX2 is not built in.
+[[maybe_unused]] inline void scanSmall(const SetupTriangle& t, int minX, int minY, int maxX, int maxY,
+                                       const BandBuffer& target, RasterStats& stats) {
+    using Int = int32_t;
     Int row[3], stepX[3], stepY[3];
     edgeFunctions(t, minX, minY, row, stepX, stepY);
     const int W = target.width;
@@ -358,7 +359,7 @@ inline void scanTriangle(const SetupTriangle& t, int minX, int minY, int maxX, i
 }
 
 #if defined(__AVX2__)
-// scanTriangle<int32_t> eight pixels of a row at a time: the same integer edge values and
+// scanSmall() eight pixels of a row at a time: the same integer edge values and
 // the same float operations for depth, so the same pixels and bits, without a branch per
 // pixel. Masked loads and stores keep it inside [minX, maxX].
 inline void scanSmallAvx2(const SetupTriangle& t, int minX, int minY, int maxX, int maxY, const BandBuffer& target,
@@ -479,7 +480,7 @@ inline void scanRows(const SetupTriangle& t, int y0, int y1, const BandBuffer& t
 #if defined(__AVX2__)
     if (t.small) scanSmallAvx2(t, t.minX, minY, t.maxX, maxY, target, stats);
 #else
-    if (t.small) scanTriangle<int32_t>(t, t.minX, minY, t.maxX, maxY, target, stats);
+    if (t.small) scanSmall(t, t.minX, minY, t.maxX, maxY, target, stats);
 #endif
     else scanLarge(t, t.minX, minY, t.maxX, maxY, target, stats);
 }

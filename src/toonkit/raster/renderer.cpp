@@ -71,9 +71,25 @@ void transformVertices(const glm::mat4& W, const glm::mat3& N, const glm::mat4& 
     }
 }
 
+// perspectiveBarycentrics() on plain floats, branch-free, so that the shading's loop over a
+// batch vectorizes and the scalar function shares its arithmetic: solve
+// [c0 c1 c2]_(x,y,w) · k = (ndc, 1) by Cramer's rule (cross(b, c), cross(c, a), cross(a, b)
+// dotted with (ndc, 1), as glm computes them); k is proportional to the barycentrics, so the
+// common determinant cancels.
+inline void barycentricsLane(float ax, float ay, float aw, float bx, float by, float bw, float qx, float qy, float qw,
+                             float ndcX, float ndcY, float& b0, float& b1, float& b2) {
+    const float k0 = ndcX * (by * qw - qy * bw) + ndcY * (bw * qx - qw * bx) + 1.0f * (bx * qy - qx * by);
+    const float k1 = ndcX * (qy * aw - ay * qw) + ndcY * (qw * ax - aw * qx) + 1.0f * (qx * ay - ax * qy);
+    const float k2 = ndcX * (ay * bw - by * aw) + ndcY * (aw * bx - bw * ax) + 1.0f * (ax * by - bx * ay);
+    const float sum = k0 + k1 + k2;
+    const bool ok = sum != 0;
+    b0 = ok ? k0 / sum : 1.0f / 3;
+    b1 = ok ? k1 / sum : 1.0f / 3;
+    b2 = ok ? k2 / sum : 1.0f / 3;
+}
+
 // The toon pixels of one row that share a material, gathered for shadeHBToonBatch(): the
-// three vertices of each pixel's triangle, then perspective-correct interpolation in
-// branch-free loops (perspectiveBarycentrics(), lane by lane).
+// three vertices of each pixel's triangle, then perspective-correct interpolation.
 struct ToonRowBatch {
     int pixelX[kShadeBatch];
     float cx[3][kShadeBatch], cy[3][kShadeBatch], cw[3][kShadeBatch];  // clip x, y, w
@@ -104,18 +120,8 @@ struct ToonRowBatch {
         float b0[kShadeBatch], b1[kShadeBatch], b2[kShadeBatch];
         for (int i = 0; i < n; ++i) {
             const float ndcX = 2.0f * (pixelX[i] + 0.5f) / width - 1.0f;
-            const float ax = cx[0][i], ay = cy[0][i], aw = cw[0][i];
-            const float bx = cx[1][i], by = cy[1][i], bw = cw[1][i];
-            const float qx = cx[2][i], qy = cy[2][i], qw = cw[2][i];
-            // cross(b, c), cross(c, a), cross(a, b) of the (x, y, w) rows, dotted with (ndc, 1).
-            const float k0 = ndcX * (by * qw - qy * bw) + ndcY * (bw * qx - qw * bx) + 1.0f * (bx * qy - qx * by);
-            const float k1 = ndcX * (qy * aw - ay * qw) + ndcY * (qw * ax - aw * qx) + 1.0f * (qx * ay - ax * qy);
-            const float k2 = ndcX * (ay * bw - by * aw) + ndcY * (aw * bx - bw * ax) + 1.0f * (ax * by - bx * ay);
-            const float sum = k0 + k1 + k2;
-            const bool ok = sum != 0;
-            b0[i] = ok ? k0 / sum : 1.0f / 3;
-            b1[i] = ok ? k1 / sum : 1.0f / 3;
-            b2[i] = ok ? k2 / sum : 1.0f / 3;
+            barycentricsLane(cx[0][i], cy[0][i], cw[0][i], cx[1][i], cy[1][i], cw[1][i], cx[2][i], cy[2][i], cw[2][i], ndcX,
+                             ndcY, b0[i], b1[i], b2[i]);
         }
         float* outP[3] = {shade.px, shade.py, shade.pz};
         float* outN[3] = {shade.nx, shade.ny, shade.nz};
@@ -195,13 +201,9 @@ struct ShadowLookup {
 }  // namespace
 
 glm::vec3 perspectiveBarycentrics(const glm::vec4& c0, const glm::vec4& c1, const glm::vec4& c2, glm::vec2 ndc) {
-    // Solve [c0 c1 c2]_(x,y,w) · k = (ndc, 1) by Cramer's rule; k is proportional to the
-    // barycentrics, so the common determinant cancels.
-    const glm::vec3 a(c0.x, c0.y, c0.w), b(c1.x, c1.y, c1.w), c(c2.x, c2.y, c2.w), p(ndc.x, ndc.y, 1.0f);
-    const glm::vec3 bc = glm::cross(b, c), ca = glm::cross(c, a), ab = glm::cross(a, b);
-    const glm::vec3 k(glm::dot(p, bc), glm::dot(p, ca), glm::dot(p, ab));
-    const float sum = k.x + k.y + k.z;
-    return sum != 0 ? k / sum : glm::vec3(1.0f / 3);
+    glm::vec3 b;
+    barycentricsLane(c0.x, c0.y, c0.w, c1.x, c1.y, c1.w, c2.x, c2.y, c2.w, ndc.x, ndc.y, b.x, b.y, b.z);
+    return b;
 }
 
 void validateRenderOptions(const RenderOptions& o) {
