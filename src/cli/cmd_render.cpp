@@ -20,6 +20,16 @@ struct RenderArgs {
     unsigned threads = 0;
     int shadowMapSize = 2048;
 };
+// Resident memory of this process, from /proc/self/statm (0 where there is none).
+double residentMb() {
+    std::FILE* f = std::fopen("/proc/self/statm", "r");
+    if (!f) return 0;
+    unsigned long pages = 0, resident = 0;
+    const int n = std::fscanf(f, "%lu %lu", &pages, &resident);
+    std::fclose(f);
+    return n == 2 ? resident * 4096.0 / (1 << 20) : 0;
+}
+
 double msSince(std::chrono::steady_clock::time_point t) {
     return std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t).count();
 }
@@ -54,6 +64,7 @@ Command addRenderCommand(CLI::App& root) {
                 ThreadPool pool(args->threads);
                 Renderer renderer(pool);
                 RenderStats rs;
+                const double rssBeforeMb = residentMb();
                 auto t1 = std::chrono::steady_clock::now();
                 // A PNG is rendered to 8 bits directly: the same pixels, a quarter of the memory.
                 const bool png = fileExtensionLower(args->output) == ".png";
@@ -62,6 +73,7 @@ Command addRenderCommand(CLI::App& root) {
                 if (png) image8 = renderer.render8(loaded.scene, loaded.materials, ro, &rs);
                 else image = renderer.render(loaded.scene, loaded.materials, ro, &rs);
                 double renderMs = msSince(t1);
+                const double renderRssMb = residentMb() - rssBeforeMb;
 
                 auto t2 = std::chrono::steady_clock::now();
                 if (png) writeImage(args->output, image8);
@@ -73,13 +85,13 @@ Command addRenderCommand(CLI::App& root) {
                         "\"shadow_ms\": %.3f, \"main_ms\": %.3f, \"shade_cpu_ms\": %.3f, \"resolve_ms\": %.3f, "
                         "\"triangles\": %zu, \"shaded_pixels\": %llu, \"width\": %d, \"height\": %d, "
                         "\"samples\": %d, \"threads\": %u, \"shadow_triangles_drawn\": %llu, \"main_triangles_drawn\": %llu, "
-                        "\"main_fragments_tested\": %llu, \"shadow_phases_ms\": [%.3f, %.3f, %.3f], \"main_phases_ms\": [%.3f, %.3f, %.3f]}\n",
+                        "\"main_fragments_tested\": %llu, \"render_rss_growth_mb\": %.1f, \"shadow_phases_ms\": [%.3f, %.3f, %.3f], \"main_phases_ms\": [%.3f, %.3f, %.3f]}\n",
                         loadMs, renderMs, writeMs, rs.vertexMs, rs.shadowMs, rs.mainMs, rs.shadeCpuMs,
                         rs.resolveMs, loaded.scene.triangleCount(), static_cast<unsigned long long>(rs.shadedPixels),
                         ro.width, ro.height, ro.samples, pool.threadCount(),
                         static_cast<unsigned long long>(rs.shadowPass.trianglesSetUp),
                         static_cast<unsigned long long>(rs.mainPass.trianglesSetUp),
-                        static_cast<unsigned long long>(rs.mainPass.fragmentsTested), rs.shadowPass.projectMs,
+                        static_cast<unsigned long long>(rs.mainPass.fragmentsTested), renderRssMb, rs.shadowPass.projectMs,
                         rs.shadowPass.binMs, rs.shadowPass.rasterMs, rs.mainPass.projectMs, rs.mainPass.binMs,
                         rs.mainPass.rasterMs);
                 }

@@ -7,33 +7,14 @@
 #include <utility>
 #include <vector>
 
-namespace toonkit {
+#include "toonkit/util/noinit.h"
 
-// std::allocator, except that resize() and the sized constructor leave floats
-// uninitialised: a renderer that writes every pixel need not clear 33 MB first.
-template <typename T>
-struct NoInitAllocator : std::allocator<T> {
-    template <typename U>
-    struct rebind {
-        using other = NoInitAllocator<U>;
-    };
-    NoInitAllocator() = default;
-    template <typename U>
-    NoInitAllocator(const NoInitAllocator<U>&) noexcept {}
-    template <typename U>
-    void construct(U* p) noexcept {
-        ::new (static_cast<void*>(p)) U;
-    }
-    template <typename U, typename... Args>
-    void construct(U* p, Args&&... args) {
-        ::new (static_cast<void*>(p)) U(std::forward<Args>(args)...);
-    }
-};
+namespace toonkit {
 
 struct Image {
     struct Uninitialized {};
     int width = 0, height = 0;
-    std::vector<float, NoInitAllocator<float>> rgba;  // 4 floats per pixel
+    NoInitVector<float> rgba;  // 4 floats per pixel
     Image() = default;
     Image(int w, int h) : width(w), height(h), rgba(static_cast<size_t>(w) * h * 4, 0.0f) {}
     // Every pixel must be written before it is read.
@@ -45,7 +26,7 @@ struct Image {
 // 8-bit RGBA, as a PNG stores it.
 struct Image8 {
     int width = 0, height = 0;
-    std::vector<uint8_t, NoInitAllocator<uint8_t>> rgba;  // 4 bytes per pixel, uninitialised until written
+    NoInitVector<uint8_t> rgba;  // 4 bytes per pixel, uninitialised until written
     Image8() = default;
     Image8(int w, int h) : width(w), height(h), rgba(static_cast<size_t>(w) * h * 4) {}
     uint8_t* at(int x, int y) { return &rgba[(static_cast<size_t>(y) * width + x) * 4]; }

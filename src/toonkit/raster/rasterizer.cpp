@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <array>
 #include <atomic>
+#include <bit>
 #include <chrono>
 #include <cmath>
 #include <limits>
@@ -16,8 +17,8 @@ void DepthTarget::reset(int w, int h, bool ids) {
     width = w;
     height = h;
     writeIds = ids;
-    depth.assign(static_cast<size_t>(w) * h, 1.0f);
-    if (ids) id.assign(static_cast<size_t>(w) * h, 0u);
+    depth.resize(static_cast<size_t>(w) * h);
+    if (ids) id.resize(static_cast<size_t>(w) * h);
     else id.clear();
 }
 
@@ -61,10 +62,10 @@ struct Rasterizer::Chunk {
     const ScreenVertex* screen = nullptr;
     size_t firstTriangle = 0, triangleCount = 0;
     std::vector<uint32_t> binOffsets;  // per band, into binned
-    std::vector<uint32_t> binned;      // references grouped by band: triangle - firstTriangle, or kClipped | clipped index
+    NoInitVector<uint32_t> binned;     // references grouped by band: triangle - firstTriangle, or kClipped | clipped index
     std::vector<SetupTriangle> clipped;  // pieces of triangles cut by the clip planes, set up in phase one
-    std::vector<uint32_t> refs;          // scratch: survivors in order
-    std::vector<uint16_t> bandRange;     // scratch: first and last band of each survivor
+    NoInitVector<uint32_t> words;        // scratch: references in order
+    NoInitVector<uint32_t> wordBands;    // scratch: first | last << 16, the bands of each word
     std::vector<uint32_t> cursor;        // scratch: per band, the next free slot in binned
     RasterStats stats;
 };
@@ -193,7 +194,14 @@ void projectVertices(const DrawCall& draw, size_t first, size_t count, int width
     }
 }
 
+// A band's references: a triangle of the chunk (< kChunkTriangles), kClipped | a clipped
+// piece, or kFragment | triangle << kFragmentPixelBits | pixel of the band followed by one
+// more word, the fragment's depth bits.
 constexpr uint32_t kClipped = 1u << 31;
+constexpr uint32_t kFragment = 3u << 30;
+constexpr int kFragmentPixelBits = 18;
+constexpr size_t kChunkTriangles = 4096;
+static_assert(kChunkTriangles <= size_t(1) << (30 - kFragmentPixelBits));
 constexpr int kBandShift = 5;
 static_assert(Rasterizer::kBandHeight == 1 << kBandShift);
 
@@ -250,62 +258,6 @@ inline SetupTriangle setUp(int32_t X[3], int32_t Y[3], float Z[3], int64_t area,
     return t;
 }
 
-// Phase one for a chunk: culls, clips, and lists every surviving triangle under each band
-// it touches.
-void binChunk(Rasterizer::Chunk& chunk, int width, int height, int bands) {
-    const DrawCall& draw = *chunk.draw;
-    const ScreenVertex* sv = chunk.screen;
-    chunk.refs.clear();
-    chunk.bandRange.clear();
-    chunk.clipped.clear();
-    chunk.binOffsets.assign(static_cast<size_t>(bands) + 1, 0);
-    uint32_t* count = chunk.binOffsets.data() + 1;
-    auto keep = [&](uint32_t ref, const PixelBounds& px) {
-        const int b0 = px.y0 >> kBandShift, b1 = px.y1 >> kBandShift;
-        chunk.refs.push_back(ref);
-        chunk.bandRange.push_back(static_cast<uint16_t>(b0));
-        chunk.bandRange.push_back(static_cast<uint16_t>(b1));
-        for (int b = b0; b <= b1; ++b) ++count[b];
-    };
-    for (size_t t = chunk.firstTriangle; t < chunk.firstTriangle + chunk.triangleCount; ++t) {
-        const uint32_t* idx = &draw.indices[t * 3];
-        const ScreenVertex &a = sv[idx[0]], &b = sv[idx[1]], &c = sv[idx[2]];
-        const uint32_t any = a.code | b.code | c.code;
-        if (any == 0) {
-            const int32_t X[3] = {a.x, b.x, c.x}, Y[3] = {a.y, b.y, c.y};
-            if (culled(signedArea(X, Y), draw)) continue;
-            const PixelBounds px = pixelBounds(X, Y, width, height);
-            if (!px.empty()) keep(static_cast<uint32_t>(t - chunk.firstTriangle), px);
-            continue;
-        }
-        if ((any & kNonFinite) || (a.code & b.code & c.code)) continue;  // nothing to draw, or wholly outside one plane
-        std::array<glm::vec4, 12> poly{clipPosition(draw, idx[0]), clipPosition(draw, idx[1]), clipPosition(draw, idx[2])};
-        const int n = clipPolygon(poly, 3, any);
-        std::array<int32_t, 12> px, py;
-        std::array<float, 12> pz;
-        for (int i = 0; i < n; ++i) projectInside(poly[i], width, height, px[i], py[i], pz[i]);
-        const uint32_t id = draw.idBase + static_cast<uint32_t>(t) + 1;
-        for (int i = 1; i + 1 < n; ++i) {
-            int32_t X[3] = {px[0], px[i], px[i + 1]}, Y[3] = {py[0], py[i], py[i + 1]};
-            float Z[3] = {pz[0], pz[i], pz[i + 1]};
-            const int64_t area = signedArea(X, Y);
-            if (culled(area, draw)) continue;
-            const PixelBounds bounds = pixelBounds(X, Y, width, height);
-            if (bounds.empty()) continue;
-            keep(kClipped | static_cast<uint32_t>(chunk.clipped.size()), bounds);
-            chunk.clipped.push_back(setUp(X, Y, Z, area, bounds, id));
-        }
-    }
-    for (int b = 0; b < bands; ++b) chunk.binOffsets[b + 1] += chunk.binOffsets[b];
-    chunk.binned.resize(chunk.binOffsets[bands]);
-    std::vector<uint32_t>& next = chunk.cursor;
-    next.assign(chunk.binOffsets.begin(), chunk.binOffsets.end() - 1);
-    for (size_t i = 0; i < chunk.refs.size(); ++i)
-        for (int b = chunk.bandRange[2 * i]; b <= chunk.bandRange[2 * i + 1]; ++b) chunk.binned[next[b]++] = chunk.refs[i];
-    chunk.stats.trianglesIn = chunk.triangleCount;
-    chunk.stats.trianglesSetUp = chunk.refs.size();
-}
-
 // The three edge functions of a set-up triangle at the pixel centre (minX, minY) and their
 // steps per pixel in x and y. E(p) = dx * (py - ay) - dy * (px - ax): inside where E >= 0
 // on top-left edges, > 0 elsewhere (the -1 below).
@@ -320,6 +272,110 @@ inline void edgeFunctions(const SetupTriangle& t, int minX, int minY, Int row[3]
         stepX[e] = -dy * kSub;
         stepY[e] = dx * kSub;
     }
+}
+
+// Phase one for a chunk: culls, clips, and lists every surviving triangle under each band
+// it touches. A triangle whose bounds hold at most 2 × 2 pixel centres of one band (most of
+// a dense mesh) is scanned here instead, with the edge values and depth arithmetic of
+// scanSmall(), and listed as the fragments it covers: the band then only depth-tests them.
+void binChunk(Rasterizer::Chunk& chunk, int width, int height, int bands) {
+    const DrawCall& draw = *chunk.draw;
+    const ScreenVertex* sv = chunk.screen;
+    chunk.clipped.clear();
+    chunk.binOffsets.assign(static_cast<size_t>(bands) + 1, 0);
+    uint32_t* count = chunk.binOffsets.data() + 1;
+    // The chunk's words in order, each with the bands it goes to (first | last << 16).
+    size_t n = 0;
+    auto reserve = [&](size_t more) {
+        if (chunk.words.size() < n + more) {
+            chunk.words.resize(2 * (n + more));
+            chunk.wordBands.resize(2 * (n + more));
+        }
+    };
+    auto keep = [&](uint32_t ref, const PixelBounds& px) {
+        const int b0 = px.y0 >> kBandShift, b1 = px.y1 >> kBandShift;
+        reserve(1);
+        chunk.words[n] = ref;
+        chunk.wordBands[n++] = static_cast<uint32_t>(b0) | static_cast<uint32_t>(b1) << 16;
+        for (int b = b0; b <= b1; ++b) ++count[b];
+    };
+    const bool fragments = static_cast<size_t>(Rasterizer::kBandHeight) * width <= size_t(1) << kFragmentPixelBits;
+    uint64_t survivors = 0;
+    for (size_t t = chunk.firstTriangle; t < chunk.firstTriangle + chunk.triangleCount; ++t) {
+        const uint32_t* idx = &draw.indices[t * 3];
+        const ScreenVertex &a = sv[idx[0]], &b = sv[idx[1]], &c = sv[idx[2]];
+        const uint32_t any = a.code | b.code | c.code;
+        if (any == 0) {
+            int32_t X[3] = {a.x, b.x, c.x}, Y[3] = {a.y, b.y, c.y};
+            const int64_t area = signedArea(X, Y);
+            if (culled(area, draw)) continue;
+            const PixelBounds px = pixelBounds(X, Y, width, height);
+            if (px.empty()) continue;
+            ++survivors;
+            const uint32_t tri = static_cast<uint32_t>(t - chunk.firstTriangle);
+            const int band = px.y0 >> kBandShift;
+            if (!fragments || px.x1 - px.x0 > 1 || px.y1 - px.y0 > 1 || (px.y1 >> kBandShift) != band) {
+                keep(tri, px);
+                continue;
+            }
+            // The four candidate centres without a branch each (coverage is a coin toss).
+            float Z[3] = {a.z, b.z, c.z};
+            const SetupTriangle st = setUp(X, Y, Z, area, px, 0);
+            int32_t row[3], stepX[3], stepY[3];
+            edgeFunctions(st, px.x0, px.y0, row, stepX, stepY);
+            reserve(8);
+            uint32_t* out = chunk.words.data() + n;
+            uint32_t* outBands = chunk.wordBands.data() + n;
+            const uint32_t word = kFragment | tri << kFragmentPixelBits |
+                                  static_cast<uint32_t>((px.y0 & (Rasterizer::kBandHeight - 1)) * width + px.x0);
+            const uint32_t bandPair = static_cast<uint32_t>(band) * 0x10001u;
+            const int lastX = px.x1 - px.x0, lastY = px.y1 - px.y0;
+            size_t m = 0;
+            for (int dy = 0; dy < 2; ++dy)
+                for (int dx = 0; dx < 2; ++dx) {
+                    const int32_t e0 = row[0] + dx * stepX[0] + dy * stepY[0];
+                    const int32_t e1 = row[1] + dx * stepX[1] + dy * stepY[1];
+                    const int32_t e2 = row[2] + dx * stepX[2] + dy * stepY[2];
+                    const bool inside = (dx <= lastX) & (dy <= lastY) & ((e0 | e1 | e2) >= 0);
+                    const float z = st.z0 + static_cast<float>(e2) * st.dz1 + static_cast<float>(e0) * st.dz2;
+                    out[m] = word + static_cast<uint32_t>(dy * width + dx);
+                    out[m + 1] = std::bit_cast<uint32_t>(z);
+                    outBands[m] = outBands[m + 1] = bandPair;
+                    m += inside ? 2 : 0;
+                }
+            n += m;
+            count[band] += static_cast<uint32_t>(m);
+            continue;
+        }
+        if ((any & kNonFinite) || (a.code & b.code & c.code)) continue;  // nothing to draw, or wholly outside one plane
+        std::array<glm::vec4, 12> poly{clipPosition(draw, idx[0]), clipPosition(draw, idx[1]), clipPosition(draw, idx[2])};
+        const int np = clipPolygon(poly, 3, any);
+        std::array<int32_t, 12> px, py;
+        std::array<float, 12> pz;
+        for (int i = 0; i < np; ++i) projectInside(poly[i], width, height, px[i], py[i], pz[i]);
+        const uint32_t id = draw.idBase + static_cast<uint32_t>(t) + 1;
+        for (int i = 1; i + 1 < np; ++i) {
+            int32_t X[3] = {px[0], px[i], px[i + 1]}, Y[3] = {py[0], py[i], py[i + 1]};
+            float Z[3] = {pz[0], pz[i], pz[i + 1]};
+            const int64_t area = signedArea(X, Y);
+            if (culled(area, draw)) continue;
+            const PixelBounds bounds = pixelBounds(X, Y, width, height);
+            if (bounds.empty()) continue;
+            ++survivors;
+            keep(kClipped | static_cast<uint32_t>(chunk.clipped.size()), bounds);
+            chunk.clipped.push_back(setUp(X, Y, Z, area, bounds, id));
+        }
+    }
+    for (int b = 0; b < bands; ++b) chunk.binOffsets[b + 1] += chunk.binOffsets[b];
+    chunk.binned.resize(chunk.binOffsets[bands]);
+    std::vector<uint32_t>& next = chunk.cursor;
+    next.assign(chunk.binOffsets.begin(), chunk.binOffsets.end() - 1);
+    for (size_t i = 0; i < n; ++i) {
+        const uint32_t range = chunk.wordBands[i];
+        for (uint32_t b = range & 0xffff; b <= range >> 16; ++b) chunk.binned[next[b]++] = chunk.words[i];
+    }
+    chunk.stats.trianglesIn = chunk.triangleCount;
+    chunk.stats.trianglesSetUp = survivors;
 }
 
 // Scans [minX, maxX] × [minY, maxY] of a small triangle (no edge value can overflow 32
@@ -495,15 +551,32 @@ void rasterBand(std::span<const Rasterizer::Chunk> chunks, int band, int width, 
         for (uint32_t k = c.binOffsets[band]; k < end; ++k) {
             // The loads of a triangle are a dependent chain (reference, indices, vertices):
             // start the vertices of the one 8 ahead and the indices of the one 16 ahead.
-            if (k + 16 < end && !(c.binned[k + 16] & kClipped))
+            // (A fragment's depth word may pass for a triangle here; it is in range, and a
+            // prefetch changes nothing but the cache.)
+            if (k + 16 < end && c.binned[k + 16] < c.triangleCount)
                 __builtin_prefetch(&draw.indices[(c.firstTriangle + c.binned[k + 16]) * 3]);
-            if (k + 8 < end && !(c.binned[k + 8] & kClipped)) {
+            if (k + 8 < end && c.binned[k + 8] < c.triangleCount) {
                 const uint32_t* ahead = &draw.indices[(c.firstTriangle + c.binned[k + 8]) * 3];
                 __builtin_prefetch(&c.screen[ahead[0]]);
                 __builtin_prefetch(&c.screen[ahead[1]]);
                 __builtin_prefetch(&c.screen[ahead[2]]);
             }
             const uint32_t ref = c.binned[k];
+            if ((ref & kFragment) == kFragment) {
+                const float z = std::bit_cast<float>(c.binned[++k]);
+                const uint32_t pixel = ref & ((1u << kFragmentPixelBits) - 1);
+                const float stored = target.depth[pixel];
+                const bool pass = (z < stored) & (z >= 0.0f);
+                target.depth[pixel] = pass ? z : stored;
+                if (target.ids) {
+                    const uint32_t id = draw.idBase + static_cast<uint32_t>(c.firstTriangle) +
+                                        ((ref & ~kFragment) >> kFragmentPixelBits) + 1;
+                    target.ids[pixel] = pass ? id : target.ids[pixel];
+                }
+                ++stats.fragmentsTested;
+                stats.fragmentsWritten += pass;
+                continue;
+            }
             if (ref & kClipped) {
                 scanRows(c.clipped[ref & ~kClipped], y0, y1, target, stats);
                 continue;
@@ -556,7 +629,6 @@ RasterStats Rasterizer::run(std::span<const DrawCall> draws, int width, int heig
 
     // Small chunks keep each chunk's bands few, so a band skips most references quickly.
     const auto t1 = Clock::now();
-    constexpr size_t kChunkTriangles = 4096;
     size_t chunkCount = 0;
     for (const auto& d : draws) chunkCount += (d.indices.size() / 3 + kChunkTriangles - 1) / kChunkTriangles;
     if (chunks_.size() < chunkCount) chunks_.resize(chunkCount);
@@ -589,7 +661,9 @@ RasterStats Rasterizer::run(std::span<const DrawCall> draws, int width, int heig
         RasterStats local;  // neighbouring bands' counters share cache lines
         const int y0 = static_cast<int>(band) * kBandHeight, rows = std::min(kBandHeight, height - y0);
         if (target) {
-            const size_t offset = static_cast<size_t>(y0) * width;
+            const size_t offset = static_cast<size_t>(y0) * width, pixels = static_cast<size_t>(rows) * width;
+            std::fill_n(target->depth.begin() + offset, pixels, 1.0f);
+            if (target->writeIds) std::fill_n(target->id.begin() + offset, pixels, 0u);
             const BandBuffer out{target->depth.data() + offset, target->writeIds ? target->id.data() + offset : nullptr,
                                  width, y0};
             rasterBand(chunks, static_cast<int>(band), width, height, out, local);

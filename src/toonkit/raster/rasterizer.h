@@ -20,6 +20,7 @@
 #include <span>
 #include <vector>
 
+#include "toonkit/util/noinit.h"
 #include "toonkit/util/threadpool.h"
 
 namespace toonkit {
@@ -28,9 +29,11 @@ enum class Cull { None, Back, Front };
 
 struct DepthTarget {
     int width = 0, height = 0;
-    std::vector<float> depth;  // window depth in [0, 1]; 1 = far plane / empty
-    std::vector<uint32_t> id;  // 0 = empty; else DrawCall::idBase + triangle index + 1
+    NoInitVector<float> depth;  // window depth in [0, 1]; 1 = far plane / empty
+    NoInitVector<uint32_t> id;  // 0 = empty; else DrawCall::idBase + triangle index + 1
     bool writeIds = true;
+    // Sizes the buffers without clearing them: Rasterizer::draw() clears each band of rows
+    // on the thread that draws it.
     void reset(int w, int h, bool ids);
 };
 
@@ -71,8 +74,8 @@ public:
     explicit Rasterizer(ThreadPool& pool);
     ~Rasterizer();
 
-    // Draws every call in order into `target` (depth test LESS, depth written). One draw at
-    // a time: the scratch buffers are kept between draws.
+    // Clears `target` (depth 1, id 0) and draws every call in order into it (depth test
+    // LESS, depth written). One draw at a time: the scratch buffers are kept between draws.
     RasterStats draw(std::span<const DrawCall> draws, DepthTarget& target);
 
     // The same into a width × height image that is never stored whole: each band of rows is
@@ -92,7 +95,7 @@ private:
         std::vector<uint32_t> ids;
     };
     ThreadPool& pool_;
-    std::vector<std::vector<ScreenVertex>> screen_;  // per draw call
+    std::vector<NoInitVector<ScreenVertex>> screen_;  // per draw call
     std::vector<Chunk> chunks_;
     std::vector<Scratch> scratch_;  // per thread, for drawBands
 };

@@ -27,8 +27,8 @@ struct MeshFrame {
     struct ShadeVertex {
         float cx, cy, cw, p[3], n[3];
     };
-    std::vector<ShadeVertex> shade;
-    std::vector<glm::vec4> outlineClip;
+    NoInitVector<ShadeVertex> shade;  // both written in full by the vertex pass
+    NoInitVector<glm::vec4> outlineClip;
 };
 
 // Per vertex: world position, unit world normal and clip position (as worldFromObject,
