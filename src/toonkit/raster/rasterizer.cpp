@@ -278,6 +278,8 @@ inline void edgeFunctions(const SetupTriangle& t, int minX, int minY, Int row[3]
 // it touches. A triangle whose bounds hold at most 2 × 2 pixel centres of one band (most of
 // a dense mesh) is scanned here instead, with the edge values and depth arithmetic of
 // scanSmall(), and listed as the fragments it covers: the band then only depth-tests them.
+constexpr size_t kPrefetchAhead = 16;  // triangles: the vertex loads are the binning's stalls
+
 void binChunk(Rasterizer::Chunk& chunk, int width, int height, int bands) {
     const DrawCall& draw = *chunk.draw;
     const ScreenVertex* sv = chunk.screen;
@@ -301,8 +303,15 @@ void binChunk(Rasterizer::Chunk& chunk, int width, int height, int bands) {
     };
     const bool fragments = static_cast<size_t>(Rasterizer::kBandHeight) * width <= size_t(1) << kFragmentPixelBits;
     uint64_t survivors = 0;
-    for (size_t t = chunk.firstTriangle; t < chunk.firstTriangle + chunk.triangleCount; ++t) {
+    const size_t end = chunk.firstTriangle + chunk.triangleCount;
+    for (size_t t = chunk.firstTriangle; t < end; ++t) {
         const uint32_t* idx = &draw.indices[t * 3];
+        if (t + kPrefetchAhead < end) {
+            const uint32_t* ahead = idx + 3 * kPrefetchAhead;
+            __builtin_prefetch(&sv[ahead[0]]);
+            __builtin_prefetch(&sv[ahead[1]]);
+            __builtin_prefetch(&sv[ahead[2]]);
+        }
         const ScreenVertex &a = sv[idx[0]], &b = sv[idx[1]], &c = sv[idx[2]];
         const uint32_t any = a.code | b.code | c.code;
         if (any == 0) {

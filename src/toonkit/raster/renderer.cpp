@@ -198,6 +198,31 @@ struct ShadowLookup {
     }
 };
 
+// Scene::worldBounds() in blocks across the threads: min and max are exact, so the same
+// bounds whatever the blocks.
+Bounds worldBounds(const Scene& scene, ThreadPool& pool) {
+    struct Block {
+        size_t mesh, first, count;
+    };
+    std::vector<Block> blocks;
+    constexpr size_t kBlock = 65536;
+    for (size_t i = 0; i < scene.meshes.size(); ++i)
+        for (size_t first = 0, n = scene.meshes[i].objectPositions.size(); first < n; first += kBlock)
+            blocks.push_back({i, first, std::min(kBlock, n - first)});
+    std::vector<Bounds> partial(blocks.size());
+    pool.parallelFor(blocks.size(), [&](size_t b, unsigned) {
+        const MeshInstance& m = scene.meshes[blocks[b].mesh];
+        for (size_t v = blocks[b].first; v < blocks[b].first + blocks[b].count; ++v)
+            partial[b].extend(glm::vec3(m.worldFromObject * glm::vec4(m.objectPositions[v], 1)));
+    });
+    Bounds all;
+    for (const Bounds& p : partial) {
+        all.lo = glm::min(all.lo, p.lo);
+        all.hi = glm::max(all.hi, p.hi);
+    }
+    return all;
+}
+
 }  // namespace
 
 glm::vec3 perspectiveBarycentrics(const glm::vec4& c0, const glm::vec4& c1, const glm::vec4& c2, glm::vec2 ndc) {
@@ -221,10 +246,10 @@ void validateRenderOptions(const RenderOptions& o) {
         usageError("--shadow-map-size must be between 16 and 16384, got " + std::to_string(o.shadowMapSize));
 }
 
-FrameSetup computeFrameSetup(const Scene& scene, int width, int height, int shadowMapSize) {
+FrameSetup computeFrameSetup(const Scene& scene, int width, int height, int shadowMapSize, const Bounds* knownBounds) {
     FrameSetup f;
     f.aspect = float(width) / float(height);
-    const Bounds bounds = scene.worldBounds();
+    const Bounds bounds = knownBounds ? *knownBounds : scene.worldBounds();
     Camera cam = scene.camera.fromFile ? scene.camera : defaultCameraFraming(bounds, f.aspect);
     f.cameraPosition = cam.position();
     f.viewFromWorld = glm::inverse(cam.worldFromCamera);
@@ -303,7 +328,8 @@ void Renderer::renderInto(const Scene& scene, const std::vector<Material>& mater
     RenderStats stats;
     const int ss = static_cast<int>(std::lround(std::sqrt(options.samples)));
     const int W = options.width * ss, H = options.height * ss;
-    const FrameSetup frame = computeFrameSetup(scene, W, H, options.shadowMapSize);
+    const Bounds bounds = worldBounds(scene, pool_);
+    const FrameSetup frame = computeFrameSetup(scene, W, H, options.shadowMapSize, &bounds);
 
     // Per-vertex work, once per pass.
     auto t0 = Clock::now();

@@ -54,7 +54,9 @@ struct FrameSetup {
     float shadowTexelWorld;        // world size of one shadow-map texel
     float shadowDepthRange;        // world depth the shadow map's [0, 1] spans
 };
-FrameSetup computeFrameSetup(const Scene& scene, int width, int height, int shadowMapSize);
+// `bounds`: scene.worldBounds() when the caller has it already.
+FrameSetup computeFrameSetup(const Scene& scene, int width, int height, int shadowMapSize,
+                             const Bounds* bounds = nullptr);
 
 // Perspective-correct barycentrics of the point at `ndc` in the triangle given by its clip
 // positions, straight from clip space (2D homogeneous rasterization, Olano & Greer 1997):
