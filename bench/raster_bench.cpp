@@ -24,7 +24,8 @@ MeshInstance instance(const MeshData& d, int slot, glm::mat4 m, const std::strin
     i.objectNormals = d.normals;
     i.indices = d.indices;
     i.worldFromObject = m;
-    i.closed = isClosedSurface(i.objectPositions, i.indices);  // as the glTF loader finds it
+    i.closed = isClosedSurface(i.objectPositions, i.indices);  // as the glTF loader finds them
+    i.clusters = buildTriangleClusters(i.objectPositions, i.indices);
     return i;
 }
 
@@ -178,7 +179,7 @@ void BM_ShadowPass2048(benchmark::State& state) {
     std::vector<DrawCall> draws;
     for (const auto& m : bs.scene.meshes)
         draws.push_back({m.objectPositions, f.lightClipFromWorld * m.worldFromObject, {}, m.indices,
-                         m.closed ? Cull::Back : Cull::None, false, 0});  // as the renderer draws it
+                         m.closed ? Cull::Back : Cull::None, false, 0, m.clusters});  // as the renderer draws it
     DepthTarget target;
     for (auto _ : state) {
         target.reset(2048, 2048, false);

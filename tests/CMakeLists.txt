@@ -4,6 +4,7 @@ add_executable(toonkit_tests
   unit/material_test.cpp
   unit/gltf_test.cpp
   unit/raster_test.cpp
+  unit/cluster_test.cpp
   unit/compare_test.cpp
   unit/pov_export_test.cpp
   unit/blender_export_test.cpp

@@ -1,5 +1,6 @@
 #include <chrono>
 #include <cstdio>
+#include <cstdlib>
 #include <iostream>
 #include <memory>
 
@@ -74,6 +75,7 @@ Command addRenderCommand(CLI::App& root) {
                 else image = renderer.render(loaded.scene, loaded.materials, ro, &rs);
                 double renderMs = msSince(t1);
                 const double renderRssMb = residentMb() - rssBeforeMb;
+                if (std::getenv("TOONKIT_DEBUG_RSS")) std::fprintf(stderr, "rss before render %.1f MB\n", rssBeforeMb);
 
                 auto t2 = std::chrono::steady_clock::now();
                 if (png) writeImage(args->output, image8);
@@ -85,12 +87,15 @@ Command addRenderCommand(CLI::App& root) {
                         "\"shadow_ms\": %.3f, \"main_ms\": %.3f, \"shade_cpu_ms\": %.3f, \"resolve_ms\": %.3f, "
                         "\"triangles\": %zu, \"shaded_pixels\": %llu, \"width\": %d, \"height\": %d, "
                         "\"samples\": %d, \"threads\": %u, \"shadow_triangles_drawn\": %llu, \"main_triangles_drawn\": %llu, "
+                        "\"shadow_triangles_cluster_culled\": %llu, \"main_triangles_cluster_culled\": %llu, "
                         "\"main_fragments_tested\": %llu, \"render_rss_growth_mb\": %.1f, \"shadow_phases_ms\": [%.3f, %.3f, %.3f], \"main_phases_ms\": [%.3f, %.3f, %.3f]}\n",
                         loadMs, renderMs, writeMs, rs.vertexMs, rs.shadowMs, rs.mainMs, rs.shadeCpuMs,
                         rs.resolveMs, loaded.scene.triangleCount(), static_cast<unsigned long long>(rs.shadedPixels),
                         ro.width, ro.height, ro.samples, pool.threadCount(),
                         static_cast<unsigned long long>(rs.shadowPass.trianglesSetUp),
                         static_cast<unsigned long long>(rs.mainPass.trianglesSetUp),
+                        static_cast<unsigned long long>(rs.shadowPass.trianglesClusterCulled),
+                        static_cast<unsigned long long>(rs.mainPass.trianglesClusterCulled),
                         static_cast<unsigned long long>(rs.mainPass.fragmentsTested), renderRssMb, rs.shadowPass.projectMs,
                         rs.shadowPass.binMs, rs.shadowPass.rasterMs, rs.mainPass.projectMs, rs.mainPass.binMs,
                         rs.mainPass.rasterMs);

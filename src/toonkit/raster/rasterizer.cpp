@@ -57,16 +57,111 @@ struct Rasterizer::ScreenVertex {
     uint32_t code;  // outcode against the clip planes, or kNonFinite
 };
 
+// Proves that every face of a TriangleCluster is culled by binChunk()'s own test (the sign
+// of its area after projection and rounding to 1/256 pixel), so that the run can be skipped
+// unread. What it cannot prove it leaves to that test: it only ever skips work.
+//
+// With clip (x, y, w) = A p + b, the determinant of a triangle's three (x, y, w) is
+// dot(det(A) p0 + adj(A) b, (p1 - p0) × (p2 - p0)) and equals w0 w1 w2 times twice its area
+// in NDC; the raster area is -(128 W)(128 H) times that area (y down), so with every w > 0
+// the sign of the determinant decides. Over the cluster's bounding sphere and normal cone
+// the determinant is bounded away from zero; carried to raster units that bound must
+// exceed, twice over, what the rounding of the vertices can change the integer area by:
+// 4 δ (Bx + By) + 8 δ², where Bx and By bound an edge's raster extent and δ a coordinate's
+// error (half a unit of rounding plus the float arithmetic of the projection). A cluster
+// that reaches any clip plane, whose triangles would be clipped, is never skipped.
+struct Rasterizer::ClusterCuller {
+    bool enabled = false;
+    double cullDetSign = 0;  // the determinant sign of a culled face
+    glm::dvec3 row[4];       // linear parts of clip x, y, z, w
+    double offset[4] = {};
+    double rowLength[4] = {};
+    double s = 0;  // det(A)
+    glm::dvec3 q{0};  // adj(A) b
+    struct Plane {
+        glm::dvec3 gradient;
+        double offset, gradientLength;
+    } planes[6];
+    double width = 0, height = 0;
+
+    ClusterCuller() = default;
+    ClusterCuller(const DrawCall& draw, int w, int h) {
+        if (draw.clusters.empty() || !draw.clipPositions.empty() || draw.cull == Cull::None) return;
+        // culled(): Back culls a positive raster area unless mirrored, Front the other sign;
+        // the raster area has the opposite sign of the determinant.
+        const double rasterSign = (draw.cull == Cull::Back) != draw.mirrored ? 1.0 : -1.0;
+        cullDetSign = -rasterSign;
+        const glm::mat4& M = draw.clipFromPosition;
+        for (int k = 0; k < 4; ++k) {
+            row[k] = glm::dvec3(M[0][k], M[1][k], M[2][k]);
+            offset[k] = M[3][k];
+            rowLength[k] = glm::length(row[k]);
+        }
+        const glm::dvec3 &rx = row[0], &ry = row[1], &rw = row[3];
+        s = glm::dot(rx, glm::cross(ry, rw));
+        q = offset[0] * glm::cross(ry, rw) + offset[1] * glm::cross(rw, rx) + offset[3] * glm::cross(rx, ry);
+        // planeDistance()'s six planes: near, far, and the guard band.
+        const int planeRows[6][2] = {{2, 3}, {3, 2}, {3, 0}, {3, 0}, {3, 1}, {3, 1}};
+        const double planeSigns[6][2] = {{1, 1}, {1, -1}, {kGuard, -1}, {kGuard, 1}, {kGuard, -1}, {kGuard, 1}};
+        for (int p = 0; p < 6; ++p) {
+            const int a = planeRows[p][0], b = planeRows[p][1];
+            planes[p].gradient = planeSigns[p][0] * row[a] + planeSigns[p][1] * row[b];
+            planes[p].offset = planeSigns[p][0] * offset[a] + planeSigns[p][1] * offset[b];
+            planes[p].gradientLength = glm::length(planes[p].gradient);
+        }
+        width = w;
+        height = h;
+        enabled = std::isfinite(s) && std::isfinite(q.x) && std::isfinite(q.y) && std::isfinite(q.z);
+    }
+
+    bool culls(const TriangleCluster& cluster) const {
+        if (!enabled || !(cluster.cosSpread > 0) || !(cluster.minDoubleArea > 0)) return false;
+        const glm::dvec3 c(cluster.center);
+        const double r = cluster.radius, extent = glm::length(c) + r;
+        for (const Plane& p : planes) {
+            const double d = glm::dot(p.gradient, c) + p.offset;
+            // Well inside, by more than the float error of a vertex's clip coordinates.
+            if (!(d - r * p.gradientLength > 1e-5 * (p.gradientLength * extent + std::abs(p.offset)))) return false;
+        }
+        const double w = glm::dot(row[3], c) + offset[3];
+        const double wMin = w - r * rowLength[3], wMax = w + r * rowLength[3];
+        if (!(wMin > 0)) return false;
+        const glm::dvec3 axis(cluster.axis);
+        const glm::dvec3 v = s * c + q;
+        const double along = cullDetSign * glm::dot(v, axis), across = glm::length(glm::cross(v, axis));
+        const double margin = along * cluster.cosSpread - across * cluster.sinSpread - std::abs(s) * r;
+        if (!(margin > 0)) return false;
+        const double area = 16384.0 * width * height * cluster.minDoubleArea * margin / (wMax * wMax * wMax);
+        constexpr double eps = 1.0 / (1 << 24);
+        const double side = std::max(width, height);
+        const double tXY = std::max(rowLength[0], rowLength[1]) * extent + std::max(std::abs(offset[0]), std::abs(offset[1]));
+        const double tW = rowLength[3] * extent + std::abs(offset[3]);
+        const double delta = 0.5 + 128 * side * ((4 * eps * tXY + 16 * eps * tW) / wMin + 8 * eps) + 1280 * side * eps;
+        // An edge's NDC extent: |Δ(x / w)| <= (|Δx| + |x / w| |Δw|) / w, with |x / w| over the
+        // sphere (at most the guard band's kGuard).
+        const double ndcX = std::min<double>(kGuard, (std::abs(glm::dot(row[0], c) + offset[0]) + r * rowLength[0]) / wMin);
+        const double ndcY = std::min<double>(kGuard, (std::abs(glm::dot(row[1], c) + offset[1]) + r * rowLength[1]) / wMin);
+        const double bx = 128 * width * (rowLength[0] + ndcX * rowLength[3]) * cluster.maxEdge / wMin;
+        const double by = 128 * height * (rowLength[1] + ndcY * rowLength[3]) * cluster.maxEdge / wMin;
+        return area > 2 * (4 * delta * (bx + by) + 8 * delta * delta);
+    }
+};
+
+// What binChunk() needs only while it runs: one per thread, so it stays small and in cache.
+struct Rasterizer::BinScratch {
+    NoInitVector<uint32_t> words;      // references in order
+    NoInitVector<uint32_t> wordBands;  // first | last << 16, the bands of each word
+    std::vector<uint32_t> cursor;      // per band, the next free slot in binned
+};
+
 struct Rasterizer::Chunk {
     const DrawCall* draw = nullptr;
+    const ClusterCuller* culler = nullptr;
     const ScreenVertex* screen = nullptr;
     size_t firstTriangle = 0, triangleCount = 0;
     std::vector<uint32_t> binOffsets;  // per band, into binned
     NoInitVector<uint32_t> binned;     // references grouped by band: triangle - firstTriangle, or kClipped | clipped index
     std::vector<SetupTriangle> clipped;  // pieces of triangles cut by the clip planes, set up in phase one
-    NoInitVector<uint32_t> words;        // scratch: references in order
-    NoInitVector<uint32_t> wordBands;    // scratch: first | last << 16, the bands of each word
-    std::vector<uint32_t> cursor;        // scratch: per band, the next free slot in binned
     RasterStats stats;
 };
 
@@ -202,6 +297,7 @@ constexpr uint32_t kFragment = 3u << 30;
 constexpr int kFragmentPixelBits = 18;
 constexpr size_t kChunkTriangles = 4096;
 static_assert(kChunkTriangles <= size_t(1) << (30 - kFragmentPixelBits));
+static_assert(kChunkTriangles % kClusterTriangles == 0);
 constexpr int kBandShift = 5;
 static_assert(Rasterizer::kBandHeight == 1 << kBandShift);
 
@@ -280,7 +376,7 @@ inline void edgeFunctions(const SetupTriangle& t, int minX, int minY, Int row[3]
 // scanSmall(), and listed as the fragments it covers: the band then only depth-tests them.
 constexpr size_t kPrefetchAhead = 16;  // triangles: the vertex loads are the binning's stalls
 
-void binChunk(Rasterizer::Chunk& chunk, int width, int height, int bands) {
+void binChunk(Rasterizer::Chunk& chunk, Rasterizer::BinScratch& scratch, int width, int height, int bands) {
     const DrawCall& draw = *chunk.draw;
     const ScreenVertex* sv = chunk.screen;
     chunk.clipped.clear();
@@ -289,22 +385,34 @@ void binChunk(Rasterizer::Chunk& chunk, int width, int height, int bands) {
     // The chunk's words in order, each with the bands it goes to (first | last << 16).
     size_t n = 0;
     auto reserve = [&](size_t more) {
-        if (chunk.words.size() < n + more) {
-            chunk.words.resize(2 * (n + more));
-            chunk.wordBands.resize(2 * (n + more));
+        if (scratch.words.size() < n + more) {
+            scratch.words.resize(2 * (n + more));
+            scratch.wordBands.resize(2 * (n + more));
         }
     };
     auto keep = [&](uint32_t ref, const PixelBounds& px) {
         const int b0 = px.y0 >> kBandShift, b1 = px.y1 >> kBandShift;
         reserve(1);
-        chunk.words[n] = ref;
-        chunk.wordBands[n++] = static_cast<uint32_t>(b0) | static_cast<uint32_t>(b1) << 16;
+        scratch.words[n] = ref;
+        scratch.wordBands[n++] = static_cast<uint32_t>(b0) | static_cast<uint32_t>(b1) << 16;
         for (int b = b0; b <= b1; ++b) ++count[b];
     };
     const bool fragments = static_cast<size_t>(Rasterizer::kBandHeight) * width <= size_t(1) << kFragmentPixelBits;
     uint64_t survivors = 0;
     const size_t end = chunk.firstTriangle + chunk.triangleCount;
-    for (size_t t = chunk.firstTriangle; t < end; ++t) {
+    uint64_t clusterCulled = 0;
+    for (size_t t = chunk.firstTriangle; t < end;) {
+      size_t runEnd = end;
+      if (!draw.clusters.empty()) {
+        const size_t k = t / kClusterTriangles;
+        runEnd = std::min(end, (k + 1) * kClusterTriangles);
+        if (chunk.culler->culls(draw.clusters[k])) {
+            clusterCulled += runEnd - t;
+            t = runEnd;
+            continue;
+        }
+      }
+      for (; t < runEnd; ++t) {
         const uint32_t* idx = &draw.indices[t * 3];
         if (t + kPrefetchAhead < end) {
             const uint32_t* ahead = idx + 3 * kPrefetchAhead;
@@ -333,8 +441,8 @@ void binChunk(Rasterizer::Chunk& chunk, int width, int height, int bands) {
             int32_t row[3], stepX[3], stepY[3];
             edgeFunctions(st, px.x0, px.y0, row, stepX, stepY);
             reserve(8);
-            uint32_t* out = chunk.words.data() + n;
-            uint32_t* outBands = chunk.wordBands.data() + n;
+            uint32_t* out = scratch.words.data() + n;
+            uint32_t* outBands = scratch.wordBands.data() + n;
             const uint32_t word = kFragment | tri << kFragmentPixelBits |
                                   static_cast<uint32_t>((px.y0 & (Rasterizer::kBandHeight - 1)) * width + px.x0);
             const uint32_t bandPair = static_cast<uint32_t>(band) * 0x10001u;
@@ -374,17 +482,19 @@ void binChunk(Rasterizer::Chunk& chunk, int width, int height, int bands) {
             keep(kClipped | static_cast<uint32_t>(chunk.clipped.size()), bounds);
             chunk.clipped.push_back(setUp(X, Y, Z, area, bounds, id));
         }
+      }
     }
     for (int b = 0; b < bands; ++b) chunk.binOffsets[b + 1] += chunk.binOffsets[b];
     chunk.binned.resize(chunk.binOffsets[bands]);
-    std::vector<uint32_t>& next = chunk.cursor;
+    std::vector<uint32_t>& next = scratch.cursor;
     next.assign(chunk.binOffsets.begin(), chunk.binOffsets.end() - 1);
     for (size_t i = 0; i < n; ++i) {
-        const uint32_t range = chunk.wordBands[i];
-        for (uint32_t b = range & 0xffff; b <= range >> 16; ++b) chunk.binned[next[b]++] = chunk.words[i];
+        const uint32_t range = scratch.wordBands[i];
+        for (uint32_t b = range & 0xffff; b <= range >> 16; ++b) chunk.binned[next[b]++] = scratch.words[i];
     }
     chunk.stats.trianglesIn = chunk.triangleCount;
     chunk.stats.trianglesSetUp = survivors;
+    chunk.stats.trianglesClusterCulled = clusterCulled;
 }
 
 // Scans [minX, maxX] × [minY, maxY] of a small triangle (no edge value can overflow 32
@@ -604,6 +714,24 @@ void rasterBand(std::span<const Rasterizer::Chunk> chunks, int band, int width, 
 
 }  // namespace
 
+bool Rasterizer::triangleCulled(const DrawCall& draw, size_t triangle, int width, int height) {
+    ScreenVertex v[3];
+    for (int i = 0; i < 3; ++i) {
+        DrawCall one = draw;
+        const uint32_t index = draw.indices[triangle * 3 + i];
+        if (draw.clipPositions.empty()) one.positions = draw.positions.subspan(index, 1);
+        else one.clipPositions = draw.clipPositions.subspan(index, 1);
+        projectVertices(one, 0, 1, width, height, &v[i]);
+    }
+    if (v[0].code | v[1].code | v[2].code) return false;
+    const int32_t X[3] = {v[0].x, v[1].x, v[2].x}, Y[3] = {v[0].y, v[1].y, v[2].y};
+    return culled(signedArea(X, Y), draw);
+}
+
+bool Rasterizer::clusterCulled(const DrawCall& draw, size_t cluster, int width, int height) {
+    return ClusterCuller(draw, width, height).culls(draw.clusters[cluster]);
+}
+
 RasterStats Rasterizer::draw(std::span<const DrawCall> draws, DepthTarget& target) {
     return run(draws, target.width, target.height, &target, nullptr);
 }
@@ -641,12 +769,15 @@ RasterStats Rasterizer::run(std::span<const DrawCall> draws, int width, int heig
     size_t chunkCount = 0;
     for (const auto& d : draws) chunkCount += (d.indices.size() / 3 + kChunkTriangles - 1) / kChunkTriangles;
     if (chunks_.size() < chunkCount) chunks_.resize(chunkCount);
+    cullers_.clear();
+    for (const auto& d : draws) cullers_.emplace_back(d, width, height);
     size_t ci = 0;
     for (size_t d = 0; d < draws.size(); ++d) {
         size_t n = draws[d].indices.size() / 3;
         for (size_t first = 0; first < n; first += kChunkTriangles) {
             Chunk& c = chunks_[ci++];
             c.draw = &draws[d];
+            c.culler = &cullers_[d];
             c.screen = screen_[d].data();
             c.firstTriangle = first;
             c.triangleCount = std::min(kChunkTriangles, n - first);
@@ -654,7 +785,9 @@ RasterStats Rasterizer::run(std::span<const DrawCall> draws, int width, int heig
         }
     }
     std::span<Chunk> chunks(chunks_.data(), chunkCount);
-    pool_.parallelFor(chunks.size(), [&](size_t i, unsigned) { binChunk(chunks[i], width, height, bands); });
+    binScratch_.resize(pool_.threadCount());
+    pool_.parallelFor(chunks.size(),
+                      [&](size_t i, unsigned thread) { binChunk(chunks[i], binScratch_[thread], width, height, bands); });
 
     const auto t2 = Clock::now();
     std::vector<RasterStats> bandStats(static_cast<size_t>(bands));
@@ -697,6 +830,7 @@ RasterStats Rasterizer::run(std::span<const DrawCall> draws, int width, int heig
     for (const auto& c : chunks) {
         total.trianglesIn += c.stats.trianglesIn;
         total.trianglesSetUp += c.stats.trianglesSetUp;
+        total.trianglesClusterCulled += c.stats.trianglesClusterCulled;
     }
     for (const auto& s : bandStats) {
         total.fragmentsTested += s.fragmentsTested;

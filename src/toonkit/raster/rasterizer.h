@@ -20,6 +20,7 @@
 #include <span>
 #include <vector>
 
+#include "toonkit/scene/topology.h"
 #include "toonkit/util/noinit.h"
 #include "toonkit/util/threadpool.h"
 
@@ -48,6 +49,9 @@ struct DrawCall {
     Cull cull = Cull::Back;
     bool mirrored = false;  // the object's transform flips handedness: front faces wind the other way
     uint32_t idBase = 0;
+    // buildTriangleClusters() of `positions` and `indices` (not for clipPositions): runs the
+    // rasterizer can prove culled are skipped whole. Empty: every triangle is tested.
+    std::span<const TriangleCluster> clusters;
 };
 
 // Rows [y0, y0 + rows) of a drawBands() image: depth and ids (0 = empty, as DepthTarget)
@@ -61,6 +65,7 @@ struct BandView {
 struct RasterStats {
     uint64_t trianglesIn = 0;
     uint64_t trianglesSetUp = 0;  // after culling and clipping (clipped pieces counted)
+    uint64_t trianglesClusterCulled = 0;  // of trianglesIn, skipped with their whole cluster
     uint64_t fragmentsTested = 0;
     uint64_t fragmentsWritten = 0;
     double projectMs = 0, binMs = 0, rasterMs = 0;  // wall time of the three phases
@@ -84,8 +89,16 @@ public:
     using BandSink = std::function<void(const BandView&, unsigned thread)>;
     RasterStats drawBands(std::span<const DrawCall> draws, int width, int height, const BandSink& sink);
 
+    // What binChunk() decides for one triangle of a draw on a width × height target: true
+    // when it is culled (or its area is 0), the clip-plane cases aside (false when any vertex
+    // is outside a clip plane). And whether the draw's cluster k is skipped whole. For tests.
+    static bool triangleCulled(const DrawCall& draw, size_t triangle, int width, int height);
+    static bool clusterCulled(const DrawCall& draw, size_t cluster, int width, int height);
+
     struct ScreenVertex;
     struct Chunk;
+    struct ClusterCuller;
+    struct BinScratch;
 
 private:
     RasterStats run(std::span<const DrawCall> draws, int width, int height, DepthTarget* target, const BandSink* sink);
@@ -97,6 +110,8 @@ private:
     ThreadPool& pool_;
     std::vector<NoInitVector<ScreenVertex>> screen_;  // per draw call
     std::vector<Chunk> chunks_;
+    std::vector<ClusterCuller> cullers_;  // per draw call
+    std::vector<BinScratch> binScratch_;  // per thread
     std::vector<Scratch> scratch_;  // per thread, for drawBands
 };
 

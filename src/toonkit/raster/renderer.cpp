@@ -388,7 +388,7 @@ void Renderer::renderInto(const Scene& scene, const std::vector<Material>& mater
         for (size_t i = 0; i < scene.meshes.size(); ++i)
             draws.push_back({scene.meshes[i].objectPositions, frame.lightClipFromWorld * scene.meshes[i].worldFromObject, {},
                              scene.meshes[i].indices, scene.meshes[i].closed ? Cull::Back : Cull::None,
-                             isMirrored(scene.meshes[i].worldFromObject), 0});
+                             isMirrored(scene.meshes[i].worldFromObject), 0, scene.meshes[i].clusters});
         stats.shadowPass = raster_.draw(draws, shadowMap);
         stats.shadowMs = msSince(ts);
     }
@@ -406,14 +406,15 @@ void Renderer::renderInto(const Scene& scene, const std::vector<Material>& mater
     for (size_t i = 0; i < scene.meshes.size(); ++i) {
         if (meshes[i].outlineClip.empty()) continue;
         bool mirrored = isMirrored(scene.meshes[i].worldFromObject);
-        draws.push_back({{}, glm::mat4(1.0f), meshes[i].outlineClip, scene.meshes[i].indices, Cull::Front, mirrored, nextId});
+        draws.push_back(
+            {{}, glm::mat4(1.0f), meshes[i].outlineClip, scene.meshes[i].indices, Cull::Front, mirrored, nextId, {}});
         infos.push_back({nextId, nextId + static_cast<uint32_t>(scene.meshes[i].triangleCount()), i, true});
         nextId += static_cast<uint32_t>(scene.meshes[i].triangleCount());
     }
     for (size_t i = 0; i < scene.meshes.size(); ++i) {
         bool mirrored = isMirrored(scene.meshes[i].worldFromObject);
         draws.push_back({scene.meshes[i].objectPositions, clipFromObject[i], {}, scene.meshes[i].indices, Cull::Back,
-                         mirrored, nextId});
+                         mirrored, nextId, scene.meshes[i].clusters});
         infos.push_back({nextId, nextId + static_cast<uint32_t>(scene.meshes[i].triangleCount()), i, false});
         nextId += static_cast<uint32_t>(scene.meshes[i].triangleCount());
     }

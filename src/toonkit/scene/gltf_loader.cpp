@@ -218,6 +218,7 @@ public:
             scene.materialSlots.push_back({slotName, baseColor});
         }
         inst.closed = isClosedSurface(inst.objectPositions, inst.indices);
+        inst.clusters = buildTriangleClusters(inst.objectPositions, inst.indices);
         if (!inst.indices.empty()) scene.meshes.push_back(std::move(inst));
     }
 

@@ -9,6 +9,7 @@
 #include <vector>
 
 #include "toonkit/material/material.h"
+#include "toonkit/scene/topology.h"
 #include "toonkit/util/error.h"
 
 namespace toonkit {
@@ -36,6 +37,8 @@ struct MeshInstance {
     // A closed, consistently wound surface (isClosedSurface): the shadow pass culls its
     // faces away from the light. False is always safe.
     bool closed = false;
+    // buildTriangleClusters() of the mesh (empty: the rasterizer culls triangle by triangle).
+    std::vector<TriangleCluster> clusters;
     size_t triangleCount() const { return indices.size() / 3; }
 };
 

@@ -1,6 +1,9 @@
 #include "toonkit/scene/topology.h"
 
+#include <algorithm>
 #include <bit>
+#include <cmath>
+#include <limits>
 #include <vector>
 
 namespace toonkit {
@@ -40,6 +43,66 @@ bool isClosedSurface(std::span<const glm::vec3> positions, std::span<const uint3
         }
     }
     return forward == backward;
+}
+
+std::vector<TriangleCluster> buildTriangleClusters(std::span<const glm::vec3> positions,
+                                                   std::span<const uint32_t> indices) {
+    const size_t triangles = indices.size() / 3;
+    std::vector<TriangleCluster> clusters((triangles + kClusterTriangles - 1) / kClusterTriangles);
+    constexpr double kUp = 1 + 1e-5, kDown = 1 - 1e-5;
+    for (size_t k = 0; k < clusters.size(); ++k) {
+        const size_t first = k * kClusterTriangles, last = std::min(triangles, first + kClusterTriangles);
+        glm::dvec3 lo(std::numeric_limits<double>::max()), hi(-std::numeric_limits<double>::max());
+        glm::dvec3 normalSum(0);
+        double minArea = std::numeric_limits<double>::max(), maxEdge = 0;
+        bool finite = true;
+        for (size_t t = first; t < last; ++t) {
+            glm::dvec3 p[3];
+            for (int i = 0; i < 3; ++i) {
+                const uint32_t v = indices[t * 3 + i];
+                if (v >= positions.size()) {
+                    finite = false;
+                    continue;
+                }
+                p[i] = glm::dvec3(positions[v]);
+                finite = finite && std::isfinite(p[i].x) && std::isfinite(p[i].y) && std::isfinite(p[i].z);
+                lo = glm::min(lo, p[i]);
+                hi = glm::max(hi, p[i]);
+            }
+            if (!finite) break;
+            const glm::dvec3 n = glm::cross(p[1] - p[0], p[2] - p[0]);
+            const double area = glm::length(n);
+            minArea = std::min(minArea, area);
+            maxEdge = std::max({maxEdge, glm::length(p[1] - p[0]), glm::length(p[2] - p[1]), glm::length(p[0] - p[2])});
+            if (area > 0) normalSum += n / area;
+        }
+        TriangleCluster& c = clusters[k];
+        if (!finite) continue;  // the default: no cone, never culled
+        const glm::dvec3 center = (lo + hi) * 0.5;
+        double radius = 0;
+        for (size_t t = first; t < last; ++t)
+            for (int i = 0; i < 3; ++i) radius = std::max(radius, glm::length(glm::dvec3(positions[indices[t * 3 + i]]) - center));
+        c.center = glm::vec3(center);
+        // The float centre moved from the exact one: the radius covers that too.
+        c.radius = static_cast<float>((radius + glm::length(glm::dvec3(c.center) - center)) * kUp + 1e-30);
+        c.maxEdge = static_cast<float>(maxEdge * kUp);
+        c.minDoubleArea = static_cast<float>(minArea * kDown);
+        const double sumLength = glm::length(normalSum);
+        if (!(minArea > 0) || !(sumLength > 0)) continue;
+        const glm::dvec3 axis = normalSum / sumLength;
+        double cosSpread = 1;
+        for (size_t t = first; t < last; ++t) {
+            const glm::dvec3 p0(positions[indices[t * 3]]), p1(positions[indices[t * 3 + 1]]), p2(positions[indices[t * 3 + 2]]);
+            const glm::dvec3 n = glm::cross(p1 - p0, p2 - p0);
+            cosSpread = std::min(cosSpread, glm::dot(n, axis) / glm::length(n));
+        }
+        cosSpread -= 1e-6;  // the float axis is not the double one
+        if (cosSpread <= 0) continue;
+        c.axis = glm::vec3(axis);
+        c.cosSpread = static_cast<float>(cosSpread * kDown);
+        c.sinSpread = static_cast<float>(std::min(1.0, std::sqrt(1 - cosSpread * cosSpread) * kUp + 1e-6));
+    }
+    return clusters;
 }
 
 }  // namespace toonkit

@@ -4,6 +4,7 @@
 #include <cstdint>
 #include <glm/glm.hpp>
 #include <span>
+#include <vector>
 
 namespace toonkit {
 
@@ -15,5 +16,22 @@ namespace toonkit {
 // are compared as multisets through a 64-bit hash sum, so a false "closed" needs a hash
 // collision (about 2^-64 for a mesh that is not).
 bool isClosedSurface(std::span<const glm::vec3> positions, std::span<const uint32_t> indices);
+
+// Bounds of a run of kClusterTriangles consecutive triangles (cluster k holds triangles
+// [k · kClusterTriangles, (k + 1) · kClusterTriangles)), from which the rasterizer proves
+// that every face of the run is culled by its exact per-triangle test and skips the run
+// (see the rasterizer's ClusterCuller). Every value is rounded the safe way: the sphere and
+// the edge up, the spread's cosine and the smallest area down.
+constexpr size_t kClusterTriangles = 64;
+struct TriangleCluster {
+    glm::vec3 center{0};
+    float radius = 0;  // every vertex of the run within it
+    glm::vec3 axis{0};
+    float cosSpread = -1, sinSpread = 1;  // every unit face normal within this cone; cosSpread <= 0: no cone
+    float minDoubleArea = 0;              // the smallest |(p1 - p0) × (p2 - p0)|: 0 when one is degenerate
+    float maxEdge = 0;                    // the longest edge
+};
+std::vector<TriangleCluster> buildTriangleClusters(std::span<const glm::vec3> positions,
+                                                   std::span<const uint32_t> indices);
 
 }  // namespace toonkit
