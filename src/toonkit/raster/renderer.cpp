@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
+#include <cstring>
 #include <glm/gtc/matrix_inverse.hpp>
 #include <glm/gtc/matrix_transform.hpp>
 
@@ -440,6 +441,15 @@ void Renderer::renderInto(const Scene& scene, const std::vector<Material>& mater
         }
     };
     const glm::vec4 background = options.background ? glm::vec4(*options.background, 1) : glm::vec4(0);
+    // Constant colours quantized once, not per pixel.
+    auto pack8 = [](const glm::vec4& c) {
+        return uint32_t(quantize8(c.r)) | uint32_t(quantize8(c.g)) << 8 | uint32_t(quantize8(c.b)) << 16 |
+               uint32_t(quantize8(c.a)) << 24;
+    };
+    const uint32_t background8 = pack8(background);
+    std::vector<uint32_t> outline8;
+    for (const Material& m : materials) outline8.push_back(pack8(glm::clamp(m.outlineColor, 0.0f, 1.0f)));
+    auto store8 = [&](int x, int y, uint32_t rgba) { std::memcpy(byteOut->at(x, y), &rgba, 4); };
     const ShadeBatchLight light{frame.cameraPosition, scene.light.towardsLight, scene.light.radiance()};
     std::vector<PreparedMaterial> prepared;
     for (const Material& m : materials) prepared.push_back(prepareMaterial(m));
@@ -462,17 +472,28 @@ void Renderer::renderInto(const Scene& scene, const std::vector<Material>& mater
             if (mat.enableCastShadows) shadowLookup.fill(batch.shade);
             shadeHBToonBatch(prepared[batchSlot], light, batch.shade);
             const ShadeBatch& sb = batch.shade;
-            for (int i = 0; i < sb.count; ++i) {
-                store(batch.pixelX[i], y, glm::clamp(sb.r[i], 0.0f, 1.0f), glm::clamp(sb.g[i], 0.0f, 1.0f),
-                      glm::clamp(sb.b[i], 0.0f, 1.0f), glm::clamp(sb.a[i], 0.0f, 1.0f));
-                if (labelRow) labelRow[batch.pixelX[i]] = pixelLabel(batchSlot, static_cast<ToonBand>(sb.band[i]));
+            if (direct8) {
+                // quantize8() in a loop that vectorizes (it clamps, and sends NaN to 0, itself).
+                uint32_t packed[kShadeBatch];
+                auto q = [](float v) { return uint32_t(int((v > 0 ? (v > 1 ? 1.0f : v) : 0.0f) * 255.0f + 0.5f)); };
+                for (int i = 0; i < sb.count; ++i)
+                    packed[i] = q(sb.r[i]) | q(sb.g[i]) << 8 | q(sb.b[i]) << 16 | q(sb.a[i]) << 24;
+                for (int i = 0; i < sb.count; ++i) store8(batch.pixelX[i], y, packed[i]);
+            } else {
+                for (int i = 0; i < sb.count; ++i)
+                    store(batch.pixelX[i], y, glm::clamp(sb.r[i], 0.0f, 1.0f), glm::clamp(sb.g[i], 0.0f, 1.0f),
+                          glm::clamp(sb.b[i], 0.0f, 1.0f), glm::clamp(sb.a[i], 0.0f, 1.0f));
             }
+            if (labelRow)
+                for (int i = 0; i < sb.count; ++i)
+                    labelRow[batch.pixelX[i]] = pixelLabel(batchSlot, static_cast<ToonBand>(sb.band[i]));
             batch.clear();
         };
         for (int x = 0; x < W; ++x) {
             const uint32_t id = idRow[x];
             if (id == 0) {
-                store(x, y, background.r, background.g, background.b, background.a);
+                if (direct8) store8(x, y, background8);
+                else store(x, y, background.r, background.g, background.b, background.a);
                 continue;
             }
             ++shaded;
@@ -486,7 +507,8 @@ void Renderer::renderInto(const Scene& scene, const std::vector<Material>& mater
             const MeshInstance& mesh = scene.meshes[info.mesh];
             if (info.outline) {
                 const glm::vec4 c = glm::clamp(materials[mesh.materialSlot].outlineColor, 0.0f, 1.0f);
-                store(x, y, c.r, c.g, c.b, c.a);
+                if (direct8) store8(x, y, outline8[mesh.materialSlot]);
+                else store(x, y, c.r, c.g, c.b, c.a);
                 if (labelRow) labelRow[x] = pixelLabel(mesh.materialSlot, ToonBand::Outline);
                 continue;
             }
