@@ -401,6 +401,239 @@ void binChunk(Rasterizer::Chunk& chunk, Rasterizer::BinScratch& scratch, int wid
     uint64_t survivors = 0;
     const size_t end = chunk.firstTriangle + chunk.triangleCount;
     uint64_t clusterCulled = 0;
+    // One triangle, as the rules say: culled, clipped, binned whole or as its fragments.
+    auto binTriangle = [&](size_t t) {
+          const uint32_t* idx = &draw.indices[t * 3];
+          const ScreenVertex &a = sv[idx[0]], &b = sv[idx[1]], &c = sv[idx[2]];
+          const uint32_t any = a.code | b.code | c.code;
+          if (any == 0) {
+              int32_t X[3] = {a.x, b.x, c.x}, Y[3] = {a.y, b.y, c.y};
+              const int64_t area = signedArea(X, Y);
+              if (culled(area, draw)) return;
+              const PixelBounds px = pixelBounds(X, Y, width, height);
+              if (px.empty()) return;
+              ++survivors;
+              const uint32_t tri = static_cast<uint32_t>(t - chunk.firstTriangle);
+              const int band = px.y0 >> kBandShift;
+              if (!fragments || px.x1 - px.x0 > 1 || px.y1 - px.y0 > 1 || (px.y1 >> kBandShift) != band) {
+                  keep(tri, px);
+                  return;
+              }
+              // The four candidate centres without a branch each (coverage is a coin toss).
+              float Z[3] = {a.z, b.z, c.z};
+              const SetupTriangle st = setUp(X, Y, Z, area, px, 0);
+              int32_t row[3], stepX[3], stepY[3];
+              edgeFunctions(st, px.x0, px.y0, row, stepX, stepY);
+              reserve(8);
+              uint32_t* out = scratch.words.data() + n;
+              uint32_t* outBands = scratch.wordBands.data() + n;
+              const uint32_t word = kFragment | tri << kFragmentPixelBits |
+                                    static_cast<uint32_t>((px.y0 & (Rasterizer::kBandHeight - 1)) * width + px.x0);
+              const uint32_t bandPair = static_cast<uint32_t>(band) * 0x10001u;
+              const int lastX = px.x1 - px.x0, lastY = px.y1 - px.y0;
+              size_t m = 0;
+              for (int dy = 0; dy < 2; ++dy)
+                  for (int dx = 0; dx < 2; ++dx) {
+                      const int32_t e0 = row[0] + dx * stepX[0] + dy * stepY[0];
+                      const int32_t e1 = row[1] + dx * stepX[1] + dy * stepY[1];
+                      const int32_t e2 = row[2] + dx * stepX[2] + dy * stepY[2];
+                      const bool inside = (dx <= lastX) & (dy <= lastY) & ((e0 | e1 | e2) >= 0);
+                      const float z = st.z0 + static_cast<float>(e2) * st.dz1 + static_cast<float>(e0) * st.dz2;
+                      out[m] = word + static_cast<uint32_t>(dy * width + dx);
+                      out[m + 1] = std::bit_cast<uint32_t>(z);
+                      outBands[m] = outBands[m + 1] = bandPair;
+                      m += inside ? 2 : 0;
+                  }
+              n += m;
+              count[band] += static_cast<uint32_t>(m);
+              return;
+          }
+          if ((any & kNonFinite) || (a.code & b.code & c.code)) return;  // nothing to draw, or wholly outside one plane
+          std::array<glm::vec4, 12> poly{clipPosition(draw, idx[0]), clipPosition(draw, idx[1]), clipPosition(draw, idx[2])};
+          const int np = clipPolygon(poly, 3, any);
+          std::array<int32_t, 12> px, py;
+          std::array<float, 12> pz;
+          for (int i = 0; i < np; ++i) projectInside(poly[i], width, height, px[i], py[i], pz[i]);
+          const uint32_t id = draw.idBase + static_cast<uint32_t>(t) + 1;
+          for (int i = 1; i + 1 < np; ++i) {
+              int32_t X[3] = {px[0], px[i], px[i + 1]}, Y[3] = {py[0], py[i], py[i + 1]};
+              float Z[3] = {pz[0], pz[i], pz[i + 1]};
+              const int64_t area = signedArea(X, Y);
+              if (culled(area, draw)) continue;
+              const PixelBounds bounds = pixelBounds(X, Y, width, height);
+              if (bounds.empty()) continue;
+              ++survivors;
+              keep(kClipped | static_cast<uint32_t>(chunk.clipped.size()), bounds);
+              chunk.clipped.push_back(setUp(X, Y, Z, area, bounds, id));
+          }
+    };
+    auto prefetch = [&](size_t t) {
+        if (t + 4 * kPrefetchAhead < end && t % 16 == 0) {
+            __builtin_prefetch(&draw.indices[(t + 4 * kPrefetchAhead) * 3]);
+            __builtin_prefetch(&draw.indices[(t + 4 * kPrefetchAhead) * 3 + 16]);
+            __builtin_prefetch(&draw.indices[(t + 4 * kPrefetchAhead) * 3 + 32]);
+        }
+        if (t + kPrefetchAhead < end) {
+            const uint32_t* ahead = &draw.indices[(t + kPrefetchAhead) * 3];
+            __builtin_prefetch(&sv[ahead[0]]);
+            __builtin_prefetch(&sv[ahead[1]]);
+            __builtin_prefetch(&sv[ahead[2]]);
+        }
+    };
+#if defined(__AVX2__)
+    // binTriangle() for triangles [t, t + 8) at once, for the common case: all three vertices
+    // inside the clip planes, under 64 px (so the area fits 32 bits), not culled, and its
+    // bounds 2 × 2 pixel centres at most in one band. The same integer and float operations
+    // lane by lane, so the same fragments and depth bits; any other lane goes through
+    // binTriangle(), in order.
+    auto binEight = [&](size_t t) {
+        const __m256i three = _mm256_setr_epi32(0, 3, 6, 9, 12, 15, 18, 21);
+        const int* indexBase = reinterpret_cast<const int*>(&draw.indices[t * 3]);
+        const int* vertexBase = reinterpret_cast<const int*>(sv);
+        static_assert(sizeof(ScreenVertex) == 16);
+        __m256i X[3], Y[3], code = _mm256_setzero_si256(), codeAnd = _mm256_set1_epi32(-1);
+        __m256 Z[3];
+        for (int k = 0; k < 3; ++k) {
+            const __m256i v = _mm256_slli_epi32(_mm256_i32gather_epi32(indexBase + k, three, 4), 2);
+            X[k] = _mm256_i32gather_epi32(vertexBase, v, 4);
+            Y[k] = _mm256_i32gather_epi32(vertexBase + 1, v, 4);
+            Z[k] = _mm256_i32gather_ps(reinterpret_cast<const float*>(vertexBase + 2), v, 4);
+            const __m256i c = _mm256_i32gather_epi32(vertexBase + 3, v, 4);
+            code = _mm256_or_si256(code, c);
+            codeAnd = _mm256_and_si256(codeAnd, c);
+        }
+        const __m256i zero = _mm256_setzero_si256();
+        auto minmax = [](const __m256i* v, __m256i& lo, __m256i& hi) {
+            lo = _mm256_min_epi32(_mm256_min_epi32(v[0], v[1]), v[2]);
+            hi = _mm256_max_epi32(_mm256_max_epi32(v[0], v[1]), v[2]);
+        };
+        __m256i minX, maxX, minY, maxY;
+        minmax(X, minX, maxX);
+        minmax(Y, minY, maxY);
+        const __m256i small = _mm256_and_si256(_mm256_cmpgt_epi32(_mm256_set1_epi32(1 << 14), _mm256_sub_epi32(maxX, minX)),
+                                               _mm256_cmpgt_epi32(_mm256_set1_epi32(1 << 14), _mm256_sub_epi32(maxY, minY)));
+        // signedArea() in 32 bits (exact for small lanes).
+        const __m256i area = _mm256_sub_epi32(
+            _mm256_mullo_epi32(_mm256_sub_epi32(X[1], X[0]), _mm256_sub_epi32(Y[2], Y[0])),
+            _mm256_mullo_epi32(_mm256_sub_epi32(Y[1], Y[0]), _mm256_sub_epi32(X[2], X[0])));
+        // culled(): zero, or the culled winding.
+        const __m256i negative = _mm256_cmpgt_epi32(zero, area);
+        const __m256i front = draw.mirrored ? _mm256_xor_si256(negative, _mm256_set1_epi32(-1)) : negative;
+        __m256i culledMask = _mm256_cmpeq_epi32(area, zero);
+        if (draw.cull == Cull::Back) culledMask = _mm256_or_si256(culledMask, _mm256_xor_si256(front, _mm256_set1_epi32(-1)));
+        if (draw.cull == Cull::Front) culledMask = _mm256_or_si256(culledMask, front);
+        // pixelBounds().
+        const __m256i x0 = _mm256_max_epi32(zero, _mm256_srai_epi32(_mm256_add_epi32(minX, _mm256_set1_epi32(kSub / 2 - 1)), 8));
+        const __m256i y0 = _mm256_max_epi32(zero, _mm256_srai_epi32(_mm256_add_epi32(minY, _mm256_set1_epi32(kSub / 2 - 1)), 8));
+        const __m256i x1 = _mm256_min_epi32(_mm256_set1_epi32(width - 1), _mm256_srai_epi32(_mm256_sub_epi32(maxX, _mm256_set1_epi32(kSub / 2)), 8));
+        const __m256i y1 = _mm256_min_epi32(_mm256_set1_epi32(height - 1), _mm256_srai_epi32(_mm256_sub_epi32(maxY, _mm256_set1_epi32(kSub / 2)), 8));
+        const __m256i lastX = _mm256_sub_epi32(x1, x0), lastY = _mm256_sub_epi32(y1, y0);
+        const __m256i empty = _mm256_or_si256(_mm256_cmpgt_epi32(zero, lastX), _mm256_cmpgt_epi32(zero, lastY));
+        const __m256i one = _mm256_set1_epi32(1);
+        const __m256i inside = _mm256_cmpeq_epi32(code, zero);
+        const __m256i fast = _mm256_andnot_si256(
+            _mm256_or_si256(_mm256_or_si256(_mm256_cmpgt_epi32(lastX, one), _mm256_cmpgt_epi32(lastY, one)),
+                            _mm256_cmpgt_epi32(_mm256_srai_epi32(y1, kBandShift), _mm256_srai_epi32(y0, kBandShift))),
+            _mm256_and_si256(_mm256_and_si256(inside, small), _mm256_andnot_si256(_mm256_or_si256(culledMask, empty), _mm256_set1_epi32(-1))));
+        // Dropped without a look: culled or empty small lanes inside the planes, and lanes
+        // wholly outside one plane (or not finite).
+        const __m256i dropped = _mm256_or_si256(
+            _mm256_and_si256(_mm256_and_si256(inside, small), _mm256_or_si256(culledMask, empty)),
+            _mm256_or_si256(_mm256_cmpgt_epi32(codeAnd, zero), _mm256_cmpgt_epi32(_mm256_and_si256(code, _mm256_set1_epi32(kNonFinite)), zero)));
+        const int fastBits = _mm256_movemask_ps(_mm256_castsi256_ps(fast));
+        const int otherBits = ~(fastBits | _mm256_movemask_ps(_mm256_castsi256_ps(dropped))) & 0xff;
+        if (fastBits == 0) {
+            for (int l = 0; l < 8; ++l)
+                if (otherBits & (1 << l)) binTriangle(t + l);
+            return;
+        }
+        // setUp(): counter-clockwise on screen (positive area), depth planes.
+        const __m256 swapF = _mm256_castsi256_ps(negative);
+        const __m256i X1 = _mm256_blendv_epi8(X[1], X[2], negative), X2 = _mm256_blendv_epi8(X[2], X[1], negative);
+        const __m256i Y1 = _mm256_blendv_epi8(Y[1], Y[2], negative), Y2 = _mm256_blendv_epi8(Y[2], Y[1], negative);
+        const __m256 Z1 = _mm256_blendv_ps(Z[1], Z[2], swapF), Z2 = _mm256_blendv_ps(Z[2], Z[1], swapF);
+        const __m256 invArea = _mm256_div_ps(_mm256_set1_ps(1.0f), _mm256_cvtepi32_ps(_mm256_abs_epi32(area)));
+        const __m256 dz1 = _mm256_mul_ps(_mm256_sub_ps(Z1, Z[0]), invArea), dz2 = _mm256_mul_ps(_mm256_sub_ps(Z2, Z[0]), invArea);
+        // edgeFunctions() at the centre of (x0, y0).
+        const __m256i px = _mm256_add_epi32(_mm256_slli_epi32(x0, 8), _mm256_set1_epi32(kSub / 2));
+        const __m256i py = _mm256_add_epi32(_mm256_slli_epi32(y0, 8), _mm256_set1_epi32(kSub / 2));
+        const __m256i VX[3] = {X[0], X1, X2}, VY[3] = {Y[0], Y1, Y2};
+        __m256i row[3], stepX[3], stepY[3];
+        for (int e = 0; e < 3; ++e) {
+            const int a = e, b = (e + 1) % 3;
+            const __m256i dx = _mm256_sub_epi32(VX[b], VX[a]), dy = _mm256_sub_epi32(VY[b], VY[a]);
+            const __m256i topLeft = _mm256_or_si256(_mm256_cmpgt_epi32(zero, dy),
+                                                    _mm256_and_si256(_mm256_cmpeq_epi32(dy, zero), _mm256_cmpgt_epi32(dx, zero)));
+            row[e] = _mm256_sub_epi32(_mm256_mullo_epi32(dx, _mm256_sub_epi32(py, VY[a])), _mm256_mullo_epi32(dy, _mm256_sub_epi32(px, VX[a])));
+            row[e] = _mm256_sub_epi32(row[e], _mm256_andnot_si256(topLeft, one));
+            stepX[e] = _mm256_slli_epi32(_mm256_sub_epi32(zero, dy), 8);
+            stepY[e] = _mm256_slli_epi32(dx, 8);
+        }
+        alignas(32) uint32_t words[4][8], depths[4][8], inBits[4][8];
+        const __m256i word = _mm256_add_epi32(
+            _mm256_set1_epi32(static_cast<int>(kFragment | static_cast<uint32_t>(t - chunk.firstTriangle) << kFragmentPixelBits)),
+            _mm256_add_epi32(_mm256_slli_epi32(_mm256_setr_epi32(0, 1, 2, 3, 4, 5, 6, 7), kFragmentPixelBits),
+                             _mm256_add_epi32(_mm256_mullo_epi32(_mm256_and_si256(y0, _mm256_set1_epi32(Rasterizer::kBandHeight - 1)),
+                                                                 _mm256_set1_epi32(width)),
+                                              x0)));
+        for (int dy = 0; dy < 2; ++dy)
+            for (int dx = 0; dx < 2; ++dx) {
+                const int c = dy * 2 + dx;
+                __m256i e[3];
+                for (int k = 0; k < 3; ++k) {
+                    e[k] = row[k];
+                    if (dx) e[k] = _mm256_add_epi32(e[k], stepX[k]);
+                    if (dy) e[k] = _mm256_add_epi32(e[k], stepY[k]);
+                }
+                __m256i in = _mm256_cmpgt_epi32(_mm256_or_si256(_mm256_or_si256(e[0], e[1]), e[2]), _mm256_set1_epi32(-1));
+                if (dx) in = _mm256_andnot_si256(_mm256_cmpgt_epi32(one, lastX), in);
+                if (dy) in = _mm256_andnot_si256(_mm256_cmpgt_epi32(one, lastY), in);
+                const __m256 z = _mm256_add_ps(_mm256_add_ps(Z[0], _mm256_mul_ps(_mm256_cvtepi32_ps(e[2]), dz1)),
+                                               _mm256_mul_ps(_mm256_cvtepi32_ps(e[0]), dz2));
+                _mm256_store_si256(reinterpret_cast<__m256i*>(words[c]), _mm256_add_epi32(word, _mm256_set1_epi32(dy * width + dx)));
+                _mm256_store_ps(reinterpret_cast<float*>(depths[c]), z);
+                _mm256_store_si256(reinterpret_cast<__m256i*>(inBits[c]), _mm256_and_si256(in, one));
+            }
+        alignas(32) int32_t bandOf[8];
+        _mm256_store_si256(reinterpret_cast<__m256i*>(bandOf), _mm256_srai_epi32(y0, kBandShift));
+        reserve(64);
+        for (int l = 0; l < 8; ++l) {
+            if (fastBits & (1 << l)) {
+                ++survivors;
+                uint32_t* out = scratch.words.data() + n;
+                uint32_t* outBands = scratch.wordBands.data() + n;
+                const uint32_t bandPair = static_cast<uint32_t>(bandOf[l]) * 0x10001u;
+                size_t m = 0;
+                for (int c = 0; c < 4; ++c) {
+                    out[m] = words[c][l];
+                    out[m + 1] = depths[c][l];
+                    outBands[m] = outBands[m + 1] = bandPair;
+                    m += 2 * inBits[c][l];
+                }
+                n += m;
+                count[bandOf[l]] += static_cast<uint32_t>(m);
+            } else if (otherBits & (1 << l)) {
+                binTriangle(t + l);
+                reserve(64);
+            }
+        }
+    };
+#endif
+    // Triangles [t, runEnd): returns runEnd.
+    auto binRun = [&](size_t t, size_t runEnd) {
+#if defined(__AVX2__)
+        if (fragments && draw.positions.size() + draw.clipPositions.size() < (size_t(1) << 28))
+            for (; t + 8 <= runEnd; t += 8) {
+                for (size_t l = 0; l < 8; ++l) prefetch(t + l);
+                binEight(t);
+            }
+#endif
+        for (; t < runEnd; ++t) {
+            prefetch(t);
+            binTriangle(t);
+        }
+        return runEnd;
+    };
     for (size_t t = chunk.firstTriangle; t < end;) {
       size_t runEnd = end;
       if (!draw.clusters.empty()) {
@@ -412,77 +645,7 @@ void binChunk(Rasterizer::Chunk& chunk, Rasterizer::BinScratch& scratch, int wid
             continue;
         }
       }
-      for (; t < runEnd; ++t) {
-        const uint32_t* idx = &draw.indices[t * 3];
-        if (t + kPrefetchAhead < end) {
-            const uint32_t* ahead = idx + 3 * kPrefetchAhead;
-            __builtin_prefetch(&sv[ahead[0]]);
-            __builtin_prefetch(&sv[ahead[1]]);
-            __builtin_prefetch(&sv[ahead[2]]);
-        }
-        const ScreenVertex &a = sv[idx[0]], &b = sv[idx[1]], &c = sv[idx[2]];
-        const uint32_t any = a.code | b.code | c.code;
-        if (any == 0) {
-            int32_t X[3] = {a.x, b.x, c.x}, Y[3] = {a.y, b.y, c.y};
-            const int64_t area = signedArea(X, Y);
-            if (culled(area, draw)) continue;
-            const PixelBounds px = pixelBounds(X, Y, width, height);
-            if (px.empty()) continue;
-            ++survivors;
-            const uint32_t tri = static_cast<uint32_t>(t - chunk.firstTriangle);
-            const int band = px.y0 >> kBandShift;
-            if (!fragments || px.x1 - px.x0 > 1 || px.y1 - px.y0 > 1 || (px.y1 >> kBandShift) != band) {
-                keep(tri, px);
-                continue;
-            }
-            // The four candidate centres without a branch each (coverage is a coin toss).
-            float Z[3] = {a.z, b.z, c.z};
-            const SetupTriangle st = setUp(X, Y, Z, area, px, 0);
-            int32_t row[3], stepX[3], stepY[3];
-            edgeFunctions(st, px.x0, px.y0, row, stepX, stepY);
-            reserve(8);
-            uint32_t* out = scratch.words.data() + n;
-            uint32_t* outBands = scratch.wordBands.data() + n;
-            const uint32_t word = kFragment | tri << kFragmentPixelBits |
-                                  static_cast<uint32_t>((px.y0 & (Rasterizer::kBandHeight - 1)) * width + px.x0);
-            const uint32_t bandPair = static_cast<uint32_t>(band) * 0x10001u;
-            const int lastX = px.x1 - px.x0, lastY = px.y1 - px.y0;
-            size_t m = 0;
-            for (int dy = 0; dy < 2; ++dy)
-                for (int dx = 0; dx < 2; ++dx) {
-                    const int32_t e0 = row[0] + dx * stepX[0] + dy * stepY[0];
-                    const int32_t e1 = row[1] + dx * stepX[1] + dy * stepY[1];
-                    const int32_t e2 = row[2] + dx * stepX[2] + dy * stepY[2];
-                    const bool inside = (dx <= lastX) & (dy <= lastY) & ((e0 | e1 | e2) >= 0);
-                    const float z = st.z0 + static_cast<float>(e2) * st.dz1 + static_cast<float>(e0) * st.dz2;
-                    out[m] = word + static_cast<uint32_t>(dy * width + dx);
-                    out[m + 1] = std::bit_cast<uint32_t>(z);
-                    outBands[m] = outBands[m + 1] = bandPair;
-                    m += inside ? 2 : 0;
-                }
-            n += m;
-            count[band] += static_cast<uint32_t>(m);
-            continue;
-        }
-        if ((any & kNonFinite) || (a.code & b.code & c.code)) continue;  // nothing to draw, or wholly outside one plane
-        std::array<glm::vec4, 12> poly{clipPosition(draw, idx[0]), clipPosition(draw, idx[1]), clipPosition(draw, idx[2])};
-        const int np = clipPolygon(poly, 3, any);
-        std::array<int32_t, 12> px, py;
-        std::array<float, 12> pz;
-        for (int i = 0; i < np; ++i) projectInside(poly[i], width, height, px[i], py[i], pz[i]);
-        const uint32_t id = draw.idBase + static_cast<uint32_t>(t) + 1;
-        for (int i = 1; i + 1 < np; ++i) {
-            int32_t X[3] = {px[0], px[i], px[i + 1]}, Y[3] = {py[0], py[i], py[i + 1]};
-            float Z[3] = {pz[0], pz[i], pz[i + 1]};
-            const int64_t area = signedArea(X, Y);
-            if (culled(area, draw)) continue;
-            const PixelBounds bounds = pixelBounds(X, Y, width, height);
-            if (bounds.empty()) continue;
-            ++survivors;
-            keep(kClipped | static_cast<uint32_t>(chunk.clipped.size()), bounds);
-            chunk.clipped.push_back(setUp(X, Y, Z, area, bounds, id));
-        }
-      }
+      t = binRun(t, runEnd);
     }
     for (int b = 0; b < bands; ++b) chunk.binOffsets[b + 1] += chunk.binOffsets[b];
     chunk.binned.resize(chunk.binOffsets[bands]);
