@@ -374,7 +374,7 @@ inline void edgeFunctions(const SetupTriangle& t, int minX, int minY, Int row[3]
 // it touches. A triangle whose bounds hold at most 2 × 2 pixel centres of one band (most of
 // a dense mesh) is scanned here instead, with the edge values and depth arithmetic of
 // scanSmall(), and listed as the fragments it covers: the band then only depth-tests them.
-constexpr size_t kPrefetchAhead = 16;  // triangles: the vertex loads are the binning's stalls
+constexpr size_t kPrefetchAhead = 48;  // triangles: the vertex loads are the binning's stalls
 
 void binChunk(Rasterizer::Chunk& chunk, Rasterizer::BinScratch& scratch, int width, int height, int bands) {
     const DrawCall& draw = *chunk.draw;
@@ -487,18 +487,22 @@ void binChunk(Rasterizer::Chunk& chunk, Rasterizer::BinScratch& scratch, int wid
     // lane by lane, so the same fragments and depth bits; any other lane goes through
     // binTriangle(), in order.
     auto binEight = [&](size_t t) {
-        const __m256i three = _mm256_setr_epi32(0, 3, 6, 9, 12, 15, 18, 21);
-        const int* indexBase = reinterpret_cast<const int*>(&draw.indices[t * 3]);
-        const int* vertexBase = reinterpret_cast<const int*>(sv);
+        // Each vertex as one 16-byte load, transposed to x, y, z and code across the lanes
+        // (cheaper than four gathers on the CPUs we measure on).
+        const uint32_t* idx = &draw.indices[t * 3];
         static_assert(sizeof(ScreenVertex) == 16);
         __m256i X[3], Y[3], code = _mm256_setzero_si256(), codeAnd = _mm256_set1_epi32(-1);
         __m256 Z[3];
         for (int k = 0; k < 3; ++k) {
-            const __m256i v = _mm256_slli_epi32(_mm256_i32gather_epi32(indexBase + k, three, 4), 2);
-            X[k] = _mm256_i32gather_epi32(vertexBase, v, 4);
-            Y[k] = _mm256_i32gather_epi32(vertexBase + 1, v, 4);
-            Z[k] = _mm256_i32gather_ps(reinterpret_cast<const float*>(vertexBase + 2), v, 4);
-            const __m256i c = _mm256_i32gather_epi32(vertexBase + 3, v, 4);
+            auto load = [&](int l) { return _mm_loadu_si128(reinterpret_cast<const __m128i*>(&sv[idx[3 * l + k]])); };
+            const __m256i a0 = _mm256_set_m128i(load(4), load(0)), a1 = _mm256_set_m128i(load(5), load(1));
+            const __m256i a2 = _mm256_set_m128i(load(6), load(2)), a3 = _mm256_set_m128i(load(7), load(3));
+            const __m256i t0 = _mm256_unpacklo_epi32(a0, a1), t1 = _mm256_unpacklo_epi32(a2, a3);
+            const __m256i t2 = _mm256_unpackhi_epi32(a0, a1), t3 = _mm256_unpackhi_epi32(a2, a3);
+            X[k] = _mm256_unpacklo_epi64(t0, t1);
+            Y[k] = _mm256_unpackhi_epi64(t0, t1);
+            Z[k] = _mm256_castsi256_ps(_mm256_unpacklo_epi64(t2, t3));
+            const __m256i c = _mm256_unpackhi_epi64(t2, t3);
             code = _mm256_or_si256(code, c);
             codeAnd = _mm256_and_si256(codeAnd, c);
         }
@@ -594,27 +598,42 @@ void binChunk(Rasterizer::Chunk& chunk, Rasterizer::BinScratch& scratch, int wid
                 _mm256_store_ps(reinterpret_cast<float*>(depths[c]), z);
                 _mm256_store_si256(reinterpret_cast<__m256i*>(inBits[c]), _mm256_and_si256(in, one));
             }
+        // Lanes not on the fast path list nothing (their band is clamped into range: an empty
+        // one may lie below the image).
         alignas(32) int32_t bandOf[8];
-        _mm256_store_si256(reinterpret_cast<__m256i*>(bandOf), _mm256_srai_epi32(y0, kBandShift));
+        _mm256_store_si256(reinterpret_cast<__m256i*>(bandOf),
+                           _mm256_min_epi32(_mm256_srai_epi32(y0, kBandShift), _mm256_set1_epi32(bands - 1)));
+        for (int c = 0; c < 4; ++c) {
+            const __m256i bits = _mm256_load_si256(reinterpret_cast<const __m256i*>(inBits[c]));
+            _mm256_store_si256(reinterpret_cast<__m256i*>(inBits[c]), _mm256_and_si256(bits, fast));
+        }
+        survivors += static_cast<unsigned>(__builtin_popcount(fastBits));
+        auto emit = [&](int l) {
+            uint32_t* out = scratch.words.data() + n;
+            uint32_t* outBands = scratch.wordBands.data() + n;
+            const uint32_t bandPair = static_cast<uint32_t>(bandOf[l]) * 0x10001u;
+            size_t m = 0;
+            for (int c = 0; c < 4; ++c) {
+                out[m] = words[c][l];
+                out[m + 1] = depths[c][l];
+                outBands[m] = outBands[m + 1] = bandPair;
+                m += 2 * inBits[c][l];
+            }
+            n += m;
+            count[bandOf[l]] += static_cast<uint32_t>(m);
+        };
         reserve(64);
+        if (otherBits == 0) {
+            // Without a branch per lane: which lanes list fragments is a coin toss too.
+            for (int l = 0; l < 8; ++l) emit(l);
+            return;
+        }
         for (int l = 0; l < 8; ++l) {
-            if (fastBits & (1 << l)) {
-                ++survivors;
-                uint32_t* out = scratch.words.data() + n;
-                uint32_t* outBands = scratch.wordBands.data() + n;
-                const uint32_t bandPair = static_cast<uint32_t>(bandOf[l]) * 0x10001u;
-                size_t m = 0;
-                for (int c = 0; c < 4; ++c) {
-                    out[m] = words[c][l];
-                    out[m + 1] = depths[c][l];
-                    outBands[m] = outBands[m + 1] = bandPair;
-                    m += 2 * inBits[c][l];
-                }
-                n += m;
-                count[bandOf[l]] += static_cast<uint32_t>(m);
-            } else if (otherBits & (1 << l)) {
+            if (otherBits & (1 << l)) {
                 binTriangle(t + l);
                 reserve(64);
+            } else {
+                emit(l);
             }
         }
     };
@@ -622,7 +641,7 @@ void binChunk(Rasterizer::Chunk& chunk, Rasterizer::BinScratch& scratch, int wid
     // Triangles [t, runEnd): returns runEnd.
     auto binRun = [&](size_t t, size_t runEnd) {
 #if defined(__AVX2__)
-        if (fragments && draw.positions.size() + draw.clipPositions.size() < (size_t(1) << 28))
+        if (fragments)
             for (; t + 8 <= runEnd; t += 8) {
                 for (size_t l = 0; l < 8; ++l) prefetch(t + l);
                 binEight(t);
