@@ -3,7 +3,11 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
+#include <cstddef>
 #include <cstring>
+#if defined(__SSE2__)
+#include <immintrin.h>
+#endif
 #include <glm/gtc/matrix_inverse.hpp>
 #include <glm/gtc/matrix_transform.hpp>
 
@@ -40,6 +44,7 @@ void transformVertices(const glm::mat4& W, const glm::mat3& N, const glm::mat4& 
                        const glm::vec3* normals, size_t count, MeshFrame::ShadeVertex* out) {
     constexpr size_t kLanes = 64;
     static_assert(sizeof(MeshFrame::ShadeVertex) == 9 * sizeof(float) && sizeof(glm::vec3) == 3 * sizeof(float));
+    static_assert(offsetof(MeshFrame::ShadeVertex, n) == 6 * sizeof(float));
     for (size_t first = 0; first < count; first += kLanes) {
         const size_t m = std::min(kLanes, count - first);
         float in[6][kLanes], res[9][kLanes];
@@ -93,8 +98,10 @@ inline void barycentricsLane(float ax, float ay, float aw, float bx, float by, f
 // three vertices of each pixel's triangle, then perspective-correct interpolation.
 struct ToonRowBatch {
     int pixelX[kShadeBatch];
-    float cx[3][kShadeBatch], cy[3][kShadeBatch], cw[3][kShadeBatch];  // clip x, y, w
-    float vp[3][3][kShadeBatch], vn[3][3][kShadeBatch];  // [vertex][axis]: world position, normal
+    const MeshFrame::ShadeVertex* vertex[3][kShadeBatch];
+    // The vertices' clip x, y, w, world position and normal: the ShadeVertex fields in order,
+    // [field][vertex][pixel].
+    alignas(32) float field[9][3][kShadeBatch];
     ShadeBatch shade;
 
     int count() const { return shade.count; }
@@ -104,20 +111,44 @@ struct ToonRowBatch {
     void add(int x, const MeshFrame& mf, const uint32_t* idx) {
         const int i = shade.count++;
         pixelX[i] = x;
-        for (int k = 0; k < 3; ++k) {
-            const MeshFrame::ShadeVertex& v = mf.shade[idx[k]];
-            cx[k][i] = v.cx;
-            cy[k][i] = v.cy;
-            cw[k][i] = v.cw;
-            for (int a = 0; a < 3; ++a) {
-                vp[k][a][i] = v.p[a];
-                vn[k][a][i] = v.n[a];
+        for (int k = 0; k < 3; ++k) vertex[k][i] = &mf.shade[idx[k]];
+    }
+
+    // The fields of every pixel's vertices into `field`, four pixels at a time with 16-byte
+    // loads and a transpose where SSE is there.
+    void gather() {
+        const int n = shade.count;
+        int i = 0;
+#if defined(__SSE2__)
+        for (; i + 4 <= n; i += 4)
+            for (int k = 0; k < 3; ++k) {
+                const float* v[4];
+                for (int l = 0; l < 4; ++l) v[l] = &vertex[k][i + l]->cx;
+                for (int f = 0; f < 8; f += 4) {
+                    __m128 r0 = _mm_loadu_ps(v[0] + f), r1 = _mm_loadu_ps(v[1] + f), r2 = _mm_loadu_ps(v[2] + f),
+                           r3 = _mm_loadu_ps(v[3] + f);
+                    _MM_TRANSPOSE4_PS(r0, r1, r2, r3);
+                    _mm_storeu_ps(&field[f][k][i], r0);
+                    _mm_storeu_ps(&field[f + 1][k][i], r1);
+                    _mm_storeu_ps(&field[f + 2][k][i], r2);
+                    _mm_storeu_ps(&field[f + 3][k][i], r3);
+                }
+                for (int l = 0; l < 4; ++l) field[8][k][i + l] = v[l][8];
             }
-        }
+#endif
+        for (; i < n; ++i)
+            for (int k = 0; k < 3; ++k) {
+                const float* v = &vertex[k][i]->cx;
+                for (int f = 0; f < 9; ++f) field[f][k][i] = v[f];
+            }
     }
 
     void interpolate(float ndcY, int width) {
+        gather();
         const int n = shade.count;
+        const auto& cx = field[0];
+        const auto& cy = field[1];
+        const auto& cw = field[2];
         float b0[kShadeBatch], b1[kShadeBatch], b2[kShadeBatch];
         for (int i = 0; i < n; ++i) {
             const float ndcX = 2.0f * (pixelX[i] + 0.5f) / width - 1.0f;
@@ -129,9 +160,11 @@ struct ToonRowBatch {
         for (int a = 0; a < 3; ++a) {
             float* __restrict p = outP[a];
             float* __restrict q = outN[a];
+            const auto& vp = field[3 + a];
+            const auto& vn = field[6 + a];
             for (int i = 0; i < n; ++i) {
-                p[i] = b0[i] * vp[0][a][i] + b1[i] * vp[1][a][i] + b2[i] * vp[2][a][i];
-                q[i] = b0[i] * vn[0][a][i] + b1[i] * vn[1][a][i] + b2[i] * vn[2][a][i];
+                p[i] = b0[i] * vp[0][i] + b1[i] * vp[1][i] + b2[i] * vp[2][i];
+                q[i] = b0[i] * vn[0][i] + b1[i] * vn[1][i] + b2[i] * vn[2][i];
             }
         }
     }
