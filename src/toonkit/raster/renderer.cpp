@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
+#include <limits>
 #include <cstddef>
 #include <cstring>
 #if defined(__SSE2__)
@@ -246,8 +247,42 @@ Bounds worldBounds(const Scene& scene, ThreadPool& pool) {
     std::vector<Bounds> partial(blocks.size());
     pool.parallelFor(blocks.size(), [&](size_t b, unsigned) {
         const MeshInstance& m = scene.meshes[blocks[b].mesh];
-        for (size_t v = blocks[b].first; v < blocks[b].first + blocks[b].count; ++v)
-            partial[b].extend(glm::vec3(m.worldFromObject * glm::vec4(m.objectPositions[v], 1)));
+        const glm::mat4& W = m.worldFromObject;
+        // worldFromObject × (p, 1) in glm's order of operations, 64 at a time so that it vectorizes.
+        constexpr size_t kLanes = 64;
+        float lo[3][kLanes], hi[3][kLanes];
+        for (int k = 0; k < 3; ++k)
+            for (size_t i = 0; i < kLanes; ++i) {
+                lo[k][i] = std::numeric_limits<float>::max();
+                hi[k][i] = -std::numeric_limits<float>::max();
+            }
+        const size_t end = blocks[b].first + blocks[b].count;
+        for (size_t start = blocks[b].first; start < end; start += kLanes) {
+            const size_t n = std::min(kLanes, end - start);
+            float px[kLanes], py[kLanes], pz[kLanes];
+            for (size_t i = 0; i < n; ++i) {
+                px[i] = m.objectPositions[start + i].x;
+                py[i] = m.objectPositions[start + i].y;
+                pz[i] = m.objectPositions[start + i].z;
+            }
+            for (size_t i = 0; i < n; ++i) {
+                const float x = px[i], y = py[i], z = pz[i];
+                const float wx = (W[0][0] * x + W[1][0] * y) + (W[2][0] * z + W[3][0] * 1.0f);
+                const float wy = (W[0][1] * x + W[1][1] * y) + (W[2][1] * z + W[3][1] * 1.0f);
+                const float wz = (W[0][2] * x + W[1][2] * y) + (W[2][2] * z + W[3][2] * 1.0f);
+                // Bounds::extend(), which is glm::min / glm::max: (b < a) ? b : a.
+                lo[0][i] = wx < lo[0][i] ? wx : lo[0][i];
+                lo[1][i] = wy < lo[1][i] ? wy : lo[1][i];
+                lo[2][i] = wz < lo[2][i] ? wz : lo[2][i];
+                hi[0][i] = hi[0][i] < wx ? wx : hi[0][i];
+                hi[1][i] = hi[1][i] < wy ? wy : hi[1][i];
+                hi[2][i] = hi[2][i] < wz ? wz : hi[2][i];
+            }
+        }
+        for (size_t i = 0; i < kLanes; ++i) {
+            partial[b].lo = glm::min(partial[b].lo, glm::vec3(lo[0][i], lo[1][i], lo[2][i]));
+            partial[b].hi = glm::max(partial[b].hi, glm::vec3(hi[0][i], hi[1][i], hi[2][i]));
+        }
     });
     Bounds all;
     for (const Bounds& p : partial) {
