@@ -374,7 +374,10 @@ inline void edgeFunctions(const SetupTriangle& t, int minX, int minY, Int row[3]
 // it touches. A triangle whose bounds hold at most 2 × 2 pixel centres of one band (most of
 // a dense mesh) is scanned here instead, with the edge values and depth arithmetic of
 // scanSmall(), and listed as the fragments it covers: the band then only depth-tests them.
-constexpr size_t kPrefetchAhead = 48;  // triangles: the vertex loads are the binning's stalls
+constexpr size_t kPrefetchAhead = 48;
+// binEight() lists the fragments of triangles whose bounds hold up to kEightSide ×
+// kEightSide pixel centres (at 1080p most of a 1M-triangle sphere's are 3 × 3).
+constexpr int kEightSide = 3;  // triangles: the vertex loads are the binning's stalls
 
 void binChunk(Rasterizer::Chunk& chunk, Rasterizer::BinScratch& scratch, int width, int height, int bands) {
     const DrawCall& draw = *chunk.draw;
@@ -536,7 +539,8 @@ void binChunk(Rasterizer::Chunk& chunk, Rasterizer::BinScratch& scratch, int wid
         const __m256i one = _mm256_set1_epi32(1);
         const __m256i inside = _mm256_cmpeq_epi32(code, zero);
         const __m256i fast = _mm256_andnot_si256(
-            _mm256_or_si256(_mm256_or_si256(_mm256_cmpgt_epi32(lastX, one), _mm256_cmpgt_epi32(lastY, one)),
+            _mm256_or_si256(_mm256_or_si256(_mm256_cmpgt_epi32(lastX, _mm256_set1_epi32(kEightSide - 1)),
+                                            _mm256_cmpgt_epi32(lastY, _mm256_set1_epi32(kEightSide - 1))),
                             _mm256_cmpgt_epi32(_mm256_srai_epi32(y1, kBandShift), _mm256_srai_epi32(y0, kBandShift))),
             _mm256_and_si256(_mm256_and_si256(inside, small), _mm256_andnot_si256(_mm256_or_si256(culledMask, empty), _mm256_set1_epi32(-1))));
         // Dropped without a look: culled or empty small lanes inside the planes, and lanes
@@ -573,25 +577,30 @@ void binChunk(Rasterizer::Chunk& chunk, Rasterizer::BinScratch& scratch, int wid
             stepX[e] = _mm256_slli_epi32(_mm256_sub_epi32(zero, dy), 8);
             stepY[e] = _mm256_slli_epi32(dx, 8);
         }
-        alignas(32) uint32_t words[4][8], depths[4][8], inBits[4][8];
+        constexpr int kCandidates = kEightSide * kEightSide;
+        alignas(32) uint32_t words[kCandidates][8], depths[kCandidates][8], inBits[kCandidates][8];
         const __m256i word = _mm256_add_epi32(
             _mm256_set1_epi32(static_cast<int>(kFragment | static_cast<uint32_t>(t - chunk.firstTriangle) << kFragmentPixelBits)),
             _mm256_add_epi32(_mm256_slli_epi32(_mm256_setr_epi32(0, 1, 2, 3, 4, 5, 6, 7), kFragmentPixelBits),
                              _mm256_add_epi32(_mm256_mullo_epi32(_mm256_and_si256(y0, _mm256_set1_epi32(Rasterizer::kBandHeight - 1)),
                                                                  _mm256_set1_epi32(width)),
                                               x0)));
-        for (int dy = 0; dy < 2; ++dy)
-            for (int dx = 0; dx < 2; ++dx) {
-                const int c = dy * 2 + dx;
+        // 2 × 2 candidates unless a lane needs 3 × 3 (most shadow-map triangles do not).
+        const __m256i wide = _mm256_and_si256(fast, _mm256_or_si256(_mm256_cmpgt_epi32(lastX, one), _mm256_cmpgt_epi32(lastY, one)));
+        const int side = _mm256_movemask_ps(_mm256_castsi256_ps(wide)) ? kEightSide : 2;
+        const int candidates = side * side;
+        for (int dy = 0; dy < side; ++dy)
+            for (int dx = 0; dx < side; ++dx) {
+                const int c = dy * side + dx;
                 __m256i e[3];
                 for (int k = 0; k < 3; ++k) {
                     e[k] = row[k];
-                    if (dx) e[k] = _mm256_add_epi32(e[k], stepX[k]);
-                    if (dy) e[k] = _mm256_add_epi32(e[k], stepY[k]);
+                    for (int i = 0; i < dx; ++i) e[k] = _mm256_add_epi32(e[k], stepX[k]);
+                    for (int i = 0; i < dy; ++i) e[k] = _mm256_add_epi32(e[k], stepY[k]);
                 }
                 __m256i in = _mm256_cmpgt_epi32(_mm256_or_si256(_mm256_or_si256(e[0], e[1]), e[2]), _mm256_set1_epi32(-1));
-                if (dx) in = _mm256_andnot_si256(_mm256_cmpgt_epi32(one, lastX), in);
-                if (dy) in = _mm256_andnot_si256(_mm256_cmpgt_epi32(one, lastY), in);
+                if (dx) in = _mm256_andnot_si256(_mm256_cmpgt_epi32(_mm256_set1_epi32(dx), lastX), in);
+                if (dy) in = _mm256_andnot_si256(_mm256_cmpgt_epi32(_mm256_set1_epi32(dy), lastY), in);
                 const __m256 z = _mm256_add_ps(_mm256_add_ps(Z[0], _mm256_mul_ps(_mm256_cvtepi32_ps(e[2]), dz1)),
                                                _mm256_mul_ps(_mm256_cvtepi32_ps(e[0]), dz2));
                 _mm256_store_si256(reinterpret_cast<__m256i*>(words[c]), _mm256_add_epi32(word, _mm256_set1_epi32(dy * width + dx)));
@@ -603,7 +612,7 @@ void binChunk(Rasterizer::Chunk& chunk, Rasterizer::BinScratch& scratch, int wid
         alignas(32) int32_t bandOf[8];
         _mm256_store_si256(reinterpret_cast<__m256i*>(bandOf),
                            _mm256_min_epi32(_mm256_srai_epi32(y0, kBandShift), _mm256_set1_epi32(bands - 1)));
-        for (int c = 0; c < 4; ++c) {
+        for (int c = 0; c < candidates; ++c) {
             const __m256i bits = _mm256_load_si256(reinterpret_cast<const __m256i*>(inBits[c]));
             _mm256_store_si256(reinterpret_cast<__m256i*>(inBits[c]), _mm256_and_si256(bits, fast));
         }
@@ -613,7 +622,7 @@ void binChunk(Rasterizer::Chunk& chunk, Rasterizer::BinScratch& scratch, int wid
             uint32_t* outBands = scratch.wordBands.data() + n;
             const uint32_t bandPair = static_cast<uint32_t>(bandOf[l]) * 0x10001u;
             size_t m = 0;
-            for (int c = 0; c < 4; ++c) {
+            for (int c = 0; c < candidates; ++c) {
                 out[m] = words[c][l];
                 out[m + 1] = depths[c][l];
                 outBands[m] = outBands[m + 1] = bandPair;
@@ -622,7 +631,7 @@ void binChunk(Rasterizer::Chunk& chunk, Rasterizer::BinScratch& scratch, int wid
             n += m;
             count[bandOf[l]] += static_cast<uint32_t>(m);
         };
-        reserve(64);
+        reserve(16 * kCandidates);
         if (otherBits == 0) {
             // Without a branch per lane: which lanes list fragments is a coin toss too.
             for (int l = 0; l < 8; ++l) emit(l);
@@ -631,7 +640,7 @@ void binChunk(Rasterizer::Chunk& chunk, Rasterizer::BinScratch& scratch, int wid
         for (int l = 0; l < 8; ++l) {
             if (otherBits & (1 << l)) {
                 binTriangle(t + l);
-                reserve(64);
+                reserve(16 * kCandidates);
             } else {
                 emit(l);
             }
