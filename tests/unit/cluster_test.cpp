@@ -192,3 +192,35 @@ TEST(Raster, SkippedClustersHoldOnlyCulledFaces) {
     // sliver faces cannot be proven; some dozens remain (29 of 4000 with this seed).
     EXPECT_GT(skipped, 10) << skipped << " of " << tried;
 }
+
+// Clip positions given per block by a function (outline hulls) draw what the same positions
+// stored do, clipped triangles included (they ask for their vertices again).
+TEST(Raster, ClipPositionsOnDemandDrawTheSame) {
+    ThreadPool pool(2);
+    Rasterizer raster(pool);
+    const MeshData sphere = makeUvSphere(1.0f, 300, 150);
+    // The camera inside the sphere's far half: many triangles cross the near plane.
+    const glm::mat4 clipFromObject = glm::perspective(1.2f, 4.0f / 3, 0.5f, 10.0f) *
+                                     glm::lookAt(glm::vec3(0.2f, 0.1f, 0.9f), glm::vec3(0, 0, -1), glm::vec3(0, 1, 0));
+    std::vector<glm::vec4> clip;
+    for (const glm::vec3& p : sphere.positions) clip.push_back(clipFromObject * glm::vec4(p, 1));
+    const ClipPositionsFn of = [&](size_t first, size_t count, glm::vec4* out) {
+        for (size_t i = 0; i < count; ++i) out[i] = clip[first + i];
+    };
+    for (Cull cull : {Cull::Back, Cull::Front}) {
+        DrawCall stored{{}, glm::mat4(1.0f), clip, sphere.indices, cull, false, 0, {}, nullptr, 0};
+        DrawCall computed{{}, glm::mat4(1.0f), {}, sphere.indices, cull, false, 0, {}, &of, clip.size()};
+        DepthTarget a, b;
+        a.reset(320, 240, true);
+        b.reset(320, 240, true);
+        const RasterStats sa = raster.draw(std::span<const DrawCall>(&stored, 1), a);
+        const RasterStats sb = raster.draw(std::span<const DrawCall>(&computed, 1), b);
+        EXPECT_EQ(sa.trianglesSetUp, sb.trianglesSetUp);
+        EXPECT_TRUE(std::equal(a.id.begin(), a.id.end(), b.id.begin()));
+        EXPECT_EQ(std::memcmp(a.depth.data(), b.depth.data(), a.depth.size() * sizeof(float)), 0);
+        size_t drawn = 0;
+        for (uint32_t id : a.id) drawn += id != 0;
+        // From inside, the sphere's back faces fill most of the view.
+        if (cull == Cull::Front) EXPECT_GT(drawn, 320u * 240u / 2);
+    }
+}

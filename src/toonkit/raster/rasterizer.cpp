@@ -86,7 +86,7 @@ struct Rasterizer::ClusterCuller {
 
     ClusterCuller() = default;
     ClusterCuller(const DrawCall& draw, int w, int h) {
-        if (draw.clusters.empty() || !draw.clipPositions.empty() || draw.cull == Cull::None) return;
+        if (draw.clusters.empty() || !draw.clipPositions.empty() || draw.clipPositionsOf || draw.cull == Cull::None) return;
         // culled(): Back culls a positive raster area unless mirrored, Front the other sign;
         // the raster area has the opposite sign of the determinant.
         const double rasterSign = (draw.cull == Cull::Back) != draw.mirrored ? 1.0 : -1.0;
@@ -221,7 +221,13 @@ inline void projectInside(const glm::vec4& p, int width, int height, int32_t& x,
 }
 
 inline glm::vec4 clipPosition(const DrawCall& draw, uint32_t v) {
-    return draw.clipPositions.empty() ? draw.clipFromPosition * glm::vec4(draw.positions[v], 1.0f) : draw.clipPositions[v];
+    if (!draw.clipPositions.empty()) return draw.clipPositions[v];
+    if (draw.clipPositionsOf) {
+        glm::vec4 c;
+        (*draw.clipPositionsOf)(v, 1, &c);
+        return c;
+    }
+    return draw.clipFromPosition * glm::vec4(draw.positions[v], 1.0f);
 }
 
 // Projects vertices [first, first + count) of a draw, 64 at a time in branch-free loops the
@@ -231,14 +237,17 @@ inline glm::vec4 clipPosition(const DrawCall& draw, uint32_t v) {
 void projectVertices(const DrawCall& draw, size_t first, size_t count, int width, int height, ScreenVertex* out) {
     constexpr size_t kLanes = 64;
     const glm::mat4& M = draw.clipFromPosition;
-    const bool precomputed = !draw.clipPositions.empty();
+    const bool precomputed = !draw.clipPositions.empty() || draw.clipPositionsOf;
     const float fw = static_cast<float>(width), fh = static_cast<float>(height);
     for (size_t start = first; start < first + count; start += kLanes) {
         const size_t n = std::min(kLanes, first + count - start);
         float cx[kLanes], cy[kLanes], cz[kLanes], cw[kLanes];
         if (precomputed) {
+            glm::vec4 computed[kLanes];
+            const glm::vec4* clip = draw.clipPositions.empty() ? computed : &draw.clipPositions[start];
+            if (draw.clipPositions.empty()) (*draw.clipPositionsOf)(start, n, computed);
             for (size_t i = 0; i < n; ++i) {
-                const glm::vec4& c = draw.clipPositions[start + i];
+                const glm::vec4& c = clip[i];
                 cx[i] = c.x;
                 cy[i] = c.y;
                 cz[i] = c.z;
@@ -910,8 +919,13 @@ bool Rasterizer::triangleCulled(const DrawCall& draw, size_t triangle, int width
     for (int i = 0; i < 3; ++i) {
         DrawCall one = draw;
         const uint32_t index = draw.indices[triangle * 3 + i];
-        if (draw.clipPositions.empty()) one.positions = draw.positions.subspan(index, 1);
-        else one.clipPositions = draw.clipPositions.subspan(index, 1);
+        const glm::vec4 clip = draw.positions.empty() ? clipPosition(draw, index) : glm::vec4(0);
+        if (!draw.positions.empty()) {
+            one.positions = draw.positions.subspan(index, 1);
+        } else {
+            one.clipPositionsOf = nullptr;
+            one.clipPositions = std::span<const glm::vec4>(&clip, 1);
+        }
         projectVertices(one, 0, 1, width, height, &v[i]);
     }
     if (v[0].code | v[1].code | v[2].code) return false;
@@ -946,7 +960,9 @@ RasterStats Rasterizer::run(std::span<const DrawCall> draws, int width, int heig
     constexpr size_t kBlock = 16384;
     std::vector<Block> blocks;
     for (size_t d = 0; d < draws.size(); ++d) {
-        const size_t n = draws[d].clipPositions.empty() ? draws[d].positions.size() : draws[d].clipPositions.size();
+        const size_t n = !draws[d].clipPositions.empty() ? draws[d].clipPositions.size()
+                         : draws[d].clipPositionsOf ? draws[d].vertexCount
+                                                    : draws[d].positions.size();
         screen_[d].resize(n);
         for (size_t first = 0; first < n; first += kBlock) blocks.push_back({d, first, std::min(kBlock, n - first)});
     }

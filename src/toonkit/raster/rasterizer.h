@@ -38,10 +38,15 @@ struct DepthTarget {
     void reset(int w, int h, bool ids);
 };
 
+// Clip positions of vertices [first, first + count) of a draw, into out.
+using ClipPositionsFn = std::function<void(size_t first, size_t count, glm::vec4* out)>;
+
 struct DrawCall {
     // Vertex positions in clip space: `positions` transformed by `clipFromPosition` in the
-    // projection phase (nothing stored per vertex), or, when the caller has them (outline
-    // hulls), `clipPositions`, one per vertex.
+    // projection phase (nothing stored per vertex), or, when the caller has them,
+    // `clipPositions`, one per vertex, or, for outline hulls, `clipPositionsOf` the
+    // `vertexCount` vertices, called by the projection phase a block at a time (and for the
+    // few vertices a clipped triangle needs again) so that they are never stored.
     std::span<const glm::vec3> positions;
     glm::mat4 clipFromPosition{1.0f};
     std::span<const glm::vec4> clipPositions;
@@ -52,6 +57,8 @@ struct DrawCall {
     // buildTriangleClusters() of `positions` and `indices` (not for clipPositions): runs the
     // rasterizer can prove culled are skipped whole. Empty: every triangle is tested.
     std::span<const TriangleCluster> clusters;
+    const ClipPositionsFn* clipPositionsOf = nullptr;  // see positions
+    size_t vertexCount = 0;                            // with clipPositionsOf
 };
 
 // Rows [y0, y0 + rows) of a drawBands() image: depth and ids (0 = empty, as DepthTarget)

@@ -33,8 +33,8 @@ struct MeshFrame {
     struct ShadeVertex {
         float cx, cy, cw, p[3], n[3];
     };
-    NoInitVector<ShadeVertex> shade;  // both written in full by the vertex pass
-    NoInitVector<glm::vec4> outlineClip;
+    NoInitVector<ShadeVertex> shade;  // written in full by the vertex pass
+    bool outline = false;             // drawn with an outline hull
 };
 
 // Per vertex: world position, unit world normal and clip position (as worldFromObject,
@@ -420,30 +420,37 @@ void Renderer::renderInto(const Scene& scene, const std::vector<Material>& mater
         clipFromObject[i] = frame.clipFromWorld * mesh.worldFromObject;
         MeshFrame& mf = meshes[i];
         mf.shade.resize(n);
-        if (options.outlines && mat.enableOutline) mf.outlineClip.resize(n);
+        mf.outline = options.outlines && mat.enableOutline;
         for (size_t first = 0; first < n; first += kBlock) blocks.push_back({i, first, std::min(kBlock, n - first)});
     }
     pool_.parallelFor(scene.meshes.size(), [&](size_t i, unsigned) {
         const MeshInstance& mesh = scene.meshes[i];
-        if (!meshes[i].outlineClip.empty() && materials[mesh.materialSlot].outlineNormals == OutlineNormals::Smooth)
+        if (meshes[i].outline && materials[mesh.materialSlot].outlineNormals == OutlineNormals::Smooth)
             smoothNormals[i] = smoothOutlineNormals(mesh.objectPositions, mesh.objectNormals);
     });
     pool_.parallelFor(blocks.size(), [&](size_t b, unsigned) {
         const Block& block = blocks[b];
         const MeshInstance& mesh = scene.meshes[block.mesh];
-        const Material& mat = materials[mesh.materialSlot];
         MeshFrame& mf = meshes[block.mesh];
         const glm::mat3& nfo = normalFromObject[block.mesh];
         transformVertices(mesh.worldFromObject, nfo, clipFromObject[block.mesh], &mesh.objectPositions[block.first],
                           &mesh.objectNormals[block.first], block.count, &mf.shade[block.first]);
-        if (!mf.outlineClip.empty()) {
-            OutlineTransform xf{mesh.worldFromObject, nfo, frame.clipFromWorld, frame.aspect};
-            const auto& outlineNormals = smoothNormals[block.mesh].empty() ? mesh.objectNormals : smoothNormals[block.mesh];
-            outlineClipPositions(mat, xf, std::span(mesh.objectPositions).subspan(block.first, block.count),
-                                 std::span(outlineNormals).subspan(block.first, block.count),
-                                 std::span(mf.outlineClip).subspan(block.first, block.count));
-        }
     });
+
+    // Outline hulls: their clip positions come in blocks as the rasterizer projects them.
+    std::vector<ClipPositionsFn> hullClip(scene.meshes.size());
+    for (size_t i = 0; i < scene.meshes.size(); ++i) {
+        if (!meshes[i].outline) continue;
+        const MeshInstance& mesh = scene.meshes[i];
+        const auto& outlineNormals = smoothNormals[i].empty() ? mesh.objectNormals : smoothNormals[i];
+        hullClip[i] = [&mat = materials[mesh.materialSlot], xf = OutlineTransform{mesh.worldFromObject, normalFromObject[i],
+                                                                                   frame.clipFromWorld, frame.aspect},
+                       positions = std::span<const glm::vec3>(mesh.objectPositions),
+                       normals = std::span<const glm::vec3>(outlineNormals)](size_t first, size_t count, glm::vec4* out) {
+            outlineClipPositions(mat, xf, positions.subspan(first, count), normals.subspan(first, count),
+                                 std::span<glm::vec4>(out, count));
+        };
+    }
 
     stats.vertexMs = msSince(t0);
 
@@ -457,7 +464,7 @@ void Renderer::renderInto(const Scene& scene, const std::vector<Material>& mater
         for (size_t i = 0; i < scene.meshes.size(); ++i)
             draws.push_back({scene.meshes[i].objectPositions, frame.lightClipFromWorld * scene.meshes[i].worldFromObject, {},
                              scene.meshes[i].indices, scene.meshes[i].closed ? Cull::Back : Cull::None,
-                             isMirrored(scene.meshes[i].worldFromObject), 0, scene.meshes[i].clusters});
+                             isMirrored(scene.meshes[i].worldFromObject), 0, scene.meshes[i].clusters, nullptr, 0});
         stats.shadowPass = raster_.draw(draws, shadowMap);
         stats.shadowMs = msSince(ts);
     }
@@ -473,17 +480,17 @@ void Renderer::renderInto(const Scene& scene, const std::vector<Material>& mater
     std::vector<DrawInfo> infos;
     uint32_t nextId = 0;
     for (size_t i = 0; i < scene.meshes.size(); ++i) {
-        if (meshes[i].outlineClip.empty()) continue;
+        if (!meshes[i].outline) continue;
         bool mirrored = isMirrored(scene.meshes[i].worldFromObject);
-        draws.push_back(
-            {{}, glm::mat4(1.0f), meshes[i].outlineClip, scene.meshes[i].indices, Cull::Front, mirrored, nextId, {}});
+        draws.push_back({{}, glm::mat4(1.0f), {}, scene.meshes[i].indices, Cull::Front, mirrored, nextId, {}, &hullClip[i],
+                         scene.meshes[i].objectPositions.size()});
         infos.push_back({nextId, nextId + static_cast<uint32_t>(scene.meshes[i].triangleCount()), i, true});
         nextId += static_cast<uint32_t>(scene.meshes[i].triangleCount());
     }
     for (size_t i = 0; i < scene.meshes.size(); ++i) {
         bool mirrored = isMirrored(scene.meshes[i].worldFromObject);
         draws.push_back({scene.meshes[i].objectPositions, clipFromObject[i], {}, scene.meshes[i].indices, Cull::Back,
-                         mirrored, nextId, scene.meshes[i].clusters});
+                         mirrored, nextId, scene.meshes[i].clusters, nullptr, 0});
         infos.push_back({nextId, nextId + static_cast<uint32_t>(scene.meshes[i].triangleCount()), i, false});
         nextId += static_cast<uint32_t>(scene.meshes[i].triangleCount());
     }
