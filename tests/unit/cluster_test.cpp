@@ -20,7 +20,8 @@ MeshData makeGrid(int n, float size) {
     MeshData m;
     for (int z = 0; z <= n; ++z)
         for (int x = 0; x <= n; ++x) {
-            m.positions.push_back(glm::vec3((float(x) / n - 0.5f) * size, 0, (float(z) / n - 0.5f) * size));
+            m.positions.push_back(
+                glm::vec3((float(x) / n - 0.5f) * size, 0, (float(z) / n - 0.5f) * size));
             m.normals.push_back(glm::vec3(0, 1, 0));
         }
     for (int z = 0; z < n; ++z)
@@ -37,9 +38,10 @@ struct Outcome {
 };
 
 // Draws `mesh` under clipFromPosition into W×H with and without its clusters.
-Outcome drawBothWays(Rasterizer& raster, const MeshData& mesh, const glm::mat4& clipFromPosition, Cull cull,
-                     bool mirrored, int W, int H) {
-    const std::vector<TriangleCluster> clusters = buildTriangleClusters(mesh.positions, mesh.indices);
+Outcome drawBothWays(Rasterizer& raster, const MeshData& mesh, const glm::mat4& clipFromPosition,
+                     Cull cull, bool mirrored, int W, int H) {
+    const std::vector<TriangleCluster> clusters =
+        buildTriangleClusters(mesh.positions, mesh.indices);
     DrawCall d{mesh.positions, clipFromPosition, {}, mesh.indices, cull, mirrored, 0, {}};
     DepthTarget plain, culled;
     plain.reset(W, H, true);
@@ -48,7 +50,8 @@ Outcome drawBothWays(Rasterizer& raster, const MeshData& mesh, const glm::mat4& 
     culled.reset(W, H, true);
     const RasterStats st = raster.draw(std::span<const DrawCall>(&d, 1), culled);
     const bool same = std::equal(plain.id.begin(), plain.id.end(), culled.id.begin()) &&
-                      std::memcmp(plain.depth.data(), culled.depth.data(), plain.depth.size() * sizeof(float)) == 0;
+                      std::memcmp(plain.depth.data(), culled.depth.data(),
+                                  plain.depth.size() * sizeof(float)) == 0;
     return {same, st.trianglesClusterCulled, mesh.indices.size() / 3};
 }
 
@@ -64,8 +67,11 @@ TEST(Topology, ClusterBoundsHoldEveryTriangle) {
         EXPECT_GT(c.cosSpread, 0.999f);
         EXPECT_NEAR(c.minDoubleArea, (2.0f / 12) * (2.0f / 12), 1e-4f);
         EXPECT_NEAR(c.maxEdge, std::sqrt(2.0f) * 2.0f / 12, 1e-4f);
-        for (size_t t = k * kClusterTriangles; t < std::min(grid.indices.size() / 3, (k + 1) * kClusterTriangles); ++t)
-            for (int i = 0; i < 3; ++i) EXPECT_LE(glm::length(grid.positions[grid.indices[t * 3 + i]] - c.center), c.radius);
+        for (size_t t = k * kClusterTriangles;
+             t < std::min(grid.indices.size() / 3, (k + 1) * kClusterTriangles); ++t)
+            for (int i = 0; i < 3; ++i)
+                EXPECT_LE(glm::length(grid.positions[grid.indices[t * 3 + i]] - c.center),
+                          c.radius);
     }
 
     // A degenerate face leaves its run without an area bound; a fold past 90° without a cone.
@@ -73,13 +79,15 @@ TEST(Topology, ClusterBoundsHoldEveryTriangle) {
     bad.indices[2] = bad.indices[1];
     bad.positions.push_back(glm::vec3(0, -1, 0));
     const uint32_t below = static_cast<uint32_t>(bad.positions.size() - 1);
-    bad.indices.insert(bad.indices.end(), {0, 1, below});  // a second run: one face up, one sideways
+    bad.indices.insert(bad.indices.end(),
+                       {0, 1, below});  // a second run: one face up, one sideways
     bad.indices.insert(bad.indices.end(), {0, 5, 1});
     const auto badClusters = buildTriangleClusters(bad.positions, bad.indices);
     ASSERT_EQ(badClusters.size(), 1u);
     EXPECT_EQ(badClusters[0].minDoubleArea, 0.0f);
     MeshData folded;
-    folded.positions = {{0, 0, 0}, {1, 0, 0}, {0, 0, 1}, {0, 0, 0}, {0, 1, 0}, {1, 0, 0}, {0, 0, 0}, {0, -1, 0}, {1, 0, 0}};
+    folded.positions = {{0, 0, 0}, {1, 0, 0}, {0, 0, 1},  {0, 0, 0}, {0, 1, 0},
+                        {1, 0, 0}, {0, 0, 0}, {0, -1, 0}, {1, 0, 0}};
     folded.indices = {0, 2, 1, 3, 5, 4, 6, 8, 7};  // up, towards +z, towards -z: a half-space apart
     EXPECT_LE(buildTriangleClusters(folded.positions, folded.indices)[0].cosSpread, 0.0f);
 }
@@ -96,30 +104,40 @@ TEST(Raster, ClusterCullingNeverChangesAPixel) {
         // near, far and partly behind the camera; perspective and orthographic; both culls;
         // mirrored transforms.
         const bool grid = i % 3 == 2;
-        const MeshData mesh = grid ? makeGrid(20 + int(u(rng) * 60), 2.0f)
-                                   : makeUvSphere(1.0f, 8 + int(u(rng) * 600), 4 + int(u(rng) * 300));
+        const MeshData mesh =
+            grid ? makeGrid(20 + int(u(rng) * 60), 2.0f)
+                 : makeUvSphere(1.0f, 8 + int(u(rng) * 600), 4 + int(u(rng) * 300));
         const int W = 64 + int(u(rng) * 400), H = 48 + int(u(rng) * 300);
         const float distance = grid ? 1.5f + u(rng) * 6 : 1.2f + std::pow(u(rng), 2.0f) * 300;
-        const glm::vec3 eye = distance * glm::normalize(glm::vec3(u(rng) - 0.5f, grid ? 0.002f * (u(rng) - 0.5f) : u(rng) - 0.5f,
-                                                                  u(rng) - 0.5f));
-        const glm::mat4 viewFromWorld = glm::lookAt(eye, glm::vec3(u(rng) - 0.5f, 0, u(rng) - 0.5f) * 0.8f, glm::vec3(0, 1, 0));
+        const glm::vec3 eye =
+            distance *
+            glm::normalize(glm::vec3(u(rng) - 0.5f, grid ? 0.002f * (u(rng) - 0.5f) : u(rng) - 0.5f,
+                                     u(rng) - 0.5f));
+        const glm::mat4 viewFromWorld =
+            glm::lookAt(eye, glm::vec3(u(rng) - 0.5f, 0, u(rng) - 0.5f) * 0.8f, glm::vec3(0, 1, 0));
         const bool ortho = i % 4 == 3;
-        const glm::mat4 clipFromView = ortho ? glm::ortho(-1.5f, 1.5f, -1.2f, 1.2f, 0.1f, distance + 3)
-                                             : glm::perspective(0.3f + u(rng) * 1.5f, float(W) / H, 0.05f + u(rng), distance * 3);
-        glm::mat4 worldFromObject = glm::rotate(glm::mat4(1), u(rng) * 6.28f, glm::normalize(glm::vec3(u(rng), 1, u(rng))));
+        const glm::mat4 clipFromView =
+            ortho ? glm::ortho(-1.5f, 1.5f, -1.2f, 1.2f, 0.1f, distance + 3)
+                  : glm::perspective(0.3f + u(rng) * 1.5f, float(W) / H, 0.05f + u(rng),
+                                     distance * 3);
+        glm::mat4 worldFromObject =
+            glm::rotate(glm::mat4(1), u(rng) * 6.28f, glm::normalize(glm::vec3(u(rng), 1, u(rng))));
         const bool mirrored = i % 5 == 4;
         if (mirrored) worldFromObject = glm::scale(worldFromObject, glm::vec3(-1, 1, 1));
         const Cull cull = i % 2 ? Cull::Front : Cull::Back;
-        const Outcome o = drawBothWays(raster, mesh, clipFromView * viewFromWorld * worldFromObject, cull, mirrored, W, H);
-        EXPECT_TRUE(o.same) << "case " << i << ": " << (grid ? "grid" : "sphere") << " " << W << "x" << H
-                            << (ortho ? " orthographic" : " perspective") << " distance " << distance;
+        const Outcome o = drawBothWays(raster, mesh, clipFromView * viewFromWorld * worldFromObject,
+                                       cull, mirrored, W, H);
+        EXPECT_TRUE(o.same) << "case " << i << ": " << (grid ? "grid" : "sphere") << " " << W << "x"
+                            << H << (ortho ? " orthographic" : " perspective") << " distance "
+                            << distance;
         culled += o.clusterCulled;
         triangles += o.triangles;
         ++cases;
     }
     // It must also do something (though far, sub-pixel spheres and grazing grids give it
     // nothing to prove).
-    EXPECT_GT(culled, triangles / 20) << culled << " of " << triangles << " triangles in " << cases << " cases";
+    EXPECT_GT(culled, triangles / 20)
+        << culled << " of " << triangles << " triangles in " << cases << " cases";
 }
 
 TEST(Raster, ClusterCullingKeepsCullingModesApart) {
@@ -137,15 +155,16 @@ TEST(Raster, ClusterCullingKeepsCullingModesApart) {
         for (bool mirrored : {false, true}) {
             const Outcome o = drawBothWays(raster, sphere, clip, cull, mirrored, 256, 256);
             EXPECT_TRUE(o.same);
-            EXPECT_GT(o.clusterCulled, o.triangles / 8) << "cull " << int(cull) << " mirrored " << mirrored;
+            EXPECT_GT(o.clusterCulled, o.triangles / 8)
+                << "cull " << int(cull) << " mirrored " << mirrored;
         }
 }
 
 // The proof itself, where it is tightest: runs of triangles, slivers among them (edges up
-// to 10^5 times longer than they are wide), in one plane that faces away by as little as half a degree, near and
-// far, on image sizes up to 1920×1080. Whenever a run is skipped, the per-triangle test
-// must cull every one of its faces. (With the rounding margin taken out of the proof this
-// test finds faces that rounding turns around.)
+// to 10^5 times longer than they are wide), in one plane that faces away by as little as half a
+// degree, near and far, on image sizes up to 1920×1080. Whenever a run is skipped, the per-triangle
+// test must cull every one of its faces. (With the rounding margin taken out of the proof this test
+// finds faces that rounding turns around.)
 TEST(Raster, SkippedClustersHoldOnlyCulledFaces) {
     std::mt19937 rng(15122026);
     std::uniform_real_distribution<float> u(0, 1);
@@ -153,13 +172,16 @@ TEST(Raster, SkippedClustersHoldOnlyCulledFaces) {
     for (int i = 0; i < 4000; ++i) {
         const int W = 32 + int(u(rng) * 1888), H = 32 + int(u(rng) * 1048);
         const float distance = 1.5f * std::pow(40.0f, u(rng));
-        const glm::mat4 clipFromWorld = glm::perspective(0.2f + u(rng) * 1.6f, float(W) / H, 0.01f, distance * 4) *
-                                        glm::lookAt(glm::vec3(0, 0, distance), glm::vec3(0), glm::vec3(0, 1, 0));
-        const glm::vec3 center = glm::vec3(u(rng) - 0.5f, u(rng) - 0.5f, u(rng) - 0.5f) * (0.3f * distance);
+        const glm::mat4 clipFromWorld =
+            glm::perspective(0.2f + u(rng) * 1.6f, float(W) / H, 0.01f, distance * 4) *
+            glm::lookAt(glm::vec3(0, 0, distance), glm::vec3(0), glm::vec3(0, 1, 0));
+        const glm::vec3 center =
+            glm::vec3(u(rng) - 0.5f, u(rng) - 0.5f, u(rng) - 0.5f) * (0.3f * distance);
         const glm::vec3 toEye = glm::normalize(glm::vec3(0, 0, distance) - center);
         // A unit normal facing away from the eye by `tilt` (0.5° to 60°).
         const float tilt = glm::radians(0.5f * std::pow(120.0f, u(rng)));
-        glm::vec3 side = glm::normalize(glm::cross(toEye, glm::vec3(u(rng) - 0.5f, u(rng) - 0.5f, u(rng) - 0.5f)));
+        glm::vec3 side = glm::normalize(
+            glm::cross(toEye, glm::vec3(u(rng) - 0.5f, u(rng) - 0.5f, u(rng) - 0.5f)));
         const glm::vec3 normal = glm::normalize(-std::sin(tilt) * toEye + std::cos(tilt) * side);
         const glm::vec3 t0 = glm::normalize(glm::cross(normal, side)), t1 = glm::cross(normal, t0);
         const float patch = distance * 1e-4f * std::pow(1000.0f, u(rng));
@@ -168,12 +190,14 @@ TEST(Raster, SkippedClustersHoldOnlyCulledFaces) {
         for (size_t k = 0; k < kClusterTriangles; ++k) {
             const float a = u(rng) * 6.2832f, length = patch * (0.2f + 2.8f * u(rng));
             const float width = length * std::pow(10.0f, -sliver * u(rng));
-            const glm::vec3 along = std::cos(a) * t0 + std::sin(a) * t1, across = glm::cross(normal, along);
+            const glm::vec3 along = std::cos(a) * t0 + std::sin(a) * t1,
+                            across = glm::cross(normal, along);
             const glm::vec3 c = center + patch * ((u(rng) - 0.5f) * t0 + (u(rng) - 0.5f) * t1);
             const uint32_t base = static_cast<uint32_t>(m.positions.size());
             // Counter-clockwise about `normal`: (along, across, normal) is right-handed.
-            m.positions.insert(m.positions.end(), {c - 0.5f * length * along, c + 0.5f * length * along,
-                                                   c + (u(rng) - 0.5f) * length * along + width * across});
+            m.positions.insert(m.positions.end(),
+                               {c - 0.5f * length * along, c + 0.5f * length * along,
+                                c + (u(rng) - 0.5f) * length * along + width * across});
             m.indices.insert(m.indices.end(), {base, base + 1, base + 2});
         }
         const auto clusters = buildTriangleClusters(m.positions, m.indices);
@@ -185,8 +209,8 @@ TEST(Raster, SkippedClustersHoldOnlyCulledFaces) {
         ++skipped;
         for (size_t t = 0; t < kClusterTriangles; ++t)
             ASSERT_TRUE(Rasterizer::triangleCulled(d, t, W, H))
-                << "case " << i << ", face " << t << ": " << W << "x" << H << ", tilt " << glm::degrees(tilt)
-                << "°, patch " << patch << " at " << distance;
+                << "case " << i << ", face " << t << ": " << W << "x" << H << ", tilt "
+                << glm::degrees(tilt) << "°, patch " << patch << " at " << distance;
     }
     // Half the cases cull the side the runs face (never skipped), and runs of sub-pixel or
     // sliver faces cannot be proven; some dozens remain (29 of 4000 with this seed).
@@ -200,8 +224,9 @@ TEST(Raster, ClipPositionsOnDemandDrawTheSame) {
     Rasterizer raster(pool);
     const MeshData sphere = makeUvSphere(1.0f, 300, 150);
     // The camera inside the sphere's far half: many triangles cross the near plane.
-    const glm::mat4 clipFromObject = glm::perspective(1.2f, 4.0f / 3, 0.5f, 10.0f) *
-                                     glm::lookAt(glm::vec3(0.2f, 0.1f, 0.9f), glm::vec3(0, 0, -1), glm::vec3(0, 1, 0));
+    const glm::mat4 clipFromObject =
+        glm::perspective(1.2f, 4.0f / 3, 0.5f, 10.0f) *
+        glm::lookAt(glm::vec3(0.2f, 0.1f, 0.9f), glm::vec3(0, 0, -1), glm::vec3(0, 1, 0));
     std::vector<glm::vec4> clip;
     for (const glm::vec3& p : sphere.positions) clip.push_back(clipFromObject * glm::vec4(p, 1));
     const ClipPositionsFn of = [&](size_t first, size_t count, glm::vec4* out) {
@@ -209,7 +234,8 @@ TEST(Raster, ClipPositionsOnDemandDrawTheSame) {
     };
     for (Cull cull : {Cull::Back, Cull::Front}) {
         DrawCall stored{{}, glm::mat4(1.0f), clip, sphere.indices, cull, false, 0, {}, nullptr, 0};
-        DrawCall computed{{}, glm::mat4(1.0f), {}, sphere.indices, cull, false, 0, {}, &of, clip.size()};
+        DrawCall computed{{},  glm::mat4(1.0f), {}, sphere.indices, cull, false, 0, {},
+                          &of, clip.size()};
         DepthTarget a, b;
         a.reset(320, 240, true);
         b.reset(320, 240, true);

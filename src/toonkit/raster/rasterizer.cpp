@@ -18,8 +18,10 @@ void DepthTarget::reset(int w, int h, bool ids) {
     height = h;
     writeIds = ids;
     depth.resize(static_cast<size_t>(w) * h);
-    if (ids) id.resize(static_cast<size_t>(w) * h);
-    else id.clear();
+    if (ids)
+        id.resize(static_cast<size_t>(w) * h);
+    else
+        id.clear();
 }
 
 namespace {
@@ -76,7 +78,7 @@ struct Rasterizer::ClusterCuller {
     glm::dvec3 row[4];       // linear parts of clip x, y, z, w
     double offset[4] = {};
     double rowLength[4] = {};
-    double s = 0;  // det(A)
+    double s = 0;     // det(A)
     glm::dvec3 q{0};  // adj(A) b
     struct Plane {
         glm::dvec3 gradient;
@@ -86,7 +88,9 @@ struct Rasterizer::ClusterCuller {
 
     ClusterCuller() = default;
     ClusterCuller(const DrawCall& draw, int w, int h) {
-        if (draw.clusters.empty() || !draw.clipPositions.empty() || draw.clipPositionsOf || draw.cull == Cull::None) return;
+        if (draw.clusters.empty() || !draw.clipPositions.empty() || draw.clipPositionsOf ||
+            draw.cull == Cull::None)
+            return;
         // culled(): Back culls a positive raster area unless mirrored, Front the other sign;
         // the raster area has the opposite sign of the determinant.
         const double rasterSign = (draw.cull == Cull::Back) != draw.mirrored ? 1.0 : -1.0;
@@ -99,10 +103,12 @@ struct Rasterizer::ClusterCuller {
         }
         const glm::dvec3 &rx = row[0], &ry = row[1], &rw = row[3];
         s = glm::dot(rx, glm::cross(ry, rw));
-        q = offset[0] * glm::cross(ry, rw) + offset[1] * glm::cross(rw, rx) + offset[3] * glm::cross(rx, ry);
+        q = offset[0] * glm::cross(ry, rw) + offset[1] * glm::cross(rw, rx) +
+            offset[3] * glm::cross(rx, ry);
         // planeDistance()'s six planes: near, far, and the guard band.
         const int planeRows[6][2] = {{2, 3}, {3, 2}, {3, 0}, {3, 0}, {3, 1}, {3, 1}};
-        const double planeSigns[6][2] = {{1, 1}, {1, -1}, {kGuard, -1}, {kGuard, 1}, {kGuard, -1}, {kGuard, 1}};
+        const double planeSigns[6][2] = {{1, 1},      {1, -1},      {kGuard, -1},
+                                         {kGuard, 1}, {kGuard, -1}, {kGuard, 1}};
         for (int p = 0; p < 6; ++p) {
             const int a = planeRows[p][0], b = planeRows[p][1];
             planes[p].gradient = planeSigns[p][0] * row[a] + planeSigns[p][1] * row[b];
@@ -111,7 +117,8 @@ struct Rasterizer::ClusterCuller {
         }
         width = w;
         height = h;
-        enabled = std::isfinite(s) && std::isfinite(q.x) && std::isfinite(q.y) && std::isfinite(q.z);
+        enabled =
+            std::isfinite(s) && std::isfinite(q.x) && std::isfinite(q.y) && std::isfinite(q.z);
     }
 
     bool culls(const TriangleCluster& cluster) const {
@@ -121,28 +128,39 @@ struct Rasterizer::ClusterCuller {
         for (const Plane& p : planes) {
             const double d = glm::dot(p.gradient, c) + p.offset;
             // Well inside, by more than the float error of a vertex's clip coordinates.
-            if (!(d - r * p.gradientLength > 1e-5 * (p.gradientLength * extent + std::abs(p.offset)))) return false;
+            if (!(d - r * p.gradientLength >
+                  1e-5 * (p.gradientLength * extent + std::abs(p.offset))))
+                return false;
         }
         const double w = glm::dot(row[3], c) + offset[3];
         const double wMin = w - r * rowLength[3], wMax = w + r * rowLength[3];
         if (!(wMin > 0)) return false;
         const glm::dvec3 axis(cluster.axis);
         const glm::dvec3 v = s * c + q;
-        const double along = cullDetSign * glm::dot(v, axis), across = glm::length(glm::cross(v, axis));
-        const double margin = along * cluster.cosSpread - across * cluster.sinSpread - std::abs(s) * r;
+        const double along = cullDetSign * glm::dot(v, axis),
+                     across = glm::length(glm::cross(v, axis));
+        const double margin =
+            along * cluster.cosSpread - across * cluster.sinSpread - std::abs(s) * r;
         if (!(margin > 0)) return false;
-        const double area = 16384.0 * width * height * cluster.minDoubleArea * margin / (wMax * wMax * wMax);
+        const double area =
+            16384.0 * width * height * cluster.minDoubleArea * margin / (wMax * wMax * wMax);
         constexpr double eps = 1.0 / (1 << 24);
         const double side = std::max(width, height);
-        const double tXY = std::max(rowLength[0], rowLength[1]) * extent + std::max(std::abs(offset[0]), std::abs(offset[1]));
+        const double tXY = std::max(rowLength[0], rowLength[1]) * extent +
+                           std::max(std::abs(offset[0]), std::abs(offset[1]));
         const double tW = rowLength[3] * extent + std::abs(offset[3]);
-        const double delta = 0.5 + 128 * side * ((4 * eps * tXY + 16 * eps * tW) / wMin + 8 * eps) + 1280 * side * eps;
+        const double delta = 0.5 + 128 * side * ((4 * eps * tXY + 16 * eps * tW) / wMin + 8 * eps) +
+                             1280 * side * eps;
         // An edge's NDC extent: |Δ(x / w)| <= (|Δx| + |x / w| |Δw|) / w, with |x / w| over the
         // sphere (at most the guard band's kGuard).
-        const double ndcX = std::min<double>(kGuard, (std::abs(glm::dot(row[0], c) + offset[0]) + r * rowLength[0]) / wMin);
-        const double ndcY = std::min<double>(kGuard, (std::abs(glm::dot(row[1], c) + offset[1]) + r * rowLength[1]) / wMin);
-        const double bx = 128 * width * (rowLength[0] + ndcX * rowLength[3]) * cluster.maxEdge / wMin;
-        const double by = 128 * height * (rowLength[1] + ndcY * rowLength[3]) * cluster.maxEdge / wMin;
+        const double ndcX = std::min<double>(
+            kGuard, (std::abs(glm::dot(row[0], c) + offset[0]) + r * rowLength[0]) / wMin);
+        const double ndcY = std::min<double>(
+            kGuard, (std::abs(glm::dot(row[1], c) + offset[1]) + r * rowLength[1]) / wMin);
+        const double bx =
+            128 * width * (rowLength[0] + ndcX * rowLength[3]) * cluster.maxEdge / wMin;
+        const double by =
+            128 * height * (rowLength[1] + ndcY * rowLength[3]) * cluster.maxEdge / wMin;
         return area > 2 * (4 * delta * (bx + by) + 8 * delta * delta);
     }
 };
@@ -160,8 +178,10 @@ struct Rasterizer::Chunk {
     const ScreenVertex* screen = nullptr;
     size_t firstTriangle = 0, triangleCount = 0;
     std::vector<uint32_t> binOffsets;  // per band, into binned
-    NoInitVector<uint32_t> binned;     // references grouped by band: triangle - firstTriangle, or kClipped | clipped index
-    std::vector<SetupTriangle> clipped;  // pieces of triangles cut by the clip planes, set up in phase one
+    NoInitVector<uint32_t> binned;     // references grouped by band: triangle - firstTriangle, or
+                                       // kClipped | clipped index
+    std::vector<SetupTriangle>
+        clipped;  // pieces of triangles cut by the clip planes, set up in phase one
     RasterStats stats;
 };
 
@@ -175,12 +195,18 @@ using ScreenVertex = Rasterizer::ScreenVertex;
 // Signed distance to the clip planes: >= 0 inside.
 inline float planeDistance(const glm::vec4& p, int plane) {
     switch (plane) {
-        case 0: return p.z + p.w;            // near
-        case 1: return p.w - p.z;            // far
-        case 2: return kGuard * p.w - p.x;   // right guard
-        case 3: return kGuard * p.w + p.x;   // left guard
-        case 4: return kGuard * p.w - p.y;   // top guard
-        default: return kGuard * p.w + p.y;  // bottom guard
+        case 0:
+            return p.z + p.w;  // near
+        case 1:
+            return p.w - p.z;  // far
+        case 2:
+            return kGuard * p.w - p.x;  // right guard
+        case 3:
+            return kGuard * p.w + p.x;  // left guard
+        case 4:
+            return kGuard * p.w - p.y;  // top guard
+        default:
+            return kGuard * p.w + p.y;  // bottom guard
     }
 }
 
@@ -211,7 +237,8 @@ int clipPolygon(std::array<glm::vec4, 12>& poly, int n, unsigned planes) {
 inline int32_t roundToInt(float v) { return static_cast<int32_t>(v + (v >= 0 ? 0.5f : -0.5f)); }
 
 // Projects a vertex inside the guard band to raster space.
-inline void projectInside(const glm::vec4& p, int width, int height, int32_t& x, int32_t& y, float& z) {
+inline void projectInside(const glm::vec4& p, int width, int height, int32_t& x, int32_t& y,
+                          float& z) {
     float invW = 1.0f / p.w;
     float sx = (p.x * invW * 0.5f + 0.5f) * width;
     float sy = (0.5f - p.y * invW * 0.5f) * height;
@@ -234,7 +261,8 @@ inline glm::vec4 clipPosition(const DrawCall& draw, uint32_t v) {
 // compiler vectorizes: the outcode against planeDistance()'s six planes (kNonFinite for
 // overflowed geometry, which draws nothing rather than undefined pixels), and
 // projectInside() where the code is 0.
-void projectVertices(const DrawCall& draw, size_t first, size_t count, int width, int height, ScreenVertex* out) {
+void projectVertices(const DrawCall& draw, size_t first, size_t count, int width, int height,
+                     ScreenVertex* out) {
     constexpr size_t kLanes = 64;
     const glm::mat4& M = draw.clipFromPosition;
     const bool precomputed = !draw.clipPositions.empty() || draw.clipPositionsOf;
@@ -244,7 +272,8 @@ void projectVertices(const DrawCall& draw, size_t first, size_t count, int width
         float cx[kLanes], cy[kLanes], cz[kLanes], cw[kLanes];
         if (precomputed) {
             glm::vec4 computed[kLanes];
-            const glm::vec4* clip = draw.clipPositions.empty() ? computed : &draw.clipPositions[start];
+            const glm::vec4* clip =
+                draw.clipPositions.empty() ? computed : &draw.clipPositions[start];
             if (draw.clipPositions.empty()) (*draw.clipPositionsOf)(start, n, computed);
             for (size_t i = 0; i < n; ++i) {
                 const glm::vec4& c = clip[i];
@@ -275,11 +304,15 @@ void projectVertices(const DrawCall& draw, size_t first, size_t count, int width
         uint32_t code[kLanes];
         for (size_t i = 0; i < n; ++i) {
             const float x = cx[i], y = cy[i], z = cz[i], w = cw[i];
-            auto finite = [](float v) { return (std::bit_cast<uint32_t>(v) & 0x7f800000u) != 0x7f800000u; };
-            const bool ok = (int(finite(x)) & int(finite(y)) & int(finite(z)) & int(finite(w))) != 0;
+            auto finite = [](float v) {
+                return (std::bit_cast<uint32_t>(v) & 0x7f800000u) != 0x7f800000u;
+            };
+            const bool ok =
+                (int(finite(x)) & int(finite(y)) & int(finite(z)) & int(finite(w))) != 0;
             // planeDistance() 0 to 5, bit by bit.
-            const uint32_t c = ((z + w < 0) ? 1u : 0u) | ((w - z < 0) ? 2u : 0u) | ((kGuard * w - x < 0) ? 4u : 0u) |
-                               ((kGuard * w + x < 0) ? 8u : 0u) | ((kGuard * w - y < 0) ? 16u : 0u) |
+            const uint32_t c = ((z + w < 0) ? 1u : 0u) | ((w - z < 0) ? 2u : 0u) |
+                               ((kGuard * w - x < 0) ? 4u : 0u) | ((kGuard * w + x < 0) ? 8u : 0u) |
+                               ((kGuard * w - y < 0) ? 16u : 0u) |
                                ((kGuard * w + y < 0) ? 32u : 0u);
             const uint32_t cc = ok ? c : kNonFinite;
             // projectInside(), on a safe stand-in where the vertex is not projected (so no
@@ -322,9 +355,10 @@ inline PixelBounds pixelBounds(const int32_t X[3], const int32_t Y[3], int width
     const int32_t minY = std::min({Y[0], Y[1], Y[2]}), maxY = std::max({Y[0], Y[1], Y[2]});
     constexpr int s = Rasterizer::kSubpixelBits;
     constexpr int32_t kSmall = 1 << 14;
-    return {std::max(0, (minX - kSub / 2 + kSub - 1) >> s), std::max(0, (minY - kSub / 2 + kSub - 1) >> s),
-            std::min(width - 1, (maxX - kSub / 2) >> s), std::min(height - 1, (maxY - kSub / 2) >> s),
-            maxX - minX < kSmall && maxY - minY < kSmall};
+    return {
+        std::max(0, (minX - kSub / 2 + kSub - 1) >> s),
+        std::max(0, (minY - kSub / 2 + kSub - 1) >> s), std::min(width - 1, (maxX - kSub / 2) >> s),
+        std::min(height - 1, (maxY - kSub / 2) >> s), maxX - minX < kSmall && maxY - minY < kSmall};
 }
 
 inline int64_t signedArea(const int32_t X[3], const int32_t Y[3]) {
@@ -340,7 +374,8 @@ inline bool culled(int64_t area, const DrawCall& draw) {
 
 // The edge and depth set-up of a triangle that passed culling. Swaps it to a consistent
 // winding first.
-inline SetupTriangle setUp(int32_t X[3], int32_t Y[3], float Z[3], int64_t area, const PixelBounds& px, uint32_t id) {
+inline SetupTriangle setUp(int32_t X[3], int32_t Y[3], float Z[3], int64_t area,
+                           const PixelBounds& px, uint32_t id) {
     if (area < 0) {
         std::swap(X[1], X[2]);
         std::swap(Y[1], Y[2]);
@@ -367,7 +402,8 @@ inline SetupTriangle setUp(int32_t X[3], int32_t Y[3], float Z[3], int64_t area,
 // steps per pixel in x and y. E(p) = dx * (py - ay) - dy * (px - ax): inside where E >= 0
 // on top-left edges, > 0 elsewhere (the -1 below).
 template <typename Int>
-inline void edgeFunctions(const SetupTriangle& t, int minX, int minY, Int row[3], Int stepX[3], Int stepY[3]) {
+inline void edgeFunctions(const SetupTriangle& t, int minX, int minY, Int row[3], Int stepX[3],
+                          Int stepY[3]) {
     const Int px = Int(minX) * kSub + kSub / 2, py = Int(minY) * kSub + kSub / 2;
     for (int e = 0; e < 3; ++e) {
         const int a = e, b = (e + 1) % 3;
@@ -388,7 +424,8 @@ constexpr size_t kPrefetchAhead = 48;
 // kEightSide pixel centres (at 1080p most of a 1M-triangle sphere's are 3 × 3).
 constexpr int kEightSide = 3;  // triangles: the vertex loads are the binning's stalls
 
-void binChunk(Rasterizer::Chunk& chunk, Rasterizer::BinScratch& scratch, int width, int height, int bands) {
+void binChunk(Rasterizer::Chunk& chunk, Rasterizer::BinScratch& scratch, int width, int height,
+              int bands) {
     const DrawCall& draw = *chunk.draw;
     const ScreenVertex* sv = chunk.screen;
     chunk.clipped.clear();
@@ -409,75 +446,81 @@ void binChunk(Rasterizer::Chunk& chunk, Rasterizer::BinScratch& scratch, int wid
         scratch.wordBands[n++] = static_cast<uint32_t>(b0) | static_cast<uint32_t>(b1) << 16;
         for (int b = b0; b <= b1; ++b) ++count[b];
     };
-    const bool fragments = static_cast<size_t>(Rasterizer::kBandHeight) * width <= size_t(1) << kFragmentPixelBits;
+    const bool fragments =
+        static_cast<size_t>(Rasterizer::kBandHeight) * width <= size_t(1) << kFragmentPixelBits;
     uint64_t survivors = 0;
     const size_t end = chunk.firstTriangle + chunk.triangleCount;
     uint64_t clusterCulled = 0;
     // One triangle, as the rules say: culled, clipped, binned whole or as its fragments.
     auto binTriangle = [&](size_t t) {
-          const uint32_t* idx = &draw.indices[t * 3];
-          const ScreenVertex &a = sv[idx[0]], &b = sv[idx[1]], &c = sv[idx[2]];
-          const uint32_t any = a.code | b.code | c.code;
-          if (any == 0) {
-              int32_t X[3] = {a.x, b.x, c.x}, Y[3] = {a.y, b.y, c.y};
-              const int64_t area = signedArea(X, Y);
-              if (culled(area, draw)) return;
-              const PixelBounds px = pixelBounds(X, Y, width, height);
-              if (px.empty()) return;
-              ++survivors;
-              const uint32_t tri = static_cast<uint32_t>(t - chunk.firstTriangle);
-              const int band = px.y0 >> kBandShift;
-              if (!fragments || px.x1 - px.x0 > 1 || px.y1 - px.y0 > 1 || (px.y1 >> kBandShift) != band) {
-                  keep(tri, px);
-                  return;
-              }
-              // The four candidate centres without a branch each (coverage is a coin toss).
-              float Z[3] = {a.z, b.z, c.z};
-              const SetupTriangle st = setUp(X, Y, Z, area, px, 0);
-              int32_t row[3], stepX[3], stepY[3];
-              edgeFunctions(st, px.x0, px.y0, row, stepX, stepY);
-              reserve(8);
-              uint32_t* out = scratch.words.data() + n;
-              uint32_t* outBands = scratch.wordBands.data() + n;
-              const uint32_t word = kFragment | tri << kFragmentPixelBits |
-                                    static_cast<uint32_t>((px.y0 & (Rasterizer::kBandHeight - 1)) * width + px.x0);
-              const uint32_t bandPair = static_cast<uint32_t>(band) * 0x10001u;
-              const int lastX = px.x1 - px.x0, lastY = px.y1 - px.y0;
-              size_t m = 0;
-              for (int dy = 0; dy < 2; ++dy)
-                  for (int dx = 0; dx < 2; ++dx) {
-                      const int32_t e0 = row[0] + dx * stepX[0] + dy * stepY[0];
-                      const int32_t e1 = row[1] + dx * stepX[1] + dy * stepY[1];
-                      const int32_t e2 = row[2] + dx * stepX[2] + dy * stepY[2];
-                      const bool inside = (dx <= lastX) & (dy <= lastY) & ((e0 | e1 | e2) >= 0);
-                      const float z = st.z0 + static_cast<float>(e2) * st.dz1 + static_cast<float>(e0) * st.dz2;
-                      out[m] = word + static_cast<uint32_t>(dy * width + dx);
-                      out[m + 1] = std::bit_cast<uint32_t>(z);
-                      outBands[m] = outBands[m + 1] = bandPair;
-                      m += inside ? 2 : 0;
-                  }
-              n += m;
-              count[band] += static_cast<uint32_t>(m);
-              return;
-          }
-          if ((any & kNonFinite) || (a.code & b.code & c.code)) return;  // nothing to draw, or wholly outside one plane
-          std::array<glm::vec4, 12> poly{clipPosition(draw, idx[0]), clipPosition(draw, idx[1]), clipPosition(draw, idx[2])};
-          const int np = clipPolygon(poly, 3, any);
-          std::array<int32_t, 12> px, py;
-          std::array<float, 12> pz;
-          for (int i = 0; i < np; ++i) projectInside(poly[i], width, height, px[i], py[i], pz[i]);
-          const uint32_t id = draw.idBase + static_cast<uint32_t>(t) + 1;
-          for (int i = 1; i + 1 < np; ++i) {
-              int32_t X[3] = {px[0], px[i], px[i + 1]}, Y[3] = {py[0], py[i], py[i + 1]};
-              float Z[3] = {pz[0], pz[i], pz[i + 1]};
-              const int64_t area = signedArea(X, Y);
-              if (culled(area, draw)) continue;
-              const PixelBounds bounds = pixelBounds(X, Y, width, height);
-              if (bounds.empty()) continue;
-              ++survivors;
-              keep(kClipped | static_cast<uint32_t>(chunk.clipped.size()), bounds);
-              chunk.clipped.push_back(setUp(X, Y, Z, area, bounds, id));
-          }
+        const uint32_t* idx = &draw.indices[t * 3];
+        const ScreenVertex &a = sv[idx[0]], &b = sv[idx[1]], &c = sv[idx[2]];
+        const uint32_t any = a.code | b.code | c.code;
+        if (any == 0) {
+            int32_t X[3] = {a.x, b.x, c.x}, Y[3] = {a.y, b.y, c.y};
+            const int64_t area = signedArea(X, Y);
+            if (culled(area, draw)) return;
+            const PixelBounds px = pixelBounds(X, Y, width, height);
+            if (px.empty()) return;
+            ++survivors;
+            const uint32_t tri = static_cast<uint32_t>(t - chunk.firstTriangle);
+            const int band = px.y0 >> kBandShift;
+            if (!fragments || px.x1 - px.x0 > 1 || px.y1 - px.y0 > 1 ||
+                (px.y1 >> kBandShift) != band) {
+                keep(tri, px);
+                return;
+            }
+            // The four candidate centres without a branch each (coverage is a coin toss).
+            float Z[3] = {a.z, b.z, c.z};
+            const SetupTriangle st = setUp(X, Y, Z, area, px, 0);
+            int32_t row[3], stepX[3], stepY[3];
+            edgeFunctions(st, px.x0, px.y0, row, stepX, stepY);
+            reserve(8);
+            uint32_t* out = scratch.words.data() + n;
+            uint32_t* outBands = scratch.wordBands.data() + n;
+            const uint32_t word =
+                kFragment | tri << kFragmentPixelBits |
+                static_cast<uint32_t>((px.y0 & (Rasterizer::kBandHeight - 1)) * width + px.x0);
+            const uint32_t bandPair = static_cast<uint32_t>(band) * 0x10001u;
+            const int lastX = px.x1 - px.x0, lastY = px.y1 - px.y0;
+            size_t m = 0;
+            for (int dy = 0; dy < 2; ++dy)
+                for (int dx = 0; dx < 2; ++dx) {
+                    const int32_t e0 = row[0] + dx * stepX[0] + dy * stepY[0];
+                    const int32_t e1 = row[1] + dx * stepX[1] + dy * stepY[1];
+                    const int32_t e2 = row[2] + dx * stepX[2] + dy * stepY[2];
+                    const bool inside = (dx <= lastX) & (dy <= lastY) & ((e0 | e1 | e2) >= 0);
+                    const float z =
+                        st.z0 + static_cast<float>(e2) * st.dz1 + static_cast<float>(e0) * st.dz2;
+                    out[m] = word + static_cast<uint32_t>(dy * width + dx);
+                    out[m + 1] = std::bit_cast<uint32_t>(z);
+                    outBands[m] = outBands[m + 1] = bandPair;
+                    m += inside ? 2 : 0;
+                }
+            n += m;
+            count[band] += static_cast<uint32_t>(m);
+            return;
+        }
+        if ((any & kNonFinite) || (a.code & b.code & c.code))
+            return;  // nothing to draw, or wholly outside one plane
+        std::array<glm::vec4, 12> poly{clipPosition(draw, idx[0]), clipPosition(draw, idx[1]),
+                                       clipPosition(draw, idx[2])};
+        const int np = clipPolygon(poly, 3, any);
+        std::array<int32_t, 12> px, py;
+        std::array<float, 12> pz;
+        for (int i = 0; i < np; ++i) projectInside(poly[i], width, height, px[i], py[i], pz[i]);
+        const uint32_t id = draw.idBase + static_cast<uint32_t>(t) + 1;
+        for (int i = 1; i + 1 < np; ++i) {
+            int32_t X[3] = {px[0], px[i], px[i + 1]}, Y[3] = {py[0], py[i], py[i + 1]};
+            float Z[3] = {pz[0], pz[i], pz[i + 1]};
+            const int64_t area = signedArea(X, Y);
+            if (culled(area, draw)) continue;
+            const PixelBounds bounds = pixelBounds(X, Y, width, height);
+            if (bounds.empty()) continue;
+            ++survivors;
+            keep(kClipped | static_cast<uint32_t>(chunk.clipped.size()), bounds);
+            chunk.clipped.push_back(setUp(X, Y, Z, area, bounds, id));
+        }
     };
     auto prefetch = [&](size_t t) {
         if (t + 4 * kPrefetchAhead < end && t % 16 == 0) {
@@ -506,9 +549,13 @@ void binChunk(Rasterizer::Chunk& chunk, Rasterizer::BinScratch& scratch, int wid
         __m256i X[3], Y[3], code = _mm256_setzero_si256(), codeAnd = _mm256_set1_epi32(-1);
         __m256 Z[3];
         for (int k = 0; k < 3; ++k) {
-            auto load = [&](int l) { return _mm_loadu_si128(reinterpret_cast<const __m128i*>(&sv[idx[3 * l + k]])); };
-            const __m256i a0 = _mm256_set_m128i(load(4), load(0)), a1 = _mm256_set_m128i(load(5), load(1));
-            const __m256i a2 = _mm256_set_m128i(load(6), load(2)), a3 = _mm256_set_m128i(load(7), load(3));
+            auto load = [&](int l) {
+                return _mm_loadu_si128(reinterpret_cast<const __m128i*>(&sv[idx[3 * l + k]]));
+            };
+            const __m256i a0 = _mm256_set_m128i(load(4), load(0)),
+                          a1 = _mm256_set_m128i(load(5), load(1));
+            const __m256i a2 = _mm256_set_m128i(load(6), load(2)),
+                          a3 = _mm256_set_m128i(load(7), load(3));
             const __m256i t0 = _mm256_unpacklo_epi32(a0, a1), t1 = _mm256_unpacklo_epi32(a2, a3);
             const __m256i t2 = _mm256_unpackhi_epi32(a0, a1), t3 = _mm256_unpackhi_epi32(a2, a3);
             X[k] = _mm256_unpacklo_epi64(t0, t1);
@@ -526,37 +573,54 @@ void binChunk(Rasterizer::Chunk& chunk, Rasterizer::BinScratch& scratch, int wid
         __m256i minX, maxX, minY, maxY;
         minmax(X, minX, maxX);
         minmax(Y, minY, maxY);
-        const __m256i small = _mm256_and_si256(_mm256_cmpgt_epi32(_mm256_set1_epi32(1 << 14), _mm256_sub_epi32(maxX, minX)),
-                                               _mm256_cmpgt_epi32(_mm256_set1_epi32(1 << 14), _mm256_sub_epi32(maxY, minY)));
+        const __m256i small = _mm256_and_si256(
+            _mm256_cmpgt_epi32(_mm256_set1_epi32(1 << 14), _mm256_sub_epi32(maxX, minX)),
+            _mm256_cmpgt_epi32(_mm256_set1_epi32(1 << 14), _mm256_sub_epi32(maxY, minY)));
         // signedArea() in 32 bits (exact for small lanes).
         const __m256i area = _mm256_sub_epi32(
             _mm256_mullo_epi32(_mm256_sub_epi32(X[1], X[0]), _mm256_sub_epi32(Y[2], Y[0])),
             _mm256_mullo_epi32(_mm256_sub_epi32(Y[1], Y[0]), _mm256_sub_epi32(X[2], X[0])));
         // culled(): zero, or the culled winding.
         const __m256i negative = _mm256_cmpgt_epi32(zero, area);
-        const __m256i front = draw.mirrored ? _mm256_xor_si256(negative, _mm256_set1_epi32(-1)) : negative;
+        const __m256i front =
+            draw.mirrored ? _mm256_xor_si256(negative, _mm256_set1_epi32(-1)) : negative;
         __m256i culledMask = _mm256_cmpeq_epi32(area, zero);
-        if (draw.cull == Cull::Back) culledMask = _mm256_or_si256(culledMask, _mm256_xor_si256(front, _mm256_set1_epi32(-1)));
+        if (draw.cull == Cull::Back)
+            culledMask =
+                _mm256_or_si256(culledMask, _mm256_xor_si256(front, _mm256_set1_epi32(-1)));
         if (draw.cull == Cull::Front) culledMask = _mm256_or_si256(culledMask, front);
         // pixelBounds().
-        const __m256i x0 = _mm256_max_epi32(zero, _mm256_srai_epi32(_mm256_add_epi32(minX, _mm256_set1_epi32(kSub / 2 - 1)), 8));
-        const __m256i y0 = _mm256_max_epi32(zero, _mm256_srai_epi32(_mm256_add_epi32(minY, _mm256_set1_epi32(kSub / 2 - 1)), 8));
-        const __m256i x1 = _mm256_min_epi32(_mm256_set1_epi32(width - 1), _mm256_srai_epi32(_mm256_sub_epi32(maxX, _mm256_set1_epi32(kSub / 2)), 8));
-        const __m256i y1 = _mm256_min_epi32(_mm256_set1_epi32(height - 1), _mm256_srai_epi32(_mm256_sub_epi32(maxY, _mm256_set1_epi32(kSub / 2)), 8));
+        const __m256i x0 = _mm256_max_epi32(
+            zero, _mm256_srai_epi32(_mm256_add_epi32(minX, _mm256_set1_epi32(kSub / 2 - 1)), 8));
+        const __m256i y0 = _mm256_max_epi32(
+            zero, _mm256_srai_epi32(_mm256_add_epi32(minY, _mm256_set1_epi32(kSub / 2 - 1)), 8));
+        const __m256i x1 = _mm256_min_epi32(
+            _mm256_set1_epi32(width - 1),
+            _mm256_srai_epi32(_mm256_sub_epi32(maxX, _mm256_set1_epi32(kSub / 2)), 8));
+        const __m256i y1 = _mm256_min_epi32(
+            _mm256_set1_epi32(height - 1),
+            _mm256_srai_epi32(_mm256_sub_epi32(maxY, _mm256_set1_epi32(kSub / 2)), 8));
         const __m256i lastX = _mm256_sub_epi32(x1, x0), lastY = _mm256_sub_epi32(y1, y0);
-        const __m256i empty = _mm256_or_si256(_mm256_cmpgt_epi32(zero, lastX), _mm256_cmpgt_epi32(zero, lastY));
+        const __m256i empty =
+            _mm256_or_si256(_mm256_cmpgt_epi32(zero, lastX), _mm256_cmpgt_epi32(zero, lastY));
         const __m256i one = _mm256_set1_epi32(1);
         const __m256i inside = _mm256_cmpeq_epi32(code, zero);
         const __m256i fast = _mm256_andnot_si256(
-            _mm256_or_si256(_mm256_or_si256(_mm256_cmpgt_epi32(lastX, _mm256_set1_epi32(kEightSide - 1)),
-                                            _mm256_cmpgt_epi32(lastY, _mm256_set1_epi32(kEightSide - 1))),
-                            _mm256_cmpgt_epi32(_mm256_srai_epi32(y1, kBandShift), _mm256_srai_epi32(y0, kBandShift))),
-            _mm256_and_si256(_mm256_and_si256(inside, small), _mm256_andnot_si256(_mm256_or_si256(culledMask, empty), _mm256_set1_epi32(-1))));
+            _mm256_or_si256(
+                _mm256_or_si256(_mm256_cmpgt_epi32(lastX, _mm256_set1_epi32(kEightSide - 1)),
+                                _mm256_cmpgt_epi32(lastY, _mm256_set1_epi32(kEightSide - 1))),
+                _mm256_cmpgt_epi32(_mm256_srai_epi32(y1, kBandShift),
+                                   _mm256_srai_epi32(y0, kBandShift))),
+            _mm256_and_si256(
+                _mm256_and_si256(inside, small),
+                _mm256_andnot_si256(_mm256_or_si256(culledMask, empty), _mm256_set1_epi32(-1))));
         // Dropped without a look: culled or empty small lanes inside the planes, and lanes
         // wholly outside one plane (or not finite).
         const __m256i dropped = _mm256_or_si256(
             _mm256_and_si256(_mm256_and_si256(inside, small), _mm256_or_si256(culledMask, empty)),
-            _mm256_or_si256(_mm256_cmpgt_epi32(codeAnd, zero), _mm256_cmpgt_epi32(_mm256_and_si256(code, _mm256_set1_epi32(kNonFinite)), zero)));
+            _mm256_or_si256(
+                _mm256_cmpgt_epi32(codeAnd, zero),
+                _mm256_cmpgt_epi32(_mm256_and_si256(code, _mm256_set1_epi32(kNonFinite)), zero)));
         const int fastBits = _mm256_movemask_ps(_mm256_castsi256_ps(fast));
         const int otherBits = ~(fastBits | _mm256_movemask_ps(_mm256_castsi256_ps(dropped))) & 0xff;
         if (fastBits == 0) {
@@ -566,11 +630,16 @@ void binChunk(Rasterizer::Chunk& chunk, Rasterizer::BinScratch& scratch, int wid
         }
         // setUp(): counter-clockwise on screen (positive area), depth planes.
         const __m256 swapF = _mm256_castsi256_ps(negative);
-        const __m256i X1 = _mm256_blendv_epi8(X[1], X[2], negative), X2 = _mm256_blendv_epi8(X[2], X[1], negative);
-        const __m256i Y1 = _mm256_blendv_epi8(Y[1], Y[2], negative), Y2 = _mm256_blendv_epi8(Y[2], Y[1], negative);
-        const __m256 Z1 = _mm256_blendv_ps(Z[1], Z[2], swapF), Z2 = _mm256_blendv_ps(Z[2], Z[1], swapF);
-        const __m256 invArea = _mm256_div_ps(_mm256_set1_ps(1.0f), _mm256_cvtepi32_ps(_mm256_abs_epi32(area)));
-        const __m256 dz1 = _mm256_mul_ps(_mm256_sub_ps(Z1, Z[0]), invArea), dz2 = _mm256_mul_ps(_mm256_sub_ps(Z2, Z[0]), invArea);
+        const __m256i X1 = _mm256_blendv_epi8(X[1], X[2], negative),
+                      X2 = _mm256_blendv_epi8(X[2], X[1], negative);
+        const __m256i Y1 = _mm256_blendv_epi8(Y[1], Y[2], negative),
+                      Y2 = _mm256_blendv_epi8(Y[2], Y[1], negative);
+        const __m256 Z1 = _mm256_blendv_ps(Z[1], Z[2], swapF),
+                     Z2 = _mm256_blendv_ps(Z[2], Z[1], swapF);
+        const __m256 invArea =
+            _mm256_div_ps(_mm256_set1_ps(1.0f), _mm256_cvtepi32_ps(_mm256_abs_epi32(area)));
+        const __m256 dz1 = _mm256_mul_ps(_mm256_sub_ps(Z1, Z[0]), invArea),
+                     dz2 = _mm256_mul_ps(_mm256_sub_ps(Z2, Z[0]), invArea);
         // edgeFunctions() at the centre of (x0, y0).
         const __m256i px = _mm256_add_epi32(_mm256_slli_epi32(x0, 8), _mm256_set1_epi32(kSub / 2));
         const __m256i py = _mm256_add_epi32(_mm256_slli_epi32(y0, 8), _mm256_set1_epi32(kSub / 2));
@@ -579,9 +648,11 @@ void binChunk(Rasterizer::Chunk& chunk, Rasterizer::BinScratch& scratch, int wid
         for (int e = 0; e < 3; ++e) {
             const int a = e, b = (e + 1) % 3;
             const __m256i dx = _mm256_sub_epi32(VX[b], VX[a]), dy = _mm256_sub_epi32(VY[b], VY[a]);
-            const __m256i topLeft = _mm256_or_si256(_mm256_cmpgt_epi32(zero, dy),
-                                                    _mm256_and_si256(_mm256_cmpeq_epi32(dy, zero), _mm256_cmpgt_epi32(dx, zero)));
-            row[e] = _mm256_sub_epi32(_mm256_mullo_epi32(dx, _mm256_sub_epi32(py, VY[a])), _mm256_mullo_epi32(dy, _mm256_sub_epi32(px, VX[a])));
+            const __m256i topLeft = _mm256_or_si256(
+                _mm256_cmpgt_epi32(zero, dy),
+                _mm256_and_si256(_mm256_cmpeq_epi32(dy, zero), _mm256_cmpgt_epi32(dx, zero)));
+            row[e] = _mm256_sub_epi32(_mm256_mullo_epi32(dx, _mm256_sub_epi32(py, VY[a])),
+                                      _mm256_mullo_epi32(dy, _mm256_sub_epi32(px, VX[a])));
             row[e] = _mm256_sub_epi32(row[e], _mm256_andnot_si256(topLeft, one));
             stepX[e] = _mm256_slli_epi32(_mm256_sub_epi32(zero, dy), 8);
             stepY[e] = _mm256_slli_epi32(dx, 8);
@@ -589,13 +660,18 @@ void binChunk(Rasterizer::Chunk& chunk, Rasterizer::BinScratch& scratch, int wid
         constexpr int kCandidates = kEightSide * kEightSide;
         alignas(32) uint32_t words[kCandidates][8], depths[kCandidates][8], inBits[kCandidates][8];
         const __m256i word = _mm256_add_epi32(
-            _mm256_set1_epi32(static_cast<int>(kFragment | static_cast<uint32_t>(t - chunk.firstTriangle) << kFragmentPixelBits)),
-            _mm256_add_epi32(_mm256_slli_epi32(_mm256_setr_epi32(0, 1, 2, 3, 4, 5, 6, 7), kFragmentPixelBits),
-                             _mm256_add_epi32(_mm256_mullo_epi32(_mm256_and_si256(y0, _mm256_set1_epi32(Rasterizer::kBandHeight - 1)),
-                                                                 _mm256_set1_epi32(width)),
-                                              x0)));
+            _mm256_set1_epi32(static_cast<int>(
+                kFragment | static_cast<uint32_t>(t - chunk.firstTriangle) << kFragmentPixelBits)),
+            _mm256_add_epi32(
+                _mm256_slli_epi32(_mm256_setr_epi32(0, 1, 2, 3, 4, 5, 6, 7), kFragmentPixelBits),
+                _mm256_add_epi32(
+                    _mm256_mullo_epi32(
+                        _mm256_and_si256(y0, _mm256_set1_epi32(Rasterizer::kBandHeight - 1)),
+                        _mm256_set1_epi32(width)),
+                    x0)));
         // 2 × 2 candidates unless a lane needs 3 × 3 (most shadow-map triangles do not).
-        const __m256i wide = _mm256_and_si256(fast, _mm256_or_si256(_mm256_cmpgt_epi32(lastX, one), _mm256_cmpgt_epi32(lastY, one)));
+        const __m256i wide = _mm256_and_si256(
+            fast, _mm256_or_si256(_mm256_cmpgt_epi32(lastX, one), _mm256_cmpgt_epi32(lastY, one)));
         const int side = _mm256_movemask_ps(_mm256_castsi256_ps(wide)) ? kEightSide : 2;
         const int candidates = side * side;
         for (int dy = 0; dy < side; ++dy)
@@ -607,20 +683,27 @@ void binChunk(Rasterizer::Chunk& chunk, Rasterizer::BinScratch& scratch, int wid
                     for (int i = 0; i < dx; ++i) e[k] = _mm256_add_epi32(e[k], stepX[k]);
                     for (int i = 0; i < dy; ++i) e[k] = _mm256_add_epi32(e[k], stepY[k]);
                 }
-                __m256i in = _mm256_cmpgt_epi32(_mm256_or_si256(_mm256_or_si256(e[0], e[1]), e[2]), _mm256_set1_epi32(-1));
-                if (dx) in = _mm256_andnot_si256(_mm256_cmpgt_epi32(_mm256_set1_epi32(dx), lastX), in);
-                if (dy) in = _mm256_andnot_si256(_mm256_cmpgt_epi32(_mm256_set1_epi32(dy), lastY), in);
-                const __m256 z = _mm256_add_ps(_mm256_add_ps(Z[0], _mm256_mul_ps(_mm256_cvtepi32_ps(e[2]), dz1)),
-                                               _mm256_mul_ps(_mm256_cvtepi32_ps(e[0]), dz2));
-                _mm256_store_si256(reinterpret_cast<__m256i*>(words[c]), _mm256_add_epi32(word, _mm256_set1_epi32(dy * width + dx)));
+                __m256i in = _mm256_cmpgt_epi32(_mm256_or_si256(_mm256_or_si256(e[0], e[1]), e[2]),
+                                                _mm256_set1_epi32(-1));
+                if (dx)
+                    in = _mm256_andnot_si256(_mm256_cmpgt_epi32(_mm256_set1_epi32(dx), lastX), in);
+                if (dy)
+                    in = _mm256_andnot_si256(_mm256_cmpgt_epi32(_mm256_set1_epi32(dy), lastY), in);
+                const __m256 z =
+                    _mm256_add_ps(_mm256_add_ps(Z[0], _mm256_mul_ps(_mm256_cvtepi32_ps(e[2]), dz1)),
+                                  _mm256_mul_ps(_mm256_cvtepi32_ps(e[0]), dz2));
+                _mm256_store_si256(reinterpret_cast<__m256i*>(words[c]),
+                                   _mm256_add_epi32(word, _mm256_set1_epi32(dy * width + dx)));
                 _mm256_store_ps(reinterpret_cast<float*>(depths[c]), z);
-                _mm256_store_si256(reinterpret_cast<__m256i*>(inBits[c]), _mm256_and_si256(in, one));
+                _mm256_store_si256(reinterpret_cast<__m256i*>(inBits[c]),
+                                   _mm256_and_si256(in, one));
             }
         // Lanes not on the fast path list nothing (their band is clamped into range: an empty
         // one may lie below the image).
         alignas(32) int32_t bandOf[8];
-        _mm256_store_si256(reinterpret_cast<__m256i*>(bandOf),
-                           _mm256_min_epi32(_mm256_srai_epi32(y0, kBandShift), _mm256_set1_epi32(bands - 1)));
+        _mm256_store_si256(
+            reinterpret_cast<__m256i*>(bandOf),
+            _mm256_min_epi32(_mm256_srai_epi32(y0, kBandShift), _mm256_set1_epi32(bands - 1)));
         for (int c = 0; c < candidates; ++c) {
             const __m256i bits = _mm256_load_si256(reinterpret_cast<const __m256i*>(inBits[c]));
             _mm256_store_si256(reinterpret_cast<__m256i*>(inBits[c]), _mm256_and_si256(bits, fast));
@@ -672,17 +755,17 @@ void binChunk(Rasterizer::Chunk& chunk, Rasterizer::BinScratch& scratch, int wid
         return runEnd;
     };
     for (size_t t = chunk.firstTriangle; t < end;) {
-      size_t runEnd = end;
-      if (!draw.clusters.empty()) {
-        const size_t k = t / kClusterTriangles;
-        runEnd = std::min(end, (k + 1) * kClusterTriangles);
-        if (chunk.culler->culls(draw.clusters[k])) {
-            clusterCulled += runEnd - t;
-            t = runEnd;
-            continue;
+        size_t runEnd = end;
+        if (!draw.clusters.empty()) {
+            const size_t k = t / kClusterTriangles;
+            runEnd = std::min(end, (k + 1) * kClusterTriangles);
+            if (chunk.culler->culls(draw.clusters[k])) {
+                clusterCulled += runEnd - t;
+                t = runEnd;
+                continue;
+            }
         }
-      }
-      t = binRun(t, runEnd);
+        t = binRun(t, runEnd);
     }
     for (int b = 0; b < bands; ++b) chunk.binOffsets[b + 1] += chunk.binOffsets[b];
     chunk.binned.resize(chunk.binOffsets[bands]);
@@ -690,7 +773,8 @@ void binChunk(Rasterizer::Chunk& chunk, Rasterizer::BinScratch& scratch, int wid
     next.assign(chunk.binOffsets.begin(), chunk.binOffsets.end() - 1);
     for (size_t i = 0; i < n; ++i) {
         const uint32_t range = scratch.wordBands[i];
-        for (uint32_t b = range & 0xffff; b <= range >> 16; ++b) chunk.binned[next[b]++] = scratch.words[i];
+        for (uint32_t b = range & 0xffff; b <= range >> 16; ++b)
+            chunk.binned[next[b]++] = scratch.words[i];
     }
     chunk.stats.trianglesIn = chunk.triangleCount;
     chunk.stats.trianglesSetUp = survivors;
@@ -699,8 +783,8 @@ void binChunk(Rasterizer::Chunk& chunk, Rasterizer::BinScratch& scratch, int wid
 
 // Scans [minX, maxX] × [minY, maxY] of a small triangle (no edge value can overflow 32
 // bits) a pixel at a time: the fallback of scanSmallAvx2() where AVX2 is not built in.
-[[maybe_unused]] inline void scanSmall(const SetupTriangle& t, int minX, int minY, int maxX, int maxY,
-                                       const BandBuffer& target, RasterStats& stats) {
+[[maybe_unused]] inline void scanSmall(const SetupTriangle& t, int minX, int minY, int maxX,
+                                       int maxY, const BandBuffer& target, RasterStats& stats) {
     using Int = int32_t;
     Int row[3], stepX[3], stepY[3];
     edgeFunctions(t, minX, minY, row, stepX, stepY);
@@ -713,7 +797,8 @@ void binChunk(Rasterizer::Chunk& chunk, Rasterizer::BinScratch& scratch, int wid
         size_t base = static_cast<size_t>(y - target.y0) * W;
         for (int x = minX; x <= maxX; ++x) {
             if ((e0 | e1 | e2) >= 0) {
-                const float z = t.z0 + static_cast<float>(e2) * t.dz1 + static_cast<float>(e0) * t.dz2;
+                const float z =
+                    t.z0 + static_cast<float>(e2) * t.dz1 + static_cast<float>(e0) * t.dz2;
                 ++tested;
                 if (z < depth[base + x] && z >= 0.0f) {
                     depth[base + x] = z;
@@ -737,17 +822,19 @@ void binChunk(Rasterizer::Chunk& chunk, Rasterizer::BinScratch& scratch, int wid
 // scanSmall() eight pixels of a row at a time: the same integer edge values and
 // the same float operations for depth, so the same pixels and bits, without a branch per
 // pixel. Masked loads and stores keep it inside [minX, maxX].
-inline void scanSmallAvx2(const SetupTriangle& t, int minX, int minY, int maxX, int maxY, const BandBuffer& target,
-                          RasterStats& stats) {
+inline void scanSmallAvx2(const SetupTriangle& t, int minX, int minY, int maxX, int maxY,
+                          const BandBuffer& target, RasterStats& stats) {
     int32_t row[3], stepX[3], stepY[3];
     edgeFunctions(t, minX, minY, row, stepX, stepY);
     const __m256i lane = _mm256_setr_epi32(0, 1, 2, 3, 4, 5, 6, 7);
     const __m256i laneStep0 = _mm256_mullo_epi32(lane, _mm256_set1_epi32(stepX[0]));
     const __m256i laneStep1 = _mm256_mullo_epi32(lane, _mm256_set1_epi32(stepX[1]));
     const __m256i laneStep2 = _mm256_mullo_epi32(lane, _mm256_set1_epi32(stepX[2]));
-    const __m256i block0 = _mm256_set1_epi32(stepX[0] * 8), block1 = _mm256_set1_epi32(stepX[1] * 8),
+    const __m256i block0 = _mm256_set1_epi32(stepX[0] * 8),
+                  block1 = _mm256_set1_epi32(stepX[1] * 8),
                   block2 = _mm256_set1_epi32(stepX[2] * 8);
-    const __m256 z0 = _mm256_set1_ps(t.z0), dz1 = _mm256_set1_ps(t.dz1), dz2 = _mm256_set1_ps(t.dz2);
+    const __m256 z0 = _mm256_set1_ps(t.z0), dz1 = _mm256_set1_ps(t.dz1),
+                 dz2 = _mm256_set1_ps(t.dz2);
     const __m256 zero = _mm256_setzero_ps();
     const __m256i id = _mm256_set1_epi32(static_cast<int32_t>(t.id));
     const __m256i minusOne = _mm256_set1_epi32(-1);
@@ -762,20 +849,23 @@ inline void scanSmallAvx2(const SetupTriangle& t, int minX, int minY, int maxX, 
         const size_t base = static_cast<size_t>(y - target.y0) * W;
         for (int x = minX; x <= maxX; x += 8) {
             const __m256i inRange = _mm256_cmpgt_epi32(_mm256_set1_epi32(maxX - x + 1), lane);
-            const __m256i inside =
-                _mm256_and_si256(inRange, _mm256_cmpgt_epi32(_mm256_or_si256(_mm256_or_si256(e0, e1), e2), minusOne));
+            const __m256i inside = _mm256_and_si256(
+                inRange,
+                _mm256_cmpgt_epi32(_mm256_or_si256(_mm256_or_si256(e0, e1), e2), minusOne));
             const int insideBits = _mm256_movemask_ps(_mm256_castsi256_ps(inside));
             if (insideBits) {
-                const __m256 z = _mm256_add_ps(_mm256_add_ps(z0, _mm256_mul_ps(_mm256_cvtepi32_ps(e2), dz1)),
-                                               _mm256_mul_ps(_mm256_cvtepi32_ps(e0), dz2));
+                const __m256 z =
+                    _mm256_add_ps(_mm256_add_ps(z0, _mm256_mul_ps(_mm256_cvtepi32_ps(e2), dz1)),
+                                  _mm256_mul_ps(_mm256_cvtepi32_ps(e0), dz2));
                 float* d = depth + base + x;
                 const __m256 stored = _mm256_maskload_ps(d, inside);
-                const __m256 pass = _mm256_and_ps(_mm256_castsi256_ps(inside),
-                                                  _mm256_and_ps(_mm256_cmp_ps(z, stored, _CMP_LT_OQ),
-                                                                _mm256_cmp_ps(z, zero, _CMP_GE_OQ)));
+                const __m256 pass = _mm256_and_ps(
+                    _mm256_castsi256_ps(inside), _mm256_and_ps(_mm256_cmp_ps(z, stored, _CMP_LT_OQ),
+                                                               _mm256_cmp_ps(z, zero, _CMP_GE_OQ)));
                 const __m256i passMask = _mm256_castps_si256(pass);
                 _mm256_maskstore_ps(d, passMask, z);
-                if (ids) _mm256_maskstore_epi32(reinterpret_cast<int*>(ids + base + x), passMask, id);
+                if (ids)
+                    _mm256_maskstore_epi32(reinterpret_cast<int*>(ids + base + x), passMask, id);
                 tested += static_cast<unsigned>(__builtin_popcount(insideBits));
                 written += static_cast<unsigned>(__builtin_popcount(_mm256_movemask_ps(pass)));
             }
@@ -795,8 +885,8 @@ inline void scanSmallAvx2(const SetupTriangle& t, int minX, int minY, int maxX, 
 // One row of a large triangle: the depth test over the covered span [k0, k1] (pixels from
 // the row's first), depth from the plane. Branch-free so that it vectorizes.
 template <bool WriteIds>
-inline uint64_t fillSpan(float* __restrict depth, uint32_t* __restrict ids, int k0, int k1, float zRow, float dzdx,
-                         uint32_t id) {
+inline uint64_t fillSpan(float* __restrict depth, uint32_t* __restrict ids, int k0, int k1,
+                         float zRow, float dzdx, uint32_t id) {
     uint64_t written = 0;
     for (int k = k0; k <= k1; ++k) {
         const float z = zRow + dzdx * static_cast<float>(k);
@@ -810,8 +900,8 @@ inline uint64_t fillSpan(float* __restrict depth, uint32_t* __restrict ids, int 
 
 // Triangles of 64 px and more: per row, the span where all three edge functions pass,
 // solved exactly in 64-bit integers, then a vectorized depth test along it.
-inline void scanLarge(const SetupTriangle& t, int minX, int minY, int maxX, int maxY, const BandBuffer& target,
-                      RasterStats& stats) {
+inline void scanLarge(const SetupTriangle& t, int minX, int minY, int maxX, int maxY,
+                      const BandBuffer& target, RasterStats& stats) {
     int64_t row[3], stepX[3], stepY[3];
     edgeFunctions(t, minX, minY, row, stepX, stepY);
     const float dzdx = static_cast<float>(stepX[2]) * t.dz1 + static_cast<float>(stepX[0]) * t.dz2;
@@ -827,17 +917,21 @@ inline void scanLarge(const SetupTriangle& t, int minX, int minY, int maxX, int 
             if (S > 0) {
                 if (R < 0) k0 = std::max(k0, (-R + S - 1) / S);
             } else if (S < 0) {
-                if (R < 0) k1 = -1;
-                else k1 = std::min(k1, R / -S);
+                if (R < 0)
+                    k1 = -1;
+                else
+                    k1 = std::min(k1, R / -S);
             } else if (R < 0) {
                 k1 = -1;
             }
         }
         if (k0 <= k1) {
-            const float zRow = t.z0 + static_cast<float>(row[2]) * t.dz1 + static_cast<float>(row[0]) * t.dz2;
+            const float zRow =
+                t.z0 + static_cast<float>(row[2]) * t.dz1 + static_cast<float>(row[0]) * t.dz2;
             const size_t base = static_cast<size_t>(y - target.y0) * W + minX;
-            written += ids ? fillSpan<true>(depth + base, ids + base, int(k0), int(k1), zRow, dzdx, t.id)
-                           : fillSpan<false>(depth + base, nullptr, int(k0), int(k1), zRow, dzdx, t.id);
+            written +=
+                ids ? fillSpan<true>(depth + base, ids + base, int(k0), int(k1), zRow, dzdx, t.id)
+                    : fillSpan<false>(depth + base, nullptr, int(k0), int(k1), zRow, dzdx, t.id);
             tested += static_cast<uint64_t>(k1 - k0 + 1);
         }
         row[0] += stepY[0];
@@ -849,7 +943,8 @@ inline void scanLarge(const SetupTriangle& t, int minX, int minY, int maxX, int 
 }
 
 // Rasterizes the rows [y0, y1] of one set-up triangle.
-inline void scanRows(const SetupTriangle& t, int y0, int y1, const BandBuffer& target, RasterStats& stats) {
+inline void scanRows(const SetupTriangle& t, int y0, int y1, const BandBuffer& target,
+                     RasterStats& stats) {
     const int minY = std::max<int>(t.minY, y0), maxY = std::min<int>(t.maxY, y1);
     if (minY > maxY) return;
 #if defined(__AVX2__)
@@ -857,13 +952,15 @@ inline void scanRows(const SetupTriangle& t, int y0, int y1, const BandBuffer& t
 #else
     if (t.small) scanSmall(t, t.minX, minY, t.maxX, maxY, target, stats);
 #endif
-    else scanLarge(t, t.minX, minY, t.maxX, maxY, target, stats);
+    else
+        scanLarge(t, t.minX, minY, t.maxX, maxY, target, stats);
 }
 
 // Phase two for one band of rows: every chunk's triangles in order.
-void rasterBand(std::span<const Rasterizer::Chunk> chunks, int band, int width, int height, const BandBuffer& target,
-                RasterStats& stats) {
-    const int y0 = band * Rasterizer::kBandHeight, y1 = std::min(height, y0 + Rasterizer::kBandHeight) - 1;
+void rasterBand(std::span<const Rasterizer::Chunk> chunks, int band, int width, int height,
+                const BandBuffer& target, RasterStats& stats) {
+    const int y0 = band * Rasterizer::kBandHeight,
+              y1 = std::min(height, y0 + Rasterizer::kBandHeight) - 1;
     for (const auto& c : chunks) {
         const DrawCall& draw = *c.draw;
         const uint32_t end = c.binOffsets[band + 1];
@@ -906,7 +1003,8 @@ void rasterBand(std::span<const Rasterizer::Chunk> chunks, int band, int width, 
             int32_t X[3] = {a.x, b.x, v.x}, Y[3] = {a.y, b.y, v.y};
             float Z[3] = {a.z, b.z, v.z};
             const PixelBounds px = pixelBounds(X, Y, width, height);
-            const SetupTriangle t = setUp(X, Y, Z, signedArea(X, Y), px, draw.idBase + static_cast<uint32_t>(tri) + 1);
+            const SetupTriangle t =
+                setUp(X, Y, Z, signedArea(X, Y), px, draw.idBase + static_cast<uint32_t>(tri) + 1);
             scanRows(t, y0, y1, target, stats);
         }
     }
@@ -941,16 +1039,19 @@ RasterStats Rasterizer::draw(std::span<const DrawCall> draws, DepthTarget& targe
     return run(draws, target.width, target.height, &target, nullptr);
 }
 
-RasterStats Rasterizer::drawBands(std::span<const DrawCall> draws, int width, int height, const BandSink& sink) {
+RasterStats Rasterizer::drawBands(std::span<const DrawCall> draws, int width, int height,
+                                  const BandSink& sink) {
     return run(draws, width, height, nullptr, &sink);
 }
 
-RasterStats Rasterizer::run(std::span<const DrawCall> draws, int width, int height, DepthTarget* target,
-                            const BandSink* sink) {
+RasterStats Rasterizer::run(std::span<const DrawCall> draws, int width, int height,
+                            DepthTarget* target, const BandSink* sink) {
     const int bands = (height + kBandHeight - 1) / kBandHeight;
 
     using Clock = std::chrono::steady_clock;
-    auto ms = [](Clock::time_point a, Clock::time_point b) { return std::chrono::duration<double, std::milli>(b - a).count(); };
+    auto ms = [](Clock::time_point a, Clock::time_point b) {
+        return std::chrono::duration<double, std::milli>(b - a).count();
+    };
     const auto t0 = Clock::now();
     // Every vertex projected once, in blocks across the threads.
     screen_.resize(draws.size());
@@ -961,10 +1062,11 @@ RasterStats Rasterizer::run(std::span<const DrawCall> draws, int width, int heig
     std::vector<Block> blocks;
     for (size_t d = 0; d < draws.size(); ++d) {
         const size_t n = !draws[d].clipPositions.empty() ? draws[d].clipPositions.size()
-                         : draws[d].clipPositionsOf ? draws[d].vertexCount
-                                                    : draws[d].positions.size();
+                         : draws[d].clipPositionsOf      ? draws[d].vertexCount
+                                                         : draws[d].positions.size();
         screen_[d].resize(n);
-        for (size_t first = 0; first < n; first += kBlock) blocks.push_back({d, first, std::min(kBlock, n - first)});
+        for (size_t first = 0; first < n; first += kBlock)
+            blocks.push_back({d, first, std::min(kBlock, n - first)});
     }
     pool_.parallelFor(blocks.size(), [&](size_t i, unsigned) {
         const Block& b = blocks[i];
@@ -974,7 +1076,8 @@ RasterStats Rasterizer::run(std::span<const DrawCall> draws, int width, int heig
     // Small chunks keep each chunk's bands few, so a band skips most references quickly.
     const auto t1 = Clock::now();
     size_t chunkCount = 0;
-    for (const auto& d : draws) chunkCount += (d.indices.size() / 3 + kChunkTriangles - 1) / kChunkTriangles;
+    for (const auto& d : draws)
+        chunkCount += (d.indices.size() / 3 + kChunkTriangles - 1) / kChunkTriangles;
     if (chunks_.size() < chunkCount) chunks_.resize(chunkCount);
     cullers_.clear();
     for (const auto& d : draws) cullers_.emplace_back(d, width, height);
@@ -993,8 +1096,9 @@ RasterStats Rasterizer::run(std::span<const DrawCall> draws, int width, int heig
     }
     std::span<Chunk> chunks(chunks_.data(), chunkCount);
     binScratch_.resize(pool_.threadCount());
-    pool_.parallelFor(chunks.size(),
-                      [&](size_t i, unsigned thread) { binChunk(chunks[i], binScratch_[thread], width, height, bands); });
+    pool_.parallelFor(chunks.size(), [&](size_t i, unsigned thread) {
+        binChunk(chunks[i], binScratch_[thread], width, height, bands);
+    });
 
     const auto t2 = Clock::now();
     std::vector<RasterStats> bandStats(static_cast<size_t>(bands));
@@ -1008,13 +1112,16 @@ RasterStats Rasterizer::run(std::span<const DrawCall> draws, int width, int heig
     }
     pool_.parallelFor(bandStats.size(), [&](size_t band, unsigned thread) {
         RasterStats local;  // neighbouring bands' counters share cache lines
-        const int y0 = static_cast<int>(band) * kBandHeight, rows = std::min(kBandHeight, height - y0);
+        const int y0 = static_cast<int>(band) * kBandHeight,
+                  rows = std::min(kBandHeight, height - y0);
         if (target) {
-            const size_t offset = static_cast<size_t>(y0) * width, pixels = static_cast<size_t>(rows) * width;
+            const size_t offset = static_cast<size_t>(y0) * width,
+                         pixels = static_cast<size_t>(rows) * width;
             std::fill_n(target->depth.begin() + offset, pixels, 1.0f);
             if (target->writeIds) std::fill_n(target->id.begin() + offset, pixels, 0u);
-            const BandBuffer out{target->depth.data() + offset, target->writeIds ? target->id.data() + offset : nullptr,
-                                 width, y0};
+            const BandBuffer out{target->depth.data() + offset,
+                                 target->writeIds ? target->id.data() + offset : nullptr, width,
+                                 y0};
             rasterBand(chunks, static_cast<int>(band), width, height, out, local);
         } else {
             // A band-sized buffer per thread, cleared per band and kept in cache: no
@@ -1022,8 +1129,8 @@ RasterStats Rasterizer::run(std::span<const DrawCall> draws, int width, int heig
             Scratch& sc = scratch_[thread];
             std::fill_n(sc.depth.begin(), static_cast<size_t>(rows) * width, 1.0f);
             std::fill_n(sc.ids.begin(), static_cast<size_t>(rows) * width, 0u);
-            rasterBand(chunks, static_cast<int>(band), width, height, BandBuffer{sc.depth.data(), sc.ids.data(), width, y0},
-                       local);
+            rasterBand(chunks, static_cast<int>(band), width, height,
+                       BandBuffer{sc.depth.data(), sc.ids.data(), width, y0}, local);
             (*sink)(BandView{y0, rows, width, sc.depth.data(), sc.ids.data()}, thread);
         }
         bandStats[band] = local;

@@ -50,9 +50,10 @@ struct DrawCall {
     std::span<const glm::vec3> positions;
     glm::mat4 clipFromPosition{1.0f};
     std::span<const glm::vec4> clipPositions;
-    std::span<const uint32_t> indices;          // three per triangle
+    std::span<const uint32_t> indices;  // three per triangle
     Cull cull = Cull::Back;
-    bool mirrored = false;  // the object's transform flips handedness: front faces wind the other way
+    bool mirrored =
+        false;  // the object's transform flips handedness: front faces wind the other way
     uint32_t idBase = 0;
     // buildTriangleClusters() of `positions` and `indices` (not for clipPositions): runs the
     // rasterizer can prove culled are skipped whole. Empty: every triangle is tested.
@@ -71,7 +72,7 @@ struct BandView {
 
 struct RasterStats {
     uint64_t trianglesIn = 0;
-    uint64_t trianglesSetUp = 0;  // after culling and clipping (clipped pieces counted)
+    uint64_t trianglesSetUp = 0;          // after culling and clipping (clipped pieces counted)
     uint64_t trianglesClusterCulled = 0;  // of trianglesIn, skipped with their whole cluster
     uint64_t fragmentsTested = 0;
     uint64_t fragmentsWritten = 0;
@@ -79,7 +80,7 @@ struct RasterStats {
 };
 
 class Rasterizer {
-public:
+  public:
     static constexpr int kBandHeight = 32;
     static constexpr int kSubpixelBits = 8;
 
@@ -94,7 +95,8 @@ public:
     // handed to `sink` as soon as it is complete, on the thread that drew it (so `sink` must
     // only write what belongs to those rows). The view is valid during the call only.
     using BandSink = std::function<void(const BandView&, unsigned thread)>;
-    RasterStats drawBands(std::span<const DrawCall> draws, int width, int height, const BandSink& sink);
+    RasterStats drawBands(std::span<const DrawCall> draws, int width, int height,
+                          const BandSink& sink);
 
     // What binChunk() decides for one triangle of a draw on a width × height target: true
     // when it is culled (or its area is 0), the clip-plane cases aside (false when any vertex
@@ -107,8 +109,9 @@ public:
     struct ClusterCuller;
     struct BinScratch;
 
-private:
-    RasterStats run(std::span<const DrawCall> draws, int width, int height, DepthTarget* target, const BandSink* sink);
+  private:
+    RasterStats run(std::span<const DrawCall> draws, int width, int height, DepthTarget* target,
+                    const BandSink* sink);
 
     struct Scratch {
         std::vector<float> depth;
@@ -119,7 +122,7 @@ private:
     std::vector<Chunk> chunks_;
     std::vector<ClusterCuller> cullers_;  // per draw call
     std::vector<BinScratch> binScratch_;  // per thread
-    std::vector<Scratch> scratch_;  // per thread, for drawBands
+    std::vector<Scratch> scratch_;        // per thread, for drawBands
 };
 
 }  // namespace toonkit

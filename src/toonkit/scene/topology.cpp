@@ -24,7 +24,9 @@ inline uint64_t positionHash(const glm::vec3& p) {
     return mix(mix(mix(x) ^ y) ^ z);
 }
 
-inline uint64_t edgeHash(uint64_t from, uint64_t to) { return mix(from * 0x9e3779b97f4a7c15ull + mix(to)); }
+inline uint64_t edgeHash(uint64_t from, uint64_t to) {
+    return mix(from * 0x9e3779b97f4a7c15ull + mix(to));
+}
 
 }  // namespace
 
@@ -35,7 +37,8 @@ bool isClosedSurface(std::span<const glm::vec3> positions, std::span<const uint3
     uint64_t forward = 0, backward = 0;
     for (size_t t = 0; t + 2 < indices.size(); t += 3) {
         const uint32_t i[3] = {indices[t], indices[t + 1], indices[t + 2]};
-        if (i[0] >= positions.size() || i[1] >= positions.size() || i[2] >= positions.size()) return false;
+        if (i[0] >= positions.size() || i[1] >= positions.size() || i[2] >= positions.size())
+            return false;
         for (int e = 0; e < 3; ++e) {
             const uint64_t a = vertexHash[i[e]], b = vertexHash[i[(e + 1) % 3]];
             forward += edgeHash(a, b);
@@ -51,7 +54,8 @@ std::vector<TriangleCluster> buildTriangleClusters(std::span<const glm::vec3> po
     std::vector<TriangleCluster> clusters((triangles + kClusterTriangles - 1) / kClusterTriangles);
     constexpr double kUp = 1 + 1e-5, kDown = 1 - 1e-5;
     for (size_t k = 0; k < clusters.size(); ++k) {
-        const size_t first = k * kClusterTriangles, last = std::min(triangles, first + kClusterTriangles);
+        const size_t first = k * kClusterTriangles,
+                     last = std::min(triangles, first + kClusterTriangles);
         glm::dvec3 lo(std::numeric_limits<double>::max()), hi(-std::numeric_limits<double>::max());
         glm::dvec3 normalSum(0);
         double minArea = std::numeric_limits<double>::max(), maxEdge = 0;
@@ -65,7 +69,8 @@ std::vector<TriangleCluster> buildTriangleClusters(std::span<const glm::vec3> po
                     continue;
                 }
                 p[i] = glm::dvec3(positions[v]);
-                finite = finite && std::isfinite(p[i].x) && std::isfinite(p[i].y) && std::isfinite(p[i].z);
+                finite = finite && std::isfinite(p[i].x) && std::isfinite(p[i].y) &&
+                         std::isfinite(p[i].z);
                 lo = glm::min(lo, p[i]);
                 hi = glm::max(hi, p[i]);
             }
@@ -73,7 +78,8 @@ std::vector<TriangleCluster> buildTriangleClusters(std::span<const glm::vec3> po
             const glm::dvec3 n = glm::cross(p[1] - p[0], p[2] - p[0]);
             const double area = glm::length(n);
             minArea = std::min(minArea, area);
-            maxEdge = std::max({maxEdge, glm::length(p[1] - p[0]), glm::length(p[2] - p[1]), glm::length(p[0] - p[2])});
+            maxEdge = std::max({maxEdge, glm::length(p[1] - p[0]), glm::length(p[2] - p[1]),
+                                glm::length(p[0] - p[2])});
             if (area > 0) normalSum += n / area;
         }
         TriangleCluster& c = clusters[k];
@@ -81,10 +87,13 @@ std::vector<TriangleCluster> buildTriangleClusters(std::span<const glm::vec3> po
         const glm::dvec3 center = (lo + hi) * 0.5;
         double radius = 0;
         for (size_t t = first; t < last; ++t)
-            for (int i = 0; i < 3; ++i) radius = std::max(radius, glm::length(glm::dvec3(positions[indices[t * 3 + i]]) - center));
+            for (int i = 0; i < 3; ++i)
+                radius = std::max(radius,
+                                  glm::length(glm::dvec3(positions[indices[t * 3 + i]]) - center));
         c.center = glm::vec3(center);
         // The float centre moved from the exact one: the radius covers that too.
-        c.radius = static_cast<float>((radius + glm::length(glm::dvec3(c.center) - center)) * kUp + 1e-30);
+        c.radius =
+            static_cast<float>((radius + glm::length(glm::dvec3(c.center) - center)) * kUp + 1e-30);
         c.maxEdge = static_cast<float>(maxEdge * kUp);
         c.minDoubleArea = static_cast<float>(minArea * kDown);
         const double sumLength = glm::length(normalSum);
@@ -92,7 +101,8 @@ std::vector<TriangleCluster> buildTriangleClusters(std::span<const glm::vec3> po
         const glm::dvec3 axis = normalSum / sumLength;
         double cosSpread = 1;
         for (size_t t = first; t < last; ++t) {
-            const glm::dvec3 p0(positions[indices[t * 3]]), p1(positions[indices[t * 3 + 1]]), p2(positions[indices[t * 3 + 2]]);
+            const glm::dvec3 p0(positions[indices[t * 3]]), p1(positions[indices[t * 3 + 1]]),
+                p2(positions[indices[t * 3 + 2]]);
             const glm::dvec3 n = glm::cross(p1 - p0, p2 - p0);
             cosSpread = std::min(cosSpread, glm::dot(n, axis) / glm::length(n));
         }
@@ -100,7 +110,8 @@ std::vector<TriangleCluster> buildTriangleClusters(std::span<const glm::vec3> po
         if (cosSpread <= 0) continue;
         c.axis = glm::vec3(axis);
         c.cosSpread = static_cast<float>(cosSpread * kDown);
-        c.sinSpread = static_cast<float>(std::min(1.0, std::sqrt(1 - cosSpread * cosSpread) * kUp + 1e-6));
+        c.sinSpread =
+            static_cast<float>(std::min(1.0, std::sqrt(1 - cosSpread * cosSpread) * kUp + 1e-6));
     }
     return clusters;
 }

@@ -27,9 +27,10 @@ struct TriangleCluster {
     glm::vec3 center{0};
     float radius = 0;  // every vertex of the run within it
     glm::vec3 axis{0};
-    float cosSpread = -1, sinSpread = 1;  // every unit face normal within this cone; cosSpread <= 0: no cone
-    float minDoubleArea = 0;              // the smallest |(p1 - p0) × (p2 - p0)|: 0 when one is degenerate
-    float maxEdge = 0;                    // the longest edge
+    float cosSpread = -1,
+          sinSpread = 1;      // every unit face normal within this cone; cosSpread <= 0: no cone
+    float minDoubleArea = 0;  // the smallest |(p1 - p0) × (p2 - p0)|: 0 when one is degenerate
+    float maxEdge = 0;        // the longest edge
 };
 std::vector<TriangleCluster> buildTriangleClusters(std::span<const glm::vec3> positions,
                                                    std::span<const uint32_t> indices);
