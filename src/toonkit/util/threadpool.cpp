@@ -27,9 +27,20 @@ void ThreadPool::runShare(unsigned threadIndex) {
     }
 }
 
+// Parallel loops of a frame follow each other within microseconds, and waking a thread that
+// sleeps in the kernel takes tens of them on a VM: waiters spin this long first.
+constexpr int kSpins = 20000;
+
+inline void pause() {
+#if defined(__x86_64__) || defined(__i386__)
+    __builtin_ia32_pause();
+#endif
+}
+
 void ThreadPool::workerLoop(unsigned threadIndex) {
     uint64_t seen = 0;
     for (;;) {
+        for (int i = 0; i < kSpins && published_.load(std::memory_order_acquire) == seen; ++i) pause();
         {
             std::unique_lock lock(mutex_);
             wake_.wait(lock, [&] { return stopping_ || generation_ != seen; });
@@ -37,9 +48,9 @@ void ThreadPool::workerLoop(unsigned threadIndex) {
             seen = generation_;
         }
         runShare(threadIndex);
-        {
+        if (busy_.fetch_sub(1, std::memory_order_acq_rel) == 1) {
             std::lock_guard lock(mutex_);
-            if (--busy_ == 0) done_.notify_all();
+            done_.notify_all();
         }
     }
 }
@@ -55,13 +66,15 @@ void ThreadPool::parallelFor(size_t count, const std::function<void(size_t, unsi
         job_ = &fn;
         jobCount_ = count;
         next_.store(0);
-        busy_ = static_cast<unsigned>(workers_.size());
+        busy_.store(static_cast<unsigned>(workers_.size()), std::memory_order_relaxed);
         ++generation_;
+        published_.store(generation_, std::memory_order_release);
     }
     wake_.notify_all();
     runShare(0);
+    for (int i = 0; i < kSpins && busy_.load(std::memory_order_acquire) != 0; ++i) pause();
     std::unique_lock lock(mutex_);
-    done_.wait(lock, [&] { return busy_ == 0; });
+    done_.wait(lock, [&] { return busy_.load(std::memory_order_acquire) == 0; });
     job_ = nullptr;
 }
 

@@ -36,8 +36,9 @@ private:
     const std::function<void(size_t, unsigned)>* job_ = nullptr;
     size_t jobCount_ = 0;
     std::atomic<size_t> next_{0};
-    unsigned busy_ = 0;
+    std::atomic<unsigned> busy_{0};
     uint64_t generation_ = 0;
+    std::atomic<uint64_t> published_{0};  // generation_, for the spin before sleeping
     bool stopping_ = false;
 };
 
