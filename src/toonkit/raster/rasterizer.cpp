@@ -415,15 +415,18 @@ inline void edgeFunctions(const SetupTriangle& t, int minX, int minY, Int row[3]
     }
 }
 
-// Phase one for a chunk: culls, clips, and lists every surviving triangle under each band
-// it touches. A triangle whose bounds hold at most 2 × 2 pixel centres of one band (most of
-// a dense mesh) is scanned here instead, with the edge values and depth arithmetic of
-// scanSmall(), and listed as the fragments it covers: the band then only depth-tests them.
-constexpr size_t kPrefetchAhead = 48;
+constexpr size_t kPrefetchAhead = 48;  // triangles: the vertex loads are the binning's stalls
+#if defined(__AVX2__)
 // binEight() lists the fragments of triangles whose bounds hold up to kEightSide ×
 // kEightSide pixel centres (at 1080p most of a 1M-triangle sphere's are 3 × 3).
-constexpr int kEightSide = 3;  // triangles: the vertex loads are the binning's stalls
+constexpr int kEightSide = 3;
+#endif
 
+// Phase one for a chunk: culls, clips, and lists every surviving triangle under each band
+// it touches. A triangle whose bounds hold at most 2 × 2 pixel centres of one band (3 × 3
+// in binEight()), most of a dense mesh, is scanned here instead, with the edge values and
+// depth arithmetic of scanSmall(), and listed as the fragments it covers: the band then
+// only depth-tests them.
 void binChunk(Rasterizer::Chunk& chunk, Rasterizer::BinScratch& scratch, int width, int height,
               int bands) {
     const DrawCall& draw = *chunk.draw;
