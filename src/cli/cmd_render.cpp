@@ -1,6 +1,5 @@
 #include <chrono>
 #include <cstdio>
-#include <cstdlib>
 #include <iostream>
 #include <memory>
 
@@ -75,7 +74,6 @@ Command addRenderCommand(CLI::App& root) {
                 else image = renderer.render(loaded.scene, loaded.materials, ro, &rs);
                 double renderMs = msSince(t1);
                 const double renderRssMb = residentMb() - rssBeforeMb;
-                if (std::getenv("TOONKIT_DEBUG_RSS")) std::fprintf(stderr, "rss before render %.1f MB\n", rssBeforeMb);
 
                 auto t2 = std::chrono::steady_clock::now();
                 if (png) writeImage(args->output, image8);

@@ -34,10 +34,10 @@ struct Image8 {
 };
 
 // The value 8-bit files store for v: round(255 · clamp(v, 0, 1)).
+// Branch-free (NaN goes to 0), so that loops over it vectorize.
 inline unsigned char quantize8(float v) {
-    if (!(v > 0)) return 0;  // also NaN
-    if (v > 1) v = 1;
-    return static_cast<unsigned char>(v * 255.0f + 0.5f);
+    const float c = v > 0 ? (v > 1 ? 1.0f : v) : 0.0f;
+    return static_cast<unsigned char>(static_cast<int>(c * 255.0f + 0.5f));
 }
 
 // Reads any format OpenImageIO reads; grey and RGB gain alpha 1. Throws toonkit::Error

@@ -548,11 +548,11 @@ void Renderer::renderInto(const Scene& scene, const std::vector<Material>& mater
             shadeHBToonBatch(prepared[batchSlot], light, batch.shade);
             const ShadeBatch& sb = batch.shade;
             if (direct8) {
-                // quantize8() in a loop that vectorizes (it clamps, and sends NaN to 0, itself).
+                // quantize8() clamps (and sends NaN to 0) itself.
                 uint32_t packed[kShadeBatch];
-                auto q = [](float v) { return uint32_t(int((v > 0 ? (v > 1 ? 1.0f : v) : 0.0f) * 255.0f + 0.5f)); };
                 for (int i = 0; i < sb.count; ++i)
-                    packed[i] = q(sb.r[i]) | q(sb.g[i]) << 8 | q(sb.b[i]) << 16 | q(sb.a[i]) << 24;
+                    packed[i] = uint32_t(quantize8(sb.r[i])) | uint32_t(quantize8(sb.g[i])) << 8 |
+                                uint32_t(quantize8(sb.b[i])) << 16 | uint32_t(quantize8(sb.a[i])) << 24;
                 for (int i = 0; i < sb.count; ++i) store8(batch.pixelX[i], y, packed[i]);
             } else {
                 for (int i = 0; i < sb.count; ++i)
@@ -581,9 +581,12 @@ void Renderer::renderInto(const Scene& scene, const std::vector<Material>& mater
             const DrawInfo& info = *current;
             const MeshInstance& mesh = scene.meshes[info.mesh];
             if (info.outline) {
-                const glm::vec4 c = glm::clamp(materials[mesh.materialSlot].outlineColor, 0.0f, 1.0f);
-                if (direct8) store8(x, y, outline8[mesh.materialSlot]);
-                else store(x, y, c.r, c.g, c.b, c.a);
+                if (direct8) {
+                    store8(x, y, outline8[mesh.materialSlot]);
+                } else {
+                    const glm::vec4 c = glm::clamp(materials[mesh.materialSlot].outlineColor, 0.0f, 1.0f);
+                    store(x, y, c.r, c.g, c.b, c.a);
+                }
                 if (labelRow) labelRow[x] = pixelLabel(mesh.materialSlot, ToonBand::Outline);
                 continue;
             }
