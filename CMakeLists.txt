@@ -78,6 +78,7 @@ add_library(toonkit_core STATIC
   src/toonkit/validate/validate.cpp
   src/toonkit/util/error.cpp
   src/toonkit/util/fileutil.cpp
+  src/toonkit/util/text.cpp
   src/toonkit/util/threadpool.cpp
   src/toonkit/material/material.cpp
   src/toonkit/material/unity_mat.cpp

@@ -1,6 +1,6 @@
 # hbtoon_blender.py: builds HBToon materials and toonkit scenes in Blender 3.4 (EEVEE).
-# Part of toonkit. toonkit's exporter writes a script that is TOONKIT_DATA (the scene or the
-# material library, as JSON) followed by this file; run it as
+# Part of toonkit. toonkit's exporter writes a script that is TOONKIT_DATA_BASE64 (the scene or
+# the material library, as base64 of UTF-8 JSON: data, never source) followed by this file; run it as
 #     blender -b --factory-startup -P SCRIPT.py -- -o IMAGE.png     render the scene
 #     blender -b --factory-startup -P SCRIPT.py -- --save FILE.blend save it for artists
 #     (no arguments, or from Blender's Text Editor)                   only build it
@@ -12,6 +12,7 @@
 # white Diffuse BSDF under the sun reads (N.L / pi) x shadow, which gives the shadow factor.
 # Colour management is "Raw": the written numbers are the model's (Unity's Gamma space).
 
+import base64
 import json
 import math
 import os
@@ -21,6 +22,8 @@ import bpy
 import mathutils
 
 GROUP_NAME = "HBToon"
+# Blender keeps at most 63 bytes of an ID's name (MAX_ID_NAME 66 less the type code and NUL).
+MAX_ID_NAME_BYTES = 63
 SMOOTHSTEP_NAME = "HBToon Smoothstep"
 
 # (Unity name, kind, default, min, max, description). The order is the shader's.
@@ -41,6 +44,23 @@ PARAMS = [
     ("_RimIntensity", "float", 1, 0, 1, "Rim strength"),
     ("_EnableCastShadows", "toggle", 1, 0, 1, "This material receives shadows"),
 ]
+
+
+def id_name(name, suffix=""):
+    """`name` + `suffix` cut to what Blender keeps, at a UTF-8 boundary (NUL, which Blender
+    cannot store, as U+FFFD). set_name() keeps the whole name as a custom property."""
+    room = MAX_ID_NAME_BYTES - len(suffix.encode("utf-8"))
+    return clean(name).encode("utf-8")[:room].decode("utf-8", "ignore") + suffix
+
+
+def clean(text):
+    return text.replace("\0", "\ufffd")
+
+
+def set_name(idblock, name):
+    """Records the input's whole name on a Blender ID named id_name(name, ...)."""
+    idblock["toonkit_name"] = clean(name)
+    return idblock
 
 
 # --- node helpers -------------------------------------------------------------------------
@@ -203,7 +223,7 @@ def hbtoon_group():
 def hbtoon_material(spec, light_dir, light_color):
     """A material named after the HBToon material: group -> Emission -> output."""
     name = spec["name"]
-    mat = bpy.data.materials.new(name)
+    mat = set_name(bpy.data.materials.new(id_name(name)), name)
     mat.use_nodes = True
     mat.use_backface_culling = True
     mat.blend_method = "OPAQUE"
@@ -339,10 +359,10 @@ def outline_group():
 
 def add_live_hull(scene, obj, hull):
     """A hull object that follows `obj`: its mesh comes from obj through the modifier."""
-    mesh = bpy.data.meshes.new(obj.name + " outline")
-    material = outline_material(obj.name + " outline", hull["color"])
+    mesh = bpy.data.meshes.new(id_name(obj.name, " outline"))
+    material = outline_material(id_name(obj.name, " outline"), hull["color"])
     mesh.materials.append(material)
-    hull_obj = bpy.data.objects.new(obj.name + " outline", mesh)
+    hull_obj = bpy.data.objects.new(id_name(obj.name, " outline"), mesh)
     scene.collection.objects.link(hull_obj)
     mod = hull_obj.modifiers.new("HBToon Outline", "NODES")
     mod.node_group = outline_group()
@@ -475,9 +495,9 @@ def build_scene(data):
     light_color = light["color"]
     materials = [hbtoon_material(m, L, light_color) for m in data["materials"]]
     for o in data["objects"]:
-        mesh = build_mesh(o["name"], o["positions"], o["normals"], o["indices"])
+        mesh = build_mesh(id_name(o["name"]), o["positions"], o["normals"], o["indices"])
         mesh.materials.append(materials[o["material"]])
-        obj = bpy.data.objects.new(o["name"], mesh)
+        obj = set_name(bpy.data.objects.new(id_name(o["name"]), mesh), o["name"])
         scene.collection.objects.link(obj)
         obj.matrix_world = GLTF_TO_BLENDER @ matrix16(o["matrix"])
         hull = o.get("hull")
@@ -486,9 +506,10 @@ def build_scene(data):
             attr.data.foreach_set("vector", o["normals"])
             add_live_hull(scene, obj, hull)
         elif hull:
-            hull_mesh = build_mesh(o["name"] + " outline", hull["positions"], None, o["indices"], flip=True)
-            hull_mesh.materials.append(outline_material(o["name"] + " outline", hull["color"]))
-            hull_obj = bpy.data.objects.new(o["name"] + " outline", hull_mesh)
+            hull_name = id_name(o["name"], " outline")
+            hull_mesh = build_mesh(hull_name, hull["positions"], None, o["indices"], flip=True)
+            hull_mesh.materials.append(outline_material(hull_name, hull["color"]))
+            hull_obj = bpy.data.objects.new(hull_name, hull_mesh)
             scene.collection.objects.link(hull_obj)
             hull_obj.matrix_world = GLTF_TO_BLENDER  # the hull is baked in world space
             hull_obj.visible_shadow = False
@@ -537,4 +558,4 @@ def main(data):
 
 
 if __name__ == "__main__":
-    main(json.loads(TOONKIT_DATA))
+    main(json.loads(base64.b64decode(TOONKIT_DATA_BASE64).decode("utf-8")))

@@ -9,6 +9,8 @@ add_executable(toonkit_tests
   unit/pov_export_test.cpp
   unit/blender_export_test.cpp
   unit/fuzz_regression_test.cpp
+  unit/text_test.cpp
+  unit/sandbox_test.cpp
 )
 target_link_libraries(toonkit_tests PRIVATE toonkit_core GTest::gtest_main)
 target_compile_definitions(toonkit_tests PRIVATE TOONKIT_TEST_DATA="${CMAKE_CURRENT_SOURCE_DIR}/data")
@@ -121,3 +123,8 @@ set(SCENE_OUTLINES ${ASSETS}/outlines.gltf --width 320 --height 240
 toonkit_golden(outline_modes ${SCENE_OUTLINES})
 toonkit_external(pov outline_modes ${SCENE_OUTLINES})
 toonkit_external(blender outline_modes ${SCENE_OUTLINES})
+
+# --- issue 13: hostile names through every step, run by the real Blender and POV-Ray ---------
+add_test(NAME pipeline.hostile_names
+  COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/security/hostile.sh $<TARGET_FILE:toonkit> ${CMAKE_CURRENT_BINARY_DIR}/pipeline/hostile)
+set_tests_properties(pipeline.hostile_names PROPERTIES TIMEOUT 900)

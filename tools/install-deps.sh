@@ -6,7 +6,7 @@ packages=(
   libglm-dev libtinygltf-dev libopenimageio-dev openimageio-tools
   libyaml-cpp-dev nlohmann-json3-dev libcli11-dev libjemalloc-dev
   libgtest-dev libgmock-dev libbenchmark-dev
-  povray blender python3 time
+  povray blender python3 time bubblewrap
 )
 missing=()
 for p in "${packages[@]}"; do

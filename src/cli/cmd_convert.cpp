@@ -16,6 +16,7 @@
 #include "toonkit/export/templates.h"
 #include "toonkit/material/io.h"
 #include "toonkit/util/fileutil.h"
+#include "toonkit/util/text.h"
 
 namespace fs = std::filesystem;
 
@@ -31,11 +32,23 @@ struct ConvertArgs {
     bool flat = false;
 };
 
-std::string sanitize(const std::string& name) {
-    std::string s;
-    for (char c : name) s += std::isalnum(static_cast<unsigned char>(c)) ? c : '_';
-    if (s.empty() || std::isdigit(static_cast<unsigned char>(s[0]))) s = "M_" + s;
+// File names (json/<id>.json) and POV-Ray identifiers (HBToon_Mat_<id>) come from material
+// names, which may be anything: ASCII letters, digits and '_' of at most kMaxIdBytes bytes.
+constexpr size_t kMaxIdBytes = 100;
+
+std::string materialId(const std::string& name) {
+    std::string s = fileNameStem(name, kMaxIdBytes);
+    if (std::isdigit(static_cast<unsigned char>(s[0]))) s = "M_" + s.substr(0, kMaxIdBytes - 2);
     return s;
+}
+
+// On a clash, the id keeps its first bytes and gets a hash of the source file and the whole
+// name, so it does not depend on the order the files were found in.
+std::string uniqueMaterialId(const std::string& id, const std::string& source, const std::string& name,
+                             const std::map<std::string, int>& used) {
+    std::string unique = id.substr(0, kMaxIdBytes - 9) + "_" + shortHash(source + '\n' + name);
+    for (int n = 2; used.count(unique); ++n) unique = id.substr(0, kMaxIdBytes - 9) + "_" + shortHash(source + '\n' + name + '\n' + std::to_string(n));
+    return unique;
 }
 
 void progressBar(size_t done, size_t total, const std::string& what) {
@@ -104,12 +117,10 @@ Command addConvertCommand(CLI::App& root) {
                     Diagnostics diag;
                     try {
                         for (auto& m : loadMaterialFile(files[i], diag)) {
-                            std::string id = sanitize(m.name);
+                            std::string id = materialId(m.name);
                             if (used.count(id)) {
-                                std::string unique;
-                                do unique = id + "_" + std::to_string(++used[id]);
-                                while (used.count(unique));
-                                renamed.push_back({files[i], "'" + m.name + "' is '" + unique + "': '" + id + "' was taken"});
+                                std::string unique = uniqueMaterialId(id, files[i], m.name, used);
+                                renamed.push_back({files[i], commentText(m.name) + " is '" + unique + "': '" + id + "' was taken"});
                                 id = unique;
                             }
                             used[id] = 1;
@@ -141,10 +152,7 @@ Command addConvertCommand(CLI::App& root) {
                 }
                 if (formats.count("blender") && !converted.empty()) {
                     std::vector<Material> mats;
-                    for (const auto& c : converted) {
-                        mats.push_back(c.material);
-                        mats.back().name = c.id;
-                    }
+                    for (const auto& c : converted) mats.push_back(c.material);
                     std::ostringstream py;
                     writeBlenderLibrary(py, mats);
                     writeTextFileAtomically((out / "hbtoon_library.py").string(), py.str());
@@ -162,7 +170,8 @@ Command addConvertCommand(CLI::App& root) {
                         << "#include \"hbtoon.inc\"\n";
                     for (const auto& c : converted) {
                         const Material& m = c.material;
-                        inc << "\n// " << m.name << " (from " << fs::path(c.source).filename().string() << ")\n"
+                        inc << "\n// " << commentText(m.name) << " (from " << commentText(fs::path(c.source).filename().string())
+                            << ")\n"
                             << "#declare HBToon_Mat_" << c.id << " = texture { HBToon_Texture(" << povMaterialArguments(m)
                             << ", HBToon_LightDir, HBToon_LightColor, HBToon_Half) }\n";
                         if (m.enableOutline)

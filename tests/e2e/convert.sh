@@ -16,7 +16,8 @@ cat "$out.a.txt"
 check "exit 1 when something is refused" "[[ $status == 1 ]]"
 check "summary counts" "grep -q 'converted 8 materials, 1 warning, refused 2' '$out.a.txt'"
 check "refusals name their files" "grep -q 'refused: .*nan.mat' '$out.a.txt' && grep -q 'refused: .*other_shader.mat' '$out.a.txt'"
-check "clash made unique and reported" "grep -q \"renamed: .*'Flat_Toon_2'\" '$out.a.txt' && [[ -f '$out/a/json/Flat_Toon_2.json' ]]"
+clash=$(sed -n "s/^  renamed: .* is '\\(Flat_Toon_[0-9a-f]\\{8\\}\\)'.*/\\1/p" "$out.a.txt")
+check "clash made unique with a short hash and reported (got '$clash')" "[[ -n '$clash' && -f '$out/a/json/$clash.json' ]]"
 check "8 JSON files" "[[ \$(ls '$out/a/json' | wc -l) == 8 ]]"
 check "no temporary files left" "! ls -a '$out/a' '$out/a/json' | grep -q '^.tmp-'"
 "$toonkit" convert "$batch" -o "$out/b" --keep-going --to json > /dev/null 2>&1

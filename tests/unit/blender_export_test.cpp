@@ -3,6 +3,7 @@
 
 #include <nlohmann/json.hpp>
 #include <functional>
+#include <regex>
 #include <sstream>
 
 #include "test_paths.h"
@@ -13,6 +14,27 @@ using namespace toonkit;
 using nlohmann::json;
 
 namespace {
+
+std::string base64Decode(const std::string& text) {
+    const std::string alphabet = "ABCDEFGHIJKLMNOPQRSTUVWXYZabcdefghijklmnopqrstuvwxyz0123456789+/";
+    std::string out;
+    uint32_t bits = 0;
+    int n = 0;
+    for (char c : text) {
+        if (c == '=') break;
+        bits = bits << 6 | static_cast<uint32_t>(alphabet.find(c));
+        if ((n += 6) >= 8) out += static_cast<char>((bits >> (n -= 8)) & 0xFF);
+    }
+    return out;
+}
+
+// The data line: TOONKIT_DATA_BASE64 = "<base64 of the JSON>".
+json scriptData(const std::string& text) {
+    const std::string open = "TOONKIT_DATA_BASE64 = \"";
+    size_t a = text.find(open), b = text.find("\"\n", a + open.size());
+    EXPECT_NE(a, std::string::npos);
+    return json::parse(base64Decode(text.substr(a + open.size(), b - a - open.size())));
+}
 
 struct Script {
     std::string text;
@@ -39,10 +61,7 @@ Script exportScript(const std::function<void(Material&)>& edit = {}) {
     writeBlenderScene(out, s, mats, o);
     Script sc;
     sc.text = out.str();
-    const std::string open = "TOONKIT_DATA = r'''";
-    size_t a = sc.text.find(open), b = sc.text.find("'''\n", a + open.size());
-    EXPECT_NE(a, std::string::npos);
-    sc.data = json::parse(sc.text.substr(a + open.size(), b - a - open.size()));
+    sc.data = scriptData(sc.text);
     return sc;
 }
 
@@ -145,4 +164,37 @@ TEST(BlenderExport, ColourManagementWritesTheModelsNumbers) {
     EXPECT_NE(s.text.find("view_transform = \"Raw\""), std::string::npos);
     EXPECT_NE(s.text.find("dither_intensity = 0"), std::string::npos);
     EXPECT_NE(s.text.find("BLENDER_EEVEE"), std::string::npos);
+}
+
+// Issue 13: a name that would end a Python string or comment stays data. Everything before the
+// template is comment lines and the one data line, in printable ASCII.
+TEST(BlenderExport, HostileNamesStayData) {
+    const std::string hostile =
+        "Box'''+__import__('os').system('touch pwned')+r'''\n__import__('os')\r#\u2028\"\"\"\\";
+    TempDir dir;
+    GltfDoc d;
+    d.meshes = {makeUvSphere(1, 10, 6)};
+    d.nodes = {{hostile, 0, hostile + "mat", {0.8f, 0.4f, 0.2f, 1}}};
+    writeGltf(dir / "s.gltf", d, GltfContainer::Embedded);
+    Diagnostics diag;
+    Scene s = loadGltfScene(dir / "s.gltf", {}, diag);
+    s.path = "scene\n__import__('os').system('touch pwned')\n.gltf";
+    auto mats = bindMaterials(s, {}, diag);
+    std::ostringstream out;
+    writeBlenderScene(out, s, mats, {});
+    const std::string text = out.str();
+    const std::string prologue = text.substr(0, text.find("# hbtoon_blender.py"));
+    std::istringstream lines(prologue);
+    int dataLines = 0;
+    for (std::string line; std::getline(lines, line);) {
+        for (char c : line) ASSERT_TRUE(c >= 0x20 && c < 0x7F) << "byte " << int(c) << " in: " << line;
+        if (line.empty() || line[0] == '#') continue;
+        EXPECT_TRUE(std::regex_match(line, std::regex("TOONKIT_DATA_BASE64 = \"[A-Za-z0-9+/=]*\""))) << line;
+        ++dataLines;
+    }
+    EXPECT_EQ(dataLines, 1);
+    json data = scriptData(text);
+    EXPECT_EQ(data["objects"][0]["name"], hostile);
+    EXPECT_EQ(data["materials"][0]["name"], hostile + "mat");
+    EXPECT_EQ(data["source"], s.path);
 }

@@ -8,6 +8,7 @@
 #include "toonkit/export/pov_exporter.h"
 #include "toonkit/export/templates.h"
 #include "toonkit/scene/gltf_writer.h"
+#include "toonkit/util/fileutil.h"
 #include <glm/gtc/matrix_transform.hpp>
 
 using namespace toonkit;
@@ -157,4 +158,43 @@ TEST(PovExport, IncludeFollowsPovRayConventions) {
     EXPECT_NE(inc.find("#macro HBToon()"), std::string::npos) << "named parameters";
     EXPECT_NE(inc.find("#macro HBToon_OutlineHull("), std::string::npos);
     EXPECT_EQ(inc.rfind("// hbtoon.inc", 0), 0u) << "documentation at the top";
+}
+
+// Issue 13: names from the scene land only in comments, as one line of printable ASCII, and
+// identifiers keep ASCII letters and digits only.
+TEST(PovExport, HostileNamesStayInComments) {
+    const std::string hostile = "Box\n#fopen F \"pwned\" write #fclose F\r#declare X=1;\xe2\x80\xa8*/ \"\\";
+    GltfDoc d;
+    d.meshes = {makeUvSphere(1, 10, 6), makeBox({0.5f, 0.5f, 0.5f})};
+    d.nodes = {{hostile, 0, hostile + "m", {0.8f, 0.4f, 0.2f, 1}}, {hostile + "2", 1, "m2", {1, 1, 1, 1}}};
+    // A .mat's m_Name may be any bytes (glTF's JSON is valid UTF-8 by the time it is parsed).
+    Exported e = exportScene(d, [](Material& m) {
+        m.enableOutline = true;
+        if (m.name == "m2") m.name = "\xff\xfe bad utf-8\n#fopen";
+    });
+    std::istringstream lines(e.text);
+    int comments = 0;
+    for (std::string line; std::getline(lines, line);) {
+        for (char c : line) ASSERT_TRUE(c >= 0x20 && c < 0x7F) << "byte " << int(c) << " in: " << line;
+        const bool payload = line.find("#fopen") != std::string::npos || line.find("#declare X") != std::string::npos;
+        if (payload) EXPECT_EQ(line.rfind("//", 0), 0u) << line;
+        if (payload) ++comments;
+    }
+    EXPECT_GE(comments, 2);  // both objects are still named in a comment
+}
+
+TEST(PovExport, MeshIncludeNameIsAPlainFileName) {
+    TempDir dir;
+    GltfDoc d;
+    d.meshes = {makeUvSphere(1, 400, 200)};  // over the inline vertex limit
+    d.nodes = {{"Ball", 0, "Ball", {0.8f, 0.4f, 0.2f, 1}}};
+    writeGltf(dir / "s.gltf", d, GltfContainer::Embedded);
+    Diagnostics diag;
+    Scene s = loadGltfScene(dir / "s.gltf", {}, diag);
+    auto mats = bindMaterials(s, {}, diag);
+    const std::string out = dir / "my \"scene\"\n#x.pov";
+    auto written = writePovFiles(out, s, mats, {});
+    ASSERT_EQ(written.size(), 3u);
+    std::string scene = readTextFile(out);
+    EXPECT_NE(scene.find("#include \"my__scene___x_meshes.inc\"\n"), std::string::npos) << scene.substr(0, 600);
 }

@@ -9,7 +9,9 @@
 #include <sstream>
 
 #include "toonkit/export/templates.h"
+#include "toonkit/util/error.h"
 #include "toonkit/util/fileutil.h"
+#include "toonkit/util/text.h"
 
 #include "toonkit/model/outline.h"
 #include "toonkit/raster/renderer.h"
@@ -27,10 +29,19 @@ std::string num(float v) {
 std::string vec(const glm::vec3& v) { return "<" + num(v.x) + ", " + num(v.y) + ", " + num(v.z) + ">"; }
 std::string rgb(const glm::vec4& c) { return vec(glm::vec3(c)); }
 
+// ASCII letters, digits and '_' only, so a name can never become SDL; the index keeps two
+// names that agree on those unique.
 std::string identifier(const std::string& name, size_t index) {
-    std::string out = "TK_";
-    for (char c : name) out += std::isalnum(static_cast<unsigned char>(c)) ? c : '_';
-    return out + "_" + std::to_string(index);
+    return "TK_" + fileNameStem(name, 40) + "_" + std::to_string(index);
+}
+
+// An SDL string naming an include beside the scene. Only names toonkit chose reach here; any
+// other character than these could end the string or start an escape.
+std::string includeString(const std::string& file) {
+    if (file.empty() || file.find_first_not_of("abcdefghijklmnopqrstuvwxyzABCDEFGHIJKLMNOPQRSTUVWXYZ0123456789_.-") !=
+                            std::string::npos)
+        throw Error("POV-Ray export: include name " + commentText(file) + " is not a plain file name");
+    return "\"" + file + "\"";
 }
 
 void writeMesh2(std::ostream& out, const std::string& id, const std::vector<glm::vec3>& positions,
@@ -68,7 +79,7 @@ std::vector<std::string> writePovFiles(const std::string& scenePath, const Scene
     const fs::path dir = out.parent_path().empty() ? fs::path(".") : out.parent_path();
     size_t vertices = 0;
     for (const auto& m : s.meshes) vertices += m.objectPositions.size();
-    if (vertices > kPovInlineVertexLimit) o.meshInclude = out.stem().string() + "_meshes.inc";
+    if (vertices > kPovInlineVertexLimit) o.meshInclude = fileNameStem(out.stem().string(), 100) + "_meshes.inc";
     std::ostringstream scene, meshes;
     writePovScene(scene, &meshes, s, materials, o);
     // The macros first, so the scene never names an include that is not there.
@@ -130,7 +141,7 @@ void writePovScene(std::ostream& out, std::ostream* meshesOut, const Scene& s, c
     const glm::vec3 L = s.light.towardsLight;
     const Bounds b = s.worldBounds();
 
-    out << "// Exported by toonkit from " << s.path << " (" << o.width << "x" << o.height << ").\n"
+    out << "// Exported by toonkit from " << commentText(s.path) << " (" << o.width << "x" << o.height << ").\n"
         << "// Render: povray +I<this file> +O<image>.png +W" << o.width << " +H" << o.height << " -D\n"
         << "// '#version 3.6' with no assumed_gamma turns POV-Ray's gamma correction off, so the\n"
         << "// image holds the HBToon model's own numbers (Unity's Gamma colour space) whatever\n"
@@ -138,15 +149,15 @@ void writePovScene(std::ostream& out, std::ostream* meshesOut, const Scene& s, c
         << "// for pixel comparisons.\n"
         << "#version 3.6;\n"
         << "global_settings { ambient_light 1 max_trace_level 64 }\n"
-        << "#include \"" << o.macrosInclude << "\"\n";
-    if (!o.meshInclude.empty()) out << "#include \"" << o.meshInclude << "\"\n";
+        << "#include " << includeString(o.macrosInclude) << "\n";
+    if (!o.meshInclude.empty()) out << "#include " << includeString(o.meshInclude) << "\n";
     out << "\n// toonkit's camera: the same position, field of view and aspect.\n"
         << "camera {\n  perspective\n  location " << vec(f.cameraPosition) << "\n  right " << vec(right * f.aspect)
         << "\n  up " << vec(up) << "\n  direction " << vec(forward * (0.5f / std::tan(f.yfov / 2))) << "\n}\n";
     if (o.background) out << "background { color rgb " << vec(*o.background) << " }\n";
     else out << "background { color rgbt <0, 0, 0, 1> }\n";
     float far = std::max(b.radius(), 1.0f) * 100;
-    out << "\n// " << s.light.rule << "\n"
+    out << "\n// Light: " << commentText(s.light.rule) << "\n"
         << "// The light is white: its colour x intensity " << vec(s.light.radiance())
         << " is part of each HBToon texture.\n"
         << "#declare TK_LightDir = " << vec(L) << ";\n"
@@ -155,7 +166,7 @@ void writePovScene(std::ostream& out, std::ostream* meshesOut, const Scene& s, c
         << vec(b.center()) << " }\n";
 
     std::ostream& meshes = meshesOut && !o.meshInclude.empty() ? *meshesOut : out;
-    if (&meshes != &out) meshes << "// Meshes for the toonkit export of " << s.path << " (world space).\n";
+    if (&meshes != &out) meshes << "// Meshes for the toonkit export of " << commentText(s.path) << " (world space).\n";
     for (size_t i = 0; i < s.meshes.size(); ++i) {
         const MeshInstance& mesh = s.meshes[i];
         const Material& m = materials[mesh.materialSlot];
@@ -196,7 +207,7 @@ void writePovScene(std::ostream& out, std::ostream* meshesOut, const Scene& s, c
             parts.push_back({glm::vec3(0), indices});
         }
         const glm::vec3 H = povHighlightHalfVector(mesh, f.cameraPosition, L);
-        out << "\n// " << mesh.name << ": HBToon material '" << m.name << "'"
+        out << "\n// " << commentText(mesh.name) << ": HBToon material " << commentText(m.name)
             << (parts.size() > 1 ? ", hard-edged: " + std::to_string(parts.size()) + " flat parts" : std::string()) << "\n";
         for (size_t p = 0; p < parts.size(); ++p) {
             std::string partId = parts.size() > 1 ? id + "_part" + std::to_string(p) : id;

@@ -31,9 +31,12 @@ namespace {
 // Runs a renderer that writes `producedImage`; moves it to `imagePath` only if it is complete.
 ExternalRender runRenderer(const std::string& name, const std::vector<std::string>& argv, const std::string& cwd,
                            const std::string& producedImage, const std::string& imagePath, const std::string& logPath,
-                           double timeout) {
+                           double timeout, const std::vector<std::string>& environment) {
     ExternalRender r;
-    ProcessResult p = runProcess(argv, timeout, logPath, cwd);
+    // Asked here, not through the sandbox: bwrap would report a missing program as a failure.
+    ProcessResult p;
+    if (programOnPath(name)) p = runProcess(argv, timeout, logPath, cwd, environment);
+    else p.status = ProcessResult::Status::NotFound;
     r.seconds = p.seconds;
     if (p.status != ProcessResult::Status::Ok) {
         std::string msg = p.describe(name);
@@ -50,11 +53,54 @@ ExternalRender runRenderer(const std::string& name, const std::vector<std::strin
     });
     char buf[32];
     std::snprintf(buf, sizeof buf, "%.1f", p.seconds);
-    r.summary = name + " rendered " + imagePath + " in " + buf + " s";
+    r.summary = name + " rendered " + imagePath + " in " + buf + " s" +
+                (externalRenderersSandboxed() ? "" : " (unsandboxed: install bubblewrap to confine it)");
     return r;
 }
 
+// The renderers run in a bubblewrap sandbox (Debian's `bubblewrap`): they see the system's
+// folders and their input's folder read-only, their private folder read-write, and nothing
+// else (no home, no /tmp); no network, and a session of their own (no terminal injection).
+// POV-Ray 3.7's own [File I/O Security] is not enough: Debian's 3.7.0.10 lets #fopen write
+// anywhere, even where its povray.conf permits only reading (measured).
+const std::vector<std::string> kSystemFolders = {"/usr", "/etc", "/opt", "/bin", "/sbin", "/lib", "/lib64", "/lib32"};
+
+std::vector<std::string> sandboxPrefix(const std::string& inputFolder, const std::string& privateFolder,
+                                       const std::string& cwd) {
+    std::vector<std::string> out = {"bwrap"};
+    for (const auto& f : kSystemFolders) {
+        std::error_code ec;
+        if (fs::is_symlink(f, ec)) out.insert(out.end(), {"--symlink", fs::read_symlink(f, ec).string(), f});
+        else out.insert(out.end(), {"--ro-bind-try", f, f});
+    }
+    if (!inputFolder.empty()) out.insert(out.end(), {"--ro-bind", inputFolder, inputFolder});
+    out.insert(out.end(), {"--bind", privateFolder, privateFolder, "--dev", "/dev", "--proc", "/proc", "--unshare-all",
+                           "--die-with-parent", "--new-session", "--chdir", cwd, "--"});
+    return out;
+}
+
+bool sandboxAvailable() {
+    static const bool available = [] {
+        if (!programOnPath("bwrap")) return false;
+        TempFolder probe("toonkit-sandbox-probe");
+        std::vector<std::string> argv = sandboxPrefix("", probe.path(), probe.path());
+        argv.push_back("true");
+        return runProcess(argv, 10, probe.file("log")).status == ProcessResult::Status::Ok;
+    }();
+    return available;
+}
+
+std::vector<std::string> sandboxed(const std::vector<std::string>& argv, const std::string& inputFolder,
+                                   const TempFolder& tmp, const std::string& cwd) {
+    if (!sandboxAvailable()) return argv;
+    std::vector<std::string> out = sandboxPrefix(inputFolder, tmp.path(), cwd);
+    out.insert(out.end(), argv.begin(), argv.end());
+    return out;
+}
+
 }  // namespace
+
+bool externalRenderersSandboxed() { return sandboxAvailable(); }
 
 ExternalRender renderPov(const std::string& scenePath, const std::string& imagePath, int width, int height,
                          double timeoutSeconds) {
@@ -64,16 +110,21 @@ ExternalRender renderPov(const std::string& scenePath, const std::string& imageP
     std::vector<std::string> argv = {"povray", "+I" + scene.filename().string(), "+O" + produced,
                                      "+W" + std::to_string(width), "+H" + std::to_string(height),
                                      "-D", "-A", "+FN8", "-V", "-GS", "-GR"};
-    return runRenderer("povray", argv, scene.parent_path().string(), produced, imagePath, tmp.file("povray.log"),
-                       timeoutSeconds);
+    const std::string cwd = scene.parent_path().string();
+    return runRenderer("povray", sandboxed(argv, cwd, tmp, cwd), cwd, produced, imagePath, tmp.file("povray.log"),
+                       timeoutSeconds, {"HOME=" + tmp.path(), "TMPDIR=" + tmp.path()});
 }
 
 ExternalRender renderBlender(const std::string& scriptPath, const std::string& imagePath, double timeoutSeconds) {
     TempFolder tmp("toonkit-blender");
     std::string produced = tmp.file("render.png");
-    std::vector<std::string> argv = {"blender", "-b", "--factory-startup", "--python-exit-code", "1",
+    // No user preferences or add-ons, no scripts embedded in .blend files, and a HOME of its
+    // own, so neither Blender nor its Python reads the user's configuration or site-packages.
+    std::vector<std::string> argv = {"blender", "-b", "--factory-startup", "--disable-autoexec", "--python-exit-code", "1",
                                      "-P", fs::absolute(scriptPath).string(), "--", "-o", produced};
-    return runRenderer("blender", argv, tmp.path(), produced, imagePath, tmp.file("blender.log"), timeoutSeconds);
+    const std::string scriptFolder = fs::absolute(scriptPath).parent_path().string();
+    return runRenderer("blender", sandboxed(argv, scriptFolder, tmp, tmp.path()), tmp.path(), produced, imagePath, tmp.file("blender.log"),
+                       timeoutSeconds, {"HOME=" + tmp.path(), "TMPDIR=" + tmp.path()});
 }
 
 }  // namespace toonkit

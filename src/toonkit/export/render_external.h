@@ -22,4 +22,8 @@ ExternalRender renderBlender(const std::string& scriptPath, const std::string& i
 
 std::string shellQuote(const std::vector<std::string>& argv);
 
+// Whether POV-Ray and Blender run in a bubblewrap sandbox (bwrap installed and working): only
+// their private folder is writable, and they have no network.
+bool externalRenderersSandboxed();
+
 }  // namespace toonkit

@@ -134,7 +134,7 @@ std::string thresholdsJson(const CompareThresholds& t) {
     json j;
     j["name"] = t.name;
     for (const auto& k : kKeys) j[k.name] = k.d ? json(t.*(k.d)) : json(t.*(k.i));
-    return j.dump(2);
+    return j.dump(2, ' ', false, nlohmann::json::error_handler_t::replace);
 }
 
 DiffResult compareImages(const Image& ref, const Image& cand, const CompareThresholds& t) {
@@ -321,7 +321,7 @@ std::string diffResultJson(const DiffResult& r, const CompareThresholds& t, cons
                         {"delta_e2000", g.deltaE2000}});
     }
     j["regions"] = regs;
-    return j.dump(2);
+    return j.dump(2, ' ', false, nlohmann::json::error_handler_t::replace);
 }
 
 }  // namespace toonkit

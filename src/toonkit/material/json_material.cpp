@@ -152,7 +152,7 @@ void writeJsonMaterial(std::ostream& out, const Material& m, JsonLayout layout) 
         j["shader"] = "HBToon";
         j["name"] = m.name;
     }
-    out << j.dump(2) << "\n";
+    out << j.dump(2, ' ', false, nlohmann::json::error_handler_t::replace) << "\n";
 }
 
 std::vector<Material> loadMaterialFile(const std::string& path, Diagnostics& diag) {

@@ -18,6 +18,7 @@
 #include "toonkit/scene/scene.h"
 #include "toonkit/scene/topology.h"
 #include "toonkit/util/fileutil.h"
+#include "toonkit/util/text.h"
 
 namespace toonkit {
 
@@ -461,8 +462,11 @@ std::vector<MaterialBinding> parseMaterialBindings(const std::vector<std::string
     std::vector<MaterialBinding> out;
     for (const auto& a : args) {
         auto eq = a.find('=');
-        // A path may contain '=', so only a NAME=FILE whose FILE part exists counts as one.
-        if (eq != std::string::npos && eq > 0 && !std::filesystem::exists(a))
+        // A path may contain '=', so an argument that names an existing file is a FILE. A
+        // material name may be anything glTF allows (300 bytes, line breaks): a string that
+        // cannot be a path is a NAME=FILE without asking the file system about it.
+        std::error_code ec;
+        if (eq != std::string::npos && eq > 0 && !(couldBeFilePath(a) && std::filesystem::exists(a, ec)))
             out.push_back({a.substr(0, eq), a.substr(eq + 1)});
         else
             out.push_back({"", a});
@@ -480,14 +484,25 @@ std::vector<Material> bindMaterials(const Scene& scene, const std::vector<Materi
         if (b.slotName.empty()) continue;
         size_t s = 0;
         while (s < scene.materialSlots.size() && scene.materialSlots[s].name != b.slotName) ++s;
+        // A name with '=' in it: NAME=FILE splits where the part before is a material's name.
+        std::string file = b.file;
+        const std::string arg = b.slotName + "=" + b.file;
+        for (size_t t = 0; s == scene.materialSlots.size() && t < scene.materialSlots.size(); ++t) {
+            const std::string& name = scene.materialSlots[t].name;
+            if (!name.empty() && arg.size() > name.size() + 1 && arg.compare(0, name.size(), name) == 0 &&
+                arg[name.size()] == '=') {
+                s = t;
+                file = arg.substr(name.size() + 1);
+            }
+        }
         if (s == scene.materialSlots.size()) {
             std::string names;
             for (const auto& slot : scene.materialSlots)
-                if (!slot.name.empty()) names += (names.empty() ? "" : ", ") + slot.name;
-            usageError("--material " + b.slotName + "=" + b.file + ": the scene " + scene.path +
-                       " has no material named '" + b.slotName + "' (it has: " + (names.empty() ? "none" : names) + ")");
+                if (!slot.name.empty()) names += (names.empty() ? "" : ", ") + commentText(slot.name);
+            usageError("--material " + commentText(arg) + ": the scene " + scene.path + " has no material named " +
+                       commentText(b.slotName) + " (it has: " + (names.empty() ? "none" : names) + ")");
         }
-        auto mats = loadMaterialFile(b.file, diag);
+        auto mats = loadMaterialFile(file, diag);
         out[s] = mats.front();
         named[s] = true;
     }

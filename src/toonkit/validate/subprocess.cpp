@@ -46,14 +46,39 @@ bool programOnPath(const std::string& program) {
     return false;
 }
 
+namespace {
+
+// The child's environment, built before fork(): after it, only async-signal-safe calls.
+std::vector<std::string> childEnvironment(const std::vector<std::string>& overrides) {
+    std::vector<std::string> env;
+    for (char** e = environ; *e; ++e) {
+        std::string entry = *e;
+        std::string name = entry.substr(0, entry.find('='));
+        bool replaced = false;
+        for (const auto& o : overrides) replaced |= o.compare(0, name.size() + 1, name + "=") == 0;
+        if (!replaced) env.push_back(std::move(entry));
+    }
+    env.insert(env.end(), overrides.begin(), overrides.end());
+    return env;
+}
+
+}  // namespace
+
 ProcessResult runProcess(const std::vector<std::string>& argv, double timeoutSeconds, const std::string& logPath,
-                         const std::string& workingDir) {
+                         const std::string& workingDir, const std::vector<std::string>& environment) {
     ProcessResult r;
     r.logPath = logPath;
     if (argv.empty() || !programOnPath(argv[0])) {
         r.status = ProcessResult::Status::NotFound;
         return r;
     }
+    std::vector<std::string> envStrings = childEnvironment(environment);
+    std::vector<char*> envp;
+    for (auto& e : envStrings) envp.push_back(e.data());
+    envp.push_back(nullptr);
+    std::vector<char*> args;
+    for (const auto& a : argv) args.push_back(const_cast<char*>(a.c_str()));
+    args.push_back(nullptr);
     auto start = std::chrono::steady_clock::now();
     pid_t pid = fork();
     if (pid < 0) throw Error(std::string("cannot start ") + argv[0] + ": " + std::strerror(errno), ErrorKind::External);
@@ -68,10 +93,7 @@ ProcessResult runProcess(const std::vector<std::string>& argv, double timeoutSec
         int devnull = open("/dev/null", O_RDONLY);
         if (devnull >= 0) dup2(devnull, 0);
         if (!workingDir.empty() && chdir(workingDir.c_str()) != 0) _exit(126);
-        std::vector<char*> args;
-        for (const auto& a : argv) args.push_back(const_cast<char*>(a.c_str()));
-        args.push_back(nullptr);
-        execvp(args[0], args.data());
+        execvpe(args[0], args.data(), envp.data());
         _exit(127);
     }
     setpgid(pid, pid);

@@ -18,9 +18,10 @@ struct ProcessResult {
 };
 
 // Runs argv (argv[0] looked up on PATH) with stdout and stderr to `logPath`, killing its
-// whole process group after `timeoutSeconds`.
+// whole process group after `timeoutSeconds`. `environment` entries ("NAME=value") replace or
+// add to this process's environment in the child.
 ProcessResult runProcess(const std::vector<std::string>& argv, double timeoutSeconds, const std::string& logPath,
-                         const std::string& workingDir = "");
+                         const std::string& workingDir = "", const std::vector<std::string>& environment = {});
 
 // The last `lines` lines of a text file, for error messages.
 std::string tailOfFile(const std::string& path, int lines);

@@ -36,6 +36,7 @@ std::string htmlEscape(const std::string& s) {
             case '<': o += "&lt;"; break;
             case '>': o += "&gt;"; break;
             case '"': o += "&quot;"; break;
+            case '\'': o += "&#39;"; break;
             default: o += c;
         }
     }
@@ -84,11 +85,15 @@ std::vector<RegionStat> regionStats(const Image& ref, const Image& cand, const s
     return out;
 }
 
-std::string sceneArgs(const ValidateConfig& c) {
-    std::vector<std::string> a = {c.scenePath};
-    for (const auto& m : c.materialArgs) a.insert(a.end(), {"--material", m});
-    a.insert(a.end(), {"--width", std::to_string(c.width), "--height", std::to_string(c.height)});
-    return shellQuote(a);
+// A reproduce command: every word shell-quoted, so a path or name in it stays one word of data.
+// A scene path that begins with '-' gets "./" so it is not read as an option.
+std::string toonkitCommand(const ValidateConfig& c, std::vector<std::string> words, const std::string& output) {
+    std::string scene = c.scenePath.rfind('-', 0) == 0 ? "./" + c.scenePath : c.scenePath;
+    words.insert(words.begin(), c.toonkitExecutable);
+    words.push_back(scene);
+    for (const auto& m : c.materialArgs) words.insert(words.end(), {"--material", m});
+    words.insert(words.end(), {"--width", std::to_string(c.width), "--height", std::to_string(c.height), "-o", output});
+    return shellQuote(words);
 }
 
 }  // namespace
@@ -124,7 +129,7 @@ ValidateReport runValidation(const ValidateConfig& cfg, const Scene& scene, cons
     RendererResult tk;
     tk.name = "toonkit";
     tk.image = "toonkit.png";
-    tk.commands = {cfg.toonkitExecutable + " render " + sceneArgs(cfg) + " -o " + (dir / tk.image).string()};
+    tk.commands = {toonkitCommand(cfg, {"render"}, (dir / tk.image).string())};
     progress("[" + elapsed() + "] toonkit: rendering " + std::to_string(cfg.width) + "x" + std::to_string(cfg.height));
     std::vector<uint32_t> labels;
     Image reference;
@@ -164,8 +169,8 @@ ValidateReport runValidation(const ValidateConfig& cfg, const Scene& scene, cons
                 o.height = cfg.height;
                 std::string path = (sub / "scene.py").string();
                 writeBlenderSceneFile(path, scene, materials, o);
-                r.commands = {cfg.toonkitExecutable + " export blender " + sceneArgs(cfg) + " -o " + path,
-                              "blender -b --factory-startup -P " + path + " -- -o " + (dir / r.image).string()};
+                r.commands = {toonkitCommand(cfg, {"export", "blender"}, path),
+                              shellQuote({"blender", "-b", "--factory-startup", "-P", path, "--", "-o", (dir / r.image).string()})};
                 er = renderBlender(path, (dir / r.image).string(), cfg.timeoutSeconds);
             } else if (name == "pov") {
                 PovExportOptions o;
@@ -173,9 +178,10 @@ ValidateReport runValidation(const ValidateConfig& cfg, const Scene& scene, cons
                 o.height = cfg.height;
                 std::string path = (sub / "scene.pov").string();
                 writePovFiles(path, scene, materials, o);
-                r.commands = {cfg.toonkitExecutable + " export pov " + sceneArgs(cfg) + " -o " + path,
-                              "cd " + sub.string() + " && povray +Iscene.pov +O" + (dir / r.image).string() + " +W" +
-                                  std::to_string(cfg.width) + " +H" + std::to_string(cfg.height) + " -D -A"};
+                r.commands = {toonkitCommand(cfg, {"export", "pov"}, path),
+                              shellQuote({"cd", sub.string()}) + " && " +
+                                  shellQuote({"povray", "+Iscene.pov", "+O" + (dir / r.image).string(),
+                                              "+W" + std::to_string(cfg.width), "+H" + std::to_string(cfg.height), "-D", "-A"})};
                 er = renderPov(path, (dir / r.image).string(), cfg.width, cfg.height, cfg.timeoutSeconds);
             } else {
                 throw Error("unknown renderer '" + name + "' (known: toonkit, blender, pov)", ErrorKind::Usage);
@@ -363,7 +369,7 @@ std::string reportHtml(const ValidateReport& rep) {
 
 void writeValidateReport(const ValidateReport& rep) {
     const fs::path dir = rep.config.reportDir;
-    writeTextFileAtomically((dir / "report.json").string(), reportJson(rep).dump(2) + "\n");
+    writeTextFileAtomically((dir / "report.json").string(), reportJson(rep).dump(2, ' ', false, json::error_handler_t::replace) + "\n");
     writeTextFileAtomically((dir / "index.html").string(), reportHtml(rep));
 }
 
