@@ -37,6 +37,11 @@ ExternalRender runRenderer(const std::string& name, const std::vector<std::strin
     ProcessResult p;
     if (programOnPath(name)) p = runProcess(argv, timeout, logPath, cwd, environment);
     else p.status = ProcessResult::Status::NotFound;
+    // bwrap exits with 128 + the signal that killed the renderer.
+    if (argv.front() == "bwrap" && p.status == ProcessResult::Status::Failed && p.exitCode > 128 && p.exitCode < 160) {
+        p.status = ProcessResult::Status::Crashed;
+        p.signal = p.exitCode - 128;
+    }
     r.seconds = p.seconds;
     if (p.status != ProcessResult::Status::Ok) {
         std::string msg = p.describe(name);
@@ -90,10 +95,19 @@ bool sandboxAvailable() {
     return available;
 }
 
-std::vector<std::string> sandboxed(const std::vector<std::string>& argv, const std::string& inputFolder,
-                                   const TempFolder& tmp, const std::string& cwd) {
+// The renderer is run by the absolute path PATH finds for it, with its folder visible in the
+// sandbox too (a renderer installed in a home folder, or a test's stand-in).
+std::vector<std::string> sandboxed(std::vector<std::string> argv, const std::string& inputFolder, const TempFolder& tmp,
+                                   const std::string& cwd) {
     if (!sandboxAvailable()) return argv;
     std::vector<std::string> out = sandboxPrefix(inputFolder, tmp.path(), cwd);
+    std::string program = findOnPath(argv.front());
+    if (!program.empty()) {
+        program = fs::absolute(program).string();
+        std::string folder = fs::path(program).parent_path().string();
+        out.insert(out.end() - 5, {"--ro-bind", folder, folder});  // before --chdir … --
+        argv.front() = program;
+    }
     out.insert(out.end(), argv.begin(), argv.end());
     return out;
 }

@@ -30,21 +30,23 @@ std::string ProcessResult::describe(const std::string& program) const {
     return program;
 }
 
-bool programOnPath(const std::string& program) {
-    if (program.find('/') != std::string::npos) return access(program.c_str(), X_OK) == 0;
+std::string findOnPath(const std::string& program) {
+    if (program.find('/') != std::string::npos) return access(program.c_str(), X_OK) == 0 ? program : "";
     const char* path = std::getenv("PATH");
-    if (!path) return false;
+    if (!path) return "";
     std::string p = path;
     size_t start = 0;
     while (start <= p.size()) {
         size_t end = p.find(':', start);
         if (end == std::string::npos) end = p.size();
         std::string dir = p.substr(start, end - start);
-        if (!dir.empty() && access((dir + "/" + program).c_str(), X_OK) == 0) return true;
+        if (!dir.empty() && access((dir + "/" + program).c_str(), X_OK) == 0) return dir + "/" + program;
         start = end + 1;
     }
-    return false;
+    return "";
 }
+
+bool programOnPath(const std::string& program) { return !findOnPath(program).empty(); }
 
 namespace {
 

@@ -26,8 +26,9 @@ ProcessResult runProcess(const std::vector<std::string>& argv, double timeoutSec
 // The last `lines` lines of a text file, for error messages.
 std::string tailOfFile(const std::string& path, int lines);
 
-// Whether `program` is on PATH.
+// Whether `program` is on PATH, and the path PATH finds for it ("" if none).
 bool programOnPath(const std::string& program);
+std::string findOnPath(const std::string& program);
 
 // A fresh private folder under $TMPDIR (or /tmp), removed with everything in it on destruction.
 class TempFolder {
