@@ -70,6 +70,8 @@
   #declare HBToon_TableKeys = 24;  // keys across each smoothstep band
 #end
 HBToon__Defaults()
+// Keys of the N.L and N.V tables that make the exact per-point N.H (HBToon_TextureAt).
+#ifndef (HBToon_AngleKeys) #declare HBToon_AngleKeys = 256; #end
 
 // --- the model's pieces -----------------------------------------------------------------
 #macro HBToon_Smoothstep(A, B, X)
@@ -89,6 +91,9 @@ HBToon__Defaults()
 #macro HBToon__CosOfSlope(V) sin((V - 0.5) * pi) #end
 #macro HBToon__AoiOf(NV) (acos(-min(max(NV, -1), 1)) / pi) #end
 #macro HBToon__NVOfAoi(A) (-cos(A * pi)) #end
+// keys of the N.H pattern: a slope value, or (N.H + 1) / 2 for the exact per-point pattern
+#macro HBToon__HKey(NH, Exact) (Exact ? (min(max(NH, -1), 1) + 1) / 2 : HBToon__SlopeOf(NH)) #end
+#macro HBToon__NHOfKey(K, Exact) (Exact ? 2 * K - 1 : HBToon__CosOfSlope(K)) #end
 
 // Fills HBToon__Keys[0 .. HBToon__KeyCount-1] with sorted pattern values: the range
 // [Lo, Hi] coarsely, and each band [BandLo_i, BandHi_i] (pattern values) densely.
@@ -117,7 +122,11 @@ HBToon__Defaults()
     #end
     #local HBT_b = HBT_b + 1;
   #end
-  // insertion sort
+  HBToon__SortKeys()
+#end
+
+// Sorts HBToon__Keys[0 .. HBToon__KeyCount-1] (insertion sort).
+#macro HBToon__SortKeys()
   #local HBT_i = 1;
   #while (HBT_i < HBToon__KeyCount)
     #local HBT_v = HBToon__Keys[HBT_i];
@@ -140,6 +149,97 @@ HBToon__Defaults()
   #end
 #end
 
+// A pigment whose grey value is (N.H + 1) / 2 at each point of a smooth surface, exactly:
+// H = normalize(L + V) with V towards the camera at C, so N.H = (N.L + N.V) g where
+// g = 1 / |L + V| depends on the position alone. slope { L } and aoi tables (255 intervals
+// in angle: N.L and N.V to 2e-5) give G N.L + 1/2 and G N.V + 1/2 for a constant G; their
+// average is (G (N.L + N.V) + 1) / 2. A pigment_map over g with entries at G = 1/2 and G = 5
+// interpolates linearly in g, which is exact for a quantity linear in G. g is clamped at 5
+// where |L + V| < 0.2 (the camera looking almost straight into the light).
+#macro HBToon__ExactNH(L, C)
+  #local Lx_ = L.x; #local Ly_ = L.y; #local Lz_ = L.z;
+  #local Cx_ = C.x; #local Cy_ = C.y; #local Cz_ = C.z;
+  #local HBT_Vlen = function(x, y, z) { sqrt((Cx_ - x) * (Cx_ - x) + (Cy_ - y) * (Cy_ - y) + (Cz_ - z) * (Cz_ - z)) }
+  #local HBT_G = function(x, y, z) {
+    1 / sqrt(max(2 + 2 * (Lx_ * (Cx_ - x) + Ly_ * (Cy_ - y) + Lz_ * (Cz_ - z)) / HBT_Vlen(x, y, z), 0.04)) }
+  #local HBT_n = min(max(floor(HBToon_AngleKeys), 2), 255);  // a map holds at most 256 entries
+  function { (HBT_G(x, y, z) - 0.5) / 4.5 }
+  pigment_map {
+    #local HBT_k = 0;
+    #while (HBT_k < 2)
+      #local HBT_g = 0.5 + 4.5 * HBT_k;
+      [HBT_k average pigment_map {
+        [1 slope { L } color_map {
+          #local HBT_i = 0;
+          #while (HBT_i <= HBT_n)
+            [HBT_i / HBT_n color rgb HBT_g * HBToon__CosOfSlope(HBT_i / HBT_n) + 0.5]
+            #local HBT_i = HBT_i + 1;
+          #end
+        }]
+        [1 aoi color_map {
+          #local HBT_i = 0;
+          #while (HBT_i <= HBT_n)
+            #local HBT_a = 0.5 + 0.5 * HBT_i / HBT_n;
+            [HBT_a color rgb HBT_g * HBToon__NVOfAoi(HBT_a) + 0.5]
+            #local HBT_i = HBT_i + 1;
+          #end
+        }]
+      }]
+      #local HBT_k = HBT_k + 1;
+    #end
+  }
+#end
+
+// Keys of the N.H pattern (Exact: (N.H + 1) / 2, else slope values): [0, 1] coarsely, and the
+// highlight's edge for li = 1 and for li = Li0 densely, evenly in x = SpecR N.H^E, the
+// smoothstep's argument: even in N.H, a soft edge (0.01 - SS <= 0) would get no key where
+// x changes. When the edge starts at x = 0, halvings of its first step follow it down (x
+// is tiny over most of N.H there, while the smoothstep still moves). Exponents E >= 1.
+#macro HBToon__SpecKeys(Exact, SpecR, E, SS, Li0, Coarse, Dense)
+  #local HBT_halvings = 12;
+  #declare HBToon__Keys = array[Coarse + 2 * (Dense + HBT_halvings) + 4];
+  #declare HBToon__KeyCount = 0;
+  #local HBT_i = 0;
+  #while (HBT_i <= Coarse)
+    #declare HBToon__Keys[HBToon__KeyCount] = HBT_i / Coarse;
+    #declare HBToon__KeyCount = HBToon__KeyCount + 1;
+    #local HBT_i = HBT_i + 1;
+  #end
+  #local HBT_lo = max(0.01 - SS, 0);
+  #local HBT_hi = min(0.01 + SS, SpecR);
+  #if (HBT_hi > HBT_lo)
+    #local HBT_i = 0;
+    #while (HBT_i <= Dense)
+      #local HBT_nh = pow((HBT_lo + (HBT_hi - HBT_lo) * HBT_i / Dense) / SpecR, 1 / E);
+      #declare HBToon__Keys[HBToon__KeyCount] = HBToon__HKey(HBT_nh, Exact);
+      #declare HBToon__KeyCount = HBToon__KeyCount + 1;
+      #if (Li0 > 0)
+        #if (HBT_nh < Li0)
+          #declare HBToon__Keys[HBToon__KeyCount] = HBToon__HKey(HBT_nh / Li0, Exact);
+          #declare HBToon__KeyCount = HBToon__KeyCount + 1;
+        #end
+      #end
+      #local HBT_i = HBT_i + 1;
+    #end
+    #if (HBT_lo = 0)
+      #local HBT_i = 1;
+      #while (HBT_i <= HBT_halvings)
+        #local HBT_nh = pow(HBT_hi / Dense * pow(0.5, HBT_i) / SpecR, 1 / E);
+        #declare HBToon__Keys[HBToon__KeyCount] = HBToon__HKey(HBT_nh, Exact);
+        #declare HBToon__KeyCount = HBToon__KeyCount + 1;
+        #if (Li0 > 0)
+          #if (HBT_nh < Li0)
+            #declare HBToon__Keys[HBToon__KeyCount] = HBToon__HKey(HBT_nh / Li0, Exact);
+            #declare HBToon__KeyCount = HBToon__KeyCount + 1;
+          #end
+        #end
+        #local HBT_i = HBT_i + 1;
+      #end
+    #end
+  #end
+  HBToon__SortKeys()
+#end
+
 // --- the texture --------------------------------------------------------------------------
 // Colours are <r, g, b> vectors in 0..1; toggles 0/1; LightDir points towards the light;
 // LightColor is the light's colour × intensity; Half is the half vector for N.H.
@@ -153,9 +253,22 @@ HBToon__Defaults()
                      ReceiveShadows, LightDir, LightColor, Half, <0, 0, 0>, <0, 0, 0>)
 #end
 
+// The same for a smooth surface seen from a camera at CameraLocation: N.H is exact per point
+// (HBToon__ExactNH), so no half vector is needed and one texture serves a whole scene.
+#macro HBToon_TextureAt(Color, AmbientColor, EnableShadows, ShadowThreshold, ShadowSmoothness,
+                        EnableSpecular, SpecularColor, SpecularSmoothness, SpecularIntensity,
+                        EnableRim, RimColor, RimSmoothness, RimAmount, RimIntensity,
+                        ReceiveShadows, LightDir, LightColor, CameraLocation)
+  HBToon_TextureFlat(Color, AmbientColor, EnableShadows, ShadowThreshold, ShadowSmoothness,
+                     EnableSpecular, SpecularColor, SpecularSmoothness, SpecularIntensity,
+                     EnableRim, RimColor, RimSmoothness, RimAmount, RimIntensity,
+                     ReceiveShadows, LightDir, LightColor, <0, 0, 0>, <0, 0, 0>, CameraLocation)
+#end
+
 // The same for a flat part of a mesh whose normal is FlatNormal everywhere (a face of a
 // hard-edged cube): N.H is then a function of position alone, computed per point from the
-// camera at CameraLocation, so the highlight is exact. FlatNormal <0, 0, 0>: use Half.
+// camera at CameraLocation, so the highlight is exact. FlatNormal <0, 0, 0>: use Half, or
+// with Half <0, 0, 0> too, the exact per-point N.H of a smooth surface (HBToon_TextureAt).
 #macro HBToon_TextureFlat(Color, AmbientColor, EnableShadows, ShadowThreshold, ShadowSmoothness,
                       EnableSpecular, SpecularColor, SpecularSmoothness, SpecularIntensity,
                       EnableRim, RimColor, RimSmoothness, RimAmount, RimIntensity,
@@ -175,7 +288,8 @@ HBToon__Defaults()
   #local RI_ = min(max(RimIntensity, 0), 1);
   #local SpecR_ = SpecC_.x;
   #local L_ = vnormalize(LightDir);
-  #local H_ = vnormalize(Half);
+  #local Exact_ = ((vlength(FlatNormal) = 0) & (vlength(Half) = 0));
+  #if (Exact_) #local H_ = L_; #else #local H_ = vnormalize(Half); #end
   #local N_ = HBToon_TableKeys;
   #local Li0_ = HBToon_Smoothstep(T_ - S_, T_ + S_, 0);  // the shadowed state: d = 0
   #if (vlength(FlatNormal) > 0)
@@ -196,6 +310,7 @@ HBToon__Defaults()
   #else
     #local Flat_ = 0;
   #end
+  #if (Exact_) #local HBT_NH = pigment { HBToon__ExactNH(L_, CameraLocation) } #end
 
   // Keys: N.L (slope of L) dense across the diffuse band; N.V (aoi) across the rim band;
   // N.H (slope of H) across the highlight's edge for li = 1 and for li = li0.
@@ -216,8 +331,12 @@ HBToon__Defaults()
   #else
     #local HLo1_ = -0.002; #local HHi1_ = 0.002;  // pow(x, 0): a step at N.H = 0
   #end
-  HBToon__MakeKeys(0, 1, 16, HBToon__SlopeOf(HLo1_), HBToon__SlopeOf(HHi1_),
-                   HBToon__SlopeOf(HLo0_), HBToon__SlopeOf(HHi0_), N_)
+  #if (E_ >= 1)
+    HBToon__SpecKeys(Exact_, SpecR_, E_, SS_, Li0_, 16, N_)
+  #else
+    HBToon__MakeKeys(0, 1, 16, HBToon__HKey(HLo1_, Exact_), HBToon__HKey(HHi1_, Exact_),
+                     HBToon__HKey(HLo0_, Exact_), HBToon__HKey(HHi0_, Exact_), N_)
+  #end
   #local KH_ = HBToon__Keys;
   #local NKH_ = HBToon__KeyCount;
 
@@ -236,10 +355,10 @@ HBToon__Defaults()
       #local I_ = I_ + 1;
     #end
   } }
-  #local A_Spec_ = pigment { #if (Flat_) function { HBT_HPattern(x, y, z) } #else slope { H_ } #end color_map {
+  #local A_Spec_ = pigment { #if (Flat_) function { HBT_HPattern(x, y, z) } #elseif (Exact_) pigment_pattern { HBT_NH } #else slope { H_ } #end color_map {
     #local I_ = 0;
     #while (I_ < NKH_)
-      #local NH_ = HBToon__CosOfSlope(KH_[I_]);
+      #local NH_ = HBToon__NHOfKey(KH_[I_], Exact_);
       [KH_[I_] color rgb SpecOn_ * SpecC_ * HBToon__Spec(NH_ * Li0_, SpecR_, E_, SS_)]
       #local I_ = I_ + 1;
     #end
@@ -261,20 +380,21 @@ HBToon__Defaults()
       #local J_ = J_ + 1;
     #end
   } }
-  #local D_Spec_ = pigment { slope { L_ } pigment_map {
-    #local J_ = 0;
-    #while (J_ < NKL_)
-      #local Li_ = HBToon_Smoothstep(T_ - S_, T_ + S_, HBToon__CosOfSlope(KL_[J_]));
-      [KL_[J_] #if (Flat_) function { HBT_HPattern(x, y, z) } #else slope { H_ } #end color_map {
-        #local I_ = 0;
-        #while (I_ < NKH_)
-          #local NH_ = HBToon__CosOfSlope(KH_[I_]);
+  // (N.H outside, N.L inside: the N.H pattern, the dearer one, is evaluated once per point)
+  #local D_Spec_ = pigment { #if (Flat_) function { HBT_HPattern(x, y, z) } #elseif (Exact_) pigment_pattern { HBT_NH } #else slope { H_ } #end pigment_map {
+    #local I_ = 0;
+    #while (I_ < NKH_)
+      #local NH_ = HBToon__NHOfKey(KH_[I_], Exact_);
+      [KH_[I_] slope { L_ } color_map {
+        #local J_ = 0;
+        #while (J_ < NKL_)
+          #local Li_ = HBToon_Smoothstep(T_ - S_, T_ + S_, HBToon__CosOfSlope(KL_[J_]));
           #local Sp_ = HBToon__Spec(NH_ * Li_, SpecR_, E_, SS_) - HBToon__Spec(NH_ * Li0_, SpecR_, E_, SS_);
-          [KH_[I_] color rgb SpecOn_ * SpecC_ * Sp_]
-          #local I_ = I_ + 1;
+          [KL_[J_] color rgb SpecOn_ * SpecC_ * Sp_]
+          #local J_ = J_ + 1;
         #end
       }]
-      #local J_ = J_ + 1;
+      #local I_ = I_ + 1;
     #end
   } }
   #if (ReceiveShadows)

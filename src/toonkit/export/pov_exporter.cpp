@@ -201,9 +201,14 @@ void writePovScene(std::ostream& out, std::ostream* meshesOut, const Scene& s, c
         for (size_t p = 0; p < parts.size(); ++p) {
             std::string partId = parts.size() > 1 ? id + "_part" + std::to_string(p) : id;
             writeMesh2(meshes, partId, positions, &normals, parts[p].second);
-            out << "object { " << partId << "\n  texture { HBToon_TextureFlat(" << povMaterialArguments(m)
-                << ", TK_LightDir, TK_LightColor, " << vec(H) << ", " << vec(parts[p].first) << ", "
-                << vec(f.cameraPosition) << ") }\n}\n";
+            // A smooth mesh gets the exact per-point N.H (HBToon_TextureAt), a flat part its own.
+            if (parts[p].first == glm::vec3(0))
+                out << "object { " << partId << "\n  texture { HBToon_TextureAt(" << povMaterialArguments(m)
+                    << ", TK_LightDir, TK_LightColor, " << vec(f.cameraPosition) << ") }\n}\n";
+            else
+                out << "object { " << partId << "\n  texture { HBToon_TextureFlat(" << povMaterialArguments(m)
+                    << ", TK_LightDir, TK_LightColor, " << vec(H) << ", " << vec(parts[p].first) << ", "
+                    << vec(f.cameraPosition) << ") }\n}\n";
         }
         if (m.enableOutline) {
             std::string hullId = id + "_hull";
