@@ -22,6 +22,8 @@ import mathutils
 
 GROUP_NAME = "HBToon"
 SMOOTHSTEP_NAME = "HBToon Smoothstep"
+# The point attribute that holds HBToon's shading normal: world space, normalised per vertex.
+SHADING_NORMAL = "hbtoon_shading_normal"
 
 # (Unity name, kind, default, min, max, description). The order is the shader's.
 PARAMS = [
@@ -146,7 +148,14 @@ def hbtoon_group():
     i = b.node("NodeGroupInput").outputs
     out = b.node("NodeGroupOutput")
     geo = b.node("ShaderNodeNewGeometry")
-    N, V = geo.outputs["Normal"], geo.outputs["Incoming"]
+    V = geo.outputs["Incoming"]
+    # N as HBToon has it: normalised per vertex, interpolated and not renormalised. The
+    # Attribute node interpolates the point attribute SHADING_NORMAL as it is; the Geometry
+    # node's Normal (renormalised) serves meshes without it.
+    shading = b.node("ShaderNodeAttribute", attribute_type="GEOMETRY", attribute_name=SHADING_NORMAL)
+    has_shading = b.math("GREATER_THAN", b.vmath("LENGTH", shading.outputs["Vector"]), 0.5)
+    N = b.vmath("ADD", geo.outputs["Normal"],
+                b.vmath("SCALE", b.vmath("SUBTRACT", shading.outputs["Vector"], geo.outputs["Normal"]), scale=has_shading))
     L = i["Light Direction"]
 
     # Shadow factor s from EEVEE's own shadow map: (N.L / pi) x s under a sun of strength 1,
@@ -154,7 +163,7 @@ def hbtoon_group():
     nl = b.vmath("DOT_PRODUCT", N, L)
     diffuse = b.node("ShaderNodeBsdfDiffuse")
     diffuse.inputs["Color"].default_value = (1, 1, 1, 1)
-    b.feed(diffuse.inputs["Normal"], N)
+    b.feed(diffuse.inputs["Normal"], geo.outputs["Normal"])
     to_rgb = b.node("ShaderNodeShaderToRGB")
     b.feed(to_rgb.inputs["Shader"], diffuse.outputs["BSDF"])
     bw = b.node("ShaderNodeRGBToBW")
@@ -480,6 +489,13 @@ def build_scene(data):
         obj = bpy.data.objects.new(o["name"], mesh)
         scene.collection.objects.link(obj)
         obj.matrix_world = GLTF_TO_BLENDER @ matrix16(o["matrix"])
+        # HBToon's shading normals: world space, normalised per vertex (see hbtoon_group)
+        normal_from_object = obj.matrix_world.to_3x3().inverted_safe().transposed()
+        n = o["normals"]
+        world = []
+        for k in range(0, len(n), 3):
+            world.extend((normal_from_object @ mathutils.Vector(n[k:k + 3])).normalized())
+        mesh.attributes.new(SHADING_NORMAL, "FLOAT_VECTOR", "POINT").data.foreach_set("vector", world)
         hull = o.get("hull")
         if hull and hull.get("live"):
             attr = mesh.attributes.new("hbtoon_normal", "FLOAT_VECTOR", "POINT")

@@ -72,6 +72,7 @@
 HBToon__Defaults()
 // Keys of the N.L and N.V tables that make the exact per-point N.H (HBToon_TextureAt).
 #ifndef (HBToon_AngleKeys) #declare HBToon_AngleKeys = 256; #end
+#declare HBToon__MeshUV = 0;  // set by HBToon_TextureAtMesh
 
 // --- the model's pieces -----------------------------------------------------------------
 #macro HBToon_Smoothstep(A, B, X)
@@ -149,6 +150,16 @@ HBToon__Defaults()
   #end
 #end
 
+// |N| of HBToon's normal, interpolated from unit vertex normals and not renormalised, from
+// the uv coordinates toonkit's exporter writes for a smooth mesh: each triangle has its own
+// cell, corners (U, V), (U + 1/2, V), (U, V + 1/2), so the fractions give the weights w1, w2;
+// U = n01 + 2^18 n12 and V = n02 hold k_ij = 1 - n_i.n_j in steps of 1e-5, and
+// |N|^2 = 1 - 2 (k01 w0 w1 + k02 w0 w2 + k12 w1 w2).
+#declare HBToon__NormalLength = function(x, y, z) {
+  sqrt(max(1 - 2e-5 * (mod(floor(x), 262144) * (1 - 2 * (x - floor(x)) - 2 * (y - floor(y))) * 2 * (x - floor(x))
+                       + floor(y) * (1 - 2 * (x - floor(x)) - 2 * (y - floor(y))) * 2 * (y - floor(y))
+                       + floor(floor(x) / 262144) * 4 * (x - floor(x)) * (y - floor(y))), 0)) }
+
 // A pigment whose grey value is (N.H + 1) / 2 at each point of a smooth surface, exactly:
 // H = normalize(L + V) with V towards the camera at C, so N.H = (N.L + N.V) g where
 // g = 1 / |L + V| depends on the position alone. slope { L } and aoi tables (255 intervals
@@ -156,7 +167,10 @@ HBToon__Defaults()
 // average is (G (N.L + N.V) + 1) / 2. A pigment_map over g with entries at G = 1/2 and G = 5
 // interpolates linearly in g, which is exact for a quantity linear in G. g is clamped at 5
 // where |L + V| < 0.2 (the camera looking almost straight into the light).
-#macro HBToon__ExactNH(L, C)
+// MeshUV 1: the mesh's uv_vectors encode its triangles as HBToon__NormalLength reads them,
+// and N.H is that of HBToon's interpolated normal, not renormalised: m (N.H), m = |N|, by
+// one more pigment_map, over m, exact for the same reason.
+#macro HBToon__ExactNH(L, C, MeshUV)
   #local Lx_ = L.x; #local Ly_ = L.y; #local Lz_ = L.z;
   #local Cx_ = C.x; #local Cy_ = C.y; #local Cz_ = C.z;
   #local HBT_Vlen = function(x, y, z) { sqrt((Cx_ - x) * (Cx_ - x) + (Cy_ - y) * (Cy_ - y) + (Cz_ - z) * (Cz_ - z)) }
@@ -168,7 +182,9 @@ HBToon__Defaults()
     #local HBT_k = 0;
     #while (HBT_k < 2)
       #local HBT_g = 0.5 + 4.5 * HBT_k;
-      [HBT_k average pigment_map {
+      [HBT_k
+      #if (MeshUV) uv_mapping function { HBToon__NormalLength(x, y, z) } pigment_map { [0 color rgb 0.5] [1 #end
+      average pigment_map {
         [1 slope { L } color_map {
           #local HBT_i = 0;
           #while (HBT_i <= HBT_n)
@@ -184,7 +200,9 @@ HBToon__Defaults()
             #local HBT_i = HBT_i + 1;
           #end
         }]
-      }]
+      }
+      #if (MeshUV) ] } #end
+      ]
       #local HBT_k = HBT_k + 1;
     #end
   }
@@ -265,6 +283,21 @@ HBToon__Defaults()
                      ReceiveShadows, LightDir, LightColor, <0, 0, 0>, <0, 0, 0>, CameraLocation)
 #end
 
+// The same for a mesh2 whose uv_vectors are toonkit's encoding of its normals' spread (see
+// HBToon__NormalLength): N.H then uses HBToon's interpolated normal, not renormalised, as the
+// shader does; on a coarse mesh that gives the highlight its facets.
+#macro HBToon_TextureAtMesh(Color, AmbientColor, EnableShadows, ShadowThreshold, ShadowSmoothness,
+                            EnableSpecular, SpecularColor, SpecularSmoothness, SpecularIntensity,
+                            EnableRim, RimColor, RimSmoothness, RimAmount, RimIntensity,
+                            ReceiveShadows, LightDir, LightColor, CameraLocation)
+  #declare HBToon__MeshUV = 1;
+  HBToon_TextureFlat(Color, AmbientColor, EnableShadows, ShadowThreshold, ShadowSmoothness,
+                     EnableSpecular, SpecularColor, SpecularSmoothness, SpecularIntensity,
+                     EnableRim, RimColor, RimSmoothness, RimAmount, RimIntensity,
+                     ReceiveShadows, LightDir, LightColor, <0, 0, 0>, <0, 0, 0>, CameraLocation)
+  #declare HBToon__MeshUV = 0;
+#end
+
 // The same for a flat part of a mesh whose normal is FlatNormal everywhere (a face of a
 // hard-edged cube): N.H is then a function of position alone, computed per point from the
 // camera at CameraLocation, so the highlight is exact. FlatNormal <0, 0, 0>: use Half, or
@@ -310,7 +343,7 @@ HBToon__Defaults()
   #else
     #local Flat_ = 0;
   #end
-  #if (Exact_) #local HBT_NH = pigment { HBToon__ExactNH(L_, CameraLocation) } #end
+  #if (Exact_) #local HBT_NH = pigment { HBToon__ExactNH(L_, CameraLocation, HBToon__MeshUV) } #end
 
   // Keys: N.L (slope of L) dense across the diffuse band; N.V (aoi) across the rim band;
   // N.H (slope of H) across the highlight's edge for li = 1 and for li = li0.

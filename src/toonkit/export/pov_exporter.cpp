@@ -33,8 +33,44 @@ std::string identifier(const std::string& name, size_t index) {
     return out + "_" + std::to_string(index);
 }
 
+// The largest 1 - n_a.n_b between two vertex normals of a triangle: how far HBToon's
+// interpolated normal (not renormalised) falls short of unit length, |N|^2 >= 1 - k/2.
+float maxNormalSpread(const std::vector<glm::vec3>& normals, const std::vector<uint32_t>& indices) {
+    float k = 0;
+    for (size_t t = 0; t < indices.size(); t += 3)
+        for (int e = 0; e < 3; ++e)
+            k = std::max(k, 1 - glm::dot(normals[indices[t + e]], normals[indices[t + (e + 1) % 3]]));
+    return k;
+}
+
+// HBToon__NormalLength's encoding (hbtoon.inc): each triangle its own uv cell, whose integer
+// parts hold k_ij = 1 - n_i.n_j of its corners in steps of 1e-5 and whose fractions are the
+// barycentric weights. Exact in the doubles POV-Ray keeps uv coordinates in. mesh2 wants the
+// uv_vectors before face_indices, the uv_indices after them.
+void writeNormalLengthUV(std::ostream& out, const std::vector<glm::vec3>& normals, const std::vector<uint32_t>& indices) {
+    auto step = [&](uint32_t a, uint32_t b) {
+        float k = std::clamp(1 - glm::dot(normals[a], normals[b]), 0.0f, 2.0f);
+        return static_cast<long long>(std::lround(k * 1e5f));
+    };
+    out << "  uv_vectors { " << indices.size();
+    for (size_t t = 0; t < indices.size(); t += 3) {
+        long long n01 = step(indices[t], indices[t + 1]), n02 = step(indices[t], indices[t + 2]),
+                  n12 = step(indices[t + 1], indices[t + 2]);
+        std::string u = std::to_string(n01 + 262144 * n12), v = std::to_string(n02);
+        out << ((t / 3) % 2 ? ", " : ",\n    ") << "<" << u << ", " << v << ">, <" << u << ".5, " << v << ">, <" << u << ", "
+            << v << ".5>";
+    }
+    out << "\n  }\n";
+}
+void writeNormalLengthUVIndices(std::ostream& out, const std::vector<uint32_t>& indices) {
+    out << "  uv_indices { " << indices.size() / 3;
+    for (size_t t = 0; t < indices.size(); t += 3)
+        out << ((t / 3) % 6 ? ", " : ",\n    ") << "<" << t << ", " << t + 1 << ", " << t + 2 << ">";
+    out << "\n  }\n";
+}
+
 void writeMesh2(std::ostream& out, const std::string& id, const std::vector<glm::vec3>& positions,
-                const std::vector<glm::vec3>* normals, const std::vector<uint32_t>& indices) {
+                const std::vector<glm::vec3>* normals, const std::vector<uint32_t>& indices, bool normalLengthUV = false) {
     out << "#declare " << id << " = mesh2 {\n  vertex_vectors { " << positions.size();
     for (size_t i = 0; i < positions.size(); ++i) out << (i % 4 ? ", " : ",\n    ") << vec(positions[i]);
     out << "\n  }\n";
@@ -43,10 +79,13 @@ void writeMesh2(std::ostream& out, const std::string& id, const std::vector<glm:
         for (size_t i = 0; i < normals->size(); ++i) out << (i % 4 ? ", " : ",\n    ") << vec((*normals)[i]);
         out << "\n  }\n";
     }
+    if (normalLengthUV && normals) writeNormalLengthUV(out, *normals, indices);
     out << "  face_indices { " << indices.size() / 3;
     for (size_t t = 0; t < indices.size(); t += 3)
         out << ((t / 3) % 6 ? ", " : ",\n    ") << "<" << indices[t] << ", " << indices[t + 1] << ", " << indices[t + 2] << ">";
-    out << "\n  }\n}\n";
+    out << "\n  }\n";
+    if (normalLengthUV && normals) writeNormalLengthUVIndices(out, indices);
+    out << "}\n";
 }
 
 }  // namespace
@@ -200,11 +239,16 @@ void writePovScene(std::ostream& out, std::ostream* meshesOut, const Scene& s, c
             << (parts.size() > 1 ? ", hard-edged: " + std::to_string(parts.size()) + " flat parts" : std::string()) << "\n";
         for (size_t p = 0; p < parts.size(); ++p) {
             std::string partId = parts.size() > 1 ? id + "_part" + std::to_string(p) : id;
-            writeMesh2(meshes, partId, positions, &normals, parts[p].second);
             // A smooth mesh gets the exact per-point N.H (HBToon_TextureAt), a flat part its own.
-            if (parts[p].first == glm::vec3(0))
-                out << "object { " << partId << "\n  texture { HBToon_TextureAt(" << povMaterialArguments(m)
-                    << ", TK_LightDir, TK_LightColor, " << vec(f.cameraPosition) << ") }\n}\n";
+            // Where vertex normals spread enough for HBToon's unnormalised interpolation to move
+            // a highlight (|N| below 1 - 1e-5), the mesh carries uv coordinates that give
+            // POV-Ray |N| (HBToon_TextureAtMesh).
+            const bool smooth = parts[p].first == glm::vec3(0);
+            const bool lengthUV = smooth && maxNormalSpread(normals, parts[p].second) > kPovNormalSpreadForUV;
+            writeMesh2(meshes, partId, positions, &normals, parts[p].second, lengthUV);
+            if (smooth)
+                out << "object { " << partId << "\n  texture { HBToon_TextureAt" << (lengthUV ? "Mesh(" : "(")
+                    << povMaterialArguments(m) << ", TK_LightDir, TK_LightColor, " << vec(f.cameraPosition) << ") }\n}\n";
             else
                 out << "object { " << partId << "\n  texture { HBToon_TextureFlat(" << povMaterialArguments(m)
                     << ", TK_LightDir, TK_LightColor, " << vec(H) << ", " << vec(parts[p].first) << ", "
