@@ -79,6 +79,11 @@ toonkit_external(pov sphere_ground ${SCENE_SG})
 toonkit_external(pov lowpoly ${ASSETS}/lowpoly.gltf --width 320 --height 240 --material ${MATS}/toon_full.mat)
 toonkit_external(pov scales ${ASSETS}/scales.gltf --width 320 --height 240
   --material Toon=${MATS}/toon_full.mat --material Ring=${MATS}/nested.json)
+# Issue #17: two smooth spheres from half the usual distance (per-point highlights, HBToon's
+# unnormalised normals), at 1920x1080 for POV-Ray (about 30 s) and 480x480 for Blender.
+set(SCENE_CLOSE ${ASSETS}/close_spheres.gltf --material CloseSharp=${ASSETS}/materials/close_sharp.json
+  --material CloseSoft=${ASSETS}/materials/close_soft.json --material Ground=${ASSETS}/materials/ground.json)
+toonkit_external(pov close_spheres_1080p ${SCENE_CLOSE} --width 1920 --height 1080)
 
 # hbtoon.inc on its own, in a hand-written scene
 add_test(NAME pov.include_standalone
@@ -90,6 +95,7 @@ toonkit_external(blender sphere_ground ${SCENE_SG})
 toonkit_external(blender lowpoly ${ASSETS}/lowpoly.gltf --width 320 --height 240 --material ${MATS}/toon_full.mat)
 toonkit_external(blender scales ${ASSETS}/scales.gltf --width 320 --height 240
   --material Toon=${MATS}/toon_full.mat --material Ring=${MATS}/nested.json)
+toonkit_external(blender close_spheres ${SCENE_CLOSE} --width 480 --height 480)
 # The saved .blend holds the HBToon group, its inputs drive the render, and the outline hull
 # is live (its modifier follows _OutlineSize).
 add_test(NAME blender.saved_blend_group_drives_render
@@ -107,6 +113,10 @@ add_test(NAME pipeline.validate
   COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/e2e/validate.sh $<TARGET_FILE:toonkit> ${CMAKE_CURRENT_BINARY_DIR}/pipeline/validate
           -- ${SCENE_SG})
 set_tests_properties(pipeline.validate PROPERTIES SKIP_RETURN_CODE 77 TIMEOUT 600)
+add_test(NAME pipeline.validate_close_spheres
+  COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/e2e/validate_pass.sh $<TARGET_FILE:toonkit>
+          ${CMAKE_CURRENT_BINARY_DIR}/pipeline/validate_close -- ${SCENE_CLOSE} --width 320 --height 240)
+set_tests_properties(pipeline.validate_close_spheres PROPERTIES SKIP_RETURN_CODE 77 TIMEOUT 600)
 
 # --- the bundled glTF files pass the Khronos glTF-Validator (npm package gltf-validator) ----
 add_test(NAME assets.gltf_validator

@@ -73,6 +73,20 @@ void outlines(const fs::path& dir) {
     writeGltf((dir / "outlines.gltf").string(), d, GltfContainer::Embedded);
 }
 
+// Issue #17: two smooth spheres from half the usual distance, where a highlight's place
+// depends on the point (not one half vector per object) and the 64x40 sphere's unnormalised
+// interpolated normals give the highlights their facets.
+void closeSpheres(const fs::path& dir) {
+    GltfDoc d;
+    d.meshes = {makeUvSphere(1.0f, 64, 40), makePlane(6.0f)};
+    d.nodes = {{"Sharp", 0, "CloseSharp", {1, 1, 1, 1}, {-1.1f, 1.0f, 0}},
+               {"Soft", 0, "CloseSoft", {1, 1, 1, 1}, {1.1f, 0.8f, -0.4f}, {1, 0, 0, 0}, glm::vec3(0.8f)},
+               {"Ground", 1, "Ground", {0.55f, 0.75f, 0.45f, 1}, {0, 0, 0}}};
+    d.camera = GltfDoc::CameraNode{{1.3f, 2.1f, 3.1f}, {0, 0.85f, 0}, 0.8f, 0.05f, 40.0f};
+    d.light = GltfDoc::LightNode{glm::normalize(glm::vec3(-0.5f, 0.75f, 0.45f)), glm::vec3(1.0f, 0.97f, 0.92f), 1.0f};
+    writeGltf((dir / "close_spheres.gltf").string(), d, GltfContainer::Embedded);
+}
+
 void bench(const fs::path& dir) {
     // ~1,000,000 triangles: 708 segments × 708 rings ≈ 2 × 708 × 707.
     for (bool withGround : {true}) {
@@ -104,6 +118,7 @@ int main(int argc, char** argv) {
         lowPoly(argv[1]);
         scales(argv[1]);
         outlines(argv[1]);
+        closeSpheres(argv[1]);
     } catch (const Error& e) {
         std::cerr << "toonkit_gen_assets: " << e.what() << "\n";
         return 1;

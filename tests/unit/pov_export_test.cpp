@@ -9,6 +9,7 @@
 #include "toonkit/export/templates.h"
 #include "toonkit/scene/gltf_writer.h"
 #include <glm/gtc/matrix_transform.hpp>
+#include <glm/gtc/matrix_inverse.hpp>
 
 using namespace toonkit;
 
@@ -88,7 +89,7 @@ TEST(PovExport, MeshWithItsNormalsAndOneTexturePerObject) {
     EXPECT_NE(e.text.find("vertex_vectors { " + std::to_string(mesh.objectPositions.size())), std::string::npos);
     EXPECT_NE(e.text.find("normal_vectors { " + std::to_string(mesh.objectPositions.size())), std::string::npos);
     EXPECT_NE(e.text.find("face_indices { " + std::to_string(mesh.triangleCount())), std::string::npos);
-    EXPECT_EQ(count(e.text, "HBToon_TextureFlat("), 1u);
+    EXPECT_EQ(count(e.text, "texture { HBToon_TextureAt"), 1u);
 }
 
 TEST(PovExport, MaterialParametersReachTheMacroInOrder) {
@@ -102,8 +103,46 @@ TEST(PovExport, MaterialParametersReachTheMacroInOrder) {
         m.enableCastShadows = false;
     });
     std::smatch m;
-    ASSERT_TRUE(std::regex_search(e.text, m, std::regex(R"(HBToon_TextureFlat\(<0.8, 0.4, 0.2>, <0.5, 0.5, 0.5>, 1, 0.25, 0.125,\s+1, <1, 1, 1>, 0.001, 7.5,\s+1, <1, 1, 1>, 0.01, 0.375, 1,\s+0, TK_LightDir)")))
-        << e.text.substr(e.text.find("HBToon_TextureFlat"), 300);
+    ASSERT_TRUE(std::regex_search(e.text, m, std::regex(R"(HBToon_TextureAt(Mesh)?\(<0.8, 0.4, 0.2>, <0.5, 0.5, 0.5>, 1, 0.25, 0.125,\s+1, <1, 1, 1>, 0.001, 7.5,\s+1, <1, 1, 1>, 0.01, 0.375, 1,\s+0, TK_LightDir)")))
+        << e.text.substr(e.text.find("HBToon_TextureAt"), 300);
+}
+
+// Issue #17: one half vector per object put the highlight in the wrong place from near.
+TEST(PovExport, SmoothMeshGetsThePerPointHighlightSeenFromTheCamera) {
+    auto e = exportScene(sphereDoc());
+    EXPECT_NE(e.text.find("TK_LightDir, TK_LightColor, <0, 1, 5>) }"), std::string::npos) << "the camera, no half vector";
+    EXPECT_EQ(count(e.text, "HBToon_TextureFlat("), 0u);
+}
+
+// Issue #17: HBToon does not renormalise interpolated normals; a coarse mesh tells POV-Ray |N|
+// through uv coordinates (hbtoon.inc's HBToon__NormalLength), a dense one needs none.
+TEST(PovExport, CoarseSmoothMeshCarriesItsNormalSpreadAsUV) {
+    auto e = exportScene(sphereDoc());
+    const auto& mesh = e.scene.meshes[0];
+    ASSERT_EQ(count(e.text, "HBToon_TextureAtMesh("), 1u);
+    EXPECT_NE(e.text.find("uv_vectors { " + std::to_string(3 * mesh.triangleCount())), std::string::npos);
+    EXPECT_NE(e.text.find("uv_indices { " + std::to_string(mesh.triangleCount())), std::string::npos);
+    EXPECT_LT(e.text.find("uv_vectors"), e.text.find("face_indices")) << "mesh2's order";
+    EXPECT_GT(e.text.find("uv_indices"), e.text.find("face_indices"));
+    // The first triangle's cell: U = n01 + 2^18 n12, V = n02, k_ij = 1 - n_i.n_j in 1e-5 steps.
+    std::smatch m;
+    std::string uv = e.text.substr(e.text.find("uv_vectors"));
+    ASSERT_TRUE(std::regex_search(uv, m, std::regex(R"(<(\d+), (\d+)>, <(\d+)\.5, (\d+)>, <(\d+), (\d+)\.5>)")));
+    EXPECT_EQ(m[1], m[3]);
+    EXPECT_EQ(m[2], m[6]);
+    long long U = std::stoll(m[1]), V = std::stoll(m[2]);
+    glm::mat3 nf = glm::inverseTranspose(glm::mat3(mesh.worldFromObject));
+    auto n = [&](int c) { return glm::normalize(nf * mesh.objectNormals[mesh.indices[c]]); };
+    EXPECT_NEAR((U % 262144) * 1e-5, 1 - glm::dot(n(0), n(1)), 1e-5);
+    EXPECT_NEAR((U / 262144) * 1e-5, 1 - glm::dot(n(1), n(2)), 1e-5);
+    EXPECT_NEAR(V * 1e-5, 1 - glm::dot(n(0), n(2)), 1e-5);
+    EXPECT_GT(U + V, 0);
+
+    GltfDoc dense = sphereDoc();
+    dense.meshes = {makeUvSphere(1, 800, 400)};  // neighbouring normals 0.6 degrees apart
+    auto d = exportScene(dense);
+    EXPECT_EQ(count(d.text, "HBToon_TextureAt("), 1u);
+    EXPECT_EQ(d.text.find("uv_vectors"), std::string::npos);
 }
 
 TEST(PovExport, OutlineHullOnlyWhenEnabledAndCastsNoShadow) {
@@ -154,6 +193,8 @@ TEST(PovExport, IncludeFollowsPovRayConventions) {
     EXPECT_NE(inc.find("#ifndef (HBToon_Inc_Temp)"), std::string::npos) << "include guard";
     EXPECT_NE(inc.find("#version HBToon_Inc_Temp;"), std::string::npos) << "restores the caller's version";
     EXPECT_NE(inc.find("#macro HBToon_Texture("), std::string::npos);
+    EXPECT_NE(inc.find("#macro HBToon_TextureAt("), std::string::npos);
+    EXPECT_NE(inc.find("#macro HBToon_TextureAtMesh("), std::string::npos);
     EXPECT_NE(inc.find("#macro HBToon()"), std::string::npos) << "named parameters";
     EXPECT_NE(inc.find("#macro HBToon_OutlineHull("), std::string::npos);
     EXPECT_EQ(inc.rfind("// hbtoon.inc", 0), 0u) << "documentation at the top";
