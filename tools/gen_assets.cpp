@@ -82,7 +82,7 @@ void closeSpheres(const fs::path& dir) {
     d.nodes = {{"Sharp", 0, "CloseSharp", {1, 1, 1, 1}, {-1.1f, 1.0f, 0}},
                {"Soft", 0, "CloseSoft", {1, 1, 1, 1}, {1.1f, 0.8f, -0.4f}, {1, 0, 0, 0}, glm::vec3(0.8f)},
                {"Ground", 1, "Ground", {0.55f, 0.75f, 0.45f, 1}, {0, 0, 0}}};
-    d.camera = GltfDoc::CameraNode{{1.3f, 2.1f, 3.1f}, {0, 0.85f, 0}, 0.8f, 0.05f, 40.0f};
+    d.camera = GltfDoc::CameraNode{{-1.9f, 1.8f, 2.2f}, {-0.2f, 0.9f, 0}, 0.8f, 0.05f, 40.0f};
     d.light = GltfDoc::LightNode{glm::normalize(glm::vec3(-0.5f, 0.75f, 0.45f)), glm::vec3(1.0f, 0.97f, 0.92f), 1.0f};
     writeGltf((dir / "close_spheres.gltf").string(), d, GltfContainer::Embedded);
 }
