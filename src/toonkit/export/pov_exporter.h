@@ -26,8 +26,8 @@ constexpr size_t kPovInlineVertexLimit = 20000;
 // Hard-edged meshes with at most this many distinct face normals get exact highlights.
 constexpr size_t kPovMaxFlatParts = 48;
 // Above this largest 1 - n_a.n_b of a triangle's vertex normals (|N| of HBToon's interpolated
-// normal down to about 1 - 3e-5 at a centroid), a smooth mesh carries uv coordinates for |N| (hbtoon.inc's
-// HBToon__NormalLength): about 100 bytes of scene per triangle.
+// normal down to about 1 - 3e-5 at a centroid), a smooth mesh carries uv coordinates for |N|
+// (hbtoon.inc's HBToon__NormalLength): about 100 bytes of scene per triangle.
 constexpr float kPovNormalSpreadForUV = 1e-4f;
 
 void writePovScene(std::ostream& scene, std::ostream* meshes, const Scene& s, const std::vector<Material>& materials,
