@@ -8,6 +8,10 @@
 //                           diffuse term, ambient added last.
 //   HBToon_TextureFlat(...) the same for a flat part of a mesh (one normal), with an exact
 //                           per-point highlight.
+//   HBToon_TextureAt(...)   the same for a smooth surface seen from a camera position: N.H
+//                           exact per point, no half vector (what toonkit exports).
+//   HBToon_TextureAtMesh(...) the same for a mesh2 carrying toonkit's uv encoding of its
+//                           normals' spread: N.H of HBToon's unnormalised interpolated normal.
 //   HBToon()                the same, from named parameters (HBToon_Color etc., see below),
 //                           each with the shader's default.
 //   HBToon_OutlineHull(...) an inverted-hull outline for a mesh given as arrays: a transparent
@@ -30,8 +34,9 @@
 //     assumed_gamma (POV-Ray then turns gamma correction off, whatever File_Gamma says; this
 //     is what toonkit's exported scenes do), or "#version 3.7;" with assumed_gamma 1.0 and
 //     File_Gamma=1.0 on the command line.
-//   - The half vector H is one per texture: N.H is exact where H is right, so give each object
-//     its own texture with H taken where its highlight sits (toonkit does this per object).
+//   - HBToon() and HBToon_Texture() take one half vector H per texture (HBToon_TextureAt
+//     needs none): N.H is exact where H is right, so give each object its own texture with
+//     H taken where its highlight sits.
 //
 // HOW IT WORKS (facts from POV-Ray's source; see toonkit's docs/renderer-notes.md)
 //   slope { L } is 0.5 + asin(N.L)/pi and aoi is acos(N.D)/pi, so nested maps keyed by them
