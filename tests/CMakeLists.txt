@@ -90,6 +90,12 @@ add_test(NAME pov.include_standalone
   COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/e2e/pov_include.sh ${CMAKE_SOURCE_DIR}/pov_templates/hbtoon.inc
           ${CMAKE_CURRENT_SOURCE_DIR}/e2e/hand_written.pov ${CMAKE_CURRENT_BINARY_DIR}/pov/include)
 set_tests_properties(pov.include_standalone PROPERTIES SKIP_RETURN_CODE 77)
+# hbtoon.inc's per-point highlight against the model evaluated analytically (issue #17)
+add_test(NAME pov.include_exact_highlight
+  COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/e2e/pov_exact_highlight.sh $<TARGET_FILE:toonkit>
+          ${CMAKE_SOURCE_DIR}/pov_templates/hbtoon.inc ${CMAKE_SOURCE_DIR}/thresholds/pov.json
+          ${CMAKE_CURRENT_BINARY_DIR}/pov/exact_highlight)
+set_tests_properties(pov.include_exact_highlight PROPERTIES SKIP_RETURN_CODE 77)
 
 toonkit_external(blender sphere_ground ${SCENE_SG})
 toonkit_external(blender lowpoly ${ASSETS}/lowpoly.gltf --width 320 --height 240 --material ${MATS}/toon_full.mat)
