@@ -25,6 +25,8 @@ GROUP_NAME = "HBToon"
 # Blender keeps at most 63 bytes of an ID's name (MAX_ID_NAME 66 less the type code and NUL).
 MAX_ID_NAME_BYTES = 63
 SMOOTHSTEP_NAME = "HBToon Smoothstep"
+# The point attribute that holds HBToon's shading normal: world space, normalised per vertex.
+SHADING_NORMAL = "hbtoon_shading_normal"
 
 # (Unity name, kind, default, min, max, description). The order is the shader's.
 PARAMS = [
@@ -166,7 +168,14 @@ def hbtoon_group():
     i = b.node("NodeGroupInput").outputs
     out = b.node("NodeGroupOutput")
     geo = b.node("ShaderNodeNewGeometry")
-    N, V = geo.outputs["Normal"], geo.outputs["Incoming"]
+    V = geo.outputs["Incoming"]
+    # N as HBToon has it: normalised per vertex, interpolated and not renormalised. The
+    # Attribute node interpolates the point attribute SHADING_NORMAL as it is; the Geometry
+    # node's Normal (renormalised) serves meshes without it.
+    shading = b.node("ShaderNodeAttribute", attribute_type="GEOMETRY", attribute_name=SHADING_NORMAL)
+    has_shading = b.math("GREATER_THAN", b.vmath("LENGTH", shading.outputs["Vector"]), 0.5)
+    N = b.vmath("ADD", geo.outputs["Normal"],
+                b.vmath("SCALE", b.vmath("SUBTRACT", shading.outputs["Vector"], geo.outputs["Normal"]), scale=has_shading))
     L = i["Light Direction"]
 
     # Shadow factor s from EEVEE's own shadow map: (N.L / pi) x s under a sun of strength 1,
@@ -174,7 +183,7 @@ def hbtoon_group():
     nl = b.vmath("DOT_PRODUCT", N, L)
     diffuse = b.node("ShaderNodeBsdfDiffuse")
     diffuse.inputs["Color"].default_value = (1, 1, 1, 1)
-    b.feed(diffuse.inputs["Normal"], N)
+    b.feed(diffuse.inputs["Normal"], geo.outputs["Normal"])
     to_rgb = b.node("ShaderNodeShaderToRGB")
     b.feed(to_rgb.inputs["Shader"], diffuse.outputs["BSDF"])
     bw = b.node("ShaderNodeRGBToBW")
@@ -500,6 +509,17 @@ def build_scene(data):
         obj = set_name(bpy.data.objects.new(id_name(o["name"]), mesh), o["name"])
         scene.collection.objects.link(obj)
         obj.matrix_world = GLTF_TO_BLENDER @ matrix16(o["matrix"])
+        # HBToon's shading normals: world space, normalised per vertex (see hbtoon_group)
+        # (plain arithmetic: about 2 s for the benchmark's 500k vertices, half of mathutils')
+        (a, b, c), (d, e, f), (g, h, k) = obj.matrix_world.to_3x3().inverted_safe().transposed()
+        n = o["normals"]
+        world = [0.0] * len(n)
+        for v in range(0, len(n), 3):
+            x, y, z = n[v], n[v + 1], n[v + 2]
+            wx, wy, wz = a * x + b * y + c * z, d * x + e * y + f * z, g * x + h * y + k * z
+            s = 1 / max(math.sqrt(wx * wx + wy * wy + wz * wz), 1e-30)
+            world[v], world[v + 1], world[v + 2] = wx * s, wy * s, wz * s
+        mesh.attributes.new(SHADING_NORMAL, "FLOAT_VECTOR", "POINT").data.foreach_set("vector", world)
         hull = o.get("hull")
         if hull and hull.get("live"):
             attr = mesh.attributes.new("hbtoon_normal", "FLOAT_VECTOR", "POINT")
