@@ -86,6 +86,12 @@ add_library(toonkit_core STATIC
   src/toonkit/model/hbtoon_batch.cpp
   src/toonkit/model/outline.cpp
   src/toonkit/scene/gltf_loader.cpp
+  src/toonkit/scene/accessor.cpp
+  src/toonkit/scene/skin.cpp
+  src/toonkit/scene/morph.cpp
+  src/toonkit/scene/animation.cpp
+  src/toonkit/scene/scene_checks.cpp
+  src/toonkit/scene/draco.cpp
   src/toonkit/scene/gltf_writer.cpp
   src/toonkit/scene/primitives.cpp
   src/toonkit/scene/topology.cpp
@@ -100,6 +106,14 @@ target_compile_definitions(toonkit_core PUBLIC
   TOONKIT_SOURCE_DIR="${CMAKE_SOURCE_DIR}")
 target_link_libraries(toonkit_core PUBLIC glm::glm PkgConfig::OIIO yaml-cpp
   nlohmann_json::nlohmann_json Threads::Threads)
+# KHR_draco_mesh_compression (Debian's libdraco-dev); without it Draco files are refused by name.
+find_package(draco CONFIG QUIET)
+if(draco_FOUND)
+  target_link_libraries(toonkit_core PRIVATE draco::draco)
+  target_compile_definitions(toonkit_core PUBLIC TOONKIT_HAVE_DRACO=1)
+else()
+  message(STATUS "libdraco not found: KHR_draco_mesh_compression files will be refused")
+endif()
 
 add_executable(toonkit
   src/cli/main.cpp

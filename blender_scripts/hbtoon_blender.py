@@ -465,6 +465,10 @@ def build_scene(data):
     cam_data = bpy.data.cameras.new("Camera")
     cam_data.sensor_fit = "VERTICAL"
     cam_data.angle = cam["yfov"]
+    if cam.get("orthographic"):
+        # sensor_fit VERTICAL: ortho_scale is the view's height, 2 * ymag.
+        cam_data.type = "ORTHO"
+        cam_data.ortho_scale = cam["ortho_scale"]
     cam_data.clip_start = cam["znear"]
     cam_data.clip_end = cam["zfar"]
     cam_obj = bpy.data.objects.new("Camera", cam_data)

@@ -3,6 +3,7 @@ add_executable(toonkit_tests
   unit/model_test.cpp
   unit/material_test.cpp
   unit/gltf_test.cpp
+  unit/gltf_content_test.cpp
   unit/raster_test.cpp
   unit/cluster_test.cpp
   unit/compare_test.cpp
@@ -121,3 +122,32 @@ set(SCENE_OUTLINES ${ASSETS}/outlines.gltf --width 320 --height 240
 toonkit_golden(outline_modes ${SCENE_OUTLINES})
 toonkit_external(pov outline_modes ${SCENE_OUTLINES})
 toonkit_external(blender outline_modes ${SCENE_OUTLINES})
+
+# --- issue 15: posed skins, animation time and orthographic cameras, on generated scenes --------
+add_executable(toonkit_gen_test_scenes gen_content.cpp)
+target_link_libraries(toonkit_gen_test_scenes PRIVATE toonkit_core)
+target_include_directories(toonkit_gen_test_scenes PRIVATE unit)
+set(CONTENT ${CMAKE_CURRENT_BINARY_DIR}/content)
+add_test(NAME content.generate COMMAND toonkit_gen_test_scenes ${CONTENT})
+set_tests_properties(content.generate PROPERTIES FIXTURES_SETUP content)
+set(SCENE_SKINNED ${CONTENT}/skinned_animated.gltf --width 320 --height 240 --time 1 --animation Bend
+  --material Toon=${MATS}/toon_full.mat)
+set(SCENE_ORTHO ${CONTENT}/ortho.gltf --width 320 --height 240 --material Toon=${ASSETS}/materials/ball.json)
+toonkit_golden(skinned_posed ${SCENE_SKINNED})
+toonkit_golden(ortho_camera ${SCENE_ORTHO})
+toonkit_external(pov skinned_posed ${SCENE_SKINNED})
+toonkit_external(blender skinned_posed ${SCENE_SKINNED})
+toonkit_external(pov ortho_camera ${SCENE_ORTHO})
+toonkit_external(blender ortho_camera ${SCENE_ORTHO})
+set_tests_properties(golden.skinned_posed golden.ortho_camera pov.skinned_posed blender.skinned_posed
+  pov.ortho_camera blender.ortho_camera PROPERTIES FIXTURES_REQUIRED content)
+toonkit_cli(required_extension_named 1 "requires_meshopt.gltf: the file requires the extension EXT_meshopt_compression"
+  ${CLI_OUT}/e.png render ${BAD}/requires_meshopt.gltf -o ${CLI_OUT}/e.png)
+toonkit_cli(unknown_camera 1 "--camera Nope: no camera of that name or index" ${CLI_OUT}/e.png
+  render ${SG} --camera Nope -o ${CLI_OUT}/e.png)
+toonkit_cli(time_without_animations 1 "--time 1.000000: the file has no animations" ${CLI_OUT}/e.png
+  render ${SG} --time 1 -o ${CLI_OUT}/e.png)
+toonkit_cli(animation_without_time 2 "--animation Bend needs --time" ${CLI_OUT}/e.png
+  render ${SG} --animation Bend -o ${CLI_OUT}/e.png)
+toonkit_cli(says_which_camera 0 "camera: camera 0 on node 2 'Camera' .perspective" -
+  render ${SG} --width 64 --height 48 -o ${CLI_OUT}/camera.png)

@@ -5,7 +5,7 @@ packages=(
   build-essential cmake ninja-build pkg-config
   libglm-dev libtinygltf-dev libopenimageio-dev openimageio-tools
   libyaml-cpp-dev nlohmann-json3-dev libcli11-dev libjemalloc-dev
-  libgtest-dev libgmock-dev libbenchmark-dev
+  libgtest-dev libgmock-dev libbenchmark-dev libdraco-dev draco
   povray blender python3 time
 )
 missing=()

@@ -37,6 +37,7 @@ Command addValidateCommand(CLI::App& root) {
                 ValidateConfig c;
                 c.scenePath = a->scene.scene;
                 c.materialArgs = a->scene.materials;
+                c.poseArgs = a->scene.poseArgs();
                 c.width = a->scene.width;
                 c.height = a->scene.height;
                 c.reportDir = a->report;

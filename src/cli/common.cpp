@@ -4,6 +4,7 @@
 #include <iostream>
 #include <sstream>
 
+#include "toonkit/scene/scene_checks.h"
 #include "toonkit/util/error.h"
 
 namespace toonkit::cli {
@@ -20,6 +21,25 @@ void addSceneOptions(CLI::App& app, SceneOptions& o) {
     app.add_option("--height", o.height, "image height in pixels")->capture_default_str();
     app.add_option("--light-intensity", o.lightIntensity,
                    "override the directional light's intensity (Unity units, 1 = Unity's default light)");
+    app.add_option("--camera", o.camera,
+                   "the glTF camera to use: its name, the name of its node, or its index (default: the lowest-index "
+                   "camera a node uses)");
+    app.add_option("--animation", o.animation, "the glTF animation to sample at --time: its name or index (default: the first)");
+    app.add_option("--time", o.time,
+                   "sample the animation at this time in seconds before skinning (default: the pose the nodes store)");
+}
+
+std::vector<std::string> SceneOptions::poseArgs() const {
+    std::vector<std::string> a;
+    if (!camera.empty()) a.insert(a.end(), {"--camera", camera});
+    if (!animation.empty()) a.insert(a.end(), {"--animation", animation});
+    if (time) {
+        std::ostringstream t;
+        t.precision(17);
+        t << *time;
+        a.insert(a.end(), {"--time", t.str()});
+    }
+    return a;
 }
 
 LoadedScene loadSceneAndMaterials(const SceneOptions& o, const std::string& command) {
@@ -28,11 +48,17 @@ LoadedScene loadSceneAndMaterials(const SceneOptions& o, const std::string& comm
     Diagnostics diag;
     SceneLoadOptions lo;
     lo.lightIntensity = o.lightIntensity;
+    if (o.time && !std::isfinite(*o.time)) usageError("--time must be a finite number of seconds");
+    lo.camera = o.camera;
+    lo.animation = o.animation;
+    lo.time = o.time;
     LoadedScene out;
     out.scene = loadGltfScene(o.scene, lo, diag);
     out.materials = bindMaterials(out.scene, parseMaterialBindings(o.materials), diag);
+    warnOversizedObjectOutlines(out.scene, out.materials, diag);
     diag.print("toonkit " + command);
     std::cerr << "toonkit " << command << ": light: " << out.scene.light.rule << "\n";
+    std::cerr << "toonkit " << command << ": camera: " << out.scene.camera.rule << "\n";
     return out;
 }
 

@@ -29,6 +29,10 @@ struct SceneOptions {
     std::vector<std::string> materials;
     int width = 640, height = 480;
     std::optional<float> lightIntensity;
+    std::string camera, animation;
+    std::optional<double> time;
+    // The options above as arguments again, for commands that reproduce a render.
+    std::vector<std::string> poseArgs() const;
 };
 void addSceneOptions(CLI::App& app, SceneOptions& o);
 

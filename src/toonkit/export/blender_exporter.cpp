@@ -65,7 +65,9 @@ void writeBlenderScene(std::ostream& out, const Scene& s, const std::vector<Mate
     data["camera"] = {{"matrix", matrixJson(glm::inverse(f.viewFromWorld))},
                       {"yfov", f.yfov},
                       {"znear", f.znear},
-                      {"zfar", f.zfar}};
+                      {"zfar", f.zfar},
+                      {"orthographic", f.orthographic},
+                      {"ortho_scale", 2 * f.ymag}};
     data["light"] = {{"direction", vecJson(s.light.towardsLight)}, {"color", vecJson(s.light.radiance())},
                      {"rule", s.light.rule}};
     // The sun's shadow cascade covers everything up to the farthest corner of the scene.
@@ -116,7 +118,9 @@ void writeBlenderScene(std::ostream& out, const Scene& s, const std::vector<Mate
         }
         data["objects"].push_back(std::move(o));
     }
-    writeScript(out, data, "toonkit scene export of " + s.path);
+    writeScript(out, data,
+                "toonkit scene export of " + s.path +
+                    (s.pose.empty() ? std::string() : "\n# The meshes are baked in their posed state: " + s.pose + "."));
 }
 
 void writeBlenderSceneFile(const std::string& path, const Scene& s, const std::vector<Material>& materials,

@@ -120,6 +120,12 @@ std::vector<glm::vec3> outlineHullWorldPositions(const MeshInstance& mesh, const
     return out;
 }
 
+// An orthographic camera: POV-Ray's view is as wide and high as `right` and `up` are long.
+static std::string orthographicPovCamera(const FrameSetup& f, glm::vec3 right, glm::vec3 up, glm::vec3 forward) {
+    return "camera {\n  orthographic\n  location " + vec(f.cameraPosition) + "\n  right " + vec(right * (2 * f.xmag)) +
+           "\n  up " + vec(up * (2 * f.ymag)) + "\n  direction " + vec(forward) + "\n}\n";
+}
+
 void writePovScene(std::ostream& out, std::ostream* meshesOut, const Scene& s, const std::vector<Material>& materials,
                    const PovExportOptions& o) {
     const FrameSetup f = computeFrameSetup(s, o.width, o.height, 2048);
@@ -136,13 +142,16 @@ void writePovScene(std::ostream& out, std::ostream* meshesOut, const Scene& s, c
         << "// image holds the HBToon model's own numbers (Unity's Gamma colour space) whatever\n"
         << "// File_Gamma says; POV-Ray reports it as a parse warning. Keep antialiasing off (-A)\n"
         << "// for pixel comparisons.\n"
+        << (s.pose.empty() ? std::string() : "// The meshes are baked in their posed state: " + s.pose + ".\n")
         << "#version 3.6;\n"
         << "global_settings { ambient_light 1 max_trace_level 64 }\n"
         << "#include \"" << o.macrosInclude << "\"\n";
     if (!o.meshInclude.empty()) out << "#include \"" << o.meshInclude << "\"\n";
     out << "\n// toonkit's camera: the same position, field of view and aspect.\n"
-        << "camera {\n  perspective\n  location " << vec(f.cameraPosition) << "\n  right " << vec(right * f.aspect)
-        << "\n  up " << vec(up) << "\n  direction " << vec(forward * (0.5f / std::tan(f.yfov / 2))) << "\n}\n";
+        << (f.orthographic ? orthographicPovCamera(f, right, up, forward)
+                           : "camera {\n  perspective\n  location " + vec(f.cameraPosition) + "\n  right " +
+                                 vec(right * f.aspect) + "\n  up " + vec(up) + "\n  direction " +
+                                 vec(forward * (0.5f / std::tan(f.yfov / 2))) + "\n}\n");
     if (o.background) out << "background { color rgb " << vec(*o.background) << " }\n";
     else out << "background { color rgbt <0, 0, 0, 1> }\n";
     float far = std::max(b.radius(), 1.0f) * 100;
@@ -195,7 +204,7 @@ void writePovScene(std::ostream& out, std::ostream* meshesOut, const Scene& s, c
             parts.clear();
             parts.push_back({glm::vec3(0), indices});
         }
-        const glm::vec3 H = povHighlightHalfVector(mesh, f.cameraPosition, L);
+        const glm::vec3 H = povHighlightHalfVector(mesh, f.shadingEye, L);
         out << "\n// " << mesh.name << ": HBToon material '" << m.name << "'"
             << (parts.size() > 1 ? ", hard-edged: " + std::to_string(parts.size()) + " flat parts" : std::string()) << "\n";
         for (size_t p = 0; p < parts.size(); ++p) {
@@ -203,7 +212,7 @@ void writePovScene(std::ostream& out, std::ostream* meshesOut, const Scene& s, c
             writeMesh2(meshes, partId, positions, &normals, parts[p].second);
             out << "object { " << partId << "\n  texture { HBToon_TextureFlat(" << povMaterialArguments(m)
                 << ", TK_LightDir, TK_LightColor, " << vec(H) << ", " << vec(parts[p].first) << ", "
-                << vec(f.cameraPosition) << ") }\n}\n";
+                << vec(f.shadingEye) << ") }\n}\n";
         }
         if (m.enableOutline) {
             std::string hullId = id + "_hull";

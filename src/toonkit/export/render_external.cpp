@@ -61,9 +61,15 @@ ExternalRender renderPov(const std::string& scenePath, const std::string& imageP
     TempFolder tmp("toonkit-pov");
     fs::path scene = fs::absolute(scenePath);
     std::string produced = tmp.file("render.png");
-    std::vector<std::string> argv = {"povray", "+I" + scene.filename().string(), "+O" + produced,
+    // POV-Ray splits an option at spaces unless its value is in double quotes (a name with a
+    // double quote in it cannot be passed at all). +UA: an alpha channel, the background's
+    // transmit 1 giving alpha 0, as toonkit's and Blender's images have.
+    const std::string name = scene.filename().string();
+    if (name.find('"') != std::string::npos)
+        throw Error(scenePath + ": POV-Ray cannot be given a scene file name with a double quote in it");
+    std::vector<std::string> argv = {"povray", "+I\"" + name + "\"", "+O\"" + produced + "\"",
                                      "+W" + std::to_string(width), "+H" + std::to_string(height),
-                                     "-D", "-A", "+FN8", "-V", "-GS", "-GR"};
+                                     "-D", "-A", "+FN8", "+UA", "-V", "-GS", "-GR"};
     return runRenderer("povray", argv, scene.parent_path().string(), produced, imagePath, tmp.file("povray.log"),
                        timeoutSeconds);
 }

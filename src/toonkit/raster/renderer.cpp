@@ -335,7 +335,18 @@ FrameSetup computeFrameSetup(const Scene& scene, int width, int height, int shad
         }
         f.zfar = std::max(far * 1.01f, f.znear * 2);
     }
-    f.clipFromView = glm::perspective(f.yfov, f.aspect, f.znear, f.zfar);
+    f.shadingEye = f.cameraPosition;
+    if (cam.orthographic) {
+        f.orthographic = true;
+        f.ymag = cam.ymag;
+        f.xmag = cam.ymag * f.aspect;
+        f.clipFromView = glm::ortho(-f.xmag, f.xmag, -f.ymag, f.ymag, f.znear, f.zfar);
+        const float reach = std::max({bounds.empty() ? 0.0f : bounds.radius() + glm::distance(bounds.center(), f.cameraPosition),
+                                      f.ymag, f.zfar, 1e-30f});
+        f.shadingEye = f.cameraPosition + glm::normalize(glm::vec3(cam.worldFromCamera[2])) * (reach * 1e5f);
+    } else {
+        f.clipFromView = glm::perspective(f.yfov, f.aspect, f.znear, f.zfar);
+    }
     f.clipFromWorld = f.clipFromView * f.viewFromWorld;
 
     // Light space: looking along -L. The map covers the part of the scene the camera sees
@@ -363,7 +374,9 @@ FrameSetup computeFrameSetup(const Scene& scene, int width, int height, int shad
         hi.x = fhi.x;
         hi.y = fhi.y;
     }
-    glm::vec3 pad = glm::max(hi - lo, glm::vec3(1e-3f)) * 0.01f;
+    // The floor keeps a flat extent padded; it shrinks with scenes smaller than 1 (scale 1e-4).
+    const float extent = std::max({hi.x - lo.x, hi.y - lo.y, hi.z - lo.z});
+    glm::vec3 pad = glm::max(hi - lo, glm::vec3(1e-3f * std::clamp(extent, 1e-30f, 1.0f))) * 0.01f;
     lo -= pad;
     hi += pad;
     // lookAt's view space looks along -z: near = -hi.z, far = -lo.z.
@@ -525,7 +538,7 @@ void Renderer::renderInto(const Scene& scene, const std::vector<Material>& mater
     std::vector<uint32_t> outline8;
     for (const Material& m : materials) outline8.push_back(pack8(glm::clamp(m.outlineColor, 0.0f, 1.0f)));
     auto store8 = [&](int x, int y, uint32_t rgba) { std::memcpy(byteOut->at(x, y), &rgba, 4); };
-    const ShadeBatchLight light{frame.cameraPosition, scene.light.towardsLight, scene.light.radiance()};
+    const ShadeBatchLight light{frame.shadingEye, scene.light.towardsLight, scene.light.radiance()};
     std::vector<PreparedMaterial> prepared;
     for (const Material& m : materials) prepared.push_back(prepareMaterial(m));
     std::vector<uint32_t>* labels = ss == 1 ? options.labels : nullptr;

@@ -50,6 +50,12 @@ struct FrameSetup {
     glm::mat4 viewFromWorld, clipFromView, clipFromWorld;
     glm::vec3 cameraPosition;
     float aspect, znear, zfar, yfov;
+    // An orthographic camera: half the view's width and height (ymag from the file, xmag =
+    // ymag × aspect). Its view direction is the same everywhere, so shading takes V from
+    // shadingEye, a point far behind the camera along its axis (the camera itself otherwise).
+    bool orthographic = false;
+    float xmag = 0, ymag = 0;
+    glm::vec3 shadingEye;
     glm::mat4 lightClipFromWorld;  // orthographic, fitted to what the camera sees
     float shadowTexelWorld;        // world size of one shadow-map texel
     float shadowDepthRange;        // world depth the shadow map's [0, 1] spans

@@ -15,6 +15,9 @@
 #include <sstream>
 
 #include "toonkit/material/io.h"
+#include "toonkit/scene/accessor.h"
+#include "toonkit/scene/deform.h"
+#include "toonkit/scene/draco.h"
 #include "toonkit/scene/scene.h"
 #include "toonkit/scene/topology.h"
 #include "toonkit/util/fileutil.h"
@@ -41,108 +44,34 @@ public:
     Loader(const tinygltf::Model& model, const std::string& path, Diagnostics& diag)
         : model_(model), path_(path), diag_(diag) {}
 
-    glm::mat4 localMatrix(const tinygltf::Node& node) {
-        if (node.matrix.size() == 16) {
-            glm::dmat4 m = glm::make_mat4(node.matrix.data());
-            return glm::mat4(m);
-        }
-        glm::dvec3 t(0), s(1);
-        glm::dquat r(1, 0, 0, 0);
-        if (node.translation.size() == 3) t = glm::make_vec3(node.translation.data());
-        if (node.scale.size() == 3) s = glm::make_vec3(node.scale.data());
-        if (node.rotation.size() == 4)
-            r = glm::dquat(node.rotation[3], node.rotation[0], node.rotation[1], node.rotation[2]);
-        glm::dmat4 m = glm::translate(glm::dmat4(1), t) * glm::mat4_cast(glm::normalize(r)) *
-                       glm::scale(glm::dmat4(1), s);
-        return glm::mat4(m);
-    }
-
-    // Checks an accessor against its buffer and returns a pointer to element 0 and the stride.
-    const unsigned char* accessorData(int index, int expectType, std::initializer_list<int> componentTypes,
-                                      const std::string& what, size_t& stride, size_t& count, int& componentType) {
-        if (index < 0 || index >= static_cast<int>(model_.accessors.size()))
-            fail(path_, what + " refers to accessor " + std::to_string(index) + ", which does not exist");
-        const auto& acc = model_.accessors[index];
-        std::string name = what + " (accessor " + std::to_string(index) + ")";
-        if (acc.sparse.isSparse) fail(path_, name + ": sparse accessors are not supported");
-        if (acc.type != expectType) fail(path_, name + " has the wrong type");
-        bool okType = false;
-        for (int ct : componentTypes) okType |= acc.componentType == ct;
-        if (!okType) fail(path_, name + " has an unsupported component type " + std::to_string(acc.componentType));
-        if (acc.normalized) fail(path_, name + ": normalized integer attributes are not supported");
-        if (acc.bufferView < 0 || acc.bufferView >= static_cast<int>(model_.bufferViews.size()))
-            fail(path_, name + " has no valid bufferView");
-        const auto& view = model_.bufferViews[acc.bufferView];
-        if (view.buffer < 0 || view.buffer >= static_cast<int>(model_.buffers.size()))
-            fail(path_, name + ": bufferView " + std::to_string(acc.bufferView) + " has no valid buffer");
-        const auto& buffer = model_.buffers[view.buffer];
-        size_t elemSize = static_cast<size_t>(tinygltf::GetComponentSizeInBytes(acc.componentType)) *
-                          tinygltf::GetNumComponentsInType(acc.type);
-        stride = view.byteStride ? view.byteStride : elemSize;
-        count = acc.count;
-        componentType = acc.componentType;
-        if (stride < elemSize) fail(path_, name + ": byteStride " + std::to_string(stride) + " is smaller than an element");
-        if (view.byteOffset + view.byteLength > buffer.data.size())
-            fail(path_, name + ": bufferView " + std::to_string(acc.bufferView) + " reaches past the end of buffer " +
-                            std::to_string(view.buffer) + " (" + std::to_string(buffer.data.size()) + " bytes)");
-        if (count == 0) return nullptr;
-        size_t end = acc.byteOffset + stride * (count - 1) + elemSize;
-        if (end > view.byteLength)
-            fail(path_, name + " reaches past the end of its bufferView (" + std::to_string(end) + " > " +
-                            std::to_string(view.byteLength) + " bytes)");
-        return buffer.data.data() + view.byteOffset + acc.byteOffset;
-    }
-
-    std::vector<glm::vec3> readVec3(int index, const std::string& what) {
-        size_t stride, count;
-        int ct;
-        const unsigned char* p = accessorData(index, TINYGLTF_TYPE_VEC3, {TINYGLTF_COMPONENT_TYPE_FLOAT}, what,
-                                              stride, count, ct);
-        std::vector<glm::vec3> out(count);
-        for (size_t i = 0; i < count; ++i) {
-            std::memcpy(&out[i], p + i * stride, sizeof(glm::vec3));
-            if (!std::isfinite(out[i].x) || !std::isfinite(out[i].y) || !std::isfinite(out[i].z))
-                fail(path_, what + " (accessor " + std::to_string(index) + ") element " + std::to_string(i) +
-                                " is not finite");
-        }
-        return out;
-    }
-
-    std::vector<uint32_t> readIndices(int index, const std::string& what) {
-        size_t stride, count;
-        int ct;
-        const unsigned char* p = accessorData(
-            index, TINYGLTF_TYPE_SCALAR,
-            {TINYGLTF_COMPONENT_TYPE_UNSIGNED_BYTE, TINYGLTF_COMPONENT_TYPE_UNSIGNED_SHORT,
-             TINYGLTF_COMPONENT_TYPE_UNSIGNED_INT},
-            what, stride, count, ct);
-        std::vector<uint32_t> out(count);
-        for (size_t i = 0; i < count; ++i) {
-            const unsigned char* e = p + i * stride;
-            if (ct == TINYGLTF_COMPONENT_TYPE_UNSIGNED_BYTE) out[i] = *e;
-            else if (ct == TINYGLTF_COMPONENT_TYPE_UNSIGNED_SHORT) {
-                uint16_t v;
-                std::memcpy(&v, e, 2);
-                out[i] = v;
-            } else {
-                std::memcpy(&out[i], e, 4);
+    // Records an unused feature of the file for warnUnused(): one line per feature.
+    void drop(const std::string& feature, const std::string& object) {
+        for (auto& d : dropped_)
+            if (d.first == feature) {
+                for (const auto& o : d.second)
+                    if (o == object) return;
+                d.second.push_back(object);
+                return;
             }
-        }
-        return out;
+        dropped_.push_back({feature, {object}});
     }
 
     void addPrimitive(Scene& scene, const tinygltf::Node& node, int meshIndex, int primIndex,
-                      const glm::mat4& worldFromObject) {
+                      const glm::dmat4& worldFromObject) {
+        using namespace gltf_ct;
         const auto& mesh = model_.meshes[meshIndex];
         const auto& prim = mesh.primitives[primIndex];
         std::string label = "mesh " + std::to_string(meshIndex) + (mesh.name.empty() ? "" : " '" + mesh.name + "'") +
                             " primitive " + std::to_string(primIndex);
+        const std::string objectName = node.name.empty() ? (mesh.name.empty() ? label : mesh.name) : node.name;
         int mode = prim.mode < 0 ? TINYGLTF_MODE_TRIANGLES : prim.mode;
         if (mode != TINYGLTF_MODE_TRIANGLES && mode != TINYGLTF_MODE_TRIANGLE_STRIP &&
             mode != TINYGLTF_MODE_TRIANGLE_FAN) {
-            diag_.warn(path_ + ": " + label + " draws points or lines; skipped");
+            drop("points and lines are not drawn (toonkit draws triangles)", "'" + objectName + "' (" + label + ")");
             return;
         }
+        for (const auto& [attr, acc] : prim.attributes)
+            if (attr.rfind("COLOR_", 0) == 0) drop("vertex colours are not used (HBToon has no vertex colour input)", "'" + objectName + "'");
         auto posIt = prim.attributes.find("POSITION");
         if (posIt == prim.attributes.end()) fail(path_, label + " has no POSITION");
         // Every instance holds its own copy, so the cap counts instanced vertices.
@@ -153,14 +82,41 @@ public:
                                 " vertices, the cap on what one render may take");
         }
         MeshInstance inst;
-        inst.name = node.name.empty() ? (mesh.name.empty() ? label : mesh.name) : node.name;
-        inst.worldFromObject = worldFromObject;
-        inst.objectPositions = readVec3(posIt->second, label + " POSITION");
-        const size_t vertexCount = inst.objectPositions.size();
+        inst.name = objectName;
+        // Positions and normals in double until they are rebased (rebaseObject()).
+        std::vector<glm::dvec3> positions, normals;
+        {
+            std::vector<float> f =
+                reader_.readFloats(posIt->second, TINYGLTF_TYPE_VEC3, {kFloat, kByte, kUByte, kShort, kUShort}, label + " POSITION");
+            positions.resize(f.size() / 3);
+            for (size_t i = 0; i < positions.size(); ++i) positions[i] = glm::dvec3(f[3 * i], f[3 * i + 1], f[3 * i + 2]);
+        }
+        const size_t vertexCount = positions.size();
+        auto nIt = prim.attributes.find("NORMAL");
+        const bool hasNormals = nIt != prim.attributes.end();
+        if (hasNormals) {
+            std::vector<float> f = reader_.readFloats(nIt->second, TINYGLTF_TYPE_VEC3, {kFloat, kByte, kShort}, label + " NORMAL");
+            if (f.size() / 3 != vertexCount)
+                fail(path_, label + ": NORMAL has " + std::to_string(f.size() / 3) + " elements, POSITION " +
+                                std::to_string(vertexCount));
+            normals.resize(vertexCount);
+            for (size_t i = 0; i < vertexCount; ++i) normals[i] = glm::dvec3(f[3 * i], f[3 * i + 1], f[3 * i + 2]);
+        }
+        if (!prim.targets.empty()) {
+            const auto& weights = !node.weights.empty() ? node.weights : mesh.weights;
+            if (applyMorphTargets(reader_, prim, weights, label, positions, hasNormals ? &normals : nullptr))
+                posed_.push_back("'" + objectName + "' morphed");
+        }
+        glm::dmat4 world = worldFromObject;
+        if (node.skin >= 0) {
+            applySkin(reader_, model_, prim, node.skin, nodeWorld_, path_, label, positions, hasNormals ? &normals : nullptr);
+            world = glm::dmat4(1);  // the skin's joints place the mesh; the node's own transform does not apply
+            posed_.push_back("'" + objectName + "' skinned");
+        }
 
         std::vector<uint32_t> raw;
         if (prim.indices >= 0) {
-            raw = readIndices(prim.indices, label + " indices");
+            raw = reader_.readUints(prim.indices, TINYGLTF_TYPE_SCALAR, {kUByte, kUShort, kUInt}, label + " indices");
             for (size_t i = 0; i < raw.size(); ++i)
                 if (raw[i] >= vertexCount)
                     fail(path_, label + " index " + std::to_string(i) + " is " + std::to_string(raw[i]) +
@@ -181,14 +137,31 @@ public:
             }
         }
 
-        auto nIt = prim.attributes.find("NORMAL");
-        if (nIt != prim.attributes.end()) {
-            inst.objectNormals = readVec3(nIt->second, label + " NORMAL");
-            if (inst.objectNormals.size() != vertexCount)
-                fail(path_, label + ": NORMAL has " + std::to_string(inst.objectNormals.size()) + " elements, POSITION " +
-                                std::to_string(vertexCount));
+        if (!hasNormals) {
+            // The glTF spec: without NORMAL, flat normals. Each triangle gets its own three
+            // vertices, with its face normal (computed on the posed positions).
+            std::vector<glm::dvec3> flatPositions(inst.indices.size());
+            normals.assign(inst.indices.size(), glm::dvec3(0, 0, 1));
+            for (size_t t = 0; t < inst.indices.size(); t += 3) {
+                const glm::dvec3 a = positions[inst.indices[t]], b = positions[inst.indices[t + 1]],
+                                 c = positions[inst.indices[t + 2]];
+                const glm::dvec3 face = glm::cross(b - a, c - a);
+                const double len = glm::length(face);
+                for (int k = 0; k < 3; ++k) {
+                    flatPositions[t + k] = positions[inst.indices[t + k]];
+                    if (len > 0) normals[t + k] = face / len;
+                }
+            }
+            positions = std::move(flatPositions);
+            for (size_t i = 0; i < inst.indices.size(); ++i) inst.indices[i] = static_cast<uint32_t>(i);
+            diag_.note(path_ + ": " + label + " has no NORMAL; flat normals, as the glTF spec says");
         }
-        repairNormals(inst, label);
+        pendingWorld_.push_back(rebaseObject(positions, world));
+        inst.objectPositions.resize(positions.size());
+        for (size_t i = 0; i < positions.size(); ++i) inst.objectPositions[i] = glm::vec3(positions[i]);
+        inst.objectNormals.resize(normals.size());
+        for (size_t i = 0; i < normals.size(); ++i) inst.objectNormals[i] = glm::vec3(normals[i]);
+        if (hasNormals) repairNormals(inst, label);
 
         size_t degenerate = 0;
         for (size_t t = 0; t < inst.indices.size(); t += 3) {
@@ -220,6 +193,7 @@ public:
         inst.closed = isClosedSurface(inst.objectPositions, inst.indices);
         inst.clusters = buildTriangleClusters(inst.objectPositions, inst.indices);
         if (!inst.indices.empty()) scene.meshes.push_back(std::move(inst));
+        else pendingWorld_.pop_back();
     }
 
     // Computes missing normals (area-weighted over shared vertices) and repairs zero or
@@ -259,7 +233,24 @@ public:
                        " zero-length normal(s); replaced by computed ones");
     }
 
-    void visit(Scene& scene, int nodeIndex, const glm::mat4& parent, int depth) {
+    // Positions of one primitive, far from its own origin (vertex data itself at 1e5), are
+    // rebased to their centre in double, so that float keeps their detail; returns the
+    // object's new world matrix. Near ones are kept as they are, bit for bit.
+    static glm::dmat4 rebaseObject(std::vector<glm::dvec3>& positions, const glm::dmat4& world) {
+        if (positions.empty()) return world;
+        glm::dvec3 lo(std::numeric_limits<double>::max()), hi(-std::numeric_limits<double>::max());
+        for (const auto& p : positions) {
+            lo = glm::min(lo, p);
+            hi = glm::max(hi, p);
+        }
+        const glm::dvec3 c = (lo + hi) * 0.5;
+        const double radius = glm::length(hi - lo) * 0.5;
+        if (!(glm::length(c) > kRebaseRatio * radius)) return world;
+        for (auto& p : positions) p -= c;
+        return world * glm::translate(glm::dmat4(1), c);
+    }
+
+    void visit(Scene& scene, int nodeIndex, const glm::dmat4& parent, int depth) {
         if (nodeIndex < 0 || nodeIndex >= static_cast<int>(model_.nodes.size()))
             fail(path_, "node " + std::to_string(nodeIndex) + " does not exist");
         if (depth > 1000) fail(path_, "the node hierarchy is deeper than 1000 or has a cycle");
@@ -267,12 +258,12 @@ public:
             fail(path_, "the node hierarchy instances more than " + std::to_string(kMaxNodeVisits) +
                             " nodes (shared children nested too deep); refused");
         const auto& node = model_.nodes[nodeIndex];
-        glm::mat4 world = parent * localMatrix(node);
+        glm::dmat4 world = parent * nodeLocalMatrix(node);
         bool finite = true;
         for (int c = 0; c < 4; ++c)
-            for (int r = 0; r < 4; ++r) finite &= std::isfinite(world[c][r]);
+            for (int r = 0; r < 4; ++r) finite &= std::isfinite(world[c][r]) && std::abs(world[c][r]) < 1e30;
         if (!finite) fail(path_, "node " + std::to_string(nodeIndex) + " has a transform that is not finite");
-        if (node.mesh >= 0 && std::abs(glm::determinant(glm::mat3(world))) < 1e-30f) {
+        if (node.mesh >= 0 && node.skin < 0 && std::abs(glm::determinant(glm::dmat3(world))) < 1e-30) {
             diag_.warn(path_ + ": node " + std::to_string(nodeIndex) + (node.name.empty() ? "" : " '" + node.name + "'") +
                        " has a degenerate transform (a scale of 0); its mesh is skipped");
         } else if (node.mesh >= 0) {
@@ -282,34 +273,38 @@ public:
             for (size_t p = 0; p < model_.meshes[node.mesh].primitives.size(); ++p)
                 addPrimitive(scene, node, node.mesh, static_cast<int>(p), world);
         }
-        if (node.camera >= 0 && node.camera < static_cast<int>(model_.cameras.size()) &&
-            model_.cameras[node.camera].type == "perspective" && (cameraIndex_ < 0 || node.camera < cameraIndex_)) {
-            cameraIndex_ = node.camera;
-            cameraWorld_ = world;
-        }
+        if (node.camera >= 0 && node.camera < static_cast<int>(model_.cameras.size()))
+            cameras_.push_back({nodeIndex, node.camera, world});
         auto ext = node.extensions.find("KHR_lights_punctual");
         if (ext != node.extensions.end() && ext->second.Has("light")) {
             int li = ext->second.Get("light").GetNumberAsInt();
-            if (li >= 0 && li < static_cast<int>(model_.lights.size()) && model_.lights[li].type == "directional" &&
-                (lightIndex_ < 0 || li < lightIndex_)) {
-                lightIndex_ = li;
-                lightWorld_ = world;
-            }
+            if (li >= 0 && li < static_cast<int>(model_.lights.size())) lights_.push_back({nodeIndex, li, world});
         }
         for (int child : node.children) visit(scene, child, world, depth + 1);
     }
 
+    struct Placed {
+        int node, index;  // the node, and the camera or light it holds
+        glm::dmat4 world;
+    };
+    // A far-away scene (its camera or bounds more than this many radii from the origin) is
+    // rebased so that the camera, or the bounds' centre, is the origin.
+    static constexpr double kRebaseRatio = 64;
     static constexpr size_t kMaxNodeVisits = 1000000;
     static constexpr size_t kMaxSceneVertices = 60000000;
     size_t instancedVertices_ = 0;
     size_t visits_ = 0;
-    int cameraIndex_ = -1, lightIndex_ = -1;
-    glm::mat4 cameraWorld_{1}, lightWorld_{1};
+    std::vector<Placed> cameras_, lights_;
+    std::vector<glm::dmat4> pendingWorld_;  // per scene.meshes entry, before the scene is rebased
+    std::vector<glm::dmat4> nodeWorld_;     // every node's world matrix, for the joints of skins
+    std::vector<std::pair<std::string, std::vector<std::string>>> dropped_;
+    std::vector<std::string> posed_;
 
 private:
     const tinygltf::Model& model_;
     std::string path_;
     Diagnostics& diag_;
+    AccessorReader reader_{model_, path_};
 };
 
 glm::mat4 withoutScale(const glm::mat4& m) {
@@ -317,6 +312,66 @@ glm::mat4 withoutScale(const glm::mat4& m) {
     for (int c = 0; c < 3; ++c) r[c] = glm::vec4(glm::normalize(glm::vec3(m[c])), 0);
     r[3] = m[3];
     return r;
+}
+
+// --camera NAME|INDEX (empty: the lowest-index camera a node uses); null when none.
+const Loader::Placed* chooseCamera(const tinygltf::Model& model, const std::vector<Loader::Placed>& placed,
+                                   const std::string& wanted, const std::string& path) {
+    const Loader::Placed* best = nullptr;
+    if (wanted.empty()) {
+        for (const auto& p : placed)
+            if (!best || p.index < best->index) best = &p;
+        return best;
+    }
+    for (const auto& p : placed)
+        if (!best && (model.cameras[p.index].name == wanted || model.nodes[p.node].name == wanted)) best = &p;
+    if (!best && wanted.find_first_not_of("0123456789") == std::string::npos && wanted.size() < 9)
+        for (const auto& p : placed)
+            if (!best && p.index == std::stoi(wanted)) best = &p;
+    if (!best) {
+        std::string names;
+        for (const auto& p : placed)
+            names += (names.empty() ? "" : ", ") + std::to_string(p.index) +
+                     (model.cameras[p.index].name.empty() ? "" : " '" + model.cameras[p.index].name + "'");
+        fail(path, "--camera " + wanted + ": no camera of that name or index is used by a node of the scene (it has: " +
+                       (names.empty() ? "none" : names) + ")");
+    }
+    return best;
+}
+
+// One warning line per glTF feature the frame does not use, naming what it affects.
+void warnUnusedFeatures(const tinygltf::Model& model, const std::string& path,
+                        std::vector<std::pair<std::string, std::vector<std::string>>> dropped, Diagnostics& diag) {
+    auto add = [&](const std::string& feature, const std::string& object) {
+        for (auto& d : dropped)
+            if (d.first == feature) {
+                d.second.push_back(object);
+                return;
+            }
+        dropped.push_back({feature, {object}});
+    };
+    for (size_t m = 0; m < model.materials.size(); ++m) {
+        const auto& mat = model.materials[m];
+        const std::string name = "'" + (mat.name.empty() ? "material" + std::to_string(m) : mat.name) + "'";
+        const auto& pbr = mat.pbrMetallicRoughness;
+        if (pbr.baseColorTexture.index >= 0 || pbr.metallicRoughnessTexture.index >= 0 || mat.normalTexture.index >= 0 ||
+            mat.occlusionTexture.index >= 0 || mat.emissiveTexture.index >= 0)
+            add("textures are not used (HBToon's colours come from its materials and baseColorFactor)", "material " + name);
+        for (const auto& [ext, value] : mat.extensions)
+            add("the material extension " + ext + " is not used", "material " + name);
+    }
+    static const char* kUsed[] = {"KHR_lights_punctual", "KHR_mesh_quantization", "KHR_draco_mesh_compression"};
+    for (const auto& ext : model.extensionsUsed) {
+        bool known = ext.rfind("KHR_materials_", 0) == 0 || ext.rfind("KHR_texture_", 0) == 0;
+        for (const char* k : kUsed) known |= ext == k;
+        if (!known) add("the extension " + ext + " is not used", "the whole file");
+    }
+    for (const auto& [feature, objects] : dropped) {
+        std::string list;
+        for (size_t i = 0; i < objects.size() && i < 12; ++i) list += (i ? ", " : "") + objects[i];
+        if (objects.size() > 12) list += " and " + std::to_string(objects.size() - 12) + " more";
+        diag.warn(path + ": " + feature + ": " + list);
+    }
 }
 
 }  // namespace
@@ -350,7 +405,7 @@ DirectionalLight unityDefaultLight() {
 Camera defaultCameraFraming(const Bounds& bounds, float aspect) {
     Camera cam;
     glm::vec3 center = bounds.empty() ? glm::vec3(0) : bounds.center();
-    float radius = bounds.empty() ? 1.0f : std::max(bounds.radius(), 1e-3f);
+    float radius = bounds.empty() ? 1.0f : std::max(bounds.radius(), 1e-30f);  // any scale (issue 15)
     cam.yfov = glm::radians(40.0f);
     float halfFov = 0.5f * std::min(cam.yfov, 2 * std::atan(std::tan(cam.yfov / 2) * aspect));
     float distance = radius / std::sin(halfFov) * 1.05f;
@@ -373,9 +428,11 @@ Scene loadGltfScene(const std::string& path, const SceneLoadOptions& options, Di
     return loadGltfSceneFromMemory(bytes, path, baseDir, ext == ".glb", options, diag);
 }
 
-Scene loadGltfSceneFromMemory(const std::string& bytes, const std::string& path, const std::string& baseDir, bool binary,
+Scene loadGltfSceneFromMemory(const std::string& bytesIn, const std::string& path, const std::string& baseDir, bool binary,
                               const SceneLoadOptions& options, Diagnostics& diag) {
-    if (bytes.empty()) fail(path, "empty file, not a glTF scene");
+    if (bytesIn.empty()) fail(path, "empty file, not a glTF scene");
+    const GltfPrepass prepass = prepareGltf(bytesIn, binary, path);
+    const std::string& bytes = prepass.bytes;
     tinygltf::TinyGLTF gltf;
     gltf.SetImageLoader(skipImage, nullptr);
     tinygltf::Model model;
@@ -392,10 +449,16 @@ Scene loadGltfSceneFromMemory(const std::string& bytes, const std::string& path,
     if (!warn.empty()) diag.warn(path + ": " + oneLine(warn));
     if (!ok) fail(path, "cannot load glTF: " + oneLine(err.empty() ? "unknown error" : err));
 
+    checkRequiredExtensions(model, path);
+    decodeDracoPrimitives(model, prepass, path);
+    const std::string animated = applyAnimation(model, {options.animation, options.time}, path, diag);
+    if (!animated.empty()) diag.note(path + ": " + animated);
+
     Scene scene;
     scene.path = path;
     scene.generator = model.asset.generator;
     Loader loader(model, path, diag);
+    if (!model.skins.empty()) loader.nodeWorld_ = nodeWorldMatrices(model, path);
     std::vector<int> roots;
     int sceneIndex = model.defaultScene >= 0 ? model.defaultScene : 0;
     if (sceneIndex < static_cast<int>(model.scenes.size())) {
@@ -408,37 +471,112 @@ Scene loadGltfSceneFromMemory(const std::string& bytes, const std::string& path,
         for (size_t i = 0; i < model.nodes.size(); ++i)
             if (!isChild[i]) roots.push_back(static_cast<int>(i));
     }
-    for (int r : roots) loader.visit(scene, r, glm::mat4(1), 0);
+    for (int r : roots) loader.visit(scene, r, glm::dmat4(1), 0);
     if (scene.meshes.empty()) fail(path, "the scene has no triangle meshes to draw");
-
-    if (loader.cameraIndex_ >= 0) {
-        const auto& p = model.cameras[loader.cameraIndex_].perspective;
-        scene.camera.fromFile = true;
-        for (int c = 0; c < 3; ++c)
-            if (!(glm::length(glm::vec3(loader.cameraWorld_[c])) > 1e-12f))
-                fail(path, "the camera's node has a degenerate transform (a scale of 0)");
-        scene.camera.worldFromCamera = withoutScale(loader.cameraWorld_);
-        scene.camera.yfov = static_cast<float>(p.yfov);
-        scene.camera.znear = static_cast<float>(p.znear);
-        scene.camera.zfar = static_cast<float>(p.zfar);
-        if (!(scene.camera.yfov > 0 && scene.camera.yfov < glm::pi<float>()))
-            fail(path, "camera " + std::to_string(loader.cameraIndex_) + " has yfov " + std::to_string(p.yfov) +
-                           "; it must be between 0 and pi");
-        if (!(scene.camera.znear > 0)) fail(path, "camera " + std::to_string(loader.cameraIndex_) + " has znear <= 0");
-        if (scene.camera.zfar != 0 && !(scene.camera.zfar > scene.camera.znear))
-            fail(path, "camera " + std::to_string(loader.cameraIndex_) + " has zfar <= znear");
+    warnUnusedFeatures(model, path, loader.dropped_, diag);
+    scene.pose = animated;
+    if (!loader.posed_.empty()) {
+        std::string list;
+        for (const auto& p : loader.posed_) list += (list.empty() ? "" : ", ") + p;
+        diag.note(path + ": posed meshes: " + list);
+        scene.pose += (scene.pose.empty() ? "" : "; ") + list;
     }
 
-    if (loader.lightIndex_ >= 0) {
-        const auto& l = model.lights[loader.lightIndex_];
+    const Loader::Placed* cam = chooseCamera(model, loader.cameras_, options.camera, path);
+    // Rebasing: a scene far from the origin gets the camera (or, without one, the bounds'
+    // centre) as its origin, in double, before its matrices become float.
+    {
+        glm::dvec3 lo(std::numeric_limits<double>::max()), hi(-std::numeric_limits<double>::max());
+        for (size_t m = 0; m < scene.meshes.size(); ++m) {
+            Bounds ob;
+            for (const auto& p : scene.meshes[m].objectPositions) ob.extend(p);
+            for (int i = 0; i < 8; ++i) {
+                glm::dvec3 c((i & 1) ? ob.hi.x : ob.lo.x, (i & 2) ? ob.hi.y : ob.lo.y, (i & 4) ? ob.hi.z : ob.lo.z);
+                glm::dvec3 w(loader.pendingWorld_[m] * glm::dvec4(c, 1));
+                lo = glm::min(lo, w);
+                hi = glm::max(hi, w);
+            }
+        }
+        const double radius = std::max(glm::length(hi - lo) * 0.5, 1e-300);
+        const glm::dvec3 candidate = cam ? glm::dvec3(cam->world[3]) : (lo + hi) * 0.5;
+        if (glm::length(candidate) > Loader::kRebaseRatio * radius) scene.worldOrigin = candidate;
+        const glm::dmat4 rebased = glm::translate(glm::dmat4(1), -scene.worldOrigin);
+        for (size_t m = 0; m < scene.meshes.size(); ++m)
+            scene.meshes[m].worldFromObject = glm::mat4(rebased * loader.pendingWorld_[m]);
+        if (scene.worldOrigin != glm::dvec3(0))
+            diag.note(path + ": the scene is far from the origin; rebased to (" + std::to_string(scene.worldOrigin.x) + ", " +
+                      std::to_string(scene.worldOrigin.y) + ", " + std::to_string(scene.worldOrigin.z) + ") in double precision");
+    }
+
+    if (cam) {
+        const auto& c = model.cameras[cam->index];
+        const glm::dmat4 world = glm::translate(glm::dmat4(1), -scene.worldOrigin) * cam->world;
+        const std::string name = "camera " + std::to_string(cam->index) + (c.name.empty() ? "" : " '" + c.name + "'");
+        scene.camera.fromFile = true;
+        for (int k = 0; k < 3; ++k)
+            if (!(glm::length(glm::dvec3(world[k])) > 1e-12))
+                fail(path, "the camera's node has a degenerate transform (a scale of 0)");
+        scene.camera.worldFromCamera = withoutScale(glm::mat4(world));
+        if (c.type == "orthographic") {
+            const auto& o = c.orthographic;
+            scene.camera.orthographic = true;
+            scene.camera.xmag = static_cast<float>(std::abs(o.xmag));
+            scene.camera.ymag = static_cast<float>(std::abs(o.ymag));
+            scene.camera.znear = static_cast<float>(o.znear);
+            scene.camera.zfar = static_cast<float>(o.zfar);
+            if (!(scene.camera.xmag > 0 && scene.camera.ymag > 0 && std::isfinite(scene.camera.xmag) &&
+                  std::isfinite(scene.camera.ymag)))
+                fail(path, name + " has xmag " + std::to_string(o.xmag) + ", ymag " + std::to_string(o.ymag) +
+                               "; both must be finite and non-zero");
+            if (!(scene.camera.znear >= 0)) fail(path, name + " has znear < 0");
+            if (!(scene.camera.zfar > scene.camera.znear)) fail(path, name + " has zfar <= znear");
+        } else {
+            const auto& p = c.perspective;
+            scene.camera.yfov = static_cast<float>(p.yfov);
+            scene.camera.znear = static_cast<float>(p.znear);
+            scene.camera.zfar = static_cast<float>(p.zfar);
+            if (!(scene.camera.yfov > 0 && scene.camera.yfov < glm::pi<float>()))
+                fail(path, "camera " + std::to_string(cam->index) + " has yfov " + std::to_string(p.yfov) +
+                               "; it must be between 0 and pi");
+            if (!(scene.camera.znear > 0)) fail(path, "camera " + std::to_string(cam->index) + " has znear <= 0");
+            if (scene.camera.zfar != 0 && !(scene.camera.zfar > scene.camera.znear))
+                fail(path, "camera " + std::to_string(cam->index) + " has zfar <= znear");
+        }
+        const auto& node = model.nodes[cam->node];
+        scene.camera.rule = name + " on node " + std::to_string(cam->node) + (node.name.empty() ? "" : " '" + node.name + "'") +
+                            (scene.camera.orthographic
+                                 ? " (orthographic, ymag " + std::to_string(scene.camera.ymag) + ")"
+                                 : " (perspective, yfov " + std::to_string(scene.camera.yfov) + ")") +
+                            (options.camera.empty() ? ", the lowest-index camera a node uses" : ", chosen by --camera");
+    } else {
+        scene.camera.rule = "no camera in the scene: the default view of the scene bounds (from +x, +y, +z, 40 degree field of view)";
+    }
+
+    const Loader::Placed* lightAt = nullptr;
+    for (const auto& l : loader.lights_)
+        if (model.lights[l.index].type == "directional" && (!lightAt || l.index < lightAt->index)) lightAt = &l;
+    {
+        std::string unused;
+        for (const auto& l : loader.lights_)
+            if (&l != lightAt && !(lightAt && l.index == lightAt->index && l.node == lightAt->node)) {
+                const auto& ml = model.lights[l.index];
+                unused += std::string(unused.empty() ? "" : ", ") + "light " + std::to_string(l.index) +
+                          (ml.name.empty() ? "" : " '" + ml.name + "'") + " (" + ml.type + ")";
+            }
+        if (!unused.empty())
+            diag.warn(path + ": lights not used (toonkit uses one directional light, the lowest-index one): " + unused);
+    }
+    if (lightAt) {
+        const int li = lightAt->index;
+        const auto& l = model.lights[li];
         DirectionalLight& light = scene.light;
-        glm::vec3 z = glm::vec3(loader.lightWorld_[2]);
-        if (!(glm::length(z) > 0)) fail(path, "light " + std::to_string(loader.lightIndex_) + " has a degenerate transform");
+        glm::vec3 z = glm::vec3(glm::dvec3(lightAt->world[2]));
+        if (!(glm::length(z) > 0)) fail(path, "light " + std::to_string(li) + " has a degenerate transform");
         light.towardsLight = glm::normalize(z);
         light.color = l.color.size() == 3 ? glm::vec3(l.color[0], l.color[1], l.color[2]) : glm::vec3(1);
         if (!std::isfinite(l.intensity) || l.intensity < 0)
-            fail(path, "light " + std::to_string(loader.lightIndex_) + " has an invalid intensity");
-        std::string name = "light " + std::to_string(loader.lightIndex_) + (l.name.empty() ? "" : " '" + l.name + "'");
+            fail(path, "light " + std::to_string(li) + " has an invalid intensity");
+        std::string name = "light " + std::to_string(li) + (l.name.empty() ? "" : " '" + l.name + "'");
         if (scene.generator.find("Khronos glTF Blender I/O") != std::string::npos) {
             light.intensity = static_cast<float>(l.intensity / 683.0);
             light.rule = name + ": written by Blender's glTF exporter, so intensity " + std::to_string(l.intensity) +

@@ -53,6 +53,11 @@ struct Camera {
     float znear = 0.1f;
     float zfar = 0;  // 0: infinite in the file, chosen from the scene bounds when rendering
     bool fromFile = false;
+    // glTF orthographic cameras: half the view's width and height in world units (toonkit
+    // keeps ymag and fits the width to the image's aspect, as yfov is kept for perspective).
+    bool orthographic = false;
+    float xmag = 1, ymag = 1;
+    std::string rule;  // which camera was used and why, for a person to read
     glm::vec3 position() const { return glm::vec3(worldFromCamera[3]); }
 };
 
@@ -71,6 +76,12 @@ struct Scene {
     std::vector<MaterialSlot> materialSlots;
     Camera camera;
     DirectionalLight light;
+    // A scene far from the origin is rebased (in double, before anything becomes float):
+    // the file's world position of a point is its position here plus worldOrigin.
+    glm::dvec3 worldOrigin{0};
+    // How the meshes were posed (animation sampled, skins, morph targets), for exporters to
+    // say in a comment that the posed mesh is baked; empty when nothing was.
+    std::string pose;
     Bounds worldBounds() const;
     size_t triangleCount() const;
 };
@@ -78,6 +89,12 @@ struct Scene {
 struct SceneLoadOptions {
     // Overrides the light's intensity whatever the file says (--light-intensity).
     std::optional<float> lightIntensity;
+    // --camera NAME|INDEX: a camera's name, the name of a node holding it, or its index in
+    // `cameras`. Empty: the lowest-index camera a node uses.
+    std::string camera;
+    // --animation NAME|INDEX and --time SECONDS (none: the pose the nodes store).
+    std::string animation;
+    std::optional<double> time;
 };
 
 // glTF 2.0 (.gltf with embedded or external buffers, .glb) through tinygltf.

@@ -87,6 +87,7 @@ std::vector<RegionStat> regionStats(const Image& ref, const Image& cand, const s
 std::string sceneArgs(const ValidateConfig& c) {
     std::vector<std::string> a = {c.scenePath};
     for (const auto& m : c.materialArgs) a.insert(a.end(), {"--material", m});
+    a.insert(a.end(), c.poseArgs.begin(), c.poseArgs.end());
     a.insert(a.end(), {"--width", std::to_string(c.width), "--height", std::to_string(c.height)});
     return shellQuote(a);
 }
@@ -113,7 +114,11 @@ ValidateReport runValidation(const ValidateConfig& cfg, const Scene& scene, cons
                              const std::function<void(const std::string&)>& progress) {
     ValidateReport report;
     report.config = cfg;
-    for (const auto& m : materials) report.materialNames.push_back(m.name);
+    // The table names the glTF materials (the slots), not the files bound to them.
+    for (size_t i = 0; i < materials.size(); ++i)
+        report.materialNames.push_back(i < scene.materialSlots.size() && !scene.materialSlots[i].name.empty()
+                                           ? scene.materialSlots[i].name
+                                           : materials[i].name);
     fs::create_directories(cfg.reportDir);
     const fs::path dir = fs::absolute(cfg.reportDir);
     using Clock = std::chrono::steady_clock;

@@ -17,6 +17,7 @@ namespace toonkit {
 struct ValidateConfig {
     std::string scenePath;
     std::vector<std::string> materialArgs;  // as given to --material, for the reproduce commands
+    std::vector<std::string> poseArgs;      // --camera, --animation, --time as given, likewise
     int width = 320, height = 240;
     std::vector<std::string> renderers = {"toonkit", "blender", "pov"};
     std::string reportDir;

@@ -1,0 +1,32 @@
+#pragma once
+// KHR_draco_mesh_compression, through Debian's libdraco. tinygltf refuses a Draco primitive
+// before toonkit sees it (its indices accessor has no bufferView), so the file's JSON is read
+// first: unknown required extensions are refused there, and each Draco primitive's
+// "indices" is set aside, to be filled from the decoded mesh once tinygltf has loaded the
+// buffers. Without libdraco, a Draco primitive is refused naming the extension.
+
+#ifndef TINY_GLTF_H_
+#include <tiny_gltf.h>
+#endif
+
+#include <string>
+#include <vector>
+
+namespace toonkit {
+
+struct GltfPrepass {
+    std::string bytes;  // what tinygltf is to load (the input, or the input with the Draco indices set aside)
+    struct DracoPrimitive {
+        int mesh, primitive, indices;  // indices: the accessor set aside, -1 for none
+    };
+    std::vector<DracoPrimitive> draco;
+};
+
+// Reads the JSON of a .gltf or .glb; refuses an `extensionsRequired` entry toonkit does not
+// implement. Unparseable input is passed on unchanged, for tinygltf's own message.
+GltfPrepass prepareGltf(const std::string& bytes, bool binary, const std::string& path);
+
+// Decodes every Draco primitive into new buffers that its accessors then point at.
+void decodeDracoPrimitives(tinygltf::Model& model, const GltfPrepass& prepass, const std::string& path);
+
+}  // namespace toonkit

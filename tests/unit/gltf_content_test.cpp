@@ -1,0 +1,646 @@
+// Issue 15: real glTF content. Each test writes a small file with a packed, posed or
+// compressed feature and holds what toonkit makes of it against an equivalent plain file (or
+// values) computed here independently: skins, morph targets, animation, quantized and sparse
+// accessors, flat normals, orthographic cameras, far-from-origin and tiny scenes.
+
+#include <gtest/gtest.h>
+
+#include <algorithm>
+#include <array>
+#include <cmath>
+#include <cstdlib>
+#include <tuple>
+#include <cstring>
+#include <fstream>
+#include <glm/gtc/matrix_transform.hpp>
+#include <glm/gtc/quaternion.hpp>
+#include <nlohmann/json.hpp>
+
+#include "gltf_doc.h"
+#include "test_paths.h"
+#include "toonkit/image/compare.h"
+#include "toonkit/raster/renderer.h"
+#include "toonkit/scene/gltf_writer.h"
+#include "toonkit/scene/scene.h"
+#include "toonkit/util/threadpool.h"
+
+using namespace toonkit;
+using nlohmann::json;
+using namespace toonkit::testing;
+
+namespace {
+
+Scene load(const std::string& path, Diagnostics& diag, SceneLoadOptions o = {}) { return loadGltfScene(path, o, diag); }
+
+std::string loadError(const std::string& path, SceneLoadOptions o = {}) {
+    Diagnostics diag;
+    try {
+        load(path, diag, o);
+    } catch (const Error& e) {
+        return e.what();
+    }
+    return "";
+}
+
+std::vector<glm::vec3> worldPositions(const MeshInstance& m) {
+    std::vector<glm::vec3> out;
+    for (const auto& p : m.objectPositions) out.push_back(glm::vec3(m.worldFromObject * glm::vec4(p, 1)));
+    return out;
+}
+
+std::vector<glm::vec3> worldNormals(const MeshInstance& m) {
+    std::vector<glm::vec3> out;
+    glm::mat3 n = glm::transpose(glm::inverse(glm::mat3(m.worldFromObject)));
+    for (const auto& v : m.objectNormals) out.push_back(glm::normalize(n * v));
+    return out;
+}
+
+Image renderScene(const Scene& s, int w = 160, int h = 120) {
+    ThreadPool pool(2);
+    Renderer r(pool);
+    std::vector<Material> mats;
+    for (const auto& slot : s.materialSlots) {
+        Material m = defaultMaterialWithColor(slot.name, slot.baseColor);
+        mats.push_back(m);
+    }
+    RenderOptions o;
+    o.width = w;
+    o.height = h;
+    return r.render(s, mats, o);
+}
+
+// The acceptance measure: pixels off by more than 10/255 after a ±1 px position tolerance.
+double differingPercent(const Image& a, const Image& b) {
+    CompareThresholds t;
+    t.pixelThreshold = 10;
+    t.shiftRadius = 1;
+    return compareImages(a, b, t).differingPercent;
+}
+
+size_t coveredPixels(const Image& img) {
+    size_t n = 0;
+    for (int y = 0; y < img.height; ++y)
+        for (int x = 0; x < img.width; ++x) n += img.at(x, y)[3] > 0;
+    return n;
+}
+
+void expectNear(const std::vector<glm::vec3>& a, const std::vector<glm::vec3>& b, float tol) {
+    ASSERT_EQ(a.size(), b.size());
+    float worst = 0;
+    for (size_t i = 0; i < a.size(); ++i) worst = std::max(worst, glm::distance(a[i], b[i]));
+    EXPECT_LE(worst, tol);
+}
+
+}  // namespace
+
+// --- accessors ---------------------------------------------------------------------------
+
+TEST(GltfContent, QuantizedPositionsNormalsAndIndicesDequantizeAsTheSpecSays) {
+    TempDir dir;
+    MeshData box = makeBox({0.5f, 0.5f, 0.5f});
+    Doc d;
+    // KHR_mesh_quantization: SHORT normalized positions (x 0.5 by the node), BYTE normalized
+    // normals, UNSIGNED_BYTE indices; VEC3 of 2-byte components padded to a stride of 8.
+    std::vector<int16_t> pos;
+    for (const auto& p : box.positions)
+        pos.insert(pos.end(), {int16_t(p.x * 2 * 32767), int16_t(p.y * 2 * 32767), int16_t(p.z * 2 * 32767), 0});
+    std::vector<int8_t> nrm;
+    for (const auto& n : box.normals) nrm.insert(nrm.end(), {int8_t(n.x * 127), int8_t(n.y * 127), int8_t(n.z * 127), 0});
+    std::vector<uint8_t> idx(box.indices.begin(), box.indices.end());
+    int pa = d.accessor(pos, 5122, "VEC3", box.positions.size(), true, 8);
+    int na = d.accessor(nrm, 5120, "VEC3", box.normals.size(), true, 4);
+    int ia = d.accessor(idx, 5121, "SCALAR", idx.size());
+    d.node({{"name", "Box"}, {"mesh", d.mesh({{"POSITION", pa}, {"NORMAL", na}}, ia)}, {"scale", {0.5, 0.5, 0.5}}});
+    d.j["extensionsUsed"] = {"KHR_mesh_quantization"};
+    d.j["extensionsRequired"] = {"KHR_mesh_quantization"};
+    Diagnostics diag;
+    Scene s = load(d.write(dir / "q.gltf"), diag);
+    ASSERT_EQ(s.meshes.size(), 1u);
+    expectNear(worldPositions(s.meshes[0]), box.positions, 1e-6f);
+    expectNear(worldNormals(s.meshes[0]), box.normals, 1e-6f);
+    EXPECT_EQ(s.meshes[0].indices, box.indices);
+}
+
+TEST(GltfContent, UnnormalizedIntegerPositionsAreTheirValues) {
+    TempDir dir;
+    Doc d;
+    std::vector<uint16_t> pos = {0, 0, 0, 0, 4, 0, 0, 0, 0, 4, 0, 0};
+    int pa = d.accessor(pos, 5123, "VEC3", 3, false, 8);
+    d.node({{"name", "Tri"}, {"mesh", d.mesh({{"POSITION", pa}}, -1)}, {"scale", {0.25, 0.25, 0.25}}});
+    Diagnostics diag;
+    Scene s = load(d.write(dir / "u.gltf"), diag);
+    expectNear(worldPositions(s.meshes[0]), {{0, 0, 0}, {1, 0, 0}, {0, 1, 0}}, 0);
+}
+
+TEST(GltfContent, SparseAccessorsSubstituteTheirValues) {
+    TempDir dir;
+    MeshData plane = makePlane(1);
+    Doc d;
+    int pa = d.vec3(plane.positions, true);
+    // Vertex 2 moved up by sparse substitution.
+    std::vector<uint16_t> which = {2};
+    std::vector<float> value = {plane.positions[2].x, 0.5f, plane.positions[2].z};
+    int iv = d.view(which.data(), 2), vv = d.view(value.data(), 12);
+    d.j["accessors"][pa]["sparse"] = {{"count", 1},
+                                      {"indices", {{"bufferView", iv}, {"componentType", 5123}}},
+                                      {"values", {{"bufferView", vv}}}};
+    d.j["accessors"][pa].erase("max");
+    d.j["accessors"][pa].erase("min");
+    d.node({{"name", "Plane"}, {"mesh", d.mesh({{"POSITION", pa}, {"NORMAL", d.vec3(plane.normals)}}, d.indices(plane.indices))}});
+    Diagnostics diag;
+    Scene s = load(d.write(dir / "s.gltf"), diag);
+    std::vector<glm::vec3> want = plane.positions;
+    want[2].y = 0.5f;
+    expectNear(worldPositions(s.meshes[0]), want, 0);
+}
+
+TEST(GltfContent, SparseAccessorWithoutBufferViewStartsFromZeros) {
+    TempDir dir;
+    Doc d;
+    std::vector<uint8_t> which = {1, 2};
+    std::vector<float> value = {0, 0, 1, 1, 0, 0};
+    int iv = d.view(which.data(), 2), vv = d.view(value.data(), 24);
+    d.j["accessors"].push_back({{"componentType", 5126},
+                                {"count", 3},
+                                {"type", "VEC3"},
+                                {"sparse",
+                                 {{"count", 2},
+                                  {"indices", {{"bufferView", iv}, {"componentType", 5121}}},
+                                  {"values", {{"bufferView", vv}}}}}});
+    d.node({{"name", "Tri"}, {"mesh", d.mesh({{"POSITION", 0}}, -1)}});
+    Diagnostics diag;
+    Scene s = load(d.write(dir / "z.gltf"), diag);
+    expectNear(worldPositions(s.meshes[0]), {{0, 0, 0}, {0, 0, 1}, {1, 0, 0}}, 0);
+}
+
+TEST(GltfContent, DisallowedComponentTypeIsRefusedNamingTheAttribute) {
+    TempDir dir;
+    Doc d;
+    std::vector<float> w = {0, 0, 0, 1, 0, 0, 0, 0, 1};
+    std::vector<uint32_t> bad = {0, 0, 0};
+    int pa = d.accessor(w, 5126, "VEC3", 3);
+    int na = d.accessor(bad, 5125, "SCALAR", 3);
+    d.j["accessors"][na]["type"] = "VEC3";
+    d.j["accessors"][na]["count"] = 1;
+    d.node({{"name", "Tri"}, {"mesh", d.mesh({{"POSITION", pa}, {"NORMAL", na}}, -1)}});
+    std::string e = loadError(d.write(dir / "bad.gltf"));
+    EXPECT_NE(e.find("bad.gltf: mesh 0 'Mesh0' primitive 0 NORMAL (accessor 1) has component type UNSIGNED_INT"),
+              std::string::npos)
+        << e;
+}
+
+TEST(GltfContent, UnimplementedRequiredExtensionIsRefusedByName) {
+    TempDir dir;
+    Doc d;
+    d.node({{"name", "Tri"}, {"mesh", d.mesh({{"POSITION", d.vec3({{0, 0, 0}, {0, 0, 1}, {1, 0, 0}})}}, -1)}});
+    d.j["extensionsUsed"] = {"EXT_meshopt_compression"};
+    d.j["extensionsRequired"] = {"EXT_meshopt_compression"};
+    std::string e = loadError(d.write(dir / "m.gltf"));
+    EXPECT_NE(e.find("m.gltf: the file requires the extension EXT_meshopt_compression, which toonkit does not implement"),
+              std::string::npos)
+        << e;
+}
+
+// --- normals ------------------------------------------------------------------------------
+
+TEST(GltfContent, MissingNormalsAreFlatWithSplitVertices) {
+    TempDir dir;
+    MeshData ico = makeUvSphere(1, 12, 6);
+    Doc d;
+    d.node({{"name", "Ball"}, {"mesh", d.mesh({{"POSITION", d.vec3(ico.positions, true)}}, d.indices(ico.indices))}});
+    Diagnostics diag;
+    Scene s = load(d.write(dir / "f.gltf"), diag);
+    const auto& m = s.meshes[0];
+    ASSERT_EQ(m.objectPositions.size(), ico.indices.size());
+    for (size_t t = 0; t < m.indices.size(); t += 3) {
+        const glm::vec3 a = m.objectPositions[m.indices[t]], b = m.objectPositions[m.indices[t + 1]],
+                        c = m.objectPositions[m.indices[t + 2]];
+        glm::vec3 face = glm::cross(b - a, c - a);
+        if (glm::length(face) == 0) continue;
+        face = glm::normalize(face);
+        for (int k = 0; k < 3; ++k) EXPECT_NEAR(glm::distance(m.objectNormals[m.indices[t + k]], face), 0, 1e-5f);
+    }
+    EXPECT_TRUE(diag.contains("flat normals"));
+}
+
+// --- skins --------------------------------------------------------------------------------
+
+TEST(GltfContent, SkinBlendsEveryJointSetAndIgnoresTheSkinnedNodesTransform) {
+    TempDir dir;
+    BentColumn bc;
+    Diagnostics diag;
+    Scene s = load(bc.doc().write(dir / "skin.gltf"), diag);
+    ASSERT_EQ(s.meshes.size(), 1u);
+    MeshData want = bc.posed();
+    expectNear(worldPositions(s.meshes[0]), want.positions, 1e-5f);
+    expectNear(worldNormals(s.meshes[0]), want.normals, 1e-5f);
+    // Normalised per vertex after skinning (the blended ring's normals are shorter otherwise).
+    for (const auto& n : s.meshes[0].objectNormals) EXPECT_NEAR(glm::length(n), 1, 1e-5f);
+}
+
+TEST(GltfContent, SkinnedColumnRendersAsThePlainPosedOne) {
+    TempDir dir;
+    BentColumn bc;
+    Doc skinned = bc.doc(), plain = plainDoc(bc.posed(), "Column");
+    for (Doc* d : {&skinned, &plain}) {
+        d->perspective({3, 1.5f, 4}, {0.5f, 0.3f, 0});
+        d->light({1, 2, 3});
+    }
+    Diagnostics diag;
+    Image a = renderScene(load(skinned.write(dir / "skin.gltf"), diag));
+    Image b = renderScene(load(plain.write(dir / "plain.gltf"), diag));
+    EXPECT_GT(coveredPixels(b), 1000u);
+    EXPECT_LE(differingPercent(b, a), 0.2);
+    // And the bend is visible: the straight column is another image.
+    BentColumn straight;
+    straight.angle = 0;
+    Doc s0 = straight.doc();
+    s0.perspective({3, 1.5f, 4}, {0.5f, 0.3f, 0});
+    s0.light({1, 2, 3});
+    EXPECT_GT(differingPercent(b, renderScene(load(s0.write(dir / "straight.gltf"), diag))), 2.0);
+}
+
+// --- morph targets ------------------------------------------------------------------------
+
+namespace {
+Doc morphedBox(const MeshData& box, json meshWeights, json nodeWeights) {
+    Doc d;
+    std::vector<glm::vec3> up(box.positions.size()), grow(box.positions.size()), nUp(box.normals.size(), glm::vec3(0));
+    for (size_t i = 0; i < up.size(); ++i) {
+        up[i] = glm::vec3(0, box.positions[i].y > 0 ? 0.5f : 0, 0);
+        grow[i] = box.positions[i] * 0.5f;
+    }
+    int mesh = d.mesh({{"POSITION", d.vec3(box.positions, true)}, {"NORMAL", d.vec3(box.normals)}}, d.indices(box.indices),
+                      {{"targets", json::array({{{"POSITION", d.vec3(up)}, {"NORMAL", d.vec3(nUp)}}, {{"POSITION", d.vec3(grow)}}})}});
+    if (!meshWeights.is_null()) d.j["meshes"][mesh]["weights"] = meshWeights;
+    json n = {{"name", "Box"}, {"mesh", mesh}};
+    if (!nodeWeights.is_null()) n["weights"] = nodeWeights;
+    d.node(n);
+    return d;
+}
+}  // namespace
+
+TEST(GltfContent, MorphTargetsUseNodeWeightsElseMeshWeights) {
+    TempDir dir;
+    MeshData box = makeBox({0.5f, 0.5f, 0.5f});
+    auto expected = [&](float w0, float w1) {
+        std::vector<glm::vec3> out;
+        for (const auto& p : box.positions) out.push_back(p + w0 * glm::vec3(0, p.y > 0 ? 0.5f : 0, 0) + w1 * p * 0.5f);
+        return out;
+    };
+    Diagnostics diag;
+    Scene meshW = load(morphedBox(box, {1.0, 0.5}, nullptr).write(dir / "m1.gltf"), diag);
+    expectNear(worldPositions(meshW.meshes[0]), expected(1, 0.5f), 1e-6f);
+    Scene nodeW = load(morphedBox(box, {1.0, 0.5}, {0.0, 1.0}).write(dir / "m2.gltf"), diag);
+    expectNear(worldPositions(nodeW.meshes[0]), expected(0, 1), 1e-6f);
+    Scene none = load(morphedBox(box, nullptr, nullptr).write(dir / "m3.gltf"), diag);
+    expectNear(worldPositions(none.meshes[0]), box.positions, 0);
+}
+
+// --- animation ----------------------------------------------------------------------------
+
+namespace {
+// A box animated over [0, 2] s: translation x 0 → 2 (LINEAR), rotation about y 0 → 90°
+// (LINEAR: slerp), scale 1 → 3 (STEP), on node 0.
+Doc animatedBox(const std::string& interpolation = "LINEAR") {
+    MeshData box = makeBox({0.5f, 0.5f, 0.5f});
+    Doc d = plainDoc(box, "Box");
+    std::vector<float> times = {0, 2};
+    std::vector<float> tr = {0, 0, 0, 2, 0, 0};
+    glm::quat q1 = glm::angleAxis(glm::radians(90.0f), glm::vec3(0, 1, 0));
+    std::vector<float> rot = {0, 0, 0, 1, q1.x, q1.y, q1.z, q1.w};
+    std::vector<float> sc = {1, 1, 1, 3, 3, 3};
+    int t = d.accessor(times, 5126, "SCALAR", 2);
+    d.j["accessors"][t]["min"] = {0};
+    d.j["accessors"][t]["max"] = {2};
+    int a = d.accessor(tr, 5126, "VEC3", 2), b = d.accessor(rot, 5126, "VEC4", 2), c = d.accessor(sc, 5126, "VEC3", 2);
+    d.j["animations"] = json::array(
+        {{{"name", "Move"},
+          {"samplers", json::array({{{"input", t}, {"output", a}, {"interpolation", interpolation}},
+                                    {{"input", t}, {"output", b}, {"interpolation", interpolation}},
+                                    {{"input", t}, {"output", c}, {"interpolation", "STEP"}}})},
+          {"channels", json::array({{{"sampler", 0}, {"target", {{"node", 0}, {"path", "translation"}}}},
+                                    {{"sampler", 1}, {"target", {{"node", 0}, {"path", "rotation"}}}},
+                                    {{"sampler", 2}, {"target", {{"node", 0}, {"path", "scale"}}}}})}}});
+    return d;
+}
+}  // namespace
+
+TEST(GltfContent, AnimationSamplesLinearSlerpAndStep) {
+    TempDir dir;
+    std::string path = animatedBox().write(dir / "a.gltf");
+    Diagnostics diag;
+    SceneLoadOptions o;
+    o.time = 0.5;
+    Scene s = load(path, diag, o);
+    glm::mat4 want = glm::translate(glm::mat4(1), glm::vec3(0.5f, 0, 0)) *
+                     glm::mat4_cast(glm::angleAxis(glm::radians(22.5f), glm::vec3(0, 1, 0)));
+    for (int c = 0; c < 4; ++c)
+        for (int r = 0; r < 4; ++r) EXPECT_NEAR(s.meshes[0].worldFromObject[c][r], want[c][r], 1e-6f) << c << r;
+    // Past the end: the last key, scale included (STEP).
+    o.time = 5;
+    o.animation = "Move";
+    Scene e = load(path, diag, o);
+    EXPECT_NEAR(glm::length(glm::vec3(e.meshes[0].worldFromObject[0])), 3, 1e-6f);
+    EXPECT_NEAR(e.meshes[0].worldFromObject[3].x, 2, 1e-6f);
+    // No --time: the stored pose.
+    Scene still = load(path, diag);
+    EXPECT_EQ(still.meshes[0].worldFromObject, glm::mat4(1));
+    EXPECT_TRUE(diag.contains("animation"));
+    // Unknown animation names the ones there are.
+    o.animation = "Jump";
+    EXPECT_NE(loadError(path, o).find("--animation Jump: no such animation (the file has: 0 'Move')"), std::string::npos);
+}
+
+TEST(GltfContent, CubicSplineFollowsTheHermiteFormula) {
+    TempDir dir;
+    MeshData box = makeBox({0.5f, 0.5f, 0.5f});
+    Doc d = plainDoc(box, "Box");
+    std::vector<float> times = {0, 2};
+    // (in-tangent, value, out-tangent) per key; x goes 0 → 1 with out-tangent 1, in-tangent 2.
+    std::vector<float> out = {0, 0, 0, 0, 0, 0, 1, 0, 0, /**/ 2, 0, 0, 1, 0, 0, 0, 0, 0};
+    int t = d.accessor(times, 5126, "SCALAR", 2);
+    d.j["accessors"][t]["min"] = {0};
+    d.j["accessors"][t]["max"] = {2};
+    int a = d.accessor(out, 5126, "VEC3", 6);
+    d.j["animations"] = json::array({{{"samplers", json::array({{{"input", t}, {"output", a}, {"interpolation", "CUBICSPLINE"}}})},
+                                      {"channels", json::array({{{"sampler", 0}, {"target", {{"node", 0}, {"path", "translation"}}}}})}}});
+    Diagnostics diag;
+    SceneLoadOptions o;
+    o.time = 0.5;
+    Scene s = load(d.write(dir / "c.gltf"), diag, o);
+    const double u = 0.25, td = 2;
+    const double want = (u * u * u - 2 * u * u + u) * td * 1 + (-2 * u * u * u + 3 * u * u) * 1 + (u * u * u - u * u) * td * 2;
+    EXPECT_NEAR(s.meshes[0].worldFromObject[3].x, want, 1e-6);
+}
+
+TEST(GltfContent, AnimatedMorphWeightsAndSkinTogether) {
+    TempDir dir;
+    MeshData box = makeBox({0.5f, 0.5f, 0.5f});
+    Doc d = morphedBox(box, {0.0, 0.0}, nullptr);
+    std::vector<float> times = {0, 1}, w = {0, 0, 1, 1};
+    int t = d.accessor(times, 5126, "SCALAR", 2);
+    d.j["accessors"][t]["min"] = {0};
+    d.j["accessors"][t]["max"] = {1};
+    int a = d.accessor(w, 5126, "SCALAR", 4);
+    d.j["animations"] = json::array({{{"samplers", json::array({{{"input", t}, {"output", a}}})},
+                                      {"channels", json::array({{{"sampler", 0}, {"target", {{"node", 0}, {"path", "weights"}}}}})}}});
+    Diagnostics diag;
+    SceneLoadOptions o;
+    o.time = 0.5;
+    Scene s = load(d.write(dir / "w.gltf"), diag, o);
+    std::vector<glm::vec3> want;
+    for (const auto& p : box.positions) want.push_back(p + 0.5f * glm::vec3(0, p.y > 0 ? 0.5f : 0, 0) + 0.5f * p * 0.5f);
+    expectNear(worldPositions(s.meshes[0]), want, 1e-6f);
+}
+
+// --- cameras ------------------------------------------------------------------------------
+
+TEST(GltfContent, OrthographicCameraRendersAsAFarNarrowPerspectiveStandIn) {
+    TempDir dir;
+    MeshData ball = makeUvSphere(0.6f, 48, 24), ground = makePlane(2);
+    auto scene = [&](bool ortho) {
+        Doc d;
+        d.node({{"name", "Ball"},
+                {"mesh", d.mesh({{"POSITION", d.vec3(ball.positions, true)}, {"NORMAL", d.vec3(ball.normals)}}, d.indices(ball.indices))},
+                {"translation", {0, 0.6, 0}}});
+        d.node({{"name", "Ground"},
+                {"mesh", d.mesh({{"POSITION", d.vec3(ground.positions, true)}, {"NORMAL", d.vec3(ground.normals)}}, d.indices(ground.indices))}});
+        const glm::vec3 target(0, 0.4f, 0), dirToEye = glm::normalize(glm::vec3(1, 0.8f, 1.5f));
+        const float ymag = 1.5f;
+        if (ortho) {
+            d.camera(glm::dvec3(target + dirToEye * 5.0f), glm::dvec3(target),
+                     {{"name", "Ortho"}, {"type", "orthographic"},
+                      {"orthographic", {{"xmag", ymag * 4 / 3}, {"ymag", ymag}, {"znear", 0.1}, {"zfar", 20}}}});
+        } else {
+            // 4000 units away, with the field of view that spans 2 × ymag at the target.
+            const float dist = 4000;
+            d.perspective(glm::dvec3(target) + glm::dvec3(dirToEye) * double(dist), glm::dvec3(target), 2 * std::atan(ymag / dist), dist - 10);
+        }
+        d.light({1, 2, 1.5f});
+        return d;
+    };
+    Diagnostics diag;
+    Scene o = load(scene(true).write(dir / "o.gltf"), diag);
+    EXPECT_TRUE(o.camera.orthographic);
+    EXPECT_NE(o.camera.rule.find("camera 0 'Ortho'"), std::string::npos) << o.camera.rule;
+    Image a = renderScene(o), b = renderScene(load(scene(false).write(dir / "p.gltf"), diag));
+    EXPECT_GT(coveredPixels(b), 5000u);
+    EXPECT_LE(differingPercent(b, a), 0.2);
+}
+
+TEST(GltfContent, CameraOptionChoosesByNameOrIndexAndNamesTheOnesThereAre) {
+    TempDir dir;
+    Doc d = plainDoc(makeBox({0.5f, 0.5f, 0.5f}), "Box");
+    d.perspective({0, 0, 5}, {0, 0, 0});
+    d.j["cameras"][0]["name"] = "Front";
+    d.perspective({5, 0, 0}, {0, 0, 0});
+    d.j["cameras"][1]["name"] = "Side";
+    std::string path = d.write(dir / "c.gltf");
+    Diagnostics diag;
+    SceneLoadOptions o;
+    EXPECT_NEAR(load(path, diag, o).camera.position().z, 5, 1e-5f);
+    o.camera = "Side";
+    EXPECT_NEAR(load(path, diag, o).camera.position().x, 5, 1e-5f);
+    o.camera = "1";
+    EXPECT_NEAR(load(path, diag, o).camera.position().x, 5, 1e-5f);
+    o.camera = "Top";
+    EXPECT_NE(loadError(path, o).find("--camera Top: no camera of that name or index is used by a node of the scene "
+                                      "(it has: 0 'Front', 1 'Side')"),
+              std::string::npos);
+}
+
+// --- precision and scale ------------------------------------------------------------------
+
+namespace {
+// A ball over a ground plane, everything scaled by `scale` and moved by `offset` in the
+// vertex data itself, and by `nodeOffset` in the nodes' translations.
+Doc ballScene(double scale, glm::dvec3 offset, bool withCamera, glm::dvec3 nodeOffset = glm::dvec3(0)) {
+    MeshData ball = makeUvSphere(0.6f, 48, 24), ground = makePlane(2);
+    auto moved = [&](const MeshData& m, glm::dvec3 at) {
+        std::vector<glm::vec3> p;
+        for (const auto& v : m.positions) p.push_back(glm::vec3(glm::dvec3(v) * scale + at * scale + offset));
+        return p;
+    };
+    Doc d;
+    d.node({{"name", "Ball"},
+            {"mesh", d.mesh({{"POSITION", d.vec3(moved(ball, {0, 0.6, 0}), true)}, {"NORMAL", d.vec3(ball.normals)}}, d.indices(ball.indices))},
+            {"translation", {nodeOffset.x, nodeOffset.y, nodeOffset.z}}});
+    d.node({{"name", "Ground"},
+            {"mesh", d.mesh({{"POSITION", d.vec3(moved(ground, {0, 0, 0}), true)}, {"NORMAL", d.vec3(ground.normals)}}, d.indices(ground.indices))},
+            {"translation", {nodeOffset.x, nodeOffset.y, nodeOffset.z}}});
+    if (withCamera) {
+        glm::dvec3 eye = glm::dvec3(2.5, 2, 3.5) * scale + offset + nodeOffset,
+                   target = glm::dvec3(0, 0.4, 0) * scale + offset + nodeOffset;
+        d.perspective(eye, target, 0.7f, float(0.1 * scale));
+    }
+    d.light({1, 2, 1.5f});
+    return d;
+}
+}  // namespace
+
+TEST(GltfContent, SceneFarFromTheOriginRendersAsAtTheOrigin) {
+    TempDir dir;
+    Diagnostics diag;
+    Image ref = renderScene(load(ballScene(1, {0, 0, 0}, true).write(dir / "o.gltf"), diag));
+    EXPECT_GT(coveredPixels(ref), 5000u);
+    // Vertex data itself at 1e5 (float spacing 0.008 there: the file's own precision), and
+    // nodes at 1e5 and 1e6 (doubles in the file).
+    Scene inData = load(ballScene(1, {1e5, 0.5e5, -1e5}, true).write(dir / "far.gltf"), diag);
+    EXPECT_LE(differingPercent(ref, renderScene(inData)), 0.2);
+    for (double far : {1e5, 1e6}) {
+        Scene s = load(ballScene(1, {0, 0, 0}, true, {far, far * 0.5, -far}).write(dir / "far.gltf"), diag);
+        EXPECT_LE(differingPercent(ref, renderScene(s)), 0.2) << far;
+    }
+    EXPECT_TRUE(diag.contains("rebased"));
+}
+
+TEST(GltfContent, DefaultFramingAtAnyScale) {
+    TempDir dir;
+    Diagnostics diag;
+    Image ref = renderScene(load(ballScene(1, {0, 0, 0}, false).write(dir / "one.gltf"), diag));
+    EXPECT_GT(coveredPixels(ref), 2000u);
+    for (double scale : {1e-4, 1e4}) {
+        Scene s = load(ballScene(scale, {0, 0, 0}, false).write(dir / "scaled.gltf"), diag);
+        EXPECT_LE(differingPercent(ref, renderScene(s)), 0.2) << scale;
+    }
+}
+
+// --- no silent drops ----------------------------------------------------------------------
+
+TEST(GltfContent, UnusedFeaturesGetOneWarningEachNamingTheObjects) {
+    TempDir dir;
+    MeshData box = makeBox({0.5f, 0.5f, 0.5f});
+    Doc d;
+    std::vector<glm::vec3> colours(box.positions.size(), glm::vec3(1, 0, 0));
+    int m = d.mesh({{"POSITION", d.vec3(box.positions, true)}, {"NORMAL", d.vec3(box.normals)}, {"COLOR_0", d.vec3(colours)}},
+                   d.indices(box.indices));
+    d.node({{"name", "Painted"}, {"mesh", m}});
+    d.node({{"name", "Wire"}, {"mesh", d.mesh({{"POSITION", d.vec3(box.positions)}}, -1, {{"mode", 1}})}});
+    d.j["materials"][0]["normalTexture"] = {{"index", 0}};
+    d.j["materials"][0]["extensions"] = {{"KHR_materials_clearcoat", {{"clearcoatFactor", 1}}}};
+    d.j["textures"] = json::array({{{"source", 0}}});
+    d.j["images"] = json::array({{{"uri", "missing.png"}}});
+    d.light({0, 1, 0});
+    d.j["extensions"]["KHR_lights_punctual"]["lights"].push_back({{"type", "point"}, {"name", "Bulb"}});
+    d.node({{"name", "BulbNode"}, {"extensions", {{"KHR_lights_punctual", {{"light", 1}}}}}});
+    d.j["extensionsUsed"] = {"KHR_lights_punctual", "KHR_materials_clearcoat"};
+    Diagnostics diag;
+    load(d.write(dir / "u.gltf"), diag);
+    std::string all;
+    for (const auto& e : diag.entries) all += e.message + "\n";
+    EXPECT_TRUE(diag.contains("textures are not used")) << all;
+    EXPECT_TRUE(diag.contains("material 'Toon'")) << all;
+    EXPECT_TRUE(diag.contains("vertex colours are not used (HBToon has no vertex colour input): 'Painted'")) << all;
+    EXPECT_TRUE(diag.contains("KHR_materials_clearcoat is not used: material 'Toon'")) << all;
+    EXPECT_TRUE(diag.contains("points and lines are not drawn (toonkit draws triangles): 'Wire'")) << all;
+    EXPECT_TRUE(diag.contains("lights not used")) << all;
+    EXPECT_TRUE(diag.contains("light 1 'Bulb' (point)")) << all;
+}
+
+// --- Draco --------------------------------------------------------------------------------
+
+namespace {
+// A Draco file made with Debian's draco_encoder from an OBJ (positions only, lossless), in
+// a glTF that requires KHR_draco_mesh_compression: the primitive's accessors have no data of
+// their own.
+std::string dracoBox(const TempDir& dir, const MeshData& box, bool glb) {
+    {
+        std::ofstream obj(dir / "box.obj");
+        for (const auto& p : box.positions) obj << "v " << p.x << " " << p.y << " " << p.z << "\n";
+        for (size_t t = 0; t < box.indices.size(); t += 3)
+            obj << "f " << box.indices[t] + 1 << " " << box.indices[t + 1] + 1 << " " << box.indices[t + 2] + 1 << "\n";
+    }
+    const std::string cmd = "draco_encoder -qp 0 -cl 7 -i '" + (dir / "box.obj") + "' -o '" + (dir / "box.drc") + "' >/dev/null 2>&1";
+    if (std::system(cmd.c_str()) != 0) return "";
+    std::ifstream in(dir / "box.drc", std::ios::binary);
+    std::string drc((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+    Doc d;
+    int view = d.view(drc.data(), drc.size());
+    d.j["accessors"].push_back({{"componentType", 5126}, {"count", box.positions.size()}, {"type", "VEC3"},
+                                {"min", {-0.5, -0.5, -0.5}}, {"max", {0.5, 0.5, 0.5}}});
+    d.j["accessors"].push_back({{"componentType", 5125}, {"count", box.indices.size()}, {"type", "SCALAR"}});
+    d.mesh({{"POSITION", 0}}, 1, {{"extensions", {{"KHR_draco_mesh_compression", {{"bufferView", view}, {"attributes", {{"POSITION", 0}}}}}}}});
+    d.node({{"name", "Box"}, {"mesh", 0}});
+    d.j["extensionsUsed"] = {"KHR_draco_mesh_compression"};
+    d.j["extensionsRequired"] = {"KHR_draco_mesh_compression"};
+    if (!glb) return d.write(dir / "draco.gltf");
+    // The same as a .glb: JSON chunk and BIN chunk.
+    json j = d.j;
+    j["buffers"] = json::array({{{"byteLength", d.bin.size()}}});
+    std::string text = j.dump();
+    while (text.size() % 4) text += ' ';
+    std::vector<unsigned char> bin = d.bin;
+    while (bin.size() % 4) bin.push_back(0);
+    std::string out = "glTF";
+    auto u32 = [&](uint32_t v) { out.append(reinterpret_cast<const char*>(&v), 4); };
+    u32(2);
+    u32(static_cast<uint32_t>(12 + 8 + text.size() + 8 + bin.size()));
+    u32(static_cast<uint32_t>(text.size()));
+    u32(0x4E4F534A);
+    out += text;
+    u32(static_cast<uint32_t>(bin.size()));
+    u32(0x004E4942);
+    out.append(reinterpret_cast<const char*>(bin.data()), bin.size());
+    std::ofstream(dir / "draco.glb", std::ios::binary) << out;
+    return dir / "draco.glb";
+}
+}  // namespace
+
+TEST(GltfContent, DracoCompressedMeshDecodesToTheSameTriangles) {
+#if !defined(TOONKIT_HAVE_DRACO)
+    GTEST_SKIP() << "built without libdraco";
+#else
+    TempDir dir;
+    MeshData box = makeBox({0.5f, 0.5f, 0.5f});
+    for (bool glb : {false, true}) {
+        std::string path = dracoBox(dir, box, glb);
+        if (path.empty()) GTEST_SKIP() << "draco_encoder is not installed";
+        Diagnostics diag;
+        Scene s = load(path, diag);
+        ASSERT_EQ(s.meshes.size(), 1u);
+        const auto& m = s.meshes[0];
+        ASSERT_EQ(m.indices.size(), box.indices.size());
+        // Draco may reorder triangles and vertices: compare the triangles as a sorted set.
+        auto triangles = [](const std::vector<glm::vec3>& p, const std::vector<uint32_t>& idx, const glm::mat4& w) {
+            std::vector<std::array<float, 9>> out;
+            for (size_t t = 0; t < idx.size(); t += 3) {
+                std::array<glm::vec3, 3> v;
+                for (int k = 0; k < 3; ++k) v[k] = glm::vec3(w * glm::vec4(p[idx[t + k]], 1));
+                // Rotate so the smallest vertex leads (winding kept).
+                int lead = 0;
+                for (int k = 1; k < 3; ++k)
+                    if (std::tie(v[k].x, v[k].y, v[k].z) < std::tie(v[lead].x, v[lead].y, v[lead].z)) lead = k;
+                std::array<float, 9> a;
+                for (int k = 0; k < 3; ++k)
+                    for (int c = 0; c < 3; ++c) a[k * 3 + c] = v[(lead + k) % 3][c];
+                out.push_back(a);
+            }
+            std::sort(out.begin(), out.end());
+            return out;
+        };
+        EXPECT_EQ(triangles(m.objectPositions, m.indices, m.worldFromObject),
+                  triangles(box.positions, box.indices, glm::mat4(1)))
+            << path;
+    }
+#endif
+}
+
+TEST(GltfContent, CorruptDracoDataIsRefusedNamingTheExtension) {
+#if !defined(TOONKIT_HAVE_DRACO)
+    GTEST_SKIP() << "built without libdraco";
+#else
+    TempDir dir;
+    Doc d;
+    std::string junk = "not draco at all";
+    int view = d.view(junk.data(), junk.size());
+    d.j["accessors"].push_back({{"componentType", 5126}, {"count", 3}, {"type", "VEC3"}});
+    d.j["accessors"].push_back({{"componentType", 5125}, {"count", 3}, {"type", "SCALAR"}});
+    d.mesh({{"POSITION", 0}}, 1, {{"extensions", {{"KHR_draco_mesh_compression", {{"bufferView", view}, {"attributes", {{"POSITION", 0}}}}}}}});
+    d.node({{"name", "Box"}, {"mesh", 0}});
+    d.j["extensionsUsed"] = {"KHR_draco_mesh_compression"};
+    d.j["extensionsRequired"] = {"KHR_draco_mesh_compression"};
+    std::string e = loadError(d.write(dir / "bad.gltf"));
+    EXPECT_NE(e.find("bad.gltf: mesh 0 primitive 0 (KHR_draco_mesh_compression): Draco cannot decode it"), std::string::npos) << e;
+#endif
+}
