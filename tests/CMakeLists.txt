@@ -135,7 +135,11 @@ set(SCENE_SKINNED ${CONTENT}/skinned_animated.gltf --width 320 --height 240 --ti
 set(SCENE_ORTHO ${CONTENT}/ortho.gltf --width 320 --height 240 --material Toon=${ASSETS}/materials/ball.json)
 toonkit_golden(skinned_posed ${SCENE_SKINNED})
 toonkit_golden(ortho_camera ${SCENE_ORTHO})
-toonkit_external(pov skinned_posed ${SCENE_SKINNED})
+# POV-Ray takes one half vector per smooth object (README, "How close the three are"): on
+# the bent column with the camera this close its highlight is a stripe where toonkit's and
+# Blender's taper, so POV-Ray is compared without the specular term.
+toonkit_external(pov skinned_posed ${CONTENT}/skinned_animated.gltf --width 320 --height 240 --time 1 --animation Bend
+  --material Toon=${MATS}/flat.json)
 toonkit_external(blender skinned_posed ${SCENE_SKINNED})
 toonkit_external(pov ortho_camera ${SCENE_ORTHO})
 toonkit_external(blender ortho_camera ${SCENE_ORTHO})

@@ -22,6 +22,9 @@ void addGround(Doc& d, float half) {
 
 void skinnedAnimated(const std::string& path) {
     BentColumn bc;
+    // Fine enough that HBToon's un-normalised normal interpolation (which Blender and POV-Ray
+    // do not share) stays below the comparison's thresholds.
+    bc.column = makeColumn(0.3f, 2, 16, 64);
     bc.angle = 0;  // the stored pose is straight; the animation bends it
     Doc d = bc.doc();
     // Joint1 (node 0) turns about z from 0 to 60 degrees over 2 s, LINEAR (slerp).

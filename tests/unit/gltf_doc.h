@@ -131,11 +131,10 @@ struct Doc {
     }
 };
 
-// A column of `rings` + 1 rings of 8 vertices from y = 0 to y = height, with outward
+// A column of `rings` + 1 rings of `seg` vertices from y = 0 to y = height, with outward
 // normals: what skinning bends.
-inline MeshData makeColumn(float radius, float height, int rings) {
+inline MeshData makeColumn(float radius, float height, int rings, int seg = 16) {
     MeshData m;
-    const int seg = 16;
     for (int r = 0; r <= rings; ++r)
         for (int s = 0; s < seg; ++s) {
             float a = 2 * glm::pi<float>() * s / seg;
