@@ -155,3 +155,9 @@ toonkit_cli(animation_without_time 2 "--animation Bend needs --time" ${CLI_OUT}/
   render ${SG} --animation Bend -o ${CLI_OUT}/e.png)
 toonkit_cli(says_which_camera 0 "camera: camera 0 on node 2 'Camera' .perspective" -
   render ${SG} --width 64 --height 48 -o ${CLI_OUT}/camera.png)
+# POV-Ray is given a scene whose name has a space, and renders with an alpha channel.
+toonkit_cli(pov_render_path_with_spaces 0 "povray rendered .*box rendered.png" -
+  export pov ${SG} --width 64 --height 48 -o "${CLI_OUT}/box scene.pov" --render "${CLI_OUT}/box rendered.png")
+add_test(NAME content.gltf_validator
+  COMMAND sh -c "if [ -d '${CMAKE_BINARY_DIR}/npm/node_modules/gltf-validator' ] && command -v node >/dev/null; then NODE_PATH='${CMAKE_BINARY_DIR}/npm/node_modules' node '${CMAKE_SOURCE_DIR}/tools/validate_gltf.js' ${CONTENT}/skinned_animated.gltf ${CONTENT}/ortho.gltf; else echo 'SKIPPED: gltf-validator is not installed (npm install --prefix build/npm gltf-validator)'; exit 77; fi")
+set_tests_properties(content.gltf_validator PROPERTIES SKIP_RETURN_CODE 77 FIXTURES_REQUIRED content)

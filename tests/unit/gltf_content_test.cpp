@@ -23,6 +23,7 @@
 #include "toonkit/scene/gltf_writer.h"
 #include "toonkit/scene/scene.h"
 #include "toonkit/util/threadpool.h"
+#include "toonkit/validate/validate.h"
 
 using namespace toonkit;
 using nlohmann::json;
@@ -108,6 +109,8 @@ TEST(GltfContent, QuantizedPositionsNormalsAndIndicesDequantizeAsTheSpecSays) {
     for (const auto& n : box.normals) nrm.insert(nrm.end(), {int8_t(n.x * 127), int8_t(n.y * 127), int8_t(n.z * 127), 0});
     std::vector<uint8_t> idx(box.indices.begin(), box.indices.end());
     int pa = d.accessor(pos, 5122, "VEC3", box.positions.size(), true, 8);
+    d.j["accessors"][pa]["min"] = {-32767, -32767, -32767};
+    d.j["accessors"][pa]["max"] = {32767, 32767, 32767};
     int na = d.accessor(nrm, 5120, "VEC3", box.normals.size(), true, 4);
     int ia = d.accessor(idx, 5121, "SCALAR", idx.size());
     d.node({{"name", "Box"}, {"mesh", d.mesh({{"POSITION", pa}, {"NORMAL", na}}, ia)}, {"scale", {0.5, 0.5, 0.5}}});
@@ -126,6 +129,10 @@ TEST(GltfContent, UnnormalizedIntegerPositionsAreTheirValues) {
     Doc d;
     std::vector<uint16_t> pos = {0, 0, 0, 0, 4, 0, 0, 0, 0, 4, 0, 0};
     int pa = d.accessor(pos, 5123, "VEC3", 3, false, 8);
+    d.j["accessors"][pa]["min"] = {0, 0, 0};
+    d.j["accessors"][pa]["max"] = {4, 4, 0};
+    d.j["extensionsUsed"] = {"KHR_mesh_quantization"};
+    d.j["extensionsRequired"] = {"KHR_mesh_quantization"};
     d.node({{"name", "Tri"}, {"mesh", d.mesh({{"POSITION", pa}}, -1)}, {"scale", {0.25, 0.25, 0.25}}});
     Diagnostics diag;
     Scene s = load(d.write(dir / "u.gltf"), diag);
@@ -144,8 +151,7 @@ TEST(GltfContent, SparseAccessorsSubstituteTheirValues) {
     d.j["accessors"][pa]["sparse"] = {{"count", 1},
                                       {"indices", {{"bufferView", iv}, {"componentType", 5123}}},
                                       {"values", {{"bufferView", vv}}}};
-    d.j["accessors"][pa].erase("max");
-    d.j["accessors"][pa].erase("min");
+    d.j["accessors"][pa]["max"][1] = 0.5;  // the bounds after substitution
     d.node({{"name", "Plane"}, {"mesh", d.mesh({{"POSITION", pa}, {"NORMAL", d.vec3(plane.normals)}}, d.indices(plane.indices))}});
     Diagnostics diag;
     Scene s = load(d.write(dir / "s.gltf"), diag);
@@ -163,6 +169,8 @@ TEST(GltfContent, SparseAccessorWithoutBufferViewStartsFromZeros) {
     d.j["accessors"].push_back({{"componentType", 5126},
                                 {"count", 3},
                                 {"type", "VEC3"},
+                                {"min", {0, 0, 0}},
+                                {"max", {1, 0, 1}},
                                 {"sparse",
                                  {{"count", 2},
                                   {"indices", {{"bufferView", iv}, {"componentType", 5121}}},
@@ -643,4 +651,24 @@ TEST(GltfContent, CorruptDracoDataIsRefusedNamingTheExtension) {
     std::string e = loadError(d.write(dir / "bad.gltf"));
     EXPECT_NE(e.find("bad.gltf: mesh 0 primitive 0 (KHR_draco_mesh_compression): Draco cannot decode it"), std::string::npos) << e;
 #endif
+}
+
+// --- the validation report ----------------------------------------------------------------
+
+TEST(GltfContent, ReportMaterialTableNamesTheGltfMaterialsNotTheBoundFile) {
+    TempDir dir;
+    Doc d = plainDoc(makeBox({0.5f, 0.5f, 0.5f}), "Box");
+    d.j["materials"].push_back({{"name", "Second"}});
+    d.node({{"name", "Box2"}, {"mesh", d.mesh({{"POSITION", d.vec3(makeBox({0.2f, 0.2f, 0.2f}).positions)}}, -1, {{"material", 1}})}});
+    Diagnostics diag;
+    Scene s = load(d.write(dir / "two.gltf"), diag);
+    // One file bound to both slots: both materials carry the file's name.
+    std::vector<Material> mats(2, defaultMaterialWithColor("FromTheFile", glm::vec4(1)));
+    ValidateConfig c;
+    c.renderers = {"toonkit"};
+    c.reportDir = dir / "report";
+    c.width = 32;
+    c.height = 24;
+    ValidateReport rep = runValidation(c, s, mats, [](const std::string&) {});
+    EXPECT_EQ(rep.materialNames, (std::vector<std::string>{"Toon", "Second"}));
 }

@@ -3,6 +3,7 @@
 // accessors, cameras): the unit tests and the test scene generator share it.
 
 #include <cmath>
+#include <cstdlib>
 #include <cstring>
 #include <fstream>
 #include <glm/gtc/matrix_transform.hpp>
@@ -55,7 +56,7 @@ struct Doc {
         j["accessors"].push_back(a);
         return static_cast<int>(j["accessors"].size() - 1);
     }
-    int vec3(const std::vector<glm::vec3>& v, bool withBounds = false) {
+    int vec3(const std::vector<glm::vec3>& v, bool withBounds = true) {
         std::vector<float> f;
         for (const auto& p : v) f.insert(f.end(), {p.x, p.y, p.z});
         int a = accessor(f, 5126, "VEC3", v.size());
@@ -127,6 +128,13 @@ struct Doc {
         if (out["accessors"].empty()) out.erase("accessors");
         if (out["bufferViews"].empty()) out.erase("bufferViews");
         std::ofstream(path) << out.dump(1);
+        // TOONKIT_KEEP_TEST_GLTF=DIR keeps a copy of every file written, for the Khronos
+        // validator (a person's check; the files are otherwise removed with their test).
+        if (const char* keep = std::getenv("TOONKIT_KEEP_TEST_GLTF")) {
+            static int serial = 0;
+            std::string name = path.substr(path.find_last_of('/') + 1);
+            std::ofstream(std::string(keep) + "/" + std::to_string(serial++) + "_" + name) << out.dump(1);
+        }
         return path;
     }
 };
