@@ -24,6 +24,10 @@
 #include "toonkit/scene/scene.h"
 #include "toonkit/util/threadpool.h"
 #include "toonkit/validate/validate.h"
+#include "toonkit/export/blender_exporter.h"
+#include "toonkit/export/pov_exporter.h"
+#include "toonkit/scene/scene_checks.h"
+#include <sstream>
 
 using namespace toonkit;
 using nlohmann::json;
@@ -671,4 +675,59 @@ TEST(GltfContent, ReportMaterialTableNamesTheGltfMaterialsNotTheBoundFile) {
     c.height = 24;
     ValidateReport rep = runValidation(c, s, mats, [](const std::string&) {});
     EXPECT_EQ(rep.materialNames, (std::vector<std::string>{"Toon", "Second"}));
+}
+
+// --- exporters: orthographic cameras and posed meshes -------------------------------------
+
+TEST(GltfContent, ExportersWriteTheOrthographicCameraAndSayTheMeshIsPosed) {
+    TempDir dir;
+    BentColumn bc;
+    Doc d = bc.doc();
+    d.camera({0, 1, 6}, {0, 1, 0}, {{"type", "orthographic"}, {"orthographic", {{"xmag", 2.0}, {"ymag", 1.5}, {"znear", 0.1}, {"zfar", 20}}}});
+    Diagnostics diag;
+    Scene s = load(d.write(dir / "o.gltf"), diag);
+    std::vector<Material> mats(s.materialSlots.size(), defaultMaterialWithColor("M", glm::vec4(1)));
+    EXPECT_EQ(s.pose, "'Column' skinned");
+    std::ostringstream pov, blender;
+    PovExportOptions po;
+    po.width = 400;
+    po.height = 300;
+    writePovScene(pov, nullptr, s, mats, po);
+    // View 2 × ymag high and 2 × ymag × aspect wide: right <4, 0, 0>, up <0, 3, 0>.
+    const std::string text = pov.str();
+    const size_t cam = text.find("camera {\n  orthographic\n  location <0, 1, 6>\n  right <4, -0, 0>\n  up <-0, 3, -0>\n");
+    EXPECT_NE(cam, std::string::npos) << text.substr(0, 1200);
+    EXPECT_NE(pov.str().find("// The meshes are baked in their posed state: 'Column' skinned."), std::string::npos);
+    BlenderExportOptions bo;
+    bo.width = 400;
+    bo.height = 300;
+    writeBlenderScene(blender, s, mats, bo);
+    EXPECT_NE(blender.str().find("\"orthographic\":true"), std::string::npos);
+    EXPECT_NE(blender.str().find("\"ortho_scale\":3.0"), std::string::npos);
+    EXPECT_NE(blender.str().find("# The meshes are baked in their posed state: 'Column' skinned."), std::string::npos);
+}
+
+// --- outline size --------------------------------------------------------------------------
+
+TEST(GltfContent, ObjectSpaceOutlineTooLargeForTheModelIsWarnedAbout) {
+    TempDir dir;
+    Doc d = plainDoc(makeUvSphere(0.05f, 16, 8), "Pebble");
+    Diagnostics diag;
+    Scene s = load(d.write(dir / "p.gltf"), diag);
+    Material m = defaultMaterialWithColor("Seed", glm::vec4(1));
+    m.enableOutline = true;
+    m.outlineSize = 0.1f;  // the seed's: made for a model of radius ~1
+    m.outlineSpace = OutlineSpace::Object;
+    Diagnostics out;
+    warnOversizedObjectOutlines(s, {m}, out);
+    EXPECT_TRUE(out.contains("material 'Toon': _OutlineSize 0.1 in object space is more than 10% of the bounding radius"));
+    EXPECT_TRUE(out.contains("'Pebble'"));
+    EXPECT_TRUE(out.contains("_OutlineSpace world or screen"));
+    Diagnostics none;
+    m.outlineSize = 0.004f;
+    warnOversizedObjectOutlines(s, {m}, none);
+    m.outlineSize = 0.1f;
+    m.outlineSpace = OutlineSpace::Screen;
+    warnOversizedObjectOutlines(s, {m}, none);
+    EXPECT_EQ(none.warningCount(), 0u);
 }
