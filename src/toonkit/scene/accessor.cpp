@@ -201,8 +201,44 @@ std::vector<double> AccessorReader::readRaw(int index, int type, std::initialize
     return out;
 }
 
+// Plain tightly packed or strided data of one component type, no sparse: copied directly
+// (what nearly every float attribute and index buffer is; a 1M-triangle mesh loads at the
+// speed it did before accessors of every kind were read).
+template <class T>
+bool AccessorReader::readPlain(int index, int type, std::initializer_list<int> componentTypes, const std::string& what,
+                               int plainType, std::vector<T>& out) const {
+    const auto& acc = accessor(index, what);
+    if (acc.sparse.isSparse || acc.bufferView < 0 || acc.componentType != plainType || acc.type != type || acc.normalized)
+        return false;
+    bool allowed = false;
+    for (int c : componentTypes) allowed |= c == plainType;
+    if (!allowed) return false;
+    const int n = tinygltf::GetNumComponentsInType(type);
+    const size_t elemSize = sizeof(T) * n;
+    const auto* view = acc.bufferView < static_cast<int>(model_.bufferViews.size()) ? &model_.bufferViews[acc.bufferView] : nullptr;
+    const size_t stride = view && view->byteStride ? view->byteStride : elemSize;
+    if (stride < elemSize) return false;  // readRaw says why
+    const std::string name = what + " (accessor " + std::to_string(index) + ")";
+    const unsigned char* p = viewData(acc.bufferView, acc.byteOffset, elemSize, acc.count, stride, name);
+    out.resize(acc.count * n);
+    if (stride == elemSize) {
+        if (acc.count) std::memcpy(out.data(), p, acc.count * elemSize);
+    } else {
+        for (size_t i = 0; i < acc.count; ++i) std::memcpy(out.data() + i * n, p + i * stride, elemSize);
+    }
+    return true;
+}
+
 std::vector<float> AccessorReader::readFloats(int index, int type, std::initializer_list<int> componentTypes,
                                               const std::string& what) const {
+    std::vector<float> plain;
+    if (readPlain(index, type, componentTypes, what, TINYGLTF_COMPONENT_TYPE_FLOAT, plain)) {
+        for (size_t i = 0; i < plain.size(); ++i)
+            if (!std::isfinite(plain[i]))
+                fail(path_, what + " (accessor " + std::to_string(index) + ") element " +
+                                std::to_string(i / tinygltf::GetNumComponentsInType(type)) + " is not finite");
+        return plain;
+    }
     int ct;
     bool normalized;
     std::vector<double> raw = readRaw(index, type, componentTypes, what, ct, normalized);
@@ -218,6 +254,14 @@ std::vector<float> AccessorReader::readFloats(int index, int type, std::initiali
 
 std::vector<uint32_t> AccessorReader::readUints(int index, int type, std::initializer_list<int> componentTypes,
                                                 const std::string& what) const {
+    std::vector<uint32_t> plain;
+    if (readPlain(index, type, componentTypes, what, TINYGLTF_COMPONENT_TYPE_UNSIGNED_INT, plain)) return plain;
+    std::vector<uint16_t> shorts;
+    if (readPlain(index, type, componentTypes, what, TINYGLTF_COMPONENT_TYPE_UNSIGNED_SHORT, shorts))
+        return std::vector<uint32_t>(shorts.begin(), shorts.end());
+    std::vector<uint8_t> bytes;
+    if (readPlain(index, type, componentTypes, what, TINYGLTF_COMPONENT_TYPE_UNSIGNED_BYTE, bytes))
+        return std::vector<uint32_t>(bytes.begin(), bytes.end());
     int ct;
     bool normalized;
     std::vector<double> raw = readRaw(index, type, componentTypes, what, ct, normalized);

@@ -38,6 +38,9 @@ private:
     // Raw component values as double, before normalization, sparse applied.
     std::vector<double> readRaw(int index, int type, std::initializer_list<int> componentTypes, const std::string& what,
                                 int& componentType, bool& normalized) const;
+    template <class T>
+    bool readPlain(int index, int type, std::initializer_list<int> componentTypes, const std::string& what, int plainType,
+                   std::vector<T>& out) const;
     const unsigned char* viewData(int bufferView, size_t byteOffset, size_t elemSize, size_t count, size_t stride,
                                   const std::string& name) const;
 
