@@ -731,3 +731,27 @@ TEST(GltfContent, ObjectSpaceOutlineTooLargeForTheModelIsWarnedAbout) {
     warnOversizedObjectOutlines(s, {m}, none);
     EXPECT_EQ(none.warningCount(), 0u);
 }
+
+TEST(GltfContent, QuantizedRotationKeyframesAreDequantized) {
+    TempDir dir;
+    Doc d = plainDoc(makeBox({0.5f, 0.5f, 0.5f}), "Box");
+    std::vector<float> times = {0, 1};
+    // 0 and 90 degrees about y as normalized SHORT quaternions (KHR_mesh_quantization).
+    const int16_t h = static_cast<int16_t>(std::lround(std::sqrt(0.5) * 32767));
+    std::vector<int16_t> rot = {0, 0, 0, 32767, 0, h, 0, h};
+    int t = d.accessor(times, 5126, "SCALAR", 2);
+    d.j["accessors"][t]["min"] = {0};
+    d.j["accessors"][t]["max"] = {1};
+    int r = d.accessor(rot, 5122, "VEC4", 2, true);
+    d.j["animations"] = json::array({{{"samplers", json::array({{{"input", t}, {"output", r}}})},
+                                      {"channels", json::array({{{"sampler", 0}, {"target", {{"node", 0}, {"path", "rotation"}}}}})}}});
+    d.j["extensionsUsed"] = {"KHR_mesh_quantization"};
+    d.j["extensionsRequired"] = {"KHR_mesh_quantization"};
+    Diagnostics diag;
+    SceneLoadOptions o;
+    o.time = 1;
+    Scene s = load(d.write(dir / "r.gltf"), diag, o);
+    glm::mat4 want = glm::mat4_cast(glm::angleAxis(glm::radians(90.0f), glm::vec3(0, 1, 0)));
+    for (int c = 0; c < 3; ++c)
+        for (int k = 0; k < 3; ++k) EXPECT_NEAR(s.meshes[0].worldFromObject[c][k], want[c][k], 1e-4f);
+}
