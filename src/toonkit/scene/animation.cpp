@@ -100,7 +100,11 @@ std::string applyAnimation(tinygltf::Model& model, const AnimationChoice& choice
     for (size_t c = 0; c < anim.channels.size(); ++c) {
         const auto& ch = anim.channels[c];
         const std::string cl = label + " channel " + std::to_string(c);
-        if (ch.target_node < 0) continue;  // targets given by an extension: nothing toonkit knows
+        if (ch.target_node < 0) {
+            // A target given by an extension (KHR_animation_pointer): nothing toonkit knows.
+            diag.warn(path + ": " + cl + " has no target node (an extension's target?); ignored");
+            continue;
+        }
         if (ch.target_node >= static_cast<int>(model.nodes.size()))
             fail(path, cl + " targets node " + std::to_string(ch.target_node) + ", which does not exist");
         if (ch.sampler < 0 || ch.sampler >= static_cast<int>(anim.samplers.size()))
