@@ -14,8 +14,12 @@ namespace {
 
 void addGround(Doc& d, float half) {
     MeshData g = makePlane(half);
-    d.j["materials"].push_back({{"name", "Ground"}, {"pbrMetallicRoughness", {{"baseColorFactor", {0.4, 0.6, 0.4, 1}}, {"metallicFactor", 0}}}});
-    int m = d.mesh({{"POSITION", d.vec3(g.positions, true)}, {"NORMAL", d.vec3(g.normals)}}, d.indices(g.indices));
+    d.j["materials"].push_back(
+        {{"name", "Ground"},
+         {"pbrMetallicRoughness",
+          {{"baseColorFactor", {0.4, 0.6, 0.4, 1}}, {"metallicFactor", 0}}}});
+    int m = d.mesh({{"POSITION", d.vec3(g.positions, true)}, {"NORMAL", d.vec3(g.normals)}},
+                   d.indices(g.indices));
     d.j["meshes"][m]["primitives"][0]["material"] = static_cast<int>(d.j["materials"].size() - 1);
     d.node({{"name", "Ground"}, {"mesh", m}, {"translation", {0.5, -1, 0}}});
 }
@@ -35,9 +39,11 @@ void skinnedAnimated(const std::string& path) {
     d.j["accessors"][t]["min"] = {0};
     d.j["accessors"][t]["max"] = {2};
     int r = d.accessor(rot, 5126, "VEC4", 2);
-    d.j["animations"] = json::array({{{"name", "Bend"},
-                                      {"samplers", json::array({{{"input", t}, {"output", r}}})},
-                                      {"channels", json::array({{{"sampler", 0}, {"target", {{"node", 0}, {"path", "rotation"}}}}})}}});
+    d.j["animations"] = json::array(
+        {{{"name", "Bend"},
+          {"samplers", json::array({{{"input", t}, {"output", r}}})},
+          {"channels",
+           json::array({{{"sampler", 0}, {"target", {{"node", 0}, {"path", "rotation"}}}}})}}});
     addGround(d, 2.5f);
     d.perspective({2.2, 1.2, 4.2}, {0.3, 0.1, 0}, 0.75f, 0.1f);
     d.light({1, 2, 1.2f});
@@ -48,13 +54,17 @@ void orthographic(const std::string& path) {
     Doc d;
     MeshData ball = makeUvSphere(0.6f, 48, 24);
     d.node({{"name", "Ball"},
-            {"mesh", d.mesh({{"POSITION", d.vec3(ball.positions, true)}, {"NORMAL", d.vec3(ball.normals)}}, d.indices(ball.indices))},
+            {"mesh",
+             d.mesh({{"POSITION", d.vec3(ball.positions, true)}, {"NORMAL", d.vec3(ball.normals)}},
+                    d.indices(ball.indices))},
             {"translation", {0, 0.6, 0}}});
     addGround(d, 2);
     d.j["nodes"].back()["translation"] = {0, 0, 0};
     const glm::dvec3 target(0, 0.4, 0), toEye = glm::normalize(glm::dvec3(1, 0.8, 1.5));
     d.camera(target + toEye * 6.0, target,
-             {{"name", "Ortho"}, {"type", "orthographic"}, {"orthographic", {{"xmag", 2.0}, {"ymag", 1.5}, {"znear", 0.1}, {"zfar", 20}}}});
+             {{"name", "Ortho"},
+              {"type", "orthographic"},
+              {"orthographic", {{"xmag", 2.0}, {"ymag", 1.5}, {"znear", 0.1}, {"zfar", 20}}}});
     d.light({1, 2, 1.5f});
     d.write(path);
 }

@@ -9,25 +9,25 @@
 #include <array>
 #include <cmath>
 #include <cstdlib>
-#include <tuple>
 #include <cstring>
 #include <fstream>
 #include <glm/gtc/matrix_transform.hpp>
 #include <glm/gtc/quaternion.hpp>
 #include <nlohmann/json.hpp>
+#include <sstream>
+#include <tuple>
 
 #include "gltf_doc.h"
 #include "test_paths.h"
+#include "toonkit/export/blender_exporter.h"
+#include "toonkit/export/pov_exporter.h"
 #include "toonkit/image/compare.h"
 #include "toonkit/raster/renderer.h"
 #include "toonkit/scene/gltf_writer.h"
 #include "toonkit/scene/scene.h"
+#include "toonkit/scene/scene_checks.h"
 #include "toonkit/util/threadpool.h"
 #include "toonkit/validate/validate.h"
-#include "toonkit/export/blender_exporter.h"
-#include "toonkit/export/pov_exporter.h"
-#include "toonkit/scene/scene_checks.h"
-#include <sstream>
 
 using namespace toonkit;
 using nlohmann::json;
@@ -35,7 +35,9 @@ using namespace toonkit::testing;
 
 namespace {
 
-Scene load(const std::string& path, Diagnostics& diag, SceneLoadOptions o = {}) { return loadGltfScene(path, o, diag); }
+Scene load(const std::string& path, Diagnostics& diag, SceneLoadOptions o = {}) {
+    return loadGltfScene(path, o, diag);
+}
 
 std::string loadError(const std::string& path, SceneLoadOptions o = {}) {
     Diagnostics diag;
@@ -49,7 +51,8 @@ std::string loadError(const std::string& path, SceneLoadOptions o = {}) {
 
 std::vector<glm::vec3> worldPositions(const MeshInstance& m) {
     std::vector<glm::vec3> out;
-    for (const auto& p : m.objectPositions) out.push_back(glm::vec3(m.worldFromObject * glm::vec4(p, 1)));
+    for (const auto& p : m.objectPositions)
+        out.push_back(glm::vec3(m.worldFromObject * glm::vec4(p, 1)));
     return out;
 }
 
@@ -108,16 +111,20 @@ TEST(GltfContent, QuantizedPositionsNormalsAndIndicesDequantizeAsTheSpecSays) {
     // normals, UNSIGNED_BYTE indices; VEC3 of 2-byte components padded to a stride of 8.
     std::vector<int16_t> pos;
     for (const auto& p : box.positions)
-        pos.insert(pos.end(), {int16_t(p.x * 2 * 32767), int16_t(p.y * 2 * 32767), int16_t(p.z * 2 * 32767), 0});
+        pos.insert(pos.end(), {int16_t(p.x * 2 * 32767), int16_t(p.y * 2 * 32767),
+                               int16_t(p.z * 2 * 32767), 0});
     std::vector<int8_t> nrm;
-    for (const auto& n : box.normals) nrm.insert(nrm.end(), {int8_t(n.x * 127), int8_t(n.y * 127), int8_t(n.z * 127), 0});
+    for (const auto& n : box.normals)
+        nrm.insert(nrm.end(), {int8_t(n.x * 127), int8_t(n.y * 127), int8_t(n.z * 127), 0});
     std::vector<uint8_t> idx(box.indices.begin(), box.indices.end());
     int pa = d.accessor(pos, 5122, "VEC3", box.positions.size(), true, 8);
     d.j["accessors"][pa]["min"] = {-32767, -32767, -32767};
     d.j["accessors"][pa]["max"] = {32767, 32767, 32767};
     int na = d.accessor(nrm, 5120, "VEC3", box.normals.size(), true, 4);
     int ia = d.accessor(idx, 5121, "SCALAR", idx.size());
-    d.node({{"name", "Box"}, {"mesh", d.mesh({{"POSITION", pa}, {"NORMAL", na}}, ia)}, {"scale", {0.5, 0.5, 0.5}}});
+    d.node({{"name", "Box"},
+            {"mesh", d.mesh({{"POSITION", pa}, {"NORMAL", na}}, ia)},
+            {"scale", {0.5, 0.5, 0.5}}});
     d.j["extensionsUsed"] = {"KHR_mesh_quantization"};
     d.j["extensionsRequired"] = {"KHR_mesh_quantization"};
     Diagnostics diag;
@@ -137,7 +144,8 @@ TEST(GltfContent, UnnormalizedIntegerPositionsAreTheirValues) {
     d.j["accessors"][pa]["max"] = {4, 4, 0};
     d.j["extensionsUsed"] = {"KHR_mesh_quantization"};
     d.j["extensionsRequired"] = {"KHR_mesh_quantization"};
-    d.node({{"name", "Tri"}, {"mesh", d.mesh({{"POSITION", pa}}, -1)}, {"scale", {0.25, 0.25, 0.25}}});
+    d.node(
+        {{"name", "Tri"}, {"mesh", d.mesh({{"POSITION", pa}}, -1)}, {"scale", {0.25, 0.25, 0.25}}});
     Diagnostics diag;
     Scene s = load(d.write(dir / "u.gltf"), diag);
     expectNear(worldPositions(s.meshes[0]), {{0, 0, 0}, {1, 0, 0}, {0, 1, 0}}, 0);
@@ -156,7 +164,9 @@ TEST(GltfContent, SparseAccessorsSubstituteTheirValues) {
                                       {"indices", {{"bufferView", iv}, {"componentType", 5123}}},
                                       {"values", {{"bufferView", vv}}}};
     d.j["accessors"][pa]["max"][1] = 0.5;  // the bounds after substitution
-    d.node({{"name", "Plane"}, {"mesh", d.mesh({{"POSITION", pa}, {"NORMAL", d.vec3(plane.normals)}}, d.indices(plane.indices))}});
+    d.node({{"name", "Plane"},
+            {"mesh", d.mesh({{"POSITION", pa}, {"NORMAL", d.vec3(plane.normals)}},
+                            d.indices(plane.indices))}});
     Diagnostics diag;
     Scene s = load(d.write(dir / "s.gltf"), diag);
     std::vector<glm::vec3> want = plane.positions;
@@ -196,7 +206,8 @@ TEST(GltfContent, DisallowedComponentTypeIsRefusedNamingTheAttribute) {
     d.j["accessors"][na]["count"] = 1;
     d.node({{"name", "Tri"}, {"mesh", d.mesh({{"POSITION", pa}, {"NORMAL", na}}, -1)}});
     std::string e = loadError(d.write(dir / "bad.gltf"));
-    EXPECT_NE(e.find("bad.gltf: mesh 0 'Mesh0' primitive 0 NORMAL (accessor 1) has component type UNSIGNED_INT"),
+    EXPECT_NE(e.find("bad.gltf: mesh 0 'Mesh0' primitive 0 NORMAL (accessor 1) has component type "
+                     "UNSIGNED_INT"),
               std::string::npos)
         << e;
 }
@@ -204,11 +215,13 @@ TEST(GltfContent, DisallowedComponentTypeIsRefusedNamingTheAttribute) {
 TEST(GltfContent, UnimplementedRequiredExtensionIsRefusedByName) {
     TempDir dir;
     Doc d;
-    d.node({{"name", "Tri"}, {"mesh", d.mesh({{"POSITION", d.vec3({{0, 0, 0}, {0, 0, 1}, {1, 0, 0}})}}, -1)}});
+    d.node({{"name", "Tri"},
+            {"mesh", d.mesh({{"POSITION", d.vec3({{0, 0, 0}, {0, 0, 1}, {1, 0, 0}})}}, -1)}});
     d.j["extensionsUsed"] = {"EXT_meshopt_compression"};
     d.j["extensionsRequired"] = {"EXT_meshopt_compression"};
     std::string e = loadError(d.write(dir / "m.gltf"));
-    EXPECT_NE(e.find("m.gltf: the file requires the extension EXT_meshopt_compression, which toonkit does not implement"),
+    EXPECT_NE(e.find("m.gltf: the file requires the extension EXT_meshopt_compression, which "
+                     "toonkit does not implement"),
               std::string::npos)
         << e;
 }
@@ -219,18 +232,21 @@ TEST(GltfContent, MissingNormalsAreFlatWithSplitVertices) {
     TempDir dir;
     MeshData ico = makeUvSphere(1, 12, 6);
     Doc d;
-    d.node({{"name", "Ball"}, {"mesh", d.mesh({{"POSITION", d.vec3(ico.positions, true)}}, d.indices(ico.indices))}});
+    d.node({{"name", "Ball"},
+            {"mesh", d.mesh({{"POSITION", d.vec3(ico.positions, true)}}, d.indices(ico.indices))}});
     Diagnostics diag;
     Scene s = load(d.write(dir / "f.gltf"), diag);
     const auto& m = s.meshes[0];
     ASSERT_EQ(m.objectPositions.size(), ico.indices.size());
     for (size_t t = 0; t < m.indices.size(); t += 3) {
-        const glm::vec3 a = m.objectPositions[m.indices[t]], b = m.objectPositions[m.indices[t + 1]],
+        const glm::vec3 a = m.objectPositions[m.indices[t]],
+                        b = m.objectPositions[m.indices[t + 1]],
                         c = m.objectPositions[m.indices[t + 2]];
         glm::vec3 face = glm::cross(b - a, c - a);
         if (glm::length(face) == 0) continue;
         face = glm::normalize(face);
-        for (int k = 0; k < 3; ++k) EXPECT_NEAR(glm::distance(m.objectNormals[m.indices[t + k]], face), 0, 1e-5f);
+        for (int k = 0; k < 3; ++k)
+            EXPECT_NEAR(glm::distance(m.objectNormals[m.indices[t + k]], face), 0, 1e-5f);
     }
     EXPECT_TRUE(diag.contains("flat normals"));
 }
@@ -277,13 +293,16 @@ TEST(GltfContent, SkinnedColumnRendersAsThePlainPosedOne) {
 namespace {
 Doc morphedBox(const MeshData& box, json meshWeights, json nodeWeights) {
     Doc d;
-    std::vector<glm::vec3> up(box.positions.size()), grow(box.positions.size()), nUp(box.normals.size(), glm::vec3(0));
+    std::vector<glm::vec3> up(box.positions.size()), grow(box.positions.size()),
+        nUp(box.normals.size(), glm::vec3(0));
     for (size_t i = 0; i < up.size(); ++i) {
         up[i] = glm::vec3(0, box.positions[i].y > 0 ? 0.5f : 0, 0);
         grow[i] = box.positions[i] * 0.5f;
     }
-    int mesh = d.mesh({{"POSITION", d.vec3(box.positions, true)}, {"NORMAL", d.vec3(box.normals)}}, d.indices(box.indices),
-                      {{"targets", json::array({{{"POSITION", d.vec3(up)}, {"NORMAL", d.vec3(nUp)}}, {{"POSITION", d.vec3(grow)}}})}});
+    int mesh = d.mesh({{"POSITION", d.vec3(box.positions, true)}, {"NORMAL", d.vec3(box.normals)}},
+                      d.indices(box.indices),
+                      {{"targets", json::array({{{"POSITION", d.vec3(up)}, {"NORMAL", d.vec3(nUp)}},
+                                                {{"POSITION", d.vec3(grow)}}})}});
     if (!meshWeights.is_null()) d.j["meshes"][mesh]["weights"] = meshWeights;
     json n = {{"name", "Box"}, {"mesh", mesh}};
     if (!nodeWeights.is_null()) n["weights"] = nodeWeights;
@@ -297,7 +316,8 @@ TEST(GltfContent, MorphTargetsUseNodeWeightsElseMeshWeights) {
     MeshData box = makeBox({0.5f, 0.5f, 0.5f});
     auto expected = [&](float w0, float w1) {
         std::vector<glm::vec3> out;
-        for (const auto& p : box.positions) out.push_back(p + w0 * glm::vec3(0, p.y > 0 ? 0.5f : 0, 0) + w1 * p * 0.5f);
+        for (const auto& p : box.positions)
+            out.push_back(p + w0 * glm::vec3(0, p.y > 0 ? 0.5f : 0, 0) + w1 * p * 0.5f);
         return out;
     };
     Diagnostics diag;
@@ -325,15 +345,17 @@ Doc animatedBox(const std::string& interpolation = "LINEAR") {
     int t = d.accessor(times, 5126, "SCALAR", 2);
     d.j["accessors"][t]["min"] = {0};
     d.j["accessors"][t]["max"] = {2};
-    int a = d.accessor(tr, 5126, "VEC3", 2), b = d.accessor(rot, 5126, "VEC4", 2), c = d.accessor(sc, 5126, "VEC3", 2);
+    int a = d.accessor(tr, 5126, "VEC3", 2), b = d.accessor(rot, 5126, "VEC4", 2),
+        c = d.accessor(sc, 5126, "VEC3", 2);
     d.j["animations"] = json::array(
         {{{"name", "Move"},
           {"samplers", json::array({{{"input", t}, {"output", a}, {"interpolation", interpolation}},
                                     {{"input", t}, {"output", b}, {"interpolation", interpolation}},
                                     {{"input", t}, {"output", c}, {"interpolation", "STEP"}}})},
-          {"channels", json::array({{{"sampler", 0}, {"target", {{"node", 0}, {"path", "translation"}}}},
-                                    {{"sampler", 1}, {"target", {{"node", 0}, {"path", "rotation"}}}},
-                                    {{"sampler", 2}, {"target", {{"node", 0}, {"path", "scale"}}}}})}}});
+          {"channels",
+           json::array({{{"sampler", 0}, {"target", {{"node", 0}, {"path", "translation"}}}},
+                        {{"sampler", 1}, {"target", {{"node", 0}, {"path", "rotation"}}}},
+                        {{"sampler", 2}, {"target", {{"node", 0}, {"path", "scale"}}}}})}}});
     return d;
 }
 }  // namespace
@@ -348,7 +370,8 @@ TEST(GltfContent, AnimationSamplesLinearSlerpAndStep) {
     glm::mat4 want = glm::translate(glm::mat4(1), glm::vec3(0.5f, 0, 0)) *
                      glm::mat4_cast(glm::angleAxis(glm::radians(22.5f), glm::vec3(0, 1, 0)));
     for (int c = 0; c < 4; ++c)
-        for (int r = 0; r < 4; ++r) EXPECT_NEAR(s.meshes[0].worldFromObject[c][r], want[c][r], 1e-6f) << c << r;
+        for (int r = 0; r < 4; ++r)
+            EXPECT_NEAR(s.meshes[0].worldFromObject[c][r], want[c][r], 1e-6f) << c << r;
     // Past the end: the last key, scale included (STEP).
     o.time = 5;
     o.animation = "Move";
@@ -361,7 +384,9 @@ TEST(GltfContent, AnimationSamplesLinearSlerpAndStep) {
     EXPECT_TRUE(diag.contains("animation"));
     // Unknown animation names the ones there are.
     o.animation = "Jump";
-    EXPECT_NE(loadError(path, o).find("--animation Jump: no such animation (the file has: 0 'Move')"), std::string::npos);
+    EXPECT_NE(
+        loadError(path, o).find("--animation Jump: no such animation (the file has: 0 'Move')"),
+        std::string::npos);
 }
 
 TEST(GltfContent, CubicSplineFollowsTheHermiteFormula) {
@@ -375,14 +400,18 @@ TEST(GltfContent, CubicSplineFollowsTheHermiteFormula) {
     d.j["accessors"][t]["min"] = {0};
     d.j["accessors"][t]["max"] = {2};
     int a = d.accessor(out, 5126, "VEC3", 6);
-    d.j["animations"] = json::array({{{"samplers", json::array({{{"input", t}, {"output", a}, {"interpolation", "CUBICSPLINE"}}})},
-                                      {"channels", json::array({{{"sampler", 0}, {"target", {{"node", 0}, {"path", "translation"}}}}})}}});
+    d.j["animations"] = json::array(
+        {{{"samplers",
+           json::array({{{"input", t}, {"output", a}, {"interpolation", "CUBICSPLINE"}}})},
+          {"channels",
+           json::array({{{"sampler", 0}, {"target", {{"node", 0}, {"path", "translation"}}}}})}}});
     Diagnostics diag;
     SceneLoadOptions o;
     o.time = 0.5;
     Scene s = load(d.write(dir / "c.gltf"), diag, o);
     const double u = 0.25, td = 2;
-    const double want = (u * u * u - 2 * u * u + u) * td * 1 + (-2 * u * u * u + 3 * u * u) * 1 + (u * u * u - u * u) * td * 2;
+    const double want = (u * u * u - 2 * u * u + u) * td * 1 + (-2 * u * u * u + 3 * u * u) * 1 +
+                        (u * u * u - u * u) * td * 2;
     EXPECT_NEAR(s.meshes[0].worldFromObject[3].x, want, 1e-6);
 }
 
@@ -395,14 +424,17 @@ TEST(GltfContent, AnimatedMorphWeightsAndSkinTogether) {
     d.j["accessors"][t]["min"] = {0};
     d.j["accessors"][t]["max"] = {1};
     int a = d.accessor(w, 5126, "SCALAR", 4);
-    d.j["animations"] = json::array({{{"samplers", json::array({{{"input", t}, {"output", a}}})},
-                                      {"channels", json::array({{{"sampler", 0}, {"target", {{"node", 0}, {"path", "weights"}}}}})}}});
+    d.j["animations"] = json::array(
+        {{{"samplers", json::array({{{"input", t}, {"output", a}}})},
+          {"channels",
+           json::array({{{"sampler", 0}, {"target", {{"node", 0}, {"path", "weights"}}}}})}}});
     Diagnostics diag;
     SceneLoadOptions o;
     o.time = 0.5;
     Scene s = load(d.write(dir / "w.gltf"), diag, o);
     std::vector<glm::vec3> want;
-    for (const auto& p : box.positions) want.push_back(p + 0.5f * glm::vec3(0, p.y > 0 ? 0.5f : 0, 0) + 0.5f * p * 0.5f);
+    for (const auto& p : box.positions)
+        want.push_back(p + 0.5f * glm::vec3(0, p.y > 0 ? 0.5f : 0, 0) + 0.5f * p * 0.5f);
     expectNear(worldPositions(s.meshes[0]), want, 1e-6f);
 }
 
@@ -414,20 +446,27 @@ TEST(GltfContent, OrthographicCameraRendersAsAFarNarrowPerspectiveStandIn) {
     auto scene = [&](bool ortho) {
         Doc d;
         d.node({{"name", "Ball"},
-                {"mesh", d.mesh({{"POSITION", d.vec3(ball.positions, true)}, {"NORMAL", d.vec3(ball.normals)}}, d.indices(ball.indices))},
+                {"mesh", d.mesh({{"POSITION", d.vec3(ball.positions, true)},
+                                 {"NORMAL", d.vec3(ball.normals)}},
+                                d.indices(ball.indices))},
                 {"translation", {0, 0.6, 0}}});
         d.node({{"name", "Ground"},
-                {"mesh", d.mesh({{"POSITION", d.vec3(ground.positions, true)}, {"NORMAL", d.vec3(ground.normals)}}, d.indices(ground.indices))}});
+                {"mesh", d.mesh({{"POSITION", d.vec3(ground.positions, true)},
+                                 {"NORMAL", d.vec3(ground.normals)}},
+                                d.indices(ground.indices))}});
         const glm::vec3 target(0, 0.4f, 0), dirToEye = glm::normalize(glm::vec3(1, 0.8f, 1.5f));
         const float ymag = 1.5f;
         if (ortho) {
             d.camera(glm::dvec3(target + dirToEye * 5.0f), glm::dvec3(target),
-                     {{"name", "Ortho"}, {"type", "orthographic"},
-                      {"orthographic", {{"xmag", ymag * 4 / 3}, {"ymag", ymag}, {"znear", 0.1}, {"zfar", 20}}}});
+                     {{"name", "Ortho"},
+                      {"type", "orthographic"},
+                      {"orthographic",
+                       {{"xmag", ymag * 4 / 3}, {"ymag", ymag}, {"znear", 0.1}, {"zfar", 20}}}});
         } else {
             // 4000 units away, with the field of view that spans 2 × ymag at the target.
             const float dist = 4000;
-            d.perspective(glm::dvec3(target) + glm::dvec3(dirToEye) * double(dist), glm::dvec3(target), 2 * std::atan(ymag / dist), dist - 10);
+            d.perspective(glm::dvec3(target) + glm::dvec3(dirToEye) * double(dist),
+                          glm::dvec3(target), 2 * std::atan(ymag / dist), dist - 10);
         }
         d.light({1, 2, 1.5f});
         return d;
@@ -457,8 +496,9 @@ TEST(GltfContent, CameraOptionChoosesByNameOrIndexAndNamesTheOnesThereAre) {
     o.camera = "1";
     EXPECT_NEAR(load(path, diag, o).camera.position().x, 5, 1e-5f);
     o.camera = "Top";
-    EXPECT_NE(loadError(path, o).find("--camera Top: no camera of that name or index is used by a node of the scene "
-                                      "(it has: 0 'Front', 1 'Side')"),
+    EXPECT_NE(loadError(path, o).find(
+                  "--camera Top: no camera of that name or index is used by a node of the scene "
+                  "(it has: 0 'Front', 1 'Side')"),
               std::string::npos);
 }
 
@@ -467,19 +507,25 @@ TEST(GltfContent, CameraOptionChoosesByNameOrIndexAndNamesTheOnesThereAre) {
 namespace {
 // A ball over a ground plane, everything scaled by `scale` and moved by `offset` in the
 // vertex data itself, and by `nodeOffset` in the nodes' translations.
-Doc ballScene(double scale, glm::dvec3 offset, bool withCamera, glm::dvec3 nodeOffset = glm::dvec3(0)) {
+Doc ballScene(double scale, glm::dvec3 offset, bool withCamera,
+              glm::dvec3 nodeOffset = glm::dvec3(0)) {
     MeshData ball = makeUvSphere(0.6f, 48, 24), ground = makePlane(2);
     auto moved = [&](const MeshData& m, glm::dvec3 at) {
         std::vector<glm::vec3> p;
-        for (const auto& v : m.positions) p.push_back(glm::vec3(glm::dvec3(v) * scale + at * scale + offset));
+        for (const auto& v : m.positions)
+            p.push_back(glm::vec3(glm::dvec3(v) * scale + at * scale + offset));
         return p;
     };
     Doc d;
     d.node({{"name", "Ball"},
-            {"mesh", d.mesh({{"POSITION", d.vec3(moved(ball, {0, 0.6, 0}), true)}, {"NORMAL", d.vec3(ball.normals)}}, d.indices(ball.indices))},
+            {"mesh", d.mesh({{"POSITION", d.vec3(moved(ball, {0, 0.6, 0}), true)},
+                             {"NORMAL", d.vec3(ball.normals)}},
+                            d.indices(ball.indices))},
             {"translation", {nodeOffset.x, nodeOffset.y, nodeOffset.z}}});
     d.node({{"name", "Ground"},
-            {"mesh", d.mesh({{"POSITION", d.vec3(moved(ground, {0, 0, 0}), true)}, {"NORMAL", d.vec3(ground.normals)}}, d.indices(ground.indices))},
+            {"mesh", d.mesh({{"POSITION", d.vec3(moved(ground, {0, 0, 0}), true)},
+                             {"NORMAL", d.vec3(ground.normals)}},
+                            d.indices(ground.indices))},
             {"translation", {nodeOffset.x, nodeOffset.y, nodeOffset.z}}});
     if (withCamera) {
         glm::dvec3 eye = glm::dvec3(2.5, 2, 3.5) * scale + offset + nodeOffset,
@@ -501,7 +547,8 @@ TEST(GltfContent, SceneFarFromTheOriginRendersAsAtTheOrigin) {
     Scene inData = load(ballScene(1, {1e5, 0.5e5, -1e5}, true).write(dir / "far.gltf"), diag);
     EXPECT_LE(differingPercent(ref, renderScene(inData)), 0.2);
     for (double far : {1e5, 1e6}) {
-        Scene s = load(ballScene(1, {0, 0, 0}, true, {far, far * 0.5, -far}).write(dir / "far.gltf"), diag);
+        Scene s = load(
+            ballScene(1, {0, 0, 0}, true, {far, far * 0.5, -far}).write(dir / "far.gltf"), diag);
         EXPECT_LE(differingPercent(ref, renderScene(s)), 0.2) << far;
     }
     EXPECT_TRUE(diag.contains("rebased"));
@@ -525,16 +572,20 @@ TEST(GltfContent, UnusedFeaturesGetOneWarningEachNamingTheObjects) {
     MeshData box = makeBox({0.5f, 0.5f, 0.5f});
     Doc d;
     std::vector<glm::vec3> colours(box.positions.size(), glm::vec3(1, 0, 0));
-    int m = d.mesh({{"POSITION", d.vec3(box.positions, true)}, {"NORMAL", d.vec3(box.normals)}, {"COLOR_0", d.vec3(colours)}},
+    int m = d.mesh({{"POSITION", d.vec3(box.positions, true)},
+                    {"NORMAL", d.vec3(box.normals)},
+                    {"COLOR_0", d.vec3(colours)}},
                    d.indices(box.indices));
     d.node({{"name", "Painted"}, {"mesh", m}});
-    d.node({{"name", "Wire"}, {"mesh", d.mesh({{"POSITION", d.vec3(box.positions)}}, -1, {{"mode", 1}})}});
+    d.node({{"name", "Wire"},
+            {"mesh", d.mesh({{"POSITION", d.vec3(box.positions)}}, -1, {{"mode", 1}})}});
     d.j["materials"][0]["normalTexture"] = {{"index", 0}};
     d.j["materials"][0]["extensions"] = {{"KHR_materials_clearcoat", {{"clearcoatFactor", 1}}}};
     d.j["textures"] = json::array({{{"source", 0}}});
     d.j["images"] = json::array({{{"uri", "missing.png"}}});
     d.light({0, 1, 0});
-    d.j["extensions"]["KHR_lights_punctual"]["lights"].push_back({{"type", "point"}, {"name", "Bulb"}});
+    d.j["extensions"]["KHR_lights_punctual"]["lights"].push_back(
+        {{"type", "point"}, {"name", "Bulb"}});
     d.node({{"name", "BulbNode"}, {"extensions", {{"KHR_lights_punctual", {{"light", 1}}}}}});
     d.j["extensionsUsed"] = {"KHR_lights_punctual", "KHR_materials_clearcoat"};
     Diagnostics diag;
@@ -543,9 +594,12 @@ TEST(GltfContent, UnusedFeaturesGetOneWarningEachNamingTheObjects) {
     for (const auto& e : diag.entries) all += e.message + "\n";
     EXPECT_TRUE(diag.contains("textures are not used")) << all;
     EXPECT_TRUE(diag.contains("material 'Toon'")) << all;
-    EXPECT_TRUE(diag.contains("vertex colours are not used (HBToon has no vertex colour input): 'Painted'")) << all;
+    EXPECT_TRUE(
+        diag.contains("vertex colours are not used (HBToon has no vertex colour input): 'Painted'"))
+        << all;
     EXPECT_TRUE(diag.contains("KHR_materials_clearcoat is not used: material 'Toon'")) << all;
-    EXPECT_TRUE(diag.contains("points and lines are not drawn (toonkit draws triangles): 'Wire'")) << all;
+    EXPECT_TRUE(diag.contains("points and lines are not drawn (toonkit draws triangles): 'Wire'"))
+        << all;
     EXPECT_TRUE(diag.contains("lights not used")) << all;
     EXPECT_TRUE(diag.contains("light 1 'Bulb' (point)")) << all;
 }
@@ -561,18 +615,27 @@ std::string dracoBox(const TempDir& dir, const MeshData& box, bool glb) {
         std::ofstream obj(dir / "box.obj");
         for (const auto& p : box.positions) obj << "v " << p.x << " " << p.y << " " << p.z << "\n";
         for (size_t t = 0; t < box.indices.size(); t += 3)
-            obj << "f " << box.indices[t] + 1 << " " << box.indices[t + 1] + 1 << " " << box.indices[t + 2] + 1 << "\n";
+            obj << "f " << box.indices[t] + 1 << " " << box.indices[t + 1] + 1 << " "
+                << box.indices[t + 2] + 1 << "\n";
     }
-    const std::string cmd = "draco_encoder -qp 0 -cl 7 -i '" + (dir / "box.obj") + "' -o '" + (dir / "box.drc") + "' >/dev/null 2>&1";
+    const std::string cmd = "draco_encoder -qp 0 -cl 7 -i '" + (dir / "box.obj") + "' -o '" +
+                            (dir / "box.drc") + "' >/dev/null 2>&1";
     if (std::system(cmd.c_str()) != 0) return "";
     std::ifstream in(dir / "box.drc", std::ios::binary);
     std::string drc((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
     Doc d;
     int view = d.view(drc.data(), drc.size());
-    d.j["accessors"].push_back({{"componentType", 5126}, {"count", box.positions.size()}, {"type", "VEC3"},
-                                {"min", {-0.5, -0.5, -0.5}}, {"max", {0.5, 0.5, 0.5}}});
-    d.j["accessors"].push_back({{"componentType", 5125}, {"count", box.indices.size()}, {"type", "SCALAR"}});
-    d.mesh({{"POSITION", 0}}, 1, {{"extensions", {{"KHR_draco_mesh_compression", {{"bufferView", view}, {"attributes", {{"POSITION", 0}}}}}}}});
+    d.j["accessors"].push_back({{"componentType", 5126},
+                                {"count", box.positions.size()},
+                                {"type", "VEC3"},
+                                {"min", {-0.5, -0.5, -0.5}},
+                                {"max", {0.5, 0.5, 0.5}}});
+    d.j["accessors"].push_back(
+        {{"componentType", 5125}, {"count", box.indices.size()}, {"type", "SCALAR"}});
+    d.mesh({{"POSITION", 0}}, 1,
+           {{"extensions",
+             {{"KHR_draco_mesh_compression",
+               {{"bufferView", view}, {"attributes", {{"POSITION", 0}}}}}}}});
     d.node({{"name", "Box"}, {"mesh", 0}});
     d.j["extensionsUsed"] = {"KHR_draco_mesh_compression"};
     d.j["extensionsRequired"] = {"KHR_draco_mesh_compression"};
@@ -614,15 +677,18 @@ TEST(GltfContent, DracoCompressedMeshDecodesToTheSameTriangles) {
         const auto& m = s.meshes[0];
         ASSERT_EQ(m.indices.size(), box.indices.size());
         // Draco may reorder triangles and vertices: compare the triangles as a sorted set.
-        auto triangles = [](const std::vector<glm::vec3>& p, const std::vector<uint32_t>& idx, const glm::mat4& w) {
-            std::vector<std::array<float, 9>> out;
+        auto triangles = [](const std::vector<glm::vec3>& p, const std::vector<uint32_t>& idx,
+                            const glm::mat4& w) {
+            std::vector<std::array<float, 9> > out;
             for (size_t t = 0; t < idx.size(); t += 3) {
                 std::array<glm::vec3, 3> v;
                 for (int k = 0; k < 3; ++k) v[k] = glm::vec3(w * glm::vec4(p[idx[t + k]], 1));
                 // Rotate so the smallest vertex leads (winding kept).
                 int lead = 0;
                 for (int k = 1; k < 3; ++k)
-                    if (std::tie(v[k].x, v[k].y, v[k].z) < std::tie(v[lead].x, v[lead].y, v[lead].z)) lead = k;
+                    if (std::tie(v[k].x, v[k].y, v[k].z) <
+                        std::tie(v[lead].x, v[lead].y, v[lead].z))
+                        lead = k;
                 std::array<float, 9> a;
                 for (int k = 0; k < 3; ++k)
                     for (int c = 0; c < 3; ++c) a[k * 3 + c] = v[(lead + k) % 3][c];
@@ -648,12 +714,18 @@ TEST(GltfContent, CorruptDracoDataIsRefusedNamingTheExtension) {
     int view = d.view(junk.data(), junk.size());
     d.j["accessors"].push_back({{"componentType", 5126}, {"count", 3}, {"type", "VEC3"}});
     d.j["accessors"].push_back({{"componentType", 5125}, {"count", 3}, {"type", "SCALAR"}});
-    d.mesh({{"POSITION", 0}}, 1, {{"extensions", {{"KHR_draco_mesh_compression", {{"bufferView", view}, {"attributes", {{"POSITION", 0}}}}}}}});
+    d.mesh({{"POSITION", 0}}, 1,
+           {{"extensions",
+             {{"KHR_draco_mesh_compression",
+               {{"bufferView", view}, {"attributes", {{"POSITION", 0}}}}}}}});
     d.node({{"name", "Box"}, {"mesh", 0}});
     d.j["extensionsUsed"] = {"KHR_draco_mesh_compression"};
     d.j["extensionsRequired"] = {"KHR_draco_mesh_compression"};
     std::string e = loadError(d.write(dir / "bad.gltf"));
-    EXPECT_NE(e.find("bad.gltf: mesh 0 primitive 0 (KHR_draco_mesh_compression): Draco cannot decode it"), std::string::npos) << e;
+    EXPECT_NE(
+        e.find("bad.gltf: mesh 0 primitive 0 (KHR_draco_mesh_compression): Draco cannot decode it"),
+        std::string::npos)
+        << e;
 #endif
 }
 
@@ -663,7 +735,9 @@ TEST(GltfContent, ReportMaterialTableNamesTheGltfMaterialsNotTheBoundFile) {
     TempDir dir;
     Doc d = plainDoc(makeBox({0.5f, 0.5f, 0.5f}), "Box");
     d.j["materials"].push_back({{"name", "Second"}});
-    d.node({{"name", "Box2"}, {"mesh", d.mesh({{"POSITION", d.vec3(makeBox({0.2f, 0.2f, 0.2f}).positions)}}, -1, {{"material", 1}})}});
+    d.node({{"name", "Box2"},
+            {"mesh", d.mesh({{"POSITION", d.vec3(makeBox({0.2f, 0.2f, 0.2f}).positions)}}, -1,
+                            {{"material", 1}})}});
     Diagnostics diag;
     Scene s = load(d.write(dir / "two.gltf"), diag);
     // One file bound to both slots: both materials carry the file's name.
@@ -683,7 +757,9 @@ TEST(GltfContent, ExportersWriteTheOrthographicCameraAndSayTheMeshIsPosed) {
     TempDir dir;
     BentColumn bc;
     Doc d = bc.doc();
-    d.camera({0, 1, 6}, {0, 1, 0}, {{"type", "orthographic"}, {"orthographic", {{"xmag", 2.0}, {"ymag", 1.5}, {"znear", 0.1}, {"zfar", 20}}}});
+    d.camera({0, 1, 6}, {0, 1, 0},
+             {{"type", "orthographic"},
+              {"orthographic", {{"xmag", 2.0}, {"ymag", 1.5}, {"znear", 0.1}, {"zfar", 20}}}});
     Diagnostics diag;
     Scene s = load(d.write(dir / "o.gltf"), diag);
     std::vector<Material> mats(s.materialSlots.size(), defaultMaterialWithColor("M", glm::vec4(1)));
@@ -695,16 +771,19 @@ TEST(GltfContent, ExportersWriteTheOrthographicCameraAndSayTheMeshIsPosed) {
     writePovScene(pov, nullptr, s, mats, po);
     // View 2 × ymag high and 2 × ymag × aspect wide: right <4, 0, 0>, up <0, 3, 0>.
     const std::string text = pov.str();
-    const size_t cam = text.find("camera {\n  orthographic\n  location <0, 1, 6>\n  right <4, -0, 0>\n  up <-0, 3, -0>\n");
+    const size_t cam = text.find(
+        "camera {\n  orthographic\n  location <0, 1, 6>\n  right <4, -0, 0>\n  up <-0, 3, -0>\n");
     EXPECT_NE(cam, std::string::npos) << text.substr(0, 1200);
-    EXPECT_NE(pov.str().find("// The meshes are baked in their posed state: 'Column' skinned."), std::string::npos);
+    EXPECT_NE(pov.str().find("// The meshes are baked in their posed state: 'Column' skinned."),
+              std::string::npos);
     BlenderExportOptions bo;
     bo.width = 400;
     bo.height = 300;
     writeBlenderScene(blender, s, mats, bo);
     EXPECT_NE(blender.str().find("\"orthographic\":true"), std::string::npos);
     EXPECT_NE(blender.str().find("\"ortho_scale\":3.0"), std::string::npos);
-    EXPECT_NE(blender.str().find("# The meshes are baked in their posed state: 'Column' skinned."), std::string::npos);
+    EXPECT_NE(blender.str().find("# The meshes are baked in their posed state: 'Column' skinned."),
+              std::string::npos);
 }
 
 // --- outline size --------------------------------------------------------------------------
@@ -720,7 +799,9 @@ TEST(GltfContent, ObjectSpaceOutlineTooLargeForTheModelIsWarnedAbout) {
     m.outlineSpace = OutlineSpace::Object;
     Diagnostics out;
     warnOversizedObjectOutlines(s, {m}, out);
-    EXPECT_TRUE(out.contains("material 'Toon': _OutlineSize 0.1 in object space is more than 10% of the bounding radius"));
+    EXPECT_TRUE(
+        out.contains("material 'Toon': _OutlineSize 0.1 in object space is more than 10% of the "
+                     "bounding radius"));
     EXPECT_TRUE(out.contains("'Pebble'"));
     EXPECT_TRUE(out.contains("_OutlineSpace world or screen"));
     Diagnostics none;
@@ -743,8 +824,10 @@ TEST(GltfContent, QuantizedRotationKeyframesAreDequantized) {
     d.j["accessors"][t]["min"] = {0};
     d.j["accessors"][t]["max"] = {1};
     int r = d.accessor(rot, 5122, "VEC4", 2, true);
-    d.j["animations"] = json::array({{{"samplers", json::array({{{"input", t}, {"output", r}}})},
-                                      {"channels", json::array({{{"sampler", 0}, {"target", {{"node", 0}, {"path", "rotation"}}}}})}}});
+    d.j["animations"] = json::array(
+        {{{"samplers", json::array({{{"input", t}, {"output", r}}})},
+          {"channels",
+           json::array({{{"sampler", 0}, {"target", {{"node", 0}, {"path", "rotation"}}}}})}}});
     d.j["extensionsUsed"] = {"KHR_mesh_quantization"};
     d.j["extensionsRequired"] = {"KHR_mesh_quantization"};
     Diagnostics diag;
@@ -753,5 +836,6 @@ TEST(GltfContent, QuantizedRotationKeyframesAreDequantized) {
     Scene s = load(d.write(dir / "r.gltf"), diag, o);
     glm::mat4 want = glm::mat4_cast(glm::angleAxis(glm::radians(90.0f), glm::vec3(0, 1, 0)));
     for (int c = 0; c < 3; ++c)
-        for (int k = 0; k < 3; ++k) EXPECT_NEAR(s.meshes[0].worldFromObject[c][k], want[c][k], 1e-4f);
+        for (int k = 0; k < 3; ++k)
+            EXPECT_NEAR(s.meshes[0].worldFromObject[c][k], want[c][k], 1e-4f);
 }

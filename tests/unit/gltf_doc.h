@@ -25,9 +25,10 @@ struct Doc {
 
     Doc() {
         j["asset"] = {{"version", "2.0"}, {"generator", "toonkit gltf_content_test"}};
-        j["materials"] = json::array({{{"name", "Toon"},
-                                       {"pbrMetallicRoughness",
-                                        {{"baseColorFactor", {0.8, 0.5, 0.3, 1}}, {"metallicFactor", 0}}}}});
+        j["materials"] =
+            json::array({{{"name", "Toon"},
+                          {"pbrMetallicRoughness",
+                           {{"baseColorFactor", {0.8, 0.5, 0.3, 1}}, {"metallicFactor", 0}}}}});
         j["scene"] = 0;
         j["scenes"] = json::array({{{"nodes", json::array()}}});
         j["nodes"] = json::array();
@@ -46,8 +47,8 @@ struct Doc {
         return static_cast<int>(j["bufferViews"].size() - 1);
     }
     template <class T>
-    int accessor(const std::vector<T>& data, int componentType, const std::string& type, size_t count,
-                 bool normalized = false, int stride = 0) {
+    int accessor(const std::vector<T>& data, int componentType, const std::string& type,
+                 size_t count, bool normalized = false, int stride = 0) {
         json a = {{"bufferView", view(data.data(), data.size() * sizeof(T), stride)},
                   {"componentType", componentType},
                   {"count", count},
@@ -76,7 +77,8 @@ struct Doc {
         json prim = {{"attributes", attributes}, {"material", 0}};
         if (indexAccessor >= 0) prim["indices"] = indexAccessor;
         prim.update(extra);
-        j["meshes"].push_back({{"name", "Mesh" + std::to_string(j["meshes"].size())}, {"primitives", json::array({prim})}});
+        j["meshes"].push_back({{"name", "Mesh" + std::to_string(j["meshes"].size())},
+                               {"primitives", json::array({prim})}});
         return static_cast<int>(j["meshes"].size() - 1);
     }
     int node(json n, bool root = true) {
@@ -96,16 +98,21 @@ struct Doc {
               {"rotation", {q.x, q.y, q.z, q.w}}});
     }
     void perspective(glm::dvec3 eye, glm::dvec3 target, float yfov = 0.7f, float znear = 0.1f) {
-        camera(eye, target, {{"type", "perspective"}, {"perspective", {{"yfov", yfov}, {"znear", znear}}}});
+        camera(eye, target,
+               {{"type", "perspective"}, {"perspective", {{"yfov", yfov}, {"znear", znear}}}});
     }
     void light(glm::vec3 towards) {
         j["extensionsUsed"] = {"KHR_lights_punctual"};
-        j["extensions"]["KHR_lights_punctual"]["lights"] = json::array({{{"type", "directional"}, {"intensity", 1}}});
+        j["extensions"]["KHR_lights_punctual"]["lights"] =
+            json::array({{{"type", "directional"}, {"intensity", 1}}});
         // The rotation taking +Z to `towards`.
         const glm::vec3 z(0, 0, 1), t = glm::normalize(towards);
         const glm::vec3 axis = glm::cross(z, t);
-        glm::quat q = glm::length(axis) < 1e-6f ? (t.z > 0 ? glm::quat(1, 0, 0, 0) : glm::angleAxis(glm::pi<float>(), glm::vec3(1, 0, 0)))
-                                                : glm::angleAxis(std::acos(glm::clamp(glm::dot(z, t), -1.0f, 1.0f)), glm::normalize(axis));
+        glm::quat q = glm::length(axis) < 1e-6f
+                          ? (t.z > 0 ? glm::quat(1, 0, 0, 0)
+                                     : glm::angleAxis(glm::pi<float>(), glm::vec3(1, 0, 0)))
+                          : glm::angleAxis(std::acos(glm::clamp(glm::dot(z, t), -1.0f, 1.0f)),
+                                           glm::normalize(axis));
         node({{"name", "Sun"},
               {"rotation", {q.x, q.y, q.z, q.w}},
               {"extensions", {{"KHR_lights_punctual", {{"light", 0}}}}}});
@@ -124,7 +131,9 @@ struct Doc {
         }
         json out = j;
         if (!bin.empty())
-            out["buffers"] = json::array({{{"byteLength", bin.size()}, {"uri", "data:application/octet-stream;base64," + b64}}});
+            out["buffers"] =
+                json::array({{{"byteLength", bin.size()},
+                              {"uri", "data:application/octet-stream;base64," + b64}}});
         if (out["accessors"].empty()) out.erase("accessors");
         if (out["bufferViews"].empty()) out.erase("bufferViews");
         std::ofstream(path) << out.dump(1);
@@ -133,7 +142,8 @@ struct Doc {
         if (const char* keep = std::getenv("TOONKIT_KEEP_TEST_GLTF")) {
             static int serial = 0;
             std::string name = path.substr(path.find_last_of('/') + 1);
-            std::ofstream(std::string(keep) + "/" + std::to_string(serial++) + "_" + name) << out.dump(1);
+            std::ofstream(std::string(keep) + "/" + std::to_string(serial++) + "_" + name)
+                << out.dump(1);
         }
         return path;
     }
@@ -166,7 +176,8 @@ struct BentColumn {
     glm::vec3 rootOffset{0.5f, -1, 0};
 
     glm::mat4 joint1World() const {
-        return glm::translate(glm::mat4(1), rootOffset) * glm::translate(glm::mat4(1), glm::vec3(0, 1, 0)) *
+        return glm::translate(glm::mat4(1), rootOffset) *
+               glm::translate(glm::mat4(1), glm::vec3(0, 1, 0)) *
                glm::mat4_cast(glm::angleAxis(angle, glm::vec3(0, 0, 1)));
     }
     // The posed mesh, computed here without the skinning code.
@@ -178,7 +189,8 @@ struct BentColumn {
             const float y = column.positions[v].y;
             glm::mat4 M = y > 1.01f ? j1 : y < 0.99f ? j0 : (j0 + j1) * 0.5f;
             m.positions[v] = glm::vec3(M * glm::vec4(column.positions[v], 1));
-            m.normals[v] = glm::normalize(glm::transpose(glm::inverse(glm::mat3(M))) * column.normals[v]);
+            m.normals[v] =
+                glm::normalize(glm::transpose(glm::inverse(glm::mat3(M))) * column.normals[v]);
         }
         return m;
     }
@@ -214,19 +226,29 @@ struct BentColumn {
         std::memcpy(ibm.data() + 16, &b1[0][0], 64);
         int ia = d.accessor(ibm, 5126, "MAT4", 2);
         glm::quat q = glm::angleAxis(angle, glm::vec3(0, 0, 1));
-        int joint1 = d.node({{"name", "Joint1"}, {"translation", {0, 1, 0}}, {"rotation", {q.x, q.y, q.z, q.w}}}, false);
-        int joint0 = d.node({{"name", "Joint0"}, {"translation", {rootOffset.x, rootOffset.y, rootOffset.z}}, {"children", {joint1}}});
+        int joint1 = d.node(
+            {{"name", "Joint1"}, {"translation", {0, 1, 0}}, {"rotation", {q.x, q.y, q.z, q.w}}},
+            false);
+        int joint0 = d.node({{"name", "Joint0"},
+                             {"translation", {rootOffset.x, rootOffset.y, rootOffset.z}},
+                             {"children", {joint1}}});
         d.j["skins"] = json::array({{{"joints", {joint0, joint1}}, {"inverseBindMatrices", ia}}});
-        d.node({{"name", "Column"}, {"mesh", mesh}, {"skin", 0}, {"translation", {10, 0, 0}}, {"scale", {3, 3, 3}}});
+        d.node({{"name", "Column"},
+                {"mesh", mesh},
+                {"skin", 0},
+                {"translation", {10, 0, 0}},
+                {"scale", {3, 3, 3}}});
         return d;
     }
 };
 
 inline Doc plainDoc(const MeshData& m, const char* name) {
     Doc d;
-    d.node({{"name", name}, {"mesh", d.mesh({{"POSITION", d.vec3(m.positions, true)}, {"NORMAL", d.vec3(m.normals)}}, d.indices(m.indices))}});
+    d.node(
+        {{"name", name},
+         {"mesh", d.mesh({{"POSITION", d.vec3(m.positions, true)}, {"NORMAL", d.vec3(m.normals)}},
+                         d.indices(m.indices))}});
     return d;
 }
-
 
 }  // namespace toonkit::testing

@@ -18,8 +18,9 @@
 namespace toonkit {
 
 class AccessorReader {
-public:
-    AccessorReader(const tinygltf::Model& model, const std::string& path) : model_(model), path_(path) {}
+  public:
+    AccessorReader(const tinygltf::Model& model, const std::string& path)
+        : model_(model), path_(path) {}
 
     // The accessor as floats, `components` per element (count × components values), with
     // normalized integers mapped as the glTF spec says (max(c / (2^(n-1) - 1), -1) for signed
@@ -33,16 +34,17 @@ public:
     size_t count(int index, const std::string& what) const;
     const std::string& path() const { return path_; }
 
-private:
+  private:
     const tinygltf::Accessor& accessor(int index, const std::string& what) const;
     // Raw component values as double, before normalization, sparse applied.
-    std::vector<double> readRaw(int index, int type, std::initializer_list<int> componentTypes, const std::string& what,
-                                int& componentType, bool& normalized) const;
+    std::vector<double> readRaw(int index, int type, std::initializer_list<int> componentTypes,
+                                const std::string& what, int& componentType,
+                                bool& normalized) const;
     template <class T>
-    bool readPlain(int index, int type, std::initializer_list<int> componentTypes, const std::string& what, int plainType,
-                   std::vector<T>& out) const;
-    const unsigned char* viewData(int bufferView, size_t byteOffset, size_t elemSize, size_t count, size_t stride,
-                                  const std::string& name) const;
+    bool readPlain(int index, int type, std::initializer_list<int> componentTypes,
+                   const std::string& what, int plainType, std::vector<T>& out) const;
+    const unsigned char* viewData(int bufferView, size_t byteOffset, size_t elemSize, size_t count,
+                                  size_t stride, const std::string& name) const;
 
     const tinygltf::Model& model_;
     std::string path_;
@@ -51,7 +53,8 @@ private:
 // Component type sets the spec (with KHR_mesh_quantization) allows.
 namespace gltf_ct {
 constexpr int kByte = TINYGLTF_COMPONENT_TYPE_BYTE, kUByte = TINYGLTF_COMPONENT_TYPE_UNSIGNED_BYTE,
-              kShort = TINYGLTF_COMPONENT_TYPE_SHORT, kUShort = TINYGLTF_COMPONENT_TYPE_UNSIGNED_SHORT,
+              kShort = TINYGLTF_COMPONENT_TYPE_SHORT,
+              kUShort = TINYGLTF_COMPONENT_TYPE_UNSIGNED_SHORT,
               kUInt = TINYGLTF_COMPONENT_TYPE_UNSIGNED_INT, kFloat = TINYGLTF_COMPONENT_TYPE_FLOAT;
 }
 

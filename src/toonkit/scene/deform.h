@@ -30,25 +30,28 @@ std::vector<glm::dmat4> nodeWorldMatrices(const tinygltf::Model& model, const st
 // Morph targets: position += Σ w_i · target_i.POSITION, normal += Σ w_i · target_i.NORMAL
 // (when the primitive has normals). `weights` are the node's, else the mesh's, else 0.
 // Returns how many targets had a non-zero weight.
-size_t applyMorphTargets(const AccessorReader& reader, const tinygltf::Primitive& prim, const std::vector<double>& weights,
-                         const std::string& label, std::vector<glm::dvec3>& positions, std::vector<glm::dvec3>* normals);
+size_t applyMorphTargets(const AccessorReader& reader, const tinygltf::Primitive& prim,
+                         const std::vector<double>& weights, const std::string& label,
+                         std::vector<glm::dvec3>& positions, std::vector<glm::dvec3>* normals);
 
 // Linear blend skinning into world space: joint matrix j = world(joint j) ×
 // inverseBindMatrix j, every JOINTS_n / WEIGHTS_n set, the skinned node's own transform not
 // applied (the glTF spec). Normals by the inverse transpose of the blended matrix.
-void applySkin(const AccessorReader& reader, const tinygltf::Model& model, const tinygltf::Primitive& prim, int skinIndex,
-               const std::vector<glm::dmat4>& nodeWorld, const std::string& path, const std::string& label,
-               std::vector<glm::dvec3>& positions, std::vector<glm::dvec3>* normals);
+void applySkin(const AccessorReader& reader, const tinygltf::Model& model,
+               const tinygltf::Primitive& prim, int skinIndex,
+               const std::vector<glm::dmat4>& nodeWorld, const std::string& path,
+               const std::string& label, std::vector<glm::dvec3>& positions,
+               std::vector<glm::dvec3>* normals);
 
 // --animation NAME|INDEX and --time SECONDS.
 struct AnimationChoice {
-    std::string animation;      // empty: the first
+    std::string animation;       // empty: the first
     std::optional<double> time;  // none: the pose the nodes store (no sampling)
 };
 // Samples the chosen animation at `time` into the model's node translation, rotation, scale
 // and weights (STEP, LINEAR with slerp for rotations, CUBICSPLINE). Returns a line for a
 // person saying what was sampled (empty when nothing was).
-std::string applyAnimation(tinygltf::Model& model, const AnimationChoice& choice, const std::string& path,
-                           Diagnostics& diag);
+std::string applyAnimation(tinygltf::Model& model, const AnimationChoice& choice,
+                           const std::string& path, Diagnostics& diag);
 
 }  // namespace toonkit

@@ -30,14 +30,16 @@ void appendU32(std::string& b, uint32_t v) {
 
 #if defined(TOONKIT_HAVE_DRACO)
 template <class T>
-void convertAll(const draco::PointAttribute& att, size_t points, int components, std::vector<unsigned char>& out,
-                const std::string& path, const std::string& what) {
+void convertAll(const draco::PointAttribute& att, size_t points, int components,
+                std::vector<unsigned char>& out, const std::string& path, const std::string& what) {
     out.resize(points * components * sizeof(T));
     std::vector<T> value(components);
     for (size_t p = 0; p < points; ++p) {
         if (!att.ConvertValue<T>(att.mapped_index(draco::PointIndex(static_cast<uint32_t>(p))),
                                  static_cast<int8_t>(components), value.data()))
-            fail(path, what + ": the Draco attribute cannot be converted to the accessor's component type");
+            fail(path,
+                 what +
+                     ": the Draco attribute cannot be converted to the accessor's component type");
         std::memcpy(out.data() + p * components * sizeof(T), value.data(), components * sizeof(T));
     }
 }
@@ -58,7 +60,8 @@ GltfPrepass prepareGltf(const std::string& bytes, bool binary, const std::string
     } else {
         jsonLength = bytes.size();
     }
-    nlohmann::json j = nlohmann::json::parse(bytes.begin() + jsonStart, bytes.begin() + jsonStart + jsonLength, nullptr, false);
+    nlohmann::json j = nlohmann::json::parse(
+        bytes.begin() + jsonStart, bytes.begin() + jsonStart + jsonLength, nullptr, false);
     if (j.is_discarded() || !j.is_object()) return out;
     std::vector<std::string> required;
     if (j.contains("extensionsRequired") && j["extensionsRequired"].is_array())
@@ -70,18 +73,24 @@ GltfPrepass prepareGltf(const std::string& bytes, bool binary, const std::string
     bool changed = false;
     for (size_t m = 0; m < j["meshes"].size(); ++m) {
         auto& mesh = j["meshes"][m];
-        if (!mesh.is_object() || !mesh.contains("primitives") || !mesh["primitives"].is_array()) continue;
+        if (!mesh.is_object() || !mesh.contains("primitives") || !mesh["primitives"].is_array())
+            continue;
         for (size_t p = 0; p < mesh["primitives"].size(); ++p) {
             auto& prim = mesh["primitives"][p];
-            if (!prim.is_object() || !prim.contains("extensions") || !prim["extensions"].is_object() ||
+            if (!prim.is_object() || !prim.contains("extensions") ||
+                !prim["extensions"].is_object() ||
                 !prim["extensions"].contains("KHR_draco_mesh_compression"))
                 continue;
-            const std::string label = "mesh " + std::to_string(m) + " primitive " + std::to_string(p);
+            const std::string label =
+                "mesh " + std::to_string(m) + " primitive " + std::to_string(p);
 #if !defined(TOONKIT_HAVE_DRACO)
             // With fallback data (the extension not required) the plain accessors are read.
-            if (std::find(required.begin(), required.end(), "KHR_draco_mesh_compression") != required.end())
-                fail(path, label + " is compressed with KHR_draco_mesh_compression, which this build of toonkit "
-                                   "does not decode (built without libdraco)");
+            if (std::find(required.begin(), required.end(), "KHR_draco_mesh_compression") !=
+                required.end())
+                fail(path, label +
+                               " is compressed with KHR_draco_mesh_compression, which this build "
+                               "of toonkit "
+                               "does not decode (built without libdraco)");
             continue;
 #else
             int indices = -1;
@@ -101,9 +110,9 @@ GltfPrepass prepareGltf(const std::string& bytes, bool binary, const std::string
         return out;
     }
     while (json.size() % 4) json += ' ';
-    const std::string rest = bytes.substr(jsonStart + ((jsonLength + 3) / 4 * 4 <= bytes.size() - jsonStart
-                                                           ? (jsonLength + 3) / 4 * 4
-                                                           : jsonLength));
+    const std::string rest = bytes.substr(
+        jsonStart + ((jsonLength + 3) / 4 * 4 <= bytes.size() - jsonStart ? (jsonLength + 3) / 4 * 4
+                                                                          : jsonLength));
     std::string glb = "glTF";
     appendU32(glb, 2);
     appendU32(glb, static_cast<uint32_t>(12 + 8 + json.size() + rest.size()));
@@ -115,7 +124,8 @@ GltfPrepass prepareGltf(const std::string& bytes, bool binary, const std::string
     return out;
 }
 
-void decodeDracoPrimitives(tinygltf::Model& model, const GltfPrepass& prepass, const std::string& path) {
+void decodeDracoPrimitives(tinygltf::Model& model, const GltfPrepass& prepass,
+                           const std::string& path) {
 #if !defined(TOONKIT_HAVE_DRACO)
     (void)model;
     (void)prepass;
@@ -126,25 +136,30 @@ void decodeDracoPrimitives(tinygltf::Model& model, const GltfPrepass& prepass, c
             dp.primitive >= static_cast<int>(model.meshes[dp.mesh].primitives.size()))
             continue;
         auto& prim = model.meshes[dp.mesh].primitives[dp.primitive];
-        const std::string label = "mesh " + std::to_string(dp.mesh) + " primitive " + std::to_string(dp.primitive) +
-                                  " (KHR_draco_mesh_compression)";
+        const std::string label = "mesh " + std::to_string(dp.mesh) + " primitive " +
+                                  std::to_string(dp.primitive) + " (KHR_draco_mesh_compression)";
         const auto& ext = prim.extensions.at("KHR_draco_mesh_compression");
         if (!ext.Has("bufferView") || !ext.Get("bufferView").IsInt() || !ext.Has("attributes") ||
             !ext.Get("attributes").IsObject())
             fail(path, label + " has no bufferView or attributes");
         const int viewIndex = ext.Get("bufferView").GetNumberAsInt();
         if (viewIndex < 0 || viewIndex >= static_cast<int>(model.bufferViews.size()))
-            fail(path, label + " refers to bufferView " + std::to_string(viewIndex) + ", which does not exist");
+            fail(path, label + " refers to bufferView " + std::to_string(viewIndex) +
+                           ", which does not exist");
         const auto& view = model.bufferViews[viewIndex];
         if (view.buffer < 0 || view.buffer >= static_cast<int>(model.buffers.size()) ||
             view.byteOffset > model.buffers[view.buffer].data.size() ||
             view.byteLength > model.buffers[view.buffer].data.size() - view.byteOffset)
-            fail(path, label + ": bufferView " + std::to_string(viewIndex) + " reaches past the end of its buffer");
+            fail(path, label + ": bufferView " + std::to_string(viewIndex) +
+                           " reaches past the end of its buffer");
         draco::DecoderBuffer in;
-        in.Init(reinterpret_cast<const char*>(model.buffers[view.buffer].data.data() + view.byteOffset), view.byteLength);
+        in.Init(
+            reinterpret_cast<const char*>(model.buffers[view.buffer].data.data() + view.byteOffset),
+            view.byteLength);
         draco::Decoder decoder;
         auto decoded = decoder.DecodeMeshFromBuffer(&in);
-        if (!decoded.ok()) fail(path, label + ": Draco cannot decode it: " + decoded.status().error_msg_string());
+        if (!decoded.ok())
+            fail(path, label + ": Draco cannot decode it: " + decoded.status().error_msg_string());
         std::unique_ptr<draco::Mesh> mesh = std::move(decoded).value();
         const size_t points = mesh->num_points();
 
@@ -162,7 +177,8 @@ void decodeDracoPrimitives(tinygltf::Model& model, const GltfPrepass& prepass, c
         };
         if (dp.indices >= 0) {
             if (dp.indices >= static_cast<int>(model.accessors.size()))
-                fail(path, label + " refers to accessor " + std::to_string(dp.indices) + ", which does not exist");
+                fail(path, label + " refers to accessor " + std::to_string(dp.indices) +
+                               ", which does not exist");
             std::vector<unsigned char> data(mesh->num_faces() * 3 * 4);
             for (uint32_t f = 0; f < mesh->num_faces(); ++f)
                 for (int k = 0; k < 3; ++k) {
@@ -182,21 +198,39 @@ void decodeDracoPrimitives(tinygltf::Model& model, const GltfPrepass& prepass, c
             if (it == prim.attributes.end() || !id.IsInt()) continue;
             const std::string what = label + " " + name;
             if (it->second < 0 || it->second >= static_cast<int>(model.accessors.size()))
-                fail(path, what + " refers to accessor " + std::to_string(it->second) + ", which does not exist");
-            const draco::PointAttribute* att = mesh->GetAttributeByUniqueId(static_cast<uint32_t>(id.GetNumberAsInt()));
-            if (!att) fail(path, what + ": the Draco data has no attribute " + std::to_string(id.GetNumberAsInt()));
+                fail(path, what + " refers to accessor " + std::to_string(it->second) +
+                               ", which does not exist");
+            const draco::PointAttribute* att =
+                mesh->GetAttributeByUniqueId(static_cast<uint32_t>(id.GetNumberAsInt()));
+            if (!att)
+                fail(path, what + ": the Draco data has no attribute " +
+                               std::to_string(id.GetNumberAsInt()));
             auto& acc = model.accessors[it->second];
             const int components = tinygltf::GetNumComponentsInType(acc.type);
             if (components <= 0 || components > 16) fail(path, what + " has an invalid type");
             std::vector<unsigned char> data;
             switch (acc.componentType) {
-                case TINYGLTF_COMPONENT_TYPE_BYTE: convertAll<int8_t>(*att, points, components, data, path, what); break;
-                case TINYGLTF_COMPONENT_TYPE_UNSIGNED_BYTE: convertAll<uint8_t>(*att, points, components, data, path, what); break;
-                case TINYGLTF_COMPONENT_TYPE_SHORT: convertAll<int16_t>(*att, points, components, data, path, what); break;
-                case TINYGLTF_COMPONENT_TYPE_UNSIGNED_SHORT: convertAll<uint16_t>(*att, points, components, data, path, what); break;
-                case TINYGLTF_COMPONENT_TYPE_UNSIGNED_INT: convertAll<uint32_t>(*att, points, components, data, path, what); break;
-                case TINYGLTF_COMPONENT_TYPE_FLOAT: convertAll<float>(*att, points, components, data, path, what); break;
-                default: fail(path, what + " has an invalid component type " + std::to_string(acc.componentType));
+                case TINYGLTF_COMPONENT_TYPE_BYTE:
+                    convertAll<int8_t>(*att, points, components, data, path, what);
+                    break;
+                case TINYGLTF_COMPONENT_TYPE_UNSIGNED_BYTE:
+                    convertAll<uint8_t>(*att, points, components, data, path, what);
+                    break;
+                case TINYGLTF_COMPONENT_TYPE_SHORT:
+                    convertAll<int16_t>(*att, points, components, data, path, what);
+                    break;
+                case TINYGLTF_COMPONENT_TYPE_UNSIGNED_SHORT:
+                    convertAll<uint16_t>(*att, points, components, data, path, what);
+                    break;
+                case TINYGLTF_COMPONENT_TYPE_UNSIGNED_INT:
+                    convertAll<uint32_t>(*att, points, components, data, path, what);
+                    break;
+                case TINYGLTF_COMPONENT_TYPE_FLOAT:
+                    convertAll<float>(*att, points, components, data, path, what);
+                    break;
+                default:
+                    fail(path, what + " has an invalid component type " +
+                                   std::to_string(acc.componentType));
             }
             acc.bufferView = addBuffer(std::move(data));
             acc.byteOffset = 0;

@@ -15,7 +15,8 @@
 namespace toonkit {
 
 struct GltfPrepass {
-    std::string bytes;  // what tinygltf is to load (the input, or the input with the Draco indices set aside)
+    std::string bytes;  // what tinygltf is to load (the input, or the input with the Draco indices
+                        // set aside)
     struct DracoPrimitive {
         int mesh, primitive, indices;  // indices: the accessor set aside, -1 for none
     };
@@ -27,6 +28,7 @@ struct GltfPrepass {
 GltfPrepass prepareGltf(const std::string& bytes, bool binary, const std::string& path);
 
 // Decodes every Draco primitive into new buffers that its accessors then point at.
-void decodeDracoPrimitives(tinygltf::Model& model, const GltfPrepass& prepass, const std::string& path);
+void decodeDracoPrimitives(tinygltf::Model& model, const GltfPrepass& prepass,
+                           const std::string& path);
 
 }  // namespace toonkit

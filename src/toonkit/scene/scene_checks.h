@@ -12,6 +12,7 @@ namespace toonkit {
 // An object-space outline (_OutlineSpace object) whose _OutlineSize is over 10% of the
 // bounding radius of an object it is drawn on was made for a model of another scale: one
 // warning per material, naming the objects and suggesting world or screen space.
-void warnOversizedObjectOutlines(const Scene& scene, const std::vector<Material>& materials, Diagnostics& diag);
+void warnOversizedObjectOutlines(const Scene& scene, const std::vector<Material>& materials,
+                                 Diagnostics& diag);
 
 }  // namespace toonkit
