@@ -92,6 +92,7 @@ std::string toonkitCommand(const ValidateConfig& c, std::vector<std::string> wor
     words.insert(words.begin(), c.toonkitExecutable);
     words.push_back(scene);
     for (const auto& m : c.materialArgs) words.insert(words.end(), {"--material", m});
+    words.insert(words.end(), c.poseArgs.begin(), c.poseArgs.end());
     words.insert(words.end(), {"--width", std::to_string(c.width), "--height", std::to_string(c.height), "-o", output});
     return shellQuote(words);
 }
@@ -118,7 +119,11 @@ ValidateReport runValidation(const ValidateConfig& cfg, const Scene& scene, cons
                              const std::function<void(const std::string&)>& progress) {
     ValidateReport report;
     report.config = cfg;
-    for (const auto& m : materials) report.materialNames.push_back(m.name);
+    // The table names the glTF materials (the slots), not the files bound to them.
+    for (size_t i = 0; i < materials.size(); ++i)
+        report.materialNames.push_back(i < scene.materialSlots.size() && !scene.materialSlots[i].name.empty()
+                                           ? scene.materialSlots[i].name
+                                           : materials[i].name);
     fs::create_directories(cfg.reportDir);
     const fs::path dir = fs::absolute(cfg.reportDir);
     using Clock = std::chrono::steady_clock;
