@@ -60,46 +60,9 @@ endif()
 
 set(TOONKIT_TEMPLATES pov_templates/hbtoon.inc blender_scripts/hbtoon_blender.py
   thresholds/pov.json thresholds/blender.json thresholds/toonkit.json)
-set(TOONKIT_TEMPLATES_CPP ${CMAKE_BINARY_DIR}/generated/templates.cpp)
-list(TRANSFORM TOONKIT_TEMPLATES PREPEND ${CMAKE_SOURCE_DIR}/ OUTPUT_VARIABLE TOONKIT_TEMPLATE_PATHS)
-string(REPLACE ";" "|" TOONKIT_TEMPLATES_ARG "${TOONKIT_TEMPLATES}")
-add_custom_command(OUTPUT ${TOONKIT_TEMPLATES_CPP}
-  COMMAND ${CMAKE_COMMAND} -DOUT=${TOONKIT_TEMPLATES_CPP} -DFILES=${TOONKIT_TEMPLATES_ARG}
-          -DROOT=${CMAKE_SOURCE_DIR} -P ${CMAKE_SOURCE_DIR}/cmake/embed_templates.cmake
-  DEPENDS ${TOONKIT_TEMPLATE_PATHS} ${CMAKE_SOURCE_DIR}/cmake/embed_templates.cmake
-  COMMENT "Embedding exporter templates" VERBATIM)
-
-add_library(toonkit_core STATIC
-  ${TOONKIT_TEMPLATES_CPP}
-  src/toonkit/export/pov_exporter.cpp
-  src/toonkit/export/blender_exporter.cpp
-  src/toonkit/export/render_external.cpp
-  src/toonkit/validate/subprocess.cpp
-  src/toonkit/validate/validate.cpp
-  src/toonkit/util/error.cpp
-  src/toonkit/util/fileutil.cpp
-  src/toonkit/util/threadpool.cpp
-  src/toonkit/material/material.cpp
-  src/toonkit/material/unity_mat.cpp
-  src/toonkit/material/json_material.cpp
-  src/toonkit/model/hbtoon.cpp
-  src/toonkit/model/hbtoon_batch.cpp
-  src/toonkit/model/outline.cpp
-  src/toonkit/scene/gltf_loader.cpp
-  src/toonkit/scene/gltf_writer.cpp
-  src/toonkit/scene/primitives.cpp
-  src/toonkit/scene/topology.cpp
-  src/toonkit/raster/rasterizer.cpp
-  src/toonkit/raster/renderer.cpp
-  src/toonkit/image/image.cpp
-  src/toonkit/image/compare.cpp
-)
-target_include_directories(toonkit_core PUBLIC src)
-target_compile_options(toonkit_core PRIVATE ${TOONKIT_WARNINGS})
-target_compile_definitions(toonkit_core PUBLIC
-  TOONKIT_SOURCE_DIR="${CMAKE_SOURCE_DIR}")
-target_link_libraries(toonkit_core PUBLIC glm::glm PkgConfig::OIIO yaml-cpp
-  nlohmann_json::nlohmann_json Threads::Threads)
+# The core library, one target per folder of src/toonkit/, each linked only to the layers
+# below it (src/toonkit/CMakeLists.txt); toonkit_core is all of them.
+add_subdirectory(src/toonkit)
 
 add_executable(toonkit
   src/cli/main.cpp
@@ -111,7 +74,7 @@ add_executable(toonkit
   src/cli/cmd_convert.cpp
 )
 target_compile_options(toonkit PRIVATE ${TOONKIT_WARNINGS})
-target_link_libraries(toonkit PRIVATE toonkit_core CLI11::CLI11 toonkit_malloc)
+target_link_libraries(toonkit PRIVATE toonkit_validate CLI11::CLI11 toonkit_malloc)
 
 add_executable(toonkit_gen_assets tools/gen_assets.cpp)
 target_link_libraries(toonkit_gen_assets PRIVATE toonkit_core)

@@ -16,6 +16,22 @@ target_include_directories(toonkit_tests PRIVATE unit)
 include(GoogleTest)
 gtest_discover_tests(toonkit_tests)
 
+# --- structure: src/toonkit's folders are layers (src/toonkit/CMakeLists.txt) -------------
+find_package(Python3 REQUIRED COMPONENTS Interpreter)
+set(LAYERING ${CMAKE_CURRENT_SOURCE_DIR}/layering.py)
+set(LAYERING_DATA ${CMAKE_CURRENT_SOURCE_DIR}/data/layering)
+add_test(NAME layering COMMAND Python3::Interpreter ${LAYERING} ${CMAKE_BINARY_DIR}/layers.txt
+  ${CMAKE_SOURCE_DIR}/src/toonkit)
+# The check itself refuses what it should: an upward include, a cycle, an undeclared folder.
+foreach(bad layers cycle missing)
+  add_test(NAME layering.refuses_${bad} COMMAND Python3::Interpreter ${LAYERING} ${LAYERING_DATA}/${bad}.txt
+    ${LAYERING_DATA}/src)
+endforeach()
+# (A pass regular expression replaces the exit status: each must print its own refusal.)
+set_tests_properties(layering.refuses_layers PROPERTIES PASS_REGULAR_EXPRESSION "util/a.h:4: util/ includes toonkit/scene/")
+set_tests_properties(layering.refuses_cycle PROPERTIES PASS_REGULAR_EXPRESSION "cycle: util -> scene -> util")
+set_tests_properties(layering.refuses_missing PROPERTIES PASS_REGULAR_EXPRESSION "src/scene: a folder of src/toonkit that is not a layer")
+
 # --- end to end: golden renders -------------------------------------------------------
 set(ASSETS ${CMAKE_SOURCE_DIR}/assets)
 set(GOLDEN ${CMAKE_CURRENT_SOURCE_DIR}/golden)

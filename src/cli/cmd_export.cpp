@@ -1,15 +1,12 @@
 #include <filesystem>
+#include <functional>
 #include <fstream>
 #include <iostream>
 #include <memory>
 #include <sstream>
 
 #include "cli/common.h"
-#include "toonkit/export/blender_exporter.h"
-#include "toonkit/export/pov_exporter.h"
-#include "toonkit/export/render_external.h"
-#include "toonkit/export/templates.h"
-#include "toonkit/image/image.h"
+#include "toonkit/export/backends.h"
 #include "toonkit/raster/renderer.h"
 #include "toonkit/util/fileutil.h"
 
@@ -59,54 +56,34 @@ void addExportOptions(CLI::App* app, ExportArgs& a, const std::string& what) {
 Command addExportCommand(CLI::App& root) {
     CLI::App* app = root.add_subcommand("export", "Export a scene and its HBToon materials to POV-Ray or Blender");
     app->require_subcommand(1);
-
-    auto pov = std::make_shared<ExportArgs>();
-    CLI::App* povApp = app->add_subcommand(
-        "pov",
-        "Write a POV-Ray 3.7 scene (OUT.pov), hbtoon.inc beside it, and OUT_meshes.inc for large meshes.\n"
-        "Render it with: povray +IOUT.pov +OIMAGE.png +W<width> +H<height> -D");
-    addExportOptions(povApp, *pov, "output scene (.pov)");
-
-    auto run = [pov]() {
-        Prepared p = prepare(*pov, ".pov", "export pov");
-        PovExportOptions o;
-        o.width = pov->scene.width;
-        o.height = pov->scene.height;
-        o.background = p.background;
-        std::vector<std::string> written = writePovFiles(pov->output, p.loaded.scene, p.loaded.materials, o);
-        std::string list;
-        for (const auto& w : written) list += (list.empty() ? "" : ", ") + w;
-        std::cerr << "toonkit export pov: wrote " << list << "\n";
-        if (!pov->render.empty()) {
-            ExternalRender r = renderPov(pov->output, pov->render, o.width, o.height, pov->timeout);
-            std::cerr << "toonkit export pov: " << r.summary << "\n";
-        }
-        return 0;
-    };
-    auto bl = std::make_shared<ExportArgs>();
-    CLI::App* blApp = app->add_subcommand(
-        "blender",
-        "Write a Blender 3.4 Python script that builds the scene with HBToon node materials.\n"
-        "  blender -b --factory-startup -P OUT.py -- -o IMAGE.png      renders it (EEVEE)\n"
-        "  blender -b --factory-startup -P OUT.py -- --save FILE.blend saves it for artists");
-    addExportOptions(blApp, *bl, "output script (.py)");
-    auto runBlender = [bl]() {
-        Prepared p = prepare(*bl, ".py", "export blender");
-        BlenderExportOptions o;
-        o.width = bl->scene.width;
-        o.height = bl->scene.height;
-        o.background = p.background;
-        writeBlenderSceneFile(bl->output, p.loaded.scene, p.loaded.materials, o);
-        std::cerr << "toonkit export blender: wrote " << bl->output << "\n";
-        if (!bl->render.empty()) {
-            ExternalRender r = renderBlender(bl->output, bl->render, bl->timeout);
-            std::cerr << "toonkit export blender: " << r.summary << "\n";
-        }
-        return 0;
-    };
-    return {app, [povApp, run, blApp, runBlender]() {
-                if (povApp->parsed()) return run();
-                if (blApp->parsed()) return runBlender();
+    // One subcommand per renderer backend that exports (export/backends.h).
+    std::vector<std::pair<CLI::App*, std::function<int()>>> subcommands;
+    for (const RendererBackend& backend : rendererBackends()) {
+        if (!backend.exports()) continue;
+        auto args = std::make_shared<ExportArgs>();
+        const std::string ext = backend.exportExtension;
+        CLI::App* sub = app->add_subcommand(backend.name, backend.exportHelp);
+        addExportOptions(sub, *args, "output " + std::string(ext == ".py" ? "script" : "scene") + " (" + ext + ")");
+        const std::string command = "export " + std::string(backend.name);
+        subcommands.emplace_back(sub, [args, &backend, ext, command]() {
+            Prepared p = prepare(*args, ext, command);
+            ExportSettings settings{args->scene.width, args->scene.height, p.background};
+            std::vector<std::string> written =
+                backend.writeExport(args->output, p.loaded.scene, p.loaded.materials, settings);
+            std::string list;
+            for (const auto& w : written) list += (list.empty() ? "" : ", ") + w;
+            std::cerr << "toonkit " << command << ": wrote " << list << "\n";
+            if (!args->render.empty()) {
+                ExternalRender r = renderExport(backend, args->output, args->render, settings.width, settings.height,
+                                                args->timeout);
+                std::cerr << "toonkit " << command << ": " << r.summary << "\n";
+            }
+            return 0;
+        });
+    }
+    return {app, [subcommands]() {
+                for (const auto& [sub, run] : subcommands)
+                    if (sub->parsed()) return run();
                 return 2;
             }};
 }

@@ -3,6 +3,7 @@
 #include <sstream>
 
 #include "cli/common.h"
+#include "toonkit/export/backends.h"
 #include "toonkit/raster/renderer.h"
 #include "toonkit/validate/validate.h"
 
@@ -11,7 +12,7 @@ namespace toonkit::cli {
 namespace {
 struct ValidateArgs {
     SceneOptions scene;
-    std::string renderers = "toonkit,blender,pov";
+    std::string renderers = rendererNameList(",");
     std::string report;
     std::string thresholdsDir;
     double timeout = 600;
@@ -28,7 +29,7 @@ Command addValidateCommand(CLI::App& root) {
         "DIR/report.json and DIR/index.html. Exit status 0 only if every pair passes; a renderer\n"
         "that is missing or fails counts as a failure.");
     addSceneOptions(*app, a->scene);
-    app->add_option("--renderers", a->renderers, "comma-separated: toonkit,blender,pov")->capture_default_str();
+    app->add_option("--renderers", a->renderers, "comma-separated: " + rendererNameList(","))->capture_default_str();
     app->add_option("--report", a->report, "folder for the report and its images")->required();
     app->add_option("--thresholds-dir", a->thresholdsDir,
                     "folder with <renderer>.json thresholds (default: toonkit's own, from thresholds/)");
@@ -51,8 +52,8 @@ Command addValidateCommand(CLI::App& root) {
                 std::stringstream ss(a->renderers);
                 std::string r;
                 while (std::getline(ss, r, ',')) {
-                    if (r != "toonkit" && r != "blender" && r != "pov")
-                        usageError("--renderers: unknown renderer '" + r + "' (known: toonkit, blender, pov)");
+                    if (!findRendererBackend(r))
+                        usageError("--renderers: unknown renderer '" + r + "' (known: " + rendererNameList() + ")");
                     c.renderers.push_back(r);
                 }
                 LoadedScene loaded = loadSceneAndMaterials(a->scene, "validate");
@@ -62,7 +63,7 @@ Command addValidateCommand(CLI::App& root) {
                 writeValidateReport(rep);
                 std::cout << "report: " << c.reportDir << "/index.html (and report.json)\n";
                 for (const auto& res : rep.results)
-                    if (res.name != "toonkit")
+                    if (!res.reference)
                         std::cout << "toonkit vs " << res.name << ": "
                                   << (!res.ran ? std::string("FAILURE (") + res.failure.substr(0, res.failure.find('\n')) + ")"
                                                : std::string(toString(res.diff->verdict)))

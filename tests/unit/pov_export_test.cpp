@@ -6,6 +6,7 @@
 
 #include "test_paths.h"
 #include "toonkit/export/pov_exporter.h"
+#include "toonkit/model/outline.h"
 #include "toonkit/export/templates.h"
 #include "toonkit/scene/gltf_writer.h"
 #include <glm/gtc/matrix_transform.hpp>

@@ -8,9 +8,9 @@
 
 #include "toonkit/util/fileutil.h"
 
-#include "toonkit/export/pov_exporter.h"
 #include "toonkit/export/templates.h"
-#include "toonkit/raster/renderer.h"
+#include "toonkit/model/outline.h"
+#include "toonkit/scene/frame.h"
 
 namespace toonkit {
 
@@ -55,7 +55,7 @@ void writeScript(std::ostream& out, const json& data, const std::string& header)
 
 void writeBlenderScene(std::ostream& out, const Scene& s, const std::vector<Material>& materials,
                        const BlenderExportOptions& o) {
-    const FrameSetup f = computeFrameSetup(s, o.width, o.height, 2048);
+    const FrameSetup f = computeFrameSetup(s, o.width, o.height, kDefaultShadowMapSize);
     json data;
     data["kind"] = "scene";
     data["source"] = s.path;

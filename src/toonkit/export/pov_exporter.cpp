@@ -12,7 +12,7 @@
 #include "toonkit/util/fileutil.h"
 
 #include "toonkit/model/outline.h"
-#include "toonkit/raster/renderer.h"
+#include "toonkit/scene/frame.h"
 
 namespace toonkit {
 
@@ -102,27 +102,9 @@ glm::vec3 povHighlightHalfVector(const MeshInstance& mesh, const glm::vec3& came
     return best;
 }
 
-std::vector<glm::vec3> outlineHullWorldPositions(const MeshInstance& mesh, const Material& m, const glm::mat4& clipFromWorld,
-                                                 float aspect) {
-    OutlineTransform xf{mesh.worldFromObject, glm::inverseTranspose(glm::mat3(mesh.worldFromObject)), clipFromWorld, aspect};
-    std::vector<glm::vec3> smooth;
-    if (m.outlineNormals == OutlineNormals::Smooth) smooth = smoothOutlineNormals(mesh.objectPositions, mesh.objectNormals);
-    const auto& normals = smooth.empty() ? mesh.objectNormals : smooth;
-    const glm::mat4 worldFromClip = glm::inverse(clipFromWorld);
-    std::vector<glm::vec3> out(mesh.objectPositions.size());
-    for (size_t v = 0; v < out.size(); ++v) {
-        // Unprojecting the hull's clip position keeps its pixel and moves it along the camera
-        // ray to the offset depth: what a depth test sees of z_clip += _DepthOffset.
-        glm::vec4 c = outlineClipPosition(m, xf, mesh.objectPositions[v], normals[v]);
-        glm::vec4 w = worldFromClip * c;
-        out[v] = glm::vec3(w) / w.w;
-    }
-    return out;
-}
-
 void writePovScene(std::ostream& out, std::ostream* meshesOut, const Scene& s, const std::vector<Material>& materials,
                    const PovExportOptions& o) {
-    const FrameSetup f = computeFrameSetup(s, o.width, o.height, 2048);
+    const FrameSetup f = computeFrameSetup(s, o.width, o.height, kDefaultShadowMapSize);
     const glm::mat4 worldFromView = glm::inverse(f.viewFromWorld);
     const glm::vec3 right = glm::normalize(glm::vec3(worldFromView[0]));
     const glm::vec3 up = glm::normalize(glm::vec3(worldFromView[1]));

@@ -42,9 +42,4 @@ std::string povColor(const glm::vec4& c);
 // The half vector used for an object's N.H: H at the visible vertex where N.H is largest.
 glm::vec3 povHighlightHalfVector(const MeshInstance& mesh, const glm::vec3& cameraPosition, const glm::vec3& towardsLight);
 
-// World-space hull vertices exactly where toonkit's outline pass puts them (inflation in the
-// material's outline space, then the clip-z depth offset as a move along the camera ray).
-std::vector<glm::vec3> outlineHullWorldPositions(const MeshInstance& mesh, const Material& m, const glm::mat4& clipFromWorld,
-                                                 float aspect);
-
 }  // namespace toonkit

@@ -4,26 +4,15 @@
 
 #include "toonkit/util/error.h"
 #include "toonkit/util/fileutil.h"
-#include "toonkit/validate/subprocess.h"
+#include "toonkit/util/subprocess.h"
 
 namespace fs = std::filesystem;
 
 namespace toonkit {
 
-std::string shellQuote(const std::vector<std::string>& argv) {
-    std::string out;
-    for (const auto& a : argv) {
-        if (!out.empty()) out += ' ';
-        bool plain = !a.empty() && a.find_first_not_of("abcdefghijklmnopqrstuvwxyzABCDEFGHIJKLMNOPQRSTUVWXYZ0123456789-_./=+,:") == std::string::npos;
-        if (plain) {
-            out += a;
-        } else {
-            out += '\'';
-            for (char c : a) out += c == '\'' ? std::string("'\\''") : std::string(1, c);
-            out += '\'';
-        }
-    }
-    return out;
+std::string shellCommandLine(const RenderCommand& c) {
+    std::string line = shellQuote(c.argv);
+    return c.workingDir.empty() ? line : "cd " + shellQuote({c.workingDir}) + " && " + line;
 }
 
 namespace {
@@ -56,24 +45,9 @@ ExternalRender runRenderer(const std::string& name, const std::vector<std::strin
 
 }  // namespace
 
-ExternalRender renderPov(const std::string& scenePath, const std::string& imagePath, int width, int height,
-                         double timeoutSeconds) {
-    TempFolder tmp("toonkit-pov");
-    fs::path scene = fs::absolute(scenePath);
-    std::string produced = tmp.file("render.png");
-    std::vector<std::string> argv = {"povray", "+I" + scene.filename().string(), "+O" + produced,
-                                     "+W" + std::to_string(width), "+H" + std::to_string(height),
-                                     "-D", "-A", "+FN8", "-V", "-GS", "-GR"};
-    return runRenderer("povray", argv, scene.parent_path().string(), produced, imagePath, tmp.file("povray.log"),
-                       timeoutSeconds);
-}
-
-ExternalRender renderBlender(const std::string& scriptPath, const std::string& imagePath, double timeoutSeconds) {
-    TempFolder tmp("toonkit-blender");
-    std::string produced = tmp.file("render.png");
-    std::vector<std::string> argv = {"blender", "-b", "--factory-startup", "--python-exit-code", "1",
-                                     "-P", fs::absolute(scriptPath).string(), "--", "-o", produced};
-    return runRenderer("blender", argv, tmp.path(), produced, imagePath, tmp.file("blender.log"), timeoutSeconds);
+ExternalRender runRenderCommand(const std::string& program, const RenderCommand& command, const std::string& producedImage,
+                                const std::string& imagePath, const std::string& logPath, double timeoutSeconds) {
+    return runRenderer(program, command.argv, command.workingDir, producedImage, imagePath, logPath, timeoutSeconds);
 }
 
 }  // namespace toonkit

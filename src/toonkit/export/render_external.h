@@ -1,7 +1,8 @@
 #pragma once
-// Rendering an exported scene with the real POV-Ray or Blender, under a timeout, in a private
-// temporary folder. Failures throw toonkit::Error (ErrorKind::External) that say which renderer
-// failed and why, with the last lines of its log.
+// Running a renderer's command line: under a timeout, its output to a log, in a given or a
+// private temporary folder. Failures throw toonkit::Error (ErrorKind::External) that say
+// which renderer failed and why, with the last lines of its log. Which command each
+// renderer gets is in export/backends.h.
 
 #include <string>
 #include <vector>
@@ -13,13 +14,19 @@ struct ExternalRender {
     std::string summary;
 };
 
-// povray +I<scene> +O<image> +W +H -D -A, run in the scene's folder.
-ExternalRender renderPov(const std::string& scenePath, const std::string& imagePath, int width, int height,
-                         double timeoutSeconds);
+// A command line and the folder it runs in (empty: a private temporary folder).
+struct RenderCommand {
+    std::vector<std::string> argv;
+    std::string workingDir;
+};
 
-// blender -b --factory-startup --python-exit-code 1 -P <script> -- -o <image>
-ExternalRender renderBlender(const std::string& scriptPath, const std::string& imagePath, double timeoutSeconds);
+// The command as a person would type it in a shell: "cd DIR && argv...", each word quoted
+// where it needs to be.
+std::string shellCommandLine(const RenderCommand& command);
 
-std::string shellQuote(const std::vector<std::string>& argv);
+// Runs `command` (writing `producedImage`) under `program`'s name in messages; moves
+// `producedImage` to `imagePath` only if it is complete. `logPath` receives its output.
+ExternalRender runRenderCommand(const std::string& program, const RenderCommand& command, const std::string& producedImage,
+                                const std::string& imagePath, const std::string& logPath, double timeoutSeconds);
 
 }  // namespace toonkit

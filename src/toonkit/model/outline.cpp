@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdint>
+#include <glm/gtc/matrix_inverse.hpp>
 #include <unordered_map>
 
 namespace toonkit {
@@ -126,6 +127,24 @@ std::vector<glm::vec3> smoothOutlineNormals(std::span<const glm::vec3> positions
                 }
         double len = glm::length(sum);
         out[i] = len > 1e-12 ? glm::vec3(sum / len) : normals[i];
+    }
+    return out;
+}
+
+std::vector<glm::vec3> outlineHullWorldPositions(const MeshInstance& mesh, const Material& m, const glm::mat4& clipFromWorld,
+                                                 float aspect) {
+    OutlineTransform xf{mesh.worldFromObject, glm::inverseTranspose(glm::mat3(mesh.worldFromObject)), clipFromWorld, aspect};
+    std::vector<glm::vec3> smooth;
+    if (m.outlineNormals == OutlineNormals::Smooth) smooth = smoothOutlineNormals(mesh.objectPositions, mesh.objectNormals);
+    const auto& normals = smooth.empty() ? mesh.objectNormals : smooth;
+    const glm::mat4 worldFromClip = glm::inverse(clipFromWorld);
+    std::vector<glm::vec3> out(mesh.objectPositions.size());
+    for (size_t v = 0; v < out.size(); ++v) {
+        // Unprojecting the hull's clip position keeps its pixel and moves it along the camera
+        // ray to the offset depth: what a depth test sees of z_clip += _DepthOffset.
+        glm::vec4 c = outlineClipPosition(m, xf, mesh.objectPositions[v], normals[v]);
+        glm::vec4 w = worldFromClip * c;
+        out[v] = glm::vec3(w) / w.w;
     }
     return out;
 }

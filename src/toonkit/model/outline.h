@@ -8,6 +8,7 @@
 #include <vector>
 
 #include "toonkit/material/material.h"
+#include "toonkit/scene/scene.h"
 
 namespace toonkit {
 
@@ -32,5 +33,10 @@ glm::vec4 outlineClipPosition(const Material& m, const OutlineTransform& xf, con
 // (each coordinate within 1e-6). Zero-length sums fall back to the vertex's own normal.
 std::vector<glm::vec3> smoothOutlineNormals(std::span<const glm::vec3> positions,
                                             std::span<const glm::vec3> normals);
+
+// World-space hull vertices exactly where toonkit's outline pass puts them (inflation in the
+// material's outline space, then the clip-z depth offset as a move along the camera ray).
+std::vector<glm::vec3> outlineHullWorldPositions(const MeshInstance& mesh, const Material& m, const glm::mat4& clipFromWorld,
+                                                 float aspect);
 
 }  // namespace toonkit

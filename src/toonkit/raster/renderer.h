@@ -10,6 +10,7 @@
 #include "toonkit/material/material.h"
 #include "toonkit/model/hbtoon.h"
 #include "toonkit/raster/rasterizer.h"
+#include "toonkit/scene/frame.h"
 #include "toonkit/scene/scene.h"
 
 namespace toonkit {
@@ -18,7 +19,7 @@ struct RenderOptions {
     int width = 640, height = 480;
     int samples = 1;  // per pixel: 1, 4, 9 or 16 (an n×n grid, box-filtered)
     std::optional<glm::vec3> background;  // none: black with alpha 0
-    int shadowMapSize = 2048;
+    int shadowMapSize = kDefaultShadowMapSize;
     bool shadows = true;   // off: s = 1 everywhere and no shadow pass (benchmarks)
     bool outlines = true;  // off: no outline pass (benchmarks)
     // When set (and samples == 1): per pixel, which material and which toon band it shows,
@@ -43,20 +44,6 @@ struct RenderStats {
     RasterStats shadowPass, mainPass;
     uint64_t shadedPixels = 0;
 };
-
-// Everything about the camera and light that the passes share; exporters use it too, so
-// that Blender and POV-Ray see exactly what toonkit sees.
-struct FrameSetup {
-    glm::mat4 viewFromWorld, clipFromView, clipFromWorld;
-    glm::vec3 cameraPosition;
-    float aspect, znear, zfar, yfov;
-    glm::mat4 lightClipFromWorld;  // orthographic, fitted to what the camera sees
-    float shadowTexelWorld;        // world size of one shadow-map texel
-    float shadowDepthRange;        // world depth the shadow map's [0, 1] spans
-};
-// `bounds`: scene.worldBounds() when the caller has it already.
-FrameSetup computeFrameSetup(const Scene& scene, int width, int height, int shadowMapSize,
-                             const Bounds* bounds = nullptr);
 
 // Perspective-correct barycentrics of the point at `ndc` in the triangle given by its clip
 // positions, straight from clip space (2D homogeneous rasterization, Olano & Greer 1997):

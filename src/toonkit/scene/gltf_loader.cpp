@@ -321,47 +321,6 @@ glm::mat4 withoutScale(const glm::mat4& m) {
 
 }  // namespace
 
-Bounds Scene::worldBounds() const {
-    Bounds b;
-    for (const auto& m : meshes)
-        for (const auto& p : m.objectPositions) b.extend(glm::vec3(m.worldFromObject * glm::vec4(p, 1)));
-    return b;
-}
-
-size_t Scene::triangleCount() const {
-    size_t n = 0;
-    for (const auto& m : meshes) n += m.triangleCount();
-    return n;
-}
-
-DirectionalLight unityDefaultLight() {
-    // Unity applies Euler angles Z, then X, then Y; a light shines along its local +Z.
-    const float rx = glm::radians(50.0f), ry = glm::radians(-30.0f);
-    glm::vec3 forwardUnity(std::cos(rx) * std::sin(ry), -std::sin(rx), std::cos(rx) * std::cos(ry));
-    glm::vec3 forwardGltf(forwardUnity.x, forwardUnity.y, -forwardUnity.z);
-    DirectionalLight l;
-    l.towardsLight = -glm::normalize(forwardGltf);
-    l.color = glm::vec3(1.0f, 0.957f, 0.839f);
-    l.intensity = 1;
-    l.rule = "no directional light in the scene: Unity's default (rotation 50, -30, 0; colour 1, 0.957, 0.839; intensity 1)";
-    return l;
-}
-
-Camera defaultCameraFraming(const Bounds& bounds, float aspect) {
-    Camera cam;
-    glm::vec3 center = bounds.empty() ? glm::vec3(0) : bounds.center();
-    float radius = bounds.empty() ? 1.0f : std::max(bounds.radius(), 1e-3f);
-    cam.yfov = glm::radians(40.0f);
-    float halfFov = 0.5f * std::min(cam.yfov, 2 * std::atan(std::tan(cam.yfov / 2) * aspect));
-    float distance = radius / std::sin(halfFov) * 1.05f;
-    glm::vec3 dir = glm::normalize(glm::vec3(0.45f, 0.35f, 1.0f));
-    glm::vec3 eye = center + dir * distance;
-    cam.worldFromCamera = glm::inverse(glm::lookAt(eye, center, glm::vec3(0, 1, 0)));
-    cam.znear = std::max(distance - radius * 1.5f, distance * 0.01f);
-    cam.zfar = distance + radius * 1.5f;
-    return cam;
-}
-
 Scene loadGltfScene(const std::string& path, const SceneLoadOptions& options, Diagnostics& diag) {
     std::error_code ec;
     if (!std::filesystem::exists(path, ec)) fail(path, "no such file");
@@ -455,57 +414,6 @@ Scene loadGltfSceneFromMemory(const std::string& bytes, const std::string& path,
         scene.light.rule += "; overridden by --light-intensity " + std::to_string(*options.lightIntensity);
     }
     return scene;
-}
-
-std::vector<MaterialBinding> parseMaterialBindings(const std::vector<std::string>& args) {
-    std::vector<MaterialBinding> out;
-    for (const auto& a : args) {
-        auto eq = a.find('=');
-        // A path may contain '=', so only a NAME=FILE whose FILE part exists counts as one.
-        if (eq != std::string::npos && eq > 0 && !std::filesystem::exists(a))
-            out.push_back({a.substr(0, eq), a.substr(eq + 1)});
-        else
-            out.push_back({"", a});
-    }
-    return out;
-}
-
-std::vector<Material> bindMaterials(const Scene& scene, const std::vector<MaterialBinding>& bindings,
-                                    Diagnostics& diag) {
-    std::vector<Material> out;
-    for (const auto& slot : scene.materialSlots)
-        out.push_back(defaultMaterialWithColor(slot.name.empty() ? "default" : slot.name, slot.baseColor));
-    std::vector<bool> named(out.size(), false);
-    for (const auto& b : bindings) {
-        if (b.slotName.empty()) continue;
-        size_t s = 0;
-        while (s < scene.materialSlots.size() && scene.materialSlots[s].name != b.slotName) ++s;
-        if (s == scene.materialSlots.size()) {
-            std::string names;
-            for (const auto& slot : scene.materialSlots)
-                if (!slot.name.empty()) names += (names.empty() ? "" : ", ") + slot.name;
-            usageError("--material " + b.slotName + "=" + b.file + ": the scene " + scene.path +
-                       " has no material named '" + b.slotName + "' (it has: " + (names.empty() ? "none" : names) + ")");
-        }
-        auto mats = loadMaterialFile(b.file, diag);
-        out[s] = mats.front();
-        named[s] = true;
-    }
-    for (const auto& b : bindings) {
-        if (!b.slotName.empty()) continue;
-        auto mats = loadMaterialFile(b.file, diag);
-        // A library file binds by name where it can, a single material binds everywhere.
-        for (size_t s = 0; s < out.size(); ++s) {
-            if (named[s]) continue;
-            if (mats.size() == 1) {
-                out[s] = mats.front();
-                continue;
-            }
-            for (const auto& m : mats)
-                if (m.name == scene.materialSlots[s].name) out[s] = m;
-        }
-    }
-    return out;
 }
 
 }  // namespace toonkit

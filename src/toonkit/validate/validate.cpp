@@ -7,13 +7,11 @@
 #include <nlohmann/json.hpp>
 #include <sstream>
 
-#include "toonkit/export/blender_exporter.h"
-#include "toonkit/export/pov_exporter.h"
-#include "toonkit/export/render_external.h"
-#include "toonkit/export/templates.h"
+#include "toonkit/export/backends.h"
 #include "toonkit/image/image.h"
 #include "toonkit/raster/renderer.h"
 #include "toonkit/util/fileutil.h"
+#include "toonkit/util/subprocess.h"
 
 namespace fs = std::filesystem;
 using nlohmann::json;
@@ -93,11 +91,6 @@ std::string sceneArgs(const ValidateConfig& c) {
 
 }  // namespace
 
-CompareThresholds builtinThresholds(const std::string& renderer) {
-    std::string name = "thresholds/" + renderer + ".json";
-    return parseThresholds(exportTemplate(name), "toonkit's built-in " + name);
-}
-
 bool RendererResult::passed() const {
     if (!ran) return false;
     return !diff || diff->verdict != Verdict::Failure;
@@ -122,7 +115,8 @@ ValidateReport runValidation(const ValidateConfig& cfg, const Scene& scene, cons
 
     // toonkit first: every other render is held against it.
     RendererResult tk;
-    tk.name = "toonkit";
+    tk.name = rendererBackends().front().name;
+    tk.reference = true;
     tk.image = "toonkit.png";
     tk.commands = {cfg.toonkitExecutable + " render " + sceneArgs(cfg) + " -o " + (dir / tk.image).string()};
     progress("[" + elapsed() + "] toonkit: rendering " + std::to_string(cfg.width) + "x" + std::to_string(cfg.height));
@@ -147,7 +141,9 @@ ValidateReport runValidation(const ValidateConfig& cfg, const Scene& scene, cons
     report.results.push_back(tk);
 
     for (const auto& name : cfg.renderers) {
-        if (name == "toonkit") continue;
+        const RendererBackend* backend = findRendererBackend(name);
+        if (!backend) throw Error("unknown renderer '" + name + "' (known: " + rendererNameList() + ")", ErrorKind::Usage);
+        if (!backend->exports()) continue;  // toonkit itself, the reference, rendered above
         RendererResult r;
         r.name = name;
         r.image = name + ".png";
@@ -157,29 +153,12 @@ ValidateReport runValidation(const ValidateConfig& cfg, const Scene& scene, cons
         fs::create_directories(sub);
         progress("[" + elapsed() + "] " + name + ": exporting and rendering (timeout " + fmt("%.0f s", cfg.timeoutSeconds) + ")");
         try {
-            ExternalRender er;
-            if (name == "blender") {
-                BlenderExportOptions o;
-                o.width = cfg.width;
-                o.height = cfg.height;
-                std::string path = (sub / "scene.py").string();
-                writeBlenderSceneFile(path, scene, materials, o);
-                r.commands = {cfg.toonkitExecutable + " export blender " + sceneArgs(cfg) + " -o " + path,
-                              "blender -b --factory-startup -P " + path + " -- -o " + (dir / r.image).string()};
-                er = renderBlender(path, (dir / r.image).string(), cfg.timeoutSeconds);
-            } else if (name == "pov") {
-                PovExportOptions o;
-                o.width = cfg.width;
-                o.height = cfg.height;
-                std::string path = (sub / "scene.pov").string();
-                writePovFiles(path, scene, materials, o);
-                r.commands = {cfg.toonkitExecutable + " export pov " + sceneArgs(cfg) + " -o " + path,
-                              "cd " + sub.string() + " && povray +Iscene.pov +O" + (dir / r.image).string() + " +W" +
-                                  std::to_string(cfg.width) + " +H" + std::to_string(cfg.height) + " -D -A"};
-                er = renderPov(path, (dir / r.image).string(), cfg.width, cfg.height, cfg.timeoutSeconds);
-            } else {
-                throw Error("unknown renderer '" + name + "' (known: toonkit, blender, pov)", ErrorKind::Usage);
-            }
+            const std::string path = (sub / ("scene" + std::string(backend->exportExtension))).string();
+            const std::string image = (dir / r.image).string();
+            backend->writeExport(path, scene, materials, ExportSettings{cfg.width, cfg.height, std::nullopt});
+            r.commands = {cfg.toonkitExecutable + " export " + name + " " + sceneArgs(cfg) + " -o " + path,
+                          shellCommandLine(backend->renderCommand(path, image, cfg.width, cfg.height))};
+            ExternalRender er = renderExport(*backend, path, image, cfg.width, cfg.height, cfg.timeoutSeconds);
             r.seconds = er.seconds;
             r.ran = true;
         } catch (const Error& e) {
@@ -230,7 +209,7 @@ json reportJson(const ValidateReport& rep) {
         e["seconds"] = r.seconds;
         e["image"] = r.image;
         e["commands"] = r.commands;
-        if (r.name != "toonkit") {
+        if (!r.reference) {
             e["pair"] = "toonkit-vs-" + r.name;
             e["verdict"] = !r.ran ? "FAILURE" : toString(r.diff->verdict);
             e["thresholds"] = json::parse(thresholdsJson(r.thresholds));
@@ -286,9 +265,9 @@ std::string reportHtml(const ValidateReport& rep) {
     // Failures first.
     std::vector<const RendererResult*> order;
     for (const auto& r : rep.results)
-        if (r.name != "toonkit" && !r.passed()) order.push_back(&r);
+        if (!r.reference && !r.passed()) order.push_back(&r);
     for (const auto& r : rep.results)
-        if (r.name != "toonkit" && r.passed()) order.push_back(&r);
+        if (!r.reference && r.passed()) order.push_back(&r);
     h << "<div class=\"card\"><table><tr><th>pair</th><th>verdict</th><th>mean |Δ| (1/255)</th><th>differing pixels</th>"
       << "<th>largest region bias</th><th>max ΔE2000 of a band</th><th>render time</th></tr>\n";
     for (const RendererResult* r : order) {

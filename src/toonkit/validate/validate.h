@@ -8,6 +8,7 @@
 #include <string>
 #include <vector>
 
+#include "toonkit/export/backends.h"
 #include "toonkit/image/compare.h"
 #include "toonkit/material/material.h"
 #include "toonkit/scene/scene.h"
@@ -18,7 +19,7 @@ struct ValidateConfig {
     std::string scenePath;
     std::vector<std::string> materialArgs;  // as given to --material, for the reproduce commands
     int width = 320, height = 240;
-    std::vector<std::string> renderers = {"toonkit", "blender", "pov"};
+    std::vector<std::string> renderers = rendererNames();  // export/backends.h
     std::string reportDir;
     double timeoutSeconds = 600;
     std::string thresholdsDir;  // empty: the thresholds built into toonkit (thresholds/*.json)
@@ -34,6 +35,7 @@ struct RegionStat {
 
 struct RendererResult {
     std::string name;
+    bool reference = false;  // toonkit's own render, which every other is held against
     bool ran = false;
     std::string failure;  // why it did not render, for a person
     double seconds = 0;
@@ -57,7 +59,5 @@ ValidateReport runValidation(const ValidateConfig& config, const Scene& scene, c
                              const std::function<void(const std::string&)>& progress);
 
 void writeValidateReport(const ValidateReport& report);
-
-CompareThresholds builtinThresholds(const std::string& renderer);
 
 }  // namespace toonkit

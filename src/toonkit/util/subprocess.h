@@ -25,6 +25,9 @@ ProcessResult runProcess(const std::vector<std::string>& argv, double timeoutSec
 // The last `lines` lines of a text file, for error messages.
 std::string tailOfFile(const std::string& path, int lines);
 
+// argv as one shell command line, each word single-quoted where it needs to be.
+std::string shellQuote(const std::vector<std::string>& argv);
+
 // Whether `program` is on PATH.
 bool programOnPath(const std::string& program);
 

@@ -1,4 +1,4 @@
-#include "toonkit/validate/subprocess.h"
+#include "toonkit/util/subprocess.h"
 
 #include <fcntl.h>
 #include <signal.h>
@@ -126,6 +126,22 @@ TempFolder::~TempFolder() {
     if (keep_) return;
     std::error_code ec;
     std::filesystem::remove_all(path_, ec);
+}
+
+std::string shellQuote(const std::vector<std::string>& argv) {
+    std::string out;
+    for (const auto& a : argv) {
+        if (!out.empty()) out += ' ';
+        bool plain = !a.empty() && a.find_first_not_of("abcdefghijklmnopqrstuvwxyzABCDEFGHIJKLMNOPQRSTUVWXYZ0123456789-_./=+,:") == std::string::npos;
+        if (plain) {
+            out += a;
+        } else {
+            out += '\'';
+            for (char c : a) out += c == '\'' ? std::string("'\\''") : std::string(1, c);
+            out += '\'';
+        }
+    }
+    return out;
 }
 
 }  // namespace toonkit

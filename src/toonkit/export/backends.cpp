@@ -1,0 +1,104 @@
+#include "toonkit/export/backends.h"
+
+#include <filesystem>
+
+#include "toonkit/export/blender_exporter.h"
+#include "toonkit/export/pov_exporter.h"
+#include "toonkit/export/templates.h"
+#include "toonkit/util/subprocess.h"
+
+namespace fs = std::filesystem;
+
+namespace toonkit {
+
+namespace {
+
+// --- POV-Ray 3.7 -------------------------------------------------------------------------
+std::vector<std::string> writePovExport(const std::string& path, const Scene& scene, const std::vector<Material>& materials,
+                                        const ExportSettings& settings) {
+    PovExportOptions o;
+    o.width = settings.width;
+    o.height = settings.height;
+    o.background = settings.background;
+    return writePovFiles(path, scene, materials, o);
+}
+
+// Run in the scene's folder, so that its #include "hbtoon.inc" is found. -D no display, -A
+// no antialiasing (pixel comparisons), +FN8 8-bit PNG, -V -GS -GR quiet.
+RenderCommand povRenderCommand(const std::string& scenePath, const std::string& imagePath, int width, int height) {
+    const fs::path scene = fs::absolute(scenePath);
+    return {{"povray", "+I" + scene.filename().string(), "+O" + fs::absolute(imagePath).string(),
+             "+W" + std::to_string(width), "+H" + std::to_string(height), "-D", "-A", "+FN8", "-V", "-GS", "-GR"},
+            scene.parent_path().string()};
+}
+
+// --- Blender 3.4 (EEVEE) -------------------------------------------------------------------
+std::vector<std::string> writeBlenderExport(const std::string& path, const Scene& scene,
+                                            const std::vector<Material>& materials, const ExportSettings& settings) {
+    BlenderExportOptions o;
+    o.width = settings.width;
+    o.height = settings.height;
+    o.background = settings.background;
+    writeBlenderSceneFile(path, scene, materials, o);
+    return {path};
+}
+
+// The script's size comes from its own data; --python-exit-code makes a Python error fail.
+RenderCommand blenderRenderCommand(const std::string& scriptPath, const std::string& imagePath, int, int) {
+    return {{"blender", "-b", "--factory-startup", "--python-exit-code", "1", "-P", fs::absolute(scriptPath).string(),
+             "--", "-o", fs::absolute(imagePath).string()},
+            ""};
+}
+
+const RendererBackend kBackends[] = {
+    {"toonkit", "", "", "", nullptr, nullptr},
+    {"blender", "blender", ".py",
+     "Write a Blender 3.4 Python script that builds the scene with HBToon node materials.\n"
+     "  blender -b --factory-startup -P OUT.py -- -o IMAGE.png      renders it (EEVEE)\n"
+     "  blender -b --factory-startup -P OUT.py -- --save FILE.blend saves it for artists",
+     writeBlenderExport, blenderRenderCommand},
+    {"pov", "povray", ".pov",
+     "Write a POV-Ray 3.7 scene (OUT.pov), hbtoon.inc beside it, and OUT_meshes.inc for large meshes.\n"
+     "Render it with: povray +IOUT.pov +OIMAGE.png +W<width> +H<height> -D",
+     writePovExport, povRenderCommand},
+};
+
+}  // namespace
+
+std::span<const RendererBackend> rendererBackends() { return kBackends; }
+
+const RendererBackend* findRendererBackend(std::string_view name) {
+    for (const auto& b : kBackends)
+        if (name == b.name) return &b;
+    return nullptr;
+}
+
+std::vector<std::string> rendererNames() {
+    std::vector<std::string> out;
+    for (const auto& b : kBackends) out.push_back(b.name);
+    return out;
+}
+
+std::string rendererNameList(const std::string& separator) {
+    std::string out;
+    for (const auto& b : kBackends) out += (out.empty() ? "" : separator) + std::string(b.name);
+    return out;
+}
+
+CompareThresholds builtinThresholds(const std::string& renderer) {
+    std::string name = "thresholds/" + renderer + ".json";
+    return parseThresholds(exportTemplate(name), "toonkit's built-in " + name);
+}
+
+ExternalRender renderExport(const RendererBackend& backend, const std::string& exportPath, const std::string& imagePath,
+                            int width, int height, double timeoutSeconds) {
+    if (!backend.exports()) throw Error(std::string("internal: ") + backend.name + " renders in-process");
+    TempFolder tmp(std::string("toonkit-") + backend.name);
+    const std::string produced = tmp.file("render.png");
+    RenderCommand command = backend.renderCommand(exportPath, produced, width, height);
+    if (command.workingDir.empty()) command.workingDir = tmp.path();
+    return runRenderCommand(backend.program, command, produced, imagePath,
+                            tmp.file(std::string(backend.program) + ".log"), timeoutSeconds);
+}
+
+}  // namespace toonkit

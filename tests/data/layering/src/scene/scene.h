@@ -1,0 +1,2 @@
+#pragma once
+#include "toonkit/util/a.h"
