@@ -23,24 +23,9 @@ import mathutils
 GROUP_NAME = "HBToon"
 SMOOTHSTEP_NAME = "HBToon Smoothstep"
 
-# (Unity name, kind, default, min, max, description). The order is the shader's.
-PARAMS = [
-    ("_Color", "color", (1, 1, 1, 1), 0, 1, "Base colour"),
-    ("_AmbientColor", "color", (0.5, 0.5, 0.5, 1), 0, 1, "Ambient colour, added last"),
-    ("_EnableShadows", "toggle", 1, 0, 1, "Toon diffuse lighting on; off = flat colour"),
-    ("_ShadowThreshold", "float", 0, -1, 1, "Where the light/shadow border sits, in N.L"),
-    ("_ShadowSmoothness", "float", 0.01, 0.01, 0.5, "Half-width of the smoothstep around the threshold"),
-    ("_EnableSpecularLight", "toggle", 0, 0, 1, "Specular highlight"),
-    ("_SpecularColor", "color", (1, 1, 1, 1), 0, 1, "Specular colour; only red shapes the highlight (as in Unity)"),
-    ("_SpecularSmoothness", "float", 0.001, 0.001, 0.02, "Half-width of the highlight's smoothstep"),
-    ("_SpecularIntensity", "float", 32, 0, 32, "The Blinn-Phong exponent is its square"),
-    ("_EnableRimlight", "toggle", 0, 0, 1, "Rim light"),
-    ("_RimColor", "color", (1, 1, 1, 1), 0, 1, "Rim colour"),
-    ("_RimSmoothness", "float", 0.01, 0.01, 0.5, "Half-width of the rim's smoothstep"),
-    ("_RimAmount", "float", 0.5, 0, 1, "How much of the rim is lit"),
-    ("_RimIntensity", "float", 1, 0, 1, "Rim strength"),
-    ("_EnableCastShadows", "toggle", 1, 0, 1, "This material receives shadows"),
-]
+# (Unity name, kind, default, min, max, description), the shader's surface properties in
+# its order: toonkit writes them ahead of this file (TOONKIT_PARAMS) from its parameter table.
+PARAMS = [tuple(row) for row in json.loads(TOONKIT_PARAMS)]
 
 
 # --- node helpers -------------------------------------------------------------------------
@@ -450,7 +435,7 @@ def build_scene(data):
     sun_data.color = (1, 1, 1)
     sun_data.angle = 0.0         # hard shadows
     sun_data.use_shadow = True
-    sun_data.shadow_buffer_bias = data.get("shadow_bias", 0.2)
+    sun_data.shadow_buffer_bias = 0.2
     sun_data.shadow_cascade_count = 1
     sun_data.shadow_cascade_max_distance = data["shadow_distance"]
     sun_data.shadow_cascade_fade = 0.0
@@ -497,9 +482,11 @@ def build_scene(data):
 
 def build_library(data):
     """A material library: every material as a node tree on the shared HBToon group."""
-    L = (GLTF_TO_BLENDER.to_3x3() @ mathutils.Vector(data.get("light_direction", (0.321, 0.766, 0.557)))).normalized()
+    # No scene, so no light: the HBToon group's Light Direction and Light Color get the
+    # defaults of hbtoon.inc's named parameters.
+    L = (GLTF_TO_BLENDER.to_3x3() @ mathutils.Vector((0.321, 0.766, 0.557))).normalized()
     for m in data["materials"]:
-        mat = hbtoon_material(m, L, data.get("light_color", (1, 1, 1)))
+        mat = hbtoon_material(m, L, (1, 1, 1))
         mat.use_fake_user = True  # kept in the .blend for appending even when unused
 
 

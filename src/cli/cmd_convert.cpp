@@ -12,6 +12,7 @@
 
 #include "cli/common.h"
 #include "toonkit/export/blender_exporter.h"
+#include "toonkit/export/parameter_text.h"
 #include "toonkit/export/pov_exporter.h"
 #include "toonkit/export/templates.h"
 #include "toonkit/material/io.h"
@@ -171,7 +172,7 @@ Command addConvertCommand(CLI::App& root) {
                                 << ", HBToon_Outline_" << c.id << ")\n";
                     }
                     inc << "\n#version HBToon_Materials_Inc_Temp;\n#end\n";
-                    writeTextFileAtomically((out / "hbtoon.inc").string(), exportTemplate("pov_templates/hbtoon.inc"));
+                    writeTextFileAtomically((out / "hbtoon.inc").string(), povMacrosInclude());
                     writeTextFileAtomically((out / "hbtoon_materials.inc").string(), inc.str());
                     written.push_back((out / "hbtoon_materials.inc").string() + " (with hbtoon.inc beside it)");
                 }

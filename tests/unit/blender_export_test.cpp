@@ -98,10 +98,10 @@ TEST(BlenderExport, EveryParameterUnderItsUnityName) {
     EXPECT_NEAR(props["_SpecularIntensity"].get<double>(), 9, 1e-6);
     EXPECT_EQ(props["_EnableRimlight"], 1.0);
     EXPECT_EQ(s.data["materials"][0]["name"], "Ball");
-    // The template's group declares every input the data names.
+    // The group declares every surface input the data names (TOONKIT_PARAMS, ahead of the template).
     for (const auto& p : hbtoonParams())
-        if (std::string(p.unityName).find("Outline") == std::string::npos && std::string(p.unityName) != "_DepthOffset")
-            EXPECT_NE(s.text.find(std::string("(\"") + p.unityName + "\","), std::string::npos) << p.unityName;
+        if (p.group == ParamInfo::Group::Surface)
+            EXPECT_NE(s.text.find(std::string("[\"") + p.unityName + "\","), std::string::npos) << p.unityName;
 }
 
 TEST(BlenderExport, OutlineHullIsLiveForObjectAndWorldWidths) {

@@ -39,7 +39,7 @@ TEST(UnityMat, ReadsFloatsColoursAndToggles) {
     EXPECT_FLOAT_EQ(m.rimAmount, 0.35f);
     EXPECT_FLOAT_EQ(m.outlineSize, 0.04f);
     EXPECT_FLOAT_EQ(m.depthOffset, 0.01f);
-    EXPECT_TRUE(m.enableOutline && m.enableRim && m.enableSpecular && m.enableShadows && m.enableCastShadows);
+    EXPECT_TRUE(m.enableOutline && m.enableRim && m.enableSpecular && m.enableShadows && m.receiveShadows);
     EXPECT_EQ(diag.warningCount(), 0u);
 }
 
@@ -61,7 +61,7 @@ TEST(UnityMat, MissingPropertiesTakeShaderDefaults) {
     EXPECT_EQ(m.ambientColor, d.ambientColor);
     EXPECT_FLOAT_EQ(m.specularIntensity, 32.0f);
     EXPECT_FLOAT_EQ(m.rimAmount, 0.5f);
-    EXPECT_TRUE(m.enableCastShadows);
+    EXPECT_TRUE(m.receiveShadows);
     EXPECT_TRUE(diag.contains("_RimAmount"));  // named among the defaulted ones
 }
 

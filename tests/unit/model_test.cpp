@@ -96,7 +96,7 @@ TEST(HBToon, QuirkNegativeThresholdLightsShadowedAreas) {
 
 TEST(HBToon, MaterialThatDoesNotReceiveShadowsIgnoresShadow) {
     Material m = plain();
-    m.enableCastShadows = false;
+    m.receiveShadows = false;
     ShadeInput in = facing();
     in.shadow = 0;
     EXPECT_FLOAT_EQ(shadeHBToonTerms(m, in).diffuse, 1.0f);
@@ -315,7 +315,7 @@ TEST(HBToon, BatchGivesTheSameBitsAsTheScalarModel) {
         m.enableShadows = trial & 1;
         m.enableSpecular = trial & 2;
         m.enableRim = trial & 4;
-        m.enableCastShadows = trial & 8;
+        m.receiveShadows = trial & 8;
         m.shadowThreshold = s(rng) * 0.5f;
         m.shadowSmoothness = 0.001f + u(rng) * 0.2f;
         m.specularColor = {u(rng), u(rng), u(rng), 1};

@@ -100,7 +100,7 @@ TEST(PovExport, MaterialParametersReachTheMacroInOrder) {
         m.specularIntensity = 7.5f;
         m.enableRim = true;
         m.rimAmount = 0.375f;
-        m.enableCastShadows = false;
+        m.receiveShadows = false;
     });
     std::smatch m;
     ASSERT_TRUE(std::regex_search(e.text, m, std::regex(R"(HBToon_TextureFlat\(<0.8, 0.4, 0.2>, <0.5, 0.5, 0.5>, 1, 0.25, 0.125,\s+1, <1, 1, 1>, 0.001, 7.5,\s+1, <1, 1, 1>, 0.01, 0.375, 1,\s+0, TK_LightDir)")))

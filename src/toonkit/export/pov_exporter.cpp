@@ -8,7 +8,7 @@
 #include <ostream>
 #include <sstream>
 
-#include "toonkit/export/templates.h"
+#include "toonkit/export/parameter_text.h"
 #include "toonkit/util/fileutil.h"
 
 #include "toonkit/model/outline.h"
@@ -51,12 +51,24 @@ void writeMesh2(std::ostream& out, const std::string& id, const std::vector<glm:
 
 }  // namespace
 
+// HBToon_Texture's surface arguments in the parameter table's order; a new line before
+// each toggle after the first, as the macro's signature is laid out.
 std::string povMaterialArguments(const Material& m) {
-    return rgb(m.color) + ", " + rgb(m.ambientColor) + ", " + std::to_string(m.enableShadows) + ", " +
-           num(m.shadowThreshold) + ", " + num(m.shadowSmoothness) + ",\n    " + std::to_string(m.enableSpecular) + ", " +
-           rgb(m.specularColor) + ", " + num(m.specularSmoothness) + ", " + num(m.specularIntensity) + ",\n    " +
-           std::to_string(m.enableRim) + ", " + rgb(m.rimColor) + ", " + num(m.rimSmoothness) + ", " + num(m.rimAmount) +
-           ", " + num(m.rimIntensity) + ",\n    " + std::to_string(m.enableCastShadows);
+    std::string out;
+    bool firstToggle = true;
+    for (const ParamInfo& p : hbtoonParams()) {
+        if (p.group != ParamInfo::Group::Surface) continue;
+        if (!out.empty()) out += p.kind == ParamInfo::Kind::Toggle && !firstToggle ? ",\n    " : ", ";
+        switch (p.kind) {
+            case ParamInfo::Kind::Color: out += rgb(m.*p.colorMember); break;
+            case ParamInfo::Kind::Float: out += num(m.*p.floatMember); break;
+            case ParamInfo::Kind::Toggle:
+                out += std::to_string(m.*p.toggleMember);
+                firstToggle = false;
+                break;
+        }
+    }
+    return out;
 }
 
 std::string povColor(const glm::vec4& c) { return rgb(c); }
@@ -73,7 +85,7 @@ std::vector<std::string> writePovFiles(const std::string& scenePath, const Scene
     writePovScene(scene, &meshes, s, materials, o);
     // The macros first, so the scene never names an include that is not there.
     std::vector<std::string> written = {(dir / o.macrosInclude).string()};
-    writeTextFileAtomically(written.back(), exportTemplate("pov_templates/hbtoon.inc"));
+    writeTextFileAtomically(written.back(), povMacrosInclude());
     if (!o.meshInclude.empty()) {
         written.push_back((dir / o.meshInclude).string());
         writeTextFileAtomically(written.back(), meshes.str());

@@ -51,15 +51,26 @@ const ParamInfo kParams[] = {
     {"_RimSmoothness", K::Float, 0.01f, 0.5f, &M::rimSmoothness, nullptr, nullptr, "half-width of the rim's smoothstep"},
     {"_RimAmount", K::Float, 0, 1, &M::rimAmount, nullptr, nullptr, "how much of the rim is lit"},
     {"_RimIntensity", K::Float, 0, 1, &M::rimIntensity, nullptr, nullptr, "rim strength"},
-    {"_EnableOutline", K::Toggle, 0, 1, nullptr, nullptr, &M::enableOutline, "inverted-hull outline"},
-    {"_OutlineSize", K::Float, 0, 0.1f, &M::outlineSize, nullptr, nullptr, "distance the hull is pushed out along the normal"},
-    {"_OutlineColor", K::Color, 0, 1, nullptr, &M::outlineColor, nullptr, "outline colour"},
-    {"_DepthOffset", K::Float, 0, 0.2f, &M::depthOffset, nullptr, nullptr, "clip-space z by which the hull is pushed back"},
-    {"_EnableCastShadows", K::Toggle, 0, 1, nullptr, nullptr, &M::enableCastShadows, "this material receives shadow-map shadows"},
+    {"_EnableOutline", K::Toggle, 0, 1, nullptr, nullptr, &M::enableOutline, "inverted-hull outline", ParamInfo::Group::Outline},
+    {"_OutlineSize", K::Float, 0, 0.1f, &M::outlineSize, nullptr, nullptr, "distance the hull is pushed out along the normal", ParamInfo::Group::Outline},
+    {"_OutlineColor", K::Color, 0, 1, nullptr, &M::outlineColor, nullptr, "outline colour", ParamInfo::Group::Outline},
+    {"_DepthOffset", K::Float, 0, 0.2f, &M::depthOffset, nullptr, nullptr, "clip-space z by which the hull is pushed back", ParamInfo::Group::Outline},
+    {"_EnableCastShadows", K::Toggle, 0, 1, nullptr, nullptr, &M::receiveShadows, "this material receives shadow-map shadows"},
 };
 }  // namespace
 
 std::span<const ParamInfo> hbtoonParams() { return kParams; }
+
+float ParamInfo::defaultNumber() const {
+    static const Material kDefaults;
+    if (kind == Kind::Toggle) return kDefaults.*toggleMember ? 1.0f : 0.0f;
+    return kind == Kind::Float ? kDefaults.*floatMember : 0.0f;
+}
+
+glm::vec4 ParamInfo::defaultColor() const {
+    static const Material kDefaults;
+    return kind == Kind::Color ? kDefaults.*colorMember : glm::vec4(0);
+}
 
 const ParamInfo* findParam(std::string_view unityName) {
     for (const auto& p : kParams)

@@ -42,16 +42,22 @@ struct Material {
     float outlineSize = 0;
     glm::vec4 outlineColor{0, 0, 0, 1};
     float depthOffset = 0;
-    bool enableCastShadows = true;  // "receives shadows", see the model
+    bool receiveShadows = true;  // Unity's _EnableCastShadows: whether the shadow map darkens it
     OutlineSpace outlineSpace = OutlineSpace::Object;
     OutlineNormals outlineNormals = OutlineNormals::Vertex;
 
     bool operator==(const Material&) const = default;
 };
 
-// One row of the parameter table: the Unity name and where the value lives.
+// One row of the parameter table: the Unity name, its kind, where the value lives (its
+// default is that member's in Material), the slider range and what it does. The readers,
+// the writers and the exporters' parameter lists (the Blender group's inputs, POV-Ray's
+// defaults, clamps and macro arguments) are all made from this table.
 struct ParamInfo {
     enum class Kind { Color, Float, Toggle };
+    // Surface: an input of the toon shading (HBToon_Texture, the Blender "HBToon" group);
+    // Outline: of the inverted hull, which toonkit builds itself.
+    enum class Group { Surface, Outline };
     const char* unityName;
     Kind kind;
     float minValue, maxValue;  // the shader's slider range (Float), or 0..1 (Toggle)
@@ -59,6 +65,11 @@ struct ParamInfo {
     glm::vec4 Material::*colorMember = nullptr;
     bool Material::*toggleMember = nullptr;
     const char* description = "";
+    Group group = Group::Surface;
+
+    // The value HBToon starts from: a Float's, a Toggle's as 0 or 1.
+    float defaultNumber() const;
+    glm::vec4 defaultColor() const;  // a Color's
 };
 
 // The 19 HBToon properties in the shader's order.

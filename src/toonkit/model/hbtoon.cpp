@@ -38,7 +38,7 @@ ShadeTerms shadeHBToonTerms(const PreparedMaterial& pm, const ShadeInput& in) {
     const glm::vec3 V = glm::normalize(in.cameraPosition - in.worldPosition);
 
     ShadeTerms t;
-    t.d = glm::dot(N, L) * (m.enableCastShadows ? in.shadow : 1.0f);
+    t.d = glm::dot(N, L) * (m.receiveShadows ? in.shadow : 1.0f);
     const float T = m.shadowThreshold, S = m.shadowSmoothness;
     t.diffuse = smoothstep(T - S, T + S, t.d);
     const glm::vec3 light = t.diffuse * in.lightColor;

@@ -69,7 +69,7 @@ void shadeHBToonBatch(const PreparedMaterial& pm, const ShadeBatchLight& light, 
     const float Lx = light.towardsLight.x, Ly = light.towardsLight.y, Lz = light.towardsLight.z;
     const float Cx = light.cameraPosition.x, Cy = light.cameraPosition.y, Cz = light.cameraPosition.z;
     const float T = m.shadowThreshold, S = m.shadowSmoothness;
-    const bool receives = m.enableCastShadows;
+    const bool receives = m.receiveShadows;
     float* __restrict diffuse = bt.diffuse;
     float* __restrict specular = bt.specular;
     float* __restrict rimTerm = bt.rim;

@@ -426,7 +426,7 @@ void Renderer::renderInto(const Scene& scene, const std::vector<Material>& mater
             if (batch.count() == 0) return;
             const Material& mat = materials[batchSlot];
             batch.interpolate(ndcY, W);
-            if (mat.enableCastShadows) shadowLookup.fill(batch.shade);
+            if (mat.receiveShadows) shadowLookup.fill(batch.shade);
             shadeHBToonBatch(prepared[batchSlot], light, batch.shade);
             const ShadeBatch& sb = batch.shade;
             if (direct8) {
