@@ -82,6 +82,13 @@ toonkit_cli(export_pov_bad_material 1 "nan.mat" ${CLI_OUT}/d.pov export pov ${SG
 toonkit_cli(validate_unknown_renderer 2 "unknown renderer 'maya'" - validate ${SG} --renderers toonkit,maya --report ${CLI_OUT}/v)
 toonkit_cli(convert_missing_input 1 "nope.mat: no such file" - convert ${CLI_OUT}/nope.mat -o ${CLI_OUT}/conv)
 
+# --stats is one JSON object on stdout (built with nlohmann::json), the pass counters named for
+# what they count.
+add_test(NAME cli.stats_json COMMAND $<TARGET_FILE:toonkit> render ${SG} --width 64 --height 48 --stats
+  -o ${CLI_OUT}/stats.png)
+set_tests_properties(cli.stats_json PROPERTIES PASS_REGULAR_EXPRESSION
+  "{\"load_ms\":[0-9.]+,\"render_ms\":[0-9.]+,.*\"shadow_triangles_set_up\":[0-9]+,.*\"main_triangles_in\":4994,.*\"main_phases_ms\":\\[[0-9.]+,[0-9.]+,[0-9.]+\\]}")
+
 # --- end to end: the external renderers agree with toonkit ----------------------------
 set(E2E ${CMAKE_CURRENT_SOURCE_DIR}/e2e/external.sh)
 function(toonkit_external renderer name)

@@ -1,7 +1,9 @@
 #include <chrono>
+#include <cmath>
 #include <cstdio>
 #include <iostream>
 #include <memory>
+#include <nlohmann/json.hpp>
 
 #include "cli/common.h"
 #include "toonkit/image/image.h"
@@ -18,7 +20,7 @@ struct RenderArgs {
     std::string background;
     bool stats = false;
     unsigned threads = 0;
-    int shadowMapSize = 2048;
+    int shadowMapSize = kDefaultShadowMapSize;
 };
 // Resident memory of this process, from /proc/self/statm (0 where there is none).
 double residentMb() {
@@ -32,6 +34,47 @@ double residentMb() {
 
 double msSince(std::chrono::steady_clock::time_point t) {
     return std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t).count();
+}
+
+// What --stats prints besides the renderer's own RenderStats.
+struct StatsLine {
+    double loadMs, renderMs, writeMs, renderRssGrowthMb;
+    size_t triangles;
+    unsigned threads;
+};
+
+// Milliseconds to the microsecond, so the line stays short.
+double ms(double v) { return std::round(v * 1000) / 1000; }
+
+// A pass's rasterizer counters, under keys prefixed with the pass ("shadow_triangles_set_up").
+void addPassJson(nlohmann::ordered_json& j, const std::string& pass, const RasterStats& p) {
+    j[pass + "_triangles_in"] = p.trianglesIn;
+    j[pass + "_triangles_cluster_culled"] = p.trianglesClusterCulled;
+    j[pass + "_triangles_set_up"] = p.trianglesSetUp;  // after culling and clipping
+    j[pass + "_fragments_tested"] = p.fragmentsTested;
+    j[pass + "_phases_ms"] = {ms(p.projectMs), ms(p.binMs), ms(p.rasterMs)};
+}
+
+// The --stats line.
+nlohmann::ordered_json statsJson(const StatsLine& l, const RenderOptions& ro, const RenderStats& rs) {
+    nlohmann::ordered_json j = {{"load_ms", ms(l.loadMs)},
+                                {"render_ms", ms(l.renderMs)},
+                                {"write_ms", ms(l.writeMs)},
+                                {"vertex_ms", ms(rs.vertexMs)},
+                                {"shadow_ms", ms(rs.shadowMs)},
+                                {"main_ms", ms(rs.mainMs)},
+                                {"shade_cpu_ms", ms(rs.shadeCpuMs)},
+                                {"resolve_ms", ms(rs.resolveMs)},
+                                {"triangles", l.triangles},
+                                {"shaded_pixels", rs.shadedPixels},
+                                {"width", ro.width},
+                                {"height", ro.height},
+                                {"samples", ro.samples},
+                                {"threads", l.threads},
+                                {"render_rss_growth_mb", std::round(l.renderRssGrowthMb * 10) / 10}};
+    addPassJson(j, "shadow", rs.shadowPass);
+    addPassJson(j, "main", rs.mainPass);
+    return j;
 }
 }  // namespace
 
@@ -80,23 +123,8 @@ Command addRenderCommand(CLI::App& root) {
                 else writeImage(args->output, image);
                 double writeMs = msSince(t2);
                 if (args->stats) {
-                    std::printf(
-                        "{\"load_ms\": %.3f, \"render_ms\": %.3f, \"write_ms\": %.3f, \"vertex_ms\": %.3f, "
-                        "\"shadow_ms\": %.3f, \"main_ms\": %.3f, \"shade_cpu_ms\": %.3f, \"resolve_ms\": %.3f, "
-                        "\"triangles\": %zu, \"shaded_pixels\": %llu, \"width\": %d, \"height\": %d, "
-                        "\"samples\": %d, \"threads\": %u, \"shadow_triangles_drawn\": %llu, \"main_triangles_drawn\": %llu, "
-                        "\"shadow_triangles_cluster_culled\": %llu, \"main_triangles_cluster_culled\": %llu, "
-                        "\"main_fragments_tested\": %llu, \"render_rss_growth_mb\": %.1f, \"shadow_phases_ms\": [%.3f, %.3f, %.3f], \"main_phases_ms\": [%.3f, %.3f, %.3f]}\n",
-                        loadMs, renderMs, writeMs, rs.vertexMs, rs.shadowMs, rs.mainMs, rs.shadeCpuMs,
-                        rs.resolveMs, loaded.scene.triangleCount(), static_cast<unsigned long long>(rs.shadedPixels),
-                        ro.width, ro.height, ro.samples, pool.threadCount(),
-                        static_cast<unsigned long long>(rs.shadowPass.trianglesSetUp),
-                        static_cast<unsigned long long>(rs.mainPass.trianglesSetUp),
-                        static_cast<unsigned long long>(rs.shadowPass.trianglesClusterCulled),
-                        static_cast<unsigned long long>(rs.mainPass.trianglesClusterCulled),
-                        static_cast<unsigned long long>(rs.mainPass.fragmentsTested), renderRssMb, rs.shadowPass.projectMs,
-                        rs.shadowPass.binMs, rs.shadowPass.rasterMs, rs.mainPass.projectMs, rs.mainPass.binMs,
-                        rs.mainPass.rasterMs);
+                    StatsLine line{loadMs, renderMs, writeMs, renderRssMb, loaded.scene.triangleCount(), pool.threadCount()};
+                    std::cout << statsJson(line, ro, rs).dump() << std::endl;
                 }
                 std::cerr << "toonkit render: wrote " << args->output << " (" << ro.width << "x" << ro.height << ")\n";
                 return 0;
