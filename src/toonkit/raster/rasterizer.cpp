@@ -7,6 +7,7 @@
 #include <chrono>
 #include <cmath>
 #include <limits>
+#include <stdexcept>
 #if defined(__AVX2__)
 #include <immintrin.h>
 #endif
@@ -88,8 +89,7 @@ struct Rasterizer::ClusterCuller {
 
     ClusterCuller() = default;
     ClusterCuller(const DrawCall& draw, int w, int h) {
-        if (draw.clusters.empty() || !draw.clipPositions.empty() || draw.clipPositionsOf ||
-            draw.cull == Cull::None)
+        if (draw.clusters.empty() || draw.vertexSource() != VertexSource::Positions || draw.cull == Cull::None)
             return;
         // culled(): Back culls a positive raster area unless mirrored, Front the other sign;
         // the raster area has the opposite sign of the determinant.
@@ -248,11 +248,14 @@ inline void projectInside(const glm::vec4& p, int width, int height, int32_t& x,
 }
 
 inline glm::vec4 clipPosition(const DrawCall& draw, uint32_t v) {
-    if (!draw.clipPositions.empty()) return draw.clipPositions[v];
-    if (draw.clipPositionsOf) {
-        glm::vec4 c;
-        (*draw.clipPositionsOf)(v, 1, &c);
-        return c;
+    switch (draw.vertexSource()) {
+        case VertexSource::ClipPositions: return draw.clipPositions[v];
+        case VertexSource::ClipPositionsOf: {
+            glm::vec4 c;
+            (*draw.clipPositionsOf)(v, 1, &c);
+            return c;
+        }
+        case VertexSource::Positions: break;
     }
     return draw.clipFromPosition * glm::vec4(draw.positions[v], 1.0f);
 }
@@ -265,16 +268,17 @@ void projectVertices(const DrawCall& draw, size_t first, size_t count, int width
                      ScreenVertex* out) {
     constexpr size_t kLanes = 64;
     const glm::mat4& M = draw.clipFromPosition;
-    const bool precomputed = !draw.clipPositions.empty() || draw.clipPositionsOf;
+    const VertexSource source = draw.vertexSource();
+    const bool precomputed = source != VertexSource::Positions;
     const float fw = static_cast<float>(width), fh = static_cast<float>(height);
     for (size_t start = first; start < first + count; start += kLanes) {
         const size_t n = std::min(kLanes, first + count - start);
         float cx[kLanes], cy[kLanes], cz[kLanes], cw[kLanes];
         if (precomputed) {
             glm::vec4 computed[kLanes];
-            const glm::vec4* clip =
-                draw.clipPositions.empty() ? computed : &draw.clipPositions[start];
-            if (draw.clipPositions.empty()) (*draw.clipPositionsOf)(start, n, computed);
+            const bool given = source == VertexSource::ClipPositions;
+            const glm::vec4* clip = given ? &draw.clipPositions[start] : computed;
+            if (!given) (*draw.clipPositionsOf)(start, n, computed);
             for (size_t i = 0; i < n; ++i) {
                 const glm::vec4& c = clip[i];
                 cx[i] = c.x;
@@ -1020,8 +1024,9 @@ bool Rasterizer::triangleCulled(const DrawCall& draw, size_t triangle, int width
     for (int i = 0; i < 3; ++i) {
         DrawCall one = draw;
         const uint32_t index = draw.indices[triangle * 3 + i];
-        const glm::vec4 clip = draw.positions.empty() ? clipPosition(draw, index) : glm::vec4(0);
-        if (!draw.positions.empty()) {
+        const bool fromPositions = draw.vertexSource() == VertexSource::Positions;
+        const glm::vec4 clip = fromPositions ? glm::vec4(0) : clipPosition(draw, index);
+        if (fromPositions) {
             one.positions = draw.positions.subspan(index, 1);
         } else {
             one.clipPositionsOf = nullptr;
@@ -1064,9 +1069,12 @@ RasterStats Rasterizer::run(std::span<const DrawCall> draws, int width, int heig
     constexpr size_t kBlock = 16384;
     std::vector<Block> blocks;
     for (size_t d = 0; d < draws.size(); ++d) {
-        const size_t n = !draws[d].clipPositions.empty() ? draws[d].clipPositions.size()
-                         : draws[d].clipPositionsOf      ? draws[d].vertexCount
-                                                         : draws[d].positions.size();
+        const DrawCall& draw = draws[d];
+        const int sources = !draw.positions.empty() + !draw.clipPositions.empty() + (draw.clipPositionsOf != nullptr);
+        if (sources > 1)
+            throw std::logic_error("internal: draw " + std::to_string(d) + " gives " + std::to_string(sources) +
+                                   " vertex sources; a draw gives positions, clipPositions or clipPositionsOf");
+        const size_t n = draw.vertices();
         screen_[d].resize(n);
         for (size_t first = 0; first < n; first += kBlock)
             blocks.push_back({d, first, std::min(kBlock, n - first)});

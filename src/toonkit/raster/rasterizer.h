@@ -41,6 +41,13 @@ struct DepthTarget {
 // Clip positions of vertices [first, first + count) of a draw, into out.
 using ClipPositionsFn = std::function<void(size_t first, size_t count, glm::vec4* out)>;
 
+// Where a draw's clip-space vertices come from (DrawCall::vertexSource()).
+enum class VertexSource {
+    Positions,        // positions × clipFromPosition, in the projection phase
+    ClipPositions,    // clipPositions, given
+    ClipPositionsOf,  // clipPositionsOf(vertexCount vertices), computed a block at a time
+};
+
 struct DrawCall {
     // Vertex positions in clip space: `positions` transformed by `clipFromPosition` in the
     // projection phase (nothing stored per vertex), or, when the caller has them,
@@ -60,6 +67,21 @@ struct DrawCall {
     std::span<const TriangleCluster> clusters;
     const ClipPositionsFn* clipPositionsOf = nullptr;  // see positions
     size_t vertexCount = 0;                            // with clipPositionsOf
+
+    // The one source this draw gives (the rasterizer refuses a draw that gives two), and
+    // how many vertices it has.
+    VertexSource vertexSource() const {
+        if (clipPositionsOf) return VertexSource::ClipPositionsOf;
+        return clipPositions.empty() ? VertexSource::Positions : VertexSource::ClipPositions;
+    }
+    size_t vertices() const {
+        switch (vertexSource()) {
+            case VertexSource::ClipPositionsOf: return vertexCount;
+            case VertexSource::ClipPositions: return clipPositions.size();
+            case VertexSource::Positions: break;
+        }
+        return positions.size();
+    }
 };
 
 // Rows [y0, y0 + rows) of a drawBands() image: depth and ids (0 = empty, as DepthTarget)
