@@ -10,6 +10,8 @@ add_executable(toonkit_tests
   unit/blender_export_test.cpp
   unit/fuzz_regression_test.cpp
   unit/parameter_text_test.cpp
+  unit/subprocess_test.cpp
+  unit/validate_test.cpp
 )
 target_link_libraries(toonkit_tests PRIVATE toonkit_core GTest::gtest_main)
 target_compile_definitions(toonkit_tests PRIVATE TOONKIT_TEST_DATA="${CMAKE_CURRENT_SOURCE_DIR}/data")
