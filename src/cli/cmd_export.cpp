@@ -63,7 +63,7 @@ Command addExportCommand(CLI::App& root) {
         auto args = std::make_shared<ExportArgs>();
         const std::string ext = backend.exportExtension;
         CLI::App* sub = app->add_subcommand(backend.name, backend.exportHelp);
-        addExportOptions(sub, *args, "output " + std::string(ext == ".py" ? "script" : "scene") + " (" + ext + ")");
+        addExportOptions(sub, *args, "output " + std::string(backend.exportNoun) + " (" + ext + ")");
         const std::string command = "export " + std::string(backend.name);
         subcommands.emplace_back(sub, [args, &backend, ext, command]() {
             Prepared p = prepare(*args, ext, command);

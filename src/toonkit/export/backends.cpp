@@ -51,13 +51,13 @@ RenderCommand blenderRenderCommand(const std::string& scriptPath, const std::str
 }
 
 const RendererBackend kBackends[] = {
-    {"toonkit", "", "", "", nullptr, nullptr},
-    {"blender", "blender", ".py",
+    {"toonkit", "", "", "", "", nullptr, nullptr},
+    {"blender", "blender", ".py", "script",
      "Write a Blender 3.4 Python script that builds the scene with HBToon node materials.\n"
      "  blender -b --factory-startup -P OUT.py -- -o IMAGE.png      renders it (EEVEE)\n"
      "  blender -b --factory-startup -P OUT.py -- --save FILE.blend saves it for artists",
      writeBlenderExport, blenderRenderCommand},
-    {"pov", "povray", ".pov",
+    {"pov", "povray", ".pov", "scene",
      "Write a POV-Ray 3.7 scene (OUT.pov), hbtoon.inc beside it, and OUT_meshes.inc for large meshes.\n"
      "Render it with: povray +IOUT.pov +OIMAGE.png +W<width> +H<height> -D",
      writePovExport, povRenderCommand},

@@ -30,6 +30,7 @@ struct RendererBackend {
     const char* name;             // "toonkit", "blender", "pov"
     const char* program;          // the executable that renders an export; "" for toonkit
     const char* exportExtension;  // of the exported file (".py"); "" when nothing is exported
+    const char* exportNoun;       // what that file is, for -o's help: "script", "scene"
     const char* exportHelp;       // `toonkit export <name> --help`'s description
     // Writes the export to `path` (and any include files beside it), each atomically;
     // returns the paths written, `path` first. Null for toonkit.
