@@ -36,7 +36,7 @@ function(toonkit_layer folder)
 endfunction()
 
 toonkit_layer(util
-  SOURCES util/error.cpp util/fileutil.cpp util/threadpool.cpp util/subprocess.cpp
+  SOURCES util/error.cpp util/fileutil.cpp util/text.cpp util/threadpool.cpp util/subprocess.cpp
   LIBS Threads::Threads)
 toonkit_layer(material
   SOURCES material/material.cpp material/unity_mat.cpp material/json_material.cpp

@@ -88,15 +88,30 @@ TEST(ParameterText, BlenderGroupInputsAreTheSurfaceParametersInOrder) {
     EXPECT_EQ(i, rows.size());
 }
 
-TEST(ParameterText, BlenderScriptDefinesTheParametersBeforeTheTemplateReadsThem) {
+TEST(ParameterText, BlenderScriptCarriesTheParametersInItsData) {
     std::ostringstream out;
     writeBlenderLibrary(out, {Material{}});
     const std::string script = out.str();
-    const size_t defined = script.find("TOONKIT_PARAMS = r'''");
-    const size_t read = script.find("json.loads(TOONKIT_PARAMS)");
-    ASSERT_NE(defined, std::string::npos);
-    ASSERT_NE(read, std::string::npos);
-    EXPECT_LT(defined, read);
+    const std::string b64 = "TOONKIT_DATA_BASE64 = \"";
+    const size_t at = script.find(b64);
+    ASSERT_NE(at, std::string::npos);
+    const std::string encoded = script.substr(at + b64.size(), script.find('"', at + b64.size()) - at - b64.size());
+    // base64 decoding, enough for a test.
+    static const std::string abc = "ABCDEFGHIJKLMNOPQRSTUVWXYZabcdefghijklmnopqrstuvwxyz0123456789+/";
+    std::string decoded;
+    int bits = 0, value = 0;
+    for (char c : encoded) {
+        if (c == '=') break;
+        value = value << 6 | static_cast<int>(abc.find(c));
+        bits += 6;
+        if (bits >= 8) {
+            bits -= 8;
+            decoded += static_cast<char>((value >> bits) & 0xff);
+        }
+    }
+    const auto data = nlohmann::json::parse(decoded);
+    EXPECT_EQ(data["parameters"], nlohmann::json::parse(blenderParameterRows()));
+    EXPECT_NE(exportTemplate("blender_scripts/hbtoon_blender.py").find("TOONKIT_DATA[\"parameters\"]"), std::string::npos);
     EXPECT_EQ(exportTemplate("blender_scripts/hbtoon_blender.py").find("(\"_Color\", \"color\""), std::string::npos)
         << "no parameter list kept by hand in the template";
 }

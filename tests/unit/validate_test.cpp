@@ -77,7 +77,8 @@ TEST(Backends, BlenderRendersTheScriptWithAPythonErrorAsFailure) {
     const RendererBackend& blender = *findRendererBackend("blender");
     RenderCommand c = blender.renderCommand("/tmp/r/scene.py", "/tmp/r/blender.png", 320, 240);
     EXPECT_EQ(shellCommandLine(c),
-              "blender -b --factory-startup --python-exit-code 1 -P /tmp/r/scene.py -- -o /tmp/r/blender.png");
+              "blender -b --factory-startup --disable-autoexec --python-exit-code 1 -P /tmp/r/scene.py -- -o "
+              "/tmp/r/blender.png");
 }
 
 TEST(Backends, MissingRendererIsAnExternalErrorNamingIt) {

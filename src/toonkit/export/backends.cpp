@@ -29,6 +29,7 @@ RenderCommand povRenderCommand(const std::string& scenePath, const std::string& 
     const fs::path scene = fs::absolute(scenePath);
     return {{"povray", "+I" + scene.filename().string(), "+O" + fs::absolute(imagePath).string(),
              "+W" + std::to_string(width), "+H" + std::to_string(height), "-D", "-A", "+FN8", "-V", "-GS", "-GR"},
+            scene.parent_path().string(),
             scene.parent_path().string()};
 }
 
@@ -44,10 +45,14 @@ std::vector<std::string> writeBlenderExport(const std::string& path, const Scene
 }
 
 // The script's size comes from its own data; --python-exit-code makes a Python error fail.
+// No user preferences or add-ons, no scripts embedded in .blend files (and a HOME of its own,
+// runRenderCommand()), so neither Blender nor its Python reads the user's configuration.
 RenderCommand blenderRenderCommand(const std::string& scriptPath, const std::string& imagePath, int, int) {
-    return {{"blender", "-b", "--factory-startup", "--python-exit-code", "1", "-P", fs::absolute(scriptPath).string(),
-             "--", "-o", fs::absolute(imagePath).string()},
-            ""};
+    const fs::path script = fs::absolute(scriptPath);
+    return {{"blender", "-b", "--factory-startup", "--disable-autoexec", "--python-exit-code", "1", "-P",
+             script.string(), "--", "-o", fs::absolute(imagePath).string()},
+            "",
+            script.parent_path().string()};
 }
 
 const RendererBackend kBackends[] = {
@@ -95,10 +100,17 @@ ExternalRender renderExport(const RendererBackend& backend, const std::string& e
     if (!backend.exports()) throw Error(std::string("internal: ") + backend.name + " renders in-process");
     TempFolder tmp(std::string("toonkit-") + backend.name);
     const std::string produced = tmp.file("render.png");
-    RenderCommand command = backend.renderCommand(exportPath, produced, width, height);
-    if (command.workingDir.empty()) command.workingDir = tmp.path();
-    return runRenderCommand(backend.program, command, produced, imagePath,
-                            tmp.file(std::string(backend.program) + ".log"), timeoutSeconds);
+    const RenderCommand command = backend.renderCommand(exportPath, produced, width, height);
+    return runRenderCommand(backend.program, command, tmp, produced, imagePath, timeoutSeconds);
+}
+
+ExternalRender renderPov(const std::string& scenePath, const std::string& imagePath, int width, int height,
+                         double timeoutSeconds) {
+    return renderExport(*findRendererBackend("pov"), scenePath, imagePath, width, height, timeoutSeconds);
+}
+
+ExternalRender renderBlender(const std::string& scriptPath, const std::string& imagePath, double timeoutSeconds) {
+    return renderExport(*findRendererBackend("blender"), scriptPath, imagePath, 0, 0, timeoutSeconds);
 }
 
 }  // namespace toonkit

@@ -18,6 +18,7 @@
 #include "toonkit/scene/scene.h"
 #include "toonkit/scene/topology.h"
 #include "toonkit/util/fileutil.h"
+#include "toonkit/util/text.h"
 
 namespace toonkit {
 

@@ -34,6 +34,7 @@ std::string htmlEscape(const std::string& s) {
             case '<': o += "&lt;"; break;
             case '>': o += "&gt;"; break;
             case '"': o += "&quot;"; break;
+            case '\'': o += "&#39;"; break;
             default: o += c;
         }
     }
@@ -82,11 +83,15 @@ std::vector<RegionStat> regionStats(const Image& ref, const Image& cand, const s
     return out;
 }
 
-std::string sceneArgs(const ValidateConfig& c) {
-    std::vector<std::string> a = {c.scenePath};
-    for (const auto& m : c.materialArgs) a.insert(a.end(), {"--material", m});
-    a.insert(a.end(), {"--width", std::to_string(c.width), "--height", std::to_string(c.height)});
-    return shellQuote(a);
+// A reproduce command: every word shell-quoted, so a path or name in it stays one word of data.
+// A scene path that begins with '-' gets "./" so it is not read as an option.
+std::string toonkitCommand(const ValidateConfig& c, std::vector<std::string> words, const std::string& output) {
+    std::string scene = c.scenePath.rfind('-', 0) == 0 ? "./" + c.scenePath : c.scenePath;
+    words.insert(words.begin(), c.toonkitExecutable);
+    words.push_back(scene);
+    for (const auto& m : c.materialArgs) words.insert(words.end(), {"--material", m});
+    words.insert(words.end(), {"--width", std::to_string(c.width), "--height", std::to_string(c.height), "-o", output});
+    return shellQuote(words);
 }
 
 }  // namespace
@@ -118,7 +123,7 @@ ValidateReport runValidation(const ValidateConfig& cfg, const Scene& scene, cons
     tk.name = rendererBackends().front().name;
     tk.reference = true;
     tk.image = "toonkit.png";
-    tk.commands = {cfg.toonkitExecutable + " render " + sceneArgs(cfg) + " -o " + (dir / tk.image).string()};
+    tk.commands = {toonkitCommand(cfg, {"render"}, (dir / tk.image).string())};
     progress("[" + elapsed() + "] toonkit: rendering " + std::to_string(cfg.width) + "x" + std::to_string(cfg.height));
     std::vector<uint32_t> labels;
     Image reference;
@@ -156,7 +161,7 @@ ValidateReport runValidation(const ValidateConfig& cfg, const Scene& scene, cons
             const std::string path = (sub / ("scene" + std::string(backend->exportExtension))).string();
             const std::string image = (dir / r.image).string();
             backend->writeExport(path, scene, materials, ExportSettings{cfg.width, cfg.height, std::nullopt});
-            r.commands = {cfg.toonkitExecutable + " export " + name + " " + sceneArgs(cfg) + " -o " + path,
+            r.commands = {toonkitCommand(cfg, {"export", name}, path),
                           shellCommandLine(backend->renderCommand(path, image, cfg.width, cfg.height))};
             ExternalRender er = renderExport(*backend, path, image, cfg.width, cfg.height, cfg.timeoutSeconds);
             r.seconds = er.seconds;
@@ -342,7 +347,7 @@ std::string reportHtml(const ValidateReport& rep) {
 
 void writeValidateReport(const ValidateReport& rep) {
     const fs::path dir = rep.config.reportDir;
-    writeTextFileAtomically((dir / "report.json").string(), reportJson(rep).dump(2) + "\n");
+    writeTextFileAtomically((dir / "report.json").string(), reportJson(rep).dump(2, ' ', false, json::error_handler_t::replace) + "\n");
     writeTextFileAtomically((dir / "index.html").string(), reportHtml(rep));
 }
 
