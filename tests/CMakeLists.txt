@@ -10,6 +10,9 @@ add_executable(toonkit_tests
   unit/pov_export_test.cpp
   unit/blender_export_test.cpp
   unit/fuzz_regression_test.cpp
+  unit/parameter_text_test.cpp
+  unit/subprocess_test.cpp
+  unit/validate_test.cpp
   unit/text_test.cpp
   unit/sandbox_test.cpp
 )
@@ -18,6 +21,30 @@ target_compile_definitions(toonkit_tests PRIVATE TOONKIT_TEST_DATA="${CMAKE_CURR
 target_include_directories(toonkit_tests PRIVATE unit)
 include(GoogleTest)
 gtest_discover_tests(toonkit_tests)
+
+# --- structure: src/toonkit's folders are layers (src/toonkit/CMakeLists.txt) -------------
+find_package(Python3 REQUIRED COMPONENTS Interpreter)
+set(LAYERING ${CMAKE_CURRENT_SOURCE_DIR}/layering.py)
+set(LAYERING_DATA ${CMAKE_CURRENT_SOURCE_DIR}/data/layering)
+add_test(NAME layering COMMAND Python3::Interpreter ${LAYERING} ${CMAKE_BINARY_DIR}/layers.txt
+  ${CMAKE_SOURCE_DIR}/src/toonkit)
+# The check itself refuses what it should: an upward include, a cycle, an undeclared folder.
+foreach(bad layers cycle missing)
+  add_test(NAME layering.refuses_${bad} COMMAND Python3::Interpreter ${LAYERING} ${LAYERING_DATA}/${bad}.txt
+    ${LAYERING_DATA}/src)
+endforeach()
+# (A pass regular expression replaces the exit status: each must print its own refusal.)
+set_tests_properties(layering.refuses_layers PROPERTIES PASS_REGULAR_EXPRESSION "util/a.h:4: util/ includes toonkit/scene/")
+set_tests_properties(layering.refuses_cycle PROPERTIES PASS_REGULAR_EXPRESSION "cycle: util -> scene -> util")
+set_tests_properties(layering.refuses_missing PROPERTIES PASS_REGULAR_EXPRESSION "src/scene: a folder of src/toonkit that is not a layer")
+
+# --- style: clang-format over the whole tree (tools/check-format.sh) ------------------------
+# Off until the tree has been formatted once (tools/check-format.sh --fix); then ON for good.
+option(TOONKIT_CHECK_FORMAT "Check that every C++ file is formatted as .clang-format says" OFF)
+if(TOONKIT_CHECK_FORMAT)
+  add_test(NAME format COMMAND ${CMAKE_SOURCE_DIR}/tools/check-format.sh)
+  set_tests_properties(format PROPERTIES SKIP_RETURN_CODE 77)
+endif()
 
 # --- end to end: golden renders -------------------------------------------------------
 set(ASSETS ${CMAKE_SOURCE_DIR}/assets)
@@ -50,7 +77,7 @@ toonkit_cli(non_numeric_width 2 "--width" ${CLI_OUT}/b.png render ${SG} --width 
 toonkit_cli(absurd_size 2 "cap of 16384" ${CLI_OUT}/b.png render ${SG} --width 100000 --height 100000 -o ${CLI_OUT}/b.png)
 toonkit_cli(unknown_option 2 "--frobnicate" ${CLI_OUT}/b.png render ${SG} --frobnicate -o ${CLI_OUT}/b.png)
 toonkit_cli(bad_samples 2 "--samples" ${CLI_OUT}/b.png render ${SG} --samples 3 -o ${CLI_OUT}/b.png)
-toonkit_cli(unknown_material_name 2 "no material named 'Nope'" ${CLI_OUT}/b.png render ${SG} --material Nope=${MATS}/flat.json -o ${CLI_OUT}/b.png)
+toonkit_cli(unknown_material_name 2 "no material named \"Nope\"" ${CLI_OUT}/b.png render ${SG} --material Nope=${MATS}/flat.json -o ${CLI_OUT}/b.png)
 toonkit_cli(nan_material 1 "nan.mat.*finite" ${CLI_OUT}/b.png render ${SG} --material ${MATS}/nan.mat -o ${CLI_OUT}/b.png)
 toonkit_cli(empty_material 1 "empty.mat" ${CLI_OUT}/b.png render ${SG} --material ${MATS}/empty.mat -o ${CLI_OUT}/b.png)
 toonkit_cli(other_shader 1 "other_shader.mat.*not an HBToon material" ${CLI_OUT}/b.png render ${SG} --material ${MATS}/other_shader.mat -o ${CLI_OUT}/b.png)
@@ -67,6 +94,13 @@ toonkit_cli(existing_output_survives 1 "nan.mat" ${GOLDEN}/sphere_ground/ref.png
 toonkit_cli(export_pov_bad_material 1 "nan.mat" ${CLI_OUT}/d.pov export pov ${SG} --material ${MATS}/nan.mat -o ${CLI_OUT}/d.pov)
 toonkit_cli(validate_unknown_renderer 2 "unknown renderer 'maya'" - validate ${SG} --renderers toonkit,maya --report ${CLI_OUT}/v)
 toonkit_cli(convert_missing_input 1 "nope.mat: no such file" - convert ${CLI_OUT}/nope.mat -o ${CLI_OUT}/conv)
+
+# --stats is one JSON object on stdout (built with nlohmann::json), the pass counters named for
+# what they count.
+add_test(NAME cli.stats_json COMMAND $<TARGET_FILE:toonkit> render ${SG} --width 64 --height 48 --stats
+  -o ${CLI_OUT}/stats.png)
+set_tests_properties(cli.stats_json PROPERTIES PASS_REGULAR_EXPRESSION
+  "{\"load_ms\":[0-9.]+,\"render_ms\":[0-9.]+,.*\"shadow_triangles_set_up\":[0-9]+,.*\"main_triangles_in\":4994,.*\"main_phases_ms\":\\[[0-9.]+,[0-9.]+,[0-9.]+\\]}")
 
 # --- end to end: the external renderers agree with toonkit ----------------------------
 set(E2E ${CMAKE_CURRENT_SOURCE_DIR}/e2e/external.sh)

@@ -1,11 +1,13 @@
 // The Blender exporter's script, read from the stream it writes to.
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <nlohmann/json.hpp>
 #include <functional>
 #include <regex>
 #include <sstream>
 
+#include "blender_script_data.h"
 #include "test_paths.h"
 #include "toonkit/export/blender_exporter.h"
 #include "toonkit/scene/gltf_writer.h"
@@ -15,26 +17,7 @@ using nlohmann::json;
 
 namespace {
 
-std::string base64Decode(const std::string& text) {
-    const std::string alphabet = "ABCDEFGHIJKLMNOPQRSTUVWXYZabcdefghijklmnopqrstuvwxyz0123456789+/";
-    std::string out;
-    uint32_t bits = 0;
-    int n = 0;
-    for (char c : text) {
-        if (c == '=') break;
-        bits = bits << 6 | static_cast<uint32_t>(alphabet.find(c));
-        if ((n += 6) >= 8) out += static_cast<char>((bits >> (n -= 8)) & 0xFF);
-    }
-    return out;
-}
-
-// The data line: TOONKIT_DATA_BASE64 = "<base64 of the JSON>".
-json scriptData(const std::string& text) {
-    const std::string open = "TOONKIT_DATA_BASE64 = \"";
-    size_t a = text.find(open), b = text.find("\"\n", a + open.size());
-    EXPECT_NE(a, std::string::npos);
-    return json::parse(base64Decode(text.substr(a + open.size(), b - a - open.size())));
-}
+json scriptData(const std::string& text) { return blenderScriptData(text); }
 
 struct Script {
     std::string text;
@@ -117,10 +100,12 @@ TEST(BlenderExport, EveryParameterUnderItsUnityName) {
     EXPECT_NEAR(props["_SpecularIntensity"].get<double>(), 9, 1e-6);
     EXPECT_EQ(props["_EnableRimlight"], 1.0);
     EXPECT_EQ(s.data["materials"][0]["name"], "Ball");
-    // The template's group declares every input the data names.
+    // The group declares every surface input the data names (its "parameters", from the table).
+    std::vector<std::string> inputs;
+    for (const auto& row : s.data["parameters"]) inputs.push_back(row[0]);
     for (const auto& p : hbtoonParams())
-        if (std::string(p.unityName).find("Outline") == std::string::npos && std::string(p.unityName) != "_DepthOffset")
-            EXPECT_NE(s.text.find(std::string("(\"") + p.unityName + "\","), std::string::npos) << p.unityName;
+        if (p.group == ParamInfo::Group::Surface)
+            EXPECT_NE(std::find(inputs.begin(), inputs.end(), p.unityName), inputs.end()) << p.unityName;
 }
 
 TEST(BlenderExport, OutlineHullIsLiveForObjectAndWorldWidths) {

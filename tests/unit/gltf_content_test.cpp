@@ -17,6 +17,7 @@
 #include <sstream>
 #include <tuple>
 
+#include "blender_script_data.h"
 #include "gltf_doc.h"
 #include "test_paths.h"
 #include "toonkit/export/blender_exporter.h"
@@ -774,15 +775,16 @@ TEST(GltfContent, ExportersWriteTheOrthographicCameraAndSayTheMeshIsPosed) {
     const size_t cam = text.find(
         "camera {\n  orthographic\n  location <0, 1, 6>\n  right <4, -0, 0>\n  up <-0, 3, -0>\n");
     EXPECT_NE(cam, std::string::npos) << text.substr(0, 1200);
-    EXPECT_NE(pov.str().find("// The meshes are baked in their posed state: 'Column' skinned."),
+    EXPECT_NE(pov.str().find("// The meshes are baked in their posed state: \"'Column' skinned\"."),
               std::string::npos);
     BlenderExportOptions bo;
     bo.width = 400;
     bo.height = 300;
     writeBlenderScene(blender, s, mats, bo);
-    EXPECT_NE(blender.str().find("\"orthographic\":true"), std::string::npos);
-    EXPECT_NE(blender.str().find("\"ortho_scale\":3.0"), std::string::npos);
-    EXPECT_NE(blender.str().find("# The meshes are baked in their posed state: 'Column' skinned."),
+    const nlohmann::json data = blenderScriptData(blender.str());
+    EXPECT_EQ(data["camera"]["orthographic"], true);
+    EXPECT_EQ(data["camera"]["ortho_scale"], 3.0);
+    EXPECT_NE(blender.str().find("# The meshes are baked in their posed state: \"'Column' skinned\"."),
               std::string::npos);
 }
 

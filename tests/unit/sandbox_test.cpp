@@ -10,7 +10,7 @@
 #include "toonkit/export/render_external.h"
 #include "toonkit/util/error.h"
 #include "toonkit/util/fileutil.h"
-#include "toonkit/validate/subprocess.h"
+#include "toonkit/util/subprocess.h"
 
 using namespace toonkit;
 

@@ -8,13 +8,13 @@
 #include <ostream>
 #include <sstream>
 
-#include "toonkit/export/templates.h"
+#include "toonkit/export/parameter_text.h"
 #include "toonkit/util/error.h"
 #include "toonkit/util/fileutil.h"
 #include "toonkit/util/text.h"
 
 #include "toonkit/model/outline.h"
-#include "toonkit/raster/renderer.h"
+#include "toonkit/scene/frame.h"
 
 namespace toonkit {
 
@@ -101,12 +101,24 @@ void writeMesh2(std::ostream& out, const std::string& id, const std::vector<glm:
 
 }  // namespace
 
+// HBToon_Texture's surface arguments in the parameter table's order; a new line before
+// each toggle after the first, as the macro's signature is laid out.
 std::string povMaterialArguments(const Material& m) {
-    return rgb(m.color) + ", " + rgb(m.ambientColor) + ", " + std::to_string(m.enableShadows) + ", " +
-           num(m.shadowThreshold) + ", " + num(m.shadowSmoothness) + ",\n    " + std::to_string(m.enableSpecular) + ", " +
-           rgb(m.specularColor) + ", " + num(m.specularSmoothness) + ", " + num(m.specularIntensity) + ",\n    " +
-           std::to_string(m.enableRim) + ", " + rgb(m.rimColor) + ", " + num(m.rimSmoothness) + ", " + num(m.rimAmount) +
-           ", " + num(m.rimIntensity) + ",\n    " + std::to_string(m.enableCastShadows);
+    std::string out;
+    bool firstToggle = true;
+    for (const ParamInfo& p : hbtoonParams()) {
+        if (p.group != ParamInfo::Group::Surface) continue;
+        if (!out.empty()) out += p.kind == ParamInfo::Kind::Toggle && !firstToggle ? ",\n    " : ", ";
+        switch (p.kind) {
+            case ParamInfo::Kind::Color: out += rgb(m.*p.colorMember); break;
+            case ParamInfo::Kind::Float: out += num(m.*p.floatMember); break;
+            case ParamInfo::Kind::Toggle:
+                out += std::to_string(m.*p.toggleMember);
+                firstToggle = false;
+                break;
+        }
+    }
+    return out;
 }
 
 std::string povColor(const glm::vec4& c) { return rgb(c); }
@@ -123,7 +135,7 @@ std::vector<std::string> writePovFiles(const std::string& scenePath, const Scene
     writePovScene(scene, &meshes, s, materials, o);
     // The macros first, so the scene never names an include that is not there.
     std::vector<std::string> written = {(dir / o.macrosInclude).string()};
-    writeTextFileAtomically(written.back(), exportTemplate("pov_templates/hbtoon.inc"));
+    writeTextFileAtomically(written.back(), povMacrosInclude());
     if (!o.meshInclude.empty()) {
         written.push_back((dir / o.meshInclude).string());
         writeTextFileAtomically(written.back(), meshes.str());
@@ -152,24 +164,6 @@ glm::vec3 povHighlightHalfVector(const MeshInstance& mesh, const glm::vec3& came
     return best;
 }
 
-std::vector<glm::vec3> outlineHullWorldPositions(const MeshInstance& mesh, const Material& m, const glm::mat4& clipFromWorld,
-                                                 float aspect) {
-    OutlineTransform xf{mesh.worldFromObject, glm::inverseTranspose(glm::mat3(mesh.worldFromObject)), clipFromWorld, aspect};
-    std::vector<glm::vec3> smooth;
-    if (m.outlineNormals == OutlineNormals::Smooth) smooth = smoothOutlineNormals(mesh.objectPositions, mesh.objectNormals);
-    const auto& normals = smooth.empty() ? mesh.objectNormals : smooth;
-    const glm::mat4 worldFromClip = glm::inverse(clipFromWorld);
-    std::vector<glm::vec3> out(mesh.objectPositions.size());
-    for (size_t v = 0; v < out.size(); ++v) {
-        // Unprojecting the hull's clip position keeps its pixel and moves it along the camera
-        // ray to the offset depth: what a depth test sees of z_clip += _DepthOffset.
-        glm::vec4 c = outlineClipPosition(m, xf, mesh.objectPositions[v], normals[v]);
-        glm::vec4 w = worldFromClip * c;
-        out[v] = glm::vec3(w) / w.w;
-    }
-    return out;
-}
-
 // An orthographic camera: POV-Ray's view is as wide and high as `right` and `up` are long.
 static std::string orthographicPovCamera(const FrameSetup& f, glm::vec3 right, glm::vec3 up, glm::vec3 forward) {
     return "camera {\n  orthographic\n  location " + vec(f.cameraPosition) + "\n  right " + vec(right * (2 * f.xmag)) +
@@ -178,7 +172,7 @@ static std::string orthographicPovCamera(const FrameSetup& f, glm::vec3 right, g
 
 void writePovScene(std::ostream& out, std::ostream* meshesOut, const Scene& s, const std::vector<Material>& materials,
                    const PovExportOptions& o) {
-    const FrameSetup f = computeFrameSetup(s, o.width, o.height, 2048);
+    const FrameSetup f = computeFrameSetup(s, o.width, o.height, kDefaultShadowMapSize);
     const glm::mat4 worldFromView = glm::inverse(f.viewFromWorld);
     const glm::vec3 right = glm::normalize(glm::vec3(worldFromView[0]));
     const glm::vec3 up = glm::normalize(glm::vec3(worldFromView[1]));

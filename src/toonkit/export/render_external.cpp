@@ -4,26 +4,15 @@
 
 #include "toonkit/util/error.h"
 #include "toonkit/util/fileutil.h"
-#include "toonkit/validate/subprocess.h"
+#include "toonkit/util/subprocess.h"
 
 namespace fs = std::filesystem;
 
 namespace toonkit {
 
-std::string shellQuote(const std::vector<std::string>& argv) {
-    std::string out;
-    for (const auto& a : argv) {
-        if (!out.empty()) out += ' ';
-        bool plain = !a.empty() && a.find_first_not_of("abcdefghijklmnopqrstuvwxyzABCDEFGHIJKLMNOPQRSTUVWXYZ0123456789-_./=+,:") == std::string::npos;
-        if (plain) {
-            out += a;
-        } else {
-            out += '\'';
-            for (char c : a) out += c == '\'' ? std::string("'\\''") : std::string(1, c);
-            out += '\'';
-        }
-    }
-    return out;
+std::string shellCommandLine(const RenderCommand& c) {
+    std::string line = shellQuote(c.argv);
+    return c.workingDir.empty() ? line : "cd " + shellQuote({c.workingDir}) + " && " + line;
 }
 
 namespace {
@@ -84,15 +73,16 @@ std::vector<std::string> sandboxPrefix(const std::string& inputFolder, const std
     return out;
 }
 
+// Whether bwrap is on PATH now, and (asked once) whether it can make its namespaces here.
 bool sandboxAvailable() {
-    static const bool available = [] {
-        if (!programOnPath("bwrap")) return false;
+    if (!programOnPath("bwrap")) return false;
+    static const bool works = [] {
         TempFolder probe("toonkit-sandbox-probe");
         std::vector<std::string> argv = sandboxPrefix("", probe.path(), probe.path());
         argv.push_back("true");
         return runProcess(argv, 10, probe.file("log")).status == ProcessResult::Status::Ok;
     }();
-    return available;
+    return works;
 }
 
 // The renderer is run by the absolute path PATH finds for it, with its folder visible in the
@@ -116,35 +106,12 @@ std::vector<std::string> sandboxed(std::vector<std::string> argv, const std::str
 
 bool externalRenderersSandboxed() { return sandboxAvailable(); }
 
-ExternalRender renderPov(const std::string& scenePath, const std::string& imagePath, int width, int height,
-                         double timeoutSeconds) {
-    TempFolder tmp("toonkit-pov");
-    fs::path scene = fs::absolute(scenePath);
-    std::string produced = tmp.file("render.png");
-    // POV-Ray splits an option at spaces unless its value is in double quotes (a name with a
-    // double quote in it cannot be passed at all). +UA: an alpha channel, the background's
-    // transmit 1 giving alpha 0, as toonkit's and Blender's images have.
-    const std::string name = scene.filename().string();
-    if (name.find('"') != std::string::npos)
-        throw Error(scenePath + ": POV-Ray cannot be given a scene file name with a double quote in it");
-    std::vector<std::string> argv = {"povray", "+I\"" + name + "\"", "+O\"" + produced + "\"",
-                                     "+W" + std::to_string(width), "+H" + std::to_string(height),
-                                     "-D", "-A", "+FN8", "+UA", "-V", "-GS", "-GR"};
-    const std::string cwd = scene.parent_path().string();
-    return runRenderer("povray", sandboxed(argv, cwd, tmp, cwd), cwd, produced, imagePath, tmp.file("povray.log"),
-                       timeoutSeconds, {"HOME=" + tmp.path(), "TMPDIR=" + tmp.path()});
-}
-
-ExternalRender renderBlender(const std::string& scriptPath, const std::string& imagePath, double timeoutSeconds) {
-    TempFolder tmp("toonkit-blender");
-    std::string produced = tmp.file("render.png");
-    // No user preferences or add-ons, no scripts embedded in .blend files, and a HOME of its
-    // own, so neither Blender nor its Python reads the user's configuration or site-packages.
-    std::vector<std::string> argv = {"blender", "-b", "--factory-startup", "--disable-autoexec", "--python-exit-code", "1",
-                                     "-P", fs::absolute(scriptPath).string(), "--", "-o", produced};
-    const std::string scriptFolder = fs::absolute(scriptPath).parent_path().string();
-    return runRenderer("blender", sandboxed(argv, scriptFolder, tmp, tmp.path()), tmp.path(), produced, imagePath, tmp.file("blender.log"),
-                       timeoutSeconds, {"HOME=" + tmp.path(), "TMPDIR=" + tmp.path()});
+ExternalRender runRenderCommand(const std::string& program, const RenderCommand& command, const TempFolder& privateFolder,
+                                const std::string& producedImage, const std::string& imagePath, double timeoutSeconds) {
+    const std::string cwd = command.workingDir.empty() ? privateFolder.path() : command.workingDir;
+    return runRenderer(program, sandboxed(command.argv, command.inputFolder, privateFolder, cwd), cwd, producedImage,
+                       imagePath, privateFolder.file(program + ".log"), timeoutSeconds,
+                       {"HOME=" + privateFolder.path(), "TMPDIR=" + privateFolder.path()});
 }
 
 }  // namespace toonkit

@@ -1,10 +1,13 @@
 #pragma once
-// Rendering an exported scene with the real POV-Ray or Blender, under a timeout, in a private
-// temporary folder. Failures throw toonkit::Error (ErrorKind::External) that say which renderer
-// failed and why, with the last lines of its log.
+// Running a renderer's command line: under a timeout, its output to a log, in a given or a
+// private temporary folder. Failures throw toonkit::Error (ErrorKind::External) that say
+// which renderer failed and why, with the last lines of its log. Which command each
+// renderer gets is in export/backends.h.
 
 #include <string>
 #include <vector>
+
+#include "toonkit/util/subprocess.h"
 
 namespace toonkit {
 
@@ -13,14 +16,29 @@ struct ExternalRender {
     std::string summary;
 };
 
-// povray +I<scene> +O<image> +W +H -D -A, run in the scene's folder.
+// A command line, the folder it runs in (empty: its private temporary folder) and the
+// folder it reads its input from (visible, read-only, in the sandbox).
+struct RenderCommand {
+    std::vector<std::string> argv;
+    std::string workingDir;
+    std::string inputFolder;
+};
+
+// The command as a person would type it in a shell: "cd DIR && argv...", each word quoted
+// where it needs to be.
+std::string shellCommandLine(const RenderCommand& command);
+
+// Runs `command` (writing `producedImage`) under `program`'s name in messages, in the
+// bubblewrap sandbox when there is one, with `privateFolder` as its only writable folder,
+// HOME and TMPDIR, and its log there; moves `producedImage` to `imagePath` only if it is
+// complete.
+ExternalRender runRenderCommand(const std::string& program, const RenderCommand& command, const TempFolder& privateFolder,
+                                const std::string& producedImage, const std::string& imagePath, double timeoutSeconds);
+
+// renderExport() of the "pov" and "blender" backends (export/backends.h).
 ExternalRender renderPov(const std::string& scenePath, const std::string& imagePath, int width, int height,
                          double timeoutSeconds);
-
-// blender -b --factory-startup --python-exit-code 1 -P <script> -- -o <image>
 ExternalRender renderBlender(const std::string& scriptPath, const std::string& imagePath, double timeoutSeconds);
-
-std::string shellQuote(const std::vector<std::string>& argv);
 
 // Whether POV-Ray and Blender run in a bubblewrap sandbox (bwrap installed and working): only
 // their private folder is writable, and they have no network.
