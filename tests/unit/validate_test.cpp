@@ -70,8 +70,7 @@ TEST(Backends, PovReproduceCommandIsTheCommandThatRuns) {
     RenderCommand c = pov.renderCommand("/tmp/report/pov/scene.pov", "/tmp/report/pov.png", 320, 240);
     EXPECT_EQ(c.workingDir, "/tmp/report/pov");
     EXPECT_EQ(shellCommandLine(c),
-              "cd /tmp/report/pov && povray '+I\"scene.pov\"' '+O\"/tmp/report/pov.png\"' +W320 +H240 -D -A +FN8 +UA -V "
-              "-GS -GR");
+              "cd /tmp/report/pov && povray +Iscene.pov +O/tmp/report/pov.png +W320 +H240 -D -A +FN8 +UA -V -GS -GR");
 }
 
 TEST(Backends, BlenderRendersTheScriptWithAPythonErrorAsFailure) {
@@ -147,7 +146,7 @@ TEST(Validate, MissingRendererFailsAndTheReportSaysWhy) {
     EXPECT_FALSE(rep.passed());
     ASSERT_EQ(pov.commands.size(), 2u);
     EXPECT_NE(pov.commands[0].find(" export pov "), std::string::npos) << pov.commands[0];
-    EXPECT_NE(pov.commands[1].find("povray '+I\"scene.pov\"'"), std::string::npos) << pov.commands[1];
+    EXPECT_NE(pov.commands[1].find("povray +Iscene.pov"), std::string::npos) << pov.commands[1];
     EXPECT_NE(pov.commands[1].find("+FN8 +UA -V -GS -GR"), std::string::npos) << pov.commands[1];
     writeValidateReport(rep);
     auto j = nlohmann::json::parse(readFile(dir / "report/report.json"));

@@ -28,14 +28,19 @@ std::vector<std::string> writePovExport(const std::string& path, const Scene& sc
 // Run in the scene's folder, so that its #include "hbtoon.inc" is found. -D no display, -A
 // no antialiasing (pixel comparisons), +FN8 8-bit PNG, -V -GS -GR quiet.
 // POV-Ray splits an option at spaces unless its value is in double quotes (a name with a
-// double quote in it cannot be passed at all). +UA: an alpha channel, the background's
+// double quote in it cannot be passed at all), so any value but a plain path is quoted. +UA: an alpha channel, the background's
 // transmit 1 giving alpha 0, as toonkit's and Blender's images have.
 RenderCommand povRenderCommand(const std::string& scenePath, const std::string& imagePath, int width, int height) {
     const fs::path scene = fs::absolute(scenePath);
     const std::string name = scene.filename().string(), image = fs::absolute(imagePath).string();
     if (name.find('"') != std::string::npos || image.find('"') != std::string::npos)
         throw Error(scenePath + ": POV-Ray cannot be given a file name with a double quote in it");
-    return {{"povray", "+I\"" + name + "\"", "+O\"" + image + "\"", "+W" + std::to_string(width),
+    auto value = [](const std::string& v) {
+        return v.find_first_not_of("abcdefghijklmnopqrstuvwxyzABCDEFGHIJKLMNOPQRSTUVWXYZ0123456789._/+-") == std::string::npos
+                   ? v
+                   : "\"" + v + "\"";
+    };
+    return {{"povray", "+I" + value(name), "+O" + value(image), "+W" + std::to_string(width),
              "+H" + std::to_string(height), "-D", "-A", "+FN8", "+UA", "-V", "-GS", "-GR"},
             scene.parent_path().string(),
             scene.parent_path().string()};
