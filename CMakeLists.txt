@@ -76,6 +76,9 @@ add_library(toonkit_core STATIC
   src/toonkit/export/render_external.cpp
   src/toonkit/validate/subprocess.cpp
   src/toonkit/validate/validate.cpp
+  src/toonkit/validate/plan.cpp
+  src/toonkit/validate/plan_report.cpp
+  src/toonkit/validate/slurm.cpp
   src/toonkit/util/error.cpp
   src/toonkit/util/fileutil.cpp
   src/toonkit/util/text.cpp
@@ -110,6 +113,8 @@ add_executable(toonkit
   src/cli/cmd_export.cpp
   src/cli/cmd_validate.cpp
   src/cli/cmd_convert.cpp
+  src/cli/cmd_plan.cpp
+  src/cli/cmd_report.cpp
 )
 target_compile_options(toonkit PRIVATE ${TOONKIT_WARNINGS})
 target_link_libraries(toonkit PRIVATE toonkit_core CLI11::CLI11 toonkit_malloc)

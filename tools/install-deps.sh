@@ -7,6 +7,7 @@ packages=(
   libyaml-cpp-dev nlohmann-json3-dev libcli11-dev libjemalloc-dev
   libgtest-dev libgmock-dev libbenchmark-dev
   povray blender python3 time bubblewrap
+  slurm-wlm munge  # tests/slurm: a single-node cluster for toonkit validate --slurm
 )
 missing=()
 for p in "${packages[@]}"; do

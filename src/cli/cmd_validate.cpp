@@ -2,6 +2,7 @@
 #include <memory>
 #include <sstream>
 
+#include "cli/cmd_plan.h"
 #include "cli/common.h"
 #include "toonkit/raster/renderer.h"
 #include "toonkit/validate/validate.h"
@@ -26,14 +27,26 @@ Command addValidateCommand(CLI::App& root) {
         "validate",
         "Render a scene with toonkit, Blender and POV-Ray, diff each against toonkit's, and write\n"
         "DIR/report.json and DIR/index.html. Exit status 0 only if every pair passes; a renderer\n"
-        "that is missing or fails counts as a failure.");
+        "that is missing or fails counts as a failure.\n"
+        "With --plan PLAN.json instead of SCENE: every case of the plan, locally (--jobs N), one shard (--shard I/N)\n"
+        "or as a Slurm array job (--slurm); exit status that of the worst case.");
     addSceneOptions(*app, a->scene);
     app->add_option("--renderers", a->renderers, "comma-separated: toonkit,blender,pov")->capture_default_str();
     app->add_option("--report", a->report, "folder for the report and its images")->required();
     app->add_option("--thresholds-dir", a->thresholdsDir,
                     "folder with <renderer>.json thresholds (default: toonkit's own, from thresholds/)");
     app->add_option("--timeout", a->timeout, "seconds each external renderer may take")->capture_default_str();
-    return {app, [a]() {
+    app->get_option("SCENE")->required(false);
+    std::shared_ptr<PlanArgs> plan = addPlanOptions(*app);
+    return {app, [a, plan, app]() {
+                if (!plan->plan.empty()) {
+                    for (const char* o : {"SCENE", "--material", "--width", "--height", "--light-intensity", "--renderers",
+                                          "--thresholds-dir", "--timeout"})
+                        if (app->get_option(o)->count())
+                            usageError(std::string("--plan: ") + o + " comes from the plan (docs/plans.md), not the command line");
+                    return runPlanCommand(*plan, a->report);
+                }
+                if (a->scene.scene.empty()) usageError("a SCENE (or --plan PLAN.json) is required");
                 ValidateConfig c;
                 c.scenePath = a->scene.scene;
                 c.materialArgs = a->scene.materials;

@@ -22,6 +22,7 @@ Command addDiffCommand(CLI::App& root);
 Command addExportCommand(CLI::App& root);
 Command addValidateCommand(CLI::App& root);
 Command addConvertCommand(CLI::App& root);
+Command addReportCommand(CLI::App& root);
 
 // Options shared by every command that loads a scene.
 struct SceneOptions {

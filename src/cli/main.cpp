@@ -14,7 +14,7 @@ int main(int argc, char** argv) {
     app.set_version_flag("--version", "toonkit 0.1.0");
     std::vector<cli::Command> commands = {cli::addRenderCommand(app), cli::addDiffCommand(app),
                                          cli::addExportCommand(app), cli::addValidateCommand(app),
-                                         cli::addConvertCommand(app)};
+                                         cli::addConvertCommand(app), cli::addReportCommand(app)};
     std::string active = "toonkit";
     try {
         app.parse(argc, argv);
