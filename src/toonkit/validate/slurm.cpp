@@ -6,7 +6,6 @@
 #include <sstream>
 #include <thread>
 
-#include "toonkit/export/render_external.h"
 #include "toonkit/util/error.h"
 #include "toonkit/util/fileutil.h"
 #include "toonkit/validate/plan_report.h"
@@ -56,7 +55,12 @@ std::vector<std::string> splitShellWords(const std::string& text) {
 
 namespace {
 
-std::string q(const std::string& s) { return shellQuote({s}); }
+// Always single-quoted, whatever the string holds: a path stays one word of data in sh.
+std::string q(const std::string& s) {
+    std::string out = "'";
+    for (char c : s) out += c == '\'' ? std::string("'\\''") : std::string(1, c);
+    return out + "'";
+}
 
 // Runs a Slurm client; its output (stdout and stderr), or throws naming the command.
 std::string slurmCommand(const std::vector<std::string>& argv, bool mustSucceed, int* exitCode = nullptr) {
