@@ -128,3 +128,21 @@ toonkit_external(blender outline_modes ${SCENE_OUTLINES})
 add_test(NAME pipeline.hostile_names
   COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/security/hostile.sh $<TARGET_FILE:toonkit> ${CMAKE_CURRENT_BINARY_DIR}/pipeline/hostile)
 set_tests_properties(pipeline.hostile_names PROPERTIES TIMEOUT 900)
+
+# --- issue 19: validation plans (local --jobs, shards + merge, the cache), and through Slurm ---
+set(PLANS ${CMAKE_CURRENT_SOURCE_DIR}/data/plans)
+toonkit_cli(plan_unknown_key 1 "unknown_key.json: colour: unknown key" - validate --plan ${PLANS}/unknown_key.json --report ${CLI_OUT}/p)
+toonkit_cli(plan_unknown_renderer 1 "unknown_renderer.json: renderers\\[1\\]: unknown renderer 'maya'" - validate --plan ${PLANS}/unknown_renderer.json --report ${CLI_OUT}/p)
+toonkit_cli(plan_duplicate_case 1 "duplicate_case.json: .*case 1 .* is the same as case 0" - validate --plan ${PLANS}/duplicate_case.json --report ${CLI_OUT}/p)
+toonkit_cli(plan_missing 1 "nope.json: no such file" - validate --plan ${CLI_OUT}/nope.json --report ${CLI_OUT}/p)
+toonkit_cli(plan_bad_shard 2 "--shard 2/2" - validate --plan ${PLANS}/unknown_key.json --report ${CLI_OUT}/p --shard 2/2)
+toonkit_cli(plan_jobs_needs_plan 2 "--jobs" - validate ${SG} --report ${CLI_OUT}/p --jobs 2)
+toonkit_cli(plan_and_scene 2 "--plan: SCENE comes from the plan" - validate ${SG} --plan ${PLANS}/unknown_key.json --report ${CLI_OUT}/p)
+toonkit_cli(plan_slurm_args_quote 2 "--slurm-args: unclosed single quote" - validate --plan ${PLANS}/ok.json --report ${CLI_OUT}/p --slurm --slurm-args "--partition='x")
+toonkit_cli(report_merge_not_a_plan 1 "plan.json: no such file" - report merge ${CLI_OUT}/not_a_plan_report)
+add_test(NAME pipeline.plan_jobs_shards_cache
+  COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/e2e/plan.sh $<TARGET_FILE:toonkit> ${ASSETS} ${CMAKE_CURRENT_BINARY_DIR}/pipeline/plan)
+set_tests_properties(pipeline.plan_jobs_shards_cache PROPERTIES SKIP_RETURN_CODE 77 TIMEOUT 600)
+add_test(NAME pipeline.plan_slurm
+  COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/slurm/slurm_plan.sh $<TARGET_FILE:toonkit> ${ASSETS} ${CMAKE_CURRENT_BINARY_DIR}/pipeline/slurm)
+set_tests_properties(pipeline.plan_slurm PROPERTIES SKIP_RETURN_CODE 77 TIMEOUT 600)

@@ -495,10 +495,12 @@ std::string runPlan(const Plan& plan, const PlanRunOptions& o, const std::functi
     using Clock = std::chrono::steady_clock;
     const auto start = Clock::now();
     std::mutex mu;
-    size_t done = 0;
+    size_t done = 0, rendered = 0;
+    double renderedSeconds = 0;
     std::string worst = "PASS";
     std::atomic<size_t> next{0};
 
+    const int jobs = std::max(1, std::min<int>(o.jobs, static_cast<int>(std::max<size_t>(mine.size(), 1))));
     auto runOne = [&](const PlanCase& c) {
         const fs::path caseDir = dir / "cases" / c.id;
         const std::string key = caseKey(c, env);
@@ -588,16 +590,20 @@ std::string runPlan(const Plan& plan, const PlanRunOptions& o, const std::functi
         std::string v = record.value("verdict", "FAILURE");
         if (verdictRank(v) > verdictRank(worst)) worst = v;
         double elapsed = std::chrono::duration<double>(Clock::now() - start).count();
-        double eta = elapsed / static_cast<double>(done) * static_cast<double>(mine.size() - done);
+        // The estimate counts rendered cases only: reused ones take no time and say nothing of the rest.
+        if (!reused) {
+            ++rendered;
+            renderedSeconds += record.value("seconds", 0.0);
+        }
+        double eta = rendered ? renderedSeconds / static_cast<double>(rendered) * static_cast<double>(mine.size() - done) / jobs : -1;
         std::string line = "[" + std::to_string(done) + "/" + std::to_string(mine.size()) + "] " + v + " " + c.id +
                            (reused ? " (reused)" : " (" + fmtSeconds(record.value("seconds", 0.0)) + ")") + ", elapsed " +
-                           fmtSeconds(elapsed) + (done < mine.size() ? ", ETA " + fmtSeconds(eta) : "");
+                           fmtSeconds(elapsed) + (done < mine.size() && eta >= 0 ? ", ETA " + fmtSeconds(eta) : "");
         std::string reason = record.value("reason", "");
         if (v != "PASS" && !reason.empty()) line += ": " + firstLine(reason).substr(0, 300);
         progress(line);
     };
 
-    const int jobs = std::max(1, std::min<int>(o.jobs, static_cast<int>(std::max<size_t>(mine.size(), 1))));
     std::vector<std::thread> workers;
     std::exception_ptr error;
     for (int w = 0; w < jobs; ++w)
