@@ -68,13 +68,13 @@ cat "$out/slurm.out" "$out/slurm.err"
 check "--slurm prints the array job's id on a line of its own" "grep -Eq '^slurm array job: [0-9]+$' '$out/slurm.out'"
 check "--slurm ends with the merged verdict" "[[ \$(tail -n 1 '$out/slurm.out') == FAILURE ]]"
 check "--slurm exits as --jobs 2 does (1: one case fails)" "[[ $slurm_status == 1 && $local_status == 1 ]]"
-check "summary.json: the same cases and verdicts" "[[ \"\$(summary '$odd')\" == \"\$(summary '$out/local')\" ]]"
+check "summary.json: the same cases and verdicts" "[[ \"\$(summary \"\$odd\")\" == \"\$(summary '$out/local')\" ]]"
 check "the failing case is a FAILURE, the others pass" \
-  "[[ \$(summary '$odd' | tr ' ' '\n' | grep -c '=FAILURE$') == 1 && \$(summary '$odd' | tr ' ' '\n' | grep -c '=PASS$') == 4 ]]"
-check "junit.xml: the same tests and outcomes" "[[ \"\$(junit '$odd')\" == \"\$(junit '$out/local')\" ]]"
-check "per-case reports: the same verdicts" "[[ \"\$(case_verdicts '$odd')\" == \"\$(case_verdicts '$out/local')\" ]]"
-check "every task's exit status was written to DIR/slurm" "[[ \$(ls '$odd'/slurm/task-*.exit | wc -l) == 5 ]]"
-check "the merge job ran and wrote its status" "[[ \$(cat '$odd/slurm/merge.exit') == 1 ]]"
+  "[[ \$(summary \"\$odd\" | tr ' ' '\n' | grep -c '=FAILURE$') == 1 && \$(summary \"\$odd\" | tr ' ' '\n' | grep -c '=PASS$') == 4 ]]"
+check "junit.xml: the same tests and outcomes" "[[ \"\$(junit \"\$odd\")\" == \"\$(junit '$out/local')\" ]]"
+check "per-case reports: the same verdicts" "[[ \"\$(case_verdicts \"\$odd\")\" == \"\$(case_verdicts '$out/local')\" ]]"
+check "every task's exit status was written to DIR/slurm" "[[ \$(ls \"\$odd\"/slurm/task-*.exit | wc -l) == 5 ]]"
+check "the merge job ran and wrote its status" "[[ \$(cat \"\$odd/slurm/merge.exit\") == 1 ]]"
 
 # --- 2. a cancelled task is NOT_RUN ----------------------------------------------------------
 # Two CPUs a task on this 2-CPU node: one task at a time, so task 3 is still pending when cancelled.
