@@ -253,7 +253,11 @@ MergeResult mergePlanReport(const std::string& reportDir) {
         const fs::path exitFile = dir / "slurm" / ("task-" + std::to_string(s) + ".exit");
         if (fs::exists(exitFile)) {
             try {
-                e["exit"] = std::stoi(readTextFile(exitFile.string()));
+                // "<exit status> <run id>", written by the task's batch script; another run's is not this one's.
+                std::istringstream ss(readTextFile(exitFile.string()));
+                int code = 0;
+                std::string id;
+                if (ss >> code >> id && id == run) e["exit"] = code;
             } catch (const std::exception&) {
             }
         }

@@ -103,14 +103,14 @@ std::string slurmTaskScript(const Plan& plan, const SlurmOptions& o, const std::
     s << "#!/bin/sh\n"
       << "# One array task of toonkit validate --slurm: shard $SLURM_ARRAY_TASK_ID of " << shards << ".\n"
       << "# Written by toonkit; every path in it is single-quoted. Its exit status goes to\n"
-      << "# DIR/slurm/task-<I>.exit, so no Slurm accounting is needed to read it.\n"
+      << "# DIR/slurm/task-<I>.exit (with the run's id), so no Slurm accounting is needed to read it.\n"
       << "dir=" << q(dir) << "\n"
       << "task=\"${SLURM_ARRAY_TASK_ID:?not run as a Slurm array task}\"\n"
       << q(o.toonkitExecutable) << " validate --plan " << q(plan.path) << " --report \"$dir\" --shard \"$task/" << shards
       << "\" --run-id " << q(runId) << " --jobs \"${SLURM_CPUS_PER_TASK:-" << plan.cpusPerTask << "}\""
       << (o.force ? " --force" : "") << " >\"$dir/slurm/task-$task.log\" 2>&1\n"
       << "rc=$?\n"
-      << "printf '%s\\n' \"$rc\" >\"$dir/slurm/task-$task.exit.tmp\" && mv -f \"$dir/slurm/task-$task.exit.tmp\" "
+      << "printf '%s %s\\n' \"$rc\" " << q(runId) << " >\"$dir/slurm/task-$task.exit.tmp\" && mv -f \"$dir/slurm/task-$task.exit.tmp\" "
          "\"$dir/slurm/task-$task.exit\"\n"
       << "exit \"$rc\"\n";
     return s.str();
@@ -188,7 +188,7 @@ int runPlanOnSlurm(const Plan& planIn, const SlurmOptions& o, std::ostream& out,
             } catch (const Error&) {
             }
             progress("shard " + std::to_string(s) + " of " + std::to_string(shards) + " ended, exit " +
-                     rc.substr(0, rc.find('\n')) + " (" + std::to_string(seen.size()) + "/" + std::to_string(shards) + ", " +
+                     rc.substr(0, rc.find_first_of(" \n")) + " (" + std::to_string(seen.size()) + "/" + std::to_string(shards) + ", " +
                      std::to_string(static_cast<int>(std::chrono::duration<double>(Clock::now() - start).count())) + " s)");
         }
         if (Clock::now() - lastQueueCheck < std::chrono::seconds(5)) continue;
