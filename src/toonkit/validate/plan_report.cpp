@@ -145,6 +145,8 @@ std::string indexHtml(const json& summary, const fs::path& dir) {
                   << htmlEscapeText(p.value("renderer", std::string())) << "</figcaption></figure>";
             }
         }
+        if (!have && v != "NOT_RUN" && fs::exists(dir / "cases" / id / "log.txt"))
+            h << "<a href=\"" << base << "log.txt\">log</a>";
         h << "</td><td>";
         for (const auto& p : c.value("pairs", json::array())) {
             h << htmlEscapeText(p.value("renderer", std::string())) << ": " << htmlEscapeText(p.value("verdict", std::string()));
