@@ -147,3 +147,4 @@ set_tests_properties(pipeline.plan_jobs_shards_cache PROPERTIES SKIP_RETURN_CODE
 add_test(NAME pipeline.plan_slurm
   COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/slurm/slurm_plan.sh $<TARGET_FILE:toonkit> ${ASSETS} ${CMAKE_CURRENT_BINARY_DIR}/pipeline/slurm)
 set_tests_properties(pipeline.plan_slurm PROPERTIES SKIP_RETURN_CODE 77 TIMEOUT 600)
+toonkit_cli(plan_slurm_jobs 2 "--jobs and --slurm" - validate --plan ${PLANS}/ok.json --report ${CLI_OUT}/p --slurm --jobs 2)

@@ -51,6 +51,8 @@ int runPlanCommand(const PlanArgs& a, const std::string& report) {
             usageError("--shard " + a.shard + ": I must be from 0 to N-1, and N at least 1");
         if (a.slurm) usageError("--shard and --slurm: --slurm makes the shards itself");
     }
+    if (a.slurm && a.jobs != 1) usageError("--jobs and --slurm: each Slurm task runs as many cases at once as it has CPUs (the plan's cpus_per_task)");
+    if (a.slurm && !a.runId.empty()) usageError("--run-id and --slurm: --slurm gives its run a fresh id itself");
     Plan plan = loadPlan(a.plan);
     const std::string self = selfExecutable();
     if (a.slurm) {
