@@ -142,7 +142,7 @@ toonkit_cli(plan_and_scene 2 "--plan: SCENE comes from the plan" - validate ${SG
 toonkit_cli(plan_slurm_args_quote 2 "--slurm-args: unclosed single quote" - validate --plan ${PLANS}/ok.json --report ${CLI_OUT}/p --slurm --slurm-args "--partition='x")
 toonkit_cli(report_merge_not_a_plan 1 "plan.json: no such file" - report merge ${CLI_OUT}/not_a_plan_report)
 add_test(NAME pipeline.plan_jobs_shards_cache
-  COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/e2e/plan.sh $<TARGET_FILE:toonkit> ${ASSETS} ${CMAKE_CURRENT_BINARY_DIR}/pipeline/plan)
+  COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/e2e/plan.sh $<TARGET_FILE:toonkit> ${ASSETS} ${CMAKE_CURRENT_BINARY_DIR}/pipeline/plan ${CMAKE_SOURCE_DIR})
 set_tests_properties(pipeline.plan_jobs_shards_cache PROPERTIES SKIP_RETURN_CODE 77 TIMEOUT 600)
 add_test(NAME pipeline.plan_slurm
   COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/slurm/slurm_plan.sh $<TARGET_FILE:toonkit> ${ASSETS} ${CMAKE_CURRENT_BINARY_DIR}/pipeline/slurm)

@@ -8,6 +8,7 @@ packages=(
   libgtest-dev libgmock-dev libbenchmark-dev
   povray blender python3 time bubblewrap
   slurm-wlm munge  # tests/slurm: a single-node cluster for toonkit validate --slurm
+  python3-jsonschema  # tests/e2e/plan.sh checks plans against schemas/plan.schema.json
 )
 missing=()
 for p in "${packages[@]}"; do

@@ -1,11 +1,11 @@
 #!/usr/bin/env bash
-# plan.sh TOONKIT ASSETS OUT  (issue 19)
+# plan.sh TOONKIT ASSETS OUT SOURCE_DIR  (issue 19)
 # A plan of 7 cases (2 scenes x 2 materials with POV-Ray, one Blender case, one case with
 # impossibly strict thresholds that must FAIL and whose material file has a hostile name,
 # one scene that does not exist) run with --jobs 2; then the same plan in two shards,
 # merged; then the cache: a rerun reuses every case, changing one material reruns only its.
 set -u
-toonkit=$1 assets=$2 out=$3
+toonkit=$1 assets=$2 out=$3 src=$4
 for p in blender povray python3; do
   command -v $p >/dev/null || { echo "SKIPPED: $p is not installed"; exit 77; }
 done
@@ -19,7 +19,6 @@ odd="odd <&'\">"
 cp "$assets/materials/ball.json" "$out/in/materials/$odd.json"
 cat > "$out/in/plan.json" <<'EOF'
 {
-  "$schema": "../../../../schemas/plan.schema.json",
   "scenes": ["scenes/sphere_ground.gltf", "scenes/scales.gltf"],
   "materials": ["materials/ball.json", "materials/ground.json"],
   "renderers": ["toonkit", "pov"],
@@ -115,6 +114,22 @@ check "summary.json counts the reused cases" "grep -q '\"reused\": 4,' '$out/a/s
 "$toonkit" report merge "$out/b" > /dev/null 2>&1
 check "--force renders every case of the shard again" \
   "[[ \"\$(field '$out/b' 3)\" == 'false false false false false false false ' ]]"
+
+# --- 4. the schema accepts this plan and the docs' example, and refuses an unknown key ----
+if python3 -c 'import jsonschema' 2>/dev/null; then
+  sed -n '/^```json$/,/^```$/p' "$src/docs/plans.md" | awk '/^```json$/{n++; next} /^```$/{next} n==1' > "$out/docs_example.json"
+  echo '{"scenes": ["a.gltf"], "colour": 1}' > "$out/unknown_key.json"
+  check "schemas/plan.schema.json: the test plan and docs/plans.md's example are valid, an unknown key is not" "python3 -c '
+import json, sys, jsonschema
+schema = json.load(open(sys.argv[1]))
+jsonschema.Draft202012Validator.check_schema(schema)
+v = jsonschema.Draft202012Validator(schema)
+for f in sys.argv[2:4]: v.validate(json.load(open(f)))
+assert not v.is_valid(json.load(open(sys.argv[4])))
+' '$src/schemas/plan.schema.json' '$plan' '$out/docs_example.json' '$out/unknown_key.json'"
+else
+  echo "note: python3-jsonschema is not installed; the schema check is skipped"
+fi
 
 echo "$passes checks passed, $fails failed"
 exit $((fails > 0))
