@@ -3,6 +3,7 @@ add_executable(toonkit_tests
   unit/model_test.cpp
   unit/material_test.cpp
   unit/gltf_test.cpp
+  unit/gltf_content_test.cpp
   unit/raster_test.cpp
   unit/cluster_test.cpp
   unit/compare_test.cpp
@@ -82,17 +83,29 @@ toonkit_external(pov sphere_ground ${SCENE_SG})
 toonkit_external(pov lowpoly ${ASSETS}/lowpoly.gltf --width 320 --height 240 --material ${MATS}/toon_full.mat)
 toonkit_external(pov scales ${ASSETS}/scales.gltf --width 320 --height 240
   --material Toon=${MATS}/toon_full.mat --material Ring=${MATS}/nested.json)
+# Issue #17: two smooth spheres from half the usual distance (per-point highlights, HBToon's
+# unnormalised normals), at 1920x1080 for POV-Ray (about 30 s) and 480x480 for Blender.
+set(SCENE_CLOSE ${ASSETS}/close_spheres.gltf --material CloseSharp=${ASSETS}/materials/close_sharp.json
+  --material CloseSoft=${ASSETS}/materials/close_soft.json --material Ground=${ASSETS}/materials/ground.json)
+toonkit_external(pov close_spheres_1080p ${SCENE_CLOSE} --width 1920 --height 1080)
 
 # hbtoon.inc on its own, in a hand-written scene
 add_test(NAME pov.include_standalone
   COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/e2e/pov_include.sh ${CMAKE_SOURCE_DIR}/pov_templates/hbtoon.inc
           ${CMAKE_CURRENT_SOURCE_DIR}/e2e/hand_written.pov ${CMAKE_CURRENT_BINARY_DIR}/pov/include)
 set_tests_properties(pov.include_standalone PROPERTIES SKIP_RETURN_CODE 77)
+# hbtoon.inc's per-point highlight against the model evaluated analytically (issue #17)
+add_test(NAME pov.include_exact_highlight
+  COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/e2e/pov_exact_highlight.sh $<TARGET_FILE:toonkit>
+          ${CMAKE_SOURCE_DIR}/pov_templates/hbtoon.inc ${CMAKE_SOURCE_DIR}/thresholds/pov.json
+          ${CMAKE_CURRENT_BINARY_DIR}/pov/exact_highlight)
+set_tests_properties(pov.include_exact_highlight PROPERTIES SKIP_RETURN_CODE 77)
 
 toonkit_external(blender sphere_ground ${SCENE_SG})
 toonkit_external(blender lowpoly ${ASSETS}/lowpoly.gltf --width 320 --height 240 --material ${MATS}/toon_full.mat)
 toonkit_external(blender scales ${ASSETS}/scales.gltf --width 320 --height 240
   --material Toon=${MATS}/toon_full.mat --material Ring=${MATS}/nested.json)
+toonkit_external(blender close_spheres ${SCENE_CLOSE} --width 480 --height 480)
 # The saved .blend holds the HBToon group, its inputs drive the render, and the outline hull
 # is live (its modifier follows _OutlineSize).
 add_test(NAME blender.saved_blend_group_drives_render
@@ -110,6 +123,10 @@ add_test(NAME pipeline.validate
   COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/e2e/validate.sh $<TARGET_FILE:toonkit> ${CMAKE_CURRENT_BINARY_DIR}/pipeline/validate
           -- ${SCENE_SG})
 set_tests_properties(pipeline.validate PROPERTIES SKIP_RETURN_CODE 77 TIMEOUT 600)
+add_test(NAME pipeline.validate_close_spheres
+  COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/e2e/validate_pass.sh $<TARGET_FILE:toonkit>
+          ${CMAKE_CURRENT_BINARY_DIR}/pipeline/validate_close -- ${SCENE_CLOSE} --width 320 --height 240)
+set_tests_properties(pipeline.validate_close_spheres PROPERTIES SKIP_RETURN_CODE 77 TIMEOUT 600)
 
 # --- the bundled glTF files pass the Khronos glTF-Validator (npm package gltf-validator) ----
 add_test(NAME assets.gltf_validator
@@ -129,6 +146,44 @@ toonkit_external(blender outline_modes ${SCENE_OUTLINES})
 add_test(NAME pipeline.hostile_names
   COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/security/hostile.sh $<TARGET_FILE:toonkit> ${CMAKE_CURRENT_BINARY_DIR}/pipeline/hostile)
 set_tests_properties(pipeline.hostile_names PROPERTIES TIMEOUT 900)
+# --- issue 15: posed skins, animation time and orthographic cameras, on generated scenes --------
+add_executable(toonkit_gen_test_scenes gen_content.cpp)
+target_link_libraries(toonkit_gen_test_scenes PRIVATE toonkit_core)
+target_include_directories(toonkit_gen_test_scenes PRIVATE unit)
+set(CONTENT ${CMAKE_CURRENT_BINARY_DIR}/content)
+add_test(NAME content.generate COMMAND toonkit_gen_test_scenes ${CONTENT})
+set_tests_properties(content.generate PROPERTIES FIXTURES_SETUP content)
+set(SCENE_SKINNED ${CONTENT}/skinned_animated.gltf --width 320 --height 240 --time 1 --animation Bend
+  --material Toon=${MATS}/toon_full.mat)
+set(SCENE_ORTHO ${CONTENT}/ortho.gltf --width 320 --height 240 --material Toon=${ASSETS}/materials/ball.json)
+toonkit_golden(skinned_posed ${SCENE_SKINNED})
+toonkit_golden(ortho_camera ${SCENE_ORTHO})
+# POV-Ray takes one half vector per smooth object (README, "How close the three are"): on
+# the bent column with the camera this close its highlight is a stripe where toonkit's and
+# Blender's taper, so POV-Ray is compared without the specular term.
+toonkit_external(pov skinned_posed ${CONTENT}/skinned_animated.gltf --width 320 --height 240 --time 1 --animation Bend
+  --material Toon=${MATS}/flat.json)
+toonkit_external(blender skinned_posed ${SCENE_SKINNED})
+toonkit_external(pov ortho_camera ${SCENE_ORTHO})
+toonkit_external(blender ortho_camera ${SCENE_ORTHO})
+set_tests_properties(golden.skinned_posed golden.ortho_camera pov.skinned_posed blender.skinned_posed
+  pov.ortho_camera blender.ortho_camera PROPERTIES FIXTURES_REQUIRED content)
+toonkit_cli(required_extension_named 1 "requires_meshopt.gltf: the file requires the extension EXT_meshopt_compression"
+  ${CLI_OUT}/e.png render ${BAD}/requires_meshopt.gltf -o ${CLI_OUT}/e.png)
+toonkit_cli(unknown_camera 1 "--camera Nope: no camera of that name or index" ${CLI_OUT}/e.png
+  render ${SG} --camera Nope -o ${CLI_OUT}/e.png)
+toonkit_cli(time_without_animations 1 "--time 1.000000: the file has no animations" ${CLI_OUT}/e.png
+  render ${SG} --time 1 -o ${CLI_OUT}/e.png)
+toonkit_cli(animation_without_time 2 "--animation Bend needs --time" ${CLI_OUT}/e.png
+  render ${SG} --animation Bend -o ${CLI_OUT}/e.png)
+toonkit_cli(says_which_camera 0 "camera: camera 0 on node 2 'Camera' .perspective" -
+  render ${SG} --width 64 --height 48 -o ${CLI_OUT}/camera.png)
+# POV-Ray is given a scene whose name has a space, and renders with an alpha channel.
+toonkit_cli(pov_render_path_with_spaces 0 "povray rendered .*box rendered.png" -
+  export pov ${SG} --width 64 --height 48 -o "${CLI_OUT}/box scene.pov" --render "${CLI_OUT}/box rendered.png")
+add_test(NAME content.gltf_validator
+  COMMAND sh -c "if [ -d '${CMAKE_BINARY_DIR}/npm/node_modules/gltf-validator' ] && command -v node >/dev/null; then NODE_PATH='${CMAKE_BINARY_DIR}/npm/node_modules' node '${CMAKE_SOURCE_DIR}/tools/validate_gltf.js' ${CONTENT}/skinned_animated.gltf ${CONTENT}/ortho.gltf; else echo 'SKIPPED: gltf-validator is not installed (npm install --prefix build/npm gltf-validator)'; exit 77; fi")
+set_tests_properties(content.gltf_validator PROPERTIES SKIP_RETURN_CODE 77 FIXTURES_REQUIRED content)
 
 # --- issue 19: validation plans (local --jobs, shards + merge, the cache), and through Slurm ---
 set(PLANS ${CMAKE_CURRENT_SOURCE_DIR}/data/plans)

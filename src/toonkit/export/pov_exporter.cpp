@@ -44,8 +44,44 @@ std::string includeString(const std::string& file) {
     return "\"" + file + "\"";
 }
 
+// The largest 1 - n_a.n_b between two vertex normals of a triangle: how far HBToon's
+// interpolated normal (not renormalised) falls short of unit length, |N|^2 >= 1 - k/2.
+float maxNormalSpread(const std::vector<glm::vec3>& normals, const std::vector<uint32_t>& indices) {
+    float k = 0;
+    for (size_t t = 0; t < indices.size(); t += 3)
+        for (int e = 0; e < 3; ++e)
+            k = std::max(k, 1 - glm::dot(normals[indices[t + e]], normals[indices[t + (e + 1) % 3]]));
+    return k;
+}
+
+// HBToon__NormalLength's encoding (hbtoon.inc): each triangle its own uv cell, whose integer
+// parts hold k_ij = 1 - n_i.n_j of its corners in steps of 1e-5 and whose fractions are the
+// barycentric weights. Exact in the doubles POV-Ray keeps uv coordinates in. mesh2 wants the
+// uv_vectors before face_indices, the uv_indices after them.
+void writeNormalLengthUV(std::ostream& out, const std::vector<glm::vec3>& normals, const std::vector<uint32_t>& indices) {
+    auto step = [&](uint32_t a, uint32_t b) {
+        float k = std::clamp(1 - glm::dot(normals[a], normals[b]), 0.0f, 2.0f);
+        return static_cast<long long>(std::lround(k * 1e5f));
+    };
+    out << "  uv_vectors { " << indices.size();
+    for (size_t t = 0; t < indices.size(); t += 3) {
+        long long n01 = step(indices[t], indices[t + 1]), n02 = step(indices[t], indices[t + 2]),
+                  n12 = step(indices[t + 1], indices[t + 2]);
+        std::string u = std::to_string(n01 + 262144 * n12), v = std::to_string(n02);
+        out << ((t / 3) % 2 ? ", " : ",\n    ") << "<" << u << ", " << v << ">, <" << u << ".5, " << v << ">, <" << u << ", "
+            << v << ".5>";
+    }
+    out << "\n  }\n";
+}
+void writeNormalLengthUVIndices(std::ostream& out, const std::vector<uint32_t>& indices) {
+    out << "  uv_indices { " << indices.size() / 3;
+    for (size_t t = 0; t < indices.size(); t += 3)
+        out << ((t / 3) % 6 ? ", " : ",\n    ") << "<" << t << ", " << t + 1 << ", " << t + 2 << ">";
+    out << "\n  }\n";
+}
+
 void writeMesh2(std::ostream& out, const std::string& id, const std::vector<glm::vec3>& positions,
-                const std::vector<glm::vec3>* normals, const std::vector<uint32_t>& indices) {
+                const std::vector<glm::vec3>* normals, const std::vector<uint32_t>& indices, bool normalLengthUV = false) {
     out << "#declare " << id << " = mesh2 {\n  vertex_vectors { " << positions.size();
     for (size_t i = 0; i < positions.size(); ++i) out << (i % 4 ? ", " : ",\n    ") << vec(positions[i]);
     out << "\n  }\n";
@@ -54,10 +90,13 @@ void writeMesh2(std::ostream& out, const std::string& id, const std::vector<glm:
         for (size_t i = 0; i < normals->size(); ++i) out << (i % 4 ? ", " : ",\n    ") << vec((*normals)[i]);
         out << "\n  }\n";
     }
+    if (normalLengthUV && normals) writeNormalLengthUV(out, *normals, indices);
     out << "  face_indices { " << indices.size() / 3;
     for (size_t t = 0; t < indices.size(); t += 3)
         out << ((t / 3) % 6 ? ", " : ",\n    ") << "<" << indices[t] << ", " << indices[t + 1] << ", " << indices[t + 2] << ">";
-    out << "\n  }\n}\n";
+    out << "\n  }\n";
+    if (normalLengthUV && normals) writeNormalLengthUVIndices(out, indices);
+    out << "}\n";
 }
 
 }  // namespace
@@ -131,6 +170,12 @@ std::vector<glm::vec3> outlineHullWorldPositions(const MeshInstance& mesh, const
     return out;
 }
 
+// An orthographic camera: POV-Ray's view is as wide and high as `right` and `up` are long.
+static std::string orthographicPovCamera(const FrameSetup& f, glm::vec3 right, glm::vec3 up, glm::vec3 forward) {
+    return "camera {\n  orthographic\n  location " + vec(f.cameraPosition) + "\n  right " + vec(right * (2 * f.xmag)) +
+           "\n  up " + vec(up * (2 * f.ymag)) + "\n  direction " + vec(forward) + "\n}\n";
+}
+
 void writePovScene(std::ostream& out, std::ostream* meshesOut, const Scene& s, const std::vector<Material>& materials,
                    const PovExportOptions& o) {
     const FrameSetup f = computeFrameSetup(s, o.width, o.height, 2048);
@@ -147,13 +192,16 @@ void writePovScene(std::ostream& out, std::ostream* meshesOut, const Scene& s, c
         << "// image holds the HBToon model's own numbers (Unity's Gamma colour space) whatever\n"
         << "// File_Gamma says; POV-Ray reports it as a parse warning. Keep antialiasing off (-A)\n"
         << "// for pixel comparisons.\n"
+        << (s.pose.empty() ? std::string() : "// The meshes are baked in their posed state: " + commentText(s.pose) + ".\n")
         << "#version 3.6;\n"
         << "global_settings { ambient_light 1 max_trace_level 64 }\n"
         << "#include " << includeString(o.macrosInclude) << "\n";
     if (!o.meshInclude.empty()) out << "#include " << includeString(o.meshInclude) << "\n";
     out << "\n// toonkit's camera: the same position, field of view and aspect.\n"
-        << "camera {\n  perspective\n  location " << vec(f.cameraPosition) << "\n  right " << vec(right * f.aspect)
-        << "\n  up " << vec(up) << "\n  direction " << vec(forward * (0.5f / std::tan(f.yfov / 2))) << "\n}\n";
+        << (f.orthographic ? orthographicPovCamera(f, right, up, forward)
+                           : "camera {\n  perspective\n  location " + vec(f.cameraPosition) + "\n  right " +
+                                 vec(right * f.aspect) + "\n  up " + vec(up) + "\n  direction " +
+                                 vec(forward * (0.5f / std::tan(f.yfov / 2))) + "\n}\n");
     if (o.background) out << "background { color rgb " << vec(*o.background) << " }\n";
     else out << "background { color rgbt <0, 0, 0, 1> }\n";
     float far = std::max(b.radius(), 1.0f) * 100;
@@ -206,15 +254,25 @@ void writePovScene(std::ostream& out, std::ostream* meshesOut, const Scene& s, c
             parts.clear();
             parts.push_back({glm::vec3(0), indices});
         }
-        const glm::vec3 H = povHighlightHalfVector(mesh, f.cameraPosition, L);
+        const glm::vec3 H = povHighlightHalfVector(mesh, f.shadingEye, L);
         out << "\n// " << commentText(mesh.name) << ": HBToon material " << commentText(m.name)
             << (parts.size() > 1 ? ", hard-edged: " + std::to_string(parts.size()) + " flat parts" : std::string()) << "\n";
         for (size_t p = 0; p < parts.size(); ++p) {
             std::string partId = parts.size() > 1 ? id + "_part" + std::to_string(p) : id;
-            writeMesh2(meshes, partId, positions, &normals, parts[p].second);
-            out << "object { " << partId << "\n  texture { HBToon_TextureFlat(" << povMaterialArguments(m)
-                << ", TK_LightDir, TK_LightColor, " << vec(H) << ", " << vec(parts[p].first) << ", "
-                << vec(f.cameraPosition) << ") }\n}\n";
+            // A smooth mesh gets the exact per-point N.H (HBToon_TextureAt), a flat part its own.
+            // Where vertex normals spread enough for HBToon's unnormalised interpolation to move
+            // a highlight (|N| below 1 - 1e-5), the mesh carries uv coordinates that give
+            // POV-Ray |N| (HBToon_TextureAtMesh).
+            const bool smooth = parts[p].first == glm::vec3(0);
+            const bool lengthUV = smooth && maxNormalSpread(normals, parts[p].second) > kPovNormalSpreadForUV;
+            writeMesh2(meshes, partId, positions, &normals, parts[p].second, lengthUV);
+            if (smooth)
+                out << "object { " << partId << "\n  texture { HBToon_TextureAt" << (lengthUV ? "Mesh(" : "(")
+                    << povMaterialArguments(m) << ", TK_LightDir, TK_LightColor, " << vec(f.shadingEye) << ") }\n}\n";
+            else
+                out << "object { " << partId << "\n  texture { HBToon_TextureFlat(" << povMaterialArguments(m)
+                    << ", TK_LightDir, TK_LightColor, " << vec(H) << ", " << vec(parts[p].first) << ", "
+                    << vec(f.shadingEye) << ") }\n}\n";
         }
         if (m.enableOutline) {
             std::string hullId = id + "_hull";
