@@ -203,3 +203,6 @@ add_test(NAME pipeline.plan_slurm
   COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/slurm/slurm_plan.sh $<TARGET_FILE:toonkit> ${ASSETS} ${CMAKE_CURRENT_BINARY_DIR}/pipeline/slurm)
 set_tests_properties(pipeline.plan_slurm PROPERTIES SKIP_RETURN_CODE 77 TIMEOUT 600)
 toonkit_cli(plan_slurm_jobs 2 "--jobs and --slurm" - validate --plan ${PLANS}/ok.json --report ${CLI_OUT}/p --slurm --jobs 2)
+# A case's --time reaches its validate: the scene has no animation, so that case (only) fails, with the reason.
+toonkit_cli(plan_case_options_reach_validate 1 "\\[[12]/2\\] FAILURE .*--time 1.000000: the file has no animations" -
+  validate --plan ${PLANS}/time_no_animation.json --report ${CLI_OUT}/plan_time --jobs 2)

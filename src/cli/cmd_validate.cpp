@@ -41,7 +41,7 @@ Command addValidateCommand(CLI::App& root) {
     return {app, [a, plan, app]() {
                 if (!plan->plan.empty()) {
                     for (const char* o : {"SCENE", "--material", "--width", "--height", "--light-intensity", "--renderers",
-                                          "--thresholds-dir", "--timeout"})
+                                          "--thresholds-dir", "--timeout", "--camera", "--animation", "--time"})
                         if (app->get_option(o)->count())
                             usageError(std::string("--plan: ") + o + " comes from the plan (docs/plans.md), not the command line");
                     return runPlanCommand(*plan, a->report);

@@ -207,7 +207,7 @@ struct Reader {
 };
 
 const std::set<std::string> kCommonKeys = {"renderers", "width", "height", "thresholds", "thresholds_dir", "timeout",
-                                           "light_intensity", "comment"};
+                                           "light_intensity", "camera", "animation", "time", "comment"};
 
 // Options shared by the plan and its cases: `base` holds the plan's, `j` may override them.
 void readCommon(const Reader& r, const json& j, const std::string& where, PlanCase& c) {
@@ -226,6 +226,23 @@ void readCommon(const Reader& r, const json& j, const std::string& where, PlanCa
             r.bad(p + "timeout", "must be a number of seconds between 0 and 86400");
         c.timeoutSeconds = t.get<double>();
     }
+    if (j.contains("camera")) {
+        const json& v = j["camera"];
+        if (v.is_number_integer() && v.get<int64_t>() >= 0) c.camera = std::to_string(v.get<int64_t>());
+        else if (v.is_string() && !v.get<std::string>().empty()) c.camera = v.get<std::string>();
+        else r.bad(p + "camera", "must be a camera's name, its node's name, or its index");
+    }
+    if (j.contains("animation")) {
+        const json& v = j["animation"];
+        if (v.is_number_integer() && v.get<int64_t>() >= 0) c.animation = std::to_string(v.get<int64_t>());
+        else if (v.is_string() && !v.get<std::string>().empty()) c.animation = v.get<std::string>();
+        else r.bad(p + "animation", "must be an animation's name or index");
+    }
+    if (j.contains("time")) {
+        const json& t = j["time"];
+        if (!t.is_number() || !std::isfinite(t.get<double>())) r.bad(p + "time", "must be a finite number of seconds");
+        c.time = t.get<double>();
+    }
     if (j.contains("light_intensity")) {
         const json& t = j["light_intensity"];
         if (!t.is_number() || !(t.get<double>() >= 0 && t.get<double>() <= 1e6))
@@ -240,6 +257,10 @@ void finishCase(PlanCase& c) {
     json d = {{"scene", c.sceneLabel}, {"material", c.materialLabel}, {"width", c.width}, {"height", c.height},
               {"renderers", c.renderers}, {"thresholds", c.thresholds}, {"thresholds_dir", c.thresholdsDirLabel},
               {"light_intensity", c.lightIntensity ? json(*c.lightIntensity) : json()}};
+    // Only when given, so the ids of plans without them stay as they were.
+    if (!c.camera.empty()) d["camera"] = c.camera;
+    if (!c.animation.empty()) d["animation"] = c.animation;
+    if (c.time) d["time"] = *c.time;
     std::string rs;
     for (const auto& r : c.renderers) rs += r[0];
     std::string mat = c.materialArgs.empty() ? "defaults" : stem(c.materialFiles.front());
@@ -266,7 +287,8 @@ Plan loadPlan(const std::string& pathIn) {
     known.insert({"$schema", "scenes", "materials", "sizes", "cases", "shards", "cpus_per_task"});
     for (auto it = j.begin(); it != j.end(); ++it)
         if (!known.count(it.key())) r.bad(it.key(), "unknown key (known: scenes, materials, renderers, width, height, sizes, "
-                                                    "thresholds, thresholds_dir, timeout, light_intensity, cases, shards, cpus_per_task)");
+                                                    "thresholds, thresholds_dir, timeout, light_intensity, camera, animation, time, cases, shards, "
+                                                    "cpus_per_task)");
     PlanCase base;
     base.renderers = kRenderers;
     readCommon(r, j, "", base);
@@ -327,7 +349,7 @@ Plan loadPlan(const std::string& pathIn) {
             for (auto it = cj.begin(); it != cj.end(); ++it)
                 if (!kCommonKeys.count(it.key()) && it.key() != "scene" && it.key() != "material")
                     r.bad(w + "." + it.key(), "unknown key (known: scene, material, renderers, width, height, thresholds, "
-                                              "thresholds_dir, timeout, light_intensity)");
+                                              "thresholds_dir, timeout, light_intensity, camera, animation, time)");
             if (!cj.contains("scene")) r.bad(w, "has no 'scene'");
             PlanCase c = base;
             c.sceneLabel = r.str(cj["scene"], w + ".scene");
@@ -542,6 +564,13 @@ std::string runPlan(const Plan& plan, const PlanRunOptions& o, const std::functi
                 char li[32];
                 std::snprintf(li, sizeof li, "%.9g", *c.lightIntensity);
                 argv.insert(argv.end(), {"--light-intensity", li});
+            }
+            if (!c.camera.empty()) argv.insert(argv.end(), {"--camera", c.camera});
+            if (!c.animation.empty()) argv.insert(argv.end(), {"--animation", c.animation});
+            if (c.time) {
+                char t[40];
+                std::snprintf(t, sizeof t, "%.17g", *c.time);
+                argv.insert(argv.end(), {"--time", t});
             }
             const std::string logPath = (caseDir / "log.txt").string();
             ProcessResult pr;

@@ -25,6 +25,8 @@ struct PlanCase {
     std::string thresholdsDir;   // absolute, or empty
     std::string thresholdsDirLabel;  // as written
     std::optional<double> lightIntensity;
+    std::string camera, animation;  // as --camera and --animation ("" for the defaults)
+    std::optional<double> time;     // as --time
     double timeoutSeconds = 600;
     int shard = 0;               // filled by assignShards
 };
