@@ -1,12 +1,13 @@
 // Validation plans (issue 19): expansion, stable ids, shards, the escaping of what they write,
 // and --slurm-args splitting. Running cases is covered by tests/e2e/plan.sh.
+#include "toonkit/validate/plan.h"
+
 #include <gtest/gtest.h>
 
 #include <fstream>
 
 #include "test_paths.h"
 #include "toonkit/util/error.h"
-#include "toonkit/validate/plan.h"
 #include "toonkit/validate/plan_report.h"
 #include "toonkit/validate/slurm.h"
 
@@ -18,7 +19,8 @@ std::string writePlan(const std::filesystem::path& dir, const std::string& text)
     std::ofstream((dir / "plan.json").string()) << text;
     return (dir / "plan.json").string();
 }
-const char* kPlan = R"({"scenes": ["a.gltf", "b/c.glb"], "materials": ["m1.json", ["Ball=m2.mat", "m3.json"]],
+const char* kPlan =
+    R"({"scenes": ["a.gltf", "b/c.glb"], "materials": ["m1.json", ["Ball=m2.mat", "m3.json"]],
                         "renderers": ["toonkit", "pov"], "width": 64, "height": 48})";
 }  // namespace
 
@@ -29,7 +31,8 @@ TEST(Plan, ProductIsScenesTimesMaterialsWithPathsRelativeToThePlan) {
     EXPECT_EQ(p.cases[0].scene, (t.path / "a.gltf").string());
     EXPECT_EQ(p.cases[0].materialArgs, std::vector<std::string>{(t.path / "m1.json").string()});
     EXPECT_EQ(p.cases[1].materialArgs,
-              (std::vector<std::string>{"Ball=" + (t.path / "m2.mat").string(), (t.path / "m3.json").string()}));
+              (std::vector<std::string>{"Ball=" + (t.path / "m2.mat").string(),
+                                        (t.path / "m3.json").string()}));
     EXPECT_EQ(p.cases[3].scene, (t.path / "b/c.glb").string());
     EXPECT_EQ(p.cases[2].width, 64);
     EXPECT_EQ(p.cases[2].renderers, (std::vector<std::string>{"toonkit", "pov"}));
@@ -42,7 +45,10 @@ TEST(Plan, IdsAreReadableAndTheSameWhereverThePlanIs) {
     ASSERT_EQ(a.cases.size(), b.cases.size());
     for (size_t i = 0; i < a.cases.size(); ++i) EXPECT_EQ(a.cases[i].id, b.cases[i].id);
     EXPECT_EQ(a.cases[0].id.rfind("a.m1.64x48.tp-", 0), 0u) << a.cases[0].id;
-    for (const auto& c : a.cases) EXPECT_EQ(c.id.find_first_not_of("abcdefghijklmnopqrstuvwxyzABCDEFGHIJKLMNOPQRSTUVWXYZ0123456789_.-"), std::string::npos);
+    for (const auto& c : a.cases)
+        EXPECT_EQ(c.id.find_first_not_of(
+                      "abcdefghijklmnopqrstuvwxyzABCDEFGHIJKLMNOPQRSTUVWXYZ0123456789_.-"),
+                  std::string::npos);
 }
 
 TEST(Plan, ACaseOverridesThePlansOptions) {
@@ -66,10 +72,14 @@ TEST(Plan, ErrorsNameTheFileAndTheKey) {
         }
         return std::string("no error");
     };
-    EXPECT_NE(message(R"({"scenes": ["a.gltf"], "width": 0})").find("plan.json: width: must be a whole number"), std::string::npos);
-    EXPECT_NE(message(R"({"cases": [{"scene": "a.gltf", "colour": 1}]})").find("plan.json: cases[0].colour: unknown key"),
+    EXPECT_NE(message(R"({"scenes": ["a.gltf"], "width": 0})")
+                  .find("plan.json: width: must be a whole number"),
               std::string::npos);
-    EXPECT_NE(message(R"({"scenes": ["a.gltf"], "thresholds": {"pov": {"fail_meen_abs": 1}}})").find("unknown threshold 'fail_meen_abs'"),
+    EXPECT_NE(message(R"({"cases": [{"scene": "a.gltf", "colour": 1}]})")
+                  .find("plan.json: cases[0].colour: unknown key"),
+              std::string::npos);
+    EXPECT_NE(message(R"({"scenes": ["a.gltf"], "thresholds": {"pov": {"fail_meen_abs": 1}}})")
+                  .find("unknown threshold 'fail_meen_abs'"),
               std::string::npos);
     EXPECT_NE(message(R"({"materials": ["m.json"]})").find("plan.json: "), std::string::npos);
     EXPECT_NE(message("[1, 2").find("plan.json: not valid JSON"), std::string::npos);
@@ -99,7 +109,8 @@ TEST(PlanReport, VerdictsOrderAndExitStatus) {
 }
 
 TEST(Slurm, ArgsAreSplitAsAShellWouldWithoutExpansion) {
-    EXPECT_EQ(splitShellWords("--partition=render  --time=1:00 "), (std::vector<std::string>{"--partition=render", "--time=1:00"}));
+    EXPECT_EQ(splitShellWords("--partition=render  --time=1:00 "),
+              (std::vector<std::string>{"--partition=render", "--time=1:00"}));
     EXPECT_EQ(splitShellWords(R"(--comment='a b' --x="c \"d\" $HOME" e\ f)"),
               (std::vector<std::string>{"--comment=a b", "--x=c \"d\" $HOME", "e f"}));
     EXPECT_THROW(splitShellWords("--comment='open"), Error);
@@ -114,8 +125,10 @@ TEST(Slurm, ScriptsQuoteEveryPath) {
     std::string task = slurmTaskScript(p, o, "run-1", 4);
     EXPECT_NE(task.find("'/opt/tool kit/toonkit' validate --plan '"), std::string::npos) << task;
     EXPECT_NE(task.find("it'\\''s $HOME; rm -rf x/plan.json'"), std::string::npos) << task;
-    EXPECT_NE(task.find("dir='" + (t.path / "re`port` \"dir\"").string() + "'"), std::string::npos) << task;
+    EXPECT_NE(task.find("dir='" + (t.path / "re`port` \"dir\"").string() + "'"), std::string::npos)
+        << task;
     EXPECT_NE(task.find("--shard \"$task/4\""), std::string::npos);
     std::string merge = slurmMergeScript(o);
-    EXPECT_NE(merge.find("'/opt/tool kit/toonkit' report merge \"$dir\""), std::string::npos) << merge;
+    EXPECT_NE(merge.find("'/opt/tool kit/toonkit' report merge \"$dir\""), std::string::npos)
+        << merge;
 }

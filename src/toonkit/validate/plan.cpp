@@ -5,9 +5,9 @@
 #include <algorithm>
 #include <atomic>
 #include <cctype>
-#include <cstring>
 #include <chrono>
 #include <cmath>
+#include <cstring>
 #include <filesystem>
 #include <fstream>
 #include <map>
@@ -57,7 +57,8 @@ std::string contentHash(const std::string& path) {
 }
 
 // An input file's identity for the cache: its content, and its modification time, so that a
-// file a person touched counts as changed too (a rerun of its cases is cheap; a stale reuse is not).
+// file a person touched counts as changed too (a rerun of its cases is cheap; a stale reuse is
+// not).
 std::string fileHash(const std::string& path) {
     std::error_code ec;
     auto mtime = fs::last_write_time(path, ec);
@@ -94,7 +95,8 @@ std::vector<std::string> sceneReferences(const std::string& scenePath) {
             // Percent-decoding, as the loader does for file URIs.
             std::string decoded;
             for (size_t i = 0; i < uri.size(); ++i) {
-                if (uri[i] == '%' && i + 2 < uri.size() && std::isxdigit(uint8_t(uri[i + 1])) && std::isxdigit(uint8_t(uri[i + 2]))) {
+                if (uri[i] == '%' && i + 2 < uri.size() && std::isxdigit(uint8_t(uri[i + 1])) &&
+                    std::isxdigit(uint8_t(uri[i + 2]))) {
                     decoded += static_cast<char>(std::stoi(uri.substr(i + 1, 2), nullptr, 16));
                     i += 2;
                 } else {
@@ -134,7 +136,9 @@ std::string programVersion(const std::string& program) {
 
 struct Reader {
     std::string file;
-    [[noreturn]] void bad(const std::string& where, const std::string& what) const { fail(file, where + ": " + what); }
+    [[noreturn]] void bad(const std::string& where, const std::string& what) const {
+        fail(file, where + ": " + what);
+    }
 
     std::string absPath(const std::string& where, const std::string& p) const {
         if (p.empty()) bad(where, "an empty path");
@@ -158,20 +162,24 @@ struct Reader {
         for (size_t i = 0; i < v.size(); ++i) {
             std::string r = str(v[i], where + "[" + std::to_string(i) + "]");
             if (std::find(kRenderers.begin(), kRenderers.end(), r) == kRenderers.end())
-                bad(where + "[" + std::to_string(i) + "]", "unknown renderer '" + r + "' (known: toonkit, blender, pov)");
+                bad(where + "[" + std::to_string(i) + "]",
+                    "unknown renderer '" + r + "' (known: toonkit, blender, pov)");
             if (std::find(out.begin(), out.end(), r) == out.end()) out.push_back(r);
         }
         return out;
     }
     json thresholds(const json& v, const std::string& where) const {
-        if (!v.is_object()) bad(where, "must be an object: renderer name -> thresholds (see docs/diff.md)");
+        if (!v.is_object())
+            bad(where, "must be an object: renderer name -> thresholds (see docs/diff.md)");
         for (auto it = v.begin(); it != v.end(); ++it) {
             if (it.key() == "blender" || it.key() == "pov") {
-                if (!it->is_object()) bad(where + "." + it.key(), "must be an object of thresholds");
+                if (!it->is_object())
+                    bad(where + "." + it.key(), "must be an object of thresholds");
                 // Checked now, so a bad key names the plan rather than a generated file.
                 parseThresholds(it->dump(), file + ": " + where + "." + it.key());
             } else if (it.key() != "comment") {
-                bad(where + "." + it.key(), "thresholds are given for 'blender' or 'pov' (pairs with toonkit)");
+                bad(where + "." + it.key(),
+                    "thresholds are given for 'blender' or 'pov' (pairs with toonkit)");
             }
         }
         return v;
@@ -206,8 +214,9 @@ struct Reader {
     }
 };
 
-const std::set<std::string> kCommonKeys = {"renderers", "width", "height", "thresholds", "thresholds_dir", "timeout",
-                                           "light_intensity", "camera", "animation", "time", "comment"};
+const std::set<std::string> kCommonKeys = {
+    "renderers",       "width",  "height",    "thresholds", "thresholds_dir", "timeout",
+    "light_intensity", "camera", "animation", "time",       "comment"};
 
 // Options shared by the plan and its cases: `base` holds the plan's, `j` may override them.
 void readCommon(const Reader& r, const json& j, const std::string& where, PlanCase& c) {
@@ -228,19 +237,26 @@ void readCommon(const Reader& r, const json& j, const std::string& where, PlanCa
     }
     if (j.contains("camera")) {
         const json& v = j["camera"];
-        if (v.is_number_integer() && v.get<int64_t>() >= 0) c.camera = std::to_string(v.get<int64_t>());
-        else if (v.is_string() && !v.get<std::string>().empty()) c.camera = v.get<std::string>();
-        else r.bad(p + "camera", "must be a camera's name, its node's name, or its index");
+        if (v.is_number_integer() && v.get<int64_t>() >= 0)
+            c.camera = std::to_string(v.get<int64_t>());
+        else if (v.is_string() && !v.get<std::string>().empty())
+            c.camera = v.get<std::string>();
+        else
+            r.bad(p + "camera", "must be a camera's name, its node's name, or its index");
     }
     if (j.contains("animation")) {
         const json& v = j["animation"];
-        if (v.is_number_integer() && v.get<int64_t>() >= 0) c.animation = std::to_string(v.get<int64_t>());
-        else if (v.is_string() && !v.get<std::string>().empty()) c.animation = v.get<std::string>();
-        else r.bad(p + "animation", "must be an animation's name or index");
+        if (v.is_number_integer() && v.get<int64_t>() >= 0)
+            c.animation = std::to_string(v.get<int64_t>());
+        else if (v.is_string() && !v.get<std::string>().empty())
+            c.animation = v.get<std::string>();
+        else
+            r.bad(p + "animation", "must be an animation's name or index");
     }
     if (j.contains("time")) {
         const json& t = j["time"];
-        if (!t.is_number() || !std::isfinite(t.get<double>())) r.bad(p + "time", "must be a finite number of seconds");
+        if (!t.is_number() || !std::isfinite(t.get<double>()))
+            r.bad(p + "time", "must be a finite number of seconds");
         c.time = t.get<double>();
     }
     if (j.contains("light_intensity")) {
@@ -254,8 +270,13 @@ void readCommon(const Reader& r, const json& j, const std::string& where, PlanCa
 std::string stem(const std::string& label) { return fileNameStem(fileStem(label), 24); }
 
 void finishCase(PlanCase& c) {
-    json d = {{"scene", c.sceneLabel}, {"material", c.materialLabel}, {"width", c.width}, {"height", c.height},
-              {"renderers", c.renderers}, {"thresholds", c.thresholds}, {"thresholds_dir", c.thresholdsDirLabel},
+    json d = {{"scene", c.sceneLabel},
+              {"material", c.materialLabel},
+              {"width", c.width},
+              {"height", c.height},
+              {"renderers", c.renderers},
+              {"thresholds", c.thresholds},
+              {"thresholds_dir", c.thresholdsDirLabel},
               {"light_intensity", c.lightIntensity ? json(*c.lightIntensity) : json()}};
     // Only when given, so the ids of plans without them stay as they were.
     if (!c.camera.empty()) d["camera"] = c.camera;
@@ -265,8 +286,8 @@ void finishCase(PlanCase& c) {
     for (const auto& r : c.renderers) rs += r[0];
     std::string mat = c.materialArgs.empty() ? "defaults" : stem(c.materialFiles.front());
     if (c.materialArgs.size() > 1) mat += "_and_" + std::to_string(c.materialArgs.size() - 1);
-    c.id = stem(c.scene) + "." + mat + "." + std::to_string(c.width) + "x" + std::to_string(c.height) + "." + rs + "-" +
-           shortHash(d.dump());
+    c.id = stem(c.scene) + "." + mat + "." + std::to_string(c.width) + "x" +
+           std::to_string(c.height) + "." + rs + "-" + shortHash(d.dump());
 }
 
 }  // namespace
@@ -286,29 +307,37 @@ Plan loadPlan(const std::string& pathIn) {
     std::set<std::string> known = kCommonKeys;
     known.insert({"$schema", "scenes", "materials", "sizes", "cases", "shards", "cpus_per_task"});
     for (auto it = j.begin(); it != j.end(); ++it)
-        if (!known.count(it.key())) r.bad(it.key(), "unknown key (known: scenes, materials, renderers, width, height, sizes, "
-                                                    "thresholds, thresholds_dir, timeout, light_intensity, camera, animation, time, cases, shards, "
-                                                    "cpus_per_task)");
+        if (!known.count(it.key()))
+            r.bad(it.key(),
+                  "unknown key (known: scenes, materials, renderers, width, height, sizes, "
+                  "thresholds, thresholds_dir, timeout, light_intensity, camera, animation, time, "
+                  "cases, shards, "
+                  "cpus_per_task)");
     PlanCase base;
     base.renderers = kRenderers;
     readCommon(r, j, "", base);
     if (j.contains("shards")) {
-        if (!j["shards"].is_number_integer() || j["shards"].get<int64_t>() < 1 || j["shards"].get<int64_t>() > 10000)
+        if (!j["shards"].is_number_integer() || j["shards"].get<int64_t>() < 1 ||
+            j["shards"].get<int64_t>() > 10000)
             r.bad("shards", "must be a whole number from 1 to 10000");
         plan.shards = j["shards"].get<int>();
     }
     if (j.contains("cpus_per_task")) {
-        if (!j["cpus_per_task"].is_number_integer() || j["cpus_per_task"].get<int64_t>() < 1 || j["cpus_per_task"].get<int64_t>() > 1024)
+        if (!j["cpus_per_task"].is_number_integer() || j["cpus_per_task"].get<int64_t>() < 1 ||
+            j["cpus_per_task"].get<int64_t>() > 1024)
             r.bad("cpus_per_task", "must be a whole number from 1 to 1024");
         plan.cpusPerTask = j["cpus_per_task"].get<int>();
     }
-    if (!j.contains("scenes") && !j.contains("cases")) r.bad("the plan", "has neither 'scenes' nor 'cases': nothing to validate");
-    if (j.contains("materials") && !j.contains("scenes")) r.bad("materials", "is used with 'scenes' (each case of 'cases' has its own)");
+    if (!j.contains("scenes") && !j.contains("cases"))
+        r.bad("the plan", "has neither 'scenes' nor 'cases': nothing to validate");
+    if (j.contains("materials") && !j.contains("scenes"))
+        r.bad("materials", "is used with 'scenes' (each case of 'cases' has its own)");
     if (j.contains("sizes") && !j.contains("scenes")) r.bad("sizes", "is used with 'scenes'");
 
     if (j.contains("scenes")) {
         const json& scenes = j["scenes"];
-        if (!scenes.is_array() || scenes.empty()) r.bad("scenes", "must be a non-empty array of scene files");
+        if (!scenes.is_array() || scenes.empty())
+            r.bad("scenes", "must be a non-empty array of scene files");
         std::vector<std::pair<int, int>> sizes = {{base.width, base.height}};
         if (j.contains("sizes")) {
             const json& s = j["sizes"];
@@ -323,7 +352,8 @@ Plan loadPlan(const std::string& pathIn) {
         json materials = json::array({nullptr});
         if (j.contains("materials")) {
             materials = j["materials"];
-            if (!materials.is_array() || materials.empty()) r.bad("materials", "must be a non-empty array");
+            if (!materials.is_array() || materials.empty())
+                r.bad("materials", "must be a non-empty array");
         }
         for (size_t si = 0; si < scenes.size(); ++si)
             for (size_t mi = 0; mi < materials.size(); ++mi)
@@ -332,7 +362,8 @@ Plan loadPlan(const std::string& pathIn) {
                     std::string sw = "scenes[" + std::to_string(si) + "]";
                     c.sceneLabel = r.str(scenes[si], sw);
                     c.scene = r.absPath(sw, c.sceneLabel);
-                    if (!materials[mi].is_null()) r.material(materials[mi], "materials[" + std::to_string(mi) + "]", c);
+                    if (!materials[mi].is_null())
+                        r.material(materials[mi], "materials[" + std::to_string(mi) + "]", c);
                     c.width = w;
                     c.height = h;
                     finishCase(c);
@@ -341,15 +372,18 @@ Plan loadPlan(const std::string& pathIn) {
     }
     if (j.contains("cases")) {
         const json& cases = j["cases"];
-        if (!cases.is_array() || cases.empty()) r.bad("cases", "must be a non-empty array of cases");
+        if (!cases.is_array() || cases.empty())
+            r.bad("cases", "must be a non-empty array of cases");
         for (size_t i = 0; i < cases.size(); ++i) {
             std::string w = "cases[" + std::to_string(i) + "]";
             const json& cj = cases[i];
             if (!cj.is_object()) r.bad(w, "must be an object with at least 'scene'");
             for (auto it = cj.begin(); it != cj.end(); ++it)
                 if (!kCommonKeys.count(it.key()) && it.key() != "scene" && it.key() != "material")
-                    r.bad(w + "." + it.key(), "unknown key (known: scene, material, renderers, width, height, thresholds, "
-                                              "thresholds_dir, timeout, light_intensity, camera, animation, time)");
+                    r.bad(w + "." + it.key(),
+                          "unknown key (known: scene, material, renderers, width, height, "
+                          "thresholds, "
+                          "thresholds_dir, timeout, light_intensity, camera, animation, time)");
             if (!cj.contains("scene")) r.bad(w, "has no 'scene'");
             PlanCase c = base;
             c.sceneLabel = r.str(cj["scene"], w + ".scene");
@@ -363,14 +397,16 @@ Plan loadPlan(const std::string& pathIn) {
     std::map<std::string, size_t> seen;
     for (size_t i = 0; i < plan.cases.size(); ++i)
         if (!seen.emplace(plan.cases[i].id, i).second)
-            r.bad("the plan", "case " + std::to_string(i) + " (" + plan.cases[i].id + ") is the same as case " +
+            r.bad("the plan", "case " + std::to_string(i) + " (" + plan.cases[i].id +
+                                  ") is the same as case " +
                                   std::to_string(seen[plan.cases[i].id]));
     assignShards(plan, 1);
     return plan;
 }
 
 void assignShards(Plan& plan, int n) {
-    for (size_t i = 0; i < plan.cases.size(); ++i) plan.cases[i].shard = static_cast<int>(i % static_cast<size_t>(n));
+    for (size_t i = 0; i < plan.cases.size(); ++i)
+        plan.cases[i].shard = static_cast<int>(i % static_cast<size_t>(n));
 }
 
 int verdictRank(const std::string& v) {
@@ -384,8 +420,8 @@ int verdictExitStatus(const std::string& v) { return verdictRank(v) <= 1 ? 0 : 1
 std::string freshRunId() {
     static std::atomic<int> counter{0};
     auto now = std::chrono::system_clock::now().time_since_epoch();
-    return std::to_string(std::chrono::duration_cast<std::chrono::milliseconds>(now).count()) + "-" +
-           std::to_string(::getpid()) + "-" + std::to_string(counter++);
+    return std::to_string(std::chrono::duration_cast<std::chrono::milliseconds>(now).count()) +
+           "-" + std::to_string(::getpid()) + "-" + std::to_string(counter++);
 }
 
 std::string selfExecutable() {
@@ -395,14 +431,21 @@ std::string selfExecutable() {
     return p.string();
 }
 
-void writePlanRecord(const Plan& plan, const std::string& reportDir, const std::string& runId, int shardCount) {
+void writePlanRecord(const Plan& plan, const std::string& reportDir, const std::string& runId,
+                     int shardCount) {
     json cases = json::array();
     for (const auto& c : plan.cases)
-        cases.push_back({{"id", c.id}, {"scene", c.sceneLabel}, {"material", c.materialLabel}, {"width", c.width},
-                         {"height", c.height}, {"renderers", c.renderers}, {"shard", c.shard}});
+        cases.push_back({{"id", c.id},
+                         {"scene", c.sceneLabel},
+                         {"material", c.materialLabel},
+                         {"width", c.width},
+                         {"height", c.height},
+                         {"renderers", c.renderers},
+                         {"shard", c.shard}});
     json j = {{"plan", plan.path}, {"run", runId}, {"shards", shardCount}, {"cases", cases}};
     fs::create_directories(reportDir);
-    writeTextFileAtomically((fs::path(reportDir) / "plan.json").string(), j.dump(2, ' ', false, json::error_handler_t::replace) + "\n");
+    writeTextFileAtomically((fs::path(reportDir) / "plan.json").string(),
+                            j.dump(2, ' ', false, json::error_handler_t::replace) + "\n");
 }
 
 namespace {
@@ -443,7 +486,8 @@ json caseFromReport(const json& rep, std::string& verdict, std::string& reason) 
         std::string name = r.value("name", "");
         if (r.value("status", "") != "rendered") {
             verdict = "FAILURE";
-            if (reason.empty()) reason = name + " did not render: " + firstLine(r.value("failure", ""));
+            if (reason.empty())
+                reason = name + " did not render: " + firstLine(r.value("failure", ""));
         }
         if (name == "toonkit") continue;
         std::string v = r.value("verdict", "FAILURE");
@@ -469,15 +513,19 @@ json caseFromReport(const json& rep, std::string& verdict, std::string& reason) 
 // overrides, one <renderer>.json per external renderer.
 std::string thresholdsFolder(const PlanCase& c, const fs::path& reportDir) {
     if (c.thresholds.is_null()) return c.thresholdsDir;
-    fs::path dir = reportDir / "thresholds" / shortHash(c.thresholds.dump() + "\n" + c.thresholdsDir);
+    fs::path dir =
+        reportDir / "thresholds" / shortHash(c.thresholds.dump() + "\n" + c.thresholdsDir);
     fs::create_directories(dir);
     for (const auto& r : c.renderers) {
         if (r == "toonkit") continue;
-        CompareThresholds t = c.thresholdsDir.empty() ? builtinThresholds(r)
-                                                      : loadThresholds((fs::path(c.thresholdsDir) / (r + ".json")).string());
+        CompareThresholds t =
+            c.thresholdsDir.empty()
+                ? builtinThresholds(r)
+                : loadThresholds((fs::path(c.thresholdsDir) / (r + ".json")).string());
         json j = json::parse(thresholdsJson(t));
         if (c.thresholds.contains(r))
-            for (auto it = c.thresholds[r].begin(); it != c.thresholds[r].end(); ++it) j[it.key()] = it.value();
+            for (auto it = c.thresholds[r].begin(); it != c.thresholds[r].end(); ++it)
+                j[it.key()] = it.value();
         writeTextFileAtomically((dir / (r + ".json")).string(), j.dump(2) + "\n");
     }
     return dir.string();
@@ -485,15 +533,19 @@ std::string thresholdsFolder(const PlanCase& c, const fs::path& reportDir) {
 
 std::string fmtSeconds(double s) {
     char buf[32];
-    if (s < 100) std::snprintf(buf, sizeof buf, "%.1f s", s);
-    else std::snprintf(buf, sizeof buf, "%.0f min %02.0f s", std::floor(s / 60), std::fmod(s, 60));
+    if (s < 100)
+        std::snprintf(buf, sizeof buf, "%.1f s", s);
+    else
+        std::snprintf(buf, sizeof buf, "%.0f min %02.0f s", std::floor(s / 60), std::fmod(s, 60));
     return buf;
 }
 
 }  // namespace
 
-std::string runPlan(const Plan& plan, const PlanRunOptions& o, const std::function<void(const std::string&)>& progress) {
-    if (o.shardCount < 1 || o.shard < 0 || o.shard >= o.shardCount) usageError("--shard must be I/N with 0 <= I < N");
+std::string runPlan(const Plan& plan, const PlanRunOptions& o,
+                    const std::function<void(const std::string&)>& progress) {
+    if (o.shardCount < 1 || o.shard < 0 || o.shard >= o.shardCount)
+        usageError("--shard must be I/N with 0 <= I < N");
     const fs::path dir = fs::absolute(o.reportDir).lexically_normal();
     const std::string runId = o.runId.empty() ? freshRunId() : o.runId;
     Plan sharded = plan;
@@ -522,7 +574,8 @@ std::string runPlan(const Plan& plan, const PlanRunOptions& o, const std::functi
     std::string worst = "PASS";
     std::atomic<size_t> next{0};
 
-    const int jobs = std::max(1, std::min<int>(o.jobs, static_cast<int>(std::max<size_t>(mine.size(), 1))));
+    const int jobs =
+        std::max(1, std::min<int>(o.jobs, static_cast<int>(std::max<size_t>(mine.size(), 1))));
     auto runOne = [&](const PlanCase& c) {
         const fs::path caseDir = dir / "cases" / c.id;
         const std::string key = caseKey(c, env);
@@ -550,8 +603,9 @@ std::string runPlan(const Plan& plan, const PlanRunOptions& o, const std::functi
             for (const auto& r : c.renderers) rs += (rs.empty() ? "" : ",") + r;
             char timeout[32];
             std::snprintf(timeout, sizeof timeout, "%g", c.timeoutSeconds);
-            argv.insert(argv.end(), {"--width", std::to_string(c.width), "--height", std::to_string(c.height), "--renderers",
-                                     rs, "--report", caseDir.string(), "--timeout", timeout});
+            argv.insert(argv.end(),
+                        {"--width", std::to_string(c.width), "--height", std::to_string(c.height),
+                         "--renderers", rs, "--report", caseDir.string(), "--timeout", timeout});
             std::string verdict, reason;
             try {
                 std::string td = thresholdsFolder(c, dir);
@@ -575,25 +629,30 @@ std::string runPlan(const Plan& plan, const PlanRunOptions& o, const std::functi
             const std::string logPath = (caseDir / "log.txt").string();
             ProcessResult pr;
             if (verdict.empty())
-                pr = runProcess(argv, c.timeoutSeconds * static_cast<double>(c.renderers.size()) + 120, logPath);
+                pr = runProcess(argv,
+                                c.timeoutSeconds * static_cast<double>(c.renderers.size()) + 120,
+                                logPath);
             json pairs = json::array();
             bool cacheable = false;
             const fs::path reportPath = caseDir / "report.json";
             if (!verdict.empty()) {
-            } else if (fs::exists(reportPath) && (pr.status == ProcessResult::Status::Ok || pr.status == ProcessResult::Status::Failed)) {
+            } else if (fs::exists(reportPath) && (pr.status == ProcessResult::Status::Ok ||
+                                                  pr.status == ProcessResult::Status::Failed)) {
                 try {
                     json rep = json::parse(readTextFile(reportPath.string()));
                     pairs = caseFromReport(rep, verdict, reason);
                     cacheable = true;
                     for (const auto& r : rep.value("renderers", json::array()))
-                        if (r.value("status", "") != "rendered") cacheable = false;  // maybe the machine's fault: retry
+                        if (r.value("status", "") != "rendered")
+                            cacheable = false;  // maybe the machine's fault: retry
                 } catch (const std::exception& e) {
                     verdict = "FAILURE";
                     reason = std::string("unreadable report.json: ") + e.what();
                 }
             } else {
                 verdict = "FAILURE";
-                // The child's own one-line error ("toonkit validate: FILE: what"), else how it ended.
+                // The child's own one-line error ("toonkit validate: FILE: what"), else how it
+                // ended.
                 std::string log, line;
                 try {
                     log = readTextFile(logPath);
@@ -601,33 +660,47 @@ std::string runPlan(const Plan& plan, const PlanRunOptions& o, const std::functi
                 }
                 std::istringstream ss(log);
                 for (std::string l; std::getline(ss, l);)
-                    if (l.rfind("toonkit validate: ", 0) == 0 && l.find("Run 'toonkit") == std::string::npos) line = l;
-                reason = "could not render: " + (line.empty() ? pr.describe("toonkit validate") : line.substr(18));
+                    if (l.rfind("toonkit validate: ", 0) == 0 &&
+                        l.find("Run 'toonkit") == std::string::npos)
+                        line = l;
+                reason = "could not render: " +
+                         (line.empty() ? pr.describe("toonkit validate") : line.substr(18));
             }
-            record = {{"id", c.id}, {"key", key}, {"verdict", verdict}, {"reason", reason}, {"pairs", pairs},
-                      {"cacheable", cacheable}, {"seconds", std::chrono::duration<double>(Clock::now() - t0).count()},
+            record = {{"id", c.id},
+                      {"key", key},
+                      {"verdict", verdict},
+                      {"reason", reason},
+                      {"pairs", pairs},
+                      {"cacheable", cacheable},
+                      {"seconds", std::chrono::duration<double>(Clock::now() - t0).count()},
                       {"exit_code", pr.exitCode}};
         }
         record["run"] = runId;
         record["reused"] = reused;
         record["scene"] = c.sceneLabel;
         record["material"] = c.materialLabel;
-        writeTextFileAtomically(recordPath.string(), record.dump(2, ' ', false, json::error_handler_t::replace) + "\n");
+        writeTextFileAtomically(recordPath.string(),
+                                record.dump(2, ' ', false, json::error_handler_t::replace) + "\n");
 
         std::lock_guard<std::mutex> lock(mu);
         ++done;
         std::string v = record.value("verdict", "FAILURE");
         if (verdictRank(v) > verdictRank(worst)) worst = v;
         double elapsed = std::chrono::duration<double>(Clock::now() - start).count();
-        // The estimate counts rendered cases only: reused ones take no time and say nothing of the rest.
+        // The estimate counts rendered cases only: reused ones take no time and say nothing of the
+        // rest.
         if (!reused) {
             ++rendered;
             renderedSeconds += record.value("seconds", 0.0);
         }
-        double eta = rendered ? renderedSeconds / static_cast<double>(rendered) * static_cast<double>(mine.size() - done) / jobs : -1;
-        std::string line = "[" + std::to_string(done) + "/" + std::to_string(mine.size()) + "] " + v + " " + c.id +
-                           (reused ? " (reused)" : " (" + fmtSeconds(record.value("seconds", 0.0)) + ")") + ", elapsed " +
-                           fmtSeconds(elapsed) + (done < mine.size() && eta >= 0 ? ", ETA " + fmtSeconds(eta) : "");
+        double eta = rendered ? renderedSeconds / static_cast<double>(rendered) *
+                                    static_cast<double>(mine.size() - done) / jobs
+                              : -1;
+        std::string line =
+            "[" + std::to_string(done) + "/" + std::to_string(mine.size()) + "] " + v + " " + c.id +
+            (reused ? " (reused)" : " (" + fmtSeconds(record.value("seconds", 0.0)) + ")") +
+            ", elapsed " + fmtSeconds(elapsed) +
+            (done < mine.size() && eta >= 0 ? ", ETA " + fmtSeconds(eta) : "");
         std::string reason = record.value("reason", "");
         if (v != "PASS" && !reason.empty()) line += ": " + firstLine(reason).substr(0, 300);
         progress(line);
@@ -650,11 +723,18 @@ std::string runPlan(const Plan& plan, const PlanRunOptions& o, const std::functi
     for (auto& t : workers) t.join();
     if (error) std::rethrow_exception(error);
 
-    json shardRecord = {{"shard", o.shard}, {"of", o.shardCount}, {"run", runId}, {"verdict", worst},
-                        {"cases", mine.size()}, {"seconds", std::chrono::duration<double>(Clock::now() - start).count()}};
+    json shardRecord = {{"shard", o.shard},
+                        {"of", o.shardCount},
+                        {"run", runId},
+                        {"verdict", worst},
+                        {"cases", mine.size()},
+                        {"seconds", std::chrono::duration<double>(Clock::now() - start).count()}};
     fs::create_directories(dir / "shards");
-    writeTextFileAtomically((dir / "shards" / (std::to_string(o.shard) + "-of-" + std::to_string(o.shardCount) + ".json")).string(),
-                            shardRecord.dump(2) + "\n");
+    writeTextFileAtomically(
+        (dir / "shards" /
+         (std::to_string(o.shard) + "-of-" + std::to_string(o.shardCount) + ".json"))
+            .string(),
+        shardRecord.dump(2) + "\n");
     return worst;
 }
 

@@ -14,28 +14,28 @@
 namespace toonkit {
 
 struct PlanCase {
-    std::string id;                         // stable: readable stems + a hash of the descriptor
-    std::string sceneLabel, materialLabel;  // as written in the plan, for people
-    std::string scene;                      // absolute path
-    std::vector<std::string> materialArgs;  // --material arguments, paths absolute
-    std::vector<std::string> materialFiles; // the files among them (for the cache key)
+    std::string id;                          // stable: readable stems + a hash of the descriptor
+    std::string sceneLabel, materialLabel;   // as written in the plan, for people
+    std::string scene;                       // absolute path
+    std::vector<std::string> materialArgs;   // --material arguments, paths absolute
+    std::vector<std::string> materialFiles;  // the files among them (for the cache key)
     int width = 320, height = 240;
     std::vector<std::string> renderers;
-    nlohmann::json thresholds;   // renderer -> overrides of toonkit's built-in thresholds (or null)
-    std::string thresholdsDir;   // absolute, or empty
+    nlohmann::json thresholds;  // renderer -> overrides of toonkit's built-in thresholds (or null)
+    std::string thresholdsDir;  // absolute, or empty
     std::string thresholdsDirLabel;  // as written
     std::optional<double> lightIntensity;
     std::string camera, animation;  // as --camera and --animation ("" for the defaults)
     std::optional<double> time;     // as --time
     double timeoutSeconds = 600;
-    int shard = 0;               // filled by assignShards
+    int shard = 0;  // filled by assignShards
 };
 
 struct Plan {
     std::string path;  // absolute
     std::vector<PlanCase> cases;
-    int shards = 0;        // for --slurm: how many array tasks (0: one per case)
-    int cpusPerTask = 1;   // for --slurm: each task's --cpus-per-task, and its --jobs
+    int shards = 0;       // for --slurm: how many array tasks (0: one per case)
+    int cpusPerTask = 1;  // for --slurm: each task's --cpus-per-task, and its --jobs
 };
 
 // Reads and expands a plan. Every error names the file and the key.
@@ -56,10 +56,12 @@ struct PlanRunOptions {
 // Runs this shard's cases (reusing cached ones unless force), writes DIR/plan.json, each
 // DIR/cases/<id>/case.json, and DIR/shards/<I>-of-<N>.json. `progress` gets one line per
 // finished case. Returns the worst verdict of the shard's cases.
-std::string runPlan(const Plan& plan, const PlanRunOptions& options, const std::function<void(const std::string&)>& progress);
+std::string runPlan(const Plan& plan, const PlanRunOptions& options,
+                    const std::function<void(const std::string&)>& progress);
 
 // DIR/plan.json: which cases a run has, in which shard, and the run's id.
-void writePlanRecord(const Plan& plan, const std::string& reportDir, const std::string& runId, int shardCount);
+void writePlanRecord(const Plan& plan, const std::string& reportDir, const std::string& runId,
+                     int shardCount);
 
 // A fresh run id: time, pid and a counter.
 std::string freshRunId();

@@ -22,17 +22,35 @@ std::string xmlEscape(const std::string& in) {
     for (char ch : s) {
         unsigned char c = static_cast<unsigned char>(ch);
         switch (c) {
-            case '&': o += "&amp;"; break;
-            case '<': o += "&lt;"; break;
-            case '>': o += "&gt;"; break;
-            case '"': o += "&quot;"; break;
-            case '\'': o += "&apos;"; break;
-            case '\t': o += "&#9;"; break;
-            case '\n': o += "&#10;"; break;
-            case '\r': o += "&#13;"; break;
+            case '&':
+                o += "&amp;";
+                break;
+            case '<':
+                o += "&lt;";
+                break;
+            case '>':
+                o += "&gt;";
+                break;
+            case '"':
+                o += "&quot;";
+                break;
+            case '\'':
+                o += "&apos;";
+                break;
+            case '\t':
+                o += "&#9;";
+                break;
+            case '\n':
+                o += "&#10;";
+                break;
+            case '\r':
+                o += "&#13;";
+                break;
             default:
-                if (c < 0x20 || c == 0x7f) o += "?";  // not allowed in XML 1.0
-                else o += ch;
+                if (c < 0x20 || c == 0x7f)
+                    o += "?";  // not allowed in XML 1.0
+                else
+                    o += ch;
         }
     }
     return o;
@@ -43,12 +61,23 @@ std::string htmlEscapeText(const std::string& in) {
     std::string o;
     for (char c : s) {
         switch (c) {
-            case '&': o += "&amp;"; break;
-            case '<': o += "&lt;"; break;
-            case '>': o += "&gt;"; break;
-            case '"': o += "&quot;"; break;
-            case '\'': o += "&#39;"; break;
-            default: o += c;
+            case '&':
+                o += "&amp;";
+                break;
+            case '<':
+                o += "&lt;";
+                break;
+            case '>':
+                o += "&gt;";
+                break;
+            case '"':
+                o += "&quot;";
+                break;
+            case '\'':
+                o += "&#39;";
+                break;
+            default:
+                o += c;
         }
     }
     return o;
@@ -73,25 +102,31 @@ std::string junitXml(const json& summary) {
         total += c.value("seconds", 0.0);
     }
     x << "<?xml version=\"1.0\" encoding=\"UTF-8\"?>\n"
-      << "<testsuites name=\"toonkit validate\" tests=\"" << cases.size() << "\" failures=\"" << failures << "\" errors=\""
-      << errors << "\" time=\"" << fmt("%.3f", total) << "\">\n"
-      << "  <testsuite name=\"" << xmlEscape("toonkit validate " + summary.value("plan", std::string())) << "\" tests=\""
-      << cases.size() << "\" failures=\"" << failures << "\" errors=\"" << errors << "\" skipped=\"0\" time=\""
-      << fmt("%.3f", total) << "\">\n";
+      << "<testsuites name=\"toonkit validate\" tests=\"" << cases.size() << "\" failures=\""
+      << failures << "\" errors=\"" << errors << "\" time=\"" << fmt("%.3f", total) << "\">\n"
+      << "  <testsuite name=\""
+      << xmlEscape("toonkit validate " + summary.value("plan", std::string())) << "\" tests=\""
+      << cases.size() << "\" failures=\"" << failures << "\" errors=\"" << errors
+      << "\" skipped=\"0\" time=\"" << fmt("%.3f", total) << "\">\n";
     for (const auto& c : cases) {
         std::string v = c["verdict"];
-        std::string classname = "toonkit.validate." + fileNameStem(fileStem(c.value("scene", std::string())), 40);
-        x << "    <testcase classname=\"" << xmlEscape(classname) << "\" name=\"" << xmlEscape(c["id"].get<std::string>())
-          << "\" time=\"" << fmt("%.3f", c.value("seconds", 0.0)) << "\">\n";
+        std::string classname =
+            "toonkit.validate." + fileNameStem(fileStem(c.value("scene", std::string())), 40);
+        x << "    <testcase classname=\"" << xmlEscape(classname) << "\" name=\""
+          << xmlEscape(c["id"].get<std::string>()) << "\" time=\""
+          << fmt("%.3f", c.value("seconds", 0.0)) << "\">\n";
         std::string reason = c.value("reason", std::string());
         if (v == "FAILURE")
-            x << "      <failure message=\"" << xmlEscape(reason.substr(0, reason.find('\n'))) << "\" type=\"FAILURE\">"
-              << xmlEscape(reason) << "</failure>\n";
+            x << "      <failure message=\"" << xmlEscape(reason.substr(0, reason.find('\n')))
+              << "\" type=\"FAILURE\">" << xmlEscape(reason) << "</failure>\n";
         else if (v == "NOT_RUN")
             x << "      <error message=\"" << xmlEscape(reason) << "\" type=\"NOT_RUN\"/>\n";
-        x << "      <system-out>" << xmlEscape("verdict " + v + (c.value("reused", false) ? " (reused from the cache)" : "") +
-                                               "; scene " + c.value("scene", std::string()) + "; material " +
-                                               c.value("material", std::string()) + "; report " + c.value("report", std::string()))
+        x << "      <system-out>"
+          << xmlEscape("verdict " + v +
+                       (c.value("reused", false) ? " (reused from the cache)" : "") + "; scene " +
+                       c.value("scene", std::string()) + "; material " +
+                       c.value("material", std::string()) + "; report " +
+                       c.value("report", std::string()))
           << "</system-out>\n    </testcase>\n";
     }
     x << "  </testsuite>\n</testsuites>\n";
@@ -103,40 +138,53 @@ std::string indexHtml(const json& summary, const fs::path& dir) {
     std::string verdict = summary["verdict"];
     h << "<!doctype html><html><head><meta charset=\"utf-8\"><title>toonkit validate plan: "
       << htmlEscapeText(summary.value("plan", std::string())) << "</title><style>\n"
-      << "body{font:14px/1.45 system-ui,sans-serif;margin:24px;color:#222;background:#fafafa}h1{font-size:20px}"
-      << ".verdict{display:inline-block;padding:2px 8px;border-radius:4px;color:#fff;font-weight:600;font-size:12px}"
-      << ".PASS{background:#2e7d32}.WARNING{background:#ed6c02}.FAILURE{background:#c62828}.NOT_RUN{background:#616161}"
-      << "table{border-collapse:collapse;font-size:13px;background:#fff}td,th{border-bottom:1px solid #eee;padding:4px 8px;"
-      << "text-align:left;vertical-align:top}th{background:#f3f3f3}img{image-rendering:pixelated;background:#000;"
-      << "max-width:128px;max-height:96px;display:block}figure{margin:0 6px 0 0;display:inline-block}"
-      << "figcaption{font-size:11px;color:#555}code{font:12px ui-monospace,monospace}.why{color:#c62828;max-width:40em}\n"
+      << "body{font:14px/1.45 "
+         "system-ui,sans-serif;margin:24px;color:#222;background:#fafafa}h1{font-size:20px}"
+      << ".verdict{display:inline-block;padding:2px "
+         "8px;border-radius:4px;color:#fff;font-weight:600;font-size:12px}"
+      << ".PASS{background:#2e7d32}.WARNING{background:#ed6c02}.FAILURE{background:#c62828}.NOT_"
+         "RUN{background:#616161}"
+      << "table{border-collapse:collapse;font-size:13px;background:#fff}td,th{border-bottom:1px "
+         "solid #eee;padding:4px 8px;"
+      << "text-align:left;vertical-align:top}th{background:#f3f3f3}img{image-rendering:pixelated;"
+         "background:#000;"
+      << "max-width:128px;max-height:96px;display:block}figure{margin:0 6px 0 "
+         "0;display:inline-block}"
+      << "figcaption{font-size:11px;color:#555}code{font:12px "
+         "ui-monospace,monospace}.why{color:#c62828;max-width:40em}\n"
       << "</style></head><body>\n";
     const json& counts = summary["counts"];
-    h << "<h1>toonkit validate plan <span class=\"verdict " << verdict << "\">" << verdict << "</span></h1>\n<p>Plan <code>"
-      << htmlEscapeText(summary.value("plan", std::string())) << "</code>, run <code>"
-      << htmlEscapeText(summary.value("run", std::string())) << "</code>: " << summary["cases"].size() << " cases, "
-      << counts.value("PASS", 0) << " passed, " << counts.value("WARNING", 0) << " warnings, " << counts.value("FAILURE", 0)
+    h << "<h1>toonkit validate plan <span class=\"verdict " << verdict << "\">" << verdict
+      << "</span></h1>\n<p>Plan <code>" << htmlEscapeText(summary.value("plan", std::string()))
+      << "</code>, run <code>" << htmlEscapeText(summary.value("run", std::string()))
+      << "</code>: " << summary["cases"].size() << " cases, " << counts.value("PASS", 0)
+      << " passed, " << counts.value("WARNING", 0) << " warnings, " << counts.value("FAILURE", 0)
       << " failed, " << counts.value("NOT_RUN", 0) << " not run; " << summary.value("reused", 0)
       << " reused from the cache.</p>\n";
     std::vector<json> order(summary["cases"].begin(), summary["cases"].end());
     std::stable_sort(order.begin(), order.end(), [](const json& a, const json& b) {
-        return verdictRank(a["verdict"].get<std::string>()) > verdictRank(b["verdict"].get<std::string>());
+        return verdictRank(a["verdict"].get<std::string>()) >
+               verdictRank(b["verdict"].get<std::string>());
     });
-    h << "<table><tr><th>case</th><th>verdict</th><th>scene</th><th>material</th><th>size</th><th>images</th>"
+    h << "<table><tr><th>case</th><th>verdict</th><th>scene</th><th>material</th><th>size</"
+         "th><th>images</th>"
       << "<th>figures (toonkit vs …)</th><th>time</th></tr>\n";
     for (const auto& c : order) {
         std::string v = c["verdict"], id = c["id"];
         // Ids are made of [A-Za-z0-9_.x-] by construction; escaped all the same.
         std::string base = "cases/" + htmlEscapeText(id) + "/";
         bool have = v != "NOT_RUN" && fs::exists(dir / "cases" / id / "index.html");
-        h << "<tr><td>" << (have ? "<a href=\"" + base + "index.html\">" : std::string()) << "<code>" << htmlEscapeText(id)
-          << "</code>" << (have ? "</a>" : "") << "</td><td><span class=\"verdict " << v << "\">" << v << "</span>"
+        h << "<tr><td>" << (have ? "<a href=\"" + base + "index.html\">" : std::string())
+          << "<code>" << htmlEscapeText(id) << "</code>" << (have ? "</a>" : "")
+          << "</td><td><span class=\"verdict " << v << "\">" << v << "</span>"
           << (c.value("reused", false) ? "<br><small>reused</small>" : "") << "</td><td>"
-          << htmlEscapeText(c.value("scene", std::string())) << "</td><td>" << htmlEscapeText(c.value("material", std::string()))
-          << "</td><td>" << c.value("width", 0) << "×" << c.value("height", 0) << "</td><td>";
+          << htmlEscapeText(c.value("scene", std::string())) << "</td><td>"
+          << htmlEscapeText(c.value("material", std::string())) << "</td><td>"
+          << c.value("width", 0) << "×" << c.value("height", 0) << "</td><td>";
         if (v != "NOT_RUN") {
             if (fs::exists(dir / "cases" / id / "toonkit.png"))
-                h << "<figure><img src=\"" << base << "toonkit.png\" alt=\"toonkit\"><figcaption>toonkit</figcaption></figure>";
+                h << "<figure><img src=\"" << base
+                  << "toonkit.png\" alt=\"toonkit\"><figcaption>toonkit</figcaption></figure>";
             for (const auto& p : c.value("pairs", json::array())) {
                 std::string img = p.value("image", std::string());
                 if (img.empty() || !fs::exists(dir / "cases" / id / img)) continue;
@@ -149,26 +197,32 @@ std::string indexHtml(const json& summary, const fs::path& dir) {
             h << "<a href=\"" << base << "log.txt\">log</a>";
         h << "</td><td>";
         for (const auto& p : c.value("pairs", json::array())) {
-            h << htmlEscapeText(p.value("renderer", std::string())) << ": " << htmlEscapeText(p.value("verdict", std::string()));
-            if (p.contains("mean_abs")) h << ", mean " << fmt("%.3f", p["mean_abs"].get<double>()) << "/255";
-            if (p.contains("differing_percent")) h << ", differing " << fmt("%.3f", p["differing_percent"].get<double>()) << "%";
+            h << htmlEscapeText(p.value("renderer", std::string())) << ": "
+              << htmlEscapeText(p.value("verdict", std::string()));
+            if (p.contains("mean_abs"))
+                h << ", mean " << fmt("%.3f", p["mean_abs"].get<double>()) << "/255";
+            if (p.contains("differing_percent"))
+                h << ", differing " << fmt("%.3f", p["differing_percent"].get<double>()) << "%";
             h << "<br>";
         }
         std::string reason = c.value("reason", std::string());
-        if (!reason.empty() && v != "PASS") h << "<div class=\"why\">" << htmlEscapeText(reason) << "</div>";
+        if (!reason.empty() && v != "PASS")
+            h << "<div class=\"why\">" << htmlEscapeText(reason) << "</div>";
         h << "</td><td>" << fmt("%.1f s", c.value("seconds", 0.0)) << "</td></tr>\n";
     }
     h << "</table>\n";
     if (summary.contains("shards")) {
-        h << "<h2>Shards</h2><table><tr><th>shard</th><th>state</th><th>exit status</th><th>cases</th></tr>\n";
+        h << "<h2>Shards</h2><table><tr><th>shard</th><th>state</th><th>exit "
+             "status</th><th>cases</th></tr>\n";
         for (const auto& s : summary["shards"])
-            h << "<tr><td>" << s.value("shard", 0) << " of " << summary.value("shard_count", 1) << "</td><td>"
-              << htmlEscapeText(s.value("state", std::string())) << "</td><td>"
-              << (s.contains("exit") ? std::to_string(s["exit"].get<int>()) : std::string("—")) << "</td><td>"
-              << s.value("cases", 0) << "</td></tr>\n";
+            h << "<tr><td>" << s.value("shard", 0) << " of " << summary.value("shard_count", 1)
+              << "</td><td>" << htmlEscapeText(s.value("state", std::string())) << "</td><td>"
+              << (s.contains("exit") ? std::to_string(s["exit"].get<int>()) : std::string("—"))
+              << "</td><td>" << s.value("cases", 0) << "</td></tr>\n";
         h << "</table>\n";
     }
-    h << "<p style=\"color:#777\">Written by toonkit report merge; summary.json and junit.xml beside this page hold the "
+    h << "<p style=\"color:#777\">Written by toonkit report merge; summary.json and junit.xml "
+         "beside this page hold the "
          "same verdicts.</p></body></html>\n";
     return h.str();
 }
@@ -176,23 +230,27 @@ std::string indexHtml(const json& summary, const fs::path& dir) {
 }  // namespace
 
 std::string mergeResultLines(const MergeResult& r, const std::string& reportDir) {
-    return "merged: " + std::to_string(r.cases) + " cases, " + std::to_string(r.pass) + " PASS, " + std::to_string(r.warning) +
-           " WARNING, " + std::to_string(r.failure) + " FAILURE, " + std::to_string(r.notRun) + " NOT_RUN, " +
-           std::to_string(r.reused) + " reused\nreport: " + (fs::path(reportDir) / "index.html").string() +
+    return "merged: " + std::to_string(r.cases) + " cases, " + std::to_string(r.pass) + " PASS, " +
+           std::to_string(r.warning) + " WARNING, " + std::to_string(r.failure) + " FAILURE, " +
+           std::to_string(r.notRun) + " NOT_RUN, " + std::to_string(r.reused) +
+           " reused\nreport: " + (fs::path(reportDir) / "index.html").string() +
            " (and summary.json, junit.xml)\n" + r.verdict + "\n";
 }
 
 MergeResult mergePlanReport(const std::string& reportDir) {
     const fs::path dir = fs::absolute(reportDir).lexically_normal();
     const std::string planRecord = (dir / "plan.json").string();
-    if (!fs::exists(planRecord)) fail(planRecord, "no such file: not a plan's report folder (toonkit validate --plan writes it)");
+    if (!fs::exists(planRecord))
+        fail(planRecord,
+             "no such file: not a plan's report folder (toonkit validate --plan writes it)");
     json plan;
     try {
         plan = json::parse(readTextFile(planRecord));
     } catch (const json::parse_error& e) {
         fail(planRecord, std::string("not valid JSON: ") + e.what());
     }
-    if (!plan.is_object() || !plan.contains("cases") || !plan["cases"].is_array() || !plan.contains("run"))
+    if (!plan.is_object() || !plan.contains("cases") || !plan["cases"].is_array() ||
+        !plan.contains("run"))
         fail(planRecord, "not a plan record (no 'cases' or 'run')");
     const std::string run = plan["run"];
     const int shardCount = plan.value("shards", 1);
@@ -207,9 +265,17 @@ MergeResult mergePlanReport(const std::string& reportDir) {
             fail(planRecord, "a case without a usable id");
         int shard = pc.value("shard", 0);
         ++casesPerShard[shard];
-        json c = {{"id", id}, {"scene", pc.value("scene", std::string())}, {"material", pc.value("material", std::string())},
-                  {"width", pc.value("width", 0)}, {"height", pc.value("height", 0)}, {"renderers", pc.value("renderers", json::array())},
-                  {"shard", shard}, {"verdict", "NOT_RUN"}, {"reused", false}, {"seconds", 0.0}, {"pairs", json::array()}};
+        json c = {{"id", id},
+                  {"scene", pc.value("scene", std::string())},
+                  {"material", pc.value("material", std::string())},
+                  {"width", pc.value("width", 0)},
+                  {"height", pc.value("height", 0)},
+                  {"renderers", pc.value("renderers", json::array())},
+                  {"shard", shard},
+                  {"verdict", "NOT_RUN"},
+                  {"reused", false},
+                  {"seconds", 0.0},
+                  {"pairs", json::array()}};
         const fs::path rec = dir / "cases" / id / "case.json";
         json r;
         bool have = false;
@@ -222,23 +288,29 @@ MergeResult mergePlanReport(const std::string& reportDir) {
         }
         if (have) {
             c["verdict"] = r.value("verdict", std::string("FAILURE"));
-            if (verdictRank(c["verdict"]) == 3 && c["verdict"] != "FAILURE") c["verdict"] = "FAILURE";
+            if (verdictRank(c["verdict"]) == 3 && c["verdict"] != "FAILURE")
+                c["verdict"] = "FAILURE";
             c["reused"] = r.value("reused", false);
             c["seconds"] = r.value("seconds", 0.0);
             c["pairs"] = r.value("pairs", json::array());
             c["reason"] = r.value("reason", std::string());
             c["report"] = "cases/" + id + "/index.html";
         } else {
-            c["reason"] = "no result of this run: shard " + std::to_string(shard) + " of " + std::to_string(shardCount) +
+            c["reason"] = "no result of this run: shard " + std::to_string(shard) + " of " +
+                          std::to_string(shardCount) +
                           " did not run this case or did not finish it";
         }
         std::string v = c["verdict"];
         if (verdictRank(v) > verdictRank(m.verdict)) m.verdict = v;
         ++m.cases;
-        if (v == "PASS") ++m.pass;
-        else if (v == "WARNING") ++m.warning;
-        else if (v == "NOT_RUN") ++m.notRun;
-        else ++m.failure;
+        if (v == "PASS")
+            ++m.pass;
+        else if (v == "WARNING")
+            ++m.warning;
+        else if (v == "NOT_RUN")
+            ++m.notRun;
+        else
+            ++m.failure;
         if (c["reused"].get<bool>()) ++m.reused;
         cases.push_back(c);
     }
@@ -247,15 +319,19 @@ MergeResult mergePlanReport(const std::string& reportDir) {
     json shards = json::array();
     for (int s = 0; s < shardCount; ++s) {
         json e = {{"shard", s}, {"cases", casesPerShard[s]}, {"state", "missing"}};
-        const fs::path rec = dir / "shards" / (std::to_string(s) + "-of-" + std::to_string(shardCount) + ".json");
+        const fs::path rec =
+            dir / "shards" / (std::to_string(s) + "-of-" + std::to_string(shardCount) + ".json");
         try {
-            if (fs::exists(rec) && json::parse(readTextFile(rec.string())).value("run", std::string()) == run) e["state"] = "finished";
+            if (fs::exists(rec) &&
+                json::parse(readTextFile(rec.string())).value("run", std::string()) == run)
+                e["state"] = "finished";
         } catch (const std::exception&) {
         }
         const fs::path exitFile = dir / "slurm" / ("task-" + std::to_string(s) + ".exit");
         if (fs::exists(exitFile)) {
             try {
-                // "<exit status> <run id>", written by the task's batch script; another run's is not this one's.
+                // "<exit status> <run id>", written by the task's batch script; another run's is
+                // not this one's.
                 std::istringstream ss(readTextFile(exitFile.string()));
                 int code = 0;
                 std::string id;
@@ -266,10 +342,18 @@ MergeResult mergePlanReport(const std::string& reportDir) {
         shards.push_back(e);
     }
 
-    json summary = {{"plan", plan.value("plan", std::string())}, {"run", run}, {"verdict", m.verdict},
-                    {"counts", {{"PASS", m.pass}, {"WARNING", m.warning}, {"FAILURE", m.failure}, {"NOT_RUN", m.notRun}}},
-                    {"reused", m.reused}, {"shard_count", shardCount}, {"cases", cases}, {"shards", shards}};
-    writeTextFileAtomically((dir / "summary.json").string(), summary.dump(2, ' ', false, json::error_handler_t::replace) + "\n");
+    json summary = {
+        {"plan", plan.value("plan", std::string())},
+        {"run", run},
+        {"verdict", m.verdict},
+        {"counts",
+         {{"PASS", m.pass}, {"WARNING", m.warning}, {"FAILURE", m.failure}, {"NOT_RUN", m.notRun}}},
+        {"reused", m.reused},
+        {"shard_count", shardCount},
+        {"cases", cases},
+        {"shards", shards}};
+    writeTextFileAtomically((dir / "summary.json").string(),
+                            summary.dump(2, ' ', false, json::error_handler_t::replace) + "\n");
     writeTextFileAtomically((dir / "junit.xml").string(), junitXml(summary));
     writeTextFileAtomically((dir / "index.html").string(), indexHtml(summary, dir));
     return m;

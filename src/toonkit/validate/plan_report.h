@@ -19,7 +19,7 @@ MergeResult mergePlanReport(const std::string& reportDir);
 std::string mergeResultLines(const MergeResult& r, const std::string& reportDir);
 
 // Escaping for the two formats written here, whatever bytes the input holds.
-std::string xmlEscape(const std::string& s);   // also drops what XML 1.0 cannot hold
+std::string xmlEscape(const std::string& s);  // also drops what XML 1.0 cannot hold
 std::string htmlEscapeText(const std::string& s);
 
 }  // namespace toonkit

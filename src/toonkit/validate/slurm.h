@@ -32,7 +32,8 @@ int runPlanOnSlurm(const Plan& plan, const SlurmOptions& options, std::ostream& 
 std::vector<std::string> splitShellWords(const std::string& text);
 
 // The batch scripts, as written to DIR/slurm/ (exposed for tests).
-std::string slurmTaskScript(const Plan& plan, const SlurmOptions& o, const std::string& runId, int shards);
+std::string slurmTaskScript(const Plan& plan, const SlurmOptions& o, const std::string& runId,
+                            int shards);
 std::string slurmMergeScript(const SlurmOptions& o);
 
 }  // namespace toonkit
