@@ -72,6 +72,8 @@ add_executable(toonkit
   src/cli/cmd_export.cpp
   src/cli/cmd_validate.cpp
   src/cli/cmd_convert.cpp
+  src/cli/cmd_plan.cpp
+  src/cli/cmd_report.cpp
 )
 target_compile_options(toonkit PRIVATE ${TOONKIT_WARNINGS})
 target_link_libraries(toonkit PRIVATE toonkit_validate CLI11::CLI11 toonkit_malloc)

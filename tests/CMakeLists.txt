@@ -15,6 +15,7 @@ add_executable(toonkit_tests
   unit/validate_test.cpp
   unit/text_test.cpp
   unit/sandbox_test.cpp
+  unit/plan_test.cpp
 )
 target_link_libraries(toonkit_tests PRIVATE toonkit_core GTest::gtest_main)
 target_compile_definitions(toonkit_tests PRIVATE TOONKIT_TEST_DATA="${CMAKE_CURRENT_SOURCE_DIR}/data")
@@ -217,3 +218,25 @@ toonkit_cli(pov_render_path_with_spaces 0 "povray rendered .*box rendered.png" -
 add_test(NAME content.gltf_validator
   COMMAND sh -c "if [ -d '${CMAKE_BINARY_DIR}/npm/node_modules/gltf-validator' ] && command -v node >/dev/null; then NODE_PATH='${CMAKE_BINARY_DIR}/npm/node_modules' node '${CMAKE_SOURCE_DIR}/tools/validate_gltf.js' ${CONTENT}/skinned_animated.gltf ${CONTENT}/ortho.gltf; else echo 'SKIPPED: gltf-validator is not installed (npm install --prefix build/npm gltf-validator)'; exit 77; fi")
 set_tests_properties(content.gltf_validator PROPERTIES SKIP_RETURN_CODE 77 FIXTURES_REQUIRED content)
+
+# --- issue 19: validation plans (local --jobs, shards + merge, the cache), and through Slurm ---
+set(PLANS ${CMAKE_CURRENT_SOURCE_DIR}/data/plans)
+toonkit_cli(plan_unknown_key 1 "unknown_key.json: colour: unknown key" - validate --plan ${PLANS}/unknown_key.json --report ${CLI_OUT}/p)
+toonkit_cli(plan_unknown_renderer 1 "unknown_renderer.json: renderers\\[1\\]: unknown renderer 'maya'" - validate --plan ${PLANS}/unknown_renderer.json --report ${CLI_OUT}/p)
+toonkit_cli(plan_duplicate_case 1 "duplicate_case.json: .*case 1 .* is the same as case 0" - validate --plan ${PLANS}/duplicate_case.json --report ${CLI_OUT}/p)
+toonkit_cli(plan_missing 1 "nope.json: no such file" - validate --plan ${CLI_OUT}/nope.json --report ${CLI_OUT}/p)
+toonkit_cli(plan_bad_shard 2 "--shard 2/2" - validate --plan ${PLANS}/unknown_key.json --report ${CLI_OUT}/p --shard 2/2)
+toonkit_cli(plan_jobs_needs_plan 2 "--jobs" - validate ${SG} --report ${CLI_OUT}/p --jobs 2)
+toonkit_cli(plan_and_scene 2 "--plan: SCENE comes from the plan" - validate ${SG} --plan ${PLANS}/unknown_key.json --report ${CLI_OUT}/p)
+toonkit_cli(plan_slurm_args_quote 2 "--slurm-args: unclosed single quote" - validate --plan ${PLANS}/ok.json --report ${CLI_OUT}/p --slurm --slurm-args "--partition='x")
+toonkit_cli(report_merge_not_a_plan 1 "plan.json: no such file" - report merge ${CLI_OUT}/not_a_plan_report)
+add_test(NAME pipeline.plan_jobs_shards_cache
+  COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/e2e/plan.sh $<TARGET_FILE:toonkit> ${ASSETS} ${CMAKE_CURRENT_BINARY_DIR}/pipeline/plan ${CMAKE_SOURCE_DIR})
+set_tests_properties(pipeline.plan_jobs_shards_cache PROPERTIES SKIP_RETURN_CODE 77 TIMEOUT 600)
+add_test(NAME pipeline.plan_slurm
+  COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/slurm/slurm_plan.sh $<TARGET_FILE:toonkit> ${ASSETS} ${CMAKE_CURRENT_BINARY_DIR}/pipeline/slurm)
+set_tests_properties(pipeline.plan_slurm PROPERTIES SKIP_RETURN_CODE 77 TIMEOUT 600)
+toonkit_cli(plan_slurm_jobs 2 "--jobs and --slurm" - validate --plan ${PLANS}/ok.json --report ${CLI_OUT}/p --slurm --jobs 2)
+# A case's --time reaches its validate: the scene has no animation, so that case (only) fails, with the reason.
+toonkit_cli(plan_case_options_reach_validate 1 "\\[[12]/2\\] FAILURE .*--time 1.000000: the file has no animations" -
+  validate --plan ${PLANS}/time_no_animation.json --report ${CLI_OUT}/plan_time --jobs 2)

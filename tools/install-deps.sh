@@ -7,6 +7,8 @@ packages=(
   libyaml-cpp-dev nlohmann-json3-dev libcli11-dev libjemalloc-dev
   libgtest-dev libgmock-dev libbenchmark-dev libdraco-dev draco
   povray blender python3 time bubblewrap
+  slurm-wlm munge  # tests/slurm: a single-node cluster for toonkit validate --slurm
+  python3-jsonschema  # tests/e2e/plan.sh checks plans against schemas/plan.schema.json
 )
 missing=()
 for p in "${packages[@]}"; do

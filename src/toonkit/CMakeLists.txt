@@ -73,7 +73,7 @@ toonkit_layer(export
   DEPENDS raster model scene image material util
   LIBS nlohmann_json::nlohmann_json)
 toonkit_layer(validate
-  SOURCES validate/validate.cpp
+  SOURCES validate/validate.cpp validate/plan.cpp validate/plan_report.cpp validate/slurm.cpp
   DEPENDS export raster model scene image material util
   LIBS nlohmann_json::nlohmann_json)
 

@@ -1,5 +1,7 @@
 #include "toonkit/util/fileutil.h"
 
+#include "toonkit/util/text.h"
+
 #include <unistd.h>
 
 #include <algorithm>
@@ -34,9 +36,14 @@ void writeFileAtomically(const std::string& path,
     fs::path dir = target.parent_path().empty() ? fs::path(".") : target.parent_path();
     std::error_code ec;
     if (!fs::is_directory(dir, ec)) fail(path, "output folder '" + dir.string() + "' does not exist");
-    // The extension is kept so that writers that choose a format by extension still can.
-    fs::path tmp = dir / (".tmp-" + target.stem().string() + "-" + std::to_string(getpid()) + "-" +
-                          std::to_string(counter++) + target.extension().string());
+    // The extension is kept so that writers that choose a format by extension still can. The
+    // host name keeps two machines writing into one shared folder (a Slurm array) apart; the
+    // stem is cut so that a target name near the 255-byte limit still has a temporary name.
+    char host[65] = {};
+    gethostname(host, sizeof host - 1);
+    fs::path tmp = dir / (".tmp-" + truncateUtf8(target.stem().string(), 100) + "-" + fileNameStem(host, 32) + "-" +
+                          std::to_string(getpid()) + "-" + std::to_string(counter++) +
+                          truncateUtf8(target.extension().string(), 16));
     try {
         write(tmp.string());
     } catch (...) {
