@@ -3,8 +3,8 @@
 // Each benchmark runs with 1 and 2 threads (the /threads:N suffix is toonkit's pool size).
 #include <benchmark/benchmark.h>
 
-#include <glm/gtc/matrix_transform.hpp>
 #include <algorithm>
+#include <glm/gtc/matrix_transform.hpp>
 #include <map>
 #include <memory>
 
@@ -64,8 +64,10 @@ const BenchScene& headline(float sphereScale = 1.0f, float distance = 3.8f) {
         slot = std::make_unique<BenchScene>();
         Scene& s = slot->scene;
         MeshData sphere = makeUvSphere(1, 708, 708);
-        s.meshes.push_back(instance(sphere, 0, glm::translate(glm::mat4(1), {0, 1.05f, 0}) *
-                                                   glm::scale(glm::mat4(1), glm::vec3(sphereScale)), "sphere"));
+        s.meshes.push_back(instance(sphere, 0,
+                                    glm::translate(glm::mat4(1), {0, 1.05f, 0}) *
+                                        glm::scale(glm::mat4(1), glm::vec3(sphereScale)),
+                                    "sphere"));
         s.meshes.push_back(instance(makePlane(6), 1, glm::mat4(1), "ground"));
         s.materialSlots = {{"Ball", glm::vec4(1)}, {"Ground", glm::vec4(1)}};
         glm::vec3 dir = glm::normalize(glm::vec3(2.2f, 0.9f, 3.0f));
@@ -91,7 +93,8 @@ const BenchScene& overlapping(bool frontToBack) {
             float ox = std::sin(i * 1.3f) * 0.3f, oy = std::cos(i * 0.7f) * 0.3f;
             uint32_t b = static_cast<uint32_t>(d.positions.size());
             float r = -z * 0.12f;  // about 130 px across at 1080p
-            d.positions.insert(d.positions.end(), {{ox - r, oy - r, z}, {ox + r * 1.2f, oy - r, z}, {ox, oy + r, z}});
+            d.positions.insert(d.positions.end(),
+                               {{ox - r, oy - r, z}, {ox + r * 1.2f, oy - r, z}, {ox, oy + r, z}});
             d.normals.insert(d.normals.end(), 3, glm::vec3(0, 0, 1));
             d.indices.insert(d.indices.end(), {b, b + 1, b + 2});
         }
@@ -141,10 +144,12 @@ void run(benchmark::State& state, const BenchScene& bs, RenderOptions o) {
     state.counters["shadow_ms"] = shadow / n;
     state.counters["main_ms"] = main / n;
     state.counters["shade_cpu_ms"] = shade / n;
-    const double tris = static_cast<double>(bs.scene.triangleCount()) * ((o.shadows ? 1 : 0) + (o.outlines ? 2 : 1));
-    state.counters["triangles/s"] = benchmark::Counter(tris, benchmark::Counter::kIsIterationInvariantRate);
-    state.counters["shaded_px/s"] =
-        benchmark::Counter(static_cast<double>(st.shadedPixels), benchmark::Counter::kIsIterationInvariantRate);
+    const double tris = static_cast<double>(bs.scene.triangleCount()) *
+                        ((o.shadows ? 1 : 0) + (o.outlines ? 2 : 1));
+    state.counters["triangles/s"] =
+        benchmark::Counter(tris, benchmark::Counter::kIsIterationInvariantRate);
+    state.counters["shaded_px/s"] = benchmark::Counter(
+        static_cast<double>(st.shadedPixels), benchmark::Counter::kIsIterationInvariantRate);
 }
 
 void BM_Headline(benchmark::State& s) { run(s, headline(), {}); }
@@ -178,25 +183,39 @@ void BM_ShadowPass2048(benchmark::State& state) {
     FrameSetup f = computeFrameSetup(bs.scene, 1920, 1080, 2048);
     std::vector<DrawCall> draws;
     for (const auto& m : bs.scene.meshes)
-        draws.push_back({m.objectPositions, f.lightClipFromWorld * m.worldFromObject, {}, m.indices,
-                         m.closed ? Cull::Back : Cull::None, false, 0, m.clusters});  // as the renderer draws it
+        draws.push_back({m.objectPositions,
+                         f.lightClipFromWorld * m.worldFromObject,
+                         {},
+                         m.indices,
+                         m.closed ? Cull::Back : Cull::None,
+                         false,
+                         0,
+                         m.clusters});  // as the renderer draws it
     DepthTarget target;
     for (auto _ : state) {
         target.reset(2048, 2048, false);
         raster.draw(draws, target);
         benchmark::DoNotOptimize(target.depth.data());
     }
-    state.counters["triangles/s"] = benchmark::Counter(static_cast<double>(bs.scene.triangleCount()),
-                                                       benchmark::Counter::kIsIterationInvariantRate);
+    state.counters["triangles/s"] =
+        benchmark::Counter(static_cast<double>(bs.scene.triangleCount()),
+                           benchmark::Counter::kIsIterationInvariantRate);
 }
 
 }  // namespace
 
-double minimum(const std::vector<double>& v) { return v.empty() ? 0.0 : *std::min_element(v.begin(), v.end()); }
+double minimum(const std::vector<double>& v) {
+    return v.empty() ? 0.0 : *std::min_element(v.begin(), v.end());
+}
 
-#define TOONKIT_BENCH(fn)                                                                                       \
-    BENCHMARK(fn)->Arg(1)->Arg(2)->ArgName("threads")->Unit(benchmark::kMillisecond)->UseRealTime()->ComputeStatistics( \
-        "min", minimum)
+#define TOONKIT_BENCH(fn)               \
+    BENCHMARK(fn)                       \
+        ->Arg(1)                        \
+        ->Arg(2)                        \
+        ->ArgName("threads")            \
+        ->Unit(benchmark::kMillisecond) \
+        ->UseRealTime()                 \
+        ->ComputeStatistics("min", minimum)
 TOONKIT_BENCH(BM_Headline);
 TOONKIT_BENCH(BM_NoShadowNoOutline);
 TOONKIT_BENCH(BM_Tiny20px);

@@ -10,8 +10,9 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
     toonkit::Diagnostics diag;
     try {
         bool binary = data[0] & 1;
-        toonkit::Scene s = toonkit::loadGltfSceneFromMemory(std::string(reinterpret_cast<const char*>(data + 1), size - 1),
-                                                            binary ? "fuzz.glb" : "fuzz.gltf", "/nonexistent", binary, {}, diag);
+        toonkit::Scene s = toonkit::loadGltfSceneFromMemory(
+            std::string(reinterpret_cast<const char*>(data + 1), size - 1),
+            binary ? "fuzz.glb" : "fuzz.gltf", "/nonexistent", binary, {}, diag);
         auto mats = toonkit::bindMaterials(s, {}, diag);
         (void)mats;
     } catch (const toonkit::Error&) {

@@ -18,7 +18,8 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
     std::fclose(f);
     try {
         toonkit::Image img = toonkit::readImage(path);
-        if (img.width * static_cast<int64_t>(img.height) <= 256 * 256) toonkit::compareImages(img, img, {});
+        if (img.width * static_cast<int64_t>(img.height) <= 256 * 256)
+            toonkit::compareImages(img, img, {});
     } catch (const toonkit::Error&) {
     }
     return 0;

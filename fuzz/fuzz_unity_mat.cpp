@@ -8,7 +8,8 @@
 extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
     toonkit::Diagnostics diag;
     try {
-        toonkit::parseUnityMat(std::string(reinterpret_cast<const char*>(data), size), "fuzz.mat", diag);
+        toonkit::parseUnityMat(std::string(reinterpret_cast<const char*>(data), size), "fuzz.mat",
+                               diag);
     } catch (const toonkit::Error&) {
     }
     return 0;

@@ -40,8 +40,8 @@ set_tests_properties(layering.refuses_cycle PROPERTIES PASS_REGULAR_EXPRESSION "
 set_tests_properties(layering.refuses_missing PROPERTIES PASS_REGULAR_EXPRESSION "src/scene: a folder of src/toonkit that is not a layer")
 
 # --- style: clang-format over the whole tree (tools/check-format.sh) ------------------------
-# Off until the tree has been formatted once (tools/check-format.sh --fix); then ON for good.
-option(TOONKIT_CHECK_FORMAT "Check that every C++ file is formatted as .clang-format says" OFF)
+# On: the whole tree is formatted (tools/check-format.sh --fix formats it).
+option(TOONKIT_CHECK_FORMAT "Check that every C++ file is formatted as .clang-format says" ON)
 if(TOONKIT_CHECK_FORMAT)
   add_test(NAME format COMMAND ${CMAKE_SOURCE_DIR}/tools/check-format.sh)
   set_tests_properties(format PROPERTIES SKIP_RETURN_CODE 77)

@@ -33,7 +33,11 @@ void lowPoly(const fs::path& dir) {
     GltfDoc d;
     d.meshes = {makeIcosahedron(0.9f), makeBox({0.6f, 0.6f, 0.6f}), makePlane(4.0f)};
     d.nodes = {{"Rock", 0, "Crystal", {0.5f, 0.8f, 1.0f, 1}, {-0.8f, 0.9f, 0}},
-               {"Crate", 1, "Wood", {0.8f, 0.55f, 0.3f, 1}, {1.0f, 0.6f, 0.3f},
+               {"Crate",
+                1,
+                "Wood",
+                {0.8f, 0.55f, 0.3f, 1},
+                {1.0f, 0.6f, 0.3f},
                 glm::angleAxis(glm::radians(30.0f), glm::vec3(0, 1, 0))},
                {"Ground", 2, "Ground", {0.6f, 0.6f, 0.65f, 1}, {0, 0, 0}}};
     d.camera = GltfDoc::CameraNode{{0.5f, 2.4f, 4.6f}, {0.1f, 0.6f, 0}, 0.7f, 0.1f, 40.0f};
@@ -44,11 +48,34 @@ void lowPoly(const fs::path& dir) {
 void scales(const fs::path& dir) {
     GltfDoc d;
     d.meshes = {makeUvSphere(1.0f, 48, 32), makeTorus(1.0f, 0.35f, 48, 24), makePlane(6.0f)};
-    d.nodes = {{"Small", 0, "Toon", {0.9f, 0.3f, 0.3f, 1}, {-2.0f, 0.35f, 0.5f}, {1, 0, 0, 0}, glm::vec3(0.35f)},
-               {"Medium", 0, "Toon", {0.9f, 0.3f, 0.3f, 1}, {-0.6f, 0.7f, 0}, {1, 0, 0, 0}, glm::vec3(0.7f)},
-               {"Large", 0, "Toon", {0.9f, 0.3f, 0.3f, 1}, {1.6f, 1.4f, -0.8f}, {1, 0, 0, 0}, glm::vec3(1.4f)},
-               {"Ring", 1, "Ring", {0.3f, 0.5f, 0.9f, 1}, {0.2f, 0.5f, 1.6f},
-                glm::angleAxis(glm::radians(20.0f), glm::vec3(1, 0, 0)), glm::vec3(0.6f)},
+    d.nodes = {{"Small",
+                0,
+                "Toon",
+                {0.9f, 0.3f, 0.3f, 1},
+                {-2.0f, 0.35f, 0.5f},
+                {1, 0, 0, 0},
+                glm::vec3(0.35f)},
+               {"Medium",
+                0,
+                "Toon",
+                {0.9f, 0.3f, 0.3f, 1},
+                {-0.6f, 0.7f, 0},
+                {1, 0, 0, 0},
+                glm::vec3(0.7f)},
+               {"Large",
+                0,
+                "Toon",
+                {0.9f, 0.3f, 0.3f, 1},
+                {1.6f, 1.4f, -0.8f},
+                {1, 0, 0, 0},
+                glm::vec3(1.4f)},
+               {"Ring",
+                1,
+                "Ring",
+                {0.3f, 0.5f, 0.9f, 1},
+                {0.2f, 0.5f, 1.6f},
+                glm::angleAxis(glm::radians(20.0f), glm::vec3(1, 0, 0)),
+                glm::vec3(0.6f)},
                {"Ground", 2, "Ground", {0.7f, 0.7f, 0.6f, 1}, {0, 0, 0}}};
     d.camera = GltfDoc::CameraNode{{0.0f, 3.2f, 7.0f}, {0, 0.7f, 0}, 0.7f, 0.1f, 60.0f};
     d.light = sun();
@@ -63,10 +90,34 @@ void outlines(const fs::path& dir) {
     d.meshes = {makeBox({0.5f, 0.5f, 0.5f}), makeUvSphere(1.0f, 48, 32), makePlane(8.0f)};
     glm::quat spin = glm::angleAxis(glm::radians(35.0f), glm::normalize(glm::vec3(0.3f, 1, 0.2f)));
     d.nodes = {{"Cube", 0, "CubeSmooth", {0.9f, 0.6f, 0.3f, 1}, {-1.8f, 0.7f, 0.6f}, spin},
-               {"SmallWorld", 1, "WorldWidth", {0.4f, 0.7f, 0.9f, 1}, {-0.3f, 0.3f, 1.2f}, {1, 0, 0, 0}, glm::vec3(0.3f)},
-               {"BigWorld", 1, "WorldWidth", {0.4f, 0.7f, 0.9f, 1}, {0.9f, 0.9f, 0.4f}, {1, 0, 0, 0}, glm::vec3(0.9f)},
-               {"NearScreen", 1, "ScreenWidth", {0.9f, 0.4f, 0.6f, 1}, {1.5f, 0.45f, 2.0f}, {1, 0, 0, 0}, glm::vec3(0.45f)},
-               {"FarScreen", 1, "ScreenWidth", {0.9f, 0.4f, 0.6f, 1}, {-0.8f, 0.45f, -3.0f}, {1, 0, 0, 0}, glm::vec3(0.45f)},
+               {"SmallWorld",
+                1,
+                "WorldWidth",
+                {0.4f, 0.7f, 0.9f, 1},
+                {-0.3f, 0.3f, 1.2f},
+                {1, 0, 0, 0},
+                glm::vec3(0.3f)},
+               {"BigWorld",
+                1,
+                "WorldWidth",
+                {0.4f, 0.7f, 0.9f, 1},
+                {0.9f, 0.9f, 0.4f},
+                {1, 0, 0, 0},
+                glm::vec3(0.9f)},
+               {"NearScreen",
+                1,
+                "ScreenWidth",
+                {0.9f, 0.4f, 0.6f, 1},
+                {1.5f, 0.45f, 2.0f},
+                {1, 0, 0, 0},
+                glm::vec3(0.45f)},
+               {"FarScreen",
+                1,
+                "ScreenWidth",
+                {0.9f, 0.4f, 0.6f, 1},
+                {-0.8f, 0.45f, -3.0f},
+                {1, 0, 0, 0},
+                glm::vec3(0.45f)},
                {"Ground", 2, "Ground", {0.7f, 0.7f, 0.65f, 1}, {0, 0, 0}}};
     d.camera = GltfDoc::CameraNode{{0.5f, 2.6f, 6.0f}, {0, 0.6f, 0}, 0.7f, 0.1f, 60.0f};
     d.light = sun();
@@ -79,11 +130,13 @@ void outlines(const fs::path& dir) {
 void closeSpheres(const fs::path& dir) {
     GltfDoc d;
     d.meshes = {makeUvSphere(1.0f, 64, 40), makePlane(6.0f)};
-    d.nodes = {{"Sharp", 0, "CloseSharp", {1, 1, 1, 1}, {-1.1f, 1.0f, 0}},
-               {"Soft", 0, "CloseSoft", {1, 1, 1, 1}, {1.1f, 0.8f, -0.4f}, {1, 0, 0, 0}, glm::vec3(0.8f)},
-               {"Ground", 1, "Ground", {0.55f, 0.75f, 0.45f, 1}, {0, 0, 0}}};
+    d.nodes = {
+        {"Sharp", 0, "CloseSharp", {1, 1, 1, 1}, {-1.1f, 1.0f, 0}},
+        {"Soft", 0, "CloseSoft", {1, 1, 1, 1}, {1.1f, 0.8f, -0.4f}, {1, 0, 0, 0}, glm::vec3(0.8f)},
+        {"Ground", 1, "Ground", {0.55f, 0.75f, 0.45f, 1}, {0, 0, 0}}};
     d.camera = GltfDoc::CameraNode{{-1.9f, 1.8f, 2.2f}, {-0.2f, 0.9f, 0}, 0.8f, 0.05f, 40.0f};
-    d.light = GltfDoc::LightNode{glm::normalize(glm::vec3(-0.5f, 0.75f, 0.45f)), glm::vec3(1.0f, 0.97f, 0.92f), 1.0f};
+    d.light = GltfDoc::LightNode{glm::normalize(glm::vec3(-0.5f, 0.75f, 0.45f)),
+                                 glm::vec3(1.0f, 0.97f, 0.92f), 1.0f};
     writeGltf((dir / "close_spheres.gltf").string(), d, GltfContainer::Embedded);
 }
 
@@ -93,7 +146,8 @@ void bench(const fs::path& dir) {
         GltfDoc d;
         d.meshes = {makeUvSphere(1.0f, 708, 708), makePlane(6.0f)};
         d.nodes = {{"Sphere", 0, "Ball", {1, 0.74f, 0.46f, 1}, {0, 1.05f, 0}}};
-        if (withGround) d.nodes.push_back({"Ground", 1, "Ground", {0.55f, 0.75f, 0.45f, 1}, {0, 0, 0}});
+        if (withGround)
+            d.nodes.push_back({"Ground", 1, "Ground", {0.55f, 0.75f, 0.45f, 1}, {0, 0, 0}});
         d.camera = GltfDoc::CameraNode{{2.2f, 1.9f, 3.0f}, {0, 0.9f, 0}, 0.75f, 0.1f, 50.0f};
         d.light = sun();
         writeGltf((dir / "sphere_1m.glb").string(), d, GltfContainer::Glb);

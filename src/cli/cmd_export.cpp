@@ -1,6 +1,6 @@
 #include <filesystem>
-#include <functional>
 #include <fstream>
+#include <functional>
 #include <iostream>
 #include <memory>
 #include <sstream>
@@ -29,10 +29,12 @@ struct Prepared {
 
 // What both exporters do first: check the options, load the scene and bind its materials.
 Prepared prepare(const ExportArgs& a, const std::string& ext, const std::string& command) {
-    if (fileExtensionLower(a.output) != ext) usageError("-o " + a.output + ": the output must end in " + ext);
+    if (fileExtensionLower(a.output) != ext)
+        usageError("-o " + a.output + ": the output must end in " + ext);
     if (!a.render.empty() && fileExtensionLower(a.render) != ".png")
         usageError("--render " + a.render + ": the rendered image must be a .png");
-    if (!(a.timeout > 0 && a.timeout <= 86400)) usageError("--timeout must be between 0 and 86400 seconds");
+    if (!(a.timeout > 0 && a.timeout <= 86400))
+        usageError("--timeout must be between 0 and 86400 seconds");
     RenderOptions ro;
     ro.width = a.scene.width;
     ro.height = a.scene.height;
@@ -46,15 +48,19 @@ Prepared prepare(const ExportArgs& a, const std::string& ext, const std::string&
 void addExportOptions(CLI::App* app, ExportArgs& a, const std::string& what) {
     addSceneOptions(*app, a.scene);
     app->add_option("-o,--output", a.output, what)->required();
-    app->add_option("--background", a.background, "background colour R,G,B in 0..1 (default: black)");
-    app->add_option("--render", a.render, "also render the export to this PNG with the real renderer");
-    app->add_option("--timeout", a.timeout, "seconds the renderer may take before it is stopped")->capture_default_str();
+    app->add_option("--background", a.background,
+                    "background colour R,G,B in 0..1 (default: black)");
+    app->add_option("--render", a.render,
+                    "also render the export to this PNG with the real renderer");
+    app->add_option("--timeout", a.timeout, "seconds the renderer may take before it is stopped")
+        ->capture_default_str();
 }
 
 }  // namespace
 
 Command addExportCommand(CLI::App& root) {
-    CLI::App* app = root.add_subcommand("export", "Export a scene and its HBToon materials to POV-Ray or Blender");
+    CLI::App* app = root.add_subcommand(
+        "export", "Export a scene and its HBToon materials to POV-Ray or Blender");
     app->require_subcommand(1);
     // One subcommand per renderer backend that exports (export/backends.h).
     std::vector<std::pair<CLI::App*, std::function<int()>>> subcommands;
@@ -63,7 +69,8 @@ Command addExportCommand(CLI::App& root) {
         auto args = std::make_shared<ExportArgs>();
         const std::string ext = backend.exportExtension;
         CLI::App* sub = app->add_subcommand(backend.name, backend.exportHelp);
-        addExportOptions(sub, *args, "output " + std::string(backend.exportNoun) + " (" + ext + ")");
+        addExportOptions(sub, *args,
+                         "output " + std::string(backend.exportNoun) + " (" + ext + ")");
         const std::string command = "export " + std::string(backend.name);
         subcommands.emplace_back(sub, [args, &backend, ext, command]() {
             Prepared p = prepare(*args, ext, command);
@@ -74,8 +81,8 @@ Command addExportCommand(CLI::App& root) {
             for (const auto& w : written) list += (list.empty() ? "" : ", ") + w;
             std::cerr << "toonkit " << command << ": wrote " << list << "\n";
             if (!args->render.empty()) {
-                ExternalRender r = renderExport(backend, args->output, args->render, settings.width, settings.height,
-                                                args->timeout);
+                ExternalRender r = renderExport(backend, args->output, args->render, settings.width,
+                                                settings.height, args->timeout);
                 std::cerr << "toonkit " << command << ": " << r.summary << "\n";
             }
             return 0;

@@ -56,22 +56,24 @@ void addPassJson(nlohmann::ordered_json& j, const std::string& pass, const Raste
 }
 
 // The --stats line.
-nlohmann::ordered_json statsJson(const StatsLine& l, const RenderOptions& ro, const RenderStats& rs) {
-    nlohmann::ordered_json j = {{"load_ms", ms(l.loadMs)},
-                                {"render_ms", ms(l.renderMs)},
-                                {"write_ms", ms(l.writeMs)},
-                                {"vertex_ms", ms(rs.vertexMs)},
-                                {"shadow_ms", ms(rs.shadowMs)},
-                                {"main_ms", ms(rs.mainMs)},
-                                {"shade_cpu_ms", ms(rs.shadeCpuMs)},
-                                {"resolve_ms", ms(rs.resolveMs)},
-                                {"triangles", l.triangles},
-                                {"shaded_pixels", rs.shadedPixels},
-                                {"width", ro.width},
-                                {"height", ro.height},
-                                {"samples", ro.samples},
-                                {"threads", l.threads},
-                                {"render_rss_growth_mb", std::round(l.renderRssGrowthMb * 10) / 10}};
+nlohmann::ordered_json statsJson(const StatsLine& l, const RenderOptions& ro,
+                                 const RenderStats& rs) {
+    nlohmann::ordered_json j = {
+        {"load_ms", ms(l.loadMs)},
+        {"render_ms", ms(l.renderMs)},
+        {"write_ms", ms(l.writeMs)},
+        {"vertex_ms", ms(rs.vertexMs)},
+        {"shadow_ms", ms(rs.shadowMs)},
+        {"main_ms", ms(rs.mainMs)},
+        {"shade_cpu_ms", ms(rs.shadeCpuMs)},
+        {"resolve_ms", ms(rs.resolveMs)},
+        {"triangles", l.triangles},
+        {"shaded_pixels", rs.shadedPixels},
+        {"width", ro.width},
+        {"height", ro.height},
+        {"samples", ro.samples},
+        {"threads", l.threads},
+        {"render_rss_growth_mb", std::round(l.renderRssGrowthMb * 10) / 10}};
     addPassJson(j, "shadow", rs.shadowPass);
     addPassJson(j, "main", rs.mainPass);
     return j;
@@ -80,17 +82,26 @@ nlohmann::ordered_json statsJson(const StatsLine& l, const RenderOptions& ro, co
 
 Command addRenderCommand(CLI::App& root) {
     auto args = std::make_shared<RenderArgs>();
-    CLI::App* app = root.add_subcommand("render", "Render a glTF scene with HBToon materials (toonkit's rasterizer)");
+    CLI::App* app = root.add_subcommand(
+        "render", "Render a glTF scene with HBToon materials (toonkit's rasterizer)");
     addSceneOptions(*app, args->scene);
-    app->add_option("-o,--output", args->output, "output image: .png (8-bit), .exr (float) or .tif (16-bit)")->required();
-    app->add_option("--samples", args->samples, "samples per pixel: 1, 4, 9 or 16 (n×n grid)")->capture_default_str();
-    app->add_option("--background", args->background, "background colour R,G,B in 0..1 (default: black, alpha 0)");
-    app->add_option("--shadow-map-size", args->shadowMapSize, "shadow map resolution")->capture_default_str();
-    app->add_option("--threads", args->threads, "worker threads (0 = all cores)")->capture_default_str();
-    app->add_flag("--stats", args->stats, "print one JSON line of timings (load_ms, render_ms, write_ms, ...) on stdout");
+    app->add_option("-o,--output", args->output,
+                    "output image: .png (8-bit), .exr (float) or .tif (16-bit)")
+        ->required();
+    app->add_option("--samples", args->samples, "samples per pixel: 1, 4, 9 or 16 (n×n grid)")
+        ->capture_default_str();
+    app->add_option("--background", args->background,
+                    "background colour R,G,B in 0..1 (default: black, alpha 0)");
+    app->add_option("--shadow-map-size", args->shadowMapSize, "shadow map resolution")
+        ->capture_default_str();
+    app->add_option("--threads", args->threads, "worker threads (0 = all cores)")
+        ->capture_default_str();
+    app->add_flag("--stats", args->stats,
+                  "print one JSON line of timings (load_ms, render_ms, write_ms, ...) on stdout");
     return {app, [args]() {
                 if (!isSupportedOutputImage(args->output))
-                    usageError("-o " + args->output + ": unsupported output format (use .png, .exr or .tif)");
+                    usageError("-o " + args->output +
+                               ": unsupported output format (use .png, .exr or .tif)");
                 RenderOptions ro;
                 ro.width = args->scene.width;
                 ro.height = args->scene.height;
@@ -113,20 +124,30 @@ Command addRenderCommand(CLI::App& root) {
                 const bool png = fileExtensionLower(args->output) == ".png";
                 Image image;
                 Image8 image8;
-                if (png) image8 = renderer.render8(loaded.scene, loaded.materials, ro, &rs);
-                else image = renderer.render(loaded.scene, loaded.materials, ro, &rs);
+                if (png)
+                    image8 = renderer.render8(loaded.scene, loaded.materials, ro, &rs);
+                else
+                    image = renderer.render(loaded.scene, loaded.materials, ro, &rs);
                 double renderMs = msSince(t1);
                 const double renderRssMb = residentMb() - rssBeforeMb;
 
                 auto t2 = std::chrono::steady_clock::now();
-                if (png) writeImage(args->output, image8);
-                else writeImage(args->output, image);
+                if (png)
+                    writeImage(args->output, image8);
+                else
+                    writeImage(args->output, image);
                 double writeMs = msSince(t2);
                 if (args->stats) {
-                    StatsLine line{loadMs, renderMs, writeMs, renderRssMb, loaded.scene.triangleCount(), pool.threadCount()};
+                    StatsLine line{loadMs,
+                                   renderMs,
+                                   writeMs,
+                                   renderRssMb,
+                                   loaded.scene.triangleCount(),
+                                   pool.threadCount()};
                     std::cout << statsJson(line, ro, rs).dump() << std::endl;
                 }
-                std::cerr << "toonkit render: wrote " << args->output << " (" << ro.width << "x" << ro.height << ")\n";
+                std::cerr << "toonkit render: wrote " << args->output << " (" << ro.width << "x"
+                          << ro.height << ")\n";
                 return 0;
             }};
 }

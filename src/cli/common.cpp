@@ -12,21 +12,27 @@ namespace toonkit::cli {
 void addSceneOptions(CLI::App& app, SceneOptions& o) {
     app.add_option("SCENE", o.scene, "glTF 2.0 scene (.gltf or .glb)")->required();
     app.add_option("--material", o.materials,
-                   "NAME=FILE binds a Unity .mat or toonkit .json to the glTF material NAME; FILE alone binds it "
+                   "NAME=FILE binds a Unity .mat or toonkit .json to the glTF material NAME; FILE "
+                   "alone binds it "
                    "to every other material. Repeatable.")
         ->type_name("[NAME=]FILE")
         ->allow_extra_args(false)
         ->take_all();
     app.add_option("--width", o.width, "image width in pixels")->capture_default_str();
     app.add_option("--height", o.height, "image height in pixels")->capture_default_str();
-    app.add_option("--light-intensity", o.lightIntensity,
-                   "override the directional light's intensity (Unity units, 1 = Unity's default light)");
+    app.add_option(
+        "--light-intensity", o.lightIntensity,
+        "override the directional light's intensity (Unity units, 1 = Unity's default light)");
     app.add_option("--camera", o.camera,
-                   "the glTF camera to use: its name, the name of its node, or its index (default: the lowest-index "
+                   "the glTF camera to use: its name, the name of its node, or its index (default: "
+                   "the lowest-index "
                    "camera a node uses)");
-    app.add_option("--animation", o.animation, "the glTF animation to sample at --time: its name or index (default: the first)");
+    app.add_option(
+        "--animation", o.animation,
+        "the glTF animation to sample at --time: its name or index (default: the first)");
     app.add_option("--time", o.time,
-                   "sample the animation at this time in seconds before skinning (default: the pose the nodes store)");
+                   "sample the animation at this time in seconds before skinning (default: the "
+                   "pose the nodes store)");
 }
 
 std::vector<std::string> SceneOptions::poseArgs() const {
@@ -43,7 +49,8 @@ std::vector<std::string> SceneOptions::poseArgs() const {
 }
 
 LoadedScene loadSceneAndMaterials(const SceneOptions& o, const std::string& command) {
-    if (o.lightIntensity && !(std::isfinite(*o.lightIntensity) && *o.lightIntensity >= 0 && *o.lightIntensity <= 1e6))
+    if (o.lightIntensity &&
+        !(std::isfinite(*o.lightIntensity) && *o.lightIntensity >= 0 && *o.lightIntensity <= 1e6))
         usageError("--light-intensity must be a finite number between 0 and 1e6");
     Diagnostics diag;
     SceneLoadOptions lo;
@@ -70,13 +77,15 @@ glm::vec3 parseBackground(const std::string& text) {
         try {
             size_t used = 0;
             float f = std::stof(part, &used);
-            if (used != part.size() || !std::isfinite(f) || f < 0 || f > 1) throw std::invalid_argument(part);
+            if (used != part.size() || !std::isfinite(f) || f < 0 || f > 1)
+                throw std::invalid_argument(part);
             v.push_back(f);
         } catch (const std::exception&) {
             usageError("--background " + text + ": each of R,G,B must be a number from 0 to 1");
         }
     }
-    if (v.size() != 3) usageError("--background " + text + ": expected R,G,B, three numbers from 0 to 1");
+    if (v.size() != 3)
+        usageError("--background " + text + ": expected R,G,B, three numbers from 0 to 1");
     return {v[0], v[1], v[2]};
 }
 

@@ -9,12 +9,13 @@
 
 int main(int argc, char** argv) {
     using namespace toonkit;
-    CLI::App app{"toonkit: one toon shading model (Unity's HBToon), three renderers that agree", "toonkit"};
+    CLI::App app{"toonkit: one toon shading model (Unity's HBToon), three renderers that agree",
+                 "toonkit"};
     app.require_subcommand(1);
     app.set_version_flag("--version", "toonkit 0.1.0");
-    std::vector<cli::Command> commands = {cli::addRenderCommand(app), cli::addDiffCommand(app),
-                                         cli::addExportCommand(app), cli::addValidateCommand(app),
-                                         cli::addConvertCommand(app), cli::addReportCommand(app)};
+    std::vector<cli::Command> commands = {cli::addRenderCommand(app),  cli::addDiffCommand(app),
+                                          cli::addExportCommand(app),  cli::addValidateCommand(app),
+                                          cli::addConvertCommand(app), cli::addReportCommand(app)};
     std::string active = "toonkit";
     try {
         app.parse(argc, argv);

@@ -2,8 +2,8 @@
 #include <gtest/gtest.h>
 
 #include <algorithm>
-#include <nlohmann/json.hpp>
 #include <functional>
+#include <nlohmann/json.hpp>
 #include <regex>
 #include <sstream>
 
@@ -28,7 +28,8 @@ Script exportScript(const std::function<void(Material&)>& edit = {}) {
     TempDir dir;
     GltfDoc d;
     d.meshes = {makeUvSphere(1, 10, 6), makePlane(2)};
-    d.nodes = {{"Ball", 0, "Ball", {0.8f, 0.4f, 0.2f, 1}, {0, 1, 0}}, {"Ground", 1, "Ground", {0.3f, 0.6f, 0.3f, 1}}};
+    d.nodes = {{"Ball", 0, "Ball", {0.8f, 0.4f, 0.2f, 1}, {0, 1, 0}},
+               {"Ground", 1, "Ground", {0.3f, 0.6f, 0.3f, 1}}};
     d.camera = GltfDoc::CameraNode{{0, 1, 5}, {0, 1, 0}, 0.6f, 0.1f, 20.0f};
     d.light = GltfDoc::LightNode{glm::normalize(glm::vec3(1, 2, 1)), {1, 0.9f, 0.8f}, 1.5f};
     writeGltf(dir / "s.gltf", d, GltfContainer::Embedded);
@@ -72,7 +73,8 @@ TEST(BlenderExport, CameraAndSizeAreToonkits) {
 TEST(BlenderExport, LightDirectionAndColourTimesIntensity) {
     Script s = exportScript();
     glm::vec3 L = glm::normalize(glm::vec3(1, 2, 1));
-    for (int i = 0; i < 3; ++i) EXPECT_NEAR(s.data["light"]["direction"][i].get<double>(), L[i], 1e-5);
+    for (int i = 0; i < 3; ++i)
+        EXPECT_NEAR(s.data["light"]["direction"][i].get<double>(), L[i], 1e-5);
     EXPECT_NEAR(s.data["light"]["color"][1].get<double>(), 0.9 * 1.5, 1e-5);
 }
 
@@ -105,7 +107,8 @@ TEST(BlenderExport, EveryParameterUnderItsUnityName) {
     for (const auto& row : s.data["parameters"]) inputs.push_back(row[0]);
     for (const auto& p : hbtoonParams())
         if (p.group == ParamInfo::Group::Surface)
-            EXPECT_NE(std::find(inputs.begin(), inputs.end(), p.unityName), inputs.end()) << p.unityName;
+            EXPECT_NE(std::find(inputs.begin(), inputs.end(), p.unityName), inputs.end())
+                << p.unityName;
 }
 
 TEST(BlenderExport, OutlineHullIsLiveForObjectAndWorldWidths) {
@@ -130,7 +133,8 @@ TEST(BlenderExport, OutlineHullIsLiveForObjectAndWorldWidths) {
 }
 
 TEST(BlenderExport, ScreenWidthOrDepthOffsetHullIsBakedForTheCamera) {
-    for (auto edit : {std::function<void(Material&)>([](Material& m) { m.outlineSpace = OutlineSpace::Screen; }),
+    for (auto edit : {std::function<void(Material&)>(
+                          [](Material& m) { m.outlineSpace = OutlineSpace::Screen; }),
                       std::function<void(Material&)>([](Material& m) { m.depthOffset = 0.05f; })}) {
         Script s = exportScript([&](Material& m) {
             m.enableOutline = true;
@@ -172,9 +176,11 @@ TEST(BlenderExport, HostileNamesStayData) {
     std::istringstream lines(prologue);
     int dataLines = 0;
     for (std::string line; std::getline(lines, line);) {
-        for (char c : line) ASSERT_TRUE(c >= 0x20 && c < 0x7F) << "byte " << int(c) << " in: " << line;
+        for (char c : line)
+            ASSERT_TRUE(c >= 0x20 && c < 0x7F) << "byte " << int(c) << " in: " << line;
         if (line.empty() || line[0] == '#') continue;
-        EXPECT_TRUE(std::regex_match(line, std::regex("TOONKIT_DATA_BASE64 = \"[A-Za-z0-9+/=]*\""))) << line;
+        EXPECT_TRUE(std::regex_match(line, std::regex("TOONKIT_DATA_BASE64 = \"[A-Za-z0-9+/=]*\"")))
+            << line;
         ++dataLines;
     }
     EXPECT_EQ(dataLines, 1);

@@ -1,10 +1,11 @@
 // toonkit diff's verdicts on pairs built to be like correct renderers and like real errors.
+#include "toonkit/image/compare.h"
+
 #include <gtest/gtest.h>
 
 #include <cmath>
 #include <glm/glm.hpp>
 
-#include "toonkit/image/compare.h"
 #include "toonkit/util/error.h"
 
 using namespace toonkit;
@@ -12,8 +13,8 @@ using namespace toonkit;
 namespace {
 
 // A toon-shaded disc: a lit band and a shadow band split at x = border, on a dark background.
-Image toonDisc(float border, glm::vec3 lit = {0.9f, 0.6f, 0.4f}, glm::vec3 shadow = {0.3f, 0.15f, 0.2f},
-               float shiftX = 0, float tint = 0) {
+Image toonDisc(float border, glm::vec3 lit = {0.9f, 0.6f, 0.4f},
+               glm::vec3 shadow = {0.3f, 0.15f, 0.2f}, float shiftX = 0, float tint = 0) {
     const int W = 160, H = 160;
     Image im(W, H);
     for (int y = 0; y < H; ++y)
@@ -42,7 +43,8 @@ TEST(Compare, IdenticalImagesPass) {
 }
 
 TEST(Compare, OnePixelShiftOfSilhouetteAndBandPasses) {
-    DiffResult r = compareImages(toonDisc(90), toonDisc(90, {0.9f, 0.6f, 0.4f}, {0.3f, 0.15f, 0.2f}, 0.8f), {});
+    DiffResult r = compareImages(toonDisc(90),
+                                 toonDisc(90, {0.9f, 0.6f, 0.4f}, {0.3f, 0.15f, 0.2f}, 0.8f), {});
     EXPECT_GT(r.rawOverThreshold, 100u) << "the pair must really differ at edges";
     EXPECT_EQ(r.differingPixels, 0u);
     EXPECT_NE(r.verdict, Verdict::Failure) << r.reasons.size();
@@ -54,7 +56,8 @@ TEST(Compare, MovedBandFails) {
 }
 
 TEST(Compare, TintOfAFewUnitsFails) {
-    DiffResult r = compareImages(toonDisc(90), toonDisc(90, {0.9f, 0.6f, 0.4f}, {0.3f, 0.15f, 0.2f}, 0, 3.0f / 255), {});
+    DiffResult r = compareImages(
+        toonDisc(90), toonDisc(90, {0.9f, 0.6f, 0.4f}, {0.3f, 0.15f, 0.2f}, 0, 3.0f / 255), {});
     EXPECT_LT(r.differingPercent, 0.01) << "a small tint is under the per-pixel threshold...";
     EXPECT_EQ(r.verdict, Verdict::Failure) << "...but the region means catch it";
     EXPECT_GT(r.maxRegionBias, 2.5);
@@ -62,7 +65,8 @@ TEST(Compare, TintOfAFewUnitsFails) {
 }
 
 TEST(Compare, ChangedShadowColourFails) {
-    DiffResult r = compareImages(toonDisc(90), toonDisc(90, {0.9f, 0.6f, 0.4f}, {0.3f, 0.2f, 0.2f}), {});
+    DiffResult r =
+        compareImages(toonDisc(90), toonDisc(90, {0.9f, 0.6f, 0.4f}, {0.3f, 0.2f, 0.2f}), {});
     EXPECT_EQ(r.verdict, Verdict::Failure);
 }
 

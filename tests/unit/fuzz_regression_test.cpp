@@ -38,10 +38,13 @@ void replay(const std::string& target, F&& f) {
 }  // namespace
 
 TEST(FuzzRegressions, UnityMat) {
-    replay("fuzz_unity_mat", [](const std::string& b, Diagnostics& d) { parseUnityMat(b, "regression.mat", d); });
+    replay("fuzz_unity_mat",
+           [](const std::string& b, Diagnostics& d) { parseUnityMat(b, "regression.mat", d); });
 }
 TEST(FuzzRegressions, JsonMaterial) {
-    replay("fuzz_json_material", [](const std::string& b, Diagnostics& d) { parseJsonMaterials(b, "regression.json", d); });
+    replay("fuzz_json_material", [](const std::string& b, Diagnostics& d) {
+        parseJsonMaterials(b, "regression.json", d);
+    });
 }
 TEST(FuzzRegressions, Gltf) {
     replay("fuzz_gltf", [](const std::string& b, Diagnostics& d) {

@@ -784,8 +784,9 @@ TEST(GltfContent, ExportersWriteTheOrthographicCameraAndSayTheMeshIsPosed) {
     const nlohmann::json data = blenderScriptData(blender.str());
     EXPECT_EQ(data["camera"]["orthographic"], true);
     EXPECT_EQ(data["camera"]["ortho_scale"], 3.0);
-    EXPECT_NE(blender.str().find("# The meshes are baked in their posed state: \"'Column' skinned\"."),
-              std::string::npos);
+    EXPECT_NE(
+        blender.str().find("# The meshes are baked in their posed state: \"'Column' skinned\"."),
+        std::string::npos);
 }
 
 // --- outline size --------------------------------------------------------------------------

@@ -3,12 +3,12 @@
 #include <filesystem>
 #include <fstream>
 #include <glm/gtc/matrix_transform.hpp>
+#include <nlohmann/json.hpp>
 
 #include "test_paths.h"
 #include "toonkit/scene/gltf_writer.h"
 #include "toonkit/scene/scene.h"
 #include "toonkit/util/fileutil.h"
-#include <nlohmann/json.hpp>
 
 using namespace toonkit;
 
@@ -23,7 +23,9 @@ GltfDoc oneBox() {
     return d;
 }
 
-Scene load(const std::string& path, Diagnostics& diag, SceneLoadOptions o = {}) { return loadGltfScene(path, o, diag); }
+Scene load(const std::string& path, Diagnostics& diag, SceneLoadOptions o = {}) {
+    return loadGltfScene(path, o, diag);
+}
 
 std::string loadError(const std::string& path) {
     Diagnostics diag;
@@ -35,7 +37,9 @@ std::string loadError(const std::string& path) {
     return "";
 }
 
-void writeText(const std::string& path, const std::string& text) { std::ofstream(path, std::ios::binary) << text; }
+void writeText(const std::string& path, const std::string& text) {
+    std::ofstream(path, std::ios::binary) << text;
+}
 
 }  // namespace
 
@@ -46,7 +50,8 @@ TEST(Gltf, EmbeddedExternalAndBinaryLoadTheSame) {
     writeGltf(dir / "x.gltf", d, GltfContainer::ExternalBin);
     writeGltf(dir / "b.glb", d, GltfContainer::Glb);
     Diagnostics diag;
-    Scene e = load(dir / "e.gltf", diag), x = load(dir / "x.gltf", diag), b = load(dir / "b.glb", diag);
+    Scene e = load(dir / "e.gltf", diag), x = load(dir / "x.gltf", diag),
+          b = load(dir / "b.glb", diag);
     for (const Scene* s : {&e, &x, &b}) {
         ASSERT_EQ(s->meshes.size(), 1u);
         EXPECT_EQ(s->meshes[0].objectPositions, e.meshes[0].objectPositions);
@@ -75,7 +80,8 @@ TEST(Gltf, NodeHierarchyComposesTransforms) {
     // Wrap the box node in a parent that scales by 2 and moves by (10, 0, 0).
     std::string text = readTextFile(dir / "s.gltf");
     auto j = nlohmann::json::parse(text);
-    j["nodes"].push_back({{"name", "Parent"}, {"children", {0}}, {"translation", {10, 0, 0}}, {"scale", {2, 2, 2}}});
+    j["nodes"].push_back(
+        {{"name", "Parent"}, {"children", {0}}, {"translation", {10, 0, 0}}, {"scale", {2, 2, 2}}});
     j["scenes"][0]["nodes"][0] = j["nodes"].size() - 1;
     writeText(dir / "h.gltf", j.dump());
     Diagnostics diag;
@@ -141,7 +147,8 @@ TEST(Gltf, MissingNormalsAreComputed) {
     writeGltf(dir / "s.gltf", d, GltfContainer::Embedded);
     Diagnostics diag;
     Scene s = load(dir / "s.gltf", diag);
-    for (const auto& n : s.meshes[0].objectNormals) EXPECT_NEAR(glm::distance(n, glm::vec3(0, 1, 0)), 0, 1e-6f);
+    for (const auto& n : s.meshes[0].objectNormals)
+        EXPECT_NEAR(glm::distance(n, glm::vec3(0, 1, 0)), 0, 1e-6f);
     EXPECT_TRUE(diag.contains("no NORMAL"));
 }
 

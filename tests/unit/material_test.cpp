@@ -39,7 +39,8 @@ TEST(UnityMat, ReadsFloatsColoursAndToggles) {
     EXPECT_FLOAT_EQ(m.rimAmount, 0.35f);
     EXPECT_FLOAT_EQ(m.outlineSize, 0.04f);
     EXPECT_FLOAT_EQ(m.depthOffset, 0.01f);
-    EXPECT_TRUE(m.enableOutline && m.enableRim && m.enableSpecular && m.enableShadows && m.receiveShadows);
+    EXPECT_TRUE(m.enableOutline && m.enableRim && m.enableSpecular && m.enableShadows &&
+                m.receiveShadows);
     EXPECT_EQ(diag.warningCount(), 0u);
 }
 
@@ -92,8 +93,10 @@ TEST(UnityMat, NaNAndInfinityAreRefused) {
 }
 
 TEST(UnityMat, EmptyAndGarbageAreRefused) {
-    EXPECT_NE(errorOf("empty.mat").find("empty.mat: empty file"), std::string::npos) << errorOf("empty.mat");
-    EXPECT_NE(errorOf("garbage.mat").find("garbage.mat"), std::string::npos) << errorOf("garbage.mat");
+    EXPECT_NE(errorOf("empty.mat").find("empty.mat: empty file"), std::string::npos)
+        << errorOf("empty.mat");
+    EXPECT_NE(errorOf("garbage.mat").find("garbage.mat"), std::string::npos)
+        << errorOf("garbage.mat");
 }
 
 TEST(JsonMaterial, FlatLayoutWithUnityNames) {
@@ -134,7 +137,8 @@ TEST(JsonMaterial, BadFilesAreRefusedNamingFileAndLine) {
 
 TEST(JsonMaterial, UnknownPropertyIsWarnedNotDropped) {
     Diagnostics diag;
-    auto mats = parseJsonMaterials(R"({"shader":"HBToon","name":"x","_Colour":[1,0,0,1]})", "t.json", diag);
+    auto mats =
+        parseJsonMaterials(R"({"shader":"HBToon","name":"x","_Colour":[1,0,0,1]})", "t.json", diag);
     EXPECT_TRUE(diag.contains("unknown property '_Colour'"));
 }
 
@@ -156,14 +160,17 @@ TEST(JsonMaterial, RoundTripIsExactInBothLayouts) {
 
 TEST(JsonMaterial, SchemaFileIsValidJsonAndNamesEveryProperty) {
     std::string schema = readTextFile(sourcePath("schemas/material.schema.json"));
-    for (const auto& p : hbtoonParams()) EXPECT_NE(schema.find(std::string("\"") + p.unityName + "\""), std::string::npos) << p.unityName;
+    for (const auto& p : hbtoonParams())
+        EXPECT_NE(schema.find(std::string("\"") + p.unityName + "\""), std::string::npos)
+            << p.unityName;
     EXPECT_NE(schema.find("\"_OutlineSpace\""), std::string::npos);
 }
 
 // The original project's materials, when ../shared is present: 27 load, Wavy.mat is refused.
 TEST(SeedCorpus, AllHBToonMaterialsLoadAndWavyIsRefused) {
     namespace fs = std::filesystem;
-    if (!fs::is_directory(seedMaterialsDir())) GTEST_SKIP() << "no " << seedMaterialsDir() << " on this machine";
+    if (!fs::is_directory(seedMaterialsDir()))
+        GTEST_SKIP() << "no " << seedMaterialsDir() << " on this machine";
     int loaded = 0, refused = 0;
     for (const auto& e : fs::directory_iterator(seedMaterialsDir())) {
         if (e.path().extension() != ".mat") continue;

@@ -3,7 +3,6 @@
 
 #include <glm/gtc/matrix_inverse.hpp>
 #include <glm/gtc/matrix_transform.hpp>
-
 #include <random>
 
 #include "toonkit/model/hbtoon.h"
@@ -67,7 +66,8 @@ TEST(HBToon, DiffuseIsSmoothstepAroundThreshold) {
     auto t = shadeHBToonTerms(m, in);
     EXPECT_NEAR(t.d, 0.6f, 1e-6f);
     EXPECT_NEAR(t.diffuse, 0.84375f, 1e-5f);
-    expectColor(t.color, {0.2f * 0.84375f + 0.1f, 0.4f * 0.84375f + 0.1f, 0.6f * 0.84375f + 0.1f, 1.0f});
+    expectColor(t.color,
+                {0.2f * 0.84375f + 0.1f, 0.4f * 0.84375f + 0.1f, 0.6f * 0.84375f + 0.1f, 1.0f});
 }
 
 TEST(HBToon, LightColourScalesDiffuse) {
@@ -199,9 +199,7 @@ TEST(HBToon, TogglesOffLeaveTermsOut) {
 // --- outline hull -------------------------------------------------------------------
 
 namespace {
-OutlineTransform identityTransform() {
-    return {glm::mat4(1), glm::mat3(1), glm::mat4(1), 1.0f};
-}
+OutlineTransform identityTransform() { return {glm::mat4(1), glm::mat3(1), glm::mat4(1), 1.0f}; }
 }  // namespace
 
 TEST(Outline, ObjectSpaceInflatesAlongNormalisedNormalAndOffsetsClipZ) {
@@ -270,7 +268,8 @@ TEST(Outline, SmoothNormalsCloseTheHullOfAHardEdgedCube) {
     m.outlineSize = 0.1f;
     OutlineTransform xf{glm::mat4(1), glm::mat3(1), glm::mat4(1), 1.0f};
     // Vertex normals split the corner into three points: the hull has a seam.
-    glm::vec4 a = outlineClipPosition(m, xf, pos[0], nrm[0]), b = outlineClipPosition(m, xf, pos[1], nrm[1]);
+    glm::vec4 a = outlineClipPosition(m, xf, pos[0], nrm[0]),
+              b = outlineClipPosition(m, xf, pos[1], nrm[1]);
     EXPECT_GT(glm::distance(a, b), 0.1f);
     // Smooth normals put all three at one point: the hull is closed.
     auto smooth = smoothOutlineNormals(pos, nrm);
@@ -298,7 +297,8 @@ TEST(HBToon, SpecularCutOffsNeverChangeTheResult) {
                 for (float base : bases) {
                     const float p = base > 0 ? std::pow(base, e) : 0.0f;
                     const float direct = smoothstep(0.01f - ss, 0.01f + ss, red * p);
-                    ASSERT_EQ(hbtoonSpecular(pm, base), direct) << "SI " << si << " SS " << ss << " red " << red << " base " << base;
+                    ASSERT_EQ(hbtoonSpecular(pm, base), direct)
+                        << "SI " << si << " SS " << ss << " red " << red << " base " << base;
                 }
             }
 }
@@ -326,14 +326,16 @@ TEST(HBToon, BatchGivesTheSameBitsAsTheScalarModel) {
         m.rimSmoothness = 0.001f + u(rng) * 0.1f;
         m.rimIntensity = u(rng);
         const PreparedMaterial pm = prepareMaterial(m);
-        ShadeBatchLight light{{s(rng) * 5, 2 + u(rng), 4 + u(rng)}, glm::normalize(glm::vec3(s(rng), 1, s(rng))),
+        ShadeBatchLight light{{s(rng) * 5, 2 + u(rng), 4 + u(rng)},
+                              glm::normalize(glm::vec3(s(rng), 1, s(rng))),
                               {1 + u(rng), 1, u(rng) + 0.5f}};
         ShadeBatch batch;
         std::vector<ShadeInput> inputs;
         for (int i = 0; i < kShadeBatch - trial % 5; ++i) {
             ShadeInput in;
             in.worldPosition = {s(rng), s(rng), s(rng)};
-            in.worldNormal = glm::normalize(glm::vec3(s(rng), s(rng), s(rng))) * (0.9f + 0.1f * u(rng));
+            in.worldNormal =
+                glm::normalize(glm::vec3(s(rng), s(rng), s(rng))) * (0.9f + 0.1f * u(rng));
             in.cameraPosition = light.cameraPosition;
             in.towardsLight = light.towardsLight;
             in.lightColor = light.lightColor;
@@ -376,7 +378,8 @@ TEST(Outline, BatchGivesTheSameBitsAsOneVertexAtATime) {
         positions.push_back({s(rng), s(rng), s(rng)});
         normals.push_back(i % 50 == 0 ? glm::vec3(0) : glm::vec3(s(rng), s(rng), s(rng)));
     }
-    glm::mat4 world = glm::translate(glm::mat4(1), {0.3f, -1, 2}) * glm::rotate(glm::mat4(1), 0.7f, glm::vec3(0.2f, 1, 0.1f)) *
+    glm::mat4 world = glm::translate(glm::mat4(1), {0.3f, -1, 2}) *
+                      glm::rotate(glm::mat4(1), 0.7f, glm::vec3(0.2f, 1, 0.1f)) *
                       glm::scale(glm::mat4(1), {1.5f, 0.5f, 2});
     glm::mat4 clipFromWorld = glm::perspective(0.8f, 1.5f, 0.1f, 40.0f) *
                               glm::lookAt(glm::vec3(2, 3, 6), glm::vec3(0), glm::vec3(0, 1, 0));
@@ -390,7 +393,8 @@ TEST(Outline, BatchGivesTheSameBitsAsOneVertexAtATime) {
         outlineClipPositions(m, xf, positions, normals, batch);
         for (size_t i = 0; i < positions.size(); ++i) {
             const glm::vec4 one = outlineClipPosition(m, xf, positions[i], normals[i]);
-            for (int c = 0; c < 4; ++c) ASSERT_EQ(batch[i][c], one[c]) << "vertex " << i << " space " << int(space);
+            for (int c = 0; c < 4; ++c)
+                ASSERT_EQ(batch[i][c], one[c]) << "vertex " << i << " space " << int(space);
         }
     }
 }

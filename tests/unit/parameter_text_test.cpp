@@ -1,4 +1,6 @@
 // The exporters' parameter lists are generated from the one C++ table (hbtoonParams()).
+#include "toonkit/export/parameter_text.h"
+
 #include <gtest/gtest.h>
 
 #include <cstdlib>
@@ -8,7 +10,6 @@
 
 #include "test_paths.h"
 #include "toonkit/export/blender_exporter.h"
-#include "toonkit/export/parameter_text.h"
 #include "toonkit/export/templates.h"
 #include "toonkit/material/material.h"
 
@@ -34,7 +35,8 @@ TEST(ParameterText, PovTemplateHoldsWhatTheTableGenerates) {
         GTEST_SKIP() << "rewrote " << path;
     }
     EXPECT_EQ(readFile(path), generated)
-        << path << "'s parameter block is not what src/toonkit/material/material.cpp's table generates; "
+        << path
+        << "'s parameter block is not what src/toonkit/material/material.cpp's table generates; "
         << "rebuild and run TOONKIT_UPDATE_GOLDEN=1 ctest -R ParameterText";
 }
 
@@ -45,10 +47,11 @@ TEST(ParameterText, PovDefaultsAndClampsComeFromTheTable) {
         EXPECT_EQ(inc.find("#declare " + var + " = ") != std::string::npos, surface(p)) << var;
         if (!surface(p) || p.kind != ParamInfo::Kind::Float) continue;
         std::ostringstream clamp;
-        clamp << "#macro HBToon__Clamp" << p.unityName << "(X) min(max(X, " << p.minValue << "), " << p.maxValue
-              << ") #end";
+        clamp << "#macro HBToon__Clamp" << p.unityName << "(X) min(max(X, " << p.minValue << "), "
+              << p.maxValue << ") #end";
         EXPECT_NE(inc.find(clamp.str()), std::string::npos) << clamp.str();
-        EXPECT_NE(inc.find("HBToon__Clamp" + std::string(p.unityName) + "(" + std::string(p.unityName + 1) + ")"),
+        EXPECT_NE(inc.find("HBToon__Clamp" + std::string(p.unityName) + "(" +
+                           std::string(p.unityName + 1) + ")"),
                   std::string::npos)
             << "HBToon_TextureFlat clamps " << p.unityName;
     }
@@ -95,9 +98,11 @@ TEST(ParameterText, BlenderScriptCarriesTheParametersInItsData) {
     const std::string b64 = "TOONKIT_DATA_BASE64 = \"";
     const size_t at = script.find(b64);
     ASSERT_NE(at, std::string::npos);
-    const std::string encoded = script.substr(at + b64.size(), script.find('"', at + b64.size()) - at - b64.size());
+    const std::string encoded =
+        script.substr(at + b64.size(), script.find('"', at + b64.size()) - at - b64.size());
     // base64 decoding, enough for a test.
-    static const std::string abc = "ABCDEFGHIJKLMNOPQRSTUVWXYZabcdefghijklmnopqrstuvwxyz0123456789+/";
+    static const std::string abc =
+        "ABCDEFGHIJKLMNOPQRSTUVWXYZabcdefghijklmnopqrstuvwxyz0123456789+/";
     std::string decoded;
     int bits = 0, value = 0;
     for (char c : encoded) {
@@ -111,7 +116,10 @@ TEST(ParameterText, BlenderScriptCarriesTheParametersInItsData) {
     }
     const auto data = nlohmann::json::parse(decoded);
     EXPECT_EQ(data["parameters"], nlohmann::json::parse(blenderParameterRows()));
-    EXPECT_NE(exportTemplate("blender_scripts/hbtoon_blender.py").find("TOONKIT_DATA[\"parameters\"]"), std::string::npos);
-    EXPECT_EQ(exportTemplate("blender_scripts/hbtoon_blender.py").find("(\"_Color\", \"color\""), std::string::npos)
+    EXPECT_NE(
+        exportTemplate("blender_scripts/hbtoon_blender.py").find("TOONKIT_DATA[\"parameters\"]"),
+        std::string::npos);
+    EXPECT_EQ(exportTemplate("blender_scripts/hbtoon_blender.py").find("(\"_Color\", \"color\""),
+              std::string::npos)
         << "no parameter list kept by hand in the template";
 }

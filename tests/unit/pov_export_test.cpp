@@ -1,17 +1,17 @@
 // The POV-Ray exporter's text, read from the stream it writes to.
 #include <gtest/gtest.h>
 
+#include <glm/gtc/matrix_inverse.hpp>
+#include <glm/gtc/matrix_transform.hpp>
 #include <regex>
 #include <sstream>
 
 #include "test_paths.h"
 #include "toonkit/export/pov_exporter.h"
-#include "toonkit/model/outline.h"
 #include "toonkit/export/templates.h"
+#include "toonkit/model/outline.h"
 #include "toonkit/scene/gltf_writer.h"
 #include "toonkit/util/fileutil.h"
-#include <glm/gtc/matrix_transform.hpp>
-#include <glm/gtc/matrix_inverse.hpp>
 
 using namespace toonkit;
 
@@ -71,9 +71,11 @@ TEST(PovExport, CameraHasToonkitsFieldOfViewAndAspect) {
     auto e = exportScene(sphereDoc());
     // up is unit length, right is aspect long, direction is 0.5 / tan(yfov / 2).
     std::smatch m;
-    ASSERT_TRUE(std::regex_search(e.text, m, std::regex(R"(right <([-\d.e]+), ([-\d.e]+), ([-\d.e]+)>)")));
+    ASSERT_TRUE(
+        std::regex_search(e.text, m, std::regex(R"(right <([-\d.e]+), ([-\d.e]+), ([-\d.e]+)>)")));
     EXPECT_NEAR(std::stod(m[1]), 320.0 / 240.0, 1e-5);
-    ASSERT_TRUE(std::regex_search(e.text, m, std::regex(R"(direction <([-\d.e]+), ([-\d.e]+), ([-\d.e]+)>)")));
+    ASSERT_TRUE(std::regex_search(e.text, m,
+                                  std::regex(R"(direction <([-\d.e]+), ([-\d.e]+), ([-\d.e]+)>)")));
     EXPECT_NEAR(std::stod(m[3]), -0.5 / std::tan(0.3), 1e-4);
     EXPECT_NE(e.text.find("location <0, 1, 5>"), std::string::npos);
 }
@@ -88,9 +90,12 @@ TEST(PovExport, ParallelWhiteLightAndLightColourInTheTexture) {
 TEST(PovExport, MeshWithItsNormalsAndOneTexturePerObject) {
     auto e = exportScene(sphereDoc());
     const auto& mesh = e.scene.meshes[0];
-    EXPECT_NE(e.text.find("vertex_vectors { " + std::to_string(mesh.objectPositions.size())), std::string::npos);
-    EXPECT_NE(e.text.find("normal_vectors { " + std::to_string(mesh.objectPositions.size())), std::string::npos);
-    EXPECT_NE(e.text.find("face_indices { " + std::to_string(mesh.triangleCount())), std::string::npos);
+    EXPECT_NE(e.text.find("vertex_vectors { " + std::to_string(mesh.objectPositions.size())),
+              std::string::npos);
+    EXPECT_NE(e.text.find("normal_vectors { " + std::to_string(mesh.objectPositions.size())),
+              std::string::npos);
+    EXPECT_NE(e.text.find("face_indices { " + std::to_string(mesh.triangleCount())),
+              std::string::npos);
     EXPECT_EQ(count(e.text, "texture { HBToon_TextureAt"), 1u);
 }
 
@@ -105,14 +110,18 @@ TEST(PovExport, MaterialParametersReachTheMacroInOrder) {
         m.receiveShadows = false;
     });
     std::smatch m;
-    ASSERT_TRUE(std::regex_search(e.text, m, std::regex(R"(HBToon_TextureAt(Mesh)?\(<0.8, 0.4, 0.2>, <0.5, 0.5, 0.5>, 1, 0.25, 0.125,\s+1, <1, 1, 1>, 0.001, 7.5,\s+1, <1, 1, 1>, 0.01, 0.375, 1,\s+0, TK_LightDir)")))
+    ASSERT_TRUE(std::regex_search(
+        e.text, m,
+        std::regex(
+            R"(HBToon_TextureAt(Mesh)?\(<0.8, 0.4, 0.2>, <0.5, 0.5, 0.5>, 1, 0.25, 0.125,\s+1, <1, 1, 1>, 0.001, 7.5,\s+1, <1, 1, 1>, 0.01, 0.375, 1,\s+0, TK_LightDir)")))
         << e.text.substr(e.text.find("HBToon_TextureAt"), 300);
 }
 
 // Issue #17: one half vector per object put the highlight in the wrong place from near.
 TEST(PovExport, SmoothMeshGetsThePerPointHighlightSeenFromTheCamera) {
     auto e = exportScene(sphereDoc());
-    EXPECT_NE(e.text.find("TK_LightDir, TK_LightColor, <0, 1, 5>) }"), std::string::npos) << "the camera, no half vector";
+    EXPECT_NE(e.text.find("TK_LightDir, TK_LightColor, <0, 1, 5>) }"), std::string::npos)
+        << "the camera, no half vector";
     EXPECT_EQ(count(e.text, "HBToon_TextureFlat("), 0u);
 }
 
@@ -122,14 +131,17 @@ TEST(PovExport, CoarseSmoothMeshCarriesItsNormalSpreadAsUV) {
     auto e = exportScene(sphereDoc());
     const auto& mesh = e.scene.meshes[0];
     ASSERT_EQ(count(e.text, "HBToon_TextureAtMesh("), 1u);
-    EXPECT_NE(e.text.find("uv_vectors { " + std::to_string(3 * mesh.triangleCount())), std::string::npos);
-    EXPECT_NE(e.text.find("uv_indices { " + std::to_string(mesh.triangleCount())), std::string::npos);
+    EXPECT_NE(e.text.find("uv_vectors { " + std::to_string(3 * mesh.triangleCount())),
+              std::string::npos);
+    EXPECT_NE(e.text.find("uv_indices { " + std::to_string(mesh.triangleCount())),
+              std::string::npos);
     EXPECT_LT(e.text.find("uv_vectors"), e.text.find("face_indices")) << "mesh2's order";
     EXPECT_GT(e.text.find("uv_indices"), e.text.find("face_indices"));
     // The first triangle's cell: U = n01 + 2^18 n12, V = n02, k_ij = 1 - n_i.n_j in 1e-5 steps.
     std::smatch m;
     std::string uv = e.text.substr(e.text.find("uv_vectors"));
-    ASSERT_TRUE(std::regex_search(uv, m, std::regex(R"(<(\d+), (\d+)>, <(\d+)\.5, (\d+)>, <(\d+), (\d+)\.5>)")));
+    ASSERT_TRUE(std::regex_search(
+        uv, m, std::regex(R"(<(\d+), (\d+)>, <(\d+)\.5, (\d+)>, <(\d+), (\d+)\.5>)")));
     EXPECT_EQ(m[1], m[3]);
     EXPECT_EQ(m[2], m[6]);
     long long U = std::stoll(m[1]), V = std::stoll(m[2]);
@@ -177,7 +189,8 @@ TEST(PovExport, HullVerticesAreInflatedAndPushedBackAlongTheCameraRay) {
     for (size_t v = 0; v < hull.size(); ++v) {
         // Same pixel (same direction from the camera), farther away.
         EXPECT_GT(glm::distance(back[v], cam), glm::distance(hull[v], cam));
-        EXPECT_NEAR(glm::dot(glm::normalize(back[v] - cam), glm::normalize(hull[v] - cam)), 1.0f, 1e-5f);
+        EXPECT_NEAR(glm::dot(glm::normalize(back[v] - cam), glm::normalize(hull[v] - cam)), 1.0f,
+                    1e-5f);
     }
 }
 
@@ -187,13 +200,15 @@ TEST(PovExport, HardEdgedMeshIsSplitIntoFlatPartsWithTheirNormals) {
     auto e = exportScene(d);
     EXPECT_EQ(count(e.text, "HBToon_TextureFlat("), 6u);
     EXPECT_NE(e.text.find("hard-edged: 6 flat parts"), std::string::npos);
-    EXPECT_NE(e.text.find("<0, 1, 0>, <0, 1, 5>) }"), std::string::npos) << "the top face's normal and the camera";
+    EXPECT_NE(e.text.find("<0, 1, 0>, <0, 1, 5>) }"), std::string::npos)
+        << "the top face's normal and the camera";
 }
 
 TEST(PovExport, IncludeFollowsPovRayConventions) {
     const std::string& inc = exportTemplate("pov_templates/hbtoon.inc");
     EXPECT_NE(inc.find("#ifndef (HBToon_Inc_Temp)"), std::string::npos) << "include guard";
-    EXPECT_NE(inc.find("#version HBToon_Inc_Temp;"), std::string::npos) << "restores the caller's version";
+    EXPECT_NE(inc.find("#version HBToon_Inc_Temp;"), std::string::npos)
+        << "restores the caller's version";
     EXPECT_NE(inc.find("#macro HBToon_Texture("), std::string::npos);
     EXPECT_NE(inc.find("#macro HBToon_TextureAt("), std::string::npos);
     EXPECT_NE(inc.find("#macro HBToon_TextureAtMesh("), std::string::npos);
@@ -205,10 +220,12 @@ TEST(PovExport, IncludeFollowsPovRayConventions) {
 // Issue 13: names from the scene land only in comments, as one line of printable ASCII, and
 // identifiers keep ASCII letters and digits only.
 TEST(PovExport, HostileNamesStayInComments) {
-    const std::string hostile = "Box\n#fopen F \"pwned\" write #fclose F\r#declare X=1;\xe2\x80\xa8*/ \"\\";
+    const std::string hostile =
+        "Box\n#fopen F \"pwned\" write #fclose F\r#declare X=1;\xe2\x80\xa8*/ \"\\";
     GltfDoc d;
     d.meshes = {makeUvSphere(1, 10, 6), makeBox({0.5f, 0.5f, 0.5f})};
-    d.nodes = {{hostile, 0, hostile + "m", {0.8f, 0.4f, 0.2f, 1}}, {hostile + "2", 1, "m2", {1, 1, 1, 1}}};
+    d.nodes = {{hostile, 0, hostile + "m", {0.8f, 0.4f, 0.2f, 1}},
+               {hostile + "2", 1, "m2", {1, 1, 1, 1}}};
     // A .mat's m_Name may be any bytes (glTF's JSON is valid UTF-8 by the time it is parsed).
     Exported e = exportScene(d, [](Material& m) {
         m.enableOutline = true;
@@ -217,8 +234,10 @@ TEST(PovExport, HostileNamesStayInComments) {
     std::istringstream lines(e.text);
     int comments = 0;
     for (std::string line; std::getline(lines, line);) {
-        for (char c : line) ASSERT_TRUE(c >= 0x20 && c < 0x7F) << "byte " << int(c) << " in: " << line;
-        const bool payload = line.find("#fopen") != std::string::npos || line.find("#declare X") != std::string::npos;
+        for (char c : line)
+            ASSERT_TRUE(c >= 0x20 && c < 0x7F) << "byte " << int(c) << " in: " << line;
+        const bool payload = line.find("#fopen") != std::string::npos ||
+                             line.find("#declare X") != std::string::npos;
         if (payload) EXPECT_EQ(line.rfind("//", 0), 0u) << line;
         if (payload) ++comments;
     }
@@ -238,5 +257,6 @@ TEST(PovExport, MeshIncludeNameIsAPlainFileName) {
     auto written = writePovFiles(out, s, mats, {});
     ASSERT_EQ(written.size(), 3u);
     std::string scene = readTextFile(out);
-    EXPECT_NE(scene.find("#include \"my__scene___x_meshes.inc\"\n"), std::string::npos) << scene.substr(0, 600);
+    EXPECT_NE(scene.find("#include \"my__scene___x_meshes.inc\"\n"), std::string::npos)
+        << scene.substr(0, 600);
 }

@@ -1,16 +1,16 @@
 #include <gtest/gtest.h>
 
-#include <glm/gtc/matrix_transform.hpp>
-
-#include "test_paths.h"
-#include "toonkit/raster/rasterizer.h"
-#include "toonkit/raster/renderer.h"
-#include "toonkit/scene/topology.h"
-#include "toonkit/scene/gltf_writer.h"
-#include "toonkit/material/io.h"
 #include <fstream>
+#include <glm/gtc/matrix_transform.hpp>
 #include <random>
 #include <sstream>
+
+#include "test_paths.h"
+#include "toonkit/material/io.h"
+#include "toonkit/raster/rasterizer.h"
+#include "toonkit/raster/renderer.h"
+#include "toonkit/scene/gltf_writer.h"
+#include "toonkit/scene/topology.h"
 
 using namespace toonkit;
 
@@ -70,14 +70,16 @@ TEST(Raster, CoverageMatchesBruteForceForEveryTriangleSize) {
     Fixture f;
     int checked = 0, coveredTotal = 0;
     for (int trial = 0; trial < 400; ++trial) {
-        const float scale = std::pow(2.0f, std::uniform_real_distribution<float>(-1, 9)(rng));  // 0.5 to 512 px
+        const float scale =
+            std::pow(2.0f, std::uniform_real_distribution<float>(-1, 9)(rng));  // 0.5 to 512 px
         std::uniform_real_distribution<float> centre(-20, W + 20), offset(-scale, scale);
         const float cx = centre(rng), cy = centre(rng) * H / W;
         int64_t X[3], Y[3];
         for (int k = 0; k < 3; ++k) {
             // Inside the guard band (4× the image), where nothing is clipped: clipping adds
             // vertices off the 1/256 grid, which the brute force would not reproduce.
-            float px = std::clamp(cx + offset(rng), -1.4f * W, 2.4f * W), py = std::clamp(cy + offset(rng), -1.4f * H, 2.4f * H);
+            float px = std::clamp(cx + offset(rng), -1.4f * W, 2.4f * W),
+                  py = std::clamp(cy + offset(rng), -1.4f * H, 2.4f * H);
             if (trial % 2) {  // on the lines through pixel centres
                 px = std::floor(px) + 0.5f;
                 py = std::floor(py) + 0.5f;
@@ -86,7 +88,8 @@ TEST(Raster, CoverageMatchesBruteForceForEveryTriangleSize) {
             Y[k] = std::llround(py * 256);
         }
         f.clip.clear();
-        for (int k = 0; k < 3; ++k) f.clip.push_back(clipAt(X[k] / 256.0f, Y[k] / 256.0f, 0.5f, W, H));
+        for (int k = 0; k < 3; ++k)
+            f.clip.push_back(clipAt(X[k] / 256.0f, Y[k] / 256.0f, 0.5f, W, H));
         f.idx = {0, 1, 2};
         f.run(W, H);
         int64_t area = (X[1] - X[0]) * (Y[2] - Y[0]) - (Y[1] - Y[0]) * (X[2] - X[0]);
@@ -203,8 +206,8 @@ TEST(Raster, TriangleCrossingTheNearPlaneIsClipped) {
     Fixture f;
     glm::mat4 proj = glm::perspective(glm::radians(90.0f), 1.0f, 0.1f, 10.0f);
     // A floor quad running from behind the camera to far in front.
-    f.clip = {proj * glm::vec4(-1, -1, 1, 1), proj * glm::vec4(1, -1, 1, 1), proj * glm::vec4(1, -1, -9, 1),
-              proj * glm::vec4(-1, -1, -9, 1)};
+    f.clip = {proj * glm::vec4(-1, -1, 1, 1), proj * glm::vec4(1, -1, 1, 1),
+              proj * glm::vec4(1, -1, -9, 1), proj * glm::vec4(-1, -1, -9, 1)};
     f.idx = {0, 1, 2, 0, 2, 3};
     f.run(32, 32);
     // The lower half of the image sees the floor; the upper half does not.
@@ -216,7 +219,8 @@ TEST(Raster, TriangleCrossingTheNearPlaneIsClipped) {
 TEST(Raster, PerspectiveCorrectBarycentrics) {
     glm::mat4 proj = glm::perspective(glm::radians(60.0f), 1.0f, 0.1f, 100.0f);
     glm::vec3 p0(-1, -1, -2), p1(1, -1, -10), p2(0, 1, -6);
-    glm::vec4 c0 = proj * glm::vec4(p0, 1), c1 = proj * glm::vec4(p1, 1), c2 = proj * glm::vec4(p2, 1);
+    glm::vec4 c0 = proj * glm::vec4(p0, 1), c1 = proj * glm::vec4(p1, 1),
+              c2 = proj * glm::vec4(p2, 1);
     // A point on the triangle with known barycentrics, projected, must give them back.
     glm::vec3 want(0.2f, 0.5f, 0.3f);
     glm::vec3 p = want.x * p0 + want.y * p1 + want.z * p2;
@@ -226,7 +230,8 @@ TEST(Raster, PerspectiveCorrectBarycentrics) {
     EXPECT_NEAR(got.y, want.y, 1e-5f);
     EXPECT_NEAR(got.z, want.z, 1e-5f);
     // Screen-space (affine) interpolation would be wrong here: check the test can tell.
-    glm::vec2 s0 = glm::vec2(c0) / c0.w, s1 = glm::vec2(c1) / c1.w, s2 = glm::vec2(c2) / c2.w, s = glm::vec2(c) / c.w;
+    glm::vec2 s0 = glm::vec2(c0) / c0.w, s1 = glm::vec2(c1) / c1.w, s2 = glm::vec2(c2) / c2.w,
+              s = glm::vec2(c) / c.w;
     float area = (s1.x - s0.x) * (s2.y - s0.y) - (s1.y - s0.y) * (s2.x - s0.x);
     float affine0 = ((s1.x - s.x) * (s2.y - s.y) - (s1.y - s.y) * (s2.x - s.x)) / area;
     EXPECT_GT(std::abs(affine0 - want.x), 0.05f);
@@ -236,7 +241,8 @@ TEST(Renderer, OutputIsIdenticalForOneAndTwoThreads) {
     TempDir dir;
     GltfDoc d;
     d.meshes = {makeUvSphere(1, 40, 24), makePlane(3), makeIcosahedron(0.5f)};
-    d.nodes = {{"S", 0, "A", {1, 0.5f, 0.2f, 1}, {0, 1, 0}}, {"G", 1, "B", {0.3f, 0.6f, 0.3f, 1}},
+    d.nodes = {{"S", 0, "A", {1, 0.5f, 0.2f, 1}, {0, 1, 0}},
+               {"G", 1, "B", {0.3f, 0.6f, 0.3f, 1}},
                {"I", 2, "A", {1, 1, 1, 1}, {1.2f, 0.5f, 0.5f}}};
     d.camera = GltfDoc::CameraNode{{2, 2, 4}, {0, 0.8f, 0}, 0.8f, 0.1f, 30.0f};
     d.light = GltfDoc::LightNode{glm::normalize(glm::vec3(0.4f, 1, 0.3f))};
@@ -299,7 +305,8 @@ TEST(Renderer, ClosedMeshShadowCullingChangesNothing) {
                 instance(makePlane(6), "ground", glm::mat4(1))};
     s.materialSlots = {{"m", glm::vec4(1)}};
     s.camera.fromFile = true;
-    s.camera.worldFromCamera = glm::inverse(glm::lookAt(glm::vec3(3, 2.5f, 4), glm::vec3(0, 0.8f, 0), glm::vec3(0, 1, 0)));
+    s.camera.worldFromCamera =
+        glm::inverse(glm::lookAt(glm::vec3(3, 2.5f, 4), glm::vec3(0, 0.8f, 0), glm::vec3(0, 1, 0)));
     s.camera.yfov = 0.8f;
     s.camera.znear = 0.1f;
     s.camera.zfar = 30;
@@ -348,7 +355,8 @@ TEST(Renderer, MatThenJsonRendersTheSameImageAsTheMat) {
     TempDir dir;
     GltfDoc d;
     d.meshes = {makeUvSphere(1, 32, 20), makePlane(3)};
-    d.nodes = {{"S", 0, "Ball", {1, 1, 1, 1}, {0, 1, 0}}, {"G", 1, "Ground", {0.5f, 0.5f, 0.5f, 1}}};
+    d.nodes = {{"S", 0, "Ball", {1, 1, 1, 1}, {0, 1, 0}},
+               {"G", 1, "Ground", {0.5f, 0.5f, 0.5f, 1}}};
     d.camera = GltfDoc::CameraNode{{2, 2, 4}, {0, 0.8f, 0}, 0.8f, 0.1f, 30.0f};
     d.light = GltfDoc::LightNode{glm::normalize(glm::vec3(0.4f, 1, 0.3f))};
     writeGltf(dir / "s.gltf", d, GltfContainer::Embedded);

@@ -29,7 +29,8 @@ void writeScene(const std::string& path, const std::string& extra) {
 }  // namespace
 
 TEST(PovSandbox, PlainSceneRenders) {
-    if (!programOnPath("povray") || !externalRenderersSandboxed()) GTEST_SKIP() << "povray or bwrap missing";
+    if (!programOnPath("povray") || !externalRenderersSandboxed())
+        GTEST_SKIP() << "povray or bwrap missing";
     TempDir dir;
     writeScene(dir / "s.pov", "");
     renderPov(dir / "s.pov", dir / "s.png", 16, 16, 60);
@@ -37,7 +38,8 @@ TEST(PovSandbox, PlainSceneRenders) {
 }
 
 TEST(PovSandbox, SceneCannotWriteBesideItself) {
-    if (!programOnPath("povray") || !externalRenderersSandboxed()) GTEST_SKIP() << "povray or bwrap missing";
+    if (!programOnPath("povray") || !externalRenderersSandboxed())
+        GTEST_SKIP() << "povray or bwrap missing";
     TempDir dir;
     // Debian's own povray.conf permits this write (read+write in the current folder).
     writeScene(dir / "s.pov", "#fopen F \"written.txt\" write\n#write (F, \"x\")\n#fclose F\n");
@@ -47,7 +49,8 @@ TEST(PovSandbox, SceneCannotWriteBesideItself) {
 }
 
 TEST(PovSandbox, SceneCannotWriteToTmp) {
-    if (!programOnPath("povray") || !externalRenderersSandboxed()) GTEST_SKIP() << "povray or bwrap missing";
+    if (!programOnPath("povray") || !externalRenderersSandboxed())
+        GTEST_SKIP() << "povray or bwrap missing";
     TempDir dir, other;
     writeScene(dir / "s.pov", "#fopen F \"" + (other / "written.txt") + "\" write\n#fclose F\n");
     EXPECT_THROW(renderPov(dir / "s.pov", dir / "s.png", 16, 16, 60), Error);
@@ -55,7 +58,8 @@ TEST(PovSandbox, SceneCannotWriteToTmp) {
 }
 
 TEST(PovSandbox, SceneCannotReadOutsideItsFolder) {
-    if (!programOnPath("povray") || !externalRenderersSandboxed()) GTEST_SKIP() << "povray or bwrap missing";
+    if (!programOnPath("povray") || !externalRenderersSandboxed())
+        GTEST_SKIP() << "povray or bwrap missing";
     TempDir dir, other;
     std::ofstream(other / "secret.inc") << "#declare Secret = 1;\n";
     writeScene(dir / "s.pov", "#include \"" + (other / "secret.inc") + "\"\n");
@@ -63,7 +67,8 @@ TEST(PovSandbox, SceneCannotReadOutsideItsFolder) {
 }
 
 TEST(PovSandbox, SceneReadsIncludesBesideIt) {
-    if (!programOnPath("povray") || !externalRenderersSandboxed()) GTEST_SKIP() << "povray or bwrap missing";
+    if (!programOnPath("povray") || !externalRenderersSandboxed())
+        GTEST_SKIP() << "povray or bwrap missing";
     TempDir dir;
     std::ofstream(dir / "mine.inc") << "#declare Mine = 1;\n";
     writeScene(dir / "s.pov", "#include \"mine.inc\"\n#if (Mine != 1) #error \"wrong\" #end\n");

@@ -1,6 +1,7 @@
 // util/subprocess: how an external renderer is run, and how each way it can fail is told apart.
-#include <gtest/gtest.h>
+#include "toonkit/util/subprocess.h"
 
+#include <gtest/gtest.h>
 #include <signal.h>
 
 #include <chrono>
@@ -10,7 +11,6 @@
 #include <thread>
 
 #include "test_paths.h"
-#include "toonkit/util/subprocess.h"
 
 using namespace toonkit;
 namespace fs = std::filesystem;
@@ -26,7 +26,8 @@ std::string readFile(const std::string& path) {
 
 TEST(Subprocess, OkAndItsOutputInTheLog) {
     TempDir dir;
-    ProcessResult r = runProcess({"sh", "-c", "echo to-stdout; echo to-stderr >&2"}, 30, dir / "log.txt");
+    ProcessResult r =
+        runProcess({"sh", "-c", "echo to-stdout; echo to-stderr >&2"}, 30, dir / "log.txt");
     EXPECT_EQ(r.status, ProcessResult::Status::Ok) << r.describe("sh");
     const std::string log = readFile(dir / "log.txt");
     EXPECT_NE(log.find("to-stdout"), std::string::npos) << log;
@@ -63,9 +64,10 @@ TEST(Subprocess, HangIsStoppedAtTheTimeoutWithItsChildren) {
     const std::string pidFile = dir / "child.pid";
     const auto start = std::chrono::steady_clock::now();
     // The shell starts a child of its own: the whole process group must go.
-    ProcessResult r =
-        runProcess({"sh", "-c", "sleep 60 & echo $! > '" + pidFile + "'; wait"}, 0.5, dir / "log.txt");
-    const double seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+    ProcessResult r = runProcess({"sh", "-c", "sleep 60 & echo $! > '" + pidFile + "'; wait"}, 0.5,
+                                 dir / "log.txt");
+    const double seconds =
+        std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
     EXPECT_EQ(r.status, ProcessResult::Status::TimedOut);
     EXPECT_LT(seconds, 10.0);
     EXPECT_NE(r.describe("sh").find("did not finish within"), std::string::npos);
@@ -85,7 +87,8 @@ TEST(Subprocess, RunsInTheWorkingFolder) {
     fs::create_directories(dir / "work");
     ProcessResult r = runProcess({"sh", "-c", "pwd"}, 30, dir / "log.txt", dir / "work");
     EXPECT_EQ(r.status, ProcessResult::Status::Ok);
-    EXPECT_NE(readFile(dir / "log.txt").find(fs::canonical(dir / "work").string()), std::string::npos);
+    EXPECT_NE(readFile(dir / "log.txt").find(fs::canonical(dir / "work").string()),
+              std::string::npos);
 }
 
 TEST(Subprocess, TailOfFileIsItsLastLines) {

@@ -3,10 +3,16 @@
 #include <string>
 
 // Test inputs are found through paths CMake passes in, never through the working folder.
-inline std::string testData(const std::string& rel) { return std::string(TOONKIT_TEST_DATA) + "/" + rel; }
-inline std::string sourcePath(const std::string& rel) { return std::string(TOONKIT_SOURCE_DIR) + "/" + rel; }
+inline std::string testData(const std::string& rel) {
+    return std::string(TOONKIT_TEST_DATA) + "/" + rel;
+}
+inline std::string sourcePath(const std::string& rel) {
+    return std::string(TOONKIT_SOURCE_DIR) + "/" + rel;
+}
 // The original project's materials, when ../shared is beside the checkout.
-inline std::string seedMaterialsDir() { return std::string(TOONKIT_SOURCE_DIR) + "/../shared/unity_materials"; }
+inline std::string seedMaterialsDir() {
+    return std::string(TOONKIT_SOURCE_DIR) + "/../shared/unity_materials";
+}
 
 // A fresh temporary folder per test, removed at the end.
 struct TempDir {

@@ -1,9 +1,9 @@
 // Issue 13: the encodings that keep input strings as data in what toonkit writes.
+#include "toonkit/util/text.h"
+
 #include <gtest/gtest.h>
 
 #include <nlohmann/json.hpp>
-
-#include "toonkit/util/text.h"
 
 using namespace toonkit;
 
@@ -11,8 +11,19 @@ namespace {
 
 const std::vector<std::string> kHostile = {
     "Box'''+__import__('os').system('touch pwned')+r'''",
-    "a\nb", "a\rb", "a\r\nb", "a\xe2\x80\xa8" "b", "a\xe2\x80\xa9" "b", "a\x0b\x0c\x1c\x1d\x1e\x85" "b",
-    "*/ /* // #fopen", "<script>alert(1)</script>", "\xff\xfe\xc3", std::string("nul\0byte", 8),
+    "a\nb",
+    "a\rb",
+    "a\r\nb",
+    "a\xe2\x80\xa8"
+    "b",
+    "a\xe2\x80\xa9"
+    "b",
+    "a\x0b\x0c\x1c\x1d\x1e\x85"
+    "b",
+    "*/ /* // #fopen",
+    "<script>alert(1)</script>",
+    "\xff\xfe\xc3",
+    std::string("nul\0byte", 8),
     "\xe5\x90\x8d\xe5\x89\x8d \xf0\x9f\x8e\xa8",
 };
 
@@ -40,7 +51,10 @@ TEST(Text, CommentTextReadsBackAsTheName) {
 }
 
 TEST(Text, InvalidUtf8IsReplaced) {
-    EXPECT_EQ(validUtf8("a\xff" "b"), "a\xef\xbf\xbd" "b");
+    EXPECT_EQ(validUtf8("a\xff"
+                        "b"),
+              "a\xef\xbf\xbd"
+              "b");
     EXPECT_EQ(validUtf8("\xe5\x90\x8d"), "\xe5\x90\x8d");
 }
 
@@ -69,7 +83,8 @@ TEST(Text, FileNameStemIsShortAndPlain) {
     std::string s = fileNameStem(std::string(300, 'x') + "\n", 100);
     EXPECT_EQ(s.size(), 100u);
     for (const auto& h : kHostile)
-        EXPECT_EQ(fileNameStem(h, 100).find_first_not_of("abcdefghijklmnopqrstuvwxyzABCDEFGHIJKLMNOPQRSTUVWXYZ0123456789_"),
+        EXPECT_EQ(fileNameStem(h, 100).find_first_not_of(
+                      "abcdefghijklmnopqrstuvwxyzABCDEFGHIJKLMNOPQRSTUVWXYZ0123456789_"),
                   std::string::npos);
 }
 
@@ -78,7 +93,7 @@ TEST(Text, ShortHashIsStableAndDiffers) {
     EXPECT_NE(shortHash("a"), shortHash("b"));
     EXPECT_EQ(shortHash("a").size(), 8u);
     EXPECT_EQ(fnv1a64(""), 14695981039346656037ull);  // FNV-1a's offset basis
-    EXPECT_EQ(fnv1a64("a"), 0xaf63dc4c8601ec8cull);    // the published test vector
+    EXPECT_EQ(fnv1a64("a"), 0xaf63dc4c8601ec8cull);   // the published test vector
 }
 
 TEST(Text, CouldBeFilePath) {

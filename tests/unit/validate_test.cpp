@@ -1,4 +1,6 @@
 // validate/ and the renderer backend table it reads (export/backends.h).
+#include "toonkit/validate/validate.h"
+
 #include <gtest/gtest.h>
 
 #include <cstdlib>
@@ -9,7 +11,6 @@
 
 #include "test_paths.h"
 #include "toonkit/export/backends.h"
-#include "toonkit/validate/validate.h"
 
 using namespace toonkit;
 namespace fs = std::filesystem;
@@ -57,7 +58,8 @@ TEST(Backends, ToonkitFirstThenEveryExporterWithItsThresholds) {
         EXPECT_STRNE(b.program, "") << b.name;
         EXPECT_EQ(b.exportExtension[0], '.') << b.name;
         EXPECT_STRNE(b.exportHelp, "") << b.name;
-        EXPECT_NO_THROW(builtinThresholds(b.name)) << b.name << " has no thresholds/" << b.name << ".json";
+        EXPECT_NO_THROW(builtinThresholds(b.name))
+            << b.name << " has no thresholds/" << b.name << ".json";
         EXPECT_EQ(findRendererBackend(b.name), &b);
     }
     EXPECT_EQ(findRendererBackend("maya"), nullptr);
@@ -67,17 +69,20 @@ TEST(Backends, ToonkitFirstThenEveryExporterWithItsThresholds) {
 // The report prints the command that runs, not a shorter one (issue #14).
 TEST(Backends, PovReproduceCommandIsTheCommandThatRuns) {
     const RendererBackend& pov = *findRendererBackend("pov");
-    RenderCommand c = pov.renderCommand("/tmp/report/pov/scene.pov", "/tmp/report/pov.png", 320, 240);
+    RenderCommand c =
+        pov.renderCommand("/tmp/report/pov/scene.pov", "/tmp/report/pov.png", 320, 240);
     EXPECT_EQ(c.workingDir, "/tmp/report/pov");
     EXPECT_EQ(shellCommandLine(c),
-              "cd /tmp/report/pov && povray +Iscene.pov +O/tmp/report/pov.png +W320 +H240 -D -A +FN8 +UA -V -GS -GR");
+              "cd /tmp/report/pov && povray +Iscene.pov +O/tmp/report/pov.png +W320 +H240 -D -A "
+              "+FN8 +UA -V -GS -GR");
 }
 
 TEST(Backends, BlenderRendersTheScriptWithAPythonErrorAsFailure) {
     const RendererBackend& blender = *findRendererBackend("blender");
     RenderCommand c = blender.renderCommand("/tmp/r/scene.py", "/tmp/r/blender.png", 320, 240);
     EXPECT_EQ(shellCommandLine(c),
-              "blender -b --factory-startup --disable-autoexec --python-exit-code 1 -P /tmp/r/scene.py -- -o "
+              "blender -b --factory-startup --disable-autoexec --python-exit-code 1 -P "
+              "/tmp/r/scene.py -- -o "
               "/tmp/r/blender.png");
 }
 
@@ -95,7 +100,8 @@ TEST(Backends, MissingRendererIsAnExternalErrorNamingIt) {
         FAIL() << "rendered without povray";
     } catch (const Error& e) {
         EXPECT_EQ(e.kind(), ErrorKind::External);
-        EXPECT_NE(std::string(e.what()).find("povray is not installed"), std::string::npos) << e.what();
+        EXPECT_NE(std::string(e.what()).find("povray is not installed"), std::string::npos)
+            << e.what();
     }
     EXPECT_FALSE(fs::exists(dir / "out.png"));
 }
@@ -110,7 +116,8 @@ TEST(Validate, ToonkitAloneRendersAndPasses) {
     c.renderers = {"toonkit"};
     c.reportDir = dir / "report";
     std::vector<std::string> progress;
-    ValidateReport rep = runValidation(c, l.scene, l.materials, [&](const std::string& s) { progress.push_back(s); });
+    ValidateReport rep = runValidation(c, l.scene, l.materials,
+                                       [&](const std::string& s) { progress.push_back(s); });
     ASSERT_EQ(rep.results.size(), 1u);
     EXPECT_TRUE(rep.results[0].reference);
     EXPECT_TRUE(rep.passed());
@@ -152,7 +159,8 @@ TEST(Validate, MissingRendererFailsAndTheReportSaysWhy) {
     auto j = nlohmann::json::parse(readFile(dir / "report/report.json"));
     EXPECT_EQ(j["verdict"], "FAILURE");
     EXPECT_EQ(j["renderers"][1]["status"], "failed");
-    EXPECT_NE(readFile(dir / "report/index.html").find("povray is not installed"), std::string::npos);
+    EXPECT_NE(readFile(dir / "report/index.html").find("povray is not installed"),
+              std::string::npos);
 }
 
 TEST(Validate, UnknownRendererIsAUsageError) {
@@ -168,8 +176,9 @@ TEST(Validate, UnknownRendererIsAUsageError) {
         FAIL() << "accepted renderer 'maya'";
     } catch (const Error& e) {
         EXPECT_EQ(e.kind(), ErrorKind::Usage);
-        EXPECT_NE(std::string(e.what()).find("unknown renderer 'maya' (known: toonkit, blender, pov)"),
-                  std::string::npos)
+        EXPECT_NE(
+            std::string(e.what()).find("unknown renderer 'maya' (known: toonkit, blender, pov)"),
+            std::string::npos)
             << e.what();
     }
 }

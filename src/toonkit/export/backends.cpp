@@ -1,12 +1,11 @@
 #include "toonkit/export/backends.h"
 
-#include "toonkit/util/error.h"
-
 #include <filesystem>
 
 #include "toonkit/export/blender_exporter.h"
 #include "toonkit/export/pov_exporter.h"
 #include "toonkit/export/templates.h"
+#include "toonkit/util/error.h"
 #include "toonkit/util/subprocess.h"
 
 namespace fs = std::filesystem;
@@ -16,7 +15,8 @@ namespace toonkit {
 namespace {
 
 // --- POV-Ray 3.7 -------------------------------------------------------------------------
-std::vector<std::string> writePovExport(const std::string& path, const Scene& scene, const std::vector<Material>& materials,
+std::vector<std::string> writePovExport(const std::string& path, const Scene& scene,
+                                        const std::vector<Material>& materials,
                                         const ExportSettings& settings) {
     PovExportOptions o;
     o.width = settings.width;
@@ -28,15 +28,19 @@ std::vector<std::string> writePovExport(const std::string& path, const Scene& sc
 // Run in the scene's folder, so that its #include "hbtoon.inc" is found. -D no display, -A
 // no antialiasing (pixel comparisons), +FN8 8-bit PNG, -V -GS -GR quiet.
 // POV-Ray splits an option at spaces unless its value is in double quotes (a name with a
-// double quote in it cannot be passed at all), so any value but a plain path is quoted. +UA: an alpha channel, the background's
-// transmit 1 giving alpha 0, as toonkit's and Blender's images have.
-RenderCommand povRenderCommand(const std::string& scenePath, const std::string& imagePath, int width, int height) {
+// double quote in it cannot be passed at all), so any value but a plain path is quoted. +UA: an
+// alpha channel, the background's transmit 1 giving alpha 0, as toonkit's and Blender's images
+// have.
+RenderCommand povRenderCommand(const std::string& scenePath, const std::string& imagePath,
+                               int width, int height) {
     const fs::path scene = fs::absolute(scenePath);
     const std::string name = scene.filename().string(), image = fs::absolute(imagePath).string();
     if (name.find('"') != std::string::npos || image.find('"') != std::string::npos)
         throw Error(scenePath + ": POV-Ray cannot be given a file name with a double quote in it");
     auto value = [](const std::string& v) {
-        return v.find_first_not_of("abcdefghijklmnopqrstuvwxyzABCDEFGHIJKLMNOPQRSTUVWXYZ0123456789._/+-") == std::string::npos
+        return v.find_first_not_of(
+                   "abcdefghijklmnopqrstuvwxyzABCDEFGHIJKLMNOPQRSTUVWXYZ0123456789._/+-") ==
+                       std::string::npos
                    ? v
                    : "\"" + v + "\"";
     };
@@ -48,7 +52,8 @@ RenderCommand povRenderCommand(const std::string& scenePath, const std::string& 
 
 // --- Blender 3.4 (EEVEE) -------------------------------------------------------------------
 std::vector<std::string> writeBlenderExport(const std::string& path, const Scene& scene,
-                                            const std::vector<Material>& materials, const ExportSettings& settings) {
+                                            const std::vector<Material>& materials,
+                                            const ExportSettings& settings) {
     BlenderExportOptions o;
     o.width = settings.width;
     o.height = settings.height;
@@ -60,10 +65,11 @@ std::vector<std::string> writeBlenderExport(const std::string& path, const Scene
 // The script's size comes from its own data; --python-exit-code makes a Python error fail.
 // No user preferences or add-ons, no scripts embedded in .blend files (and a HOME of its own,
 // runRenderCommand()), so neither Blender nor its Python reads the user's configuration.
-RenderCommand blenderRenderCommand(const std::string& scriptPath, const std::string& imagePath, int, int) {
+RenderCommand blenderRenderCommand(const std::string& scriptPath, const std::string& imagePath, int,
+                                   int) {
     const fs::path script = fs::absolute(scriptPath);
-    return {{"blender", "-b", "--factory-startup", "--disable-autoexec", "--python-exit-code", "1", "-P",
-             script.string(), "--", "-o", fs::absolute(imagePath).string()},
+    return {{"blender", "-b", "--factory-startup", "--disable-autoexec", "--python-exit-code", "1",
+             "-P", script.string(), "--", "-o", fs::absolute(imagePath).string()},
             "",
             script.parent_path().string()};
 }
@@ -76,7 +82,8 @@ const RendererBackend kBackends[] = {
      "  blender -b --factory-startup -P OUT.py -- --save FILE.blend saves it for artists",
      writeBlenderExport, blenderRenderCommand},
     {"pov", "povray", ".pov", "scene",
-     "Write a POV-Ray 3.7 scene (OUT.pov), hbtoon.inc beside it, and OUT_meshes.inc for large meshes.\n"
+     "Write a POV-Ray 3.7 scene (OUT.pov), hbtoon.inc beside it, and OUT_meshes.inc for large "
+     "meshes.\n"
      "Render it with: povray +IOUT.pov +OIMAGE.png +W<width> +H<height> -D",
      writePovExport, povRenderCommand},
 };
@@ -108,22 +115,27 @@ CompareThresholds builtinThresholds(const std::string& renderer) {
     return parseThresholds(exportTemplate(name), "toonkit's built-in " + name);
 }
 
-ExternalRender renderExport(const RendererBackend& backend, const std::string& exportPath, const std::string& imagePath,
-                            int width, int height, double timeoutSeconds) {
-    if (!backend.exports()) throw Error(std::string("internal: ") + backend.name + " renders in-process");
+ExternalRender renderExport(const RendererBackend& backend, const std::string& exportPath,
+                            const std::string& imagePath, int width, int height,
+                            double timeoutSeconds) {
+    if (!backend.exports())
+        throw Error(std::string("internal: ") + backend.name + " renders in-process");
     TempFolder tmp(std::string("toonkit-") + backend.name);
     const std::string produced = tmp.file("render.png");
     const RenderCommand command = backend.renderCommand(exportPath, produced, width, height);
     return runRenderCommand(backend.program, command, tmp, produced, imagePath, timeoutSeconds);
 }
 
-ExternalRender renderPov(const std::string& scenePath, const std::string& imagePath, int width, int height,
-                         double timeoutSeconds) {
-    return renderExport(*findRendererBackend("pov"), scenePath, imagePath, width, height, timeoutSeconds);
+ExternalRender renderPov(const std::string& scenePath, const std::string& imagePath, int width,
+                         int height, double timeoutSeconds) {
+    return renderExport(*findRendererBackend("pov"), scenePath, imagePath, width, height,
+                        timeoutSeconds);
 }
 
-ExternalRender renderBlender(const std::string& scriptPath, const std::string& imagePath, double timeoutSeconds) {
-    return renderExport(*findRendererBackend("blender"), scriptPath, imagePath, 0, 0, timeoutSeconds);
+ExternalRender renderBlender(const std::string& scriptPath, const std::string& imagePath,
+                             double timeoutSeconds) {
+    return renderExport(*findRendererBackend("blender"), scriptPath, imagePath, 0, 0,
+                        timeoutSeconds);
 }
 
 }  // namespace toonkit

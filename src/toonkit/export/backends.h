@@ -35,10 +35,12 @@ struct RendererBackend {
     // Writes the export to `path` (and any include files beside it), each atomically;
     // returns the paths written, `path` first. Null for toonkit.
     std::vector<std::string> (*writeExport)(const std::string& path, const Scene& scene,
-                                            const std::vector<Material>& materials, const ExportSettings& settings);
+                                            const std::vector<Material>& materials,
+                                            const ExportSettings& settings);
     // The command that renders the export at `exportPath` into `imagePath`: what runs, and
     // what the report prints to reproduce it. Null for toonkit.
-    RenderCommand (*renderCommand)(const std::string& exportPath, const std::string& imagePath, int width, int height);
+    RenderCommand (*renderCommand)(const std::string& exportPath, const std::string& imagePath,
+                                   int width, int height);
 
     bool exports() const { return writeExport != nullptr; }
 };
@@ -59,7 +61,8 @@ CompareThresholds builtinThresholds(const std::string& renderer);
 // Runs backend.renderCommand for the export at `exportPath` under a timeout, in a private
 // temporary folder, and moves the image to `imagePath` only if it is complete. Throws
 // Error(ErrorKind::External) naming the renderer, with the last lines of its log.
-ExternalRender renderExport(const RendererBackend& backend, const std::string& exportPath, const std::string& imagePath,
-                            int width, int height, double timeoutSeconds);
+ExternalRender renderExport(const RendererBackend& backend, const std::string& exportPath,
+                            const std::string& imagePath, int width, int height,
+                            double timeoutSeconds);
 
 }  // namespace toonkit

@@ -22,7 +22,8 @@ void writeBlenderScene(std::ostream& out, const Scene& s, const std::vector<Mate
                        const BlenderExportOptions& options);
 
 // Writes the scene script to `path` atomically.
-void writeBlenderSceneFile(const std::string& path, const Scene& s, const std::vector<Material>& materials,
+void writeBlenderSceneFile(const std::string& path, const Scene& s,
+                           const std::vector<Material>& materials,
                            const BlenderExportOptions& options);
 
 // A library script: adds every material (with fake users, for appending from the .blend).

@@ -39,14 +39,16 @@ std::string povParameterMacros() {
         "// every export writes it afresh, and a unit test keeps this copy the same.\n"
         "#macro HBToon__ParamDefaults()\n";
     for (const auto& p : hbtoonParams())
-        if (surface(p)) out += "  #declare HBToon" + std::string(p.unityName) + " = " + povValue(p) + ";\n";
+        if (surface(p))
+            out += "  #declare HBToon" + std::string(p.unityName) + " = " + povValue(p) + ";\n";
     out += "#end\n// The shader's slider ranges: values outside them are clamped.\n";
     for (const auto& p : hbtoonParams())
         if (surface(p) && p.kind == ParamInfo::Kind::Float)
-            out += "#macro HBToon__Clamp" + std::string(p.unityName) + "(X) min(max(X, " + num(p.minValue) + "), " +
-                   num(p.maxValue) + ") #end\n";
+            out += "#macro HBToon__Clamp" + std::string(p.unityName) + "(X) min(max(X, " +
+                   num(p.minValue) + "), " + num(p.maxValue) + ") #end\n";
     out +=
-        "// The named-parameter form: uses the HBToon_* variables, then resets them to the defaults\n"
+        "// The named-parameter form: uses the HBToon_* variables, then resets them to the "
+        "defaults\n"
         "// (HBToon_LightDir, HBToon_LightColor and HBToon_Half are kept).\n"
         "#macro HBToon()\n";
     std::vector<std::string> args;
@@ -83,7 +85,9 @@ std::string blenderParameterRows() {
     for (const auto& p : hbtoonParams()) {
         if (!surface(p)) continue;
         std::string description = p.description;
-        if (!description.empty()) description[0] = static_cast<char>(std::toupper(static_cast<unsigned char>(description[0])));
+        if (!description.empty())
+            description[0] =
+                static_cast<char>(std::toupper(static_cast<unsigned char>(description[0])));
         nlohmann::json value;
         if (p.kind == ParamInfo::Kind::Color) {
             const glm::vec4 c = p.defaultColor();
@@ -91,7 +95,9 @@ std::string blenderParameterRows() {
         } else {
             value = p.defaultNumber();
         }
-        const char* kind = p.kind == ParamInfo::Kind::Color ? "color" : p.kind == ParamInfo::Kind::Toggle ? "toggle" : "float";
+        const char* kind = p.kind == ParamInfo::Kind::Color    ? "color"
+                           : p.kind == ParamInfo::Kind::Toggle ? "toggle"
+                                                               : "float";
         rows.push_back({p.unityName, kind, value, p.minValue, p.maxValue, description});
     }
     return rows.dump();

@@ -3,18 +3,17 @@
 #include <algorithm>
 #include <charconv>
 #include <cstdio>
-#include <glm/gtc/matrix_inverse.hpp>
 #include <filesystem>
+#include <glm/gtc/matrix_inverse.hpp>
 #include <ostream>
 #include <sstream>
 
 #include "toonkit/export/parameter_text.h"
+#include "toonkit/model/outline.h"
+#include "toonkit/scene/frame.h"
 #include "toonkit/util/error.h"
 #include "toonkit/util/fileutil.h"
 #include "toonkit/util/text.h"
-
-#include "toonkit/model/outline.h"
-#include "toonkit/scene/frame.h"
 
 namespace toonkit {
 
@@ -26,7 +25,9 @@ std::string num(float v) {
     auto r = std::to_chars(buf, buf + sizeof buf, v);
     return std::string(buf, r.ptr);
 }
-std::string vec(const glm::vec3& v) { return "<" + num(v.x) + ", " + num(v.y) + ", " + num(v.z) + ">"; }
+std::string vec(const glm::vec3& v) {
+    return "<" + num(v.x) + ", " + num(v.y) + ", " + num(v.z) + ">";
+}
 std::string rgb(const glm::vec4& c) { return vec(glm::vec3(c)); }
 
 // ASCII letters, digits and '_' only, so a name can never become SDL; the index keeps two
@@ -38,9 +39,11 @@ std::string identifier(const std::string& name, size_t index) {
 // An SDL string naming an include beside the scene. Only names toonkit chose reach here; any
 // other character than these could end the string or start an escape.
 std::string includeString(const std::string& file) {
-    if (file.empty() || file.find_first_not_of("abcdefghijklmnopqrstuvwxyzABCDEFGHIJKLMNOPQRSTUVWXYZ0123456789_.-") !=
+    if (file.empty() || file.find_first_not_of(
+                            "abcdefghijklmnopqrstuvwxyzABCDEFGHIJKLMNOPQRSTUVWXYZ0123456789_.-") !=
                             std::string::npos)
-        throw Error("POV-Ray export: include name " + commentText(file) + " is not a plain file name");
+        throw Error("POV-Ray export: include name " + commentText(file) +
+                    " is not a plain file name");
     return "\"" + file + "\"";
 }
 
@@ -50,7 +53,8 @@ float maxNormalSpread(const std::vector<glm::vec3>& normals, const std::vector<u
     float k = 0;
     for (size_t t = 0; t < indices.size(); t += 3)
         for (int e = 0; e < 3; ++e)
-            k = std::max(k, 1 - glm::dot(normals[indices[t + e]], normals[indices[t + (e + 1) % 3]]));
+            k = std::max(k,
+                         1 - glm::dot(normals[indices[t + e]], normals[indices[t + (e + 1) % 3]]));
     return k;
 }
 
@@ -58,7 +62,8 @@ float maxNormalSpread(const std::vector<glm::vec3>& normals, const std::vector<u
 // parts hold k_ij = 1 - n_i.n_j of its corners in steps of 1e-5 and whose fractions are the
 // barycentric weights. Exact in the doubles POV-Ray keeps uv coordinates in. mesh2 wants the
 // uv_vectors before face_indices, the uv_indices after them.
-void writeNormalLengthUV(std::ostream& out, const std::vector<glm::vec3>& normals, const std::vector<uint32_t>& indices) {
+void writeNormalLengthUV(std::ostream& out, const std::vector<glm::vec3>& normals,
+                         const std::vector<uint32_t>& indices) {
     auto step = [&](uint32_t a, uint32_t b) {
         float k = std::clamp(1 - glm::dot(normals[a], normals[b]), 0.0f, 2.0f);
         return static_cast<long long>(std::lround(k * 1e5f));
@@ -68,32 +73,37 @@ void writeNormalLengthUV(std::ostream& out, const std::vector<glm::vec3>& normal
         long long n01 = step(indices[t], indices[t + 1]), n02 = step(indices[t], indices[t + 2]),
                   n12 = step(indices[t + 1], indices[t + 2]);
         std::string u = std::to_string(n01 + 262144 * n12), v = std::to_string(n02);
-        out << ((t / 3) % 2 ? ", " : ",\n    ") << "<" << u << ", " << v << ">, <" << u << ".5, " << v << ">, <" << u << ", "
-            << v << ".5>";
+        out << ((t / 3) % 2 ? ", " : ",\n    ") << "<" << u << ", " << v << ">, <" << u << ".5, "
+            << v << ">, <" << u << ", " << v << ".5>";
     }
     out << "\n  }\n";
 }
 void writeNormalLengthUVIndices(std::ostream& out, const std::vector<uint32_t>& indices) {
     out << "  uv_indices { " << indices.size() / 3;
     for (size_t t = 0; t < indices.size(); t += 3)
-        out << ((t / 3) % 6 ? ", " : ",\n    ") << "<" << t << ", " << t + 1 << ", " << t + 2 << ">";
+        out << ((t / 3) % 6 ? ", " : ",\n    ") << "<" << t << ", " << t + 1 << ", " << t + 2
+            << ">";
     out << "\n  }\n";
 }
 
 void writeMesh2(std::ostream& out, const std::string& id, const std::vector<glm::vec3>& positions,
-                const std::vector<glm::vec3>* normals, const std::vector<uint32_t>& indices, bool normalLengthUV = false) {
+                const std::vector<glm::vec3>* normals, const std::vector<uint32_t>& indices,
+                bool normalLengthUV = false) {
     out << "#declare " << id << " = mesh2 {\n  vertex_vectors { " << positions.size();
-    for (size_t i = 0; i < positions.size(); ++i) out << (i % 4 ? ", " : ",\n    ") << vec(positions[i]);
+    for (size_t i = 0; i < positions.size(); ++i)
+        out << (i % 4 ? ", " : ",\n    ") << vec(positions[i]);
     out << "\n  }\n";
     if (normals) {
         out << "  normal_vectors { " << normals->size();
-        for (size_t i = 0; i < normals->size(); ++i) out << (i % 4 ? ", " : ",\n    ") << vec((*normals)[i]);
+        for (size_t i = 0; i < normals->size(); ++i)
+            out << (i % 4 ? ", " : ",\n    ") << vec((*normals)[i]);
         out << "\n  }\n";
     }
     if (normalLengthUV && normals) writeNormalLengthUV(out, *normals, indices);
     out << "  face_indices { " << indices.size() / 3;
     for (size_t t = 0; t < indices.size(); t += 3)
-        out << ((t / 3) % 6 ? ", " : ",\n    ") << "<" << indices[t] << ", " << indices[t + 1] << ", " << indices[t + 2] << ">";
+        out << ((t / 3) % 6 ? ", " : ",\n    ") << "<" << indices[t] << ", " << indices[t + 1]
+            << ", " << indices[t + 2] << ">";
     out << "\n  }\n";
     if (normalLengthUV && normals) writeNormalLengthUVIndices(out, indices);
     out << "}\n";
@@ -108,10 +118,15 @@ std::string povMaterialArguments(const Material& m) {
     bool firstToggle = true;
     for (const ParamInfo& p : hbtoonParams()) {
         if (p.group != ParamInfo::Group::Surface) continue;
-        if (!out.empty()) out += p.kind == ParamInfo::Kind::Toggle && !firstToggle ? ",\n    " : ", ";
+        if (!out.empty())
+            out += p.kind == ParamInfo::Kind::Toggle && !firstToggle ? ",\n    " : ", ";
         switch (p.kind) {
-            case ParamInfo::Kind::Color: out += rgb(m.*p.colorMember); break;
-            case ParamInfo::Kind::Float: out += num(m.*p.floatMember); break;
+            case ParamInfo::Kind::Color:
+                out += rgb(m.*p.colorMember);
+                break;
+            case ParamInfo::Kind::Float:
+                out += num(m.*p.floatMember);
+                break;
             case ParamInfo::Kind::Toggle:
                 out += std::to_string(m.*p.toggleMember);
                 firstToggle = false;
@@ -123,14 +138,15 @@ std::string povMaterialArguments(const Material& m) {
 
 std::string povColor(const glm::vec4& c) { return rgb(c); }
 
-std::vector<std::string> writePovFiles(const std::string& scenePath, const Scene& s, const std::vector<Material>& materials,
-                                       PovExportOptions o) {
+std::vector<std::string> writePovFiles(const std::string& scenePath, const Scene& s,
+                                       const std::vector<Material>& materials, PovExportOptions o) {
     namespace fs = std::filesystem;
     const fs::path out(scenePath);
     const fs::path dir = out.parent_path().empty() ? fs::path(".") : out.parent_path();
     size_t vertices = 0;
     for (const auto& m : s.meshes) vertices += m.objectPositions.size();
-    if (vertices > kPovInlineVertexLimit) o.meshInclude = fileNameStem(out.stem().string(), 100) + "_meshes.inc";
+    if (vertices > kPovInlineVertexLimit)
+        o.meshInclude = fileNameStem(out.stem().string(), 100) + "_meshes.inc";
     std::ostringstream scene, meshes;
     writePovScene(scene, &meshes, s, materials, o);
     // The macros first, so the scene never names an include that is not there.
@@ -145,9 +161,11 @@ std::vector<std::string> writePovFiles(const std::string& scenePath, const Scene
     return written;
 }
 
-glm::vec3 povHighlightHalfVector(const MeshInstance& mesh, const glm::vec3& cameraPosition, const glm::vec3& L) {
+glm::vec3 povHighlightHalfVector(const MeshInstance& mesh, const glm::vec3& cameraPosition,
+                                 const glm::vec3& L) {
     glm::mat3 normalFromObject = glm::inverseTranspose(glm::mat3(mesh.worldFromObject));
-    glm::vec3 best = glm::normalize(L + glm::normalize(cameraPosition - glm::vec3(mesh.worldFromObject[3])));
+    glm::vec3 best =
+        glm::normalize(L + glm::normalize(cameraPosition - glm::vec3(mesh.worldFromObject[3])));
     float bestDot = -2;
     for (size_t v = 0; v < mesh.objectPositions.size(); ++v) {
         glm::vec3 p = glm::vec3(mesh.worldFromObject * glm::vec4(mesh.objectPositions[v], 1));
@@ -165,13 +183,15 @@ glm::vec3 povHighlightHalfVector(const MeshInstance& mesh, const glm::vec3& came
 }
 
 // An orthographic camera: POV-Ray's view is as wide and high as `right` and `up` are long.
-static std::string orthographicPovCamera(const FrameSetup& f, glm::vec3 right, glm::vec3 up, glm::vec3 forward) {
-    return "camera {\n  orthographic\n  location " + vec(f.cameraPosition) + "\n  right " + vec(right * (2 * f.xmag)) +
-           "\n  up " + vec(up * (2 * f.ymag)) + "\n  direction " + vec(forward) + "\n}\n";
+static std::string orthographicPovCamera(const FrameSetup& f, glm::vec3 right, glm::vec3 up,
+                                         glm::vec3 forward) {
+    return "camera {\n  orthographic\n  location " + vec(f.cameraPosition) + "\n  right " +
+           vec(right * (2 * f.xmag)) + "\n  up " + vec(up * (2 * f.ymag)) + "\n  direction " +
+           vec(forward) + "\n}\n";
 }
 
-void writePovScene(std::ostream& out, std::ostream* meshesOut, const Scene& s, const std::vector<Material>& materials,
-                   const PovExportOptions& o) {
+void writePovScene(std::ostream& out, std::ostream* meshesOut, const Scene& s,
+                   const std::vector<Material>& materials, const PovExportOptions& o) {
     const FrameSetup f = computeFrameSetup(s, o.width, o.height, kDefaultShadowMapSize);
     const glm::mat4 worldFromView = glm::inverse(f.viewFromWorld);
     const glm::vec3 right = glm::normalize(glm::vec3(worldFromView[0]));
@@ -180,40 +200,50 @@ void writePovScene(std::ostream& out, std::ostream* meshesOut, const Scene& s, c
     const glm::vec3 L = s.light.towardsLight;
     const Bounds b = s.worldBounds();
 
-    out << "// Exported by toonkit from " << commentText(s.path) << " (" << o.width << "x" << o.height << ").\n"
-        << "// Render: povray +I<this file> +O<image>.png +W" << o.width << " +H" << o.height << " -D\n"
+    out << "// Exported by toonkit from " << commentText(s.path) << " (" << o.width << "x"
+        << o.height << ").\n"
+        << "// Render: povray +I<this file> +O<image>.png +W" << o.width << " +H" << o.height
+        << " -D\n"
         << "// '#version 3.6' with no assumed_gamma turns POV-Ray's gamma correction off, so the\n"
         << "// image holds the HBToon model's own numbers (Unity's Gamma colour space) whatever\n"
         << "// File_Gamma says; POV-Ray reports it as a parse warning. Keep antialiasing off (-A)\n"
         << "// for pixel comparisons.\n"
-        << (s.pose.empty() ? std::string() : "// The meshes are baked in their posed state: " + commentText(s.pose) + ".\n")
+        << (s.pose.empty()
+                ? std::string()
+                : "// The meshes are baked in their posed state: " + commentText(s.pose) + ".\n")
         << "#version 3.6;\n"
         << "global_settings { ambient_light 1 max_trace_level 64 }\n"
         << "#include " << includeString(o.macrosInclude) << "\n";
     if (!o.meshInclude.empty()) out << "#include " << includeString(o.meshInclude) << "\n";
     out << "\n// toonkit's camera: the same position, field of view and aspect.\n"
-        << (f.orthographic ? orthographicPovCamera(f, right, up, forward)
-                           : "camera {\n  perspective\n  location " + vec(f.cameraPosition) + "\n  right " +
-                                 vec(right * f.aspect) + "\n  up " + vec(up) + "\n  direction " +
-                                 vec(forward * (0.5f / std::tan(f.yfov / 2))) + "\n}\n");
-    if (o.background) out << "background { color rgb " << vec(*o.background) << " }\n";
-    else out << "background { color rgbt <0, 0, 0, 1> }\n";
+        << (f.orthographic
+                ? orthographicPovCamera(f, right, up, forward)
+                : "camera {\n  perspective\n  location " + vec(f.cameraPosition) + "\n  right " +
+                      vec(right * f.aspect) + "\n  up " + vec(up) + "\n  direction " +
+                      vec(forward * (0.5f / std::tan(f.yfov / 2))) + "\n}\n");
+    if (o.background)
+        out << "background { color rgb " << vec(*o.background) << " }\n";
+    else
+        out << "background { color rgbt <0, 0, 0, 1> }\n";
     float far = std::max(b.radius(), 1.0f) * 100;
     out << "\n// Light: " << commentText(s.light.rule) << "\n"
         << "// The light is white: its colour x intensity " << vec(s.light.radiance())
         << " is part of each HBToon texture.\n"
         << "#declare TK_LightDir = " << vec(L) << ";\n"
         << "#declare TK_LightColor = " << vec(s.light.radiance()) << ";\n"
-        << "light_source { " << vec(b.center()) << " + TK_LightDir * " << num(far) << " color rgb 1 parallel point_at "
-        << vec(b.center()) << " }\n";
+        << "light_source { " << vec(b.center()) << " + TK_LightDir * " << num(far)
+        << " color rgb 1 parallel point_at " << vec(b.center()) << " }\n";
 
     std::ostream& meshes = meshesOut && !o.meshInclude.empty() ? *meshesOut : out;
-    if (&meshes != &out) meshes << "// Meshes for the toonkit export of " << commentText(s.path) << " (world space).\n";
+    if (&meshes != &out)
+        meshes << "// Meshes for the toonkit export of " << commentText(s.path)
+               << " (world space).\n";
     for (size_t i = 0; i < s.meshes.size(); ++i) {
         const MeshInstance& mesh = s.meshes[i];
         const Material& m = materials[mesh.materialSlot];
         glm::mat3 normalFromObject = glm::inverseTranspose(glm::mat3(mesh.worldFromObject));
-        std::vector<glm::vec3> positions(mesh.objectPositions.size()), normals(mesh.objectPositions.size());
+        std::vector<glm::vec3> positions(mesh.objectPositions.size()),
+            normals(mesh.objectPositions.size());
         for (size_t v = 0; v < positions.size(); ++v) {
             positions[v] = glm::vec3(mesh.worldFromObject * glm::vec4(mesh.objectPositions[v], 1));
             normals[v] = glm::normalize(normalFromObject * mesh.objectNormals[v]);
@@ -221,20 +251,24 @@ void writePovScene(std::ostream& out, std::ostream* meshesOut, const Scene& s, c
         // A mirroring transform flips the winding; the hull's inside must stay inside.
         std::vector<uint32_t> indices = mesh.indices;
         if (glm::determinant(glm::mat3(mesh.worldFromObject)) < 0)
-            for (size_t t = 0; t < indices.size(); t += 3) std::swap(indices[t + 1], indices[t + 2]);
+            for (size_t t = 0; t < indices.size(); t += 3)
+                std::swap(indices[t + 1], indices[t + 2]);
         std::string id = identifier(mesh.name, i);
         // Hard-edged meshes (every triangle's three normals equal) are split by normal, so
         // each flat part gets an exact per-point highlight (HBToon_TextureFlat).
         std::vector<std::pair<glm::vec3, std::vector<uint32_t>>> parts;
         bool flat = true;
         for (size_t t = 0; t < indices.size() && flat; t += 3) {
-            const glm::vec3 &a = normals[indices[t]], &b = normals[indices[t + 1]], &c = normals[indices[t + 2]];
+            const glm::vec3 &a = normals[indices[t]], &b = normals[indices[t + 1]],
+                            &c = normals[indices[t + 2]];
             flat = glm::length(a - b) < 1e-5f && glm::length(a - c) < 1e-5f;
         }
         if (flat) {
             for (size_t t = 0; t < indices.size() && parts.size() <= kPovMaxFlatParts; t += 3) {
                 const glm::vec3& n = normals[indices[t]];
-                auto it = std::find_if(parts.begin(), parts.end(), [&](const auto& p) { return glm::length(p.first - n) < 1e-4f; });
+                auto it = std::find_if(parts.begin(), parts.end(), [&](const auto& p) {
+                    return glm::length(p.first - n) < 1e-4f;
+                });
                 if (it == parts.end()) {
                     parts.push_back({n, {}});
                     it = parts.end() - 1;
@@ -250,7 +284,9 @@ void writePovScene(std::ostream& out, std::ostream* meshesOut, const Scene& s, c
         }
         const glm::vec3 H = povHighlightHalfVector(mesh, f.shadingEye, L);
         out << "\n// " << commentText(mesh.name) << ": HBToon material " << commentText(m.name)
-            << (parts.size() > 1 ? ", hard-edged: " + std::to_string(parts.size()) + " flat parts" : std::string()) << "\n";
+            << (parts.size() > 1 ? ", hard-edged: " + std::to_string(parts.size()) + " flat parts"
+                                 : std::string())
+            << "\n";
         for (size_t p = 0; p < parts.size(); ++p) {
             std::string partId = parts.size() > 1 ? id + "_part" + std::to_string(p) : id;
             // A smooth mesh gets the exact per-point N.H (HBToon_TextureAt), a flat part its own.
@@ -258,29 +294,35 @@ void writePovScene(std::ostream& out, std::ostream* meshesOut, const Scene& s, c
             // a highlight (|N| below 1 - 1e-5), the mesh carries uv coordinates that give
             // POV-Ray |N| (HBToon_TextureAtMesh).
             const bool smooth = parts[p].first == glm::vec3(0);
-            const bool lengthUV = smooth && maxNormalSpread(normals, parts[p].second) > kPovNormalSpreadForUV;
+            const bool lengthUV =
+                smooth && maxNormalSpread(normals, parts[p].second) > kPovNormalSpreadForUV;
             writeMesh2(meshes, partId, positions, &normals, parts[p].second, lengthUV);
             if (smooth)
-                out << "object { " << partId << "\n  texture { HBToon_TextureAt" << (lengthUV ? "Mesh(" : "(")
-                    << povMaterialArguments(m) << ", TK_LightDir, TK_LightColor, " << vec(f.shadingEye) << ") }\n}\n";
+                out << "object { " << partId << "\n  texture { HBToon_TextureAt"
+                    << (lengthUV ? "Mesh(" : "(") << povMaterialArguments(m)
+                    << ", TK_LightDir, TK_LightColor, " << vec(f.shadingEye) << ") }\n}\n";
             else
-                out << "object { " << partId << "\n  texture { HBToon_TextureFlat(" << povMaterialArguments(m)
-                    << ", TK_LightDir, TK_LightColor, " << vec(H) << ", " << vec(parts[p].first) << ", "
-                    << vec(f.shadingEye) << ") }\n}\n";
+                out << "object { " << partId << "\n  texture { HBToon_TextureFlat("
+                    << povMaterialArguments(m) << ", TK_LightDir, TK_LightColor, " << vec(H) << ", "
+                    << vec(parts[p].first) << ", " << vec(f.shadingEye) << ") }\n}\n";
         }
         if (m.enableOutline) {
             std::string hullId = id + "_hull";
-            std::vector<glm::vec3> hull = outlineHullWorldPositions(mesh, m, f.clipFromWorld, f.aspect);
+            std::vector<glm::vec3> hull =
+                outlineHullWorldPositions(mesh, m, f.clipFromWorld, f.aspect);
             // POV-Ray's triangle normal is (p1 - p2) x ... the other way round from glTF's
             // counter-clockwise front, so the hull is written clockwise: its normals then
             // point out, and interior_texture is what a ray sees on the hull's back faces.
             std::vector<uint32_t> hullIndices = indices;
-            for (size_t t = 0; t < hullIndices.size(); t += 3) std::swap(hullIndices[t + 1], hullIndices[t + 2]);
+            for (size_t t = 0; t < hullIndices.size(); t += 3)
+                std::swap(hullIndices[t + 1], hullIndices[t + 2]);
             writeMesh2(meshes, hullId, hull, nullptr, hullIndices);
-            out << "// Outline hull built by toonkit: _OutlineSpace " << toString(m.outlineSpace) << ", _OutlineNormals "
-                << toString(m.outlineNormals) << ", _OutlineSize " << num(m.outlineSize) << ", _DepthOffset "
-                << num(m.depthOffset) << " (as a move along the camera ray).\n"
-                << "object { " << hullId << " HBToon_OutlineTexture(" << rgb(m.outlineColor) << ") no_shadow }\n";
+            out << "// Outline hull built by toonkit: _OutlineSpace " << toString(m.outlineSpace)
+                << ", _OutlineNormals " << toString(m.outlineNormals) << ", _OutlineSize "
+                << num(m.outlineSize) << ", _DepthOffset " << num(m.depthOffset)
+                << " (as a move along the camera ray).\n"
+                << "object { " << hullId << " HBToon_OutlineTexture(" << rgb(m.outlineColor)
+                << ") no_shadow }\n";
         }
     }
 }

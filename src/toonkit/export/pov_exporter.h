@@ -30,12 +30,13 @@ constexpr size_t kPovMaxFlatParts = 48;
 // (hbtoon.inc's HBToon__NormalLength): about 100 bytes of scene per triangle.
 constexpr float kPovNormalSpreadForUV = 1e-4f;
 
-void writePovScene(std::ostream& scene, std::ostream* meshes, const Scene& s, const std::vector<Material>& materials,
-                   const PovExportOptions& options);
+void writePovScene(std::ostream& scene, std::ostream* meshes, const Scene& s,
+                   const std::vector<Material>& materials, const PovExportOptions& options);
 
 // Writes SCENE.pov, hbtoon.inc beside it and, for large meshes, SCENE_meshes.inc, each
 // atomically. Returns the paths written, the scene first.
-std::vector<std::string> writePovFiles(const std::string& scenePath, const Scene& s, const std::vector<Material>& materials,
+std::vector<std::string> writePovFiles(const std::string& scenePath, const Scene& s,
+                                       const std::vector<Material>& materials,
                                        PovExportOptions options);
 
 // HBToon_Texture's material arguments (colour … _EnableCastShadows) for one material, and a
@@ -44,6 +45,7 @@ std::string povMaterialArguments(const Material& m);
 std::string povColor(const glm::vec4& c);
 
 // The half vector used for an object's N.H: H at the visible vertex where N.H is largest.
-glm::vec3 povHighlightHalfVector(const MeshInstance& mesh, const glm::vec3& cameraPosition, const glm::vec3& towardsLight);
+glm::vec3 povHighlightHalfVector(const MeshInstance& mesh, const glm::vec3& cameraPosition,
+                                 const glm::vec3& towardsLight);
 
 }  // namespace toonkit

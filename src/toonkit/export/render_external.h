@@ -32,13 +32,15 @@ std::string shellCommandLine(const RenderCommand& command);
 // bubblewrap sandbox when there is one, with `privateFolder` as its only writable folder,
 // HOME and TMPDIR, and its log there; moves `producedImage` to `imagePath` only if it is
 // complete.
-ExternalRender runRenderCommand(const std::string& program, const RenderCommand& command, const TempFolder& privateFolder,
-                                const std::string& producedImage, const std::string& imagePath, double timeoutSeconds);
+ExternalRender runRenderCommand(const std::string& program, const RenderCommand& command,
+                                const TempFolder& privateFolder, const std::string& producedImage,
+                                const std::string& imagePath, double timeoutSeconds);
 
 // renderExport() of the "pov" and "blender" backends (export/backends.h).
-ExternalRender renderPov(const std::string& scenePath, const std::string& imagePath, int width, int height,
-                         double timeoutSeconds);
-ExternalRender renderBlender(const std::string& scriptPath, const std::string& imagePath, double timeoutSeconds);
+ExternalRender renderPov(const std::string& scenePath, const std::string& imagePath, int width,
+                         int height, double timeoutSeconds);
+ExternalRender renderBlender(const std::string& scriptPath, const std::string& imagePath,
+                             double timeoutSeconds);
 
 // Whether POV-Ray and Blender run in a bubblewrap sandbox (bwrap installed and working): only
 // their private folder is writable, and they have no network.

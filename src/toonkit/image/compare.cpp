@@ -14,9 +14,12 @@ using nlohmann::json;
 
 const char* toString(Verdict v) {
     switch (v) {
-        case Verdict::Pass: return "PASS";
-        case Verdict::Warning: return "WARNING";
-        case Verdict::Failure: return "FAILURE";
+        case Verdict::Pass:
+            return "PASS";
+        case Verdict::Warning:
+            return "WARNING";
+        case Verdict::Failure:
+            return "FAILURE";
     }
     return "FAILURE";
 }
@@ -41,14 +44,18 @@ const Key kKeys[] = {
     {"min_region_pixels", nullptr, &CompareThresholds::minRegionPixels},
 };
 
-inline double srgbToLinear(double c) { return c <= 0.04045 ? c / 12.92 : std::pow((c + 0.055) / 1.055, 2.4); }
+inline double srgbToLinear(double c) {
+    return c <= 0.04045 ? c / 12.92 : std::pow((c + 0.055) / 1.055, 2.4);
+}
 
 void toLab(const float rgb[3], double lab[3]) {
     double r = srgbToLinear(rgb[0]), g = srgbToLinear(rgb[1]), b = srgbToLinear(rgb[2]);
     double X = (0.4124564 * r + 0.3575761 * g + 0.1804375 * b) / 0.95047;
     double Y = (0.2126729 * r + 0.7151522 * g + 0.0721750 * b);
     double Z = (0.0193339 * r + 0.1191920 * g + 0.9503041 * b) / 1.08883;
-    auto f = [](double t) { return t > 216.0 / 24389 ? std::cbrt(t) : (24389.0 / 27 * t + 16) / 116; };
+    auto f = [](double t) {
+        return t > 216.0 / 24389 ? std::cbrt(t) : (24389.0 / 27 * t + 16) / 116;
+    };
     double fx = f(X), fy = f(Y), fz = f(Z);
     lab[0] = 116 * fy - 16;
     lab[1] = 500 * (fx - fy);
@@ -78,15 +85,19 @@ double deltaE2000(const float a[3], const float b[3]) {
     double dh = 0;
     if (C1p * C2p != 0) {
         dh = h2 - h1;
-        if (dh > 180) dh -= 360;
-        else if (dh < -180) dh += 360;
+        if (dh > 180)
+            dh -= 360;
+        else if (dh < -180)
+            dh += 360;
     }
     double dH = 2 * std::sqrt(C1p * C2p) * std::sin(dh / 2 * pi / 180);
     double Lm = (l1[0] + l2[0]) / 2, Cmp = (C1p + C2p) / 2;
     double hm = h1 + h2;
     if (C1p * C2p != 0) {
-        if (std::abs(h1 - h2) <= 180) hm = (h1 + h2) / 2;
-        else hm = (h1 + h2 < 360) ? (h1 + h2 + 360) / 2 : (h1 + h2 - 360) / 2;
+        if (std::abs(h1 - h2) <= 180)
+            hm = (h1 + h2) / 2;
+        else
+            hm = (h1 + h2 < 360) ? (h1 + h2 + 360) / 2 : (h1 + h2 - 360) / 2;
     }
     double T = 1 - 0.17 * std::cos((hm - 30) * pi / 180) + 0.24 * std::cos(2 * hm * pi / 180) +
                0.32 * std::cos((3 * hm + 6) * pi / 180) - 0.20 * std::cos((4 * hm - 63) * pi / 180);
@@ -95,10 +106,13 @@ double deltaE2000(const float a[3], const float b[3]) {
     double Sl = 1 + 0.015 * std::pow(Lm - 50, 2) / std::sqrt(20 + std::pow(Lm - 50, 2));
     double Sc = 1 + 0.045 * Cmp, Sh = 1 + 0.015 * Cmp * T;
     double Rt = -std::sin(2 * dTheta * pi / 180) * Rc;
-    return std::sqrt(std::pow(dL / Sl, 2) + std::pow(dC / Sc, 2) + std::pow(dH / Sh, 2) + Rt * (dC / Sc) * (dH / Sh));
+    return std::sqrt(std::pow(dL / Sl, 2) + std::pow(dC / Sc, 2) + std::pow(dH / Sh, 2) +
+                     Rt * (dC / Sc) * (dH / Sh));
 }
 
-CompareThresholds loadThresholds(const std::string& path) { return parseThresholds(readTextFile(path), path); }
+CompareThresholds loadThresholds(const std::string& path) {
+    return parseThresholds(readTextFile(path), path);
+}
 
 CompareThresholds parseThresholds(const std::string& text, const std::string& path) {
     json j;
@@ -123,8 +137,10 @@ CompareThresholds parseThresholds(const std::string& text, const std::string& pa
         if (!k) fail(path, "unknown threshold '" + it.key() + "'");
         if (!it->is_number() || !std::isfinite(it->get<double>()) || it->get<double>() < 0)
             fail(path, it.key() + " must be a non-negative number");
-        if (k->d) t.*(k->d) = it->get<double>();
-        else t.*(k->i) = it->get<int>();
+        if (k->d)
+            t.*(k->d) = it->get<double>();
+        else
+            t.*(k->i) = it->get<int>();
     }
     if (t.shiftRadius > 8) fail(path, "shift_radius must be at most 8");
     return t;
@@ -139,8 +155,9 @@ std::string thresholdsJson(const CompareThresholds& t) {
 
 DiffResult compareImages(const Image& ref, const Image& cand, const CompareThresholds& t) {
     if (ref.width != cand.width || ref.height != cand.height)
-        throw Error("images differ in size: " + std::to_string(ref.width) + "x" + std::to_string(ref.height) + " and " +
-                    std::to_string(cand.width) + "x" + std::to_string(cand.height));
+        throw Error("images differ in size: " + std::to_string(ref.width) + "x" +
+                    std::to_string(ref.height) + " and " + std::to_string(cand.width) + "x" +
+                    std::to_string(cand.height));
     DiffResult r;
     const int W = ref.width, H = ref.height;
     r.width = W;
@@ -148,7 +165,8 @@ DiffResult compareImages(const Image& ref, const Image& cand, const CompareThres
     const size_t N = static_cast<size_t>(W) * H;
     auto px = [](const Image& im, int x, int y) { return im.at(x, y); };
     auto maxDiff = [](const float* a, const float* b) {
-        return std::max({std::abs(a[0] - b[0]), std::abs(a[1] - b[1]), std::abs(a[2] - b[2])}) * 255.0f;
+        return std::max({std::abs(a[0] - b[0]), std::abs(a[1] - b[1]), std::abs(a[2] - b[2])}) *
+               255.0f;
     };
 
     r.diffImage = Image(W, H);
@@ -217,7 +235,8 @@ DiffResult compareImages(const Image& ref, const Image& cand, const CompareThres
             const float* c = px(ref, x, y);
             bool ok = true;
             for (int dy = -1; dy <= 1 && ok; ++dy)
-                for (int dx = -1; dx <= 1 && ok; ++dx) ok = maxDiff(c, px(ref, x + dx, y + dy)) <= flatTol;
+                for (int dx = -1; dx <= 1 && ok; ++dx)
+                    ok = maxDiff(c, px(ref, x + dx, y + dy)) <= flatTol;
             flat[static_cast<size_t>(y) * W + x] = ok;
             r.flatPixels += ok;
         }
@@ -262,17 +281,21 @@ DiffResult compareImages(const Image& ref, const Image& cand, const CompareThres
             candMean[c] = static_cast<float>(reg.refColor[c] + reg.meanSigned[c] / 255.0);
         }
         reg.deltaE2000 = deltaE2000(reg.refColor, candMean);
-        double bias = std::max({std::abs(reg.meanSigned[0]), std::abs(reg.meanSigned[1]), std::abs(reg.meanSigned[2])});
+        double bias = std::max({std::abs(reg.meanSigned[0]), std::abs(reg.meanSigned[1]),
+                                std::abs(reg.meanSigned[2])});
         r.maxRegionBias = std::max(r.maxRegionBias, bias);
         r.maxRegionDeltaE = std::max(r.maxRegionDeltaE, reg.deltaE2000);
         r.regions.push_back(reg);
     }
     for (size_t i = 0; i < N; ++i)
-        if (label[i] >= 0 && r.mask.rgba[i * 4] == 0) r.mask.rgba[i * 4 + 0] = r.mask.rgba[i * 4 + 1] = r.mask.rgba[i * 4 + 2] = 0.35f;
+        if (label[i] >= 0 && r.mask.rgba[i * 4] == 0)
+            r.mask.rgba[i * 4 + 0] = r.mask.rgba[i * 4 + 1] = r.mask.rgba[i * 4 + 2] = 0.35f;
     auto biasOf = [](const RegionDiff& g) {
-        return std::max({std::abs(g.meanSigned[0]), std::abs(g.meanSigned[1]), std::abs(g.meanSigned[2])});
+        return std::max(
+            {std::abs(g.meanSigned[0]), std::abs(g.meanSigned[1]), std::abs(g.meanSigned[2])});
     };
-    std::sort(r.regions.begin(), r.regions.end(), [&](const RegionDiff& a, const RegionDiff& b) { return biasOf(a) > biasOf(b); });
+    std::sort(r.regions.begin(), r.regions.end(),
+              [&](const RegionDiff& a, const RegionDiff& b) { return biasOf(a) > biasOf(b); });
 
     auto check = [&](double value, double warn, double failAt, const char* what) {
         char buf[200];
@@ -286,14 +309,15 @@ DiffResult compareImages(const Image& ref, const Image& cand, const CompareThres
             if (r.verdict == Verdict::Pass) r.verdict = Verdict::Warning;
         }
     };
-    check(r.differingPercent, t.warnDifferingPercent, t.failDifferingPercent, "differing pixels (%)");
+    check(r.differingPercent, t.warnDifferingPercent, t.failDifferingPercent,
+          "differing pixels (%)");
     check(r.meanAbs, t.warnMeanAbs, t.failMeanAbs, "mean absolute difference (1/255)");
     check(r.maxRegionBias, t.warnRegionBias, t.failRegionBias, "largest region bias (1/255)");
     return r;
 }
 
-std::string diffResultJson(const DiffResult& r, const CompareThresholds& t, const std::string& refPath,
-                           const std::string& newPath) {
+std::string diffResultJson(const DiffResult& r, const CompareThresholds& t,
+                           const std::string& refPath, const std::string& newPath) {
     json j;
     j["reference"] = refPath;
     j["candidate"] = newPath;

@@ -20,8 +20,9 @@ struct CompareThresholds {
     double warnDifferingPercent = 0.1, failDifferingPercent = 0.5;
     double warnMeanAbs = 0.5, failMeanAbs = 1.5;
     double warnRegionBias = 0.75, failRegionBias = 1.5;
-    double flatTolerance = 2;    // a reference pixel is "flat" if its 3×3 neighbourhood varies by at most this
-    int minRegionPixels = 64;    // regions smaller than this are not judged by their mean
+    double flatTolerance =
+        2;  // a reference pixel is "flat" if its 3×3 neighbourhood varies by at most this
+    int minRegionPixels = 64;  // regions smaller than this are not judged by their mean
 };
 
 // Reads thresholds from JSON ({"name":..., "pixel_threshold":..., ...}); unknown keys refused.
@@ -49,7 +50,7 @@ struct DiffResult {
     double differingPercent = 0;  // pixels over pixelThreshold after the position tolerance
     uint64_t differingPixels = 0;
     uint64_t rawOverThreshold = 0;  // pixels over pixelThreshold without the tolerance
-    double maxRegionBias = 0;     // the largest |mean signed difference| of a flat region
+    double maxRegionBias = 0;       // the largest |mean signed difference| of a flat region
     double maxRegionDeltaE = 0;
     uint64_t flatPixels = 0;
     std::vector<RegionDiff> regions;  // judged regions, largest bias first
@@ -58,10 +59,11 @@ struct DiffResult {
     Image diffImage, heatMap, mask;
 };
 
-DiffResult compareImages(const Image& reference, const Image& candidate, const CompareThresholds& t);
+DiffResult compareImages(const Image& reference, const Image& candidate,
+                         const CompareThresholds& t);
 
-std::string diffResultJson(const DiffResult& r, const CompareThresholds& t, const std::string& refPath,
-                           const std::string& newPath);
+std::string diffResultJson(const DiffResult& r, const CompareThresholds& t,
+                           const std::string& refPath, const std::string& newPath);
 
 // CIEDE2000 between two colours given as stored (Gamma-space) sRGB values in 0..1.
 double deltaE2000(const float a[3], const float b[3]);

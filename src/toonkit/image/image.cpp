@@ -29,8 +29,10 @@ Image readImage(const std::string& path) {
     auto in = OIIO::ImageInput::open(path, &config);
     if (!in) fail(path, "cannot read image: " + oneLine(OIIO::geterror()));
     const OIIO::ImageSpec& spec = in->spec();
-    if (spec.width <= 0 || spec.height <= 0 || spec.nchannels <= 0) fail(path, "image has no pixels");
-    if (int64_t(spec.width) * spec.height > (int64_t(1) << 28)) fail(path, "image is too large to compare");
+    if (spec.width <= 0 || spec.height <= 0 || spec.nchannels <= 0)
+        fail(path, "image has no pixels");
+    if (int64_t(spec.width) * spec.height > (int64_t(1) << 28))
+        fail(path, "image is too large to compare");
     const int nc = spec.nchannels;
     std::vector<float> raw(static_cast<size_t>(spec.width) * spec.height * nc);
     if (!in->read_image(0, 0, 0, nc, OIIO::TypeDesc::FLOAT, raw.data()))
@@ -63,8 +65,8 @@ bool isSupportedOutputImage(const std::string& path) {
 namespace {
 
 // Opens `tmp` for `path`'s format, writes `pixels` of `type` and closes it.
-void writeWithOiio(const std::string& path, const std::string& tmp, int width, int height, OIIO::TypeDesc fileType,
-                   OIIO::TypeDesc pixelType, const void* pixels) {
+void writeWithOiio(const std::string& path, const std::string& tmp, int width, int height,
+                   OIIO::TypeDesc fileType, OIIO::TypeDesc pixelType, const void* pixels) {
     auto out = OIIO::ImageOutput::create(tmp);
     if (!out) fail(path, "cannot write image: " + oneLine(OIIO::geterror()));
     OIIO::ImageSpec spec(width, height, 4, fileType);
@@ -79,23 +81,26 @@ void writeWithOiio(const std::string& path, const std::string& tmp, int width, i
         spec.attribute("png:filter", 8);  // PNG_FILTER_NONE
     }
     if (!out->open(tmp, spec)) fail(path, "cannot write image: " + oneLine(out->geterror()));
-    if (!out->write_image(pixelType, pixels) || !out->close()) fail(path, "cannot write image: " + oneLine(out->geterror()));
+    if (!out->write_image(pixelType, pixels) || !out->close())
+        fail(path, "cannot write image: " + oneLine(out->geterror()));
 }
 
 }  // namespace
 
 void writeImage(const std::string& path, const Image& image) {
     std::string ext = fileExtensionLower(path);
-    if (!isSupportedOutputImage(path)) fail(path, "unsupported output format '" + ext + "' (use .png, .exr or .tif)");
+    if (!isSupportedOutputImage(path))
+        fail(path, "unsupported output format '" + ext + "' (use .png, .exr or .tif)");
     writeFileAtomically(path, [&](const std::string& tmp) {
         if (ext == ".png") {
             std::vector<unsigned char> bytes(image.rgba.size());
             for (size_t i = 0; i < bytes.size(); ++i) bytes[i] = quantize8(image.rgba[i]);
-            writeWithOiio(path, tmp, image.width, image.height, OIIO::TypeDesc::UINT8, OIIO::TypeDesc::UINT8, bytes.data());
+            writeWithOiio(path, tmp, image.width, image.height, OIIO::TypeDesc::UINT8,
+                          OIIO::TypeDesc::UINT8, bytes.data());
         } else {
             writeWithOiio(path, tmp, image.width, image.height,
-                          ext == ".exr" ? OIIO::TypeDesc::FLOAT : OIIO::TypeDesc::UINT16, OIIO::TypeDesc::FLOAT,
-                          image.rgba.data());
+                          ext == ".exr" ? OIIO::TypeDesc::FLOAT : OIIO::TypeDesc::UINT16,
+                          OIIO::TypeDesc::FLOAT, image.rgba.data());
         }
     });
 }
@@ -104,7 +109,8 @@ void writeImage(const std::string& path, const Image8& image) {
     const std::string ext = fileExtensionLower(path);
     if (ext != ".png") fail(path, "8-bit images are written as .png only, not '" + ext + "'");
     writeFileAtomically(path, [&](const std::string& tmp) {
-        writeWithOiio(path, tmp, image.width, image.height, OIIO::TypeDesc::UINT8, OIIO::TypeDesc::UINT8, image.rgba.data());
+        writeWithOiio(path, tmp, image.width, image.height, OIIO::TypeDesc::UINT8,
+                      OIIO::TypeDesc::UINT8, image.rgba.data());
     });
 }
 

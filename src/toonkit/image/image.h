@@ -18,7 +18,8 @@ struct Image {
     Image() = default;
     Image(int w, int h) : width(w), height(h), rgba(static_cast<size_t>(w) * h * 4, 0.0f) {}
     // Every pixel must be written before it is read.
-    Image(int w, int h, Uninitialized) : width(w), height(h), rgba(static_cast<size_t>(w) * h * 4) {}
+    Image(int w, int h, Uninitialized)
+        : width(w), height(h), rgba(static_cast<size_t>(w) * h * 4) {}
     float* at(int x, int y) { return &rgba[(static_cast<size_t>(y) * width + x) * 4]; }
     const float* at(int x, int y) const { return &rgba[(static_cast<size_t>(y) * width + x) * 4]; }
 };
@@ -30,7 +31,9 @@ struct Image8 {
     Image8() = default;
     Image8(int w, int h) : width(w), height(h), rgba(static_cast<size_t>(w) * h * 4) {}
     uint8_t* at(int x, int y) { return &rgba[(static_cast<size_t>(y) * width + x) * 4]; }
-    const uint8_t* at(int x, int y) const { return &rgba[(static_cast<size_t>(y) * width + x) * 4]; }
+    const uint8_t* at(int x, int y) const {
+        return &rgba[(static_cast<size_t>(y) * width + x) * 4];
+    }
 };
 
 // The value 8-bit files store for v: round(255 · clamp(v, 0, 1)).

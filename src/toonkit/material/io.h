@@ -20,7 +20,8 @@ std::vector<Material> parseJsonMaterials(const std::string& text, const std::str
                                          Diagnostics& diag);
 
 enum class JsonLayout { Nested, Flat };
-void writeJsonMaterial(std::ostream& out, const Material& m, JsonLayout layout = JsonLayout::Nested);
+void writeJsonMaterial(std::ostream& out, const Material& m,
+                       JsonLayout layout = JsonLayout::Nested);
 
 // By extension: .mat → Unity, .json → toonkit JSON. Anything else is refused.
 std::vector<Material> loadMaterialFile(const std::string& path, Diagnostics& diag);

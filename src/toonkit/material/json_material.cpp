@@ -38,13 +38,16 @@ Material parseOne(const json& j, const std::string& where, Diagnostics& diag) {
     const bool nested = j.contains("properties");
     const json& props = nested ? j["properties"] : j;
     if (!props.is_object()) throw Error(where + ": properties must be a JSON object");
-    static const std::set<std::string> kTopLevel = {"$schema", "format", "version", "shader", "name",
-                                                     "properties"};
+    static const std::set<std::string> kTopLevel = {"$schema", "format", "version",
+                                                    "shader",  "name",   "properties"};
     if (nested)
         for (auto it = j.begin(); it != j.end(); ++it)
-            if (!kTopLevel.count(it.key())) diag.warn(where + ": unknown key '" + it.key() + "' ignored");
-    if (j.contains("version") && (!j["version"].is_number_integer() || j["version"].get<int>() != 1))
-        throw Error(where + ": unsupported version " + j["version"].dump() + " (this toonkit reads version 1)");
+            if (!kTopLevel.count(it.key()))
+                diag.warn(where + ": unknown key '" + it.key() + "' ignored");
+    if (j.contains("version") &&
+        (!j["version"].is_number_integer() || j["version"].get<int>() != 1))
+        throw Error(where + ": unsupported version " + j["version"].dump() +
+                    " (this toonkit reads version 1)");
 
     for (auto it = props.begin(); it != props.end(); ++it) {
         const std::string& key = it.key();
@@ -52,13 +55,18 @@ Material parseOne(const json& j, const std::string& where, Diagnostics& diag) {
         if (!nested && kTopLevel.count(key)) continue;
         if (key == "_OutlineSpace") {
             auto s = v.is_string() ? parseOutlineSpace(v.get<std::string>()) : std::nullopt;
-            if (!s) throw Error(where + ": _OutlineSpace must be \"object\", \"world\" or \"screen\", not " + v.dump());
+            if (!s)
+                throw Error(where +
+                            ": _OutlineSpace must be \"object\", \"world\" or \"screen\", not " +
+                            v.dump());
             m.outlineSpace = *s;
             continue;
         }
         if (key == "_OutlineNormals") {
             auto n = v.is_string() ? parseOutlineNormals(v.get<std::string>()) : std::nullopt;
-            if (!n) throw Error(where + ": _OutlineNormals must be \"vertex\" or \"smooth\", not " + v.dump());
+            if (!n)
+                throw Error(where + ": _OutlineNormals must be \"vertex\" or \"smooth\", not " +
+                            v.dump());
             m.outlineNormals = *n;
             continue;
         }
@@ -71,7 +79,8 @@ Material parseOne(const json& j, const std::string& where, Diagnostics& diag) {
             double rgba[4] = {0, 0, 0, 1};
             if (v.is_array()) {
                 if (v.size() != 3 && v.size() != 4)
-                    throw Error(where + ": " + key + " must have 3 or 4 components, not " + std::to_string(v.size()));
+                    throw Error(where + ": " + key + " must have 3 or 4 components, not " +
+                                std::to_string(v.size()));
                 for (size_t i = 0; i < v.size(); ++i) rgba[i] = number(v[i], where, key);
             } else if (v.is_object()) {
                 const char* names[] = {"r", "g", "b", "a"};
@@ -120,11 +129,13 @@ std::vector<Material> parseJsonMaterials(const std::string& text, const std::str
         if (!j["materials"].is_array()) fail(path, "'materials' must be a list");
         if (j["materials"].empty()) fail(path, "'materials' is empty");
         for (size_t i = 0; i < j["materials"].size(); ++i)
-            out.push_back(parseOne(j["materials"][i], path + ": materials[" + std::to_string(i) + "]", diag));
+            out.push_back(
+                parseOne(j["materials"][i], path + ": materials[" + std::to_string(i) + "]", diag));
     } else {
         if (!j.is_object()) fail(path, "a toonkit material must be a JSON object");
         if (!j.contains("shader") && !j.contains("properties") && !j.contains("name"))
-            fail(path, "not a toonkit material: expected \"shader\": \"HBToon\" and its properties");
+            fail(path,
+                 "not a toonkit material: expected \"shader\": \"HBToon\" and its properties");
         Material m = parseOne(j, path, diag);
         if (!j.contains("name")) m.name = fileStem(path);
         out.push_back(std::move(m));
@@ -136,16 +147,25 @@ void writeJsonMaterial(std::ostream& out, const Material& m, JsonLayout layout) 
     json props = json::object();
     for (const auto& p : hbtoonParams()) {
         switch (p.kind) {
-            case ParamInfo::Kind::Color: props[p.unityName] = colorJson(m.*p.colorMember); break;
-            case ParamInfo::Kind::Float: props[p.unityName] = m.*p.floatMember; break;
-            case ParamInfo::Kind::Toggle: props[p.unityName] = (m.*p.toggleMember) ? 1 : 0; break;
+            case ParamInfo::Kind::Color:
+                props[p.unityName] = colorJson(m.*p.colorMember);
+                break;
+            case ParamInfo::Kind::Float:
+                props[p.unityName] = m.*p.floatMember;
+                break;
+            case ParamInfo::Kind::Toggle:
+                props[p.unityName] = (m.*p.toggleMember) ? 1 : 0;
+                break;
         }
     }
     props["_OutlineSpace"] = std::string(toString(m.outlineSpace));
     props["_OutlineNormals"] = std::string(toString(m.outlineNormals));
     json j;
     if (layout == JsonLayout::Nested) {
-        j = json{{"format", "toonkit.material"}, {"version", 1}, {"shader", "HBToon"}, {"name", m.name},
+        j = json{{"format", "toonkit.material"},
+                 {"version", 1},
+                 {"shader", "HBToon"},
+                 {"name", m.name},
                  {"properties", props}};
     } else {
         j = props;
@@ -158,10 +178,12 @@ void writeJsonMaterial(std::ostream& out, const Material& m, JsonLayout layout) 
 std::vector<Material> loadMaterialFile(const std::string& path, Diagnostics& diag) {
     std::string ext = fileExtensionLower(path);
     if (ext != ".mat" && ext != ".json")
-        fail(path, "unknown material format '" + ext + "' (expected a Unity .mat or a toonkit .json)");
+        fail(path,
+             "unknown material format '" + ext + "' (expected a Unity .mat or a toonkit .json)");
     std::string text = readTextFile(path);
     if (ext == ".mat") return {parseUnityMat(text, path, diag)};
-    if (text.find_first_not_of(" \t\r\n") == std::string::npos) fail(path, "empty file, not a toonkit material");
+    if (text.find_first_not_of(" \t\r\n") == std::string::npos)
+        fail(path, "empty file, not a toonkit material");
     return parseJsonMaterials(text, path, diag);
 }
 

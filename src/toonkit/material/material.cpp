@@ -1,17 +1,19 @@
 #include "toonkit/material/material.h"
 
-#include <glm/glm.hpp>
-
 #include <cmath>
+#include <glm/glm.hpp>
 #include <sstream>
 
 namespace toonkit {
 
 std::string_view toString(OutlineSpace s) {
     switch (s) {
-        case OutlineSpace::Object: return "object";
-        case OutlineSpace::World: return "world";
-        case OutlineSpace::Screen: return "screen";
+        case OutlineSpace::Object:
+            return "object";
+        case OutlineSpace::World:
+            return "world";
+        case OutlineSpace::Screen:
+            return "screen";
     }
     return "object";
 }
@@ -38,24 +40,38 @@ using K = ParamInfo::Kind;
 using M = Material;
 const ParamInfo kParams[] = {
     {"_Color", K::Color, 0, 1, nullptr, &M::color, nullptr, "base colour"},
-    {"_AmbientColor", K::Color, 0, 1, nullptr, &M::ambientColor, nullptr, "ambient colour, added last"},
-    {"_EnableShadows", K::Toggle, 0, 1, nullptr, nullptr, &M::enableShadows, "toon diffuse lighting on; off = flat colour"},
-    {"_ShadowThreshold", K::Float, -1, 1, &M::shadowThreshold, nullptr, nullptr, "where the light/shadow border sits, in N.L"},
-    {"_ShadowSmoothness", K::Float, 0.01f, 0.5f, &M::shadowSmoothness, nullptr, nullptr, "half-width of the smoothstep around the threshold"},
-    {"_EnableSpecularLight", K::Toggle, 0, 1, nullptr, nullptr, &M::enableSpecular, "specular highlight"},
-    {"_SpecularColor", K::Color, 0, 1, nullptr, &M::specularColor, nullptr, "specular colour (only red shapes the highlight)"},
-    {"_SpecularSmoothness", K::Float, 0.001f, 0.02f, &M::specularSmoothness, nullptr, nullptr, "half-width of the highlight's smoothstep"},
-    {"_SpecularIntensity", K::Float, 0, 32, &M::specularIntensity, nullptr, nullptr, "the Blinn-Phong exponent is its square"},
+    {"_AmbientColor", K::Color, 0, 1, nullptr, &M::ambientColor, nullptr,
+     "ambient colour, added last"},
+    {"_EnableShadows", K::Toggle, 0, 1, nullptr, nullptr, &M::enableShadows,
+     "toon diffuse lighting on; off = flat colour"},
+    {"_ShadowThreshold", K::Float, -1, 1, &M::shadowThreshold, nullptr, nullptr,
+     "where the light/shadow border sits, in N.L"},
+    {"_ShadowSmoothness", K::Float, 0.01f, 0.5f, &M::shadowSmoothness, nullptr, nullptr,
+     "half-width of the smoothstep around the threshold"},
+    {"_EnableSpecularLight", K::Toggle, 0, 1, nullptr, nullptr, &M::enableSpecular,
+     "specular highlight"},
+    {"_SpecularColor", K::Color, 0, 1, nullptr, &M::specularColor, nullptr,
+     "specular colour (only red shapes the highlight)"},
+    {"_SpecularSmoothness", K::Float, 0.001f, 0.02f, &M::specularSmoothness, nullptr, nullptr,
+     "half-width of the highlight's smoothstep"},
+    {"_SpecularIntensity", K::Float, 0, 32, &M::specularIntensity, nullptr, nullptr,
+     "the Blinn-Phong exponent is its square"},
     {"_EnableRimlight", K::Toggle, 0, 1, nullptr, nullptr, &M::enableRim, "rim light"},
     {"_RimColor", K::Color, 0, 1, nullptr, &M::rimColor, nullptr, "rim colour"},
-    {"_RimSmoothness", K::Float, 0.01f, 0.5f, &M::rimSmoothness, nullptr, nullptr, "half-width of the rim's smoothstep"},
+    {"_RimSmoothness", K::Float, 0.01f, 0.5f, &M::rimSmoothness, nullptr, nullptr,
+     "half-width of the rim's smoothstep"},
     {"_RimAmount", K::Float, 0, 1, &M::rimAmount, nullptr, nullptr, "how much of the rim is lit"},
     {"_RimIntensity", K::Float, 0, 1, &M::rimIntensity, nullptr, nullptr, "rim strength"},
-    {"_EnableOutline", K::Toggle, 0, 1, nullptr, nullptr, &M::enableOutline, "inverted-hull outline", ParamInfo::Group::Outline},
-    {"_OutlineSize", K::Float, 0, 0.1f, &M::outlineSize, nullptr, nullptr, "distance the hull is pushed out along the normal", ParamInfo::Group::Outline},
-    {"_OutlineColor", K::Color, 0, 1, nullptr, &M::outlineColor, nullptr, "outline colour", ParamInfo::Group::Outline},
-    {"_DepthOffset", K::Float, 0, 0.2f, &M::depthOffset, nullptr, nullptr, "clip-space z by which the hull is pushed back", ParamInfo::Group::Outline},
-    {"_EnableCastShadows", K::Toggle, 0, 1, nullptr, nullptr, &M::receiveShadows, "this material receives shadow-map shadows"},
+    {"_EnableOutline", K::Toggle, 0, 1, nullptr, nullptr, &M::enableOutline,
+     "inverted-hull outline", ParamInfo::Group::Outline},
+    {"_OutlineSize", K::Float, 0, 0.1f, &M::outlineSize, nullptr, nullptr,
+     "distance the hull is pushed out along the normal", ParamInfo::Group::Outline},
+    {"_OutlineColor", K::Color, 0, 1, nullptr, &M::outlineColor, nullptr, "outline colour",
+     ParamInfo::Group::Outline},
+    {"_DepthOffset", K::Float, 0, 0.2f, &M::depthOffset, nullptr, nullptr,
+     "clip-space z by which the hull is pushed back", ParamInfo::Group::Outline},
+    {"_EnableCastShadows", K::Toggle, 0, 1, nullptr, nullptr, &M::receiveShadows,
+     "this material receives shadow-map shadows"},
 };
 }  // namespace
 
@@ -87,7 +103,8 @@ static std::string fmt(double v) {
 void setFloatParam(Material& m, const ParamInfo& p, double value, const std::string& where,
                    Diagnostics& diag) {
     if (!std::isfinite(value))
-        throw Error(where + ": " + p.unityName + " is " + fmt(value) + "; only finite numbers are allowed");
+        throw Error(where + ": " + p.unityName + " is " + fmt(value) +
+                    "; only finite numbers are allowed");
     if (p.kind == ParamInfo::Kind::Color)
         throw Error(where + ": " + p.unityName + " is a colour, not a number");
     // Compared in float, the precision the shader has: 0.001 in a file is the slider's 0.001.

@@ -36,7 +36,8 @@ double scalarNumber(const YAML::Node& n, const std::string& path, const std::str
         if (used != s.size()) throw std::invalid_argument(s);
         return v;
     } catch (const std::out_of_range&) {
-        fail(path, key + " = " + s + " is out of range; only finite numbers are allowed", lineOf(n));
+        fail(path, key + " = " + s + " is out of range; only finite numbers are allowed",
+             lineOf(n));
     } catch (const std::exception&) {
         fail(path, key + " = '" + s + "' is not a number", lineOf(n));
     }
@@ -47,14 +48,19 @@ double scalarNumber(const YAML::Node& n, const std::string& path, const std::str
 // a document header). Unity writes a small, regular subset of YAML, so text is first checked
 // line by line against that subset and only then handed to yaml-cpp; anything else is
 // refused with the line that is not Unity's.
-bool isKeyChar(char c) { return std::isalnum(static_cast<unsigned char>(c)) || c == '_' || c == '.' || c == ' ' || c == '-' || c == '/'; }
+bool isKeyChar(char c) {
+    return std::isalnum(static_cast<unsigned char>(c)) || c == '_' || c == '.' || c == ' ' ||
+           c == '-' || c == '/';
+}
 
 // A scalar inside a flow map or list: plain, or quoted on one line.
 bool flowScalarOk(std::string_view v) {
     if (v.empty()) return true;
     if (v.front() == '\'' || v.front() == '"') return v.size() >= 2 && v.back() == v.front();
     for (char c : v)
-        if (c == '{' || c == '}' || c == '[' || c == ']' || c == ',' || c == '!' || c == '&' || c == '*' || c == '#') return false;
+        if (c == '{' || c == '}' || c == '[' || c == ']' || c == ',' || c == '!' || c == '&' ||
+            c == '*' || c == '#')
+            return false;
     return true;
 }
 
@@ -66,7 +72,8 @@ bool flowOk(std::string_view v) {
     size_t startPos = 0;
     while (startPos <= inner.size()) {
         size_t comma = inner.find(',', startPos);
-        std::string_view item = inner.substr(startPos, comma == std::string_view::npos ? std::string_view::npos : comma - startPos);
+        std::string_view item = inner.substr(
+            startPos, comma == std::string_view::npos ? std::string_view::npos : comma - startPos);
         while (!item.empty() && item.front() == ' ') item.remove_prefix(1);
         while (!item.empty() && item.back() == ' ') item.remove_suffix(1);
         if (close == '}' && !item.empty()) {
@@ -107,7 +114,9 @@ bool lineOk(std::string_view line) {
         if (k == d || body.substr(k, 2) != " &") return false;
         k += 2;
         d = k;
-        while (k < body.size() && (std::isdigit(static_cast<unsigned char>(body[k])) || body[k] == '-')) ++k;
+        while (k < body.size() &&
+               (std::isdigit(static_cast<unsigned char>(body[k])) || body[k] == '-'))
+            ++k;
         return k > d && (k == body.size() || body.substr(k) == " stripped");
     }
     if (body == "---") return true;
@@ -118,11 +127,13 @@ bool lineOk(std::string_view line) {
     }
     if (body.empty()) return item;
     size_t colon = body.find(':');
-    bool isKey = colon != std::string_view::npos && colon > 0 && (colon + 1 == body.size() || body[colon + 1] == ' ');
+    bool isKey = colon != std::string_view::npos && colon > 0 &&
+                 (colon + 1 == body.size() || body[colon + 1] == ' ');
     if (isKey) {
         for (char c : body.substr(0, colon))
             if (!isKeyChar(c)) return false;
-        std::string_view value = colon + 1 < body.size() ? body.substr(colon + 2) : std::string_view();
+        std::string_view value =
+            colon + 1 < body.size() ? body.substr(colon + 2) : std::string_view();
         return valueOk(value);
     }
     return item && valueOk(body);
@@ -136,12 +147,17 @@ void checkUnitySerializationSubset(const std::string& text, const std::string& p
         if (i < text.size()) {
             unsigned char c = static_cast<unsigned char>(text[i]);
             if (c < 0x20 && c != '\n' && c != '\r' && c != '\t')
-                fail(path, "not a Unity material: binary data (control character " + std::to_string(c) + ")", lineNo);
+                fail(path,
+                     "not a Unity material: binary data (control character " + std::to_string(c) +
+                         ")",
+                     lineNo);
             if (c != '\n') continue;
         }
         std::string_view line(text.data() + lineStart, i - lineStart);
-        if (line.find('\t') != std::string_view::npos) fail(path, "not a Unity material: a tab in the indentation or a value", lineNo);
-        if (!lineOk(line)) fail(path, "not a Unity material: this line is not Unity's YAML", lineNo);
+        if (line.find('\t') != std::string_view::npos)
+            fail(path, "not a Unity material: a tab in the indentation or a value", lineNo);
+        if (!lineOk(line))
+            fail(path, "not a Unity material: this line is not Unity's YAML", lineNo);
         ++lineNo;
         lineStart = i + 1;
     }
@@ -150,13 +166,15 @@ void checkUnitySerializationSubset(const std::string& text, const std::string& p
 }  // namespace
 
 Material parseUnityMat(const std::string& text, const std::string& path, Diagnostics& diag) {
-    if (text.find_first_not_of(" \t\r\n") == std::string::npos) fail(path, "empty file, not a Unity material");
+    if (text.find_first_not_of(" \t\r\n") == std::string::npos)
+        fail(path, "empty file, not a Unity material");
     checkUnitySerializationSubset(text, path);
     std::vector<YAML::Node> docs;
     try {
         docs = YAML::LoadAll(text);
     } catch (const YAML::Exception& e) {
-        fail(path, "not a Unity material (YAML error: " + e.msg + ")", e.mark.line >= 0 ? e.mark.line + 1 : 0);
+        fail(path, "not a Unity material (YAML error: " + e.msg + ")",
+             e.mark.line >= 0 ? e.mark.line + 1 : 0);
     }
     YAML::Node mat;
     for (const auto& d : docs)
@@ -175,7 +193,8 @@ Material parseUnityMat(const std::string& text, const std::string& path, Diagnos
         guid = shader["guid"].Scalar();
 
     YAML::Node props = mat["m_SavedProperties"];
-    if (!props || !props.IsMap()) fail(path, "not a Unity material: no m_SavedProperties", lineOf(mat));
+    if (!props || !props.IsMap())
+        fail(path, "not a Unity material: no m_SavedProperties", lineOf(mat));
 
     struct Entry {
         std::string key;
@@ -188,14 +207,16 @@ Material parseUnityMat(const std::string& text, const std::string& path, Diagnos
         if (!seq.IsSequence()) fail(path, std::string(section) + " is not a list", lineOf(seq));
         for (const auto& item : seq) {
             // Unity 2017 and older write "- first: {name: _X}  second: value".
-            if (item.IsMap() && item["first"] && item["second"] && item["first"].IsMap() && item["first"]["name"] &&
-                item["first"]["name"].IsScalar()) {
+            if (item.IsMap() && item["first"] && item["second"] && item["first"].IsMap() &&
+                item["first"]["name"] && item["first"]["name"].IsScalar()) {
                 out.push_back({item["first"]["name"].Scalar(), item["second"]});
                 continue;
             }
-            if (!item.IsMap() || item.size() != 1) fail(path, std::string("malformed entry in ") + section, lineOf(item));
+            if (!item.IsMap() || item.size() != 1)
+                fail(path, std::string("malformed entry in ") + section, lineOf(item));
             auto it = item.begin();
-            if (!it->first.IsScalar()) fail(path, std::string("malformed entry in ") + section, lineOf(item));
+            if (!it->first.IsScalar())
+                fail(path, std::string("malformed entry in ") + section, lineOf(item));
             out.push_back({it->first.Scalar(), it->second});
         }
         return out;
@@ -222,7 +243,8 @@ Material parseUnityMat(const std::string& text, const std::string& path, Diagnos
             stale.push_back(e.key);
             continue;
         }
-        if (p->kind == ParamInfo::Kind::Color) fail(path, e.key + " must be a colour", lineOf(e.value));
+        if (p->kind == ParamInfo::Kind::Color)
+            fail(path, e.key + " must be a colour", lineOf(e.value));
         double v = scalarNumber(e.value, path, e.key);
         setFloatParam(m, *p, v, path + ":" + std::to_string(lineOf(e.value)), diag);
     }
@@ -232,7 +254,8 @@ Material parseUnityMat(const std::string& text, const std::string& path, Diagnos
             stale.push_back(e.key);
             continue;
         }
-        if (p->kind != ParamInfo::Kind::Color) fail(path, e.key + " must be a number", lineOf(e.value));
+        if (p->kind != ParamInfo::Kind::Color)
+            fail(path, e.key + " must be a number", lineOf(e.value));
         if (!e.value.IsMap()) fail(path, e.key + " is not a colour {r, g, b, a}", lineOf(e.value));
         double rgba[4];
         const char* names[] = {"r", "g", "b", "a"};
@@ -253,8 +276,8 @@ Material parseUnityMat(const std::string& text, const std::string& path, Diagnos
     if (!stale.empty()) {
         std::string list;
         for (size_t i = 0; i < stale.size(); ++i) list += (i ? ", " : "") + stale[i];
-        diag.note(path + ": ignored " + std::to_string(stale.size()) +
-                  " stale propert" + (stale.size() == 1 ? "y" : "ies") + " HBToon does not use: " + list);
+        diag.note(path + ": ignored " + std::to_string(stale.size()) + " stale propert" +
+                  (stale.size() == 1 ? "y" : "ies") + " HBToon does not use: " + list);
     }
     std::vector<std::string> missing;
     for (const auto& p : hbtoonParams())

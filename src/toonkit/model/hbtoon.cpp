@@ -6,11 +6,16 @@ namespace toonkit {
 
 const char* toString(ToonBand b) {
     switch (b) {
-        case ToonBand::Shadow: return "shadow";
-        case ToonBand::Lit: return "lit";
-        case ToonBand::Specular: return "specular";
-        case ToonBand::Rim: return "rim";
-        case ToonBand::Outline: return "outline";
+        case ToonBand::Shadow:
+            return "shadow";
+        case ToonBand::Lit:
+            return "lit";
+        case ToonBand::Specular:
+            return "specular";
+        case ToonBand::Rim:
+            return "rim";
+        case ToonBand::Outline:
+            return "outline";
     }
     return "?";
 }
@@ -48,7 +53,8 @@ ShadeTerms shadeHBToonTerms(const PreparedMaterial& pm, const ShadeInput& in) {
     t.specular = hbtoonSpecular(pm, base);
 
     const float RA = m.rimAmount, RS = m.rimSmoothness;
-    t.rim = smoothstep((1 - RA) - RS, (1 - RA) + RS, 1 - glm::dot(V, N)) * t.diffuse * m.rimIntensity;
+    t.rim =
+        smoothstep((1 - RA) - RS, (1 - RA) + RS, 1 - glm::dot(V, N)) * t.diffuse * m.rimIntensity;
 
     glm::vec4 final = m.color;
     if (m.enableShadows) final = final * glm::vec4(light, 0);

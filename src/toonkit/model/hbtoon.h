@@ -33,11 +33,11 @@ struct ShadeInput {
 
 // The separate terms, for tests and for the exporters' self-checks.
 struct ShadeTerms {
-    float d;         // N·L × shadow (when the material receives shadows)
-    float diffuse;   // li
-    float specular;  // si
-    float rim;       // ri (already masked by li and scaled by RI)
-    glm::vec4 color; // the final, unclamped output
+    float d;          // N·L × shadow (when the material receives shadows)
+    float diffuse;    // li
+    float specular;   // si
+    float rim;        // ri (already masked by li and scaled by RI)
+    glm::vec4 color;  // the final, unclamped output
 };
 
 // What shadeHBToonTerms needs of a material beyond its parameters, computed once per
@@ -59,7 +59,8 @@ inline float hbtoonSpecular(const PreparedMaterial& pm, float base) {
     if (base > pm.specularBaseOne) return 1.0f;
     const Material& m = *pm.material;
     const float p = base > 0 ? std::pow(base, pm.specularExponent) : 0.0f;
-    return smoothstep(0.01f - m.specularSmoothness, 0.01f + m.specularSmoothness, m.specularColor.r * p);
+    return smoothstep(0.01f - m.specularSmoothness, 0.01f + m.specularSmoothness,
+                      m.specularColor.r * p);
 }
 
 ShadeTerms shadeHBToonTerms(const PreparedMaterial& pm, const ShadeInput& in);

@@ -18,14 +18,15 @@ inline float smoothstepLane(float a, float b, float x) {
 
 // The final colour, with the material's toggles as template parameters so that the loop
 // has no branches and vectorizes.
-using ColorLoop = void (*)(const Material&, const glm::vec3&, int, const float*, const float*, const float*, float*,
-                           ShadeBatch&);
+using ColorLoop = void (*)(const Material&, const glm::vec3&, int, const float*, const float*,
+                           const float*, float*, ShadeBatch&);
 template <bool Shadows, bool Specular, bool Rim>
-void colorLoop(const Material& m, const glm::vec3& LC, int n, const float* __restrict diffuse, const float* __restrict vn,
-               const float* __restrict specular, float* __restrict rimTerm, ShadeBatch& bt) {
+void colorLoop(const Material& m, const glm::vec3& LC, int n, const float* __restrict diffuse,
+               const float* __restrict vn, const float* __restrict specular,
+               float* __restrict rimTerm, ShadeBatch& bt) {
     const float RA = m.rimAmount, RS = m.rimSmoothness, RI = m.rimIntensity;
     const glm::vec4 C = m.color, SC = m.specularColor, RC = m.rimColor, A = m.ambientColor;
-    float *__restrict outR = bt.r, *__restrict outG = bt.g, *__restrict outB = bt.b, *__restrict outA = bt.a;
+    float* __restrict outR = bt.r, * __restrict outG = bt.g, * __restrict outB = bt.b, * __restrict outA = bt.a;
     for (int i = 0; i < n; ++i) {
         const float li = diffuse[i];
         const float rim = smoothstepLane((1 - RA) - RS, (1 - RA) + RS, 1 - vn[i]) * li * RI;
@@ -67,7 +68,8 @@ void shadeHBToonBatch(const PreparedMaterial& pm, const ShadeBatchLight& light, 
     const Material& m = *pm.material;
     const int n = bt.count;
     const float Lx = light.towardsLight.x, Ly = light.towardsLight.y, Lz = light.towardsLight.z;
-    const float Cx = light.cameraPosition.x, Cy = light.cameraPosition.y, Cz = light.cameraPosition.z;
+    const float Cx = light.cameraPosition.x, Cy = light.cameraPosition.y,
+                Cz = light.cameraPosition.z;
     const float T = m.shadowThreshold, S = m.shadowSmoothness;
     const bool receives = m.receiveShadows;
     float* __restrict diffuse = bt.diffuse;
@@ -76,7 +78,8 @@ void shadeHBToonBatch(const PreparedMaterial& pm, const ShadeBatchLight& light, 
     float* __restrict base = bt.scratchBase;
     float* __restrict vn = bt.scratchVN;
     if (!receives)
-        for (int i = 0; i < n; ++i) bt.shadow[i] = 1.0f;  // nl × 1 is nl: the same bits as not multiplying
+        for (int i = 0; i < n; ++i)
+            bt.shadow[i] = 1.0f;  // nl × 1 is nl: the same bits as not multiplying
 
     for (int i = 0; i < n; ++i) {
         float vx = Cx - bt.px[i], vy = Cy - bt.py[i], vz = Cz - bt.pz[i];
@@ -102,7 +105,8 @@ void shadeHBToonBatch(const PreparedMaterial& pm, const ShadeBatchLight& light, 
 
     const float RI = m.rimIntensity;
     const bool spec = m.enableSpecular, rimOn = m.enableRim;
-    const ColorLoop loop = kColorLoops[(m.enableShadows ? 4 : 0) + (spec ? 2 : 0) + (rimOn ? 1 : 0)];
+    const ColorLoop loop =
+        kColorLoops[(m.enableShadows ? 4 : 0) + (spec ? 2 : 0) + (rimOn ? 1 : 0)];
     loop(m, light.lightColor, n, diffuse, vn, specular, rimTerm, bt);
     for (int i = 0; i < n; ++i) {
         uint32_t band = diffuse[i] > 0.5f ? uint32_t(ToonBand::Lit) : uint32_t(ToonBand::Shadow);

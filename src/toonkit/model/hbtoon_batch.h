@@ -22,7 +22,8 @@ struct ShadeBatch {
     // Outputs: the final (unclamped) colour and the toon band (a ToonBand value).
     float r[kShadeBatch], g[kShadeBatch], b[kShadeBatch], a[kShadeBatch];
     uint32_t band[kShadeBatch];
-    float diffuse[kShadeBatch], specular[kShadeBatch], rim[kShadeBatch];  // li, si, ri as ShadeTerms has them
+    float diffuse[kShadeBatch], specular[kShadeBatch],
+        rim[kShadeBatch];  // li, si, ri as ShadeTerms has them
     float scratchBase[kShadeBatch], scratchVN[kShadeBatch];
 };
 

@@ -15,8 +15,8 @@ glm::vec3 safeNormalize(const glm::vec3& v) {
 }
 }  // namespace
 
-glm::vec4 outlineClipPosition(const Material& m, const OutlineTransform& xf, const glm::vec3& objectPosition,
-                              const glm::vec3& objectNormal) {
+glm::vec4 outlineClipPosition(const Material& m, const OutlineTransform& xf,
+                              const glm::vec3& objectPosition, const glm::vec3& objectNormal) {
     glm::vec4 clip;
     switch (m.outlineSpace) {
         case OutlineSpace::Object: {
@@ -51,11 +51,13 @@ glm::vec4 outlineClipPosition(const Material& m, const OutlineTransform& xf, con
     return clip;
 }
 
-void outlineClipPositions(const Material& m, const OutlineTransform& xf, std::span<const glm::vec3> objectPositions,
+void outlineClipPositions(const Material& m, const OutlineTransform& xf,
+                          std::span<const glm::vec3> objectPositions,
                           std::span<const glm::vec3> objectNormals, std::span<glm::vec4> clipOut) {
     const size_t count = objectPositions.size();
     if (m.outlineSpace != OutlineSpace::Object) {
-        for (size_t i = 0; i < count; ++i) clipOut[i] = outlineClipPosition(m, xf, objectPositions[i], objectNormals[i]);
+        for (size_t i = 0; i < count; ++i)
+            clipOut[i] = outlineClipPosition(m, xf, objectPositions[i], objectNormals[i]);
         return;
     }
     // p + size · safeNormalize(n), then clipFromWorld × (worldFromObject × (p, 1)), each in
@@ -88,7 +90,8 @@ void outlineClipPositions(const Material& m, const OutlineTransform& xf, std::sp
             res[2][i] = (C[0][2] * wx + C[1][2] * wy) + (C[2][2] * wz + C[3][2] * ww) + offset;
             res[3][i] = (C[0][3] * wx + C[1][3] * wy) + (C[2][3] * wz + C[3][3] * ww);
         }
-        for (size_t i = 0; i < k; ++i) clipOut[first + i] = glm::vec4(res[0][i], res[1][i], res[2][i], res[3][i]);
+        for (size_t i = 0; i < k; ++i)
+            clipOut[first + i] = glm::vec4(res[0][i], res[1][i], res[2][i], res[3][i]);
     }
 }
 
@@ -97,7 +100,8 @@ std::vector<glm::vec3> smoothOutlineNormals(std::span<const glm::vec3> positions
     constexpr double kTolerance = 1e-6;
     constexpr double kCell = 1e-5;  // cells larger than the tolerance: only neighbours can match
     auto cellOf = [](const glm::vec3& p) {
-        return glm::i64vec3(std::floor(p.x / kCell), std::floor(p.y / kCell), std::floor(p.z / kCell));
+        return glm::i64vec3(std::floor(p.x / kCell), std::floor(p.y / kCell),
+                            std::floor(p.z / kCell));
     };
     auto key = [](const glm::i64vec3& c) {
         uint64_t h = static_cast<uint64_t>(c.x) * 0x9E3779B97F4A7C15ull;
@@ -120,7 +124,8 @@ std::vector<glm::vec3> smoothOutlineNormals(std::span<const glm::vec3> positions
                     auto range = grid.equal_range(key(cell));
                     for (auto it = range.first; it != range.second; ++it) {
                         if (cellOf(positions[it->second]) != cell) continue;  // a hash collision
-                        glm::dvec3 d = glm::abs(glm::dvec3(positions[it->second]) - glm::dvec3(positions[i]));
+                        glm::dvec3 d =
+                            glm::abs(glm::dvec3(positions[it->second]) - glm::dvec3(positions[i]));
                         if (d.x <= kTolerance && d.y <= kTolerance && d.z <= kTolerance)
                             sum += glm::dvec3(normals[it->second]);
                     }
@@ -131,11 +136,14 @@ std::vector<glm::vec3> smoothOutlineNormals(std::span<const glm::vec3> positions
     return out;
 }
 
-std::vector<glm::vec3> outlineHullWorldPositions(const MeshInstance& mesh, const Material& m, const glm::mat4& clipFromWorld,
-                                                 float aspect) {
-    OutlineTransform xf{mesh.worldFromObject, glm::inverseTranspose(glm::mat3(mesh.worldFromObject)), clipFromWorld, aspect};
+std::vector<glm::vec3> outlineHullWorldPositions(const MeshInstance& mesh, const Material& m,
+                                                 const glm::mat4& clipFromWorld, float aspect) {
+    OutlineTransform xf{mesh.worldFromObject,
+                        glm::inverseTranspose(glm::mat3(mesh.worldFromObject)), clipFromWorld,
+                        aspect};
     std::vector<glm::vec3> smooth;
-    if (m.outlineNormals == OutlineNormals::Smooth) smooth = smoothOutlineNormals(mesh.objectPositions, mesh.objectNormals);
+    if (m.outlineNormals == OutlineNormals::Smooth)
+        smooth = smoothOutlineNormals(mesh.objectPositions, mesh.objectNormals);
     const auto& normals = smooth.empty() ? mesh.objectNormals : smooth;
     const glm::mat4 worldFromClip = glm::inverse(clipFromWorld);
     std::vector<glm::vec3> out(mesh.objectPositions.size());

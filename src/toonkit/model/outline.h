@@ -21,13 +21,14 @@ struct OutlineTransform {
 
 // outlineClipPosition() for a run of vertices, the same bits (object-space hulls, the
 // seed's and the default, in loops the compiler vectorizes).
-void outlineClipPositions(const Material& m, const OutlineTransform& xf, std::span<const glm::vec3> objectPositions,
+void outlineClipPositions(const Material& m, const OutlineTransform& xf,
+                          std::span<const glm::vec3> objectPositions,
                           std::span<const glm::vec3> objectNormals, std::span<glm::vec4> clipOut);
 
 // The clip position of a hull vertex, depth offset included (z_clip += _DepthOffset).
 // `objectNormal` is the vertex's outline normal (its own, or the smoothed one).
-glm::vec4 outlineClipPosition(const Material& m, const OutlineTransform& xf, const glm::vec3& objectPosition,
-                              const glm::vec3& objectNormal);
+glm::vec4 outlineClipPosition(const Material& m, const OutlineTransform& xf,
+                              const glm::vec3& objectPosition, const glm::vec3& objectNormal);
 
 // For every vertex, the normalised sum of the normals of all vertices at the same position
 // (each coordinate within 1e-6). Zero-length sums fall back to the vertex's own normal.
@@ -36,7 +37,7 @@ std::vector<glm::vec3> smoothOutlineNormals(std::span<const glm::vec3> positions
 
 // World-space hull vertices exactly where toonkit's outline pass puts them (inflation in the
 // material's outline space, then the clip-z depth offset as a move along the camera ray).
-std::vector<glm::vec3> outlineHullWorldPositions(const MeshInstance& mesh, const Material& m, const glm::mat4& clipFromWorld,
-                                                 float aspect);
+std::vector<glm::vec3> outlineHullWorldPositions(const MeshInstance& mesh, const Material& m,
+                                                 const glm::mat4& clipFromWorld, float aspect);
 
 }  // namespace toonkit

@@ -89,7 +89,8 @@ struct Rasterizer::ClusterCuller {
 
     ClusterCuller() = default;
     ClusterCuller(const DrawCall& draw, int w, int h) {
-        if (draw.clusters.empty() || draw.vertexSource() != VertexSource::Positions || draw.cull == Cull::None)
+        if (draw.clusters.empty() || draw.vertexSource() != VertexSource::Positions ||
+            draw.cull == Cull::None)
             return;
         // culled(): Back culls a positive raster area unless mirrored, Front the other sign;
         // the raster area has the opposite sign of the determinant.
@@ -249,13 +250,15 @@ inline void projectInside(const glm::vec4& p, int width, int height, int32_t& x,
 
 inline glm::vec4 clipPosition(const DrawCall& draw, uint32_t v) {
     switch (draw.vertexSource()) {
-        case VertexSource::ClipPositions: return draw.clipPositions[v];
+        case VertexSource::ClipPositions:
+            return draw.clipPositions[v];
         case VertexSource::ClipPositionsOf: {
             glm::vec4 c;
             (*draw.clipPositionsOf)(v, 1, &c);
             return c;
         }
-        case VertexSource::Positions: break;
+        case VertexSource::Positions:
+            break;
     }
     return draw.clipFromPosition * glm::vec4(draw.positions[v], 1.0f);
 }
@@ -1070,10 +1073,12 @@ RasterStats Rasterizer::run(std::span<const DrawCall> draws, int width, int heig
     std::vector<Block> blocks;
     for (size_t d = 0; d < draws.size(); ++d) {
         const DrawCall& draw = draws[d];
-        const int sources = !draw.positions.empty() + !draw.clipPositions.empty() + (draw.clipPositionsOf != nullptr);
+        const int sources = !draw.positions.empty() + !draw.clipPositions.empty() +
+                            (draw.clipPositionsOf != nullptr);
         if (sources > 1)
-            throw std::logic_error("internal: draw " + std::to_string(d) + " gives " + std::to_string(sources) +
-                                   " vertex sources; a draw gives positions, clipPositions or clipPositionsOf");
+            throw std::logic_error(
+                "internal: draw " + std::to_string(d) + " gives " + std::to_string(sources) +
+                " vertex sources; a draw gives positions, clipPositions or clipPositionsOf");
         const size_t n = draw.vertices();
         screen_[d].resize(n);
         for (size_t first = 0; first < n; first += kBlock)

@@ -76,9 +76,12 @@ struct DrawCall {
     }
     size_t vertices() const {
         switch (vertexSource()) {
-            case VertexSource::ClipPositionsOf: return vertexCount;
-            case VertexSource::ClipPositions: return clipPositions.size();
-            case VertexSource::Positions: break;
+            case VertexSource::ClipPositionsOf:
+                return vertexCount;
+            case VertexSource::ClipPositions:
+                return clipPositions.size();
+            case VertexSource::Positions:
+                break;
         }
         return positions.size();
     }

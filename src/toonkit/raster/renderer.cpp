@@ -3,9 +3,9 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
-#include <limits>
 #include <cstddef>
 #include <cstring>
+#include <limits>
 #if defined(__SSE2__)
 #include <immintrin.h>
 #endif
@@ -41,10 +41,12 @@ struct MeshFrame {
 // normalFromObject and clipFromObject times the glm vectors give them, in glm's order of
 // operations, so the same bits the rasterizer computes for this draw), written to `out`.
 // Plain loops over the block so that the compiler vectorizes them.
-void transformVertices(const glm::mat4& W, const glm::mat3& N, const glm::mat4& C, const glm::vec3* positions,
-                       const glm::vec3* normals, size_t count, MeshFrame::ShadeVertex* out) {
+void transformVertices(const glm::mat4& W, const glm::mat3& N, const glm::mat4& C,
+                       const glm::vec3* positions, const glm::vec3* normals, size_t count,
+                       MeshFrame::ShadeVertex* out) {
     constexpr size_t kLanes = 64;
-    static_assert(sizeof(MeshFrame::ShadeVertex) == 9 * sizeof(float) && sizeof(glm::vec3) == 3 * sizeof(float));
+    static_assert(sizeof(MeshFrame::ShadeVertex) == 9 * sizeof(float) &&
+                  sizeof(glm::vec3) == 3 * sizeof(float));
     static_assert(offsetof(MeshFrame::ShadeVertex, n) == 6 * sizeof(float));
     for (size_t first = 0; first < count; first += kLanes) {
         const size_t m = std::min(kLanes, count - first);
@@ -83,11 +85,15 @@ void transformVertices(const glm::mat4& W, const glm::mat3& N, const glm::mat4& 
 // [c0 c1 c2]_(x,y,w) · k = (ndc, 1) by Cramer's rule (cross(b, c), cross(c, a), cross(a, b)
 // dotted with (ndc, 1), as glm computes them); k is proportional to the barycentrics, so the
 // common determinant cancels.
-inline void barycentricsLane(float ax, float ay, float aw, float bx, float by, float bw, float qx, float qy, float qw,
-                             float ndcX, float ndcY, float& b0, float& b1, float& b2) {
-    const float k0 = ndcX * (by * qw - qy * bw) + ndcY * (bw * qx - qw * bx) + 1.0f * (bx * qy - qx * by);
-    const float k1 = ndcX * (qy * aw - ay * qw) + ndcY * (qw * ax - aw * qx) + 1.0f * (qx * ay - ax * qy);
-    const float k2 = ndcX * (ay * bw - by * aw) + ndcY * (aw * bx - bw * ax) + 1.0f * (ax * by - bx * ay);
+inline void barycentricsLane(float ax, float ay, float aw, float bx, float by, float bw, float qx,
+                             float qy, float qw, float ndcX, float ndcY, float& b0, float& b1,
+                             float& b2) {
+    const float k0 =
+        ndcX * (by * qw - qy * bw) + ndcY * (bw * qx - qw * bx) + 1.0f * (bx * qy - qx * by);
+    const float k1 =
+        ndcX * (qy * aw - ay * qw) + ndcY * (qw * ax - aw * qx) + 1.0f * (qx * ay - ax * qy);
+    const float k2 =
+        ndcX * (ay * bw - by * aw) + ndcY * (aw * bx - bw * ax) + 1.0f * (ax * by - bx * ay);
     const float sum = k0 + k1 + k2;
     const bool ok = sum != 0;
     b0 = ok ? k0 / sum : 1.0f / 3;
@@ -126,8 +132,8 @@ struct ToonRowBatch {
                 const float* v[4];
                 for (int l = 0; l < 4; ++l) v[l] = &vertex[k][i + l]->cx;
                 for (int f = 0; f < 8; f += 4) {
-                    __m128 r0 = _mm_loadu_ps(v[0] + f), r1 = _mm_loadu_ps(v[1] + f), r2 = _mm_loadu_ps(v[2] + f),
-                           r3 = _mm_loadu_ps(v[3] + f);
+                    __m128 r0 = _mm_loadu_ps(v[0] + f), r1 = _mm_loadu_ps(v[1] + f),
+                           r2 = _mm_loadu_ps(v[2] + f), r3 = _mm_loadu_ps(v[3] + f);
                     _MM_TRANSPOSE4_PS(r0, r1, r2, r3);
                     _mm_storeu_ps(&field[f][k][i], r0);
                     _mm_storeu_ps(&field[f + 1][k][i], r1);
@@ -153,8 +159,8 @@ struct ToonRowBatch {
         float b0[kShadeBatch], b1[kShadeBatch], b2[kShadeBatch];
         for (int i = 0; i < n; ++i) {
             const float ndcX = 2.0f * (pixelX[i] + 0.5f) / width - 1.0f;
-            barycentricsLane(cx[0][i], cy[0][i], cw[0][i], cx[1][i], cy[1][i], cw[1][i], cx[2][i], cy[2][i], cw[2][i], ndcX,
-                             ndcY, b0[i], b1[i], b2[i]);
+            barycentricsLane(cx[0][i], cy[0][i], cw[0][i], cx[1][i], cy[1][i], cw[1][i], cx[2][i],
+                             cy[2][i], cw[2][i], ndcX, ndcY, b0[i], b1[i], b2[i]);
         }
         float* outP[3] = {shade.px, shade.py, shade.pz};
         float* outN[3] = {shade.nx, shade.ny, shade.nz};
@@ -200,14 +206,15 @@ struct ShadowLookup {
         const float texel = frame.shadowTexelWorld, range = frame.shadowDepthRange;
         int texelIndex[kShadeBatch];
         float depth[kShadeBatch], lit[kShadeBatch];
-        const float *__restrict bnx = b.nx, *__restrict bny = b.ny, *__restrict bnz = b.nz;
-        const float *__restrict bpx = b.px, *__restrict bpy = b.py, *__restrict bpz = b.pz;
+        const float* __restrict bnx = b.nx, * __restrict bny = b.ny, * __restrict bnz = b.nz;
+        const float* __restrict bpx = b.px, * __restrict bpy = b.py, * __restrict bpz = b.pz;
         for (int i = 0; i < n; ++i) {
             const float nx = bnx[i], ny = bny[i], nz = bnz[i];
             const float len = std::sqrt(nx * nx + ny * ny + nz * nz);
             const float cosTheta = len > 0 ? (nx * Lx + ny * Ly + nz * Lz) / len : 1.0f;
             const float sin2 = 1 - cosTheta * cosTheta;
-            const float tangent = std::sqrt((0.0f < sin2) ? sin2 : 0.0f) / cosTheta;  // std::max(0, sin2)
+            const float tangent =
+                std::sqrt((0.0f < sin2) ? sin2 : 0.0f) / cosTheta;  // std::max(0, sin2)
             const float slope = 8.0f < tangent ? 8.0f : tangent;
             const float biasWorld = texel * (1.0f + slope);
             // lightClipFromWorld × (p, 1), in glm's order of operations.
@@ -235,43 +242,52 @@ struct ShadowLookup {
 
 }  // namespace
 
-glm::vec3 perspectiveBarycentrics(const glm::vec4& c0, const glm::vec4& c1, const glm::vec4& c2, glm::vec2 ndc) {
+glm::vec3 perspectiveBarycentrics(const glm::vec4& c0, const glm::vec4& c1, const glm::vec4& c2,
+                                  glm::vec2 ndc) {
     glm::vec3 b;
-    barycentricsLane(c0.x, c0.y, c0.w, c1.x, c1.y, c1.w, c2.x, c2.y, c2.w, ndc.x, ndc.y, b.x, b.y, b.z);
+    barycentricsLane(c0.x, c0.y, c0.w, c1.x, c1.y, c1.w, c2.x, c2.y, c2.w, ndc.x, ndc.y, b.x, b.y,
+                     b.z);
     return b;
 }
 
 void validateRenderOptions(const RenderOptions& o) {
-    if (o.width <= 0 || o.height <= 0) usageError("--width/--height must be positive, got " + std::to_string(o.width) + "x" + std::to_string(o.height));
+    if (o.width <= 0 || o.height <= 0)
+        usageError("--width/--height must be positive, got " + std::to_string(o.width) + "x" +
+                   std::to_string(o.height));
     if (o.width > kMaxImageSide || o.height > kMaxImageSide)
-        usageError("--width/--height " + std::to_string(o.width) + "x" + std::to_string(o.height) + " is over the cap of " +
-                   std::to_string(kMaxImageSide) + " pixels per side");
+        usageError("--width/--height " + std::to_string(o.width) + "x" + std::to_string(o.height) +
+                   " is over the cap of " + std::to_string(kMaxImageSide) + " pixels per side");
     if (o.samples != 1 && o.samples != 4 && o.samples != 9 && o.samples != 16)
-        usageError("--samples must be 1, 4, 9 or 16 (an n×n grid per pixel), got " + std::to_string(o.samples));
+        usageError("--samples must be 1, 4, 9 or 16 (an n×n grid per pixel), got " +
+                   std::to_string(o.samples));
     int n = static_cast<int>(std::lround(std::sqrt(o.samples)));
     if (int64_t(o.width) * o.height * n * n > kMaxRenderPixels)
-        usageError("--width × --height × --samples = " + std::to_string(int64_t(o.width) * o.height * n * n) +
-                   " pixels is over the cap of " + std::to_string(kMaxRenderPixels) + " (the memory a render may take)");
+        usageError("--width × --height × --samples = " +
+                   std::to_string(int64_t(o.width) * o.height * n * n) +
+                   " pixels is over the cap of " + std::to_string(kMaxRenderPixels) +
+                   " (the memory a render may take)");
     if (o.shadowMapSize < 16 || o.shadowMapSize > 16384)
-        usageError("--shadow-map-size must be between 16 and 16384, got " + std::to_string(o.shadowMapSize));
+        usageError("--shadow-map-size must be between 16 and 16384, got " +
+                   std::to_string(o.shadowMapSize));
 }
 
-Image Renderer::render(const Scene& scene, const std::vector<Material>& materials, const RenderOptions& options,
-                       RenderStats* stats) {
+Image Renderer::render(const Scene& scene, const std::vector<Material>& materials,
+                       const RenderOptions& options, RenderStats* stats) {
     Image out;
     renderInto(scene, materials, options, stats, &out, nullptr);
     return out;
 }
 
-Image8 Renderer::render8(const Scene& scene, const std::vector<Material>& materials, const RenderOptions& options,
-                         RenderStats* stats) {
+Image8 Renderer::render8(const Scene& scene, const std::vector<Material>& materials,
+                         const RenderOptions& options, RenderStats* stats) {
     Image8 out;
     renderInto(scene, materials, options, stats, nullptr, &out);
     return out;
 }
 
-void Renderer::renderInto(const Scene& scene, const std::vector<Material>& materials, const RenderOptions& options,
-                          RenderStats* statsOut, Image* floatOut, Image8* byteOut) {
+void Renderer::renderInto(const Scene& scene, const std::vector<Material>& materials,
+                          const RenderOptions& options, RenderStats* statsOut, Image* floatOut,
+                          Image8* byteOut) {
     validateRenderOptions(options);
     if (materials.size() != scene.materialSlots.size())
         throw Error("internal: " + std::to_string(materials.size()) + " materials for " +
@@ -303,11 +319,13 @@ void Renderer::renderInto(const Scene& scene, const std::vector<Material>& mater
         MeshFrame& mf = meshes[i];
         mf.shade.resize(n);
         mf.outline = options.outlines && mat.enableOutline;
-        for (size_t first = 0; first < n; first += kBlock) blocks.push_back({i, first, std::min(kBlock, n - first)});
+        for (size_t first = 0; first < n; first += kBlock)
+            blocks.push_back({i, first, std::min(kBlock, n - first)});
     }
     pool_.parallelFor(scene.meshes.size(), [&](size_t i, unsigned) {
         const MeshInstance& mesh = scene.meshes[i];
-        if (meshes[i].outline && materials[mesh.materialSlot].outlineNormals == OutlineNormals::Smooth)
+        if (meshes[i].outline &&
+            materials[mesh.materialSlot].outlineNormals == OutlineNormals::Smooth)
             smoothNormals[i] = smoothOutlineNormals(mesh.objectPositions, mesh.objectNormals);
     });
     pool_.parallelFor(blocks.size(), [&](size_t b, unsigned) {
@@ -315,8 +333,9 @@ void Renderer::renderInto(const Scene& scene, const std::vector<Material>& mater
         const MeshInstance& mesh = scene.meshes[block.mesh];
         MeshFrame& mf = meshes[block.mesh];
         const glm::mat3& nfo = normalFromObject[block.mesh];
-        transformVertices(mesh.worldFromObject, nfo, clipFromObject[block.mesh], &mesh.objectPositions[block.first],
-                          &mesh.objectNormals[block.first], block.count, &mf.shade[block.first]);
+        transformVertices(mesh.worldFromObject, nfo, clipFromObject[block.mesh],
+                          &mesh.objectPositions[block.first], &mesh.objectNormals[block.first],
+                          block.count, &mf.shade[block.first]);
     });
 
     // Outline hulls: their clip positions come in blocks as the rasterizer projects them.
@@ -324,13 +343,16 @@ void Renderer::renderInto(const Scene& scene, const std::vector<Material>& mater
     for (size_t i = 0; i < scene.meshes.size(); ++i) {
         if (!meshes[i].outline) continue;
         const MeshInstance& mesh = scene.meshes[i];
-        const auto& outlineNormals = smoothNormals[i].empty() ? mesh.objectNormals : smoothNormals[i];
-        hullClip[i] = [&mat = materials[mesh.materialSlot], xf = OutlineTransform{mesh.worldFromObject, normalFromObject[i],
-                                                                                   frame.clipFromWorld, frame.aspect},
+        const auto& outlineNormals =
+            smoothNormals[i].empty() ? mesh.objectNormals : smoothNormals[i];
+        hullClip[i] = [&mat = materials[mesh.materialSlot],
+                       xf = OutlineTransform{mesh.worldFromObject, normalFromObject[i],
+                                             frame.clipFromWorld, frame.aspect},
                        positions = std::span<const glm::vec3>(mesh.objectPositions),
-                       normals = std::span<const glm::vec3>(outlineNormals)](size_t first, size_t count, glm::vec4* out) {
-            outlineClipPositions(mat, xf, positions.subspan(first, count), normals.subspan(first, count),
-                                 std::span<glm::vec4>(out, count));
+                       normals = std::span<const glm::vec3>(outlineNormals)](
+                          size_t first, size_t count, glm::vec4* out) {
+            outlineClipPositions(mat, xf, positions.subspan(first, count),
+                                 normals.subspan(first, count), std::span<glm::vec4>(out, count));
         };
     }
 
@@ -344,9 +366,16 @@ void Renderer::renderInto(const Scene& scene, const std::vector<Material>& mater
         shadowMap.reset(options.shadowMapSize, options.shadowMapSize, false);
         std::vector<DrawCall> draws;
         for (size_t i = 0; i < scene.meshes.size(); ++i)
-            draws.push_back({scene.meshes[i].objectPositions, frame.lightClipFromWorld * scene.meshes[i].worldFromObject, {},
-                             scene.meshes[i].indices, scene.meshes[i].closed ? Cull::Back : Cull::None,
-                             isMirrored(scene.meshes[i].worldFromObject), 0, scene.meshes[i].clusters, nullptr, 0});
+            draws.push_back({scene.meshes[i].objectPositions,
+                             frame.lightClipFromWorld * scene.meshes[i].worldFromObject,
+                             {},
+                             scene.meshes[i].indices,
+                             scene.meshes[i].closed ? Cull::Back : Cull::None,
+                             isMirrored(scene.meshes[i].worldFromObject),
+                             0,
+                             scene.meshes[i].clusters,
+                             nullptr,
+                             0});
         stats.shadowPass = raster_.draw(draws, shadowMap);
         stats.shadowMs = msSince(ts);
     }
@@ -364,24 +393,44 @@ void Renderer::renderInto(const Scene& scene, const std::vector<Material>& mater
     for (size_t i = 0; i < scene.meshes.size(); ++i) {
         if (!meshes[i].outline) continue;
         bool mirrored = isMirrored(scene.meshes[i].worldFromObject);
-        draws.push_back({{}, glm::mat4(1.0f), {}, scene.meshes[i].indices, Cull::Front, mirrored, nextId, {}, &hullClip[i],
+        draws.push_back({{},
+                         glm::mat4(1.0f),
+                         {},
+                         scene.meshes[i].indices,
+                         Cull::Front,
+                         mirrored,
+                         nextId,
+                         {},
+                         &hullClip[i],
                          scene.meshes[i].objectPositions.size()});
-        infos.push_back({nextId, nextId + static_cast<uint32_t>(scene.meshes[i].triangleCount()), i, true});
+        infos.push_back(
+            {nextId, nextId + static_cast<uint32_t>(scene.meshes[i].triangleCount()), i, true});
         nextId += static_cast<uint32_t>(scene.meshes[i].triangleCount());
     }
     for (size_t i = 0; i < scene.meshes.size(); ++i) {
         bool mirrored = isMirrored(scene.meshes[i].worldFromObject);
-        draws.push_back({scene.meshes[i].objectPositions, clipFromObject[i], {}, scene.meshes[i].indices, Cull::Back,
-                         mirrored, nextId, scene.meshes[i].clusters, nullptr, 0});
-        infos.push_back({nextId, nextId + static_cast<uint32_t>(scene.meshes[i].triangleCount()), i, false});
+        draws.push_back({scene.meshes[i].objectPositions,
+                         clipFromObject[i],
+                         {},
+                         scene.meshes[i].indices,
+                         Cull::Back,
+                         mirrored,
+                         nextId,
+                         scene.meshes[i].clusters,
+                         nullptr,
+                         0});
+        infos.push_back(
+            {nextId, nextId + static_cast<uint32_t>(scene.meshes[i].triangleCount()), i, false});
         nextId += static_cast<uint32_t>(scene.meshes[i].triangleCount());
     }
     // Shading, once per visible pixel, band by band as the rasterizer completes them,
     // straight into the 8-bit result when that is what is wanted and nothing is resolved.
     const bool direct8 = byteOut && ss == 1;
     Image hi;
-    if (direct8) *byteOut = Image8(W, H);
-    else hi = Image(W, H, Image::Uninitialized{});
+    if (direct8)
+        *byteOut = Image8(W, H);
+    else
+        hi = Image(W, H, Image::Uninitialized{});
     auto store = [&](int x, int y, float r, float g, float b, float a) {
         if (direct8) {
             uint8_t* o = byteOut->at(x, y);
@@ -397,22 +446,25 @@ void Renderer::renderInto(const Scene& scene, const std::vector<Material>& mater
             o[3] = a;
         }
     };
-    const glm::vec4 background = options.background ? glm::vec4(*options.background, 1) : glm::vec4(0);
+    const glm::vec4 background =
+        options.background ? glm::vec4(*options.background, 1) : glm::vec4(0);
     // Constant colours quantized once, not per pixel.
     auto pack8 = [](const glm::vec4& c) {
-        return uint32_t(quantize8(c.r)) | uint32_t(quantize8(c.g)) << 8 | uint32_t(quantize8(c.b)) << 16 |
-               uint32_t(quantize8(c.a)) << 24;
+        return uint32_t(quantize8(c.r)) | uint32_t(quantize8(c.g)) << 8 |
+               uint32_t(quantize8(c.b)) << 16 | uint32_t(quantize8(c.a)) << 24;
     };
     const uint32_t background8 = pack8(background);
     std::vector<uint32_t> outline8;
-    for (const Material& m : materials) outline8.push_back(pack8(glm::clamp(m.outlineColor, 0.0f, 1.0f)));
+    for (const Material& m : materials)
+        outline8.push_back(pack8(glm::clamp(m.outlineColor, 0.0f, 1.0f)));
     auto store8 = [&](int x, int y, uint32_t rgba) { std::memcpy(byteOut->at(x, y), &rgba, 4); };
     const ShadeBatchLight light{frame.shadingEye, scene.light.towardsLight, scene.light.radiance()};
     std::vector<PreparedMaterial> prepared;
     for (const Material& m : materials) prepared.push_back(prepareMaterial(m));
     std::vector<uint32_t>* labels = ss == 1 ? options.labels : nullptr;
     if (labels) labels->assign(static_cast<size_t>(W) * H, 0u);
-    ShadowLookup shadowLookup{options.shadows ? &shadowMap : nullptr, frame, options.shadowMapSize, scene.light.towardsLight};
+    ShadowLookup shadowLookup{options.shadows ? &shadowMap : nullptr, frame, options.shadowMapSize,
+                              scene.light.towardsLight};
     std::vector<uint64_t> shadedPerRow(H, 0);
     std::vector<double> shadeCpuMs(pool_.threadCount(), 0.0);
     auto shadeRow = [&](int y, const uint32_t* idRow) {
@@ -434,30 +486,36 @@ void Renderer::renderInto(const Scene& scene, const std::vector<Material>& mater
                 uint32_t packed[kShadeBatch];
                 for (int i = 0; i < sb.count; ++i)
                     packed[i] = uint32_t(quantize8(sb.r[i])) | uint32_t(quantize8(sb.g[i])) << 8 |
-                                uint32_t(quantize8(sb.b[i])) << 16 | uint32_t(quantize8(sb.a[i])) << 24;
+                                uint32_t(quantize8(sb.b[i])) << 16 |
+                                uint32_t(quantize8(sb.a[i])) << 24;
                 for (int i = 0; i < sb.count; ++i) store8(batch.pixelX[i], y, packed[i]);
             } else {
                 for (int i = 0; i < sb.count; ++i)
-                    store(batch.pixelX[i], y, glm::clamp(sb.r[i], 0.0f, 1.0f), glm::clamp(sb.g[i], 0.0f, 1.0f),
-                          glm::clamp(sb.b[i], 0.0f, 1.0f), glm::clamp(sb.a[i], 0.0f, 1.0f));
+                    store(batch.pixelX[i], y, glm::clamp(sb.r[i], 0.0f, 1.0f),
+                          glm::clamp(sb.g[i], 0.0f, 1.0f), glm::clamp(sb.b[i], 0.0f, 1.0f),
+                          glm::clamp(sb.a[i], 0.0f, 1.0f));
             }
             if (labelRow)
                 for (int i = 0; i < sb.count; ++i)
-                    labelRow[batch.pixelX[i]] = pixelLabel(batchSlot, static_cast<ToonBand>(sb.band[i]));
+                    labelRow[batch.pixelX[i]] =
+                        pixelLabel(batchSlot, static_cast<ToonBand>(sb.band[i]));
             batch.clear();
         };
         for (int x = 0; x < W; ++x) {
             const uint32_t id = idRow[x];
             if (id == 0) {
-                if (direct8) store8(x, y, background8);
-                else store(x, y, background.r, background.g, background.b, background.a);
+                if (direct8)
+                    store8(x, y, background8);
+                else
+                    store(x, y, background.r, background.g, background.b, background.a);
                 continue;
             }
             ++shaded;
             const uint32_t key = id - 1;
             if (key < current->idBase || key >= current->idEnd) {
-                auto it = std::upper_bound(infos.begin(), infos.end(), key,
-                                           [](uint32_t k, const DrawInfo& d) { return k < d.idBase; });
+                auto it =
+                    std::upper_bound(infos.begin(), infos.end(), key,
+                                     [](uint32_t k, const DrawInfo& d) { return k < d.idBase; });
                 current = &*(it - 1);
             }
             const DrawInfo& info = *current;
@@ -466,7 +524,8 @@ void Renderer::renderInto(const Scene& scene, const std::vector<Material>& mater
                 if (direct8) {
                     store8(x, y, outline8[mesh.materialSlot]);
                 } else {
-                    const glm::vec4 c = glm::clamp(materials[mesh.materialSlot].outlineColor, 0.0f, 1.0f);
+                    const glm::vec4 c =
+                        glm::clamp(materials[mesh.materialSlot].outlineColor, 0.0f, 1.0f);
                     store(x, y, c.r, c.g, c.b, c.a);
                 }
                 if (labelRow) labelRow[x] = pixelLabel(mesh.materialSlot, ToonBand::Outline);
@@ -483,7 +542,8 @@ void Renderer::renderInto(const Scene& scene, const std::vector<Material>& mater
     };
     stats.mainPass = raster_.drawBands(draws, W, H, [&](const BandView& band, unsigned thread) {
         const auto t = Clock::now();
-        for (int r = 0; r < band.rows; ++r) shadeRow(band.y0 + r, band.ids + static_cast<size_t>(r) * W);
+        for (int r = 0; r < band.rows; ++r)
+            shadeRow(band.y0 + r, band.ids + static_cast<size_t>(r) * W);
         shadeCpuMs[thread] += msSince(t);
     });
     stats.mainMs = msSince(tm);
@@ -494,8 +554,10 @@ void Renderer::renderInto(const Scene& scene, const std::vector<Material>& mater
     if (floatOut && ss == 1) {
         *floatOut = std::move(hi);
     } else if (!direct8) {
-        if (floatOut) *floatOut = Image(options.width, options.height, Image::Uninitialized{});
-        else *byteOut = Image8(options.width, options.height);
+        if (floatOut)
+            *floatOut = Image(options.width, options.height, Image::Uninitialized{});
+        else
+            *byteOut = Image8(options.width, options.height);
         const float inv = 1.0f / float(ss * ss);
         pool_.parallelFor(static_cast<size_t>(options.height), [&](size_t y, unsigned) {
             for (int x = 0; x < options.width; ++x) {

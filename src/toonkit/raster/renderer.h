@@ -17,7 +17,7 @@ namespace toonkit {
 
 struct RenderOptions {
     int width = 640, height = 480;
-    int samples = 1;  // per pixel: 1, 4, 9 or 16 (an n×n grid, box-filtered)
+    int samples = 1;                      // per pixel: 1, 4, 9 or 16 (an n×n grid, box-filtered)
     std::optional<glm::vec3> background;  // none: black with alpha 0
     int shadowMapSize = kDefaultShadowMapSize;
     bool shadows = true;   // off: s = 1 everywhere and no shadow pass (benchmarks)
@@ -28,11 +28,14 @@ struct RenderOptions {
 };
 
 // 0 is the background; otherwise (material slot + 1) × 8 + band.
-inline uint32_t pixelLabel(int slot, ToonBand band) { return (static_cast<uint32_t>(slot) + 1) * 8 + static_cast<uint32_t>(band); }
+inline uint32_t pixelLabel(int slot, ToonBand band) {
+    return (static_cast<uint32_t>(slot) + 1) * 8 + static_cast<uint32_t>(band);
+}
 
 // Limits on what one render may ask for, named in messages.
 constexpr int kMaxImageSide = 16384;
-constexpr int64_t kMaxRenderPixels = int64_t(1) << 27;  // after supersampling: 128 Mpixel, ~1.5 GiB of buffers
+constexpr int64_t kMaxRenderPixels = int64_t(1)
+                                     << 27;  // after supersampling: 128 Mpixel, ~1.5 GiB of buffers
 
 struct RenderStats {
     // Wall times of the stages; the main pass rasterizes the outline hulls and the toon
@@ -48,25 +51,27 @@ struct RenderStats {
 // Perspective-correct barycentrics of the point at `ndc` in the triangle given by its clip
 // positions, straight from clip space (2D homogeneous rasterization, Olano & Greer 1997):
 // valid for triangles that cross the near plane too.
-glm::vec3 perspectiveBarycentrics(const glm::vec4& c0, const glm::vec4& c1, const glm::vec4& c2, glm::vec2 ndc);
+glm::vec3 perspectiveBarycentrics(const glm::vec4& c0, const glm::vec4& c1, const glm::vec4& c2,
+                                  glm::vec2 ndc);
 
 // Checks the options (sizes, samples) and throws a usage error naming the option.
 void validateRenderOptions(const RenderOptions& options);
 
 class Renderer {
-public:
+  public:
     explicit Renderer(ThreadPool& pool) : pool_(pool), raster_(pool) {}
     // `materials` has one entry per scene material slot.
-    Image render(const Scene& scene, const std::vector<Material>& materials, const RenderOptions& options,
-                 RenderStats* stats = nullptr);
+    Image render(const Scene& scene, const std::vector<Material>& materials,
+                 const RenderOptions& options, RenderStats* stats = nullptr);
     // The same image as quantize8() of render()'s, pixel for pixel, written as 8 bits
     // directly (a quarter of the memory: what a PNG needs).
-    Image8 render8(const Scene& scene, const std::vector<Material>& materials, const RenderOptions& options,
-                   RenderStats* stats = nullptr);
+    Image8 render8(const Scene& scene, const std::vector<Material>& materials,
+                   const RenderOptions& options, RenderStats* stats = nullptr);
 
-private:
-    void renderInto(const Scene& scene, const std::vector<Material>& materials, const RenderOptions& options,
-                    RenderStats* stats, Image* floatOut, Image8* byteOut);
+  private:
+    void renderInto(const Scene& scene, const std::vector<Material>& materials,
+                    const RenderOptions& options, RenderStats* stats, Image* floatOut,
+                    Image8* byteOut);
 
     ThreadPool& pool_;
     Rasterizer raster_;

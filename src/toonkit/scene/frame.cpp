@@ -11,7 +11,8 @@
 
 namespace toonkit {
 
-FrameSetup computeFrameSetup(const Scene& scene, int width, int height, int shadowMapSize, const Bounds* knownBounds) {
+FrameSetup computeFrameSetup(const Scene& scene, int width, int height, int shadowMapSize,
+                             const Bounds* knownBounds) {
     FrameSetup f;
     f.aspect = float(width) / float(height);
     const Bounds bounds = knownBounds ? *knownBounds : scene.worldBounds();
@@ -37,9 +38,12 @@ FrameSetup computeFrameSetup(const Scene& scene, int width, int height, int shad
         f.ymag = cam.ymag;
         f.xmag = cam.ymag * f.aspect;
         f.clipFromView = glm::ortho(-f.xmag, f.xmag, -f.ymag, f.ymag, f.znear, f.zfar);
-        const float reach = std::max({bounds.empty() ? 0.0f : bounds.radius() + glm::distance(bounds.center(), f.cameraPosition),
-                                      f.ymag, f.zfar, 1e-30f});
-        f.shadingEye = f.cameraPosition + glm::normalize(glm::vec3(cam.worldFromCamera[2])) * (reach * 1e5f);
+        const float reach = std::max(
+            {bounds.empty() ? 0.0f
+                            : bounds.radius() + glm::distance(bounds.center(), f.cameraPosition),
+             f.ymag, f.zfar, 1e-30f});
+        f.shadingEye =
+            f.cameraPosition + glm::normalize(glm::vec3(cam.worldFromCamera[2])) * (reach * 1e5f);
     } else {
         f.clipFromView = glm::perspective(f.yfov, f.aspect, f.znear, f.zfar);
     }
@@ -63,7 +67,8 @@ FrameSetup computeFrameSetup(const Scene& scene, int width, int height, int shad
         frustumLs.extend(glm::vec3(lightFromWorld * (w / w.w)));
     }
     glm::vec3 lo = sceneLs.lo, hi = sceneLs.hi;
-    glm::vec2 flo = glm::max(glm::vec2(lo), glm::vec2(frustumLs.lo)), fhi = glm::min(glm::vec2(hi), glm::vec2(frustumLs.hi));
+    glm::vec2 flo = glm::max(glm::vec2(lo), glm::vec2(frustumLs.lo)),
+              fhi = glm::min(glm::vec2(hi), glm::vec2(frustumLs.hi));
     if (flo.x < fhi.x && flo.y < fhi.y) {
         lo.x = flo.x;
         lo.y = flo.y;
@@ -92,13 +97,15 @@ Bounds parallelWorldBounds(const Scene& scene, ThreadPool& pool) {
     std::vector<Block> blocks;
     constexpr size_t kBlock = 65536;
     for (size_t i = 0; i < scene.meshes.size(); ++i)
-        for (size_t first = 0, n = scene.meshes[i].objectPositions.size(); first < n; first += kBlock)
+        for (size_t first = 0, n = scene.meshes[i].objectPositions.size(); first < n;
+             first += kBlock)
             blocks.push_back({i, first, std::min(kBlock, n - first)});
     std::vector<Bounds> partial(blocks.size());
     pool.parallelFor(blocks.size(), [&](size_t b, unsigned) {
         const MeshInstance& m = scene.meshes[blocks[b].mesh];
         const glm::mat4& W = m.worldFromObject;
-        // worldFromObject × (p, 1) in glm's order of operations, 64 at a time so that it vectorizes.
+        // worldFromObject × (p, 1) in glm's order of operations, 64 at a time so that it
+        // vectorizes.
         constexpr size_t kLanes = 64;
         float lo[3][kLanes], hi[3][kLanes];
         for (int k = 0; k < 3; ++k)

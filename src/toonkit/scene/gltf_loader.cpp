@@ -28,8 +28,8 @@ namespace toonkit {
 namespace {
 
 // Textures are not part of the HBToon model; images are not decoded.
-bool skipImage(tinygltf::Image*, const int, std::string*, std::string*, int, int, const unsigned char*, int,
-               void*) {
+bool skipImage(tinygltf::Image*, const int, std::string*, std::string*, int, int,
+               const unsigned char*, int, void*) {
     return true;
 }
 
@@ -41,7 +41,7 @@ std::string oneLine(std::string s) {
 }
 
 class Loader {
-public:
+  public:
     Loader(const tinygltf::Model& model, const std::string& path, Diagnostics& diag)
         : model_(model), path_(path), diag_(diag) {}
 
@@ -62,17 +62,22 @@ public:
         using namespace gltf_ct;
         const auto& mesh = model_.meshes[meshIndex];
         const auto& prim = mesh.primitives[primIndex];
-        std::string label = "mesh " + std::to_string(meshIndex) + (mesh.name.empty() ? "" : " '" + mesh.name + "'") +
-                            " primitive " + std::to_string(primIndex);
-        const std::string objectName = node.name.empty() ? (mesh.name.empty() ? label : mesh.name) : node.name;
+        std::string label = "mesh " + std::to_string(meshIndex) +
+                            (mesh.name.empty() ? "" : " '" + mesh.name + "'") + " primitive " +
+                            std::to_string(primIndex);
+        const std::string objectName =
+            node.name.empty() ? (mesh.name.empty() ? label : mesh.name) : node.name;
         int mode = prim.mode < 0 ? TINYGLTF_MODE_TRIANGLES : prim.mode;
         if (mode != TINYGLTF_MODE_TRIANGLES && mode != TINYGLTF_MODE_TRIANGLE_STRIP &&
             mode != TINYGLTF_MODE_TRIANGLE_FAN) {
-            drop("points and lines are not drawn (toonkit draws triangles)", "'" + objectName + "' (" + label + ")");
+            drop("points and lines are not drawn (toonkit draws triangles)",
+                 "'" + objectName + "' (" + label + ")");
             return;
         }
         for (const auto& [attr, acc] : prim.attributes)
-            if (attr.rfind("COLOR_", 0) == 0) drop("vertex colours are not used (HBToon has no vertex colour input)", "'" + objectName + "'");
+            if (attr.rfind("COLOR_", 0) == 0)
+                drop("vertex colours are not used (HBToon has no vertex colour input)",
+                     "'" + objectName + "'");
         auto posIt = prim.attributes.find("POSITION");
         if (posIt == prim.attributes.end()) fail(path_, label + " has no POSITION");
         // Every instance holds its own copy, so the cap counts instanced vertices.
@@ -88,53 +93,67 @@ public:
         std::vector<glm::dvec3> positions, normals;
         {
             std::vector<float> f =
-                reader_.readFloats(posIt->second, TINYGLTF_TYPE_VEC3, {kFloat, kByte, kUByte, kShort, kUShort}, label + " POSITION");
+                reader_.readFloats(posIt->second, TINYGLTF_TYPE_VEC3,
+                                   {kFloat, kByte, kUByte, kShort, kUShort}, label + " POSITION");
             positions.resize(f.size() / 3);
-            for (size_t i = 0; i < positions.size(); ++i) positions[i] = glm::dvec3(f[3 * i], f[3 * i + 1], f[3 * i + 2]);
+            for (size_t i = 0; i < positions.size(); ++i)
+                positions[i] = glm::dvec3(f[3 * i], f[3 * i + 1], f[3 * i + 2]);
         }
         const size_t vertexCount = positions.size();
         auto nIt = prim.attributes.find("NORMAL");
         const bool hasNormals = nIt != prim.attributes.end();
         if (hasNormals) {
-            std::vector<float> f = reader_.readFloats(nIt->second, TINYGLTF_TYPE_VEC3, {kFloat, kByte, kShort}, label + " NORMAL");
+            std::vector<float> f = reader_.readFloats(nIt->second, TINYGLTF_TYPE_VEC3,
+                                                      {kFloat, kByte, kShort}, label + " NORMAL");
             if (f.size() / 3 != vertexCount)
-                fail(path_, label + ": NORMAL has " + std::to_string(f.size() / 3) + " elements, POSITION " +
-                                std::to_string(vertexCount));
+                fail(path_, label + ": NORMAL has " + std::to_string(f.size() / 3) +
+                                " elements, POSITION " + std::to_string(vertexCount));
             normals.resize(vertexCount);
-            for (size_t i = 0; i < vertexCount; ++i) normals[i] = glm::dvec3(f[3 * i], f[3 * i + 1], f[3 * i + 2]);
+            for (size_t i = 0; i < vertexCount; ++i)
+                normals[i] = glm::dvec3(f[3 * i], f[3 * i + 1], f[3 * i + 2]);
         }
         if (!prim.targets.empty()) {
             const auto& weights = !node.weights.empty() ? node.weights : mesh.weights;
-            if (applyMorphTargets(reader_, prim, weights, label, positions, hasNormals ? &normals : nullptr))
+            if (applyMorphTargets(reader_, prim, weights, label, positions,
+                                  hasNormals ? &normals : nullptr))
                 posed_.push_back("'" + objectName + "' morphed");
         }
         glm::dmat4 world = worldFromObject;
         if (node.skin >= 0) {
-            applySkin(reader_, model_, prim, node.skin, nodeWorld_, path_, label, positions, hasNormals ? &normals : nullptr);
-            world = glm::dmat4(1);  // the skin's joints place the mesh; the node's own transform does not apply
+            applySkin(reader_, model_, prim, node.skin, nodeWorld_, path_, label, positions,
+                      hasNormals ? &normals : nullptr);
+            world = glm::dmat4(
+                1);  // the skin's joints place the mesh; the node's own transform does not apply
             posed_.push_back("'" + objectName + "' skinned");
         }
 
         std::vector<uint32_t> raw;
         if (prim.indices >= 0) {
-            raw = reader_.readUints(prim.indices, TINYGLTF_TYPE_SCALAR, {kUByte, kUShort, kUInt}, label + " indices");
+            raw = reader_.readUints(prim.indices, TINYGLTF_TYPE_SCALAR, {kUByte, kUShort, kUInt},
+                                    label + " indices");
             for (size_t i = 0; i < raw.size(); ++i)
                 if (raw[i] >= vertexCount)
-                    fail(path_, label + " index " + std::to_string(i) + " is " + std::to_string(raw[i]) +
-                                    ", but there are only " + std::to_string(vertexCount) + " vertices");
+                    fail(path_, label + " index " + std::to_string(i) + " is " +
+                                    std::to_string(raw[i]) + ", but there are only " +
+                                    std::to_string(vertexCount) + " vertices");
         } else {
             raw.resize(vertexCount);
             for (uint32_t i = 0; i < vertexCount; ++i) raw[i] = i;
         }
         if (mode == TINYGLTF_MODE_TRIANGLES) {
-            if (raw.size() % 3) diag_.warn(path_ + ": " + label + " has a vertex count that is not a multiple of 3; the rest is ignored");
+            if (raw.size() % 3)
+                diag_.warn(path_ + ": " + label +
+                           " has a vertex count that is not a multiple of 3; the rest is ignored");
             raw.resize(raw.size() / 3 * 3);
             inst.indices = std::move(raw);
         } else {
             for (size_t i = 2; i < raw.size(); ++i) {
-                if (mode == TINYGLTF_MODE_TRIANGLE_FAN) inst.indices.insert(inst.indices.end(), {raw[0], raw[i - 1], raw[i]});
-                else if (i % 2 == 0) inst.indices.insert(inst.indices.end(), {raw[i - 2], raw[i - 1], raw[i]});
-                else inst.indices.insert(inst.indices.end(), {raw[i - 1], raw[i - 2], raw[i]});
+                if (mode == TINYGLTF_MODE_TRIANGLE_FAN)
+                    inst.indices.insert(inst.indices.end(), {raw[0], raw[i - 1], raw[i]});
+                else if (i % 2 == 0)
+                    inst.indices.insert(inst.indices.end(), {raw[i - 2], raw[i - 1], raw[i]});
+                else
+                    inst.indices.insert(inst.indices.end(), {raw[i - 1], raw[i - 2], raw[i]});
             }
         }
 
@@ -154,12 +173,15 @@ public:
                 }
             }
             positions = std::move(flatPositions);
-            for (size_t i = 0; i < inst.indices.size(); ++i) inst.indices[i] = static_cast<uint32_t>(i);
-            diag_.note(path_ + ": " + label + " has no NORMAL; flat normals, as the glTF spec says");
+            for (size_t i = 0; i < inst.indices.size(); ++i)
+                inst.indices[i] = static_cast<uint32_t>(i);
+            diag_.note(path_ + ": " + label +
+                       " has no NORMAL; flat normals, as the glTF spec says");
         }
         pendingWorld_.push_back(rebaseObject(positions, world));
         inst.objectPositions.resize(positions.size());
-        for (size_t i = 0; i < positions.size(); ++i) inst.objectPositions[i] = glm::vec3(positions[i]);
+        for (size_t i = 0; i < positions.size(); ++i)
+            inst.objectPositions[i] = glm::vec3(positions[i]);
         inst.objectNormals.resize(normals.size());
         for (size_t i = 0; i < normals.size(); ++i) inst.objectNormals[i] = glm::vec3(normals[i]);
         if (hasNormals) repairNormals(inst, label);
@@ -172,13 +194,15 @@ public:
             degenerate += glm::length(glm::cross(b - a, c - a)) == 0;
         }
         if (degenerate)
-            diag_.note(path_ + ": " + label + " has " + std::to_string(degenerate) + " degenerate triangle(s); they draw nothing");
+            diag_.note(path_ + ": " + label + " has " + std::to_string(degenerate) +
+                       " degenerate triangle(s); they draw nothing");
 
         std::string slotName;
         glm::vec4 baseColor(1);
         if (prim.material >= 0) {
             if (prim.material >= static_cast<int>(model_.materials.size()))
-                fail(path_, label + " refers to material " + std::to_string(prim.material) + ", which does not exist");
+                fail(path_, label + " refers to material " + std::to_string(prim.material) +
+                                ", which does not exist");
             const auto& gm = model_.materials[prim.material];
             slotName = gm.name.empty() ? "material" + std::to_string(prim.material) : gm.name;
             const auto& f = gm.pbrMetallicRoughness.baseColorFactor;
@@ -193,8 +217,10 @@ public:
         }
         inst.closed = isClosedSurface(inst.objectPositions, inst.indices);
         inst.clusters = buildTriangleClusters(inst.objectPositions, inst.indices);
-        if (!inst.indices.empty()) scene.meshes.push_back(std::move(inst));
-        else pendingWorld_.pop_back();
+        if (!inst.indices.empty())
+            scene.meshes.push_back(std::move(inst));
+        else
+            pendingWorld_.pop_back();
     }
 
     // Computes missing normals (area-weighted over shared vertices) and repairs zero or
@@ -262,15 +288,20 @@ public:
         glm::dmat4 world = parent * nodeLocalMatrix(node);
         bool finite = true;
         for (int c = 0; c < 4; ++c)
-            for (int r = 0; r < 4; ++r) finite &= std::isfinite(world[c][r]) && std::abs(world[c][r]) < 1e30;
-        if (!finite) fail(path_, "node " + std::to_string(nodeIndex) + " has a transform that is not finite");
-        if (node.mesh >= 0 && node.skin < 0 && std::abs(glm::determinant(glm::dmat3(world))) < 1e-30) {
-            diag_.warn(path_ + ": node " + std::to_string(nodeIndex) + (node.name.empty() ? "" : " '" + node.name + "'") +
+            for (int r = 0; r < 4; ++r)
+                finite &= std::isfinite(world[c][r]) && std::abs(world[c][r]) < 1e30;
+        if (!finite)
+            fail(path_,
+                 "node " + std::to_string(nodeIndex) + " has a transform that is not finite");
+        if (node.mesh >= 0 && node.skin < 0 &&
+            std::abs(glm::determinant(glm::dmat3(world))) < 1e-30) {
+            diag_.warn(path_ + ": node " + std::to_string(nodeIndex) +
+                       (node.name.empty() ? "" : " '" + node.name + "'") +
                        " has a degenerate transform (a scale of 0); its mesh is skipped");
         } else if (node.mesh >= 0) {
             if (node.mesh >= static_cast<int>(model_.meshes.size()))
-                fail(path_, "node " + std::to_string(nodeIndex) + " refers to mesh " + std::to_string(node.mesh) +
-                                ", which does not exist");
+                fail(path_, "node " + std::to_string(nodeIndex) + " refers to mesh " +
+                                std::to_string(node.mesh) + ", which does not exist");
             for (size_t p = 0; p < model_.meshes[node.mesh].primitives.size(); ++p)
                 addPrimitive(scene, node, node.mesh, static_cast<int>(p), world);
         }
@@ -279,7 +310,8 @@ public:
         auto ext = node.extensions.find("KHR_lights_punctual");
         if (ext != node.extensions.end() && ext->second.Has("light")) {
             int li = ext->second.Get("light").GetNumberAsInt();
-            if (li >= 0 && li < static_cast<int>(model_.lights.size())) lights_.push_back({nodeIndex, li, world});
+            if (li >= 0 && li < static_cast<int>(model_.lights.size()))
+                lights_.push_back({nodeIndex, li, world});
         }
         for (int child : node.children) visit(scene, child, world, depth + 1);
     }
@@ -301,7 +333,7 @@ public:
     std::vector<std::pair<std::string, std::vector<std::string>>> dropped_;
     std::vector<std::string> posed_;
 
-private:
+  private:
     const tinygltf::Model& model_;
     std::string path_;
     Diagnostics& diag_;
@@ -316,7 +348,8 @@ glm::mat4 withoutScale(const glm::mat4& m) {
 }
 
 // --camera NAME|INDEX (empty: the lowest-index camera a node uses); null when none.
-const Loader::Placed* chooseCamera(const tinygltf::Model& model, const std::vector<Loader::Placed>& placed,
+const Loader::Placed* chooseCamera(const tinygltf::Model& model,
+                                   const std::vector<Loader::Placed>& placed,
                                    const std::string& wanted, const std::string& path) {
     const Loader::Placed* best = nullptr;
     if (wanted.empty()) {
@@ -325,24 +358,30 @@ const Loader::Placed* chooseCamera(const tinygltf::Model& model, const std::vect
         return best;
     }
     for (const auto& p : placed)
-        if (!best && (model.cameras[p.index].name == wanted || model.nodes[p.node].name == wanted)) best = &p;
+        if (!best && (model.cameras[p.index].name == wanted || model.nodes[p.node].name == wanted))
+            best = &p;
     if (!best && wanted.find_first_not_of("0123456789") == std::string::npos && wanted.size() < 9)
         for (const auto& p : placed)
             if (!best && p.index == std::stoi(wanted)) best = &p;
     if (!best) {
         std::string names;
         for (const auto& p : placed)
-            names += (names.empty() ? "" : ", ") + std::to_string(p.index) +
-                     (model.cameras[p.index].name.empty() ? "" : " '" + model.cameras[p.index].name + "'");
-        fail(path, "--camera " + wanted + ": no camera of that name or index is used by a node of the scene (it has: " +
-                       (names.empty() ? "none" : names) + ")");
+            names +=
+                (names.empty() ? "" : ", ") + std::to_string(p.index) +
+                (model.cameras[p.index].name.empty() ? ""
+                                                     : " '" + model.cameras[p.index].name + "'");
+        fail(path,
+             "--camera " + wanted +
+                 ": no camera of that name or index is used by a node of the scene (it has: " +
+                 (names.empty() ? "none" : names) + ")");
     }
     return best;
 }
 
 // One warning line per glTF feature the frame does not use, naming what it affects.
 void warnUnusedFeatures(const tinygltf::Model& model, const std::string& path,
-                        std::vector<std::pair<std::string, std::vector<std::string>>> dropped, Diagnostics& diag) {
+                        std::vector<std::pair<std::string, std::vector<std::string>>> dropped,
+                        Diagnostics& diag) {
     auto add = [&](const std::string& feature, const std::string& object) {
         for (auto& d : dropped)
             if (d.first == feature) {
@@ -353,15 +392,20 @@ void warnUnusedFeatures(const tinygltf::Model& model, const std::string& path,
     };
     for (size_t m = 0; m < model.materials.size(); ++m) {
         const auto& mat = model.materials[m];
-        const std::string name = "'" + (mat.name.empty() ? "material" + std::to_string(m) : mat.name) + "'";
+        const std::string name =
+            "'" + (mat.name.empty() ? "material" + std::to_string(m) : mat.name) + "'";
         const auto& pbr = mat.pbrMetallicRoughness;
-        if (pbr.baseColorTexture.index >= 0 || pbr.metallicRoughnessTexture.index >= 0 || mat.normalTexture.index >= 0 ||
-            mat.occlusionTexture.index >= 0 || mat.emissiveTexture.index >= 0)
-            add("textures are not used (HBToon's colours come from its materials and baseColorFactor)", "material " + name);
+        if (pbr.baseColorTexture.index >= 0 || pbr.metallicRoughnessTexture.index >= 0 ||
+            mat.normalTexture.index >= 0 || mat.occlusionTexture.index >= 0 ||
+            mat.emissiveTexture.index >= 0)
+            add("textures are not used (HBToon's colours come from its materials and "
+                "baseColorFactor)",
+                "material " + name);
         for (const auto& [ext, value] : mat.extensions)
             add("the material extension " + ext + " is not used", "material " + name);
     }
-    static const char* kUsed[] = {"KHR_lights_punctual", "KHR_mesh_quantization", "KHR_draco_mesh_compression"};
+    static const char* kUsed[] = {"KHR_lights_punctual", "KHR_mesh_quantization",
+                                  "KHR_draco_mesh_compression"};
     for (const auto& ext : model.extensionsUsed) {
         bool known = ext.rfind("KHR_materials_", 0) == 0 || ext.rfind("KHR_texture_", 0) == 0;
         for (const char* k : kUsed) known |= ext == k;
@@ -388,7 +432,8 @@ Scene loadGltfScene(const std::string& path, const SceneLoadOptions& options, Di
     return loadGltfSceneFromMemory(bytes, path, baseDir, ext == ".glb", options, diag);
 }
 
-Scene loadGltfSceneFromMemory(const std::string& bytesIn, const std::string& path, const std::string& baseDir, bool binary,
+Scene loadGltfSceneFromMemory(const std::string& bytesIn, const std::string& path,
+                              const std::string& baseDir, bool binary,
                               const SceneLoadOptions& options, Diagnostics& diag) {
     if (bytesIn.empty()) fail(path, "empty file, not a glTF scene");
     const GltfPrepass prepass = prepareGltf(bytesIn, binary, path);
@@ -400,9 +445,10 @@ Scene loadGltfSceneFromMemory(const std::string& bytesIn, const std::string& pat
     bool ok = false;
     try {
         const auto* data = reinterpret_cast<const unsigned char*>(bytes.data());
-        ok = binary ? gltf.LoadBinaryFromMemory(&model, &err, &warn, data, static_cast<unsigned int>(bytes.size()), baseDir)
-                    : gltf.LoadASCIIFromString(&model, &err, &warn, bytes.data(), static_cast<unsigned int>(bytes.size()),
-                                               baseDir);
+        ok = binary ? gltf.LoadBinaryFromMemory(&model, &err, &warn, data,
+                                                static_cast<unsigned int>(bytes.size()), baseDir)
+                    : gltf.LoadASCIIFromString(&model, &err, &warn, bytes.data(),
+                                               static_cast<unsigned int>(bytes.size()), baseDir);
     } catch (const std::exception& e) {
         fail(path, std::string("not a valid glTF file: ") + e.what());
     }
@@ -411,7 +457,8 @@ Scene loadGltfSceneFromMemory(const std::string& bytesIn, const std::string& pat
 
     checkRequiredExtensions(model, path);
     decodeDracoPrimitives(model, prepass, path);
-    const std::string animated = applyAnimation(model, {options.animation, options.time}, path, diag);
+    const std::string animated =
+        applyAnimation(model, {options.animation, options.time}, path, diag);
     if (!animated.empty()) diag.note(path + ": " + animated);
 
     Scene scene;
@@ -451,7 +498,8 @@ Scene loadGltfSceneFromMemory(const std::string& bytesIn, const std::string& pat
             Bounds ob;
             for (const auto& p : scene.meshes[m].objectPositions) ob.extend(p);
             for (int i = 0; i < 8; ++i) {
-                glm::dvec3 c((i & 1) ? ob.hi.x : ob.lo.x, (i & 2) ? ob.hi.y : ob.lo.y, (i & 4) ? ob.hi.z : ob.lo.z);
+                glm::dvec3 c((i & 1) ? ob.hi.x : ob.lo.x, (i & 2) ? ob.hi.y : ob.lo.y,
+                             (i & 4) ? ob.hi.z : ob.lo.z);
                 glm::dvec3 w(loader.pendingWorld_[m] * glm::dvec4(c, 1));
                 lo = glm::min(lo, w);
                 hi = glm::max(hi, w);
@@ -464,14 +512,17 @@ Scene loadGltfSceneFromMemory(const std::string& bytesIn, const std::string& pat
         for (size_t m = 0; m < scene.meshes.size(); ++m)
             scene.meshes[m].worldFromObject = glm::mat4(rebased * loader.pendingWorld_[m]);
         if (scene.worldOrigin != glm::dvec3(0))
-            diag.note(path + ": the scene is far from the origin; rebased to (" + std::to_string(scene.worldOrigin.x) + ", " +
-                      std::to_string(scene.worldOrigin.y) + ", " + std::to_string(scene.worldOrigin.z) + ") in double precision");
+            diag.note(path + ": the scene is far from the origin; rebased to (" +
+                      std::to_string(scene.worldOrigin.x) + ", " +
+                      std::to_string(scene.worldOrigin.y) + ", " +
+                      std::to_string(scene.worldOrigin.z) + ") in double precision");
     }
 
     if (cam) {
         const auto& c = model.cameras[cam->index];
         const glm::dmat4 world = glm::translate(glm::dmat4(1), -scene.worldOrigin) * cam->world;
-        const std::string name = "camera " + std::to_string(cam->index) + (c.name.empty() ? "" : " '" + c.name + "'");
+        const std::string name =
+            "camera " + std::to_string(cam->index) + (c.name.empty() ? "" : " '" + c.name + "'");
         scene.camera.fromFile = true;
         for (int k = 0; k < 3; ++k)
             if (!(glm::length(glm::dvec3(world[k])) > 1e-12))
@@ -484,10 +535,10 @@ Scene loadGltfSceneFromMemory(const std::string& bytesIn, const std::string& pat
             scene.camera.ymag = static_cast<float>(std::abs(o.ymag));
             scene.camera.znear = static_cast<float>(o.znear);
             scene.camera.zfar = static_cast<float>(o.zfar);
-            if (!(scene.camera.xmag > 0 && scene.camera.ymag > 0 && std::isfinite(scene.camera.xmag) &&
-                  std::isfinite(scene.camera.ymag)))
-                fail(path, name + " has xmag " + std::to_string(o.xmag) + ", ymag " + std::to_string(o.ymag) +
-                               "; both must be finite and non-zero");
+            if (!(scene.camera.xmag > 0 && scene.camera.ymag > 0 &&
+                  std::isfinite(scene.camera.xmag) && std::isfinite(scene.camera.ymag)))
+                fail(path, name + " has xmag " + std::to_string(o.xmag) + ", ymag " +
+                               std::to_string(o.ymag) + "; both must be finite and non-zero");
             if (!(scene.camera.znear >= 0)) fail(path, name + " has znear < 0");
             if (!(scene.camera.zfar > scene.camera.znear)) fail(path, name + " has zfar <= znear");
         } else {
@@ -496,61 +547,79 @@ Scene loadGltfSceneFromMemory(const std::string& bytesIn, const std::string& pat
             scene.camera.znear = static_cast<float>(p.znear);
             scene.camera.zfar = static_cast<float>(p.zfar);
             if (!(scene.camera.yfov > 0 && scene.camera.yfov < glm::pi<float>()))
-                fail(path, "camera " + std::to_string(cam->index) + " has yfov " + std::to_string(p.yfov) +
-                               "; it must be between 0 and pi");
-            if (!(scene.camera.znear > 0)) fail(path, "camera " + std::to_string(cam->index) + " has znear <= 0");
+                fail(path, "camera " + std::to_string(cam->index) + " has yfov " +
+                               std::to_string(p.yfov) + "; it must be between 0 and pi");
+            if (!(scene.camera.znear > 0))
+                fail(path, "camera " + std::to_string(cam->index) + " has znear <= 0");
             if (scene.camera.zfar != 0 && !(scene.camera.zfar > scene.camera.znear))
                 fail(path, "camera " + std::to_string(cam->index) + " has zfar <= znear");
         }
         const auto& node = model.nodes[cam->node];
-        scene.camera.rule = name + " on node " + std::to_string(cam->node) + (node.name.empty() ? "" : " '" + node.name + "'") +
-                            (scene.camera.orthographic
-                                 ? " (orthographic, ymag " + std::to_string(scene.camera.ymag) + ")"
-                                 : " (perspective, yfov " + std::to_string(scene.camera.yfov) + ")") +
-                            (options.camera.empty() ? ", the lowest-index camera a node uses" : ", chosen by --camera");
+        scene.camera.rule =
+            name + " on node " + std::to_string(cam->node) +
+            (node.name.empty() ? "" : " '" + node.name + "'") +
+            (scene.camera.orthographic
+                 ? " (orthographic, ymag " + std::to_string(scene.camera.ymag) + ")"
+                 : " (perspective, yfov " + std::to_string(scene.camera.yfov) + ")") +
+            (options.camera.empty() ? ", the lowest-index camera a node uses"
+                                    : ", chosen by --camera");
     } else {
-        scene.camera.rule = "no camera in the scene: the default view of the scene bounds (from +x, +y, +z, 40 degree field of view)";
+        scene.camera.rule =
+            "no camera in the scene: the default view of the scene bounds (from +x, +y, +z, 40 "
+            "degree field of view)";
     }
 
     const Loader::Placed* lightAt = nullptr;
     for (const auto& l : loader.lights_)
-        if (model.lights[l.index].type == "directional" && (!lightAt || l.index < lightAt->index)) lightAt = &l;
+        if (model.lights[l.index].type == "directional" && (!lightAt || l.index < lightAt->index))
+            lightAt = &l;
     {
         std::string unused;
         for (const auto& l : loader.lights_)
-            if (&l != lightAt && !(lightAt && l.index == lightAt->index && l.node == lightAt->node)) {
+            if (&l != lightAt &&
+                !(lightAt && l.index == lightAt->index && l.node == lightAt->node)) {
                 const auto& ml = model.lights[l.index];
-                unused += std::string(unused.empty() ? "" : ", ") + "light " + std::to_string(l.index) +
-                          (ml.name.empty() ? "" : " '" + ml.name + "'") + " (" + ml.type + ")";
+                unused += std::string(unused.empty() ? "" : ", ") + "light " +
+                          std::to_string(l.index) + (ml.name.empty() ? "" : " '" + ml.name + "'") +
+                          " (" + ml.type + ")";
             }
         if (!unused.empty())
-            diag.warn(path + ": lights not used (toonkit uses one directional light, the lowest-index one): " + unused);
+            diag.warn(
+                path +
+                ": lights not used (toonkit uses one directional light, the lowest-index one): " +
+                unused);
     }
     if (lightAt) {
         const int li = lightAt->index;
         const auto& l = model.lights[li];
         DirectionalLight& light = scene.light;
         glm::vec3 z = glm::vec3(glm::dvec3(lightAt->world[2]));
-        if (!(glm::length(z) > 0)) fail(path, "light " + std::to_string(li) + " has a degenerate transform");
+        if (!(glm::length(z) > 0))
+            fail(path, "light " + std::to_string(li) + " has a degenerate transform");
         light.towardsLight = glm::normalize(z);
-        light.color = l.color.size() == 3 ? glm::vec3(l.color[0], l.color[1], l.color[2]) : glm::vec3(1);
+        light.color =
+            l.color.size() == 3 ? glm::vec3(l.color[0], l.color[1], l.color[2]) : glm::vec3(1);
         if (!std::isfinite(l.intensity) || l.intensity < 0)
             fail(path, "light " + std::to_string(li) + " has an invalid intensity");
-        std::string name = "light " + std::to_string(li) + (l.name.empty() ? "" : " '" + l.name + "'");
+        std::string name =
+            "light " + std::to_string(li) + (l.name.empty() ? "" : " '" + l.name + "'");
         if (scene.generator.find("Khronos glTF Blender I/O") != std::string::npos) {
             light.intensity = static_cast<float>(l.intensity / 683.0);
-            light.rule = name + ": written by Blender's glTF exporter, so intensity " + std::to_string(l.intensity) +
+            light.rule = name + ": written by Blender's glTF exporter, so intensity " +
+                         std::to_string(l.intensity) +
                          " lux / 683 = " + std::to_string(light.intensity);
         } else {
             light.intensity = static_cast<float>(l.intensity);
-            light.rule = name + ": intensity " + std::to_string(light.intensity) + " read as Unity's unitless intensity";
+            light.rule = name + ": intensity " + std::to_string(light.intensity) +
+                         " read as Unity's unitless intensity";
         }
     } else {
         scene.light = unityDefaultLight();
     }
     if (options.lightIntensity) {
         scene.light.intensity = *options.lightIntensity;
-        scene.light.rule += "; overridden by --light-intensity " + std::to_string(*options.lightIntensity);
+        scene.light.rule +=
+            "; overridden by --light-intensity " + std::to_string(*options.lightIntensity);
     }
     return scene;
 }

@@ -47,18 +47,21 @@ void writeGltf(const std::string& path, const GltfDoc& doc, GltfContainer contai
     json j;
     j["asset"] = {{"version", "2.0"}, {"generator", doc.generator}};
     std::vector<unsigned char> bin;
-    json accessors = json::array(), views = json::array(), meshes = json::array(), materials = json::array();
+    json accessors = json::array(), views = json::array(), meshes = json::array(),
+         materials = json::array();
     auto addView = [&](const void* data, size_t bytes, int target) {
         pad4(bin);
         size_t offset = bin.size();
         bin.resize(offset + bytes);
         std::memcpy(bin.data() + offset, data, bytes);
-        views.push_back({{"buffer", 0}, {"byteOffset", offset}, {"byteLength", bytes}, {"target", target}});
+        views.push_back(
+            {{"buffer", 0}, {"byteOffset", offset}, {"byteLength", bytes}, {"target", target}});
         return static_cast<int>(views.size() - 1);
     };
     auto addVec3 = [&](const std::vector<glm::vec3>& v, bool withBounds) {
         int view = addView(v.data(), v.size() * sizeof(glm::vec3), 34962);
-        json a = {{"bufferView", view}, {"componentType", 5126}, {"count", v.size()}, {"type", "VEC3"}};
+        json a = {
+            {"bufferView", view}, {"componentType", 5126}, {"count", v.size()}, {"type", "VEC3"}};
         if (withBounds) {
             glm::vec3 lo(std::numeric_limits<float>::max()), hi(-std::numeric_limits<float>::max());
             for (const auto& p : v) {
@@ -77,21 +80,24 @@ void writeGltf(const std::string& path, const GltfDoc& doc, GltfContainer contai
         for (size_t i = 0; i < materialNames.size(); ++i)
             if (materialNames[i] == n.material) return static_cast<int>(i);
         materialNames.push_back(n.material);
-        materials.push_back({{"name", n.material},
-                             {"pbrMetallicRoughness",
-                              {{"baseColorFactor", {n.baseColor.r, n.baseColor.g, n.baseColor.b, n.baseColor.a}},
-                               {"metallicFactor", 0.0},
-                               {"roughnessFactor", 1.0}}}});
+        materials.push_back(
+            {{"name", n.material},
+             {"pbrMetallicRoughness",
+              {{"baseColorFactor", {n.baseColor.r, n.baseColor.g, n.baseColor.b, n.baseColor.a}},
+               {"metallicFactor", 0.0},
+               {"roughnessFactor", 1.0}}}});
         return static_cast<int>(materialNames.size() - 1);
     };
 
     // One glTF mesh per (mesh, material) pair used by a node.
     json nodes = json::array(), sceneNodes = json::array();
     std::vector<std::pair<int, int>> meshKeys;
-    std::vector<int> posAcc(doc.meshes.size(), -1), nrmAcc(doc.meshes.size(), -1), idxAcc(doc.meshes.size(), -1);
+    std::vector<int> posAcc(doc.meshes.size(), -1), nrmAcc(doc.meshes.size(), -1),
+        idxAcc(doc.meshes.size(), -1);
     std::vector<MeshData> flattened(doc.meshes.size());
     for (const auto& n : doc.nodes) {
-        if (n.mesh < 0 || n.mesh >= static_cast<int>(doc.meshes.size())) throw Error("gltf_writer: bad mesh index");
+        if (n.mesh < 0 || n.mesh >= static_cast<int>(doc.meshes.size()))
+            throw Error("gltf_writer: bad mesh index");
         int mat = materialIndex(n);
         if (posAcc[n.mesh] < 0) {
             const MeshData& md = doc.meshes[n.mesh];
@@ -99,7 +105,10 @@ void writeGltf(const std::string& path, const GltfDoc& doc, GltfContainer contai
                 posAcc[n.mesh] = addVec3(md.positions, true);
                 if (doc.withNormals) nrmAcc[n.mesh] = addVec3(md.normals, false);
                 int view = addView(md.indices.data(), md.indices.size() * 4, 34963);
-                accessors.push_back({{"bufferView", view}, {"componentType", 5125}, {"count", md.indices.size()}, {"type", "SCALAR"}});
+                accessors.push_back({{"bufferView", view},
+                                     {"componentType", 5125},
+                                     {"count", md.indices.size()},
+                                     {"type", "SCALAR"}});
                 idxAcc[n.mesh] = static_cast<int>(accessors.size() - 1);
             } else {
                 MeshData flat;
@@ -124,8 +133,10 @@ void writeGltf(const std::string& path, const GltfDoc& doc, GltfContainer contai
             meshIndex = static_cast<int>(meshKeys.size() - 1);
         }
         json node = {{"name", n.name}, {"mesh", meshIndex}};
-        if (n.translation != glm::vec3(0)) node["translation"] = {n.translation.x, n.translation.y, n.translation.z};
-        if (n.rotation != glm::quat(1, 0, 0, 0)) node["rotation"] = {n.rotation.x, n.rotation.y, n.rotation.z, n.rotation.w};
+        if (n.translation != glm::vec3(0))
+            node["translation"] = {n.translation.x, n.translation.y, n.translation.z};
+        if (n.rotation != glm::quat(1, 0, 0, 0))
+            node["rotation"] = {n.rotation.x, n.rotation.y, n.rotation.z, n.rotation.w};
         if (n.scale != glm::vec3(1)) node["scale"] = {n.scale.x, n.scale.y, n.scale.z};
         nodes.push_back(node);
         sceneNodes.push_back(nodes.size() - 1);
@@ -151,8 +162,9 @@ void writeGltf(const std::string& path, const GltfDoc& doc, GltfContainer contai
                                                       {"color", {l.color.r, l.color.g, l.color.b}},
                                                       {"intensity", l.intensity}}})}}}};
         // The light shines along -Z, so +Z is the direction towards it.
-        glm::quat q = lookRotation(-glm::normalize(l.towardsLight),
-                                   std::abs(l.towardsLight.y) < 0.99f ? glm::vec3(0, 1, 0) : glm::vec3(1, 0, 0));
+        glm::quat q = lookRotation(
+            -glm::normalize(l.towardsLight),
+            std::abs(l.towardsLight.y) < 0.99f ? glm::vec3(0, 1, 0) : glm::vec3(1, 0, 0));
         nodes.push_back({{"name", "Sun"},
                          {"rotation", {q.x, q.y, q.z, q.w}},
                          {"extensions", {{"KHR_lights_punctual", {{"light", 0}}}}}});
@@ -169,12 +181,15 @@ void writeGltf(const std::string& path, const GltfDoc& doc, GltfContainer contai
 
     namespace fs = std::filesystem;
     if (container == GltfContainer::Embedded) {
-        j["buffers"] = json::array({{{"byteLength", bin.size()}, {"uri", "data:application/octet-stream;base64," + base64(bin)}}});
+        j["buffers"] =
+            json::array({{{"byteLength", bin.size()},
+                          {"uri", "data:application/octet-stream;base64," + base64(bin)}}});
         writeTextFileAtomically(path, j.dump(1) + "\n");
     } else if (container == GltfContainer::ExternalBin) {
         std::string binName = fs::path(path).stem().string() + ".bin";
         j["buffers"] = json::array({{{"byteLength", bin.size()}, {"uri", binName}}});
-        writeTextFileAtomically((fs::path(path).parent_path() / binName).string(), std::string(bin.begin(), bin.end()));
+        writeTextFileAtomically((fs::path(path).parent_path() / binName).string(),
+                                std::string(bin.begin(), bin.end()));
         writeTextFileAtomically(path, j.dump(1) + "\n");
     } else {
         j["buffers"] = json::array({{{"byteLength", bin.size()}}});

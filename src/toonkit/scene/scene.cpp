@@ -13,7 +13,8 @@ namespace toonkit {
 Bounds Scene::worldBounds() const {
     Bounds b;
     for (const auto& m : meshes)
-        for (const auto& p : m.objectPositions) b.extend(glm::vec3(m.worldFromObject * glm::vec4(p, 1)));
+        for (const auto& p : m.objectPositions)
+            b.extend(glm::vec3(m.worldFromObject * glm::vec4(p, 1)));
     return b;
 }
 
@@ -32,14 +33,17 @@ DirectionalLight unityDefaultLight() {
     l.towardsLight = -glm::normalize(forwardGltf);
     l.color = glm::vec3(1.0f, 0.957f, 0.839f);
     l.intensity = 1;
-    l.rule = "no directional light in the scene: Unity's default (rotation 50, -30, 0; colour 1, 0.957, 0.839; intensity 1)";
+    l.rule =
+        "no directional light in the scene: Unity's default (rotation 50, -30, 0; colour 1, 0.957, "
+        "0.839; intensity 1)";
     return l;
 }
 
 Camera defaultCameraFraming(const Bounds& bounds, float aspect) {
     Camera cam;
     glm::vec3 center = bounds.empty() ? glm::vec3(0) : bounds.center();
-    float radius = bounds.empty() ? 1.0f : std::max(bounds.radius(), 1e-30f);  // any scale (issue 15)
+    float radius =
+        bounds.empty() ? 1.0f : std::max(bounds.radius(), 1e-30f);  // any scale (issue 15)
     cam.yfov = glm::radians(40.0f);
     float halfFov = 0.5f * std::min(cam.yfov, 2 * std::atan(std::tan(cam.yfov / 2) * aspect));
     float distance = radius / std::sin(halfFov) * 1.05f;
@@ -59,7 +63,8 @@ std::vector<MaterialBinding> parseMaterialBindings(const std::vector<std::string
         // material name may be anything glTF allows (300 bytes, line breaks): a string that
         // cannot be a path is a NAME=FILE without asking the file system about it.
         std::error_code ec;
-        if (eq != std::string::npos && eq > 0 && !(couldBeFilePath(a) && std::filesystem::exists(a, ec)))
+        if (eq != std::string::npos && eq > 0 &&
+            !(couldBeFilePath(a) && std::filesystem::exists(a, ec)))
             out.push_back({a.substr(0, eq), a.substr(eq + 1)});
         else
             out.push_back({"", a});
@@ -67,11 +72,13 @@ std::vector<MaterialBinding> parseMaterialBindings(const std::vector<std::string
     return out;
 }
 
-std::vector<Material> bindMaterials(const Scene& scene, const std::vector<MaterialBinding>& bindings,
+std::vector<Material> bindMaterials(const Scene& scene,
+                                    const std::vector<MaterialBinding>& bindings,
                                     Diagnostics& diag) {
     std::vector<Material> out;
     for (const auto& slot : scene.materialSlots)
-        out.push_back(defaultMaterialWithColor(slot.name.empty() ? "default" : slot.name, slot.baseColor));
+        out.push_back(
+            defaultMaterialWithColor(slot.name.empty() ? "default" : slot.name, slot.baseColor));
     std::vector<bool> named(out.size(), false);
     for (const auto& b : bindings) {
         if (b.slotName.empty()) continue;
@@ -82,8 +89,8 @@ std::vector<Material> bindMaterials(const Scene& scene, const std::vector<Materi
         const std::string arg = b.slotName + "=" + b.file;
         for (size_t t = 0; s == scene.materialSlots.size() && t < scene.materialSlots.size(); ++t) {
             const std::string& name = scene.materialSlots[t].name;
-            if (!name.empty() && arg.size() > name.size() + 1 && arg.compare(0, name.size(), name) == 0 &&
-                arg[name.size()] == '=') {
+            if (!name.empty() && arg.size() > name.size() + 1 &&
+                arg.compare(0, name.size(), name) == 0 && arg[name.size()] == '=') {
                 s = t;
                 file = arg.substr(name.size() + 1);
             }
@@ -91,9 +98,11 @@ std::vector<Material> bindMaterials(const Scene& scene, const std::vector<Materi
         if (s == scene.materialSlots.size()) {
             std::string names;
             for (const auto& slot : scene.materialSlots)
-                if (!slot.name.empty()) names += (names.empty() ? "" : ", ") + commentText(slot.name);
-            usageError("--material " + commentText(arg) + ": the scene " + scene.path + " has no material named " +
-                       commentText(b.slotName) + " (it has: " + (names.empty() ? "none" : names) + ")");
+                if (!slot.name.empty())
+                    names += (names.empty() ? "" : ", ") + commentText(slot.name);
+            usageError("--material " + commentText(arg) + ": the scene " + scene.path +
+                       " has no material named " + commentText(b.slotName) +
+                       " (it has: " + (names.empty() ? "none" : names) + ")");
         }
         auto mats = loadMaterialFile(file, diag);
         out[s] = mats.front();

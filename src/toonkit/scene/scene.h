@@ -101,7 +101,8 @@ struct SceneLoadOptions {
 Scene loadGltfScene(const std::string& path, const SceneLoadOptions& options, Diagnostics& diag);
 // The same from bytes already read; `path` names the file in messages, `baseDir` is where
 // external buffers are looked up.
-Scene loadGltfSceneFromMemory(const std::string& bytes, const std::string& path, const std::string& baseDir, bool binary,
+Scene loadGltfSceneFromMemory(const std::string& bytes, const std::string& path,
+                              const std::string& baseDir, bool binary,
                               const SceneLoadOptions& options, Diagnostics& diag);
 
 // Unity's default directional light: rotation (50°, -30°, 0) in Unity's left-handed frame,
@@ -118,7 +119,8 @@ struct MaterialBinding {
     std::string file;
 };
 std::vector<MaterialBinding> parseMaterialBindings(const std::vector<std::string>& args);
-std::vector<Material> bindMaterials(const Scene& scene, const std::vector<MaterialBinding>& bindings,
+std::vector<Material> bindMaterials(const Scene& scene,
+                                    const std::vector<MaterialBinding>& bindings,
                                     Diagnostics& diag);
 
 }  // namespace toonkit

@@ -29,8 +29,8 @@ bool Diagnostics::contains(const std::string& fragment) const {
 
 void Diagnostics::print(const std::string& prefix) const {
     for (const auto& e : entries)
-        std::cerr << prefix << (e.level == Level::Warning ? ": warning: " : ": note: ")
-                  << e.message << "\n";
+        std::cerr << prefix << (e.level == Level::Warning ? ": warning: " : ": note: ") << e.message
+                  << "\n";
 }
 
 }  // namespace toonkit

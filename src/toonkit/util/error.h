@@ -11,18 +11,18 @@ namespace toonkit {
 
 // What kind of failure, so the CLI can map it to the documented exit codes.
 enum class ErrorKind {
-    Input,   // a file or value that cannot be used (exit 1)
-    Usage,   // a command-line option that cannot be used (exit 2)
-    External // an external renderer that is missing, failed or hung (exit 1)
+    Input,    // a file or value that cannot be used (exit 1)
+    Usage,    // a command-line option that cannot be used (exit 2)
+    External  // an external renderer that is missing, failed or hung (exit 1)
 };
 
 class Error : public std::runtime_error {
-public:
+  public:
     explicit Error(std::string message, ErrorKind kind = ErrorKind::Input)
         : std::runtime_error(std::move(message)), kind_(kind) {}
     ErrorKind kind() const { return kind_; }
 
-private:
+  private:
     ErrorKind kind_;
 };
 

@@ -1,7 +1,5 @@
 #include "toonkit/util/fileutil.h"
 
-#include "toonkit/util/text.h"
-
 #include <unistd.h>
 
 #include <algorithm>
@@ -13,6 +11,7 @@
 #include <sstream>
 
 #include "toonkit/util/error.h"
+#include "toonkit/util/text.h"
 
 namespace fs = std::filesystem;
 
@@ -35,15 +34,17 @@ void writeFileAtomically(const std::string& path,
     fs::path target(path);
     fs::path dir = target.parent_path().empty() ? fs::path(".") : target.parent_path();
     std::error_code ec;
-    if (!fs::is_directory(dir, ec)) fail(path, "output folder '" + dir.string() + "' does not exist");
+    if (!fs::is_directory(dir, ec))
+        fail(path, "output folder '" + dir.string() + "' does not exist");
     // The extension is kept so that writers that choose a format by extension still can. The
     // host name keeps two machines writing into one shared folder (a Slurm array) apart; the
     // stem is cut so that a target name near the 255-byte limit still has a temporary name.
     char host[65] = {};
     gethostname(host, sizeof host - 1);
-    fs::path tmp = dir / (".tmp-" + truncateUtf8(target.stem().string(), 100) + "-" + fileNameStem(host, 32) + "-" +
-                          std::to_string(getpid()) + "-" + std::to_string(counter++) +
-                          truncateUtf8(target.extension().string(), 16));
+    fs::path tmp =
+        dir / (".tmp-" + truncateUtf8(target.stem().string(), 100) + "-" + fileNameStem(host, 32) +
+               "-" + std::to_string(getpid()) + "-" + std::to_string(counter++) +
+               truncateUtf8(target.extension().string(), 16));
     try {
         write(tmp.string());
     } catch (...) {
@@ -68,7 +69,8 @@ void writeTextFileAtomically(const std::string& path, const std::string& content
 
 std::string fileExtensionLower(const std::string& path) {
     std::string ext = fs::path(path).extension().string();
-    std::transform(ext.begin(), ext.end(), ext.begin(), [](unsigned char c) { return std::tolower(c); });
+    std::transform(ext.begin(), ext.end(), ext.begin(),
+                   [](unsigned char c) { return std::tolower(c); });
     return ext;
 }
 

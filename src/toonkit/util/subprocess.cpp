@@ -21,17 +21,25 @@ std::string ProcessResult::describe(const std::string& program) const {
     char buf[64];
     std::snprintf(buf, sizeof buf, "%.1f", seconds);
     switch (status) {
-        case Status::Ok: return program + " finished in " + buf + " s";
-        case Status::NotFound: return program + " is not installed (not found on PATH)";
-        case Status::Failed: return program + " failed with exit status " + std::to_string(exitCode) + " after " + buf + " s";
-        case Status::Crashed: return program + " crashed (signal " + std::to_string(signal) + ", " + strsignal(signal) + ")";
-        case Status::TimedOut: return program + " did not finish within " + std::string(buf) + " s and was stopped";
+        case Status::Ok:
+            return program + " finished in " + buf + " s";
+        case Status::NotFound:
+            return program + " is not installed (not found on PATH)";
+        case Status::Failed:
+            return program + " failed with exit status " + std::to_string(exitCode) + " after " +
+                   buf + " s";
+        case Status::Crashed:
+            return program + " crashed (signal " + std::to_string(signal) + ", " +
+                   strsignal(signal) + ")";
+        case Status::TimedOut:
+            return program + " did not finish within " + std::string(buf) + " s and was stopped";
     }
     return program;
 }
 
 std::string findOnPath(const std::string& program) {
-    if (program.find('/') != std::string::npos) return access(program.c_str(), X_OK) == 0 ? program : "";
+    if (program.find('/') != std::string::npos)
+        return access(program.c_str(), X_OK) == 0 ? program : "";
     const char* path = std::getenv("PATH");
     if (!path) return "";
     std::string p = path;
@@ -40,7 +48,8 @@ std::string findOnPath(const std::string& program) {
         size_t end = p.find(':', start);
         if (end == std::string::npos) end = p.size();
         std::string dir = p.substr(start, end - start);
-        if (!dir.empty() && access((dir + "/" + program).c_str(), X_OK) == 0) return dir + "/" + program;
+        if (!dir.empty() && access((dir + "/" + program).c_str(), X_OK) == 0)
+            return dir + "/" + program;
         start = end + 1;
     }
     return "";
@@ -66,8 +75,9 @@ std::vector<std::string> childEnvironment(const std::vector<std::string>& overri
 
 }  // namespace
 
-ProcessResult runProcess(const std::vector<std::string>& argv, double timeoutSeconds, const std::string& logPath,
-                         const std::string& workingDir, const std::vector<std::string>& environment) {
+ProcessResult runProcess(const std::vector<std::string>& argv, double timeoutSeconds,
+                         const std::string& logPath, const std::string& workingDir,
+                         const std::vector<std::string>& environment) {
     ProcessResult r;
     r.logPath = logPath;
     if (argv.empty() || !programOnPath(argv[0])) {
@@ -83,7 +93,9 @@ ProcessResult runProcess(const std::vector<std::string>& argv, double timeoutSec
     args.push_back(nullptr);
     auto start = std::chrono::steady_clock::now();
     pid_t pid = fork();
-    if (pid < 0) throw Error(std::string("cannot start ") + argv[0] + ": " + std::strerror(errno), ErrorKind::External);
+    if (pid < 0)
+        throw Error(std::string("cannot start ") + argv[0] + ": " + std::strerror(errno),
+                    ErrorKind::External);
     if (pid == 0) {
         setpgid(0, 0);
         int fd = open(logPath.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644);
@@ -118,7 +130,8 @@ ProcessResult runProcess(const std::vector<std::string>& argv, double timeoutSec
         r.status = ProcessResult::Status::Crashed;
         r.signal = WTERMSIG(status);
     } else if (WIFEXITED(status) && WEXITSTATUS(status) != 0) {
-        r.status = WEXITSTATUS(status) == 127 ? ProcessResult::Status::NotFound : ProcessResult::Status::Failed;
+        r.status = WEXITSTATUS(status) == 127 ? ProcessResult::Status::NotFound
+                                              : ProcessResult::Status::Failed;
         r.exitCode = WEXITSTATUS(status);
     }
     return r;
@@ -142,7 +155,8 @@ TempFolder::TempFolder(const std::string& prefix) {
     std::string tmpl = std::string(base && *base ? base : "/tmp") + "/" + prefix + "-XXXXXX";
     std::vector<char> buf(tmpl.begin(), tmpl.end());
     buf.push_back('\0');
-    if (!mkdtemp(buf.data())) throw Error("cannot create a temporary folder in " + tmpl + ": " + std::strerror(errno));
+    if (!mkdtemp(buf.data()))
+        throw Error("cannot create a temporary folder in " + tmpl + ": " + std::strerror(errno));
     path_ = buf.data();
 }
 
@@ -156,7 +170,11 @@ std::string shellQuote(const std::vector<std::string>& argv) {
     std::string out;
     for (const auto& a : argv) {
         if (!out.empty()) out += ' ';
-        bool plain = !a.empty() && a.find_first_not_of("abcdefghijklmnopqrstuvwxyzABCDEFGHIJKLMNOPQRSTUVWXYZ0123456789-_./=+,:") == std::string::npos;
+        bool plain =
+            !a.empty() &&
+            a.find_first_not_of(
+                "abcdefghijklmnopqrstuvwxyzABCDEFGHIJKLMNOPQRSTUVWXYZ0123456789-_./=+,:") ==
+                std::string::npos;
         if (plain) {
             out += a;
         } else {

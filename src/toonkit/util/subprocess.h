@@ -20,8 +20,9 @@ struct ProcessResult {
 // Runs argv (argv[0] looked up on PATH) with stdout and stderr to `logPath`, killing its
 // whole process group after `timeoutSeconds`. `environment` entries ("NAME=value") replace or
 // add to this process's environment in the child.
-ProcessResult runProcess(const std::vector<std::string>& argv, double timeoutSeconds, const std::string& logPath,
-                         const std::string& workingDir = "", const std::vector<std::string>& environment = {});
+ProcessResult runProcess(const std::vector<std::string>& argv, double timeoutSeconds,
+                         const std::string& logPath, const std::string& workingDir = "",
+                         const std::vector<std::string>& environment = {});
 
 // The last `lines` lines of a text file, for error messages.
 std::string tailOfFile(const std::string& path, int lines);
@@ -35,7 +36,7 @@ std::string findOnPath(const std::string& program);
 
 // A fresh private folder under $TMPDIR (or /tmp), removed with everything in it on destruction.
 class TempFolder {
-public:
+  public:
     explicit TempFolder(const std::string& prefix = "toonkit");
     ~TempFolder();
     TempFolder(const TempFolder&) = delete;
@@ -44,7 +45,7 @@ public:
     std::string file(const std::string& name) const { return path_ + "/" + name; }
     void keep() { keep_ = true; }
 
-private:
+  private:
     std::string path_;
     bool keep_ = false;
 };

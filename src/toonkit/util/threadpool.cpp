@@ -40,7 +40,8 @@ inline void pause() {
 void ThreadPool::workerLoop(unsigned threadIndex) {
     uint64_t seen = 0;
     for (;;) {
-        for (int i = 0; i < kSpins && published_.load(std::memory_order_acquire) == seen; ++i) pause();
+        for (int i = 0; i < kSpins && published_.load(std::memory_order_acquire) == seen; ++i)
+            pause();
         {
             std::unique_lock lock(mutex_);
             wake_.wait(lock, [&] { return stopping_ || generation_ != seen; });

@@ -1,8 +1,8 @@
 #pragma once
 #include <atomic>
 #include <condition_variable>
-#include <cstdint>
 #include <cstddef>
+#include <cstdint>
 #include <functional>
 #include <mutex>
 #include <thread>
@@ -14,7 +14,7 @@ namespace toonkit {
 // so a pool of N threads uses N-1 workers. Results must not depend on which thread runs
 // which index: callers write to disjoint memory per index.
 class ThreadPool {
-public:
+  public:
     explicit ThreadPool(unsigned threadCount = 0);  // 0: all hardware threads
     ~ThreadPool();
     ThreadPool(const ThreadPool&) = delete;
@@ -25,7 +25,7 @@ public:
     // Calls fn(i, threadIndex) for every i in [0, count), indices handed out dynamically.
     void parallelFor(size_t count, const std::function<void(size_t, unsigned)>& fn);
 
-private:
+  private:
     void workerLoop(unsigned threadIndex);
     void runShare(unsigned threadIndex);
 

@@ -16,13 +16,13 @@
 #include <sstream>
 #include <thread>
 
+#include "toonkit/export/backends.h"
 #include "toonkit/export/templates.h"
 #include "toonkit/image/compare.h"
 #include "toonkit/util/error.h"
 #include "toonkit/util/fileutil.h"
-#include "toonkit/util/text.h"
-#include "toonkit/export/backends.h"
 #include "toonkit/util/subprocess.h"
+#include "toonkit/util/text.h"
 #include "toonkit/validate/validate.h"
 
 namespace fs = std::filesystem;

@@ -8,8 +8,8 @@
 
 #include "toonkit/util/error.h"
 #include "toonkit/util/fileutil.h"
-#include "toonkit/validate/plan_report.h"
 #include "toonkit/util/subprocess.h"
+#include "toonkit/validate/plan_report.h"
 
 namespace fs = std::filesystem;
 

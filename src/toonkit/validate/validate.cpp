@@ -30,18 +30,30 @@ std::string htmlEscape(const std::string& s) {
     std::string o;
     for (char c : s) {
         switch (c) {
-            case '&': o += "&amp;"; break;
-            case '<': o += "&lt;"; break;
-            case '>': o += "&gt;"; break;
-            case '"': o += "&quot;"; break;
-            case '\'': o += "&#39;"; break;
-            default: o += c;
+            case '&':
+                o += "&amp;";
+                break;
+            case '<':
+                o += "&lt;";
+                break;
+            case '>':
+                o += "&gt;";
+                break;
+            case '"':
+                o += "&quot;";
+                break;
+            case '\'':
+                o += "&#39;";
+                break;
+            default:
+                o += c;
         }
     }
     return o;
 }
 
-std::vector<RegionStat> regionStats(const Image& ref, const Image& cand, const std::vector<uint32_t>& labels,
+std::vector<RegionStat> regionStats(const Image& ref, const Image& cand,
+                                    const std::vector<uint32_t>& labels,
                                     const std::vector<std::string>& materialNames) {
     struct Acc {
         uint64_t n = 0;
@@ -66,7 +78,8 @@ std::vector<RegionStat> regionStats(const Image& ref, const Image& cand, const s
     for (const auto& [label, a] : acc) {
         RegionStat st;
         int slot = static_cast<int>(label / 8) - 1;
-        st.material = slot >= 0 && slot < static_cast<int>(materialNames.size()) ? materialNames[slot] : "?";
+        st.material =
+            slot >= 0 && slot < static_cast<int>(materialNames.size()) ? materialNames[slot] : "?";
         st.band = toString(static_cast<ToonBand>(label % 8));
         st.pixels = a.n;
         st.meanDeltaE = a.sumDE / a.n;
@@ -85,13 +98,15 @@ std::vector<RegionStat> regionStats(const Image& ref, const Image& cand, const s
 
 // A reproduce command: every word shell-quoted, so a path or name in it stays one word of data.
 // A scene path that begins with '-' gets "./" so it is not read as an option.
-std::string toonkitCommand(const ValidateConfig& c, std::vector<std::string> words, const std::string& output) {
+std::string toonkitCommand(const ValidateConfig& c, std::vector<std::string> words,
+                           const std::string& output) {
     std::string scene = c.scenePath.rfind('-', 0) == 0 ? "./" + c.scenePath : c.scenePath;
     words.insert(words.begin(), c.toonkitExecutable);
     words.push_back(scene);
     for (const auto& m : c.materialArgs) words.insert(words.end(), {"--material", m});
     words.insert(words.end(), c.poseArgs.begin(), c.poseArgs.end());
-    words.insert(words.end(), {"--width", std::to_string(c.width), "--height", std::to_string(c.height), "-o", output});
+    words.insert(words.end(), {"--width", std::to_string(c.width), "--height",
+                               std::to_string(c.height), "-o", output});
     return shellQuote(words);
 }
 
@@ -108,20 +123,24 @@ bool ValidateReport::passed() const {
     return !results.empty();
 }
 
-ValidateReport runValidation(const ValidateConfig& cfg, const Scene& scene, const std::vector<Material>& materials,
+ValidateReport runValidation(const ValidateConfig& cfg, const Scene& scene,
+                             const std::vector<Material>& materials,
                              const std::function<void(const std::string&)>& progress) {
     ValidateReport report;
     report.config = cfg;
     // The table names the glTF materials (the slots), not the files bound to them.
     for (size_t i = 0; i < materials.size(); ++i)
-        report.materialNames.push_back(i < scene.materialSlots.size() && !scene.materialSlots[i].name.empty()
+        report.materialNames.push_back(i < scene.materialSlots.size() &&
+                                               !scene.materialSlots[i].name.empty()
                                            ? scene.materialSlots[i].name
                                            : materials[i].name);
     fs::create_directories(cfg.reportDir);
     const fs::path dir = fs::absolute(cfg.reportDir);
     using Clock = std::chrono::steady_clock;
     const auto start = Clock::now();
-    auto elapsed = [&] { return fmt("%.1f s", std::chrono::duration<double>(Clock::now() - start).count()); };
+    auto elapsed = [&] {
+        return fmt("%.1f s", std::chrono::duration<double>(Clock::now() - start).count());
+    };
 
     // toonkit first: every other render is held against it.
     RendererResult tk;
@@ -129,7 +148,8 @@ ValidateReport runValidation(const ValidateConfig& cfg, const Scene& scene, cons
     tk.reference = true;
     tk.image = "toonkit.png";
     tk.commands = {toonkitCommand(cfg, {"render"}, (dir / tk.image).string())};
-    progress("[" + elapsed() + "] toonkit: rendering " + std::to_string(cfg.width) + "x" + std::to_string(cfg.height));
+    progress("[" + elapsed() + "] toonkit: rendering " + std::to_string(cfg.width) + "x" +
+             std::to_string(cfg.height));
     std::vector<uint32_t> labels;
     Image reference;
     {
@@ -152,23 +172,32 @@ ValidateReport runValidation(const ValidateConfig& cfg, const Scene& scene, cons
 
     for (const auto& name : cfg.renderers) {
         const RendererBackend* backend = findRendererBackend(name);
-        if (!backend) throw Error("unknown renderer '" + name + "' (known: " + rendererNameList() + ")", ErrorKind::Usage);
+        if (!backend)
+            throw Error("unknown renderer '" + name + "' (known: " + rendererNameList() + ")",
+                        ErrorKind::Usage);
         if (!backend->exports()) continue;  // toonkit itself, the reference, rendered above
         RendererResult r;
         r.name = name;
         r.image = name + ".png";
-        r.thresholds = cfg.thresholdsDir.empty() ? builtinThresholds(name)
-                                                 : loadThresholds((fs::path(cfg.thresholdsDir) / (name + ".json")).string());
+        r.thresholds =
+            cfg.thresholdsDir.empty()
+                ? builtinThresholds(name)
+                : loadThresholds((fs::path(cfg.thresholdsDir) / (name + ".json")).string());
         const fs::path sub = dir / name;
         fs::create_directories(sub);
-        progress("[" + elapsed() + "] " + name + ": exporting and rendering (timeout " + fmt("%.0f s", cfg.timeoutSeconds) + ")");
+        progress("[" + elapsed() + "] " + name + ": exporting and rendering (timeout " +
+                 fmt("%.0f s", cfg.timeoutSeconds) + ")");
         try {
-            const std::string path = (sub / ("scene" + std::string(backend->exportExtension))).string();
+            const std::string path =
+                (sub / ("scene" + std::string(backend->exportExtension))).string();
             const std::string image = (dir / r.image).string();
-            backend->writeExport(path, scene, materials, ExportSettings{cfg.width, cfg.height, std::nullopt});
-            r.commands = {toonkitCommand(cfg, {"export", name}, path),
-                          shellCommandLine(backend->renderCommand(path, image, cfg.width, cfg.height))};
-            ExternalRender er = renderExport(*backend, path, image, cfg.width, cfg.height, cfg.timeoutSeconds);
+            backend->writeExport(path, scene, materials,
+                                 ExportSettings{cfg.width, cfg.height, std::nullopt});
+            r.commands = {
+                toonkitCommand(cfg, {"export", name}, path),
+                shellCommandLine(backend->renderCommand(path, image, cfg.width, cfg.height))};
+            ExternalRender er =
+                renderExport(*backend, path, image, cfg.width, cfg.height, cfg.timeoutSeconds);
             r.seconds = er.seconds;
             r.ran = true;
         } catch (const Error& e) {
@@ -179,8 +208,10 @@ ValidateReport runValidation(const ValidateConfig& cfg, const Scene& scene, cons
             Image img = readImage((dir / r.image).string());
             if (img.width != reference.width || img.height != reference.height) {
                 r.ran = false;
-                r.failure = name + " wrote a " + std::to_string(img.width) + "x" + std::to_string(img.height) +
-                            " image, not " + std::to_string(reference.width) + "x" + std::to_string(reference.height);
+                r.failure = name + " wrote a " + std::to_string(img.width) + "x" +
+                            std::to_string(img.height) + " image, not " +
+                            std::to_string(reference.width) + "x" +
+                            std::to_string(reference.height);
             } else {
                 DiffResult d = compareImages(reference, img, r.thresholds);
                 writeImage((dir / (name + "_diff.png")).string(), d.diffImage);
@@ -191,10 +222,12 @@ ValidateReport runValidation(const ValidateConfig& cfg, const Scene& scene, cons
             }
         }
         std::string line = "[" + elapsed() + "] " + name + ": ";
-        if (!r.ran) line += "FAILED: " + r.failure.substr(0, r.failure.find('\n'));
+        if (!r.ran)
+            line += "FAILED: " + r.failure.substr(0, r.failure.find('\n'));
         else
-            line += std::string(toString(r.diff->verdict)) + " (rendered in " + fmt("%.1f s", r.seconds) + ", mean " +
-                    fmt("%.3f/255", r.diff->meanAbs) + ", differing " + fmt("%.3f%%", r.diff->differingPercent) + ")";
+            line += std::string(toString(r.diff->verdict)) + " (rendered in " +
+                    fmt("%.1f s", r.seconds) + ", mean " + fmt("%.3f/255", r.diff->meanAbs) +
+                    ", differing " + fmt("%.3f%%", r.diff->differingPercent) + ")";
         progress(line);
         report.results.push_back(std::move(r));
     }
@@ -228,13 +261,19 @@ json reportJson(const ValidateReport& rep) {
                 e["metrics"] = d["metrics"];
                 e["reasons"] = d["reasons"];
                 e["flat_regions"] = d["regions"];
-                e["images"] = {{"diff", r.name + "_diff.png"}, {"heatmap", r.name + "_heatmap.png"}, {"mask", r.name + "_mask.png"}};
+                e["images"] = {{"diff", r.name + "_diff.png"},
+                               {"heatmap", r.name + "_heatmap.png"},
+                               {"mask", r.name + "_mask.png"}};
                 json regs = json::array();
                 for (const auto& g : r.regions)
-                    regs.push_back({{"material", g.material}, {"band", g.band}, {"pixels", g.pixels},
-                                    {"mean_delta_e2000", g.meanDeltaE}, {"max_delta_e2000", g.maxDeltaE},
-                                    {"delta_e2000_of_means", g.deltaEOfMeans},
-                                    {"mean_signed_255", {g.meanSigned[0], g.meanSigned[1], g.meanSigned[2]}}});
+                    regs.push_back(
+                        {{"material", g.material},
+                         {"band", g.band},
+                         {"pixels", g.pixels},
+                         {"mean_delta_e2000", g.meanDeltaE},
+                         {"max_delta_e2000", g.maxDeltaE},
+                         {"delta_e2000_of_means", g.deltaEOfMeans},
+                         {"mean_signed_255", {g.meanSigned[0], g.meanSigned[1], g.meanSigned[2]}}});
                 e["material_bands"] = regs;
             }
         }
@@ -245,54 +284,67 @@ json reportJson(const ValidateReport& rep) {
 
 std::string reportHtml(const ValidateReport& rep) {
     std::ostringstream h;
-    h << "<!doctype html><html><head><meta charset=\"utf-8\"><title>toonkit validate: " << htmlEscape(rep.config.scenePath)
-      << "</title><style>\n"
+    h << "<!doctype html><html><head><meta charset=\"utf-8\"><title>toonkit validate: "
+      << htmlEscape(rep.config.scenePath) << "</title><style>\n"
       << "body{font:14px/1.45 system-ui,sans-serif;margin:24px;color:#222;background:#fafafa}"
       << "h1{font-size:20px;margin:0 0 4px}h2{font-size:17px;margin:28px 0 8px}"
-      << ".verdict{display:inline-block;padding:2px 10px;border-radius:4px;color:#fff;font-weight:600}"
+      << ".verdict{display:inline-block;padding:2px "
+         "10px;border-radius:4px;color:#fff;font-weight:600}"
       << ".PASS{background:#2e7d32}.WARNING{background:#ed6c02}.FAILURE{background:#c62828}"
-      << ".card{background:#fff;border:1px solid #ddd;border-radius:6px;padding:14px 18px;margin:14px 0}"
+      << ".card{background:#fff;border:1px solid #ddd;border-radius:6px;padding:14px "
+         "18px;margin:14px 0}"
       << ".cmp{position:relative;display:inline-block;line-height:0;border:1px solid #ccc}"
       << ".cmp img{display:block;image-rendering:pixelated}.imgs img{background:#000}"
       << ".cmp img.top{position:absolute;left:0;top:0;clip-path:inset(0 0 0 var(--pos,50%))}"
       << ".cmp input{position:absolute;left:0;bottom:-26px;width:100%}"
       << ".imgs{display:flex;gap:14px;flex-wrap:wrap;align-items:flex-start;margin-bottom:30px}"
-      << ".imgs figure{margin:0}.imgs figcaption{font-size:12px;color:#555;margin-top:4px;line-height:1.3}"
+      << ".imgs figure{margin:0}.imgs "
+         "figcaption{font-size:12px;color:#555;margin-top:4px;line-height:1.3}"
       << ".cmp+figcaption{margin-top:32px}"
-      << "table{border-collapse:collapse;font-size:13px}td,th{border-bottom:1px solid #eee;padding:3px 10px;text-align:right}"
-      << "th{background:#f3f3f3}td:first-child,td:nth-child(2),th:first-child,th:nth-child(2){text-align:left}"
-      << "code,pre{font:12px ui-monospace,monospace;background:#f4f4f4;padding:2px 4px;border-radius:3px}"
+      << "table{border-collapse:collapse;font-size:13px}td,th{border-bottom:1px solid "
+         "#eee;padding:3px 10px;text-align:right}"
+      << "th{background:#f3f3f3}td:first-child,td:nth-child(2),th:first-child,th:nth-child(2){text-"
+         "align:left}"
+      << "code,pre{font:12px ui-monospace,monospace;background:#f4f4f4;padding:2px "
+         "4px;border-radius:3px}"
       << "pre{padding:8px;white-space:pre-wrap}.bad{color:#c62828;font-weight:600}\n"
       << "</style></head><body>\n";
     std::string verdict = rep.passed() ? "PASS" : "FAILURE";
-    h << "<h1>toonkit validate <span class=\"verdict " << verdict << "\">" << verdict << "</span></h1>\n"
-      << "<div>Scene <code>" << htmlEscape(rep.config.scenePath) << "</code>, " << rep.config.width << "×" << rep.config.height
-      << "; materials: " << htmlEscape([&] {
+    h << "<h1>toonkit validate <span class=\"verdict " << verdict << "\">" << verdict
+      << "</span></h1>\n"
+      << "<div>Scene <code>" << htmlEscape(rep.config.scenePath) << "</code>, " << rep.config.width
+      << "×" << rep.config.height << "; materials: " << htmlEscape([&] {
              std::string s;
              for (const auto& n : rep.materialNames) s += (s.empty() ? "" : ", ") + n;
              return s;
-         }()) << "</div>\n";
+         }())
+      << "</div>\n";
     // Failures first.
     std::vector<const RendererResult*> order;
     for (const auto& r : rep.results)
         if (!r.reference && !r.passed()) order.push_back(&r);
     for (const auto& r : rep.results)
         if (!r.reference && r.passed()) order.push_back(&r);
-    h << "<div class=\"card\"><table><tr><th>pair</th><th>verdict</th><th>mean |Δ| (1/255)</th><th>differing pixels</th>"
+    h << "<div class=\"card\"><table><tr><th>pair</th><th>verdict</th><th>mean |Δ| "
+         "(1/255)</th><th>differing pixels</th>"
       << "<th>largest region bias</th><th>max ΔE2000 of a band</th><th>render time</th></tr>\n";
     for (const RendererResult* r : order) {
         std::string v = !r->ran ? "FAILURE" : toString(r->diff->verdict);
-        h << "<tr><td><a href=\"#" << r->name << "\">toonkit vs " << r->name << "</a></td><td><span class=\"verdict " << v
-          << "\">" << v << "</span></td>";
+        h << "<tr><td><a href=\"#" << r->name << "\">toonkit vs " << r->name
+          << "</a></td><td><span class=\"verdict " << v << "\">" << v << "</span></td>";
         if (r->diff) {
             double maxBand = 0;
             for (const auto& g : r->regions) maxBand = std::max(maxBand, g.deltaEOfMeans);
-            h << "<td>" << fmt("%.3f", r->diff->meanAbs) << " (≤ " << fmt("%.2f", r->thresholds.failMeanAbs) << ")</td><td>"
-              << fmt("%.3f%%", r->diff->differingPercent) << " (≤ " << fmt("%.2f%%", r->thresholds.failDifferingPercent)
-              << ")</td><td>" << fmt("%.3f", r->diff->maxRegionBias) << " (≤ " << fmt("%.2f", r->thresholds.failRegionBias)
-              << ")</td><td>" << fmt("%.3f", maxBand) << "</td><td>" << fmt("%.1f s", r->seconds) << "</td>";
+            h << "<td>" << fmt("%.3f", r->diff->meanAbs) << " (≤ "
+              << fmt("%.2f", r->thresholds.failMeanAbs) << ")</td><td>"
+              << fmt("%.3f%%", r->diff->differingPercent) << " (≤ "
+              << fmt("%.2f%%", r->thresholds.failDifferingPercent) << ")</td><td>"
+              << fmt("%.3f", r->diff->maxRegionBias) << " (≤ "
+              << fmt("%.2f", r->thresholds.failRegionBias) << ")</td><td>" << fmt("%.3f", maxBand)
+              << "</td><td>" << fmt("%.1f s", r->seconds) << "</td>";
         } else {
-            h << "<td colspan=5 class=\"bad\">" << htmlEscape(r->failure.substr(0, r->failure.find('\n'))) << "</td>";
+            h << "<td colspan=5 class=\"bad\">"
+              << htmlEscape(r->failure.substr(0, r->failure.find('\n'))) << "</td>";
         }
         h << "</tr>\n";
     }
@@ -300,39 +352,58 @@ std::string reportHtml(const ValidateReport& rep) {
 
     for (const RendererResult* r : order) {
         std::string v = !r->ran ? "FAILURE" : toString(r->diff->verdict);
-        h << "<div class=\"card\" id=\"" << r->name << "\"><h2>toonkit vs " << r->name << " <span class=\"verdict " << v << "\">"
-          << v << "</span></h2>\n";
+        h << "<div class=\"card\" id=\"" << r->name << "\"><h2>toonkit vs " << r->name
+          << " <span class=\"verdict " << v << "\">" << v << "</span></h2>\n";
         if (!r->ran) {
-            h << "<p class=\"bad\">" << r->name << " did not render:</p><pre>" << htmlEscape(r->failure) << "</pre>\n";
+            h << "<p class=\"bad\">" << r->name << " did not render:</p><pre>"
+              << htmlEscape(r->failure) << "</pre>\n";
         } else {
-            for (const auto& reason : r->diff->reasons) h << "<div>" << htmlEscape(reason) << "</div>\n";
-            h << "<div class=\"imgs\">\n<figure><div class=\"cmp\"><img src=\"toonkit.png\" alt=\"toonkit\"><img class=\"top\" src=\""
+            for (const auto& reason : r->diff->reasons)
+                h << "<div>" << htmlEscape(reason) << "</div>\n";
+            h << "<div class=\"imgs\">\n<figure><div class=\"cmp\"><img src=\"toonkit.png\" "
+                 "alt=\"toonkit\"><img class=\"top\" src=\""
               << r->image << "\" alt=\"" << r->name
-              << "\"><input type=\"range\" min=\"0\" max=\"100\" value=\"50\" aria-label=\"slider\" "
+              << "\"><input type=\"range\" min=\"0\" max=\"100\" value=\"50\" "
+                 "aria-label=\"slider\" "
                  "oninput=\"this.parentNode.style.setProperty('--pos',this.value+'%')\"></div>"
-              << "<figcaption>left of the slider: toonkit, right: " << r->name << "</figcaption></figure>\n"
-              << "<figure><img src=\"" << r->image << "\"><figcaption>" << r->name << "</figcaption></figure>\n"
-              << "<figure><img src=\"" << r->name << "_diff.png\"><figcaption>|difference| × 8</figcaption></figure>\n"
-              << "<figure><img src=\"" << r->name << "_heatmap.png\"><figcaption>heat map after the ±" << r->thresholds.shiftRadius
+              << "<figcaption>left of the slider: toonkit, right: " << r->name
+              << "</figcaption></figure>\n"
+              << "<figure><img src=\"" << r->image << "\"><figcaption>" << r->name
+              << "</figcaption></figure>\n"
+              << "<figure><img src=\"" << r->name
+              << "_diff.png\"><figcaption>|difference| × 8</figcaption></figure>\n"
+              << "<figure><img src=\"" << r->name
+              << "_heatmap.png\"><figcaption>heat map after the ±" << r->thresholds.shiftRadius
               << " px position tolerance:<br>blue→yellow→red up to " << r->thresholds.pixelThreshold
               << "/255, magenta over it</figcaption></figure>\n"
-              << "<figure><img src=\"" << r->name << "_mask.png\"><figcaption>mask: red = passed only thanks to the position "
-              << "tolerance<br>(a pixel of silhouette or band border), grey = flat regions judged by their mean</figcaption></figure>\n"
+              << "<figure><img src=\"" << r->name
+              << "_mask.png\"><figcaption>mask: red = passed only thanks to the position "
+              << "tolerance<br>(a pixel of silhouette or band border), grey = flat regions judged "
+                 "by their mean</figcaption></figure>\n"
               << "</div>\n";
-            h << "<p>What was masked and why: a pixel that differs by more than " << r->thresholds.pixelThreshold
-              << "/255 is forgiven only if the other image has its colour within ±" << r->thresholds.shiftRadius
-              << " px (red in the mask): two correct renderers place silhouettes and toon-band borders a pixel apart. "
-              << r->diff->rawOverThreshold - r->diff->differingPixels << " pixels were forgiven that way, "
-              << r->diff->differingPixels << " were not. Colour errors are not masked: each flat region of toonkit's image ("
+            h << "<p>What was masked and why: a pixel that differs by more than "
+              << r->thresholds.pixelThreshold
+              << "/255 is forgiven only if the other image has its colour within ±"
+              << r->thresholds.shiftRadius
+              << " px (red in the mask): two correct renderers place silhouettes and toon-band "
+                 "borders a pixel apart. "
+              << r->diff->rawOverThreshold - r->diff->differingPixels
+              << " pixels were forgiven that way, " << r->diff->differingPixels
+              << " were not. Colour errors are not masked: each flat region of toonkit's image ("
               << r->diff->regions.size() << " of at least " << r->thresholds.minRegionPixels
               << " pixels) is judged by its mean difference.</p>\n";
-            h << "<h3>Per material and toon band</h3><table><tr><th>material</th><th>band</th><th>pixels</th><th>mean ΔE2000</th>"
-              << "<th>ΔE2000 of the means</th><th>max ΔE2000</th><th>mean Δ R,G,B (1/255)</th></tr>\n";
+            h << "<h3>Per material and toon "
+                 "band</h3><table><tr><th>material</th><th>band</th><th>pixels</th><th>mean "
+                 "ΔE2000</th>"
+              << "<th>ΔE2000 of the means</th><th>max ΔE2000</th><th>mean Δ R,G,B "
+                 "(1/255)</th></tr>\n";
             for (const auto& g : r->regions)
-                h << "<tr><td>" << htmlEscape(g.material) << "</td><td>" << g.band << "</td><td>" << g.pixels << "</td><td>"
-                  << fmt("%.3f", g.meanDeltaE) << "</td><td>" << fmt("%.3f", g.deltaEOfMeans) << "</td><td>"
-                  << fmt("%.2f", g.maxDeltaE) << "</td><td>" << fmt("%+.2f", g.meanSigned[0]) << ", "
-                  << fmt("%+.2f", g.meanSigned[1]) << ", " << fmt("%+.2f", g.meanSigned[2]) << "</td></tr>\n";
+                h << "<tr><td>" << htmlEscape(g.material) << "</td><td>" << g.band << "</td><td>"
+                  << g.pixels << "</td><td>" << fmt("%.3f", g.meanDeltaE) << "</td><td>"
+                  << fmt("%.3f", g.deltaEOfMeans) << "</td><td>" << fmt("%.2f", g.maxDeltaE)
+                  << "</td><td>" << fmt("%+.2f", g.meanSigned[0]) << ", "
+                  << fmt("%+.2f", g.meanSigned[1]) << ", " << fmt("%+.2f", g.meanSigned[2])
+                  << "</td></tr>\n";
             h << "</table>\n";
         }
         h << "<h3>Reproduce</h3><pre>";
@@ -340,10 +411,13 @@ std::string reportHtml(const ValidateReport& rep) {
         h << "</pre></div>\n";
     }
     const RendererResult& tk = rep.results.front();
-    h << "<div class=\"card\"><h2>toonkit</h2><img src=\"toonkit.png\"><p>rendered in " << fmt("%.2f s", tk.seconds)
-      << "</p><pre>" << htmlEscape(tk.commands.front()) << "</pre></div>\n";
-    h << "<p style=\"color:#777\">Written by toonkit validate. Thresholds per renderer pair are documented in "
-         "toonkit's thresholds/*.json with how they were calibrated; report.json holds every number here.</p>\n"
+    h << "<div class=\"card\"><h2>toonkit</h2><img src=\"toonkit.png\"><p>rendered in "
+      << fmt("%.2f s", tk.seconds) << "</p><pre>" << htmlEscape(tk.commands.front())
+      << "</pre></div>\n";
+    h << "<p style=\"color:#777\">Written by toonkit validate. Thresholds per renderer pair are "
+         "documented in "
+         "toonkit's thresholds/*.json with how they were calibrated; report.json holds every "
+         "number here.</p>\n"
       << "</body></html>\n";
     return h.str();
 }
@@ -352,7 +426,9 @@ std::string reportHtml(const ValidateReport& rep) {
 
 void writeValidateReport(const ValidateReport& rep) {
     const fs::path dir = rep.config.reportDir;
-    writeTextFileAtomically((dir / "report.json").string(), reportJson(rep).dump(2, ' ', false, json::error_handler_t::replace) + "\n");
+    writeTextFileAtomically(
+        (dir / "report.json").string(),
+        reportJson(rep).dump(2, ' ', false, json::error_handler_t::replace) + "\n");
     writeTextFileAtomically((dir / "index.html").string(), reportHtml(rep));
 }
 

@@ -56,7 +56,8 @@ struct ValidateReport {
 };
 
 // `progress` receives one line per step, with elapsed time.
-ValidateReport runValidation(const ValidateConfig& config, const Scene& scene, const std::vector<Material>& materials,
+ValidateReport runValidation(const ValidateConfig& config, const Scene& scene,
+                             const std::vector<Material>& materials,
                              const std::function<void(const std::string&)>& progress);
 
 void writeValidateReport(const ValidateReport& report);
