@@ -217,3 +217,8 @@ toonkit_cli(pov_render_path_with_spaces 0 "povray rendered .*box rendered.png" -
 add_test(NAME content.gltf_validator
   COMMAND sh -c "if [ -d '${CMAKE_BINARY_DIR}/npm/node_modules/gltf-validator' ] && command -v node >/dev/null; then NODE_PATH='${CMAKE_BINARY_DIR}/npm/node_modules' node '${CMAKE_SOURCE_DIR}/tools/validate_gltf.js' ${CONTENT}/skinned_animated.gltf ${CONTENT}/ortho.gltf; else echo 'SKIPPED: gltf-validator is not installed (npm install --prefix build/npm gltf-validator)'; exit 77; fi")
 set_tests_properties(content.gltf_validator PROPERTIES SKIP_RETURN_CODE 77 FIXTURES_REQUIRED content)
+# Real third-party glTF files (issue #15; origins and licences in data/third_party/README.md).
+add_test(NAME pipeline.third_party
+  COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/e2e/third_party.sh $<TARGET_FILE:toonkit>
+          ${CMAKE_CURRENT_SOURCE_DIR}/data/third_party ${CMAKE_CURRENT_BINARY_DIR}/pipeline/third_party)
+set_tests_properties(pipeline.third_party PROPERTIES TIMEOUT 300)
