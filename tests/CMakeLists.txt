@@ -240,3 +240,8 @@ toonkit_cli(plan_slurm_jobs 2 "--jobs and --slurm" - validate --plan ${PLANS}/ok
 # A case's --time reaches its validate: the scene has no animation, so that case (only) fails, with the reason.
 toonkit_cli(plan_case_options_reach_validate 1 "\\[[12]/2\\] FAILURE .*--time 1.000000: the file has no animations" -
   validate --plan ${PLANS}/time_no_animation.json --report ${CLI_OUT}/plan_time --jobs 2)
+# Real third-party glTF files (issue #15; origins and licences in data/third_party/README.md).
+add_test(NAME pipeline.third_party
+  COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/e2e/third_party.sh $<TARGET_FILE:toonkit>
+          ${CMAKE_CURRENT_SOURCE_DIR}/data/third_party ${CMAKE_CURRENT_BINARY_DIR}/pipeline/third_party)
+set_tests_properties(pipeline.third_party PROPERTIES TIMEOUT 300)
