@@ -192,12 +192,16 @@ set(SCENE_SKINNED ${CONTENT}/skinned_animated.gltf --width 320 --height 240 --ti
 set(SCENE_ORTHO ${CONTENT}/ortho.gltf --width 320 --height 240 --material Toon=${ASSETS}/materials/ball.json)
 toonkit_golden(skinned_posed ${SCENE_SKINNED})
 toonkit_golden(ortho_camera ${SCENE_ORTHO})
-# POV-Ray takes one half vector per smooth object (README, "How close the three are"): on
-# the bent column with the camera this close its highlight is a stripe where toonkit's and
-# Blender's taper, so POV-Ray is compared without the specular term.
-toonkit_external(pov skinned_posed ${CONTENT}/skinned_animated.gltf --width 320 --height 240 --time 1 --animation Bend
-  --material Toon=${MATS}/flat.json)
+toonkit_external(pov skinned_posed ${SCENE_SKINNED})
 toonkit_external(blender skinned_posed ${SCENE_SKINNED})
+# A known difference, kept visible: with flat.json's shadow band the bent column shows a
+# thin streak in POV-Ray (region bias 1.16/255 > 1.0, also with shadows off): its diffuse
+# band takes N.L from the renormalised normal, HBToon from the interpolated one (|N| < 1).
+# The highlight got |N| in issue 17; the diffuse band has not yet. Expected to fail until it
+# does; then this case fails and WILL_FAIL comes off.
+toonkit_external(pov skinned_posed_flat_band ${CONTENT}/skinned_animated.gltf --width 320 --height 240 --time 1
+  --animation Bend --material Toon=${MATS}/flat.json)
+set_tests_properties(pov.skinned_posed_flat_band PROPERTIES WILL_FAIL TRUE FIXTURES_REQUIRED content)
 toonkit_external(pov ortho_camera ${SCENE_ORTHO})
 toonkit_external(blender ortho_camera ${SCENE_ORTHO})
 set_tests_properties(golden.skinned_posed golden.ortho_camera pov.skinned_posed blender.skinned_posed
