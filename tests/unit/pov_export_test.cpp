@@ -181,6 +181,36 @@ TEST(PovExport, HullVerticesAreInflatedAndPushedBackAlongTheCameraRay) {
     }
 }
 
+TEST(PovExport, HullKeepsOnlyTheFacesToonkitsFrontFaceCullingDraws) {
+    auto e = exportScene(sphereDoc(), [](Material& m) {
+        m.enableOutline = true;
+        m.outlineSize = 0.1f;
+    });
+    const MeshInstance& mesh = e.scene.meshes[0];
+    glm::mat4 clip = glm::perspective(0.6f, 4.0f / 3.0f, 0.1f, 20.0f) *
+                     glm::lookAt(glm::vec3(0, 1, 5), glm::vec3(0, 1, 0), glm::vec3(0, 1, 0));
+    auto hull = outlineHullWorldPositions(mesh, e.materials[0], clip, 4.0f / 3.0f);
+    size_t at = e.text.find("_hull = mesh2 {");
+    ASSERT_NE(at, std::string::npos);
+    size_t faces = e.text.find("face_indices { ", at);
+    ASSERT_NE(faces, std::string::npos);
+    std::string block = e.text.substr(faces, e.text.find('}', faces) - faces);
+    std::smatch v;
+    ASSERT_TRUE(std::regex_search(block, v, std::regex("face_indices \\{ ([0-9]+),")));
+    const size_t n = std::stoul(v[1]);
+    EXPECT_GT(n, 0u);
+    EXPECT_LT(n, mesh.indices.size() / 3);  // the camera-facing half is gone
+    const glm::vec3 cam(0, 1, 5);
+    size_t seen = 0;
+    const std::regex triple("<([0-9]+), ([0-9]+), ([0-9]+)>");
+    for (auto it = std::sregex_iterator(block.begin(), block.end(), triple); it != std::sregex_iterator(); ++it, ++seen) {
+        // Written clockwise (POV-Ray's convention): reversed, a face turned away from the camera.
+        const glm::vec3 &a = hull[std::stoul((*it)[1])], &b = hull[std::stoul((*it)[3])], &c = hull[std::stoul((*it)[2])];
+        EXPECT_LE(glm::dot(glm::cross(b - a, c - a), cam - a), 0.0f) << seen;
+    }
+    EXPECT_EQ(seen, n);
+}
+
 TEST(PovExport, HardEdgedMeshIsSplitIntoFlatPartsWithTheirNormals) {
     GltfDoc d = sphereDoc();
     d.meshes = {makeBox({0.5f, 0.5f, 0.5f})};

@@ -271,11 +271,22 @@ void writePovScene(std::ostream& out, std::ostream* meshesOut, const Scene& s, c
         if (m.enableOutline) {
             std::string hullId = id + "_hull";
             std::vector<glm::vec3> hull = outlineHullWorldPositions(mesh, m, f.clipFromWorld, f.aspect);
+            // Only the hull's back faces as seen from the camera: what toonkit's front-face-culled
+            // hull draws. The front faces, transparent in POV-Ray, would let a ray pass through
+            // them and then miss the mesh where it lies within POV-Ray's intersection tolerance
+            // behind them, showing a back face of the hull there instead: outline-coloured dots
+            // on lit surfaces (pov.skinned_posed, pov.outline_modes).
             // POV-Ray's triangle normal is (p1 - p2) x ... the other way round from glTF's
             // counter-clockwise front, so the hull is written clockwise: its normals then
             // point out, and interior_texture is what a ray sees on the hull's back faces.
-            std::vector<uint32_t> hullIndices = indices;
-            for (size_t t = 0; t < hullIndices.size(); t += 3) std::swap(hullIndices[t + 1], hullIndices[t + 2]);
+            std::vector<uint32_t> hullIndices;
+            for (size_t t = 0; t < indices.size(); t += 3) {
+                const glm::vec3 &a = hull[indices[t]], &b = hull[indices[t + 1]], &c = hull[indices[t + 2]];
+                const glm::vec3 towardsCamera = f.orthographic ? -forward : f.cameraPosition - a;
+                if (glm::dot(glm::cross(b - a, c - a), towardsCamera) > 0) continue;
+                hullIndices.insert(hullIndices.end(), {indices[t], indices[t + 2], indices[t + 1]});
+            }
+            if (hullIndices.empty()) continue;
             writeMesh2(meshes, hullId, hull, nullptr, hullIndices);
             out << "// Outline hull built by toonkit: _OutlineSpace " << toString(m.outlineSpace) << ", _OutlineNormals "
                 << toString(m.outlineNormals) << ", _OutlineSize " << num(m.outlineSize) << ", _DepthOffset "
