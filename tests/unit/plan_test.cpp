@@ -8,6 +8,7 @@
 
 #include "test_paths.h"
 #include "toonkit/util/error.h"
+#include "toonkit/util/text.h"
 #include "toonkit/validate/plan_report.h"
 #include "toonkit/validate/slurm.h"
 
@@ -97,7 +98,7 @@ TEST(Plan, ShardsAreCaseIndexModuloN) {
 
 TEST(PlanReport, XmlEscapeLeavesNoMarkupAndNoControlCharacters) {
     EXPECT_EQ(xmlEscape("a<b>&\"c'\x01\n"), "a&lt;b&gt;&amp;&quot;c&apos;?&#10;");
-    EXPECT_EQ(htmlEscapeText("<script>'\"&"), "&lt;script&gt;&#39;&quot;&amp;");
+    EXPECT_EQ(htmlText("<script>'\"&"), "&lt;script&gt;&#39;&quot;&amp;");
 }
 
 TEST(PlanReport, VerdictsOrderAndExitStatus) {

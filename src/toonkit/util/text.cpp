@@ -17,6 +17,32 @@ std::string validUtf8(std::string_view s) {
     return nlohmann::json::parse(quoted).get<std::string>();
 }
 
+std::string htmlText(std::string_view in) {
+    std::string o;
+    for (char c : validUtf8(in)) {
+        switch (c) {
+            case '&':
+                o += "&amp;";
+                break;
+            case '<':
+                o += "&lt;";
+                break;
+            case '>':
+                o += "&gt;";
+                break;
+            case '"':
+                o += "&quot;";
+                break;
+            case '\'':
+                o += "&#39;";
+                break;
+            default:
+                o += c;
+        }
+    }
+    return o;
+}
+
 std::string truncateUtf8(std::string_view s, size_t maxBytes) {
     if (s.size() <= maxBytes) return std::string(s);
     size_t end = maxBytes;

@@ -13,6 +13,10 @@ namespace toonkit {
 // that no comment syntax (Python '#', POV-Ray '//', HTML) can be broken out of.
 std::string commentText(std::string_view s);
 
+// `s` as HTML text or a double- or single-quoted attribute value: valid UTF-8, with & < > " '
+// as character references.
+std::string htmlText(std::string_view s);
+
 // `s` as valid UTF-8: invalid sequences replaced by U+FFFD.
 std::string validUtf8(std::string_view s);
 

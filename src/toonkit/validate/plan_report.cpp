@@ -56,33 +56,6 @@ std::string xmlEscape(const std::string& in) {
     return o;
 }
 
-std::string htmlEscapeText(const std::string& in) {
-    const std::string s = validUtf8(in);
-    std::string o;
-    for (char c : s) {
-        switch (c) {
-            case '&':
-                o += "&amp;";
-                break;
-            case '<':
-                o += "&lt;";
-                break;
-            case '>':
-                o += "&gt;";
-                break;
-            case '"':
-                o += "&quot;";
-                break;
-            case '\'':
-                o += "&#39;";
-                break;
-            default:
-                o += c;
-        }
-    }
-    return o;
-}
-
 namespace {
 
 std::string fmt(const char* f, double v) {
@@ -137,7 +110,7 @@ std::string indexHtml(const json& summary, const fs::path& dir) {
     std::ostringstream h;
     std::string verdict = summary["verdict"];
     h << "<!doctype html><html><head><meta charset=\"utf-8\"><title>toonkit validate plan: "
-      << htmlEscapeText(summary.value("plan", std::string())) << "</title><style>\n"
+      << htmlText(summary.value("plan", std::string())) << "</title><style>\n"
       << "body{font:14px/1.45 "
          "system-ui,sans-serif;margin:24px;color:#222;background:#fafafa}h1{font-size:20px}"
       << ".verdict{display:inline-block;padding:2px "
@@ -155,8 +128,8 @@ std::string indexHtml(const json& summary, const fs::path& dir) {
       << "</style></head><body>\n";
     const json& counts = summary["counts"];
     h << "<h1>toonkit validate plan <span class=\"verdict " << verdict << "\">" << verdict
-      << "</span></h1>\n<p>Plan <code>" << htmlEscapeText(summary.value("plan", std::string()))
-      << "</code>, run <code>" << htmlEscapeText(summary.value("run", std::string()))
+      << "</span></h1>\n<p>Plan <code>" << htmlText(summary.value("plan", std::string()))
+      << "</code>, run <code>" << htmlText(summary.value("run", std::string()))
       << "</code>: " << summary["cases"].size() << " cases, " << counts.value("PASS", 0)
       << " passed, " << counts.value("WARNING", 0) << " warnings, " << counts.value("FAILURE", 0)
       << " failed, " << counts.value("NOT_RUN", 0) << " not run; " << summary.value("reused", 0)
@@ -172,15 +145,15 @@ std::string indexHtml(const json& summary, const fs::path& dir) {
     for (const auto& c : order) {
         std::string v = c["verdict"], id = c["id"];
         // Ids are made of [A-Za-z0-9_.x-] by construction; escaped all the same.
-        std::string base = "cases/" + htmlEscapeText(id) + "/";
+        std::string base = "cases/" + htmlText(id) + "/";
         bool have = v != "NOT_RUN" && fs::exists(dir / "cases" / id / "index.html");
         h << "<tr><td>" << (have ? "<a href=\"" + base + "index.html\">" : std::string())
-          << "<code>" << htmlEscapeText(id) << "</code>" << (have ? "</a>" : "")
+          << "<code>" << htmlText(id) << "</code>" << (have ? "</a>" : "")
           << "</td><td><span class=\"verdict " << v << "\">" << v << "</span>"
           << (c.value("reused", false) ? "<br><small>reused</small>" : "") << "</td><td>"
-          << htmlEscapeText(c.value("scene", std::string())) << "</td><td>"
-          << htmlEscapeText(c.value("material", std::string())) << "</td><td>"
-          << c.value("width", 0) << "×" << c.value("height", 0) << "</td><td>";
+          << htmlText(c.value("scene", std::string())) << "</td><td>"
+          << htmlText(c.value("material", std::string())) << "</td><td>" << c.value("width", 0)
+          << "×" << c.value("height", 0) << "</td><td>";
         if (v != "NOT_RUN") {
             if (fs::exists(dir / "cases" / id / "toonkit.png"))
                 h << "<figure><img src=\"" << base
@@ -188,17 +161,17 @@ std::string indexHtml(const json& summary, const fs::path& dir) {
             for (const auto& p : c.value("pairs", json::array())) {
                 std::string img = p.value("image", std::string());
                 if (img.empty() || !fs::exists(dir / "cases" / id / img)) continue;
-                h << "<figure><img src=\"" << base << htmlEscapeText(img) << "\" alt=\""
-                  << htmlEscapeText(p.value("renderer", std::string())) << "\"><figcaption>"
-                  << htmlEscapeText(p.value("renderer", std::string())) << "</figcaption></figure>";
+                h << "<figure><img src=\"" << base << htmlText(img) << "\" alt=\""
+                  << htmlText(p.value("renderer", std::string())) << "\"><figcaption>"
+                  << htmlText(p.value("renderer", std::string())) << "</figcaption></figure>";
             }
         }
         if (!have && v != "NOT_RUN" && fs::exists(dir / "cases" / id / "log.txt"))
             h << "<a href=\"" << base << "log.txt\">log</a>";
         h << "</td><td>";
         for (const auto& p : c.value("pairs", json::array())) {
-            h << htmlEscapeText(p.value("renderer", std::string())) << ": "
-              << htmlEscapeText(p.value("verdict", std::string()));
+            h << htmlText(p.value("renderer", std::string())) << ": "
+              << htmlText(p.value("verdict", std::string()));
             if (p.contains("mean_abs"))
                 h << ", mean " << fmt("%.3f", p["mean_abs"].get<double>()) << "/255";
             if (p.contains("differing_percent"))
@@ -207,7 +180,7 @@ std::string indexHtml(const json& summary, const fs::path& dir) {
         }
         std::string reason = c.value("reason", std::string());
         if (!reason.empty() && v != "PASS")
-            h << "<div class=\"why\">" << htmlEscapeText(reason) << "</div>";
+            h << "<div class=\"why\">" << htmlText(reason) << "</div>";
         h << "</td><td>" << fmt("%.1f s", c.value("seconds", 0.0)) << "</td></tr>\n";
     }
     h << "</table>\n";
@@ -216,7 +189,7 @@ std::string indexHtml(const json& summary, const fs::path& dir) {
              "status</th><th>cases</th></tr>\n";
         for (const auto& s : summary["shards"])
             h << "<tr><td>" << s.value("shard", 0) << " of " << summary.value("shard_count", 1)
-              << "</td><td>" << htmlEscapeText(s.value("state", std::string())) << "</td><td>"
+              << "</td><td>" << htmlText(s.value("state", std::string())) << "</td><td>"
               << (s.contains("exit") ? std::to_string(s["exit"].get<int>()) : std::string("—"))
               << "</td><td>" << s.value("cases", 0) << "</td></tr>\n";
         h << "</table>\n";

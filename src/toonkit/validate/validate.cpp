@@ -12,6 +12,7 @@
 #include "toonkit/raster/renderer.h"
 #include "toonkit/util/fileutil.h"
 #include "toonkit/util/subprocess.h"
+#include "toonkit/util/text.h"
 
 namespace fs = std::filesystem;
 using nlohmann::json;
@@ -24,32 +25,6 @@ std::string fmt(const char* f, double v) {
     char buf[64];
     std::snprintf(buf, sizeof buf, f, v);
     return buf;
-}
-
-std::string htmlEscape(const std::string& s) {
-    std::string o;
-    for (char c : s) {
-        switch (c) {
-            case '&':
-                o += "&amp;";
-                break;
-            case '<':
-                o += "&lt;";
-                break;
-            case '>':
-                o += "&gt;";
-                break;
-            case '"':
-                o += "&quot;";
-                break;
-            case '\'':
-                o += "&#39;";
-                break;
-            default:
-                o += c;
-        }
-    }
-    return o;
 }
 
 std::vector<RegionStat> regionStats(const Image& ref, const Image& cand,
@@ -285,7 +260,7 @@ json reportJson(const ValidateReport& rep) {
 std::string reportHtml(const ValidateReport& rep) {
     std::ostringstream h;
     h << "<!doctype html><html><head><meta charset=\"utf-8\"><title>toonkit validate: "
-      << htmlEscape(rep.config.scenePath) << "</title><style>\n"
+      << htmlText(rep.config.scenePath) << "</title><style>\n"
       << "body{font:14px/1.45 system-ui,sans-serif;margin:24px;color:#222;background:#fafafa}"
       << "h1{font-size:20px;margin:0 0 4px}h2{font-size:17px;margin:28px 0 8px}"
       << ".verdict{display:inline-block;padding:2px "
@@ -312,8 +287,8 @@ std::string reportHtml(const ValidateReport& rep) {
     std::string verdict = rep.passed() ? "PASS" : "FAILURE";
     h << "<h1>toonkit validate <span class=\"verdict " << verdict << "\">" << verdict
       << "</span></h1>\n"
-      << "<div>Scene <code>" << htmlEscape(rep.config.scenePath) << "</code>, " << rep.config.width
-      << "×" << rep.config.height << "; materials: " << htmlEscape([&] {
+      << "<div>Scene <code>" << htmlText(rep.config.scenePath) << "</code>, " << rep.config.width
+      << "×" << rep.config.height << "; materials: " << htmlText([&] {
              std::string s;
              for (const auto& n : rep.materialNames) s += (s.empty() ? "" : ", ") + n;
              return s;
@@ -344,7 +319,7 @@ std::string reportHtml(const ValidateReport& rep) {
               << "</td><td>" << fmt("%.1f s", r->seconds) << "</td>";
         } else {
             h << "<td colspan=5 class=\"bad\">"
-              << htmlEscape(r->failure.substr(0, r->failure.find('\n'))) << "</td>";
+              << htmlText(r->failure.substr(0, r->failure.find('\n'))) << "</td>";
         }
         h << "</tr>\n";
     }
@@ -356,10 +331,10 @@ std::string reportHtml(const ValidateReport& rep) {
           << " <span class=\"verdict " << v << "\">" << v << "</span></h2>\n";
         if (!r->ran) {
             h << "<p class=\"bad\">" << r->name << " did not render:</p><pre>"
-              << htmlEscape(r->failure) << "</pre>\n";
+              << htmlText(r->failure) << "</pre>\n";
         } else {
             for (const auto& reason : r->diff->reasons)
-                h << "<div>" << htmlEscape(reason) << "</div>\n";
+                h << "<div>" << htmlText(reason) << "</div>\n";
             h << "<div class=\"imgs\">\n<figure><div class=\"cmp\"><img src=\"toonkit.png\" "
                  "alt=\"toonkit\"><img class=\"top\" src=\""
               << r->image << "\" alt=\"" << r->name
@@ -398,7 +373,7 @@ std::string reportHtml(const ValidateReport& rep) {
               << "<th>ΔE2000 of the means</th><th>max ΔE2000</th><th>mean Δ R,G,B "
                  "(1/255)</th></tr>\n";
             for (const auto& g : r->regions)
-                h << "<tr><td>" << htmlEscape(g.material) << "</td><td>" << g.band << "</td><td>"
+                h << "<tr><td>" << htmlText(g.material) << "</td><td>" << g.band << "</td><td>"
                   << g.pixels << "</td><td>" << fmt("%.3f", g.meanDeltaE) << "</td><td>"
                   << fmt("%.3f", g.deltaEOfMeans) << "</td><td>" << fmt("%.2f", g.maxDeltaE)
                   << "</td><td>" << fmt("%+.2f", g.meanSigned[0]) << ", "
@@ -407,12 +382,12 @@ std::string reportHtml(const ValidateReport& rep) {
             h << "</table>\n";
         }
         h << "<h3>Reproduce</h3><pre>";
-        for (const auto& c : r->commands) h << htmlEscape(c) << "\n";
+        for (const auto& c : r->commands) h << htmlText(c) << "\n";
         h << "</pre></div>\n";
     }
     const RendererResult& tk = rep.results.front();
     h << "<div class=\"card\"><h2>toonkit</h2><img src=\"toonkit.png\"><p>rendered in "
-      << fmt("%.2f s", tk.seconds) << "</p><pre>" << htmlEscape(tk.commands.front())
+      << fmt("%.2f s", tk.seconds) << "</p><pre>" << htmlText(tk.commands.front())
       << "</pre></div>\n";
     h << "<p style=\"color:#777\">Written by toonkit validate. Thresholds per renderer pair are "
          "documented in "
