@@ -4,7 +4,6 @@
 #include <algorithm>
 #include <functional>
 #include <nlohmann/json.hpp>
-#include <regex>
 #include <sstream>
 
 #include "blender_script_data.h"
@@ -179,8 +178,15 @@ TEST(BlenderExport, HostileNamesStayData) {
         for (char c : line)
             ASSERT_TRUE(c >= 0x20 && c < 0x7F) << "byte " << int(c) << " in: " << line;
         if (line.empty() || line[0] == '#') continue;
-        EXPECT_TRUE(std::regex_match(line, std::regex("TOONKIT_DATA_BASE64 = \"[A-Za-z0-9+/=]*\"")))
-            << line;
+        // Checked by hand: std::regex recurses per character and overflows the stack on a
+        // long line under AddressSanitizer.
+        const std::string open = "TOONKIT_DATA_BASE64 = \"";
+        EXPECT_EQ(line.rfind(open, 0), 0u) << line.substr(0, 80);
+        EXPECT_EQ(line.back(), '"');
+        EXPECT_EQ(line.substr(open.size(), line.size() - open.size() - 1)
+                      .find_first_not_of(
+                          "ABCDEFGHIJKLMNOPQRSTUVWXYZabcdefghijklmnopqrstuvwxyz0123456789+/="),
+                  std::string::npos);
         ++dataLines;
     }
     EXPECT_EQ(dataLines, 1);
