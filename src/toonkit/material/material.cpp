@@ -35,6 +35,39 @@ std::optional<OutlineNormals> parseOutlineNormals(std::string_view s) {
     return std::nullopt;
 }
 
+std::string_view toString(TextureWrap w) {
+    switch (w) {
+        case TextureWrap::Repeat:
+            return "repeat";
+        case TextureWrap::ClampToEdge:
+            return "clamp";
+        case TextureWrap::MirroredRepeat:
+            return "mirror";
+    }
+    return "repeat";
+}
+
+std::optional<TextureWrap> parseTextureWrap(std::string_view s) {
+    if (s == "repeat") return TextureWrap::Repeat;
+    if (s == "clamp") return TextureWrap::ClampToEdge;
+    if (s == "mirror") return TextureWrap::MirroredRepeat;
+    return std::nullopt;
+}
+
+glm::mat3x2 TextureRef::textureFromMeshUv() const {
+    // Unity's V-up TRANSFORM_TEX seen from glTF's V-down uv: u' = u*sx + ox,
+    // v' = 1 - ((1 - v)*sy + oy) = v*sy + (1 - sy - oy).
+    glm::mat3x2 unity(1.0f);
+    unity[0] = {scale.x, 0};
+    unity[1] = {0, scale.y};
+    unity[2] = {offset.x, 1 - scale.y - offset.y};
+    glm::mat3 a(glm::vec3(unity[0], 0), glm::vec3(unity[1], 0), glm::vec3(unity[2], 1));
+    glm::mat3 b(glm::vec3(gltfTransform[0], 0), glm::vec3(gltfTransform[1], 0),
+                glm::vec3(gltfTransform[2], 1));
+    glm::mat3 ab = a * b;
+    return glm::mat3x2(glm::vec2(ab[0]), glm::vec2(ab[1]), glm::vec2(ab[2]));
+}
+
 namespace {
 using K = ParamInfo::Kind;
 using M = Material;

@@ -3,6 +3,8 @@
 // slider ranges and defaults (docs: ../shared/docs/hbtoon-model.md, "Parameters"), plus
 // toonkit's two outline options.
 
+#include <glm/mat3x2.hpp>
+#include <glm/vec2.hpp>
 #include <glm/vec4.hpp>
 #include <optional>
 #include <span>
@@ -20,6 +22,36 @@ std::string_view toString(OutlineSpace s);
 std::string_view toString(OutlineNormals n);
 std::optional<OutlineSpace> parseOutlineSpace(std::string_view s);
 std::optional<OutlineNormals> parseOutlineNormals(std::string_view s);
+
+enum class TextureWrap { Repeat, ClampToEdge, MirroredRepeat };
+std::string_view toString(TextureWrap w);  // "repeat", "clamp", "mirror"
+std::optional<TextureWrap> parseTextureWrap(std::string_view s);
+
+// HBToon's `_MainTex`: albedo = _Color × texture(uv) in the lit/shadowed diffuse term
+// (docs/hbtoon-model.md, "Extensions: albedo texture"). Texels are used as stored (no sRGB
+// decoding), bilinear between texel centres, no mipmaps.
+struct TextureRef {
+    // The image file, as the reader resolved it (relative paths made relative to the
+    // referencing file's folder); empty when `gltfImage` names an image of the scene file.
+    std::string path;
+    int gltfImage = -1;  // index into Scene::images when the image is inside the glTF
+    int texCoord = 0;    // which TEXCOORD_n of the mesh
+    // Unity's TRANSFORM_TEX (m_Scale, m_Offset), in Unity's convention where V runs upward:
+    // v_unity = 1 - v_gltf, uv_unity * scale + offset, and back. Identity: (1,1), (0,0).
+    glm::vec2 scale{1, 1};
+    glm::vec2 offset{0, 0};
+    // KHR_texture_transform, in glTF's convention (origin at the image's top-left, V
+    // downward), applied before scale/offset: uv' = gltfTransform * (u, v, 1).
+    glm::mat3x2 gltfTransform{1.0f};
+    TextureWrap wrapS = TextureWrap::Repeat;  // along u
+    TextureWrap wrapT = TextureWrap::Repeat;  // along v
+    std::string referencedBy;  // who named it ("a.mat: _MainTex", "scene.gltf: material 'x'")
+    bool operator==(const TextureRef&) const = default;
+
+    // The whole mapping from a mesh's glTF uv to the texture's glTF-convention uv (before
+    // wrapping): every renderer and exporter uses this one matrix.
+    glm::mat3x2 textureFromMeshUv() const;
+};
 
 struct Material {
     std::string name = "HBToon";
@@ -45,6 +77,7 @@ struct Material {
     bool receiveShadows = true;  // Unity's _EnableCastShadows: whether the shadow map darkens it
     OutlineSpace outlineSpace = OutlineSpace::Object;
     OutlineNormals outlineNormals = OutlineNormals::Vertex;
+    std::optional<TextureRef> mainTex;  // _MainTex; none: albedo is _Color alone
 
     bool operator==(const Material&) const = default;
 };

@@ -213,7 +213,7 @@ class Loader {
             if (scene.materialSlots[s].name == slotName) inst.materialSlot = static_cast<int>(s);
         if (inst.materialSlot < 0) {
             inst.materialSlot = static_cast<int>(scene.materialSlots.size());
-            scene.materialSlots.push_back({slotName, baseColor});
+            scene.materialSlots.push_back({slotName, baseColor, std::nullopt, "OPAQUE"});
         }
         inst.closed = isClosedSurface(inst.objectPositions, inst.indices);
         inst.clusters = buildTriangleClusters(inst.objectPositions, inst.indices);

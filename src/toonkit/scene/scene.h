@@ -33,6 +33,9 @@ struct MeshInstance {
     std::vector<glm::vec3> objectPositions;
     std::vector<glm::vec3> objectNormals;  // unit length
     std::vector<uint32_t> indices;         // three per triangle
+    // TEXCOORD_0, TEXCOORD_1, … as floats in glTF's convention (origin top-left, V
+    // downward), one per vertex each; empty sets where the file has none.
+    std::vector<std::vector<glm::vec2>> texcoords;
     glm::mat4 worldFromObject{1};
     // A closed, consistently wound surface (isClosedSurface): the shadow pass culls its
     // faces away from the light. False is always safe.
@@ -45,6 +48,18 @@ struct MeshInstance {
 struct MaterialSlot {
     std::string name;  // the glTF material's name ("" for primitives without one)
     glm::vec4 baseColor{1};
+    // pbrMetallicRoughness.baseColorTexture with its sampler's wrap modes, texCoord and
+    // KHR_texture_transform; used unless the bound HBToon material names its own _MainTex.
+    std::optional<TextureRef> baseColorTexture;
+    std::string alphaMode = "OPAQUE";  // the glTF material's; MASK/BLEND get a warning
+};
+
+// An image of the glTF file (images[i]), for renderers and exporters to read or copy.
+struct SceneImage {
+    std::string name;      // the image's name or "image N", for messages
+    std::string path;      // an external file (resolved against the glTF's folder), or ""
+    std::string mimeType;  // of embedded data ("image/png", "image/jpeg")
+    std::string bytes;     // the encoded file when embedded (data URI or bufferView)
 };
 
 struct Camera {
@@ -74,6 +89,7 @@ struct Scene {
     std::string generator;
     std::vector<MeshInstance> meshes;
     std::vector<MaterialSlot> materialSlots;
+    std::vector<SceneImage> images;
     Camera camera;
     DirectionalLight light;
     // A scene far from the origin is rebased (in double, before anything becomes float):
