@@ -13,6 +13,7 @@ namespace toonkit {
 struct MeshData {
     std::vector<glm::vec3> positions, normals;
     std::vector<uint32_t> indices;
+    std::vector<std::vector<glm::vec2>> texcoords;  // TEXCOORD_0, _1, … (glTF convention)
 };
 
 // Primitives, outward normals, counter-clockwise front faces.
