@@ -59,7 +59,8 @@ if(CMAKE_BUILD_TYPE STREQUAL "Release")
 endif()
 
 set(TOONKIT_TEMPLATES pov_templates/hbtoon.inc blender_scripts/hbtoon_blender.py
-  thresholds/pov.json thresholds/blender.json thresholds/toonkit.json)
+  thresholds/pov.json thresholds/blender.json thresholds/toonkit.json
+  report_templates/validate.html report_templates/plan.html)
 # The core library, one target per folder of src/toonkit/, each linked only to the layers
 # below it (src/toonkit/CMakeLists.txt); toonkit_core is all of them.
 add_subdirectory(src/toonkit)

@@ -1,7 +1,7 @@
-# Generates a C++ source holding the exporters' templates (blender_scripts/, pov_templates/),
-# so the toonkit binary is self-contained. Run at build time; inputs: OUT, FILES (;-list), ROOT.
+# Generates a C++ source holding the templates (blender_scripts/, pov_templates/, thresholds/,
+# report_templates/), so the toonkit binary is self-contained. Run at build time; inputs: OUT, FILES (;-list), ROOT.
 string(REPLACE "|" ";" FILES "${FILES}")
-set(body "// Generated from blender_scripts/ and pov_templates/ by cmake/embed_templates.cmake.\n#include \"toonkit/export/templates.h\"\n#include <map>\n#include <stdexcept>\nnamespace toonkit {\nconst std::string& exportTemplate(const std::string& name) {\n  static const std::map<std::string, std::string> kTemplates = {\n")
+set(body "// Generated from the repository's templates by cmake/embed_templates.cmake.\n#include \"toonkit/export/templates.h\"\n#include <map>\n#include <stdexcept>\nnamespace toonkit {\nconst std::string& exportTemplate(const std::string& name) {\n  static const std::map<std::string, std::string> kTemplates = {\n")
 foreach(f ${FILES})
   file(READ "${ROOT}/${f}" content)
   string(FIND "${content}" ")TKTPL\"" bad)

@@ -74,6 +74,7 @@ toonkit_layer(export
   LIBS nlohmann_json::nlohmann_json)
 toonkit_layer(validate
   SOURCES validate/validate.cpp validate/plan.cpp validate/plan_report.cpp validate/slurm.cpp
+          validate/report_html.cpp
   DEPENDS export raster model scene image material util
   LIBS nlohmann_json::nlohmann_json)
 

@@ -10,6 +10,7 @@
 #include "toonkit/util/fileutil.h"
 #include "toonkit/util/text.h"
 #include "toonkit/validate/plan.h"
+#include "toonkit/validate/report_html.h"
 
 namespace fs = std::filesystem;
 using nlohmann::json;
@@ -109,31 +110,14 @@ std::string junitXml(const json& summary) {
 std::string indexHtml(const json& summary, const fs::path& dir) {
     std::ostringstream h;
     std::string verdict = summary["verdict"];
-    h << "<!doctype html><html><head><meta charset=\"utf-8\"><title>toonkit validate plan: "
-      << htmlText(summary.value("plan", std::string())) << "</title><style>\n"
-      << "body{font:14px/1.45 "
-         "system-ui,sans-serif;margin:24px;color:#222;background:#fafafa}h1{font-size:20px}"
-      << ".verdict{display:inline-block;padding:2px "
-         "8px;border-radius:4px;color:#fff;font-weight:600;font-size:12px}"
-      << ".PASS{background:#2e7d32}.WARNING{background:#ed6c02}.FAILURE{background:#c62828}.NOT_"
-         "RUN{background:#616161}"
-      << "table{border-collapse:collapse;font-size:13px;background:#fff}td,th{border-bottom:1px "
-         "solid #eee;padding:4px 8px;"
-      << "text-align:left;vertical-align:top}th{background:#f3f3f3}img{image-rendering:pixelated;"
-         "background:#000;"
-      << "max-width:128px;max-height:96px;display:block}figure{margin:0 6px 0 "
-         "0;display:inline-block}"
-      << "figcaption{font-size:11px;color:#555}code{font:12px "
-         "ui-monospace,monospace}.why{color:#c62828;max-width:40em}\n"
-      << "</style></head><body>\n";
     const json& counts = summary["counts"];
-    h << "<h1>toonkit validate plan <span class=\"verdict " << verdict << "\">" << verdict
-      << "</span></h1>\n<p>Plan <code>" << htmlText(summary.value("plan", std::string()))
-      << "</code>, run <code>" << htmlText(summary.value("run", std::string()))
-      << "</code>: " << summary["cases"].size() << " cases, " << counts.value("PASS", 0)
-      << " passed, " << counts.value("WARNING", 0) << " warnings, " << counts.value("FAILURE", 0)
-      << " failed, " << counts.value("NOT_RUN", 0) << " not run; " << summary.value("reused", 0)
-      << " reused from the cache.</p>\n";
+    h << "<h1>toonkit validate plan <span class=\"verdict " << htmlText(verdict) << "\">"
+      << htmlText(verdict) << "</span></h1>\n<p>Plan <code>"
+      << htmlText(summary.value("plan", std::string())) << "</code>, run <code>"
+      << htmlText(summary.value("run", std::string())) << "</code>: " << summary["cases"].size()
+      << " cases, " << counts.value("PASS", 0) << " passed, " << counts.value("WARNING", 0)
+      << " warnings, " << counts.value("FAILURE", 0) << " failed, " << counts.value("NOT_RUN", 0)
+      << " not run; " << summary.value("reused", 0) << " reused from the cache.</p>\n";
     std::vector<json> order(summary["cases"].begin(), summary["cases"].end());
     std::stable_sort(order.begin(), order.end(), [](const json& a, const json& b) {
         return verdictRank(a["verdict"].get<std::string>()) >
@@ -149,7 +133,7 @@ std::string indexHtml(const json& summary, const fs::path& dir) {
         bool have = v != "NOT_RUN" && fs::exists(dir / "cases" / id / "index.html");
         h << "<tr><td>" << (have ? "<a href=\"" + base + "index.html\">" : std::string())
           << "<code>" << htmlText(id) << "</code>" << (have ? "</a>" : "")
-          << "</td><td><span class=\"verdict " << v << "\">" << v << "</span>"
+          << "</td><td><span class=\"verdict " << htmlText(v) << "\">" << htmlText(v) << "</span>"
           << (c.value("reused", false) ? "<br><small>reused</small>" : "") << "</td><td>"
           << htmlText(c.value("scene", std::string())) << "</td><td>"
           << htmlText(c.value("material", std::string())) << "</td><td>" << c.value("width", 0)
@@ -195,9 +179,9 @@ std::string indexHtml(const json& summary, const fs::path& dir) {
         h << "</table>\n";
     }
     h << "<p style=\"color:#777\">Written by toonkit report merge; summary.json and junit.xml "
-         "beside this page hold the "
-         "same verdicts.</p></body></html>\n";
-    return h.str();
+         "beside this page hold the same verdicts.</p>\n";
+    return fillReportTemplate(
+        "plan.html", "toonkit validate plan: " + summary.value("plan", std::string()), h.str());
 }
 
 }  // namespace

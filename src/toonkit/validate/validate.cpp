@@ -13,6 +13,7 @@
 #include "toonkit/util/fileutil.h"
 #include "toonkit/util/subprocess.h"
 #include "toonkit/util/text.h"
+#include "toonkit/validate/report_html.h"
 
 namespace fs = std::filesystem;
 using nlohmann::json;
@@ -257,33 +258,12 @@ json reportJson(const ValidateReport& rep) {
     return j;
 }
 
+std::string countOf(uint64_t n, const char* one, const char* many) {
+    return std::to_string(n) + " " + (n == 1 ? one : many);
+}
+
 std::string reportHtml(const ValidateReport& rep) {
     std::ostringstream h;
-    h << "<!doctype html><html><head><meta charset=\"utf-8\"><title>toonkit validate: "
-      << htmlText(rep.config.scenePath) << "</title><style>\n"
-      << "body{font:14px/1.45 system-ui,sans-serif;margin:24px;color:#222;background:#fafafa}"
-      << "h1{font-size:20px;margin:0 0 4px}h2{font-size:17px;margin:28px 0 8px}"
-      << ".verdict{display:inline-block;padding:2px "
-         "10px;border-radius:4px;color:#fff;font-weight:600}"
-      << ".PASS{background:#2e7d32}.WARNING{background:#ed6c02}.FAILURE{background:#c62828}"
-      << ".card{background:#fff;border:1px solid #ddd;border-radius:6px;padding:14px "
-         "18px;margin:14px 0}"
-      << ".cmp{position:relative;display:inline-block;line-height:0;border:1px solid #ccc}"
-      << ".cmp img{display:block;image-rendering:pixelated}.imgs img{background:#000}"
-      << ".cmp img.top{position:absolute;left:0;top:0;clip-path:inset(0 0 0 var(--pos,50%))}"
-      << ".cmp input{position:absolute;left:0;bottom:-26px;width:100%}"
-      << ".imgs{display:flex;gap:14px;flex-wrap:wrap;align-items:flex-start;margin-bottom:30px}"
-      << ".imgs figure{margin:0}.imgs "
-         "figcaption{font-size:12px;color:#555;margin-top:4px;line-height:1.3}"
-      << ".cmp+figcaption{margin-top:32px}"
-      << "table{border-collapse:collapse;font-size:13px}td,th{border-bottom:1px solid "
-         "#eee;padding:3px 10px;text-align:right}"
-      << "th{background:#f3f3f3}td:first-child,td:nth-child(2),th:first-child,th:nth-child(2){text-"
-         "align:left}"
-      << "code,pre{font:12px ui-monospace,monospace;background:#f4f4f4;padding:2px "
-         "4px;border-radius:3px}"
-      << "pre{padding:8px;white-space:pre-wrap}.bad{color:#c62828;font-weight:600}\n"
-      << "</style></head><body>\n";
     std::string verdict = rep.passed() ? "PASS" : "FAILURE";
     h << "<h1>toonkit validate <span class=\"verdict " << verdict << "\">" << verdict
       << "</span></h1>\n"
@@ -362,9 +342,10 @@ std::string reportHtml(const ValidateReport& rep) {
               << r->thresholds.shiftRadius
               << " px (red in the mask): two correct renderers place silhouettes and toon-band "
                  "borders a pixel apart. "
-              << r->diff->rawOverThreshold - r->diff->differingPixels
-              << " pixels were forgiven that way, " << r->diff->differingPixels
-              << " were not. Colour errors are not masked: each flat region of toonkit's image ("
+              << countOf(r->diff->rawOverThreshold - r->diff->differingPixels, "pixel was",
+                         "pixels were")
+              << " forgiven that way, " << countOf(r->diff->differingPixels, "was", "were")
+              << " not. Colour errors are not masked: each flat region of toonkit's image ("
               << r->diff->regions.size() << " of at least " << r->thresholds.minRegionPixels
               << " pixels) is judged by its mean difference.</p>\n";
             h << "<h3>Per material and toon "
@@ -389,12 +370,8 @@ std::string reportHtml(const ValidateReport& rep) {
     h << "<div class=\"card\"><h2>toonkit</h2><img src=\"toonkit.png\"><p>rendered in "
       << fmt("%.2f s", tk.seconds) << "</p><pre>" << htmlText(tk.commands.front())
       << "</pre></div>\n";
-    h << "<p style=\"color:#777\">Written by toonkit validate. Thresholds per renderer pair are "
-         "documented in "
-         "toonkit's thresholds/*.json with how they were calibrated; report.json holds every "
-         "number here.</p>\n"
-      << "</body></html>\n";
-    return h.str();
+    return fillReportTemplate("validate.html", "toonkit validate: " + rep.config.scenePath,
+                              h.str());
 }
 
 }  // namespace
