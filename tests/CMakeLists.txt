@@ -206,6 +206,8 @@ set_tests_properties(golden.skinned_posed golden.ortho_camera pov.skinned_posed 
   pov.ortho_camera blender.ortho_camera PROPERTIES FIXTURES_REQUIRED content)
 toonkit_cli(required_extension_named 1 "requires_meshopt.gltf: the file requires the extension EXT_meshopt_compression"
   ${CLI_OUT}/e.png render ${BAD}/requires_meshopt.gltf -o ${CLI_OUT}/e.png)
+toonkit_cli(points_only_named 1 "no triangle meshes to draw .1 primitive of points or lines, which toonkit does not draw: 'dots'"
+  ${CLI_OUT}/e.png render ${BAD}/points_only.gltf -o ${CLI_OUT}/e.png)
 toonkit_cli(unknown_camera 1 "--camera Nope: no camera of that name or index" ${CLI_OUT}/e.png
   render ${SG} --camera Nope -o ${CLI_OUT}/e.png)
 toonkit_cli(time_without_animations 1 "--time 1.000000: the file has no animations" ${CLI_OUT}/e.png

@@ -479,7 +479,17 @@ Scene loadGltfSceneFromMemory(const std::string& bytesIn, const std::string& pat
             if (!isChild[i]) roots.push_back(static_cast<int>(i));
     }
     for (int r : roots) loader.visit(scene, r, glm::dmat4(1), 0);
-    if (scene.meshes.empty()) fail(path, "the scene has no triangle meshes to draw");
+    if (scene.meshes.empty()) {
+        // Say what was there instead: a file of points or lines is not an empty file.
+        std::string skipped;
+        for (const auto& [feature, objects] : loader.dropped_)
+            if (feature.rfind("points and lines", 0) == 0)
+                skipped = " (" + std::to_string(objects.size()) + " primitive" +
+                          (objects.size() == 1 ? "" : "s") +
+                          " of points or lines, which toonkit does not draw: " + objects.front() +
+                          (objects.size() > 1 ? ", …" : "") + ")";
+        fail(path, "the scene has no triangle meshes to draw" + skipped);
+    }
     warnUnusedFeatures(model, path, loader.dropped_, diag);
     scene.pose = animated;
     if (!loader.posed_.empty()) {
