@@ -16,12 +16,6 @@
 using namespace toonkit;
 
 namespace {
-std::string readFile(const std::string& path) {
-    std::ifstream in(path, std::ios::binary);
-    std::ostringstream ss;
-    ss << in.rdbuf();
-    return ss.str();
-}
 bool surface(const ParamInfo& p) { return p.group == ParamInfo::Group::Surface; }
 }  // namespace
 

@@ -97,7 +97,7 @@ TEST(Plan, ShardsAreCaseIndexModuloN) {
 }
 
 TEST(PlanReport, XmlEscapeLeavesNoMarkupAndNoControlCharacters) {
-    EXPECT_EQ(xmlEscape("a<b>&\"c'\x01\n"), "a&lt;b&gt;&amp;&quot;c&apos;?&#10;");
+    EXPECT_EQ(xmlText("a<b>&\"c'\x01\n"), "a&lt;b&gt;&amp;&quot;c&apos;?&#10;");
     EXPECT_EQ(htmlText("<script>'\"&"), "&lt;script&gt;&#39;&quot;&amp;");
 }
 

@@ -15,15 +15,6 @@
 using namespace toonkit;
 namespace fs = std::filesystem;
 
-namespace {
-std::string readFile(const std::string& path) {
-    std::ifstream in(path);
-    std::ostringstream ss;
-    ss << in.rdbuf();
-    return ss.str();
-}
-}  // namespace
-
 TEST(Subprocess, OkAndItsOutputInTheLog) {
     TempDir dir;
     ProcessResult r =

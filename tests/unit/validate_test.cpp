@@ -16,12 +16,6 @@ using namespace toonkit;
 namespace fs = std::filesystem;
 
 namespace {
-std::string readFile(const std::string& path) {
-    std::ifstream in(path);
-    std::ostringstream ss;
-    ss << in.rdbuf();
-    return ss.str();
-}
 
 struct Loaded {
     Scene scene;

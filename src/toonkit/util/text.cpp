@@ -17,31 +17,43 @@ std::string validUtf8(std::string_view s) {
     return nlohmann::json::parse(quoted).get<std::string>();
 }
 
-std::string htmlText(std::string_view in) {
+namespace {
+// The five characters markup gives meaning to; XML also encodes whitespace in attributes and
+// drops the control characters XML 1.0 cannot hold at all.
+std::string markupText(std::string_view in, bool xml) {
     std::string o;
-    for (char c : validUtf8(in)) {
+    for (char ch : validUtf8(in)) {
+        const auto c = static_cast<unsigned char>(ch);
         switch (c) {
             case '&':
                 o += "&amp;";
-                break;
+                continue;
             case '<':
                 o += "&lt;";
-                break;
+                continue;
             case '>':
                 o += "&gt;";
-                break;
+                continue;
             case '"':
                 o += "&quot;";
-                break;
+                continue;
             case '\'':
-                o += "&#39;";
-                break;
-            default:
-                o += c;
+                o += xml ? "&apos;" : "&#39;";
+                continue;
         }
+        if (!xml)
+            o += ch;
+        else if (c == '\t' || c == '\n' || c == '\r')
+            o += "&#" + std::to_string(c) + ";";
+        else
+            o += c < 0x20 || c == 0x7f ? '?' : ch;
     }
     return o;
 }
+}  // namespace
+
+std::string htmlText(std::string_view in) { return markupText(in, false); }
+std::string xmlText(std::string_view in) { return markupText(in, true); }
 
 std::string truncateUtf8(std::string_view s, size_t maxBytes) {
     if (s.size() <= maxBytes) return std::string(s);

@@ -16,6 +16,9 @@ std::string commentText(std::string_view s);
 // `s` as HTML text or a double- or single-quoted attribute value: valid UTF-8, with & < > " '
 // as character references.
 std::string htmlText(std::string_view s);
+// The same for XML (JUnit reports): &apos;, tab and line breaks as references (attribute
+// values keep them), and the control characters XML 1.0 cannot hold replaced by '?'.
+std::string xmlText(std::string_view s);
 
 // `s` as valid UTF-8: invalid sequences replaced by U+FFFD.
 std::string validUtf8(std::string_view s);

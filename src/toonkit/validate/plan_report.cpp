@@ -17,46 +17,6 @@ using nlohmann::json;
 
 namespace toonkit {
 
-std::string xmlEscape(const std::string& in) {
-    const std::string s = validUtf8(in);
-    std::string o;
-    for (char ch : s) {
-        unsigned char c = static_cast<unsigned char>(ch);
-        switch (c) {
-            case '&':
-                o += "&amp;";
-                break;
-            case '<':
-                o += "&lt;";
-                break;
-            case '>':
-                o += "&gt;";
-                break;
-            case '"':
-                o += "&quot;";
-                break;
-            case '\'':
-                o += "&apos;";
-                break;
-            case '\t':
-                o += "&#9;";
-                break;
-            case '\n':
-                o += "&#10;";
-                break;
-            case '\r':
-                o += "&#13;";
-                break;
-            default:
-                if (c < 0x20 || c == 0x7f)
-                    o += "?";  // not allowed in XML 1.0
-                else
-                    o += ch;
-        }
-    }
-    return o;
-}
-
 namespace {
 
 std::string fmt(const char* f, double v) {
@@ -79,28 +39,27 @@ std::string junitXml(const json& summary) {
       << "<testsuites name=\"toonkit validate\" tests=\"" << cases.size() << "\" failures=\""
       << failures << "\" errors=\"" << errors << "\" time=\"" << fmt("%.3f", total) << "\">\n"
       << "  <testsuite name=\""
-      << xmlEscape("toonkit validate " + summary.value("plan", std::string())) << "\" tests=\""
+      << xmlText("toonkit validate " + summary.value("plan", std::string())) << "\" tests=\""
       << cases.size() << "\" failures=\"" << failures << "\" errors=\"" << errors
       << "\" skipped=\"0\" time=\"" << fmt("%.3f", total) << "\">\n";
     for (const auto& c : cases) {
         std::string v = c["verdict"];
         std::string classname =
             "toonkit.validate." + fileNameStem(fileStem(c.value("scene", std::string())), 40);
-        x << "    <testcase classname=\"" << xmlEscape(classname) << "\" name=\""
-          << xmlEscape(c["id"].get<std::string>()) << "\" time=\""
+        x << "    <testcase classname=\"" << xmlText(classname) << "\" name=\""
+          << xmlText(c["id"].get<std::string>()) << "\" time=\""
           << fmt("%.3f", c.value("seconds", 0.0)) << "\">\n";
         std::string reason = c.value("reason", std::string());
         if (v == "FAILURE")
-            x << "      <failure message=\"" << xmlEscape(reason.substr(0, reason.find('\n')))
-              << "\" type=\"FAILURE\">" << xmlEscape(reason) << "</failure>\n";
+            x << "      <failure message=\"" << xmlText(reason.substr(0, reason.find('\n')))
+              << "\" type=\"FAILURE\">" << xmlText(reason) << "</failure>\n";
         else if (v == "NOT_RUN")
-            x << "      <error message=\"" << xmlEscape(reason) << "\" type=\"NOT_RUN\"/>\n";
+            x << "      <error message=\"" << xmlText(reason) << "\" type=\"NOT_RUN\"/>\n";
         x << "      <system-out>"
-          << xmlEscape("verdict " + v +
-                       (c.value("reused", false) ? " (reused from the cache)" : "") + "; scene " +
-                       c.value("scene", std::string()) + "; material " +
-                       c.value("material", std::string()) + "; report " +
-                       c.value("report", std::string()))
+          << xmlText("verdict " + v + (c.value("reused", false) ? " (reused from the cache)" : "") +
+                     "; scene " + c.value("scene", std::string()) + "; material " +
+                     c.value("material", std::string()) + "; report " +
+                     c.value("report", std::string()))
           << "</system-out>\n    </testcase>\n";
     }
     x << "  </testsuite>\n</testsuites>\n";

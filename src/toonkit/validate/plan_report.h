@@ -18,7 +18,4 @@ MergeResult mergePlanReport(const std::string& reportDir);
 // What the commands print after a merge: counts, where the report is, and the verdict last.
 std::string mergeResultLines(const MergeResult& r, const std::string& reportDir);
 
-// JUnit's XML, whatever bytes the input holds (HTML: htmlText() in util/text.h).
-std::string xmlEscape(const std::string& s);  // also drops what XML 1.0 cannot hold
-
 }  // namespace toonkit
