@@ -216,6 +216,10 @@ toonkit_cli(animation_without_time 2 "--animation Bend needs --time" ${CLI_OUT}/
   render ${SG} --animation Bend -o ${CLI_OUT}/e.png)
 toonkit_cli(says_which_camera 0 "camera: camera 0 on node 2 'Camera' .perspective" -
   render ${SG} --width 64 --height 48 -o ${CLI_OUT}/camera.png)
+# An orthographic camera keeps ymag; an xmag/ymag of another aspect than the image's is named.
+toonkit_cli(ortho_aspect_named 0 "xmag 2 is not used: its xmag/ymag is 1.333, the image's aspect 1. the view keeps ymag 1.5 and is 3 wide .render at 64×48" -
+  render ${CONTENT}/ortho.gltf --width 64 --height 64 -o ${CLI_OUT}/ortho.png)
+set_tests_properties(cli.ortho_aspect_named PROPERTIES FIXTURES_REQUIRED content)
 # POV-Ray is given a scene whose name has a space, and renders with an alpha channel.
 toonkit_cli(pov_render_path_with_spaces 0 "povray rendered .*box rendered.png" -
   export pov ${SG} --width 64 --height 48 -o "${CLI_OUT}/box scene.pov" --render "${CLI_OUT}/box rendered.png")

@@ -1,6 +1,7 @@
 #include "cli/common.h"
 
 #include <cmath>
+#include <cstdio>
 #include <iostream>
 #include <sstream>
 
@@ -48,6 +49,27 @@ std::vector<std::string> SceneOptions::poseArgs() const {
     return a;
 }
 
+namespace {
+// toonkit keeps an orthographic camera's ymag and fits the width to the image, as it keeps a
+// perspective camera's yfov (Blender's glTF importer does the same through sensor fit); a
+// file whose xmag/ymag is another aspect than the image's is told what was not followed.
+void warnOrthographicAspect(const Camera& cam, const SceneOptions& o, const std::string& command) {
+    if (!cam.orthographic) return;
+    const double fileAspect = double(cam.xmag) / cam.ymag;
+    const double imageAspect = double(o.width) / o.height;
+    if (std::abs(fileAspect / imageAspect - 1) <= 0.01) return;
+    char line[320];
+    std::snprintf(line, sizeof line,
+                  "toonkit %s: warning: the orthographic camera's xmag %g is not used: its "
+                  "xmag/ymag is %.4g, the image's aspect %.4g; the view keeps ymag %g and is "
+                  "%g wide (render at %d×%d for the file's view)\n",
+                  command.c_str(), cam.xmag, fileAspect, imageAspect, cam.ymag,
+                  2 * cam.ymag * imageAspect, o.width,
+                  std::max(1, int(std::lround(o.width / fileAspect))));
+    std::cerr << line;
+}
+}  // namespace
+
 LoadedScene loadSceneAndMaterials(const SceneOptions& o, const std::string& command) {
     if (o.lightIntensity &&
         !(std::isfinite(*o.lightIntensity) && *o.lightIntensity >= 0 && *o.lightIntensity <= 1e6))
@@ -66,6 +88,7 @@ LoadedScene loadSceneAndMaterials(const SceneOptions& o, const std::string& comm
     diag.print("toonkit " + command);
     std::cerr << "toonkit " << command << ": light: " << out.scene.light.rule << "\n";
     std::cerr << "toonkit " << command << ": camera: " << out.scene.camera.rule << "\n";
+    warnOrthographicAspect(out.scene.camera, o, command);
     return out;
 }
 
