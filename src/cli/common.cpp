@@ -51,8 +51,8 @@ std::vector<std::string> SceneOptions::poseArgs() const {
 
 namespace {
 // toonkit keeps an orthographic camera's ymag and fits the width to the image, as it keeps a
-// perspective camera's yfov (Blender's glTF importer does the same through sensor fit); a
-// file whose xmag/ymag is another aspect than the image's is told what was not followed.
+// perspective camera's yfov; a file whose xmag/ymag is another aspect than the image's is told what
+// was not followed.
 void warnOrthographicAspect(const Camera& cam, const SceneOptions& o, const std::string& command) {
     if (!cam.orthographic) return;
     const double fileAspect = double(cam.xmag) / cam.ymag;
