@@ -6,6 +6,7 @@
 #include <filesystem>
 #include <glm/gtc/quaternion.hpp>
 #include <iostream>
+#include <utility>
 
 #include "toonkit/scene/gltf_writer.h"
 #include "toonkit/util/error.h"
@@ -141,16 +142,18 @@ void closeSpheres(const fs::path& dir) {
 }
 
 void bench(const fs::path& dir) {
-    // ~1,000,000 triangles: 708 segments × 708 rings ≈ 2 × 708 × 707.
-    for (bool withGround : {true}) {
+    // ~1,000,000 triangles: 708 segments × 708 rings ≈ 2 × 708 × 707. The welded sphere and the
+    // seamed one (as exporters write it) differ only in their vertices, not in the scene.
+    const std::pair<const char*, MeshData (*)(float, int, int)> spheres[] = {
+        {"sphere_1m.glb", makeUvSphere}, {"sphere_1m_seamed.glb", makeUvSphereSeamed}};
+    for (const auto& [fileName, makeSphere] : spheres) {
         GltfDoc d;
-        d.meshes = {makeUvSphere(1.0f, 708, 708), makePlane(6.0f)};
-        d.nodes = {{"Sphere", 0, "Ball", {1, 0.74f, 0.46f, 1}, {0, 1.05f, 0}}};
-        if (withGround)
-            d.nodes.push_back({"Ground", 1, "Ground", {0.55f, 0.75f, 0.45f, 1}, {0, 0, 0}});
+        d.meshes = {makeSphere(1.0f, 708, 708), makePlane(6.0f)};
+        d.nodes = {{"Sphere", 0, "Ball", {1, 0.74f, 0.46f, 1}, {0, 1.05f, 0}},
+                   {"Ground", 1, "Ground", {0.55f, 0.75f, 0.45f, 1}, {0, 0, 0}}};
         d.camera = GltfDoc::CameraNode{{2.2f, 1.9f, 3.0f}, {0, 0.9f, 0}, 0.75f, 0.1f, 50.0f};
         d.light = sun();
-        writeGltf((dir / "sphere_1m.glb").string(), d, GltfContainer::Glb);
+        writeGltf((dir / fileName).string(), d, GltfContainer::Glb);
     }
 }
 

@@ -75,6 +75,13 @@ void writeGltf(const std::string& path, const GltfDoc& doc, GltfContainer contai
         return static_cast<int>(accessors.size() - 1);
     };
 
+    auto addVec2 = [&](const std::vector<glm::vec2>& v) {
+        int view = addView(v.data(), v.size() * sizeof(glm::vec2), 34962);
+        accessors.push_back(
+            {{"bufferView", view}, {"componentType", 5126}, {"count", v.size()}, {"type", "VEC2"}});
+        return static_cast<int>(accessors.size() - 1);
+    };
+
     std::vector<std::string> materialNames;
     auto materialIndex = [&](const GltfNode& n) {
         for (size_t i = 0; i < materialNames.size(); ++i)
@@ -94,6 +101,7 @@ void writeGltf(const std::string& path, const GltfDoc& doc, GltfContainer contai
     std::vector<std::pair<int, int>> meshKeys;
     std::vector<int> posAcc(doc.meshes.size(), -1), nrmAcc(doc.meshes.size(), -1),
         idxAcc(doc.meshes.size(), -1);
+    std::vector<std::vector<int>> uvAcc(doc.meshes.size());
     std::vector<MeshData> flattened(doc.meshes.size());
     for (const auto& n : doc.nodes) {
         if (n.mesh < 0 || n.mesh >= static_cast<int>(doc.meshes.size()))
@@ -110,14 +118,19 @@ void writeGltf(const std::string& path, const GltfDoc& doc, GltfContainer contai
                                      {"count", md.indices.size()},
                                      {"type", "SCALAR"}});
                 idxAcc[n.mesh] = static_cast<int>(accessors.size() - 1);
+                for (const auto& set : md.texcoords) uvAcc[n.mesh].push_back(addVec2(set));
             } else {
                 MeshData flat;
+                flat.texcoords.resize(md.texcoords.size());
                 for (uint32_t i : md.indices) {
                     flat.positions.push_back(md.positions[i]);
                     flat.normals.push_back(md.normals[i]);
+                    for (size_t t = 0; t < md.texcoords.size(); ++t)
+                        flat.texcoords[t].push_back(md.texcoords[t][i]);
                 }
                 posAcc[n.mesh] = addVec3(flat.positions, true);
                 if (doc.withNormals) nrmAcc[n.mesh] = addVec3(flat.normals, false);
+                for (const auto& set : flat.texcoords) uvAcc[n.mesh].push_back(addVec2(set));
             }
         }
         int meshIndex = -1;
@@ -126,6 +139,8 @@ void writeGltf(const std::string& path, const GltfDoc& doc, GltfContainer contai
         if (meshIndex < 0) {
             json attrs = {{"POSITION", posAcc[n.mesh]}};
             if (doc.withNormals) attrs["NORMAL"] = nrmAcc[n.mesh];
+            for (size_t t = 0; t < uvAcc[n.mesh].size(); ++t)
+                attrs["TEXCOORD_" + std::to_string(t)] = uvAcc[n.mesh][t];
             json prim = {{"attributes", attrs}, {"material", mat}, {"mode", 4}};
             if (doc.indexed) prim["indices"] = idxAcc[n.mesh];
             meshes.push_back({{"name", n.name}, {"primitives", json::array({prim})}});

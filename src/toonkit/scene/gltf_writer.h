@@ -18,6 +18,10 @@ struct MeshData {
 
 // Primitives, outward normals, counter-clockwise front faces.
 MeshData makeUvSphere(float radius, int segments, int rings);
+// The same sphere as exporters write it: the seam column is split (computed from u = 1, so its
+// positions are not the same bits as u = 0), every pole triangle has its own pole vertex, and
+// TEXCOORD_0 is filled. Not a closed surface by positions; same triangle count as makeUvSphere.
+MeshData makeUvSphereSeamed(float radius, int segments, int rings);
 MeshData makeBox(glm::vec3 halfExtent);  // hard edges: 24 vertices, split normals
 MeshData makePlane(float halfSize);      // in XZ, facing +Y
 MeshData makeIcosahedron(float radius);  // flat-shaded, 60 vertices

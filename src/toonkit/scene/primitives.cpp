@@ -31,6 +31,54 @@ MeshData makeUvSphere(float radius, int segments, int rings) {
     return m;
 }
 
+namespace {
+
+// One vertex of a UV sphere at texture coordinate uv (glTF convention: v = 0 at the +Y pole).
+void pushSphereVertex(MeshData& m, float radius, glm::vec2 uv, glm::vec3 normal) {
+    m.normals.push_back(normal);
+    m.positions.push_back(normal * radius);
+    m.texcoords[0].push_back(uv);
+}
+
+glm::vec3 sphereNormal(glm::vec2 uv) {
+    const float pi = glm::pi<float>();
+    float theta = uv.y * pi, phi = uv.x * 2 * pi;
+    return {std::sin(theta) * std::cos(phi), std::cos(theta), -std::sin(theta) * std::sin(phi)};
+}
+
+}  // namespace
+
+MeshData makeUvSphereSeamed(float radius, int segments, int rings) {
+    MeshData m;
+    m.texcoords.resize(1);
+    const glm::vec3 north(0, 1, 0), south(0, -1, 0);
+    // Vertex layout: `segments` north pole copies, rings 1 … rings-1 of segments+1 vertices
+    // each (the last column computed from u = 1, not copied from u = 0), `segments` south
+    // pole copies. Each pole copy carries its triangle's middle u, as exporters split them.
+    for (int s = 0; s < segments; ++s)
+        pushSphereVertex(m, radius, {(s + 0.5f) / segments, 0.0f}, north);
+    for (int r = 1; r < rings; ++r)
+        for (int s = 0; s <= segments; ++s) {
+            glm::vec2 uv(float(s) / segments, float(r) / rings);
+            pushSphereVertex(m, radius, uv, sphereNormal(uv));
+        }
+    for (int s = 0; s < segments; ++s)
+        pushSphereVertex(m, radius, {(s + 0.5f) / segments, 1.0f}, south);
+
+    const uint32_t row = segments + 1, firstRing = segments;
+    const uint32_t lastRing = firstRing + (rings - 2) * row, southPole = lastRing + row;
+    for (uint32_t s = 0; s < uint32_t(segments); ++s)
+        m.indices.insert(m.indices.end(), {s, firstRing + s, firstRing + s + 1});
+    for (uint32_t r = 0; r + 2 < uint32_t(rings); ++r)
+        for (uint32_t s = 0; s < uint32_t(segments); ++s) {
+            uint32_t a = firstRing + r * row + s, b = a + 1, c = a + row, d = c + 1;
+            m.indices.insert(m.indices.end(), {a, c, b, b, c, d});
+        }
+    for (uint32_t s = 0; s < uint32_t(segments); ++s)
+        m.indices.insert(m.indices.end(), {lastRing + s, southPole + s, lastRing + s + 1});
+    return m;
+}
+
 MeshData makeBox(glm::vec3 h) {
     MeshData m;
     const glm::vec3 normals[6] = {{1, 0, 0},  {-1, 0, 0}, {0, 1, 0},
