@@ -15,8 +15,10 @@ option(TOONKIT_SANITIZE "Build with AddressSanitizer and UndefinedBehaviorSaniti
 find_package(glm REQUIRED)
 # OpenImageIO's CMake package on Debian 12 names /usr/include/opencv4 even without OpenCV
 # installed, so it is found through pkg-config instead.
+# Only the libtoonkit_oiio.so module links it (src/toonkit/CMakeLists.txt); PNG is libpng's.
 find_package(PkgConfig REQUIRED)
 pkg_check_modules(OIIO REQUIRED IMPORTED_TARGET OpenImageIO)
+find_package(PNG REQUIRED)
 find_package(yaml-cpp REQUIRED)
 find_package(nlohmann_json REQUIRED)
 find_package(CLI11 REQUIRED)

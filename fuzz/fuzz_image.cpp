@@ -1,4 +1,4 @@
-// libFuzzer target: the diff's image reading (OpenImageIO through toonkit's wrapper) and the
+// libFuzzer target: the diff's image reading (libpng, or OpenImageIO through its module) and the
 // compare on what it reads. Inputs go through a per-process temporary file, as diff reads files.
 #include <unistd.h>
 

@@ -17,6 +17,7 @@ add_executable(toonkit_tests
   unit/sandbox_test.cpp
   unit/plan_test.cpp
   unit/primitives_test.cpp
+  unit/image_io_test.cpp
 )
 target_link_libraries(toonkit_tests PRIVATE toonkit_core GTest::gtest_main)
 target_compile_definitions(toonkit_tests PRIVATE TOONKIT_TEST_DATA="${CMAKE_CURRENT_SOURCE_DIR}/data")
@@ -96,6 +97,18 @@ toonkit_cli(existing_output_survives 1 "nan.mat" ${GOLDEN}/sphere_ground/ref.png
 toonkit_cli(export_pov_bad_material 1 "nan.mat" ${CLI_OUT}/d.pov export pov ${SG} --material ${MATS}/nan.mat -o ${CLI_OUT}/d.pov)
 toonkit_cli(validate_unknown_renderer 2 "unknown renderer 'maya'" - validate ${SG} --renderers toonkit,maya --report ${CLI_OUT}/v)
 toonkit_cli(convert_missing_input 1 "nope.mat: no such file" - convert ${CLI_OUT}/nope.mat -o ${CLI_OUT}/conv)
+
+# PNGs go through libpng: rendering and diffing them loads no OpenImageIO (issue 18). Other
+# formats need the module, and without it the error names the format and the module.
+set(NO_OIIO ${CMAKE_CURRENT_SOURCE_DIR}/cli/no_oiio.sh)
+add_test(NAME cli.png_render_without_oiio COMMAND ${NO_OIIO} -- $<TARGET_FILE:toonkit> render ${SG}
+  --width 64 --height 48 -o ${CLI_OUT}/no_oiio.png)
+add_test(NAME cli.png_diff_without_oiio COMMAND ${NO_OIIO} -- $<TARGET_FILE:toonkit> diff
+  ${GOLDEN}/sphere_ground/ref.png ${GOLDEN}/sphere_ground/ref.png)
+toonkit_cli(oiio_module_missing 1 "missing.exr: EXR images need toonkit's OpenImageIO module: .*nope/libtoonkit_oiio.so"
+  ${CLI_OUT}/missing.exr render ${SG} --width 64 --height 48 -o ${CLI_OUT}/missing.exr)
+set_tests_properties(cli.oiio_module_missing PROPERTIES ENVIRONMENT
+  "TOONKIT_OIIO_MODULE=${CLI_OUT}/nope/libtoonkit_oiio.so")
 
 # --stats is one JSON object on stdout (built with nlohmann::json), the pass counters named for
 # what they count.

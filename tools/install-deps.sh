@@ -3,7 +3,7 @@
 set -euo pipefail
 packages=(
   build-essential cmake ninja-build pkg-config
-  libglm-dev libtinygltf-dev libopenimageio-dev openimageio-tools
+  libglm-dev libtinygltf-dev libpng-dev libopenimageio-dev openimageio-tools
   libyaml-cpp-dev nlohmann-json3-dev libcli11-dev libjemalloc-dev
   libgtest-dev libgmock-dev libbenchmark-dev libdraco-dev draco
   povray blender python3 time bubblewrap clang-format

@@ -43,9 +43,20 @@ toonkit_layer(material
   DEPENDS util
   LIBS glm::glm yaml-cpp nlohmann_json::nlohmann_json)
 toonkit_layer(image
-  SOURCES image/image.cpp image/compare.cpp
+  SOURCES image/image.cpp image/compare.cpp image/png_io.cpp image/oiio_module.cpp
   DEPENDS util
-  LIBS PkgConfig::OIIO nlohmann_json::nlohmann_json)
+  LIBS PNG::PNG ${CMAKE_DL_LIBS} nlohmann_json::nlohmann_json)
+# OpenImageIO (~260 shared libraries on Debian 12, ~0.4 s of CPU to load) lives in a module that
+# toonkit dlopen()s for the first non-PNG image; it is built beside the executables.
+add_library(toonkit_oiio MODULE image/oiio_plugin.cpp)
+target_include_directories(toonkit_oiio PRIVATE ${PROJECT_SOURCE_DIR}/src)
+target_compile_options(toonkit_oiio PRIVATE ${TOONKIT_WARNINGS})
+target_link_libraries(toonkit_oiio PRIVATE PkgConfig::OIIO)
+set_target_properties(toonkit_oiio PROPERTIES LIBRARY_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}
+  CXX_VISIBILITY_PRESET hidden VISIBILITY_INLINES_HIDDEN ON)
+add_dependencies(toonkit_image toonkit_oiio)
+target_compile_definitions(toonkit_image PRIVATE
+  TOONKIT_OIIO_MODULE_BUILD_PATH="$<TARGET_FILE:toonkit_oiio>")
 toonkit_layer(scene
   SOURCES scene/scene.cpp scene/frame.cpp scene/gltf_loader.cpp scene/gltf_writer.cpp
           scene/primitives.cpp scene/topology.cpp scene/accessor.cpp scene/skin.cpp

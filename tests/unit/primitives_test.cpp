@@ -55,7 +55,8 @@ TEST(Primitives, SeamedSphereFacesOutwardWithUvsThatFollowTheSurface) {
     const auto& uv = m.texcoords[0];
     for (size_t t = 0; t < m.indices.size(); t += 3) {
         uint32_t a = m.indices[t], b = m.indices[t + 1], c = m.indices[t + 2];
-        glm::vec3 face = glm::cross(m.positions[b] - m.positions[a], m.positions[c] - m.positions[a]);
+        glm::vec3 face =
+            glm::cross(m.positions[b] - m.positions[a], m.positions[c] - m.positions[a]);
         glm::vec3 centroid = (m.positions[a] + m.positions[b] + m.positions[c]) / 3.0f;
         EXPECT_GT(glm::dot(face, centroid), 0) << "triangle " << t / 3;
         // No triangle wraps around the seam: its uvs span at most one segment, one ring.
@@ -66,7 +67,8 @@ TEST(Primitives, SeamedSphereFacesOutwardWithUvsThatFollowTheSurface) {
             }
         // glTF's V runs downward: v = 0 at the +Y pole.
         for (uint32_t i : {a, b, c})
-            EXPECT_NEAR(uv[i].y, std::acos(std::clamp(m.positions[i].y, -1.0f, 1.0f)) / glm::pi<float>(),
+            EXPECT_NEAR(uv[i].y,
+                        std::acos(std::clamp(m.positions[i].y, -1.0f, 1.0f)) / glm::pi<float>(),
                         1e-5f);
     }
 }

@@ -1,6 +1,8 @@
 #pragma once
-// Images in memory (float RGBA, rows top to bottom) and their files, through OpenImageIO.
+// Images in memory (float RGBA, rows top to bottom) and their files: PNG through libpng, the
+// other formats through OpenImageIO in a module loaded on first use (oiio_module.h).
 
+#include <cstddef>
 #include <cstdint>
 #include <memory>
 #include <string>
@@ -43,9 +45,13 @@ inline unsigned char quantize8(float v) {
     return static_cast<unsigned char>(static_cast<int>(c * 255.0f + 0.5f));
 }
 
-// Reads any format OpenImageIO reads; grey and RGB gain alpha 1. Throws toonkit::Error
-// naming the file.
+// Reads PNG (known by its signature) and any format OpenImageIO reads; the stored values
+// scaled to 0..1, no gamma applied, grey and RGB gain alpha 1. Throws toonkit::Error naming
+// the file, or naming the format and the module when a non-PNG image finds no module.
 Image readImage(const std::string& path);
+// The same from bytes in memory (an image embedded in a glTF buffer); `name` is used in
+// errors and its extension names a non-PNG format ("texture.jpg").
+Image readImageFromMemory(const unsigned char* data, size_t size, const std::string& name);
 
 // By extension: .png (8-bit RGBA), .tif/.tiff (16-bit RGBA), .exr (32-bit float RGBA).
 // Written to a temporary file, then renamed.

@@ -1,0 +1,191 @@
+#include "toonkit/image/png_io.h"
+
+#include <png.h>
+
+#include <cstdio>
+#include <cstring>
+#include <memory>
+#include <vector>
+
+#include "toonkit/util/error.h"
+
+namespace toonkit {
+
+namespace {
+
+// libpng reports errors by longjmp; each libpng call sequence runs in a function whose frame
+// holds nothing with a destructor (state lives in these structs), and the message is kept.
+struct PngErrorText {
+    char text[256] = "";
+};
+
+void onPngError(png_structp png, png_const_charp message) {
+    auto* error = static_cast<PngErrorText*>(png_get_error_ptr(png));
+    std::snprintf(error->text, sizeof error->text, "%s", message);
+    png_longjmp(png, 1);
+}
+
+void onPngWarning(png_structp, png_const_charp) {}
+
+struct MemorySource {
+    const unsigned char* data;
+    size_t size, offset;
+};
+
+void readFromMemory(png_structp png, png_bytep out, png_size_t count) {
+    auto* source = static_cast<MemorySource*>(png_get_io_ptr(png));
+    if (count > source->size - source->offset) png_error(png, "file is truncated");
+    std::memcpy(out, source->data + source->offset, count);
+    source->offset += count;
+}
+
+struct Decoded {
+    png_uint_32 width = 0, height = 0;
+    int channels = 0, bitDepth = 0;
+    std::vector<unsigned char> bytes;  // rows top to bottom, 16-bit samples big-endian
+    std::vector<png_bytep> rows;
+};
+
+constexpr int64_t kMaxPixels = int64_t(1) << 28;
+
+// Phase 1: the header, the transforms to 8- or 16-bit samples of 1-4 channels, the rows.
+bool decode(png_structp png, png_infop info, Decoded& out) {
+    if (setjmp(png_jmpbuf(png))) return false;
+    png_read_info(png, info);
+    const int colorType = png_get_color_type(png, info);
+    if (colorType == PNG_COLOR_TYPE_PALETTE) png_set_palette_to_rgb(png);
+    if (colorType == PNG_COLOR_TYPE_GRAY && png_get_bit_depth(png, info) < 8)
+        png_set_expand_gray_1_2_4_to_8(png);
+    if (png_get_valid(png, info, PNG_INFO_tRNS)) png_set_tRNS_to_alpha(png);
+    png_set_interlace_handling(png);
+    png_read_update_info(png, info);
+    out.width = png_get_image_width(png, info);
+    out.height = png_get_image_height(png, info);
+    out.channels = png_get_channels(png, info);
+    out.bitDepth = png_get_bit_depth(png, info);
+    if (int64_t(out.width) * out.height > kMaxPixels) png_error(png, "image is too large");
+    const size_t rowBytes = png_get_rowbytes(png, info);
+    out.bytes.resize(rowBytes * out.height);
+    out.rows.resize(out.height);
+    for (png_uint_32 y = 0; y < out.height; ++y) out.rows[y] = &out.bytes[y * rowBytes];
+    png_read_image(png, out.rows.data());
+    png_read_end(png, nullptr);
+    return true;
+}
+
+// Phase 2: samples to toonkit's float RGBA.
+Image toImage(const Decoded& d) {
+    const int nc = d.channels;
+    const bool wide = d.bitDepth == 16;
+    const float scale = wide ? 1.0f / 65535.0f : 1.0f / 255.0f;
+    auto sample = [&](size_t index) {
+        return wide ? float((d.bytes[index * 2] << 8) | d.bytes[index * 2 + 1]) * scale
+                    : float(d.bytes[index]) * scale;
+    };
+    Image img(int(d.width), int(d.height));
+    for (size_t i = 0, n = size_t(d.width) * d.height; i < n; ++i) {
+        float* out = &img.rgba[i * 4];
+        const size_t s = i * nc;
+        if (nc >= 3) {
+            out[0] = sample(s);
+            out[1] = sample(s + 1);
+            out[2] = sample(s + 2);
+            out[3] = nc == 4 ? sample(s + 3) : 1.0f;
+        } else {
+            out[0] = out[1] = out[2] = sample(s);
+            out[3] = nc == 2 ? sample(s + 1) : 1.0f;
+        }
+    }
+    return img;
+}
+
+struct ReadStructs {
+    png_structp png = nullptr;
+    png_infop info = nullptr;
+    PngErrorText error;
+    ReadStructs() {
+        png = png_create_read_struct(PNG_LIBPNG_VER_STRING, &error, onPngError, onPngWarning);
+        if (png) info = png_create_info_struct(png);
+    }
+    ~ReadStructs() { png_destroy_read_struct(&png, &info, nullptr); }
+};
+
+struct FileCloser {
+    void operator()(FILE* f) const { std::fclose(f); }
+};
+
+}  // namespace
+
+bool hasPngSignature(const unsigned char* bytes, size_t size) {
+    return size >= 8 && png_sig_cmp(bytes, 0, 8) == 0;
+}
+
+Image readPng(const std::string& path) {
+    std::unique_ptr<FILE, FileCloser> file(std::fopen(path.c_str(), "rb"));
+    if (!file) fail(path, std::string("cannot open: ") + std::strerror(errno));
+    ReadStructs s;
+    if (!s.info) fail(path, "cannot read PNG: out of memory");
+    png_init_io(s.png, file.get());
+    Decoded decoded;
+    if (!decode(s.png, s.info, decoded)) fail(path, std::string("cannot read PNG: ") + s.error.text);
+    return toImage(decoded);
+}
+
+Image readPng(const unsigned char* data, size_t size, const std::string& name) {
+    ReadStructs s;
+    if (!s.info) fail(name, "cannot read PNG: out of memory");
+    MemorySource source{data, size, 0};
+    png_set_read_fn(s.png, &source, readFromMemory);
+    Decoded decoded;
+    if (!decode(s.png, s.info, decoded)) fail(name, std::string("cannot read PNG: ") + s.error.text);
+    return toImage(decoded);
+}
+
+namespace {
+
+bool encode(png_structp png, png_infop info, FILE* file, int width, int height,
+            png_bytep* rows) {
+    if (setjmp(png_jmpbuf(png))) return false;
+    png_init_io(png, file);
+    png_set_IHDR(png, info, png_uint_32(width), png_uint_32(height), 8, PNG_COLOR_TYPE_RGBA,
+                 PNG_INTERLACE_NONE, PNG_COMPRESSION_TYPE_DEFAULT, PNG_FILTER_TYPE_DEFAULT);
+    png_set_oFFs(png, info, 0, 0, PNG_OFFSET_PIXEL);  // as OpenImageIO wrote toonkit's PNGs
+    png_set_compression_level(png, 6);
+    png_set_filter(png, PNG_FILTER_TYPE_BASE, PNG_FILTER_NONE);
+    png_write_info(png, info);
+    png_write_image(png, rows);
+    png_write_end(png, info);
+    return true;
+}
+
+struct WriteStructs {
+    png_structp png = nullptr;
+    png_infop info = nullptr;
+    PngErrorText error;
+    WriteStructs() {
+        png = png_create_write_struct(PNG_LIBPNG_VER_STRING, &error, onPngError, onPngWarning);
+        if (png) info = png_create_info_struct(png);
+    }
+    ~WriteStructs() { png_destroy_write_struct(&png, &info); }
+};
+
+}  // namespace
+
+void writePng(const std::string& path, const std::string& tmp, int width, int height,
+              const uint8_t* rgba) {
+    std::unique_ptr<FILE, FileCloser> file(std::fopen(tmp.c_str(), "wb"));
+    if (!file) fail(path, std::string("cannot write image: ") + std::strerror(errno));
+    WriteStructs s;
+    if (!s.info) fail(path, "cannot write image: out of memory");
+    std::vector<png_bytep> rows(static_cast<size_t>(height));
+    for (int y = 0; y < height; ++y)
+        rows[y] = const_cast<png_bytep>(rgba + static_cast<size_t>(y) * width * 4);
+    if (!encode(s.png, s.info, file.get(), width, height, rows.data()))
+        fail(path, std::string("cannot write image: ") + s.error.text);
+    if (std::fflush(file.get()) != 0 || std::ferror(file.get()))
+        fail(path, std::string("cannot write image: ") + std::strerror(errno));
+    if (std::fclose(file.release()) != 0)
+        fail(path, std::string("cannot write image: ") + std::strerror(errno));
+}
+
+}  // namespace toonkit
