@@ -30,8 +30,8 @@ void expectSameBits(const Image& a, const Image& b, const std::string& what) {
     size_t differ = 0, first = 0;
     for (size_t i = 0; i < a.rgba.size(); ++i)
         if (std::memcmp(&a.rgba[i], &b.rgba[i], sizeof(float)) != 0 && differ++ == 0) first = i;
-    EXPECT_EQ(differ, 0u) << what << ": first at float " << first << ": " << a.rgba[first]
-                          << " vs " << b.rgba[first];
+    EXPECT_EQ(differ, 0u) << what << ": first at float " << first << ": " << a.rgba[first] << " vs "
+                          << b.rgba[first];
 }
 
 // A frame with flat areas, gradients and partial alpha, like a toon render.

@@ -20,8 +20,7 @@ namespace {
 constexpr const char* kModuleName = "libtoonkit_oiio.so";
 
 std::vector<std::string> moduleCandidates() {
-    if (const char* chosen = std::getenv("TOONKIT_OIIO_MODULE"); chosen && *chosen)
-        return {chosen};
+    if (const char* chosen = std::getenv("TOONKIT_OIIO_MODULE"); chosen && *chosen) return {chosen};
     std::vector<std::string> paths;
     std::error_code ec;
     const std::filesystem::path exe = std::filesystem::read_symlink("/proc/self/exe", ec);
@@ -129,8 +128,8 @@ void writeImageWithOiio(const std::string& path, const std::string& tmp, int wid
                         ToonkitOiioType fileType, ToonkitOiioType pixelType, const void* pixels) {
     const ToonkitOiioApi& api = oiioModule(path, formatOf(path));
     char error[512];
-    if (api.write(tmp.c_str(), width, height, fileType, pixelType, pixels, error,
-                  sizeof error) != 0)
+    if (api.write(tmp.c_str(), width, height, fileType, pixelType, pixels, error, sizeof error) !=
+        0)
         fail(path, error);
 }
 

@@ -24,8 +24,8 @@ struct ToonkitOiioApi {
     // Return 0 on success, otherwise non-zero with a NUL-terminated message in `error`.
     // `formatHint` is a file name whose extension names the format of in-memory bytes.
     int (*readFile)(const char* path, ToonkitOiioPixels* out, char* error, size_t errorSize);
-    int (*readMemory)(const void* data, size_t size, const char* formatHint,
-                      ToonkitOiioPixels* out, char* error, size_t errorSize);
+    int (*readMemory)(const void* data, size_t size, const char* formatHint, ToonkitOiioPixels* out,
+                      char* error, size_t errorSize);
     // Writes width × height RGBA pixels of `pixelType` to `path` (format by its extension),
     // stored as `fileType`, straight alpha, no transfer function.
     int (*write)(const char* path, int width, int height, int fileType, int pixelType,

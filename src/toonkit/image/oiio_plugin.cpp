@@ -80,15 +80,14 @@ int readMemory(const void* data, size_t size, const char* formatHint, ToonkitOii
     // OpenImageIO 2.4's readers take the proxy from the configuration ("oiio:ioproxy").
     OIIO::Filesystem::IOProxy* proxy = &reader;
     config.attribute("oiio:ioproxy", OIIO::TypeDesc::PTR, &proxy);
-    return readOpened(OIIO::ImageInput::open(formatHint, &config, &reader), out, error,
-                      errorSize);
+    return readOpened(OIIO::ImageInput::open(formatHint, &config, &reader), out, error, errorSize);
 } catch (const std::exception& e) {
     setError(error, errorSize, e.what());
     return 1;
 }
 
-int write(const char* path, int width, int height, int fileType, int pixelType,
-          const void* pixels, char* error, size_t errorSize) try {
+int write(const char* path, int width, int height, int fileType, int pixelType, const void* pixels,
+          char* error, size_t errorSize) try {
     auto out = OIIO::ImageOutput::create(path);
     if (!out) {
         setError(error, errorSize, "cannot write image: " + OIIO::geterror());
@@ -97,12 +96,11 @@ int write(const char* path, int width, int height, int fileType, int pixelType,
     OIIO::ImageSpec spec(width, height, 4, oiioType(fileType));
     spec.alpha_channel = 3;
     spec.attribute("oiio:UnassociatedAlpha", 1);  // straight alpha: RGB stored as computed
-    if (fileType == kToonkitOiioUint8) {  // toonkit's PNG settings (png.cpp), for the tests
+    if (fileType == kToonkitOiioUint8) {          // toonkit's PNG settings (png.cpp), for the tests
         spec.attribute("png:compressionLevel", 6);
         spec.attribute("png:filter", 8);  // PNG_FILTER_NONE
     }
-    if (!out->open(path, spec) || !out->write_image(oiioType(pixelType), pixels) ||
-        !out->close()) {
+    if (!out->open(path, spec) || !out->write_image(oiioType(pixelType), pixels) || !out->close()) {
         setError(error, errorSize, "cannot write image: " + out->geterror());
         return 1;
     }

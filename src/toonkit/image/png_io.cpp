@@ -127,7 +127,8 @@ Image readPng(const std::string& path) {
     if (!s.info) fail(path, "cannot read PNG: out of memory");
     png_init_io(s.png, file.get());
     Decoded decoded;
-    if (!decode(s.png, s.info, decoded)) fail(path, std::string("cannot read PNG: ") + s.error.text);
+    if (!decode(s.png, s.info, decoded))
+        fail(path, std::string("cannot read PNG: ") + s.error.text);
     return toImage(decoded);
 }
 
@@ -137,14 +138,14 @@ Image readPng(const unsigned char* data, size_t size, const std::string& name) {
     MemorySource source{data, size, 0};
     png_set_read_fn(s.png, &source, readFromMemory);
     Decoded decoded;
-    if (!decode(s.png, s.info, decoded)) fail(name, std::string("cannot read PNG: ") + s.error.text);
+    if (!decode(s.png, s.info, decoded))
+        fail(name, std::string("cannot read PNG: ") + s.error.text);
     return toImage(decoded);
 }
 
 namespace {
 
-bool encode(png_structp png, png_infop info, FILE* file, int width, int height,
-            png_bytep* rows) {
+bool encode(png_structp png, png_infop info, FILE* file, int width, int height, png_bytep* rows) {
     if (setjmp(png_jmpbuf(png))) return false;
     png_init_io(png, file);
     png_set_IHDR(png, info, png_uint_32(width), png_uint_32(height), 8, PNG_COLOR_TYPE_RGBA,

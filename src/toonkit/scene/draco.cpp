@@ -49,7 +49,6 @@ void convertAll(const draco::PointAttribute& att, size_t points, int components,
 
 GltfPrepass prepareGltf(const std::string& bytes, bool binary, const std::string& path) {
     GltfPrepass out;
-    out.bytes = bytes;
     std::string text;
     size_t jsonStart = 0, jsonLength = 0;
     if (binary) {
@@ -106,7 +105,7 @@ GltfPrepass prepareGltf(const std::string& bytes, bool binary, const std::string
     if (!changed) return out;
     std::string json = j.dump();
     if (!binary) {
-        out.bytes = json;
+        out.rewritten = json;
         return out;
     }
     while (json.size() % 4) json += ' ';
@@ -120,7 +119,7 @@ GltfPrepass prepareGltf(const std::string& bytes, bool binary, const std::string
     appendU32(glb, 0x4E4F534A);
     glb += json;
     glb += rest;
-    out.bytes = std::move(glb);
+    out.rewritten = std::move(glb);
     return out;
 }
 

@@ -15,8 +15,12 @@
 namespace toonkit {
 
 struct GltfPrepass {
-    std::string bytes;  // what tinygltf is to load (the input, or the input with the Draco indices
-                        // set aside)
+    // What tinygltf is to load when it is not the input itself: the input with the Draco
+    // indices set aside. Empty otherwise (a 1M-triangle .glb is not copied for nothing).
+    std::string rewritten;
+    const std::string& bytes(const std::string& input) const {
+        return rewritten.empty() ? input : rewritten;
+    }
     struct DracoPrimitive {
         int mesh, primitive, indices;  // indices: the accessor set aside, -1 for none
     };

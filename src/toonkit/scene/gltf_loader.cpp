@@ -223,11 +223,9 @@ class Loader {
             pendingWorld_.pop_back();
     }
 
-    // Computes missing normals (area-weighted over shared vertices) and repairs zero or
-    // non-finite ones the same way, saying so.
-    void repairNormals(MeshInstance& inst, const std::string& label) {
-        const size_t n = inst.objectPositions.size();
-        std::vector<glm::vec3> computed(n, glm::vec3(0));
+    // Area-weighted over shared vertices.
+    static std::vector<glm::vec3> computedNormals(const MeshInstance& inst) {
+        std::vector<glm::vec3> computed(inst.objectPositions.size(), glm::vec3(0));
         for (size_t t = 0; t < inst.indices.size(); t += 3) {
             uint32_t i0 = inst.indices[t], i1 = inst.indices[t + 1], i2 = inst.indices[t + 2];
             glm::vec3 face = glm::cross(inst.objectPositions[i1] - inst.objectPositions[i0],
@@ -240,15 +238,24 @@ class Loader {
             float len = glm::length(c);
             c = len > 0 ? c / len : glm::vec3(0, 0, 1);
         }
+        return computed;
+    }
+
+    // Computes missing normals and repairs zero or non-finite ones the same way, saying so.
+    void repairNormals(MeshInstance& inst, const std::string& label) {
+        const size_t n = inst.objectPositions.size();
         if (inst.objectNormals.empty()) {
-            inst.objectNormals = std::move(computed);
+            inst.objectNormals = computedNormals(inst);
             diag_.note(path_ + ": " + label + " has no NORMAL; computed smooth vertex normals");
             return;
         }
+        // Computed only when some normal needs it: a 1M-triangle mesh seldom does.
+        std::vector<glm::vec3> computed;
         size_t repaired = 0;
         for (size_t i = 0; i < n; ++i) {
             float len = glm::length(inst.objectNormals[i]);
             if (!(len > 1e-12f)) {
+                if (computed.empty()) computed = computedNormals(inst);
                 inst.objectNormals[i] = computed[i];
                 ++repaired;
             } else {
@@ -437,7 +444,7 @@ Scene loadGltfSceneFromMemory(const std::string& bytesIn, const std::string& pat
                               const SceneLoadOptions& options, Diagnostics& diag) {
     if (bytesIn.empty()) fail(path, "empty file, not a glTF scene");
     const GltfPrepass prepass = prepareGltf(bytesIn, binary, path);
-    const std::string& bytes = prepass.bytes;
+    const std::string& bytes = prepass.bytes(bytesIn);
     tinygltf::TinyGLTF gltf;
     gltf.SetImageLoader(skipImage, nullptr);
     tinygltf::Model model;
