@@ -94,6 +94,17 @@ if(TOONKIT_BUILD_BENCH)
   add_executable(toonkit_bench bench/raster_bench.cpp)
   target_link_libraries(toonkit_bench PRIVATE toonkit_core benchmark::benchmark toonkit_malloc)
   set_target_properties(toonkit_bench PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/bench)
+  # The llvmpipe reference (issue 18): the same passes on OpenGL ES 3 through EGL, for Mesa's
+  # software rasterizer; built when Debian's libegl-dev and libgles-dev are installed.
+  pkg_check_modules(GLREF QUIET IMPORTED_TARGET egl glesv2)
+  if(GLREF_FOUND)
+    add_executable(toonkit_gl_reference bench/gl_reference.cpp)
+    target_compile_options(toonkit_gl_reference PRIVATE ${TOONKIT_WARNINGS})
+    target_link_libraries(toonkit_gl_reference PRIVATE toonkit_core PkgConfig::GLREF)
+    set_target_properties(toonkit_gl_reference PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/bench)
+  else()
+    message(STATUS "EGL/GLES not found: bench/gl_reference.cpp (the llvmpipe reference) is not built")
+  endif()
 endif()
 
 # libFuzzer targets (clang only): cmake -B build-fuzz -DCMAKE_CXX_COMPILER=clang++ -DTOONKIT_FUZZ=ON
