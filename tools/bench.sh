@@ -3,15 +3,20 @@
 #
 #  1. Google Benchmark (build/bench/toonkit_bench): every scene at 1920x1080, 1 and 2
 #     threads, 5 repetitions; median and minimum per pass, triangles/s, shaded pixels/s.
-#  2. The headline scene as a 24 MB .glb (toonkit_gen_assets --bench) through
-#     `toonkit render --stats`: load, render and write of 7 processes, whole-process time
-#     and peak resident memory, and the resident memory of a process that renders nothing.
-#  3. The same scene through the exporters: POV-Ray and Blender (EEVEE) render it at
-#     1920x1080; each whole process is timed, export included.
+#  2. The headline scene as a .glb (toonkit_gen_assets --bench), welded (24 MB) and seamed as
+#     exporters write it (28 MB), through `toonkit render --stats`: load, render and write of
+#     7 processes each, whole-process time and peak resident memory.
+#  3. Start-up: CPU time and peak RSS of `toonkit --version`, of a tiny render (64×48) and of
+#     `povray --version`, 20 processes each (rusage of each child).
+#  4. Mesa's llvmpipe drawing the same three passes (build/bench/toonkit_gl_reference, when
+#     built) on both headline scenes, LP_NUM_THREADS = the core count, median of 10 frames.
+#  5. The seamed headline scene through the exporters: POV-Ray and Blender (EEVEE) render it
+#     at 1920x1080; each whole process is timed, export included.
 #
-# Writes build/bench/report.md (the README's tables) and build/bench/*.json. --quick: 2
-# repetitions, 3 CLI runs, no POV-Ray or Blender. TOONKIT_BENCH_REUSE=1 keeps the Google
-# Benchmark results of the last run; TOONKIT_BENCH_FILTER=regex runs only those benchmarks.
+# Writes build/bench/report.md (the README's tables and the issue's acceptance ratios) and
+# build/bench/*.json. --quick: 2 repetitions, 3 CLI runs, no POV-Ray or Blender.
+# TOONKIT_BENCH_REUSE=1 keeps the Google Benchmark results of the last run;
+# TOONKIT_BENCH_FILTER=regex runs only those benchmarks.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 quick=0
@@ -31,20 +36,59 @@ else
     --benchmark_out="$out/raster.json" --benchmark_out_format=json >/dev/null
 fi
 
-scene=$out/sphere_1m.glb
-[[ -f $scene ]] || "$build/toonkit_gen_assets" --bench "$out"
+welded=$out/sphere_1m.glb seamed=$out/sphere_1m_seamed.glb
+[[ -f $welded && -f $seamed ]] || "$build/toonkit_gen_assets" --bench "$out"
 mats=(--material "Ball=assets/materials/ball.json" --material "Ground=assets/materials/ground.json")
 size=(--width 1920 --height 1080)
 
-echo "toonkit bench: toonkit render, $runs processes" >&2
+echo "toonkit bench: toonkit render, $runs processes per scene" >&2
 : >"$out/cli.jsonl"
-for i in $(seq "$runs"); do
-  /usr/bin/time -f '{"elapsed_s": %e, "maxrss_kb": %M}' -o "$out/time.json" \
-    "$build/toonkit" render "$scene" "${mats[@]}" "${size[@]}" --stats -o "$out/toonkit.png" >"$out/stats.json" 2>/dev/null
-  python3 -c 'import json,sys; a=json.load(open(sys.argv[1])); a.update(json.load(open(sys.argv[2]))); print(json.dumps(a))' \
-    "$out/stats.json" "$out/time.json" >>"$out/cli.jsonl"
+for kind in welded seamed; do
+  scene=${!kind}
+  for i in $(seq "$runs"); do
+    /usr/bin/time -f '{"elapsed_s": %e, "maxrss_kb": %M}' -o "$out/time.json" \
+      "$build/toonkit" render "$scene" "${mats[@]}" "${size[@]}" --stats -o "$out/toonkit_$kind.png" >"$out/stats.json" 2>/dev/null
+    python3 -c 'import json,sys; a=json.load(open(sys.argv[1])); a.update(json.load(open(sys.argv[2]))); a["scene"]=sys.argv[3]; print(json.dumps(a))' \
+      "$out/stats.json" "$out/time.json" "$kind" >>"$out/cli.jsonl"
+  done
 done
 /usr/bin/time -f '{"elapsed_s": %e, "maxrss_kb": %M}' -o "$out/idle.json" "$build/toonkit" --version >/dev/null
+
+echo "toonkit bench: start-up, 20 processes each" >&2
+python3 - "$out/startup.json" "$build/toonkit" <<'EOF2'
+import json, os, shutil, statistics, subprocess, sys
+out, toonkit = sys.argv[1], sys.argv[2]
+tiny = os.path.join(os.path.dirname(out), "tiny.png")
+cases = {"toonkit --version": [toonkit, "--version"],
+         "toonkit render, 64x48 sphere_ground.gltf": [toonkit, "render", "assets/sphere_ground.gltf",
+                                                      "--width", "64", "--height", "48", "-o", tiny]}
+if shutil.which("povray"): cases["povray --version"] = ["povray", "--version"]
+result = {}
+for name, cmd in cases.items():
+    cpu, rss = [], []
+    for _ in range(20):
+        p = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+        _, status, usage = os.wait4(p.pid, 0)
+        cpu.append((usage.ru_utime + usage.ru_stime) * 1000)
+        rss.append(usage.ru_maxrss)
+    result[name] = {"cpu_ms": statistics.median(cpu), "cpu_ms_min": min(cpu), "maxrss_kb": statistics.median(rss)}
+json.dump(result, open(out, "w"))
+EOF2
+
+: >"$out/gl.jsonl"
+if [[ -x $build/bench/toonkit_gl_reference ]]; then
+  echo "toonkit bench: llvmpipe reference, welded and seamed" >&2
+  for kind in welded seamed; do
+    LIBGL_ALWAYS_SOFTWARE=1 GALLIUM_DRIVER=llvmpipe LP_NUM_THREADS=$(nproc) \
+      "$build/bench/toonkit_gl_reference" "${!kind}" "${mats[@]}" "${size[@]}" --frames 10 \
+      --png "$out/llvmpipe_$kind.png" 2>"$out/gl_$kind.log" |
+      python3 -c 'import json,sys; a=json.loads(sys.stdin.read()); a["kind"]=sys.argv[1]; print(json.dumps(a))' "$kind" >>"$out/gl.jsonl" ||
+      echo "toonkit bench: llvmpipe reference failed ($out/gl_$kind.log)" >&2
+  done
+else
+  echo "toonkit bench: build/bench/toonkit_gl_reference not built (libegl-dev, libgles-dev), skipped" >&2
+fi
+scene=$seamed
 
 : >"$out/external.jsonl"
 if ((!quick)); then
@@ -73,6 +117,8 @@ raster = json.load(open(os.path.join(out, "raster.json")))
 cli = [json.loads(l) for l in open(os.path.join(out, "cli.jsonl"))]
 idle = json.load(open(os.path.join(out, "idle.json")))
 ext = [json.loads(l) for l in open(os.path.join(out, "external.jsonl")) if l.strip()]
+startup = json.load(open(os.path.join(out, "startup.json")))
+gl = {g["kind"]: g for g in (json.loads(l) for l in open(os.path.join(out, "gl.jsonl")) if l.strip())}
 
 def cpu():
     for l in open("/proc/cpuinfo"):
@@ -85,6 +131,7 @@ for b in raster["benchmarks"]:
     agg.setdefault(b["run_name"], {})[b["aggregate_name"]] = b
 
 names = [("BM_Headline", "headline: 1M-triangle sphere + ground, shadow + outline + toon"),
+         ("BM_HeadlineSeamed", "the same sphere seamed as exporters write it"),
          ("BM_NoShadowNoOutline", "the same without shadows and outline"),
          ("BM_Tiny20px", "the sphere 20 px across (sub-pixel triangles)"),
          ("BM_FullScreenFill", "full-screen toon fill"),
@@ -109,26 +156,81 @@ for key, label in names:
                  f"{med['real_time']:.1f} ({mn['real_time']:.1f}) ms | {passes or '–'} | "
                  f"{rate(med.get('triangles/s'))} | {rate(med.get('shaded_px/s'))} |")
 lines.append("")
-def mm(k):
-    v = sorted(r[k] for r in cli)
+def median(rows, k): return statistics.median(r[k] for r in rows)
+def mm(rows, k):
+    v = sorted(r[k] for r in rows)
     return f"{statistics.median(v):.1f} ({v[0]:.1f})"
-rss = sorted(r["maxrss_kb"] for r in cli)
-lines.append(f"`toonkit render` of the headline scene as a .glb, {len(cli)} processes, median (minimum):")
+by_scene = {kind: [r for r in cli if r.get("scene") == kind] for kind in ("welded", "seamed")}
+lines.append(f"`toonkit render` of the headline scene as a .glb, {len(by_scene['welded'])} processes per scene, median (minimum):")
 lines.append("")
-lines.append("| load_ms | render_ms | write_ms | vertex / shadow / main ms | whole process | peak RSS | RSS of `toonkit --version` |")
+lines.append("| scene | load_ms | render_ms | write_ms | vertex / shadow / main ms | whole process | peak RSS |")
 lines.append("| --- | --- | --- | --- | --- | --- | --- |")
-lines.append(f"| {mm('load_ms')} | {mm('render_ms')} | {mm('write_ms')} | "
-             f"{statistics.median(r['vertex_ms'] for r in cli):.1f} / {statistics.median(r['shadow_ms'] for r in cli):.1f} / {statistics.median(r['main_ms'] for r in cli):.1f} | "
-             f"{mm('elapsed_s')} s | {statistics.median(rss)/1024:.0f} MB | {idle['maxrss_kb']/1024:.0f} MB |")
+for kind, rows in by_scene.items():
+    if not rows: continue
+    lines.append(f"| {kind} | {mm(rows, 'load_ms')} | {mm(rows, 'render_ms')} | {mm(rows, 'write_ms')} | "
+                 f"{median(rows, 'vertex_ms'):.1f} / {median(rows, 'shadow_ms'):.1f} / {median(rows, 'main_ms'):.1f} | "
+                 f"{mm(rows, 'elapsed_s')} s | {statistics.median(r['maxrss_kb'] for r in rows)/1024:.0f} MB |")
+lines.append("")
+lines.append("Start-up, 20 processes each, CPU time (user + system) and peak RSS, median (minimum):")
+lines.append("")
+lines.append("| command | CPU | peak RSS |")
+lines.append("| --- | --- | --- |")
+for name, v in startup.items():
+    lines.append(f"| `{name}` | {v['cpu_ms']:.1f} ({v['cpu_ms_min']:.1f}) ms | {v['maxrss_kb']/1024:.0f} MB |")
+if gl:
+    lines.append("")
+    lines.append(f"Mesa llvmpipe, the same three passes at 1920×1080 (`toonkit_gl_reference`, "
+                 f"{next(iter(gl.values()))['gl_renderer']}, LP_NUM_THREADS={next(iter(gl.values()))['lp_num_threads']}), "
+                 "median (minimum) of 10 frames after a first one:")
+    lines.append("")
+    lines.append("| scene | frame | first frame | upload |")
+    lines.append("| --- | --- | --- | --- |")
+    for kind, g in gl.items():
+        lines.append(f"| {kind} | {g['median_ms']:.1f} ({g['min_ms']:.1f}) ms | {g['first_frame_ms']:.0f} ms | {g['upload_ms']:.0f} ms |")
 if ext:
     lines.append("")
-    lines.append("The same scene, whole process (export included) at 1920×1080:")
+    lines.append("The seamed scene, whole process (export included) at 1920×1080:")
     lines.append("")
     lines.append("| renderer | whole process |")
     lines.append("| --- | --- |")
-    lines.append(f"| toonkit | {statistics.median(r['elapsed_s'] for r in cli):.2f} s |")
+    if by_scene["seamed"]:
+        lines.append(f"| toonkit | {median(by_scene['seamed'], 'elapsed_s'):.2f} s |")
     for e in ext:
         lines.append(f"| {'POV-Ray 3.7' if e['renderer'] == 'pov' else 'Blender 3.4 EEVEE'} | {e['whole_s']:.1f} s |")
+
+# The issue's acceptance: ratios from this one run, so that the machine's speed cancels out.
+# toonkit's frames are Google Benchmark's when it has both headlines, render_ms otherwise:
+# both from the same source.
+gb = {k: agg.get(f"{name}/threads:2/real_time") for k, name in (("welded", "BM_Headline"), ("seamed", "BM_HeadlineSeamed"))}
+def frame_ms(kind):
+    if all(gb.values()): return gb[kind]["median"]["real_time"], "Google Benchmark"
+    rows = by_scene[kind]
+    return (median(rows, "render_ms"), "render_ms") if rows else (None, "")
+ratios = []
+seamed_ms, seamed_src = frame_ms("seamed")
+welded_ms, welded_src = frame_ms("welded")
+if seamed_ms and "seamed" in gl:
+    r = gl["seamed"]["median_ms"] / seamed_ms
+    ratios.append(("headline frame, seamed: llvmpipe / toonkit", f"{gl['seamed']['median_ms']:.1f} / {seamed_ms:.1f} ms ({seamed_src})", f"{r:.1f}×", "≥ 12× (goal 24×)", r >= 12))
+if seamed_ms and welded_ms:
+    r = seamed_ms / welded_ms
+    ratios.append(("seamed / welded frame", f"{seamed_ms:.1f} / {welded_ms:.1f} ms ({seamed_src})", f"{r:.2f}×", "≤ 1.15×", r <= 1.15))
+if "povray --version" in startup:
+    a, b = startup["toonkit --version"]["cpu_ms"], startup["povray --version"]["cpu_ms"]
+    ratios.append(("`toonkit --version` / `povray --version` CPU", f"{a:.1f} / {b:.1f} ms", f"{a/b:.2f}×", "≤ 2×", a / b <= 2))
+pov = [e for e in ext if e["renderer"] == "pov"]
+if pov and by_scene["seamed"]:
+    t = median(by_scene["seamed"], "elapsed_s")
+    r = pov[0]["whole_s"] / t
+    ratios.append(("export pov + povray / toonkit render, whole process", f"{pov[0]['whole_s']:.1f} / {t:.2f} s", f"{r:.0f}×", "≥ 50×", r >= 50))
+if ratios:
+    lines.append("")
+    lines.append("Acceptance of the start-up and speed issue (#18), from this run:")
+    lines.append("")
+    lines.append("| ratio | measured | ratio | wanted | |")
+    lines.append("| --- | --- | --- | --- | --- |")
+    for name, measured, value, wanted, ok in ratios:
+        lines.append(f"| {name} | {measured} | {value} | {wanted} | {'met' if ok else 'not met'} |")
 report = "\n".join(lines) + "\n"
 open(os.path.join(out, "report.md"), "w").write(report)
 print(report)
