@@ -428,6 +428,12 @@ void warnUnusedFeatures(const tinygltf::Model& model, const std::string& path,
 
 }  // namespace
 
+namespace {
+Scene loadGltfBytes(const std::string& bytesIn, std::string* releasableInput,
+                    const std::string& path, const std::string& baseDir, bool binary,
+                    const SceneLoadOptions& options, Diagnostics& diag);
+}  // namespace
+
 Scene loadGltfScene(const std::string& path, const SceneLoadOptions& options, Diagnostics& diag) {
     std::error_code ec;
     if (!std::filesystem::exists(path, ec)) fail(path, "no such file");
@@ -436,14 +442,25 @@ Scene loadGltfScene(const std::string& path, const SceneLoadOptions& options, Di
     if (ext != ".gltf" && ext != ".glb") fail(path, "not a glTF file (expected .gltf or .glb)");
     std::string bytes = readTextFile(path);
     std::string baseDir = std::filesystem::path(path).parent_path().string();
-    return loadGltfSceneFromMemory(bytes, path, baseDir, ext == ".glb", options, diag);
+    return loadGltfBytes(bytes, &bytes, path, baseDir, ext == ".glb", options, diag);
 }
 
-Scene loadGltfSceneFromMemory(const std::string& bytesIn, const std::string& path,
+Scene loadGltfSceneFromMemory(const std::string& bytes, const std::string& path,
                               const std::string& baseDir, bool binary,
                               const SceneLoadOptions& options, Diagnostics& diag) {
+    return loadGltfBytes(bytes, nullptr, path, baseDir, binary, options, diag);
+}
+
+namespace {
+
+// `releasableInput`, when given, is `bytesIn` itself, freed once tinygltf holds its own copy
+// of the buffers: the meshes built next then reuse its memory instead of faulting in fresh
+// pages (28 MB for the seamed headline scene).
+Scene loadGltfBytes(const std::string& bytesIn, std::string* releasableInput,
+                    const std::string& path, const std::string& baseDir, bool binary,
+                    const SceneLoadOptions& options, Diagnostics& diag) {
     if (bytesIn.empty()) fail(path, "empty file, not a glTF scene");
-    const GltfPrepass prepass = prepareGltf(bytesIn, binary, path);
+    GltfPrepass prepass = prepareGltf(bytesIn, binary, path);
     const std::string& bytes = prepass.bytes(bytesIn);
     tinygltf::TinyGLTF gltf;
     gltf.SetImageLoader(skipImage, nullptr);
@@ -461,6 +478,8 @@ Scene loadGltfSceneFromMemory(const std::string& bytesIn, const std::string& pat
     }
     if (!warn.empty()) diag.warn(path + ": " + oneLine(warn));
     if (!ok) fail(path, "cannot load glTF: " + oneLine(err.empty() ? "unknown error" : err));
+    std::string().swap(prepass.rewritten);
+    if (releasableInput) std::string().swap(*releasableInput);  // bytesIn is gone from here
 
     checkRequiredExtensions(model, path);
     decodeDracoPrimitives(model, prepass, path);
@@ -630,5 +649,7 @@ Scene loadGltfSceneFromMemory(const std::string& bytesIn, const std::string& pat
     }
     return scene;
 }
+
+}  // namespace
 
 }  // namespace toonkit

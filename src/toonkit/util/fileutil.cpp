@@ -23,6 +23,17 @@ std::string readTextFile(const std::string& path) {
     if (fs::is_directory(path, ec)) fail(path, "is a folder, not a file");
     std::ifstream in(path, std::ios::binary);
     if (!in) fail(path, std::string("cannot open: ") + std::strerror(errno));
+    // A regular file is read in one go into a string of its size: a stream's growing buffer
+    // and its final copy touched three times the file's size (84 MB for a 28 MB .glb).
+    const auto size = fs::is_regular_file(path, ec) ? fs::file_size(path, ec) : 0;
+    if (!ec && size > 0) {
+        std::string bytes(size, '\0');
+        in.read(bytes.data(), static_cast<std::streamsize>(size));
+        bytes.resize(static_cast<size_t>(in.gcount()));
+        if (in.gcount() == static_cast<std::streamsize>(size) && in.peek() == EOF) return bytes;
+        in.clear();
+        in.seekg(0);
+    }
     std::ostringstream ss;
     ss << in.rdbuf();
     return ss.str();
