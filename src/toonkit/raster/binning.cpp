@@ -1,0 +1,238 @@
+// Phase one of the rasterizer: culling, clipping and binning a chunk of triangles, one
+// triangle at a time (bin_avx2.cpp takes eight at a time where it can).
+#include "toonkit/raster/binning.h"
+
+#include <bit>
+
+namespace toonkit::binning {
+
+namespace {
+
+// Signed distance to the clip planes: >= 0 inside.
+inline float planeDistance(const glm::vec4& p, int plane) {
+    switch (plane) {
+        case 0:
+            return p.z + p.w;  // near
+        case 1:
+            return p.w - p.z;  // far
+        case 2:
+            return kGuard * p.w - p.x;  // right guard
+        case 3:
+            return kGuard * p.w + p.x;  // left guard
+        case 4:
+            return kGuard * p.w - p.y;  // top guard
+        default:
+            return kGuard * p.w + p.y;  // bottom guard
+    }
+}
+
+// Sutherland–Hodgman in homogeneous space; returns the vertex count (at most 9).
+int clipPolygon(std::array<glm::vec4, 12>& poly, int n, unsigned planes) {
+    std::array<glm::vec4, 12> tmp;
+    for (int plane = 0; plane < 6; ++plane) {
+        if (!(planes & (1u << plane))) continue;
+        int m = 0;
+        for (int i = 0; i < n; ++i) {
+            const glm::vec4& a = poly[i];
+            const glm::vec4& b = poly[(i + 1) % n];
+            float da = planeDistance(a, plane), db = planeDistance(b, plane);
+            if (da >= 0) tmp[m++] = a;
+            if ((da >= 0) != (db >= 0)) {
+                float t = da / (da - db);
+                tmp[m++] = a + t * (b - a);
+            }
+        }
+        n = m;
+        std::copy(tmp.begin(), tmp.begin() + n, poly.begin());
+        if (n < 3) return 0;
+    }
+    return n;
+}
+
+// A triangle whose bounds hold at most 2 × 2 pixel centres of one band, scanned here with
+// the edge values and depth arithmetic of the band's scanSmall() and listed as the fragments
+// it covers. The four candidates go without a branch each (coverage is a coin toss).
+void listFragments(BinContext& ctx, uint32_t tri, int32_t X[3], int32_t Y[3], float Z[3],
+                   int64_t area, const PixelBounds& px) {
+    const int band = px.y0 >> kBandShift;
+    const SetupTriangle st = setUp(X, Y, Z, area, px, 0);
+    int32_t row[3], stepX[3], stepY[3];
+    edgeFunctions(st, px.x0, px.y0, row, stepX, stepY);
+    ctx.reserve(8);
+    uint32_t* out = ctx.scratch.words.data() + ctx.n;
+    uint32_t* outBands = ctx.scratch.wordBands.data() + ctx.n;
+    const int width = ctx.width;
+    const uint32_t word =
+        kFragment | tri << kFragmentPixelBits |
+        static_cast<uint32_t>((px.y0 & (Rasterizer::kBandHeight - 1)) * width + px.x0);
+    const uint32_t bandPair = static_cast<uint32_t>(band) * 0x10001u;
+    const int lastX = px.x1 - px.x0, lastY = px.y1 - px.y0;
+    size_t m = 0;
+    for (int dy = 0; dy < 2; ++dy)
+        for (int dx = 0; dx < 2; ++dx) {
+            const int32_t e0 = row[0] + dx * stepX[0] + dy * stepY[0];
+            const int32_t e1 = row[1] + dx * stepX[1] + dy * stepY[1];
+            const int32_t e2 = row[2] + dx * stepX[2] + dy * stepY[2];
+            const bool inside = (dx <= lastX) & (dy <= lastY) & ((e0 | e1 | e2) >= 0);
+            const float z =
+                st.z0 + static_cast<float>(e2) * st.dz1 + static_cast<float>(e0) * st.dz2;
+            out[m] = word + static_cast<uint32_t>(dy * width + dx);
+            out[m + 1] = std::bit_cast<uint32_t>(z);
+            outBands[m] = outBands[m + 1] = bandPair;
+            m += inside ? 2 : 0;
+        }
+    ctx.n += m;
+    ctx.count[band] += static_cast<uint32_t>(m);
+}
+
+// A triangle with every vertex inside the clip planes: culled, or listed whole or as its
+// fragments.
+inline void binInside(BinContext& ctx, size_t t, const ScreenVertex& a, const ScreenVertex& b,
+                      const ScreenVertex& c) {
+    int32_t X[3] = {a.x, b.x, c.x}, Y[3] = {a.y, b.y, c.y};
+    const int64_t area = signedArea(X, Y);
+    if (culled(area, ctx.draw)) return;
+    const PixelBounds px = pixelBounds(X, Y, ctx.width, ctx.height);
+    if (px.empty()) return;
+    ++ctx.survivors;
+    const uint32_t tri = static_cast<uint32_t>(t - ctx.chunk.firstTriangle);
+    if (!ctx.fragments || px.x1 - px.x0 > 1 || px.y1 - px.y0 > 1 ||
+        (px.y1 >> kBandShift) != (px.y0 >> kBandShift)) {
+        ctx.keep(tri, px);
+        return;
+    }
+    float Z[3] = {a.z, b.z, c.z};
+    listFragments(ctx, tri, X, Y, Z, area, px);
+}
+
+// A triangle that crosses clip planes `planes`: its pieces inside, set up here.
+void binClipped(BinContext& ctx, size_t t, unsigned planes) {
+    const DrawCall& draw = ctx.draw;
+    const uint32_t* idx = &draw.indices[t * 3];
+    std::array<glm::vec4, 12> poly{clipPosition(draw, idx[0]), clipPosition(draw, idx[1]),
+                                   clipPosition(draw, idx[2])};
+    const int np = clipPolygon(poly, 3, planes);
+    std::array<int32_t, 12> px, py;
+    std::array<float, 12> pz;
+    for (int i = 0; i < np; ++i) projectInside(poly[i], ctx.width, ctx.height, px[i], py[i], pz[i]);
+    const uint32_t id = draw.idBase + static_cast<uint32_t>(t) + 1;
+    for (int i = 1; i + 1 < np; ++i) {
+        int32_t X[3] = {px[0], px[i], px[i + 1]}, Y[3] = {py[0], py[i], py[i + 1]};
+        float Z[3] = {pz[0], pz[i], pz[i + 1]};
+        const int64_t area = signedArea(X, Y);
+        if (culled(area, draw)) continue;
+        const PixelBounds bounds = pixelBounds(X, Y, ctx.width, ctx.height);
+        if (bounds.empty()) continue;
+        ++ctx.survivors;
+        ctx.keep(kClipped | static_cast<uint32_t>(ctx.chunk.clipped.size()), bounds);
+        ctx.chunk.clipped.push_back(setUp(X, Y, Z, area, bounds, id));
+    }
+}
+
+// The vertex loads are the binning's stalls: the indices 4 × kPrefetchAhead triangles ahead,
+// the vertices kPrefetchAhead ahead.
+inline void prefetch(const BinContext& ctx, size_t t, size_t end) {
+    const uint32_t* indices = ctx.draw.indices.data();
+    if (t + 4 * kPrefetchAhead < end && t % 16 == 0) {
+        __builtin_prefetch(&indices[(t + 4 * kPrefetchAhead) * 3]);
+        __builtin_prefetch(&indices[(t + 4 * kPrefetchAhead) * 3 + 16]);
+        __builtin_prefetch(&indices[(t + 4 * kPrefetchAhead) * 3 + 32]);
+    }
+    if (t + kPrefetchAhead < end) {
+        const uint32_t* ahead = &indices[(t + kPrefetchAhead) * 3];
+        __builtin_prefetch(&ctx.screen[ahead[0]]);
+        __builtin_prefetch(&ctx.screen[ahead[1]]);
+        __builtin_prefetch(&ctx.screen[ahead[2]]);
+    }
+}
+
+// Triangles [t, runEnd) of the chunk, eight at a time where AVX2 is built in.
+void binRun(BinContext& ctx, size_t t, size_t runEnd, size_t end) {
+#if defined(__AVX2__)
+    if (ctx.fragments)
+        for (; t + 8 <= runEnd; t += 8) {
+            for (size_t l = 0; l < 8; ++l) prefetch(ctx, t + l, end);
+            binEight(ctx, t);
+        }
+#endif
+    for (; t < runEnd; ++t) {
+        prefetch(ctx, t, end);
+        binTriangle(ctx, t);
+    }
+}
+
+// Walks the chunk's runs of kClusterTriangles: a run the culler proves culled is skipped
+// unread. Returns the triangles skipped so.
+uint64_t binRuns(BinContext& ctx) {
+    const Rasterizer::Chunk& chunk = ctx.chunk;
+    const DrawCall& draw = ctx.draw;
+    const size_t end = chunk.firstTriangle + chunk.triangleCount;
+    uint64_t clusterCulled = 0;
+    for (size_t t = chunk.firstTriangle; t < end;) {
+        size_t runEnd = end;
+        if (!draw.clusters.empty()) {
+            const size_t k = t / kClusterTriangles;
+            runEnd = std::min(end, (k + 1) * kClusterTriangles);
+            if (chunk.culler->culls(draw.clusters[k])) {
+                clusterCulled += runEnd - t;
+                t = runEnd;
+                continue;
+            }
+        }
+        binRun(ctx, t, runEnd, end);
+        t = runEnd;
+    }
+    return clusterCulled;
+}
+
+// The listed words, grouped by band into chunk.binned (a word under each band it touches).
+void scatterToBands(const BinContext& ctx) {
+    Rasterizer::Chunk& chunk = ctx.chunk;
+    const int bands = ctx.bands;
+    for (int b = 0; b < bands; ++b) chunk.binOffsets[b + 1] += chunk.binOffsets[b];
+    chunk.binned.resize(chunk.binOffsets[bands]);
+    std::vector<uint32_t>& next = ctx.scratch.cursor;
+    next.assign(chunk.binOffsets.begin(), chunk.binOffsets.end() - 1);
+    for (size_t i = 0; i < ctx.n; ++i) {
+        const uint32_t range = ctx.scratch.wordBands[i];
+        for (uint32_t b = range & 0xffff; b <= range >> 16; ++b)
+            chunk.binned[next[b]++] = ctx.scratch.words[i];
+    }
+}
+
+}  // namespace
+
+void binTriangle(BinContext& ctx, size_t t) {
+    const uint32_t* idx = &ctx.draw.indices[t * 3];
+    const ScreenVertex &a = ctx.screen[idx[0]], &b = ctx.screen[idx[1]], &c = ctx.screen[idx[2]];
+    const uint32_t any = a.code | b.code | c.code;
+    if (any == 0) {
+        binInside(ctx, t, a, b, c);
+        return;
+    }
+    if ((any & kNonFinite) || (a.code & b.code & c.code))
+        return;  // nothing to draw, or wholly outside one plane
+    binClipped(ctx, t, any);
+}
+
+// Culls, clips and lists every surviving triangle under each band it touches. A triangle
+// whose bounds hold at most 2 × 2 pixel centres of one band (3 × 3 in binEight()), most of a
+// dense mesh, is scanned here instead, with the edge values and depth arithmetic of
+// scanSmall(), and listed as the fragments it covers: the band then only depth-tests them.
+void binChunk(Rasterizer::Chunk& chunk, Rasterizer::BinScratch& scratch, int width, int height,
+              int bands) {
+    chunk.clipped.clear();
+    chunk.binOffsets.assign(static_cast<size_t>(bands) + 1, 0);
+    const bool fragments =
+        static_cast<size_t>(Rasterizer::kBandHeight) * width <= size_t(1) << kFragmentPixelBits;
+    BinContext ctx{*chunk.draw, chunk.screen, chunk,
+                   scratch,     width,        height,
+                   bands,       fragments,    chunk.binOffsets.data() + 1};
+    const uint64_t clusterCulled = binRuns(ctx);
+    scatterToBands(ctx);
+    chunk.stats.trianglesIn = chunk.triangleCount;
+    chunk.stats.trianglesSetUp = ctx.survivors;
+    chunk.stats.trianglesClusterCulled = clusterCulled;
+}
+
+}  // namespace toonkit::binning
