@@ -7,6 +7,7 @@
 #include <glm/gtc/matrix_transform.hpp>
 #include <map>
 #include <memory>
+#include <tuple>
 
 #include "toonkit/raster/renderer.h"
 #include "toonkit/scene/gltf_writer.h"
@@ -25,6 +26,7 @@ MeshInstance instance(const MeshData& d, int slot, glm::mat4 m, const std::strin
     i.indices = d.indices;
     i.worldFromObject = m;
     i.closed = isClosedSurface(i.objectPositions, i.indices);  // as the glTF loader finds them
+    if (!i.closed) i.seamEdges = seamEdges(i.objectPositions, i.indices, i.triangleCount() / 4);
     i.clusters = buildTriangleClusters(i.objectPositions, i.indices);
     return i;
 }
@@ -56,14 +58,15 @@ Material toon(bool outline) {
     return m;
 }
 
-// ~1,000,000-triangle sphere over a ground plane.
-const BenchScene& headline(float sphereScale = 1.0f, float distance = 3.8f) {
-    static std::map<std::pair<float, float>, std::unique_ptr<BenchScene>> cache;
-    auto& slot = cache[{sphereScale, distance}];
+// ~1,000,000-triangle sphere over a ground plane; seamed: the sphere as exporters write it
+// (makeUvSphereSeamed: split seam and poles), the same size.
+const BenchScene& headline(float sphereScale = 1.0f, float distance = 3.8f, bool seamed = false) {
+    static std::map<std::tuple<float, float, bool>, std::unique_ptr<BenchScene>> cache;
+    auto& slot = cache[{sphereScale, distance, seamed}];
     if (!slot) {
         slot = std::make_unique<BenchScene>();
         Scene& s = slot->scene;
-        MeshData sphere = makeUvSphere(1, 708, 708);
+        MeshData sphere = seamed ? makeUvSphereSeamed(1, 708, 708) : makeUvSphere(1, 708, 708);
         s.meshes.push_back(instance(sphere, 0,
                                     glm::translate(glm::mat4(1), {0, 1.05f, 0}) *
                                         glm::scale(glm::mat4(1), glm::vec3(sphereScale)),
@@ -153,6 +156,7 @@ void run(benchmark::State& state, const BenchScene& bs, RenderOptions o) {
 }
 
 void BM_Headline(benchmark::State& s) { run(s, headline(), {}); }
+void BM_HeadlineSeamed(benchmark::State& s) { run(s, headline(1.0f, 3.8f, true), {}); }
 void BM_NoShadowNoOutline(benchmark::State& s) {
     RenderOptions o;
     o.shadows = o.outlines = false;
@@ -187,10 +191,13 @@ void BM_ShadowPass2048(benchmark::State& state) {
                          f.lightClipFromWorld * m.worldFromObject,
                          {},
                          m.indices,
-                         m.closed ? Cull::Back : Cull::None,
+                         m.closed || !m.seamEdges.empty() ? Cull::Back : Cull::None,
                          false,
                          0,
-                         m.clusters});  // as the renderer draws it
+                         m.clusters,
+                         nullptr,
+                         0,
+                         m.seamEdges});  // as the renderer draws it
     DepthTarget target;
     for (auto _ : state) {
         target.reset(2048, 2048, false);
@@ -217,6 +224,7 @@ double minimum(const std::vector<double>& v) {
         ->UseRealTime()                 \
         ->ComputeStatistics("min", minimum)
 TOONKIT_BENCH(BM_Headline);
+TOONKIT_BENCH(BM_HeadlineSeamed);
 TOONKIT_BENCH(BM_NoShadowNoOutline);
 TOONKIT_BENCH(BM_Tiny20px);
 TOONKIT_BENCH(BM_FullScreenFill);

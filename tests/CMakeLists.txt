@@ -17,6 +17,7 @@ add_executable(toonkit_tests
   unit/sandbox_test.cpp
   unit/plan_test.cpp
   unit/primitives_test.cpp
+  unit/seam_test.cpp
 )
 target_link_libraries(toonkit_tests PRIVATE toonkit_core GTest::gtest_main)
 target_compile_definitions(toonkit_tests PRIVATE TOONKIT_TEST_DATA="${CMAKE_CURRENT_SOURCE_DIR}/data")

@@ -370,12 +370,15 @@ void Renderer::renderInto(const Scene& scene, const std::vector<Material>& mater
                              frame.lightClipFromWorld * scene.meshes[i].worldFromObject,
                              {},
                              scene.meshes[i].indices,
-                             scene.meshes[i].closed ? Cull::Back : Cull::None,
+                             scene.meshes[i].closed || !scene.meshes[i].seamEdges.empty()
+                                 ? Cull::Back
+                                 : Cull::None,
                              isMirrored(scene.meshes[i].worldFromObject),
                              0,
                              scene.meshes[i].clusters,
                              nullptr,
-                             0});
+                             0,
+                             scene.meshes[i].seamEdges});
         stats.shadowPass = raster_.draw(draws, shadowMap);
         stats.shadowMs = msSince(ts);
     }
@@ -402,7 +405,8 @@ void Renderer::renderInto(const Scene& scene, const std::vector<Material>& mater
                          nextId,
                          {},
                          &hullClip[i],
-                         scene.meshes[i].objectPositions.size()});
+                         scene.meshes[i].objectPositions.size(),
+                         {}});
         infos.push_back(
             {nextId, nextId + static_cast<uint32_t>(scene.meshes[i].triangleCount()), i, true});
         nextId += static_cast<uint32_t>(scene.meshes[i].triangleCount());
@@ -418,7 +422,8 @@ void Renderer::renderInto(const Scene& scene, const std::vector<Material>& mater
                          nextId,
                          scene.meshes[i].clusters,
                          nullptr,
-                         0});
+                         0,
+                         {}});
         infos.push_back(
             {nextId, nextId + static_cast<uint32_t>(scene.meshes[i].triangleCount()), i, false});
         nextId += static_cast<uint32_t>(scene.meshes[i].triangleCount());

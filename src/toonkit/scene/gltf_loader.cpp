@@ -216,6 +216,9 @@ class Loader {
             scene.materialSlots.push_back({slotName, baseColor, std::nullopt, "OPAQUE"});
         }
         inst.closed = isClosedSurface(inst.objectPositions, inst.indices);
+        if (!inst.closed)
+            inst.seamEdges =
+                seamEdges(inst.objectPositions, inst.indices, inst.triangleCount() / 4);
         inst.clusters = buildTriangleClusters(inst.objectPositions, inst.indices);
         if (!inst.indices.empty())
             scene.meshes.push_back(std::move(inst));

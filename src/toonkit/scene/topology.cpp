@@ -48,6 +48,60 @@ bool isClosedSurface(std::span<const glm::vec3> positions, std::span<const uint3
     return forward == backward;
 }
 
+std::vector<uint32_t> seamEdges(std::span<const glm::vec3> positions,
+                                std::span<const uint32_t> indices, size_t limit) {
+    const size_t triangles = indices.size() / 3;
+    if (triangles < 4) return {};
+    for (uint32_t v : indices)
+        if (v >= positions.size()) return {};
+    std::vector<uint64_t> vertexHash(positions.size());
+    for (size_t v = 0; v < positions.size(); ++v) vertexHash[v] = positionHash(positions[v]);
+    // Per vertex, the hash sum of where its edges go less that of where its incoming edges
+    // come from: a position is closed when the sum over its vertices is 0 (every edge out of
+    // it has a twin into it from the same position).
+    std::vector<uint64_t> balance(positions.size(), 0);
+    for (size_t t = 0; t < triangles; ++t)
+        for (int e = 0; e < 3; ++e) {
+            const uint32_t a = indices[t * 3 + e], b = indices[t * 3 + (e + 1) % 3];
+            balance[a] += mix(vertexHash[b]);
+            balance[b] -= mix(vertexHash[a]);
+        }
+    // Only vertices with a non-zero balance can make their position open: sum those by
+    // position.
+    std::vector<std::pair<uint64_t, uint32_t>> unbalanced;
+    for (uint32_t v = 0; v < positions.size(); ++v)
+        if (balance[v] != 0) unbalanced.push_back({vertexHash[v], v});
+    if (unbalanced.empty()) return {};
+    std::sort(unbalanced.begin(), unbalanced.end());
+    std::vector<uint64_t> openPositions;  // sorted
+    for (size_t i = 0; i < unbalanced.size();) {
+        size_t j = i;
+        uint64_t sum = 0;
+        for (; j < unbalanced.size() && unbalanced[j].first == unbalanced[i].first; ++j)
+            sum += balance[unbalanced[j].second];
+        if (sum != 0) openPositions.push_back(unbalanced[i].first);
+        i = j;
+    }
+    if (openPositions.empty()) return {};  // a hash collision made the sums differ
+    // An edge with a closed end has its twin (that end's edges pair up), and so does the
+    // twin: only edges between two open positions are left to close.
+    auto isOpen = [&](uint32_t v) {
+        return std::binary_search(openPositions.begin(), openPositions.end(), vertexHash[v]);
+    };
+    std::vector<uint8_t> open(positions.size());
+    for (uint32_t v = 0; v < positions.size(); ++v) open[v] = isOpen(v);
+    std::vector<uint32_t> edges;
+    for (size_t t = 0; t < triangles; ++t)
+        for (int e = 0; e < 3; ++e) {
+            const uint32_t a = indices[t * 3 + e], b = indices[t * 3 + (e + 1) % 3];
+            if (!(open[a] & open[b])) continue;
+            if (edges.size() / 2 >= limit) return {};
+            edges.push_back(a);
+            edges.push_back(b);
+        }
+    return edges;
+}
+
 std::vector<TriangleCluster> buildTriangleClusters(std::span<const glm::vec3> positions,
                                                    std::span<const uint32_t> indices) {
     const size_t triangles = indices.size() / 3;

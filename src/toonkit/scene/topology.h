@@ -17,6 +17,15 @@ namespace toonkit {
 // collision (about 2^-64 for a mesh that is not).
 bool isClosedSurface(std::span<const glm::vec3> positions, std::span<const uint32_t> indices);
 
+// For a surface isClosedSurface() finds open: the directed edges (two vertex indices each, in
+// winding order) that touch a position the surface does not close around, when there are at
+// most `limit` of them; else (or when the surface is closed) none. Every other edge has its
+// twin among the other edges, so the surface is closed wherever these edges close up: as
+// across a seam whose two sides are not the same bits but become the same raster vertices
+// (see DrawCall::seamEdges). O(n); the few vertices with open edges are sorted.
+std::vector<uint32_t> seamEdges(std::span<const glm::vec3> positions,
+                                std::span<const uint32_t> indices, size_t limit);
+
 // Bounds of a run of kClusterTriangles consecutive triangles (cluster k holds triangles
 // [k · kClusterTriangles, (k + 1) · kClusterTriangles)), from which the rasterizer proves
 // that every face of the run is culled by its exact per-triangle test and skips the run
