@@ -338,6 +338,7 @@ void checkRequiredExtensions(const std::vector<std::string>& required, const std
     static const char* kImplemented[] = {
         "KHR_lights_punctual",
         "KHR_mesh_quantization",
+        "KHR_texture_transform",
 #if defined(TOONKIT_HAVE_DRACO)
         "KHR_draco_mesh_compression",
 #endif

@@ -5,6 +5,7 @@
 #define TINYGLTF_NO_EXTERNAL_IMAGE
 #include <tiny_gltf.h>
 
+#include <cctype>
 #include <cmath>
 #include <cstring>
 #include <filesystem>
@@ -27,10 +28,119 @@ namespace toonkit {
 
 namespace {
 
-// Textures are not part of the HBToon model; images are not decoded.
-bool skipImage(tinygltf::Image*, const int, std::string*, std::string*, int, int,
-               const unsigned char*, int, void*) {
+// Images are not decoded here (the renderer decodes the ones it samples): a data URI's
+// decoded bytes are kept as the encoded file; bufferView images are read, bounds-checked,
+// in readImages().
+bool keepEncodedImage(tinygltf::Image* image, const int, std::string*, std::string*, int, int,
+                      const unsigned char* bytes, int size, void*) {
+    if (image->bufferView < 0 && bytes && size > 0) image->image.assign(bytes, bytes + size);
     return true;
+}
+
+std::string percentDecoded(const std::string& uri) {
+    std::string out;
+    for (size_t i = 0; i < uri.size(); ++i) {
+        if (uri[i] == '%' && i + 2 < uri.size() && std::isxdigit((unsigned char)uri[i + 1]) &&
+            std::isxdigit((unsigned char)uri[i + 2])) {
+            out += static_cast<char>(std::stoi(uri.substr(i + 1, 2), nullptr, 16));
+            i += 2;
+        } else {
+            out += uri[i];
+        }
+    }
+    return out;
+}
+
+// Scene::images: external files resolved against the glTF's folder, embedded ones as bytes.
+std::vector<SceneImage> readImages(const tinygltf::Model& model, const std::string& path,
+                                   const std::string& baseDir) {
+    std::vector<SceneImage> out;
+    for (size_t i = 0; i < model.images.size(); ++i) {
+        const auto& im = model.images[i];
+        SceneImage si;
+        si.name = im.name.empty() ? "image " + std::to_string(i)
+                                  : "image " + std::to_string(i) + " '" + im.name + "'";
+        si.mimeType = im.mimeType;
+        if (im.bufferView >= 0) {
+            if (im.bufferView >= static_cast<int>(model.bufferViews.size()))
+                fail(path, si.name + " refers to bufferView " + std::to_string(im.bufferView) +
+                               ", which does not exist");
+            const auto& view = model.bufferViews[im.bufferView];
+            if (view.buffer < 0 || view.buffer >= static_cast<int>(model.buffers.size()) ||
+                view.byteOffset + view.byteLength > model.buffers[view.buffer].data.size())
+                fail(path, si.name + ": its bufferView " + std::to_string(im.bufferView) +
+                               " lies outside its buffer");
+            const auto* d = model.buffers[view.buffer].data.data() + view.byteOffset;
+            si.bytes.assign(reinterpret_cast<const char*>(d), view.byteLength);
+        } else if (!im.image.empty()) {
+            si.bytes.assign(im.image.begin(), im.image.end());
+        } else if (!im.uri.empty()) {
+            std::filesystem::path file(percentDecoded(im.uri));
+            si.path =
+                (file.is_absolute() || baseDir.empty() ? file
+                                                       : std::filesystem::path(baseDir) / file)
+                    .lexically_normal()
+                    .string();
+        }
+        out.push_back(std::move(si));
+    }
+    return out;
+}
+
+TextureWrap wrapFromGltf(int mode) {
+    if (mode == TINYGLTF_TEXTURE_WRAP_CLAMP_TO_EDGE) return TextureWrap::ClampToEdge;
+    if (mode == TINYGLTF_TEXTURE_WRAP_MIRRORED_REPEAT) return TextureWrap::MirroredRepeat;
+    return TextureWrap::Repeat;
+}
+
+// KHR_texture_transform as Blender's importer and Khronos's TextureTransformTest apply it:
+// u' = cos·sx·u + sin·sy·v + ox, v' = −sin·sx·u + cos·sy·v + oy.
+glm::mat3x2 khrTextureTransform(const tinygltf::Value& ext) {
+    auto num = [&](const char* key, int i, double fallback) {
+        if (!ext.Has(key)) return fallback;
+        const auto& v = ext.Get(key);
+        if (i < 0) return v.IsNumber() ? v.GetNumberAsDouble() : fallback;
+        if (!v.IsArray() || static_cast<int>(v.ArrayLen()) <= i || !v.Get(i).IsNumber())
+            return fallback;
+        return v.Get(i).GetNumberAsDouble();
+    };
+    const double r = num("rotation", -1, 0), sx = num("scale", 0, 1), sy = num("scale", 1, 1);
+    const double ox = num("offset", 0, 0), oy = num("offset", 1, 0);
+    const double c = std::cos(r), s = std::sin(r);
+    return glm::mat3x2(glm::vec2(c * sx, -s * sx), glm::vec2(s * sy, c * sy), glm::vec2(ox, oy));
+}
+
+// pbrMetallicRoughness.baseColorTexture as a TextureRef; none when the material has none.
+std::optional<TextureRef> baseColorTexture(const tinygltf::Model& model, int materialIndex,
+                                           const std::string& slotName, const std::string& path,
+                                           const std::vector<SceneImage>& images) {
+    const auto& info = model.materials[materialIndex].pbrMetallicRoughness.baseColorTexture;
+    if (info.index < 0) return std::nullopt;
+    const std::string who = path + ": material '" + slotName + "' baseColorTexture";
+    if (info.index >= static_cast<int>(model.textures.size()))
+        fail(path, "material '" + slotName + "' refers to texture " + std::to_string(info.index) +
+                       ", which does not exist");
+    const auto& tex = model.textures[info.index];
+    if (tex.source < 0 || tex.source >= static_cast<int>(images.size()))
+        fail(path, "texture " + std::to_string(info.index) + " (of material '" + slotName +
+                       "') has no image toonkit can read (source " + std::to_string(tex.source) +
+                       ")");
+    TextureRef ref;
+    ref.gltfImage = tex.source;
+    ref.path = images[tex.source].path;
+    ref.texCoord = info.texCoord;
+    ref.referencedBy = who;
+    if (tex.sampler >= 0 && tex.sampler < static_cast<int>(model.samplers.size())) {
+        ref.wrapS = wrapFromGltf(model.samplers[tex.sampler].wrapS);
+        ref.wrapT = wrapFromGltf(model.samplers[tex.sampler].wrapT);
+    }
+    auto ext = info.extensions.find("KHR_texture_transform");
+    if (ext != info.extensions.end()) {
+        ref.gltfTransform = khrTextureTransform(ext->second);
+        if (ext->second.Has("texCoord") && ext->second.Get("texCoord").IsNumber())
+            ref.texCoord = ext->second.Get("texCoord").GetNumberAsInt();
+    }
+    return ref;
 }
 
 std::string oneLine(std::string s) {
@@ -112,6 +222,7 @@ class Loader {
             for (size_t i = 0; i < vertexCount; ++i)
                 normals[i] = glm::dvec3(f[3 * i], f[3 * i + 1], f[3 * i + 2]);
         }
+        std::vector<std::vector<glm::vec2>> texcoords = readTexcoords(prim, label, vertexCount);
         if (!prim.targets.empty()) {
             const auto& weights = !node.weights.empty() ? node.weights : mesh.weights;
             if (applyMorphTargets(reader_, prim, weights, label, positions,
@@ -173,6 +284,12 @@ class Loader {
                 }
             }
             positions = std::move(flatPositions);
+            for (auto& set : texcoords) {
+                if (set.empty()) continue;
+                std::vector<glm::vec2> flat(inst.indices.size());
+                for (size_t i = 0; i < inst.indices.size(); ++i) flat[i] = set[inst.indices[i]];
+                set = std::move(flat);
+            }
             for (size_t i = 0; i < inst.indices.size(); ++i)
                 inst.indices[i] = static_cast<uint32_t>(i);
             diag_.note(path_ + ": " + label +
@@ -184,6 +301,7 @@ class Loader {
             inst.objectPositions[i] = glm::vec3(positions[i]);
         inst.objectNormals.resize(normals.size());
         for (size_t i = 0; i < normals.size(); ++i) inst.objectNormals[i] = glm::vec3(normals[i]);
+        inst.texcoords = std::move(texcoords);
         if (hasNormals) repairNormals(inst, label);
 
         size_t degenerate = 0;
@@ -199,6 +317,8 @@ class Loader {
 
         std::string slotName;
         glm::vec4 baseColor(1);
+        std::optional<TextureRef> texture;
+        std::string alphaMode = "OPAQUE";
         if (prim.material >= 0) {
             if (prim.material >= static_cast<int>(model_.materials.size()))
                 fail(path_, label + " refers to material " + std::to_string(prim.material) +
@@ -207,13 +327,16 @@ class Loader {
             slotName = gm.name.empty() ? "material" + std::to_string(prim.material) : gm.name;
             const auto& f = gm.pbrMetallicRoughness.baseColorFactor;
             if (f.size() == 4) baseColor = glm::vec4(f[0], f[1], f[2], f[3]);
+            texture = baseColorTexture(model_, prim.material, slotName, path_, scene.images);
+            if (!gm.alphaMode.empty()) alphaMode = gm.alphaMode;
+            if (texture) requireTexcoords(inst, texture->texCoord, label, slotName);
         }
         inst.materialSlot = -1;
         for (size_t s = 0; s < scene.materialSlots.size(); ++s)
             if (scene.materialSlots[s].name == slotName) inst.materialSlot = static_cast<int>(s);
         if (inst.materialSlot < 0) {
             inst.materialSlot = static_cast<int>(scene.materialSlots.size());
-            scene.materialSlots.push_back({slotName, baseColor, std::nullopt, "OPAQUE"});
+            scene.materialSlots.push_back({slotName, baseColor, texture, alphaMode});
         }
         inst.closed = isClosedSurface(inst.objectPositions, inst.indices);
         inst.clusters = buildTriangleClusters(inst.objectPositions, inst.indices);
@@ -221,6 +344,46 @@ class Loader {
             scene.meshes.push_back(std::move(inst));
         else
             pendingWorld_.pop_back();
+    }
+
+    // A texture's TEXCOORD set the primitive lacks: every vertex samples (0, 0), as GPUs
+    // read a missing attribute as zeros, with a warning.
+    void requireTexcoords(MeshInstance& inst, int set, const std::string& label,
+                          const std::string& slotName) {
+        if (set < 0 || set > 255)
+            fail(path_, label + ": texCoord " + std::to_string(set) + " is out of range");
+        if (static_cast<int>(inst.texcoords.size()) <= set) inst.texcoords.resize(set + 1);
+        if (!inst.texcoords[set].empty()) return;
+        drop("textured primitives without the texture's TEXCOORD set sample texel (0, 0)",
+             "'" + inst.name + "' (" + label + ", material '" + slotName + "', TEXCOORD_" +
+                 std::to_string(set) + ")");
+        inst.texcoords[set].assign(inst.objectPositions.size(), glm::vec2(0));
+    }
+
+    // TEXCOORD_0, _1, … (every component type the spec and KHR_mesh_quantization allow,
+    // normalised); a set the primitive lacks stays empty.
+    std::vector<std::vector<glm::vec2>> readTexcoords(const tinygltf::Primitive& prim,
+                                                      const std::string& label,
+                                                      size_t vertexCount) const {
+        using namespace gltf_ct;
+        std::vector<std::vector<glm::vec2>> sets;
+        for (const auto& [attr, acc] : prim.attributes) {
+            if (attr.rfind("TEXCOORD_", 0) != 0) continue;
+            const std::string n = attr.substr(9);
+            if (n.empty() || n.size() > 3 || n.find_first_not_of("0123456789") != std::string::npos)
+                continue;
+            const size_t set = std::stoul(n);
+            std::vector<float> f =
+                reader_.readFloats(acc, TINYGLTF_TYPE_VEC2,
+                                   {kFloat, kByte, kUByte, kShort, kUShort}, label + " " + attr);
+            if (f.size() / 2 != vertexCount)
+                fail(path_, label + ": " + attr + " has " + std::to_string(f.size() / 2) +
+                                " elements, POSITION " + std::to_string(vertexCount));
+            if (sets.size() <= set) sets.resize(set + 1);
+            sets[set].resize(vertexCount);
+            for (size_t i = 0; i < vertexCount; ++i) sets[set][i] = {f[2 * i], f[2 * i + 1]};
+        }
+        return sets;
     }
 
     // Computes missing normals (area-weighted over shared vertices) and repairs zero or
@@ -395,12 +558,23 @@ void warnUnusedFeatures(const tinygltf::Model& model, const std::string& path,
         const std::string name =
             "'" + (mat.name.empty() ? "material" + std::to_string(m) : mat.name) + "'";
         const auto& pbr = mat.pbrMetallicRoughness;
-        if (pbr.baseColorTexture.index >= 0 || pbr.metallicRoughnessTexture.index >= 0 ||
-            mat.normalTexture.index >= 0 || mat.occlusionTexture.index >= 0 ||
-            mat.emissiveTexture.index >= 0)
-            add("textures are not used (HBToon's colours come from its materials and "
-                "baseColorFactor)",
-                "material " + name);
+        std::string unusedTextures;
+        auto unused = [&](int index, const char* what) {
+            if (index >= 0)
+                unusedTextures += (unusedTextures.empty() ? "" : ", ") + std::string(what);
+        };
+        unused(pbr.metallicRoughnessTexture.index, "metallicRoughness");
+        unused(mat.normalTexture.index, "normal");
+        unused(mat.occlusionTexture.index, "occlusion");
+        unused(mat.emissiveTexture.index, "emissive");
+        if (!unusedTextures.empty())
+            add("normal, occlusion, emissive and metallicRoughness textures are not used "
+                "(HBToon's one texture is the albedo, baseColorTexture)",
+                "material " + name + " (" + unusedTextures + ")");
+        if (mat.alphaMode == "MASK" || mat.alphaMode == "BLEND")
+            add("alphaMode MASK and BLEND are drawn opaque (toonkit ignores texture and colour "
+                "alpha)",
+                "material " + name + " (" + mat.alphaMode + ")");
         for (const auto& [ext, value] : mat.extensions)
             add("the material extension " + ext + " is not used", "material " + name);
     }
@@ -439,7 +613,7 @@ Scene loadGltfSceneFromMemory(const std::string& bytesIn, const std::string& pat
     const GltfPrepass prepass = prepareGltf(bytesIn, binary, path);
     const std::string& bytes = prepass.bytes;
     tinygltf::TinyGLTF gltf;
-    gltf.SetImageLoader(skipImage, nullptr);
+    gltf.SetImageLoader(keepEncodedImage, nullptr);
     tinygltf::Model model;
     std::string err, warn;
     bool ok = false;
@@ -464,6 +638,7 @@ Scene loadGltfSceneFromMemory(const std::string& bytesIn, const std::string& pat
     Scene scene;
     scene.path = path;
     scene.generator = model.asset.generator;
+    scene.images = readImages(model, path, baseDir);
     Loader loader(model, path, diag);
     if (!model.skins.empty()) loader.nodeWorld_ = nodeWorldMatrices(model, path);
     std::vector<int> roots;

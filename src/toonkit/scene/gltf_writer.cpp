@@ -1,5 +1,6 @@
 #include "toonkit/scene/gltf_writer.h"
 
+#include <algorithm>
 #include <cstring>
 #include <filesystem>
 #include <fstream>
@@ -29,6 +30,18 @@ std::string base64(const std::vector<unsigned char>& data) {
         out += i + 2 < data.size() ? tbl[n & 63] : '=';
     }
     return out;
+}
+
+int gltfWrap(TextureWrap w) {
+    switch (w) {
+        case TextureWrap::ClampToEdge:
+            return 33071;
+        case TextureWrap::MirroredRepeat:
+            return 33648;
+        case TextureWrap::Repeat:
+            break;
+    }
+    return 10497;
 }
 
 void pad4(std::vector<unsigned char>& b) {
@@ -75,6 +88,48 @@ void writeGltf(const std::string& path, const GltfDoc& doc, GltfContainer contai
         return static_cast<int>(accessors.size() - 1);
     };
 
+    json images = json::array(), textures = json::array(), samplers = json::array();
+    json extensionsUsed = json::array();
+    auto useExtension = [&](const std::string& e) {
+        if (std::find(extensionsUsed.begin(), extensionsUsed.end(), e) == extensionsUsed.end())
+            extensionsUsed.push_back(e);
+    };
+    auto addTexture = [&](const GltfTexture& t) {
+        json image;
+        if (t.storage == GltfTexture::Storage::External) {
+            image["uri"] = t.uri;
+        } else if (t.storage == GltfTexture::Storage::DataUri) {
+            image["uri"] = "data:" + t.mimeType + ";base64," +
+                           base64(std::vector<unsigned char>(t.bytes.begin(), t.bytes.end()));
+        } else {
+            int view = addView(t.bytes.data(), t.bytes.size(), 0);
+            views[view].erase("target");
+            image = {{"bufferView", view}, {"mimeType", t.mimeType}};
+        }
+        images.push_back(image);
+        json texture = {{"source", images.size() - 1}};
+        if (t.withSampler) {
+            samplers.push_back({{"wrapS", gltfWrap(t.wrapS)},
+                                {"wrapT", gltfWrap(t.wrapT)},
+                                {"magFilter", 9729},
+                                {"minFilter", 9729}});
+            texture["sampler"] = samplers.size() - 1;
+        }
+        textures.push_back(texture);
+        json info = {{"index", textures.size() - 1}};
+        if (t.texCoord != 0) info["texCoord"] = t.texCoord;
+        if (t.transform) {
+            const auto& x = *t.transform;
+            json k = {{"offset", {x.offset.x, x.offset.y}},
+                      {"rotation", x.rotation},
+                      {"scale", {x.scale.x, x.scale.y}}};
+            if (x.texCoord) k["texCoord"] = *x.texCoord;
+            info["extensions"] = {{"KHR_texture_transform", k}};
+            useExtension("KHR_texture_transform");
+        }
+        return info;
+    };
+
     std::vector<std::string> materialNames;
     auto materialIndex = [&](const GltfNode& n) {
         for (size_t i = 0; i < materialNames.size(); ++i)
@@ -86,6 +141,10 @@ void writeGltf(const std::string& path, const GltfDoc& doc, GltfContainer contai
               {{"baseColorFactor", {n.baseColor.r, n.baseColor.g, n.baseColor.b, n.baseColor.a}},
                {"metallicFactor", 0.0},
                {"roughnessFactor", 1.0}}}});
+        if (n.baseColorTexture)
+            materials.back()["pbrMetallicRoughness"]["baseColorTexture"] =
+                addTexture(*n.baseColorTexture);
+        if (!n.alphaMode.empty()) materials.back()["alphaMode"] = n.alphaMode;
         return static_cast<int>(materialNames.size() - 1);
     };
 
@@ -94,6 +153,13 @@ void writeGltf(const std::string& path, const GltfDoc& doc, GltfContainer contai
     std::vector<std::pair<int, int>> meshKeys;
     std::vector<int> posAcc(doc.meshes.size(), -1), nrmAcc(doc.meshes.size(), -1),
         idxAcc(doc.meshes.size(), -1);
+    std::vector<std::vector<int>> uvAcc(doc.meshes.size());
+    auto addVec2 = [&](const std::vector<glm::vec2>& v) {
+        int view = addView(v.data(), v.size() * sizeof(glm::vec2), 34962);
+        accessors.push_back(
+            {{"bufferView", view}, {"componentType", 5126}, {"count", v.size()}, {"type", "VEC2"}});
+        return static_cast<int>(accessors.size() - 1);
+    };
     std::vector<MeshData> flattened(doc.meshes.size());
     for (const auto& n : doc.nodes) {
         if (n.mesh < 0 || n.mesh >= static_cast<int>(doc.meshes.size()))
@@ -104,6 +170,7 @@ void writeGltf(const std::string& path, const GltfDoc& doc, GltfContainer contai
             if (doc.indexed) {
                 posAcc[n.mesh] = addVec3(md.positions, true);
                 if (doc.withNormals) nrmAcc[n.mesh] = addVec3(md.normals, false);
+                for (const auto& set : md.texcoords) uvAcc[n.mesh].push_back(addVec2(set));
                 int view = addView(md.indices.data(), md.indices.size() * 4, 34963);
                 accessors.push_back({{"bufferView", view},
                                      {"componentType", 5125},
@@ -118,6 +185,11 @@ void writeGltf(const std::string& path, const GltfDoc& doc, GltfContainer contai
                 }
                 posAcc[n.mesh] = addVec3(flat.positions, true);
                 if (doc.withNormals) nrmAcc[n.mesh] = addVec3(flat.normals, false);
+                for (const auto& set : md.texcoords) {
+                    std::vector<glm::vec2> flatSet;
+                    for (uint32_t i : md.indices) flatSet.push_back(set[i]);
+                    uvAcc[n.mesh].push_back(addVec2(flatSet));
+                }
             }
         }
         int meshIndex = -1;
@@ -126,6 +198,8 @@ void writeGltf(const std::string& path, const GltfDoc& doc, GltfContainer contai
         if (meshIndex < 0) {
             json attrs = {{"POSITION", posAcc[n.mesh]}};
             if (doc.withNormals) attrs["NORMAL"] = nrmAcc[n.mesh];
+            for (size_t t = 0; t < uvAcc[n.mesh].size(); ++t)
+                attrs["TEXCOORD_" + std::to_string(t)] = uvAcc[n.mesh][t];
             json prim = {{"attributes", attrs}, {"material", mat}, {"mode", 4}};
             if (doc.indexed) prim["indices"] = idxAcc[n.mesh];
             meshes.push_back({{"name", n.name}, {"primitives", json::array({prim})}});
@@ -155,7 +229,7 @@ void writeGltf(const std::string& path, const GltfDoc& doc, GltfContainer contai
     }
     if (doc.light) {
         const auto& l = *doc.light;
-        j["extensionsUsed"] = json::array({"KHR_lights_punctual"});
+        useExtension("KHR_lights_punctual");
         j["extensions"] = {{"KHR_lights_punctual",
                             {{"lights", json::array({{{"name", "Sun"},
                                                       {"type", "directional"},
@@ -171,6 +245,12 @@ void writeGltf(const std::string& path, const GltfDoc& doc, GltfContainer contai
         sceneNodes.push_back(nodes.size() - 1);
     }
     pad4(bin);
+    if (!extensionsUsed.empty()) j["extensionsUsed"] = extensionsUsed;
+    if (!images.empty()) {
+        j["images"] = images;
+        j["textures"] = textures;
+        if (!samplers.empty()) j["samplers"] = samplers;
+    }
     j["accessors"] = accessors;
     j["bufferViews"] = views;
     j["meshes"] = meshes;

@@ -8,6 +8,8 @@
 #include <string>
 #include <vector>
 
+#include "toonkit/material/material.h"
+
 namespace toonkit {
 
 struct MeshData {
@@ -23,6 +25,25 @@ MeshData makePlane(float halfSize);      // in XZ, facing +Y
 MeshData makeIcosahedron(float radius);  // flat-shaded, 60 vertices
 MeshData makeTorus(float major, float minor, int segments, int sides);
 
+// A material's baseColorTexture: its image (an external file, a data URI or a bufferView),
+// sampler and KHR_texture_transform.
+struct GltfTexture {
+    enum class Storage { External, DataUri, BufferView };
+    Storage storage = Storage::External;
+    std::string uri;    // External: written as is (relative to the glTF file)
+    std::string bytes;  // DataUri, BufferView: the encoded image file
+    std::string mimeType = "image/png";
+    int texCoord = 0;
+    bool withSampler = true;  // false: no sampler (repeat, the spec's default)
+    TextureWrap wrapS = TextureWrap::Repeat, wrapT = TextureWrap::Repeat;
+    struct Transform {
+        glm::vec2 offset{0}, scale{1};
+        float rotation = 0;
+        std::optional<int> texCoord;
+    };
+    std::optional<Transform> transform;  // KHR_texture_transform
+};
+
 struct GltfNode {
     std::string name;
     int mesh = -1;  // index into GltfDoc::meshes
@@ -31,6 +52,8 @@ struct GltfNode {
     glm::vec3 translation{0};
     glm::quat rotation{1, 0, 0, 0};
     glm::vec3 scale{1};
+    std::optional<GltfTexture> baseColorTexture;  // per material (the first node's counts)
+    std::string alphaMode;                        // "" writes none (OPAQUE)
 };
 
 struct GltfDoc {

@@ -122,6 +122,11 @@ std::vector<Material> bindMaterials(const Scene& scene,
                 if (m.name == scene.materialSlots[s].name) out[s] = m;
         }
     }
+    // The glTF's base colour texture, unless the bound material names its own _MainTex; a
+    // bound material's _Color is used as it is (baseColorFactor is not multiplied in).
+    for (size_t s = 0; s < out.size(); ++s)
+        if (!out[s].mainTex && scene.materialSlots[s].baseColorTexture)
+            out[s].mainTex = scene.materialSlots[s].baseColorTexture;
     return out;
 }
 
