@@ -61,8 +61,8 @@ else()
   message(STATUS "libdraco not found: KHR_draco_mesh_compression files will be refused")
 endif()
 toonkit_layer(model
-  SOURCES model/hbtoon.cpp model/hbtoon_batch.cpp model/outline.cpp
-  DEPENDS scene material util)
+  SOURCES model/hbtoon.cpp model/hbtoon_batch.cpp model/outline.cpp model/texture.cpp
+  DEPENDS scene image material util)
 toonkit_layer(raster
   SOURCES raster/rasterizer.cpp raster/renderer.cpp
   DEPENDS model scene image material util)

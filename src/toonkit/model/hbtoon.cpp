@@ -56,7 +56,8 @@ ShadeTerms shadeHBToonTerms(const PreparedMaterial& pm, const ShadeInput& in) {
     t.rim =
         smoothstep((1 - RA) - RS, (1 - RA) + RS, 1 - glm::dot(V, N)) * t.diffuse * m.rimIntensity;
 
-    glm::vec4 final = m.color;
+    // albedo = _Color × _MainTex(uv), in the diffuse term alone.
+    glm::vec4 final = m.color * glm::vec4(in.texel, 1.0f);
     if (m.enableShadows) final = final * glm::vec4(light, 0);
     if (m.enableSpecular) final += t.specular * m.specularColor;
     if (m.enableRim) final += t.rim * m.rimColor;

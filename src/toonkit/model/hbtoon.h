@@ -29,6 +29,7 @@ struct ShadeInput {
     glm::vec3 towardsLight;  // unit vector towards the directional light
     glm::vec3 lightColor;    // colour × intensity
     float shadow = 1;        // shadow-map attenuation, 1 = lit
+    glm::vec3 texel{1};      // _MainTex at the pixel's uv (1 without a texture)
 };
 
 // The separate terms, for tests and for the exporters' self-checks.

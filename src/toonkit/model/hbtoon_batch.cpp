@@ -20,17 +20,25 @@ inline float smoothstepLane(float a, float b, float x) {
 // has no branches and vectorizes.
 using ColorLoop = void (*)(const Material&, const glm::vec3&, int, const float*, const float*,
                            const float*, float*, ShadeBatch&);
-template <bool Shadows, bool Specular, bool Rim>
+template <bool Textured, bool Shadows, bool Specular, bool Rim>
 void colorLoop(const Material& m, const glm::vec3& LC, int n, const float* __restrict diffuse,
                const float* __restrict vn, const float* __restrict specular,
                float* __restrict rimTerm, ShadeBatch& bt) {
     const float RA = m.rimAmount, RS = m.rimSmoothness, RI = m.rimIntensity;
     const glm::vec4 C = m.color, SC = m.specularColor, RC = m.rimColor, A = m.ambientColor;
+    const float* __restrict texR = bt.texR, * __restrict texG = bt.texG, * __restrict texB = bt.texB;
     float* __restrict outR = bt.r, * __restrict outG = bt.g, * __restrict outB = bt.b, * __restrict outA = bt.a;
     for (int i = 0; i < n; ++i) {
         const float li = diffuse[i];
         const float rim = smoothstepLane((1 - RA) - RS, (1 - RA) + RS, 1 - vn[i]) * li * RI;
         float r = C.r, g = C.g, b = C.b, a = C.a;
+        if constexpr (Textured) {
+            // albedo = _Color × _MainTex(uv) (as shadeHBToonTerms: C × (t, 1)).
+            r = r * texR[i];
+            g = g * texG[i];
+            b = b * texB[i];
+            a = a * 1.0f;
+        }
         if constexpr (Shadows) {
             r = r * (li * LC.r);
             g = g * (li * LC.g);
@@ -57,10 +65,16 @@ void colorLoop(const Material& m, const glm::vec3& LC, int n, const float* __res
         rimTerm[i] = rim;
     }
 }
-constexpr ColorLoop kColorLoops[8] = {colorLoop<false, false, false>, colorLoop<false, false, true>,
-                                      colorLoop<false, true, false>,  colorLoop<false, true, true>,
-                                      colorLoop<true, false, false>,  colorLoop<true, false, true>,
-                                      colorLoop<true, true, false>,   colorLoop<true, true, true>};
+constexpr ColorLoop kColorLoops[16] = {
+    colorLoop<false, false, false, false>, colorLoop<false, false, false, true>,
+    colorLoop<false, false, true, false>,  colorLoop<false, false, true, true>,
+    colorLoop<false, true, false, false>,  colorLoop<false, true, false, true>,
+    colorLoop<false, true, true, false>,   colorLoop<false, true, true, true>,
+    colorLoop<true, false, false, false>,  colorLoop<true, false, false, true>,
+    colorLoop<true, false, true, false>,   colorLoop<true, false, true, true>,
+    colorLoop<true, true, false, false>,   colorLoop<true, true, false, true>,
+    colorLoop<true, true, true, false>,    colorLoop<true, true, true, true>,
+};
 
 }  // namespace
 
@@ -105,8 +119,8 @@ void shadeHBToonBatch(const PreparedMaterial& pm, const ShadeBatchLight& light, 
 
     const float RI = m.rimIntensity;
     const bool spec = m.enableSpecular, rimOn = m.enableRim;
-    const ColorLoop loop =
-        kColorLoops[(m.enableShadows ? 4 : 0) + (spec ? 2 : 0) + (rimOn ? 1 : 0)];
+    const ColorLoop loop = kColorLoops[(bt.textured ? 8 : 0) + (m.enableShadows ? 4 : 0) +
+                                       (spec ? 2 : 0) + (rimOn ? 1 : 0)];
     loop(m, light.lightColor, n, diffuse, vn, specular, rimTerm, bt);
     for (int i = 0; i < n; ++i) {
         uint32_t band = diffuse[i] > 0.5f ? uint32_t(ToonBand::Lit) : uint32_t(ToonBand::Shadow);

@@ -19,6 +19,9 @@ struct ShadeBatch {
     float px[kShadeBatch], py[kShadeBatch], pz[kShadeBatch];
     float nx[kShadeBatch], ny[kShadeBatch], nz[kShadeBatch];
     float shadow[kShadeBatch];
+    // _MainTex at each pixel, read only when `textured` (the material has a texture).
+    bool textured = false;
+    float texR[kShadeBatch], texG[kShadeBatch], texB[kShadeBatch];
     // Outputs: the final (unclamped) colour and the toon band (a ToonBand value).
     float r[kShadeBatch], g[kShadeBatch], b[kShadeBatch], a[kShadeBatch];
     uint32_t band[kShadeBatch];

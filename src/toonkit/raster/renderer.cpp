@@ -15,6 +15,7 @@
 #include "toonkit/model/hbtoon.h"
 #include "toonkit/model/hbtoon_batch.h"
 #include "toonkit/model/outline.h"
+#include "toonkit/model/texture.h"
 
 namespace toonkit {
 
@@ -35,7 +36,22 @@ struct MeshFrame {
     };
     NoInitVector<ShadeVertex> shade;  // written in full by the vertex pass
     bool outline = false;             // drawn with an outline hull
+    // The texture's uv per vertex (textureFromMeshUv() applied: affine, so interpolating
+    // after it is the same), when the mesh's material has a _MainTex.
+    std::vector<glm::vec2> textureUv;
 };
+
+// The mesh's uv set for a texture, mapped to the texture's uv; a mesh without that set
+// samples (0, 0), as GPUs read a missing attribute.
+std::vector<glm::vec2> textureUvOf(const MeshInstance& mesh, const TextureRef& ref) {
+    const glm::mat3x2 m = ref.textureFromMeshUv();
+    std::vector<glm::vec2> out(mesh.objectPositions.size(), m[2]);
+    if (ref.texCoord < 0 || ref.texCoord >= static_cast<int>(mesh.texcoords.size())) return out;
+    const auto& set = mesh.texcoords[ref.texCoord];
+    for (size_t i = 0; i < out.size() && i < set.size(); ++i)
+        out[i] = m[0] * set[i].x + m[1] * set[i].y + m[2];
+    return out;
+}
 
 // Per vertex: world position, unit world normal and clip position (as worldFromObject,
 // normalFromObject and clipFromObject times the glm vectors give them, in glm's order of
@@ -106,6 +122,9 @@ inline void barycentricsLane(float ax, float ay, float aw, float bx, float by, f
 struct ToonRowBatch {
     int pixelX[kShadeBatch];
     const MeshFrame::ShadeVertex* vertex[3][kShadeBatch];
+    const uint32_t* triangle[kShadeBatch];                    // the pixel's three vertex indices
+    const glm::vec2* textureUv[kShadeBatch];                  // its mesh's MeshFrame::textureUv
+    float b0[kShadeBatch], b1[kShadeBatch], b2[kShadeBatch];  // perspective-correct barycentrics
     // The vertices' clip x, y, w, world position and normal: the ShadeVertex fields in order,
     // [field][vertex][pixel].
     alignas(32) float field[9][3][kShadeBatch];
@@ -118,6 +137,8 @@ struct ToonRowBatch {
     void add(int x, const MeshFrame& mf, const uint32_t* idx) {
         const int i = shade.count++;
         pixelX[i] = x;
+        triangle[i] = idx;
+        textureUv[i] = mf.textureUv.data();
         for (int k = 0; k < 3; ++k) vertex[k][i] = &mf.shade[idx[k]];
     }
 
@@ -156,7 +177,6 @@ struct ToonRowBatch {
         const auto& cx = field[0];
         const auto& cy = field[1];
         const auto& cw = field[2];
-        float b0[kShadeBatch], b1[kShadeBatch], b2[kShadeBatch];
         for (int i = 0; i < n; ++i) {
             const float ndcX = 2.0f * (pixelX[i] + 0.5f) / width - 1.0f;
             barycentricsLane(cx[0][i], cy[0][i], cw[0][i], cx[1][i], cy[1][i], cw[1][i], cx[2][i],
@@ -173,6 +193,19 @@ struct ToonRowBatch {
                 p[i] = b0[i] * vp[0][i] + b1[i] * vp[1][i] + b2[i] * vp[2][i];
                 q[i] = b0[i] * vn[0][i] + b1[i] * vn[1][i] + b2[i] * vn[2][i];
             }
+        }
+    }
+
+    // _MainTex at every pixel (after interpolate()), into the batch's albedo texels.
+    void sampleTexture(const Texture& texture, const TextureRef& ref) {
+        for (int i = 0; i < shade.count; ++i) {
+            const glm::vec2* uv = textureUv[i];
+            const uint32_t* t = triangle[i];
+            const glm::vec2 p = b0[i] * uv[t[0]] + b1[i] * uv[t[1]] + b2[i] * uv[t[2]];
+            const glm::vec3 c = toonkit::sampleTexture(texture, ref.wrapS, ref.wrapT, p);
+            shade.texR[i] = c.r;
+            shade.texG[i] = c.g;
+            shade.texB[i] = c.b;
         }
     }
 };
@@ -322,8 +355,15 @@ void Renderer::renderInto(const Scene& scene, const std::vector<Material>& mater
         for (size_t first = 0; first < n; first += kBlock)
             blocks.push_back({i, first, std::min(kBlock, n - first)});
     }
+    // Textures: each image decoded once per render, each textured mesh's uv mapped once.
+    TextureCache textureCache;
+    std::vector<const Texture*> slotTexture(materials.size(), nullptr);
+    for (size_t s = 0; s < materials.size(); ++s)
+        if (materials[s].mainTex) slotTexture[s] = &textureCache.get(*materials[s].mainTex, scene);
     pool_.parallelFor(scene.meshes.size(), [&](size_t i, unsigned) {
         const MeshInstance& mesh = scene.meshes[i];
+        if (slotTexture[mesh.materialSlot])
+            meshes[i].textureUv = textureUvOf(mesh, *materials[mesh.materialSlot].mainTex);
         if (meshes[i].outline &&
             materials[mesh.materialSlot].outlineNormals == OutlineNormals::Smooth)
             smoothNormals[i] = smoothOutlineNormals(mesh.objectPositions, mesh.objectNormals);
@@ -478,6 +518,8 @@ void Renderer::renderInto(const Scene& scene, const std::vector<Material>& mater
             if (batch.count() == 0) return;
             const Material& mat = materials[batchSlot];
             batch.interpolate(ndcY, W);
+            batch.shade.textured = slotTexture[batchSlot] != nullptr;
+            if (batch.shade.textured) batch.sampleTexture(*slotTexture[batchSlot], *mat.mainTex);
             if (mat.receiveShadows) shadowLookup.fill(batch.shade);
             shadeHBToonBatch(prepared[batchSlot], light, batch.shade);
             const ShadeBatch& sb = batch.shade;

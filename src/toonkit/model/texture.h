@@ -1,0 +1,84 @@
+#pragma once
+// HBToon's albedo texture (`_MainTex`): decoded texels and the one sampler every toonkit
+// render uses (docs/hbtoon-model.md, "Extensions: albedo texture"): texel values as stored
+// (no sRGB decoding), RGB only, bilinear between texel centres ((i + 0.5) / width), wrap per
+// axis, no mipmaps.
+
+#include <algorithm>
+#include <cmath>
+#include <glm/vec2.hpp>
+#include <glm/vec3.hpp>
+#include <map>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "toonkit/material/material.h"
+#include "toonkit/scene/scene.h"
+
+namespace toonkit {
+
+struct Texture {
+    int width = 0, height = 0;
+    std::vector<float> rgb;  // 3 floats per texel, rows top to bottom (glTF's v = 0 on top)
+    const float* at(int x, int y) const { return &rgb[(static_cast<size_t>(y) * width + x) * 3]; }
+};
+
+// Texel index i (any integer) to one of 0 … n-1, as OpenGL wraps the two texels of a
+// bilinear lookup.
+inline int wrapTexel(int i, int n, TextureWrap w) {
+    switch (w) {
+        case TextureWrap::ClampToEdge:
+            return i < 0 ? 0 : (i >= n ? n - 1 : i);
+        case TextureWrap::MirroredRepeat: {
+            int m = i % (2 * n);
+            if (m < 0) m += 2 * n;
+            return m < n ? m : 2 * n - 1 - m;
+        }
+        case TextureWrap::Repeat:
+            break;
+    }
+    int m = i % n;
+    return m < 0 ? m + n : m;
+}
+
+// The texture at uv (glTF convention, after textureFromMeshUv()).
+inline glm::vec3 sampleTexture(const Texture& t, TextureWrap wrapS, TextureWrap wrapT,
+                               glm::vec2 uv) {
+    // A coordinate far outside any texture would overflow int: only its place in the
+    // period matters for repeat and mirror, and clamp sends it to an edge anyway.
+    const float x = std::clamp(uv.x, -1e6f, 1e6f) * t.width - 0.5f;
+    const float y = std::clamp(uv.y, -1e6f, 1e6f) * t.height - 0.5f;
+    const float fx = std::floor(x), fy = std::floor(y);
+    const float ax = x - fx, ay = y - fy;
+    const int x0 = static_cast<int>(fx), y0 = static_cast<int>(fy);
+    const int i0 = wrapTexel(x0, t.width, wrapS), i1 = wrapTexel(x0 + 1, t.width, wrapS);
+    const int j0 = wrapTexel(y0, t.height, wrapT), j1 = wrapTexel(y0 + 1, t.height, wrapT);
+    const float *p00 = t.at(i0, j0), *p10 = t.at(i1, j0), *p01 = t.at(i0, j1),
+                *p11 = t.at(i1, j1);
+    glm::vec3 out;
+    for (int c = 0; c < 3; ++c) {
+        const float top = p00[c] + (p10[c] - p00[c]) * ax;
+        const float bottom = p01[c] + (p11[c] - p01[c]) * ax;
+        out[c] = top + (bottom - top) * ay;
+    }
+    return out;
+}
+
+// Decodes each image once (keyed by file path, or by glTF image index for embedded ones).
+// A missing or unreadable image is an error naming the file and who referenced it.
+class TextureCache {
+  public:
+    const Texture& get(const TextureRef& ref, const Scene& scene);
+
+  private:
+    std::map<std::string, std::unique_ptr<Texture>> textures_;
+};
+
+// The texels of an image file as stored (RGB; grey expands; alpha dropped).
+Texture decodeTexture(const std::string& path);
+// An embedded image (its encoded bytes); `name` for messages, `mimeType` picks the decoder.
+Texture decodeTexture(const std::string& bytes, const std::string& mimeType,
+                      const std::string& name);
+
+}  // namespace toonkit
