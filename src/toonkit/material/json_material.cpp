@@ -1,3 +1,4 @@
+#include <filesystem>
 #include <nlohmann/json.hpp>
 #include <ostream>
 #include <set>
@@ -22,7 +23,90 @@ double number(const json& v, const std::string& where, const std::string& key) {
     return v.get<double>();
 }
 
-Material parseOne(const json& j, const std::string& where, Diagnostics& diag) {
+glm::vec2 pairOf(const json& v, const std::string& where, const std::string& key) {
+    if (!v.is_array() || v.size() != 2)
+        throw Error(where + ": " + key + " must be [x, y], not " + v.dump());
+    return {static_cast<float>(number(v[0], where, key)),
+            static_cast<float>(number(v[1], where, key))};
+}
+
+TextureWrap wrapOf(const json& v, const std::string& where) {
+    auto w = v.is_string() ? parseTextureWrap(v.get<std::string>()) : std::nullopt;
+    if (!w)
+        throw Error(where +
+                    ": _MainTex wrap must be \"repeat\", \"clamp\" or \"mirror\" (or [u, v] "
+                    "of them), not " +
+                    v.dump());
+    return *w;
+}
+
+// _MainTex: {"path", "scale", "offset", "wrap", "texCoord", "transform"}; a relative path is
+// relative to the JSON file's folder.
+TextureRef mainTexOf(const json& v, const std::string& where, const std::string& baseDir) {
+    if (!v.is_object() || !v.contains("path") || !v["path"].is_string() ||
+        v["path"].get<std::string>().empty())
+        throw Error(where + ": _MainTex must be {\"path\": \"file\", …}, not " + v.dump());
+    TextureRef ref;
+    ref.referencedBy = where + ": _MainTex";
+    std::filesystem::path file(v["path"].get<std::string>());
+    ref.path =
+        (file.is_absolute() || baseDir.empty() ? file : std::filesystem::path(baseDir) / file)
+            .lexically_normal()
+            .string();
+    static const std::set<std::string> kKeys = {"path", "scale",    "offset",
+                                                "wrap", "texCoord", "transform"};
+    for (auto it = v.begin(); it != v.end(); ++it)
+        if (!kKeys.count(it.key()))
+            throw Error(where + ": _MainTex has an unknown key '" + it.key() +
+                        "' (it takes path, scale, offset, wrap, texCoord, transform)");
+    if (v.contains("scale")) ref.scale = pairOf(v["scale"], where, "_MainTex scale");
+    if (v.contains("offset")) ref.offset = pairOf(v["offset"], where, "_MainTex offset");
+    if (v.contains("wrap")) {
+        const json& w = v["wrap"];
+        if (w.is_array() && w.size() == 2) {
+            ref.wrapS = wrapOf(w[0], where);
+            ref.wrapT = wrapOf(w[1], where);
+        } else {
+            ref.wrapS = ref.wrapT = wrapOf(w, where);
+        }
+    }
+    if (v.contains("texCoord")) {
+        if (!v["texCoord"].is_number_integer() || v["texCoord"].get<int>() < 0 ||
+            v["texCoord"].get<int>() > 255)
+            throw Error(where + ": _MainTex texCoord must be a set number 0 … 255");
+        ref.texCoord = v["texCoord"].get<int>();
+    }
+    if (v.contains("transform")) {
+        const json& t = v["transform"];
+        if (!t.is_array() || t.size() != 6)
+            throw Error(where + ": _MainTex transform must be 6 numbers (a 3×2 matrix by columns)");
+        for (int c = 0; c < 3; ++c)
+            for (int r = 0; r < 2; ++r)
+                ref.gltfTransform[c][r] =
+                    static_cast<float>(number(t[c * 2 + r], where, "_MainTex transform"));
+    }
+    return ref;
+}
+
+json mainTexJson(const TextureRef& t) {
+    json j = {
+        {"path", t.path}, {"scale", {t.scale.x, t.scale.y}}, {"offset", {t.offset.x, t.offset.y}}};
+    if (t.wrapS == t.wrapT)
+        j["wrap"] = std::string(toString(t.wrapS));
+    else
+        j["wrap"] = {std::string(toString(t.wrapS)), std::string(toString(t.wrapT))};
+    if (t.texCoord != 0) j["texCoord"] = t.texCoord;
+    if (t.gltfTransform != glm::mat3x2(1.0f)) {
+        json m = json::array();
+        for (int c = 0; c < 3; ++c)
+            for (int r = 0; r < 2; ++r) m.push_back(t.gltfTransform[c][r]);
+        j["transform"] = m;
+    }
+    return j;
+}
+
+Material parseOne(const json& j, const std::string& where, const std::string& baseDir,
+                  Diagnostics& diag) {
     if (!j.is_object()) throw Error(where + ": a material must be a JSON object");
     Material m;
     if (j.contains("shader")) {
@@ -60,6 +144,10 @@ Material parseOne(const json& j, const std::string& where, Diagnostics& diag) {
                             ": _OutlineSpace must be \"object\", \"world\" or \"screen\", not " +
                             v.dump());
             m.outlineSpace = *s;
+            continue;
+        }
+        if (key == "_MainTex") {
+            if (!v.is_null()) m.mainTex = mainTexOf(v, where, baseDir);
             continue;
         }
         if (key == "_OutlineNormals") {
@@ -124,19 +212,20 @@ std::vector<Material> parseJsonMaterials(const std::string& text, const std::str
         auto pos = what.find("] ");
         fail(path, "not valid JSON: " + (pos == std::string::npos ? what : what.substr(pos + 2)));
     }
+    const std::string baseDir = std::filesystem::path(path).parent_path().string();
     std::vector<Material> out;
     if (j.is_object() && j.contains("materials")) {
         if (!j["materials"].is_array()) fail(path, "'materials' must be a list");
         if (j["materials"].empty()) fail(path, "'materials' is empty");
         for (size_t i = 0; i < j["materials"].size(); ++i)
-            out.push_back(
-                parseOne(j["materials"][i], path + ": materials[" + std::to_string(i) + "]", diag));
+            out.push_back(parseOne(j["materials"][i],
+                                   path + ": materials[" + std::to_string(i) + "]", baseDir, diag));
     } else {
         if (!j.is_object()) fail(path, "a toonkit material must be a JSON object");
         if (!j.contains("shader") && !j.contains("properties") && !j.contains("name"))
             fail(path,
                  "not a toonkit material: expected \"shader\": \"HBToon\" and its properties");
-        Material m = parseOne(j, path, diag);
+        Material m = parseOne(j, path, baseDir, diag);
         if (!j.contains("name")) m.name = fileStem(path);
         out.push_back(std::move(m));
     }
@@ -160,6 +249,7 @@ void writeJsonMaterial(std::ostream& out, const Material& m, JsonLayout layout) 
     }
     props["_OutlineSpace"] = std::string(toString(m.outlineSpace));
     props["_OutlineNormals"] = std::string(toString(m.outlineNormals));
+    if (m.mainTex) props["_MainTex"] = mainTexJson(*m.mainTex);
     json j;
     if (layout == JsonLayout::Nested) {
         j = json{{"format", "toonkit.material"},

@@ -1,6 +1,10 @@
 #include <yaml-cpp/yaml.h>
 
 #include <algorithm>
+#include <filesystem>
+#include <fstream>
+#include <map>
+#include <mutex>
 #include <set>
 #include <string_view>
 
@@ -163,6 +167,117 @@ void checkUnitySerializationSubset(const std::string& text, const std::string& p
     }
 }
 
+// A Unity project's assets by guid: the `guid:` line of every *.meta file under Assets/,
+// read once per project per run.
+struct UnityAsset {
+    std::string path;  // the asset (the .meta file without ".meta")
+    TextureWrap wrapU = TextureWrap::Repeat, wrapV = TextureWrap::Repeat;
+};
+
+TextureWrap unityWrap(const std::string& value) {
+    if (value == "1") return TextureWrap::ClampToEdge;
+    if (value == "2") return TextureWrap::MirroredRepeat;
+    return TextureWrap::Repeat;  // 0, and -1 (the importer's default: repeat)
+}
+
+// "  key: value" lines of a .meta file; only the few keys toonkit reads.
+UnityAsset readMeta(const std::filesystem::path& meta, std::string& guid) {
+    UnityAsset a;
+    a.path = meta.parent_path() / meta.stem();
+    std::ifstream in(meta);
+    std::string line;
+    bool inSettings = false;
+    while (std::getline(in, line)) {
+        if (!line.empty() && line.back() == '\r') line.pop_back();
+        const size_t indent = line.find_first_not_of(' ');
+        if (indent == std::string::npos) continue;
+        const size_t colon = line.find(':', indent);
+        if (colon == std::string::npos) continue;
+        const std::string key = line.substr(indent, colon - indent);
+        std::string value = colon + 1 < line.size() ? line.substr(colon + 1) : "";
+        value.erase(0, value.find_first_not_of(' '));
+        if (key == "guid" && indent == 0) guid = value;
+        // wrapU/wrapV of the importer's textureSettings (not of platform overrides).
+        if (key == "textureSettings") inSettings = true;
+        if (inSettings && key == "wrapU") a.wrapU = unityWrap(value);
+        if (inSettings && key == "wrapV") a.wrapV = unityWrap(value);
+    }
+    return a;
+}
+
+// The folder holding Assets/, walking up from the .mat; empty when there is none.
+std::filesystem::path unityProjectOf(const std::string& matPath) {
+    namespace fs = std::filesystem;
+    std::error_code ec;
+    fs::path dir = fs::absolute(matPath, ec).parent_path();
+    for (int depth = 0; !dir.empty() && depth < 64; ++depth) {
+        if (fs::is_directory(dir / "Assets", ec)) return dir;
+        if (dir == dir.parent_path()) break;
+        dir = dir.parent_path();
+    }
+    return {};
+}
+
+const std::map<std::string, UnityAsset>& unityAssets(const std::filesystem::path& project) {
+    namespace fs = std::filesystem;
+    static std::mutex mutex;
+    static std::map<std::string, std::map<std::string, UnityAsset>> projects;
+    std::lock_guard<std::mutex> lock(mutex);
+    auto [it, fresh] = projects.try_emplace(project.string());
+    if (!fresh) return it->second;
+    std::error_code ec;
+    for (fs::recursive_directory_iterator
+             f(project / "Assets", fs::directory_options::skip_permission_denied, ec),
+         end;
+         !ec && f != end; f.increment(ec)) {
+        if (!f->is_regular_file(ec) || f->path().extension() != ".meta") continue;
+        std::string guid;
+        UnityAsset a = readMeta(f->path(), guid);
+        if (!guid.empty()) it->second.emplace(guid, std::move(a));
+    }
+    return it->second;
+}
+
+// _MainTex of m_TexEnvs: {m_Texture: {fileID, guid, type}, m_Scale, m_Offset}.
+std::optional<TextureRef> unityMainTex(const YAML::Node& env, const std::string& path,
+                                       Diagnostics& diag) {
+    if (!env.IsMap()) fail(path, "_MainTex is not a map", lineOf(env));
+    YAML::Node tex = env["m_Texture"];
+    if (!tex || !tex.IsMap() || !tex["guid"] || !tex["guid"].IsScalar()) return std::nullopt;
+    const std::string guid = tex["guid"].Scalar();
+    if (guid.empty() || guid.find_first_not_of('0') == std::string::npos) return std::nullopt;
+    TextureRef ref;
+    ref.referencedBy = path + ": _MainTex";
+    auto pair = [&](const char* key, glm::vec2& out) {
+        YAML::Node n = env[key];
+        if (!n) return;
+        if (!n.IsMap() || !n["x"] || !n["y"])
+            fail(path, std::string("_MainTex ") + key + " is not {x, y}", lineOf(n));
+        out = {static_cast<float>(scalarNumber(n["x"], path, std::string("_MainTex ") + key)),
+               static_cast<float>(scalarNumber(n["y"], path, std::string("_MainTex ") + key))};
+    };
+    pair("m_Scale", ref.scale);
+    pair("m_Offset", ref.offset);
+    const std::filesystem::path project = unityProjectOf(path);
+    if (project.empty()) {
+        diag.warn(path + ": _MainTex names the texture guid " + guid +
+                  ", but the material is not inside a Unity project (no Assets/ folder above "
+                  "it); rendered untextured");
+        return std::nullopt;
+    }
+    const auto& assets = unityAssets(project);
+    auto it = assets.find(guid);
+    if (it == assets.end()) {
+        diag.warn(path + ": _MainTex names the texture guid " + guid + ", which no .meta file in " +
+                  (project / "Assets").string() + " has; rendered untextured");
+        return std::nullopt;
+    }
+    ref.path = it->second.path;
+    ref.wrapS = it->second.wrapU;
+    ref.wrapT = it->second.wrapV;
+    return ref;
+}
+
 }  // namespace
 
 Material parseUnityMat(const std::string& text, const std::string& path, Diagnostics& diag) {
@@ -223,6 +338,7 @@ Material parseUnityMat(const std::string& text, const std::string& path, Diagnos
     };
     auto floats = entries("m_Floats");
     auto colors = entries("m_Colors");
+    auto texEnvs = entries("m_TexEnvs");
 
     std::set<std::string> present;
     for (const auto& e : floats) present.insert(e.key);
@@ -273,6 +389,8 @@ Material parseUnityMat(const std::string& text, const std::string& path, Diagnos
         std::string where = path + ":" + std::to_string(lineOf(e.value));
         setColorParam(m, *p, rgba, where, diag);
     }
+    for (const auto& e : texEnvs)
+        if (e.key == "_MainTex") m.mainTex = unityMainTex(e.value, path, diag);
     if (!stale.empty()) {
         std::string list;
         for (size_t i = 0; i < stale.size(); ++i) list += (i ? ", " : "") + stale[i];

@@ -1,8 +1,9 @@
 #include "toonkit/model/texture.h"
 
+#include <unistd.h>
+
 #include <atomic>
 #include <filesystem>
-#include <unistd.h>
 
 #include "toonkit/image/image.h"
 #include "toonkit/util/error.h"
@@ -38,9 +39,9 @@ Texture decodeTexture(const std::string& bytes, const std::string& mimeType,
     // The image layer reads files: the bytes go through a private temporary file.
     static std::atomic<unsigned> counter{0};
     namespace fs = std::filesystem;
-    const fs::path tmp = fs::temp_directory_path() /
-                         ("toonkit-texture-" + std::to_string(::getpid()) + "-" +
-                          std::to_string(counter++) + extensionFor(mimeType));
+    const fs::path tmp =
+        fs::temp_directory_path() / ("toonkit-texture-" + std::to_string(::getpid()) + "-" +
+                                     std::to_string(counter++) + extensionFor(mimeType));
     struct Remove {
         fs::path p;
         ~Remove() {

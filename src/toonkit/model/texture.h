@@ -54,8 +54,7 @@ inline glm::vec3 sampleTexture(const Texture& t, TextureWrap wrapS, TextureWrap 
     const int x0 = static_cast<int>(fx), y0 = static_cast<int>(fy);
     const int i0 = wrapTexel(x0, t.width, wrapS), i1 = wrapTexel(x0 + 1, t.width, wrapS);
     const int j0 = wrapTexel(y0, t.height, wrapT), j1 = wrapTexel(y0 + 1, t.height, wrapT);
-    const float *p00 = t.at(i0, j0), *p10 = t.at(i1, j0), *p01 = t.at(i0, j1),
-                *p11 = t.at(i1, j1);
+    const float *p00 = t.at(i0, j0), *p10 = t.at(i1, j0), *p01 = t.at(i0, j1), *p11 = t.at(i1, j1);
     glm::vec3 out;
     for (int c = 0; c < 3; ++c) {
         const float top = p00[c] + (p10[c] - p00[c]) * ax;
