@@ -16,6 +16,7 @@ add_executable(toonkit_tests
   unit/text_test.cpp
   unit/sandbox_test.cpp
   unit/plan_test.cpp
+  unit/texture_test.cpp
 )
 target_link_libraries(toonkit_tests PRIVATE toonkit_core GTest::gtest_main)
 target_compile_definitions(toonkit_tests PRIVATE TOONKIT_TEST_DATA="${CMAKE_CURRENT_SOURCE_DIR}/data")
@@ -204,6 +205,14 @@ toonkit_external(pov ortho_camera ${SCENE_ORTHO})
 toonkit_external(blender ortho_camera ${SCENE_ORTHO})
 set_tests_properties(golden.skinned_posed golden.ortho_camera pov.skinned_posed blender.skinned_posed
   pov.ortho_camera blender.ortho_camera PROPERTIES FIXTURES_REQUIRED content)
+# Issue 16: textured quads (every wrap mode, file / data URI / bufferView images,
+# KHR_texture_transform, a second uv set) and a textured, outlined ball casting a shadow.
+set(SCENE_TEXTURED ${CONTENT}/textured.gltf --width 480 --height 320
+  --material Ball=${MATS}/textured_ball.json --material ${MATS}/textured_quads.json)
+toonkit_golden(textured ${SCENE_TEXTURED})
+set_tests_properties(golden.textured PROPERTIES FIXTURES_REQUIRED content)
+toonkit_cli(texture_missing 1 "nope.png: no such file .the texture of .*missing_texture.json: _MainTex" ${CLI_OUT}/e.png
+  render ${SG} --material ${CMAKE_CURRENT_SOURCE_DIR}/data/materials/missing_texture.json -o ${CLI_OUT}/e.png)
 toonkit_cli(required_extension_named 1 "requires_meshopt.gltf: the file requires the extension EXT_meshopt_compression"
   ${CLI_OUT}/e.png render ${BAD}/requires_meshopt.gltf -o ${CLI_OUT}/e.png)
 toonkit_cli(unknown_camera 1 "--camera Nope: no camera of that name or index" ${CLI_OUT}/e.png
@@ -218,7 +227,7 @@ toonkit_cli(says_which_camera 0 "camera: camera 0 on node 2 'Camera' .perspectiv
 toonkit_cli(pov_render_path_with_spaces 0 "povray rendered .*box rendered.png" -
   export pov ${SG} --width 64 --height 48 -o "${CLI_OUT}/box scene.pov" --render "${CLI_OUT}/box rendered.png")
 add_test(NAME content.gltf_validator
-  COMMAND sh -c "if [ -d '${CMAKE_BINARY_DIR}/npm/node_modules/gltf-validator' ] && command -v node >/dev/null; then NODE_PATH='${CMAKE_BINARY_DIR}/npm/node_modules' node '${CMAKE_SOURCE_DIR}/tools/validate_gltf.js' ${CONTENT}/skinned_animated.gltf ${CONTENT}/ortho.gltf; else echo 'SKIPPED: gltf-validator is not installed (npm install --prefix build/npm gltf-validator)'; exit 77; fi")
+  COMMAND sh -c "if [ -d '${CMAKE_BINARY_DIR}/npm/node_modules/gltf-validator' ] && command -v node >/dev/null; then NODE_PATH='${CMAKE_BINARY_DIR}/npm/node_modules' node '${CMAKE_SOURCE_DIR}/tools/validate_gltf.js' ${CONTENT}/skinned_animated.gltf ${CONTENT}/ortho.gltf ${CONTENT}/textured.gltf; else echo 'SKIPPED: gltf-validator is not installed (npm install --prefix build/npm gltf-validator)'; exit 77; fi")
 set_tests_properties(content.gltf_validator PROPERTIES SKIP_RETURN_CODE 77 FIXTURES_REQUIRED content)
 
 # --- issue 19: validation plans (local --jobs, shards + merge, the cache), and through Slurm ---

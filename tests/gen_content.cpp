@@ -6,6 +6,9 @@
 #include <filesystem>
 
 #include "gltf_doc.h"
+#include "toonkit/image/image.h"
+#include "toonkit/scene/gltf_writer.h"
+#include "toonkit/util/fileutil.h"
 
 using namespace toonkit;
 using namespace toonkit::testing;
@@ -69,6 +72,114 @@ void orthographic(const std::string& path) {
     d.write(path);
 }
 
+// An 8×8 texture whose every texel differs: red runs with x, green with y, blue is a
+// checker, so a texture placed wrong (flipped, shifted, wrapped the wrong way) shows.
+Image8 checkerGradient(int w, int h) {
+    Image8 im(w, h);
+    for (int y = 0; y < h; ++y)
+        for (int x = 0; x < w; ++x) {
+            uint8_t* p = im.at(x, y);
+            p[0] = quantize8((x + 0.5f) / w);
+            p[1] = quantize8((y + 0.5f) / h);
+            p[2] = (x + y) % 2 ? 230 : 25;
+            p[3] = 255;
+        }
+    return im;
+}
+
+// A square facing +Z, side 2·half, its uv running from uv0 (bottom left) to uv1 (top right)
+// in glTF's convention (v downward: the top edge has the smaller v when uv0.y > uv1.y).
+MeshData texturedQuad(float half, glm::vec2 uv0, glm::vec2 uv1) {
+    MeshData m;
+    m.positions = {{-half, -half, 0}, {half, -half, 0}, {half, half, 0}, {-half, half, 0}};
+    m.normals.assign(4, glm::vec3(0, 0, 1));
+    m.indices = {0, 1, 2, 0, 2, 3};
+    m.texcoords = {{{uv0.x, uv0.y}, {uv1.x, uv0.y}, {uv1.x, uv1.y}, {uv0.x, uv1.y}}};
+    return m;
+}
+
+// Issue 16: textured quads for every wrap mode, image storage, KHR_texture_transform and a
+// second uv set, and a textured ball in front casting its shadow on them (outlined by the
+// material bound to it). The texture is also written beside the scene as checker.png.
+void textured(const std::filesystem::path& dir) {
+    const std::string png = (dir / "checker.png").string();
+    writeImage(png, checkerGradient(8, 8));
+    const std::string pngBytes = readTextFile(png);
+    Image8 ballTex(16, 8);
+    for (int y = 0; y < 8; ++y)
+        for (int x = 0; x < 16; ++x) {
+            uint8_t* p = ballTex.at(x, y);
+            p[0] = static_cast<uint8_t>(40 + x * 13);
+            p[1] = static_cast<uint8_t>(220 - y * 25);
+            p[2] = (x / 2 + y / 2) % 2 ? 200 : 60;
+            p[3] = 255;
+        }
+    writeImage((dir / "ball_texture.png").string(), ballTex);
+
+    GltfDoc doc;
+    doc.generator = "toonkit gen_content (textured)";
+    auto quad = [&](const std::string& name, glm::vec3 at, MeshData mesh, GltfTexture tex) {
+        doc.meshes.push_back(std::move(mesh));
+        GltfNode n;
+        n.name = name;
+        n.mesh = static_cast<int>(doc.meshes.size() - 1);
+        n.material = name;
+        n.baseColor = glm::vec4(1);
+        n.translation = at;
+        n.baseColorTexture = std::move(tex);
+        doc.nodes.push_back(n);
+    };
+    const glm::vec2 lo(-0.5f, 1.5f), hi(1.5f, -0.5f);  // two periods across, V downward
+    GltfTexture file;
+    file.uri = "checker.png";
+    quad("Repeat", {-2.1f, 1.05f, 0}, texturedQuad(1, lo, hi), file);
+    GltfTexture clamp;
+    clamp.storage = GltfTexture::Storage::DataUri;
+    clamp.bytes = pngBytes;
+    clamp.wrapS = clamp.wrapT = TextureWrap::ClampToEdge;
+    quad("Clamp", {0, 1.05f, 0}, texturedQuad(1, lo, hi), clamp);
+    GltfTexture mirror;
+    mirror.storage = GltfTexture::Storage::BufferView;
+    mirror.bytes = pngBytes;
+    mirror.wrapS = mirror.wrapT = TextureWrap::MirroredRepeat;
+    quad("Mirror", {2.1f, 1.05f, 0}, texturedQuad(1, lo, hi), mirror);
+    GltfTexture mixed = file;  // mirror along u, clamp along v, on a KHR transform
+    mixed.wrapS = TextureWrap::MirroredRepeat;
+    mixed.wrapT = TextureWrap::ClampToEdge;
+    mixed.transform = GltfTexture::Transform{{0.25f, 0.1f}, {1.5f, 0.75f}, 0.5f, std::nullopt};
+    quad("Transform", {-2.1f, -1.05f, 0}, texturedQuad(1, {0, 1}, {1, 0}), mixed);
+    GltfTexture noSampler = file;
+    noSampler.withSampler = false;  // the spec's default: repeat
+    quad("NoSampler", {0, -1.05f, 0}, texturedQuad(1, {0, 2}, {2, 0}), noSampler);
+    // TEXCOORD_1 turns the texture a quarter; TEXCOORD_0 would sample one texel.
+    MeshData second = texturedQuad(1, {0, 1}, {1, 0});
+    const auto set1 = second.texcoords[0];
+    second.texcoords = {std::vector<glm::vec2>(4, glm::vec2(0.01f)),
+                        {set1[1], set1[2], set1[3], set1[0]}};
+    GltfTexture secondUv = file;
+    secondUv.texCoord = 1;
+    quad("SecondUv", {2.1f, -1.05f, 0}, second, secondUv);
+
+    MeshData ball = makeUvSphere(0.55f, 48, 24);
+    ball.texcoords = {{}};
+    for (int r = 0; r <= 24; ++r)
+        for (int sgm = 0; sgm <= 48; ++sgm) ball.texcoords[0].push_back({sgm / 48.0f, r / 24.0f});
+    doc.meshes.push_back(ball);
+    GltfNode b;
+    b.name = "Ball";
+    b.mesh = static_cast<int>(doc.meshes.size() - 1);
+    b.material = "Ball";
+    b.baseColor = glm::vec4(1, 0.9f, 0.8f, 1);  // baseColorFactor of a glTF-derived _Color
+    b.translation = {-0.9f, 0.2f, 1.2f};
+    GltfTexture bt;
+    bt.uri = "ball_texture.png";
+    b.baseColorTexture = bt;
+    doc.nodes.push_back(b);
+    doc.camera = GltfDoc::CameraNode{{0.4f, 0.3f, 7.5f}, {0, 0, 0}, 0.75f, 0.1f, std::nullopt};
+    doc.light = GltfDoc::LightNode{glm::normalize(glm::vec3(-0.45f, 0.5f, 1.0f)), glm::vec3(1), 1};
+    writeGltf((dir / "textured.gltf").string(), doc, GltfContainer::Embedded);
+}
+
 }  // namespace
 
 int main(int argc, char** argv) {
@@ -80,6 +191,7 @@ int main(int argc, char** argv) {
     std::filesystem::create_directories(dir);
     skinnedAnimated((dir / "skinned_animated.gltf").string());
     orthographic((dir / "ortho.gltf").string());
+    textured(dir);
     std::fprintf(stderr, "wrote %s/{skinned_animated,ortho}.gltf\n", argv[1]);
     return 0;
 }
