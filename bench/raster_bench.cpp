@@ -225,3 +225,53 @@ TOONKIT_BENCH(BM_Overlap_FrontToBack);
 TOONKIT_BENCH(BM_Overlap_BackToFront);
 
 BENCHMARK_MAIN();
+
+// --- issue 16: the headline frame with both materials textured (a 512² texture, repeated 4×
+// on the ground), decoding included, against BM_Headline: within 1.3× is the target.
+#include <filesystem>
+
+#include "toonkit/image/image.h"
+
+namespace {
+
+const BenchScene& headlineTextured() {
+    static std::unique_ptr<BenchScene> slot;
+    if (!slot) {
+        slot = std::make_unique<BenchScene>(headline());
+        const std::string png =
+            (std::filesystem::temp_directory_path() / "toonkit_bench_texture.png").string();
+        Image8 tex(512, 512);
+        for (int y = 0; y < 512; ++y)
+            for (int x = 0; x < 512; ++x) {
+                uint8_t* p = tex.at(x, y);
+                p[0] = static_cast<uint8_t>(x / 2);
+                p[1] = static_cast<uint8_t>(y / 2);
+                p[2] = ((x / 32 + y / 32) % 2) ? 230 : 40;
+                p[3] = 255;
+            }
+        writeImage(png, tex);
+        const int segments = 708, rings = 708;
+        auto& sphereUv = slot->scene.meshes[0].texcoords.emplace_back();
+        for (int r = 0; r <= rings; ++r)
+            for (int sg = 0; sg <= segments; ++sg)
+                sphereUv.push_back({float(sg) / segments, float(r) / rings});
+        auto& ground = slot->scene.meshes[1];
+        auto& groundUv = ground.texcoords.emplace_back();
+        for (const auto& p : ground.objectPositions)
+            groundUv.push_back({p.x / 12 + 0.5f, p.z / 12 + 0.5f});
+        for (auto& m : slot->materials) {
+            TextureRef ref;
+            ref.path = png;
+            ref.referencedBy = "raster_bench";
+            m.mainTex = ref;
+        }
+        slot->materials[1].mainTex->scale = {4, 4};
+    }
+    return *slot;
+}
+
+void BM_HeadlineTextured(benchmark::State& s) { run(s, headlineTextured(), {}); }
+
+}  // namespace
+
+TOONKIT_BENCH(BM_HeadlineTextured);

@@ -1,6 +1,8 @@
 // Issue 16: the albedo texture — sampler, uv mapping, loaders (glTF, Unity .mat, JSON),
 // binding, and the CPU renderer against a reference computed here from the model.
 
+#include "toonkit/model/texture.h"
+
 #include <gtest/gtest.h>
 
 #include <cmath>
@@ -12,7 +14,6 @@
 #include "test_paths.h"
 #include "toonkit/image/image.h"
 #include "toonkit/material/io.h"
-#include "toonkit/model/texture.h"
 #include "toonkit/raster/renderer.h"
 #include "toonkit/scene/gltf_writer.h"
 #include "toonkit/scene/scene.h"
@@ -102,8 +103,8 @@ TEST(TextureSampler, BilinearBetweenTexelCentresWithEachWrap) {
     Texture col = rowTexture({0.0f, 1.0f, 0.5f});
     col.height = 3;
     col.width = 1;
-    EXPECT_FLOAT_EQ(sampleTexture(col, TextureWrap::Repeat, TextureWrap::ClampToEdge, {7.3f, 0.9f}).r,
-                    0.5f);
+    EXPECT_FLOAT_EQ(
+        sampleTexture(col, TextureWrap::Repeat, TextureWrap::ClampToEdge, {7.3f, 0.9f}).r, 0.5f);
     EXPECT_FLOAT_EQ(sampleTexture(col, TextureWrap::Repeat, TextureWrap::Repeat, {0.2f, 1.0f}).r,
                     0.25f);
 }
@@ -262,11 +263,11 @@ TEST(UnityMatTexture, GuidResolvesThroughTheProjectsMetaFiles) {
 
 TEST(UnityMatTexture, UnresolvableGuidWarnsNamingTheMatAndTheGuid) {
     Diagnostics diag;
-    auto mats =
-        loadMaterialFile(testData("unity_project/Assets/Materials/unresolved.mat"), diag);
+    auto mats = loadMaterialFile(testData("unity_project/Assets/Materials/unresolved.mat"), diag);
     EXPECT_FALSE(mats[0].mainTex);
-    EXPECT_TRUE(diag.contains("unresolved.mat: _MainTex names the texture guid "
-                              "deadbeefdeadbeefdeadbeefdeadbeef"));
+    EXPECT_TRUE(
+        diag.contains("unresolved.mat: _MainTex names the texture guid "
+                      "deadbeefdeadbeefdeadbeefdeadbeef"));
     // Outside any Unity project: the same kind of warning.
     Diagnostics outside;
     TempDir dir;
@@ -281,8 +282,9 @@ TEST(JsonTexture, NestedAndFlatFormsRelativePathsAndRoundTrip) {
     writeTextFileAtomically(dir / "sub/nested.json", R"({"shader": "HBToon", "properties": {
         "_MainTex": {"path": "../tex/a.png", "scale": [2, 3], "offset": [0.5, 0.25],
                      "wrap": ["mirror", "clamp"]}}})");
-    writeTextFileAtomically(dir / "flat.json",
-                            R"({"shader": "HBToon", "_MainTex": {"path": "b.png", "wrap": "clamp"}})");
+    writeTextFileAtomically(
+        dir / "flat.json",
+        R"({"shader": "HBToon", "_MainTex": {"path": "b.png", "wrap": "clamp"}})");
     Diagnostics diag;
     Material n = loadMaterialFile(dir / "sub/nested.json", diag)[0];
     ASSERT_TRUE(n.mainTex);
@@ -307,8 +309,8 @@ TEST(JsonTexture, NestedAndFlatFormsRelativePathsAndRoundTrip) {
         EXPECT_EQ(back, n);
     }
     // A bad wrap names the file.
-    writeTextFileAtomically(dir / "bad.json",
-                            R"({"shader": "HBToon", "_MainTex": {"path": "b.png", "wrap": "tile"}})");
+    writeTextFileAtomically(
+        dir / "bad.json", R"({"shader": "HBToon", "_MainTex": {"path": "b.png", "wrap": "tile"}})");
     try {
         loadMaterialFile(dir / "bad.json", diag);
         FAIL();
@@ -408,7 +410,8 @@ TEST(TextureRender, FlatLitQuadMatchesTheModelComputedDirectly) {
                 const double u = uv0.x + (X + 1) / 2 * (uv1.x - uv0.x);
                 const double v = uv0.y + (Y + 1) / 2 * (uv1.y - uv0.y);
                 const double fx = u * img.width - 0.5, fy = v * img.height - 0.5;
-                const int i = static_cast<int>(std::floor(fx)), j = static_cast<int>(std::floor(fy));
+                const int i = static_cast<int>(std::floor(fx)),
+                          j = static_cast<int>(std::floor(fy));
                 const double ax = fx - i, ay = fy - j;
                 for (int c = 0; c < 3; ++c) {
                     const double tex00 = texel(i, j, c), tex10 = texel(i + 1, j, c);
