@@ -213,6 +213,13 @@ toonkit_golden(textured ${SCENE_TEXTURED})
 set_tests_properties(golden.textured PROPERTIES FIXTURES_REQUIRED content)
 toonkit_cli(texture_missing 1 "nope.png: no such file .the texture of .*missing_texture.json: _MainTex" ${CLI_OUT}/e.png
   render ${SG} --material ${CMAKE_CURRENT_SOURCE_DIR}/data/materials/missing_texture.json -o ${CLI_OUT}/e.png)
+set(UNITY_MATS ${CMAKE_CURRENT_SOURCE_DIR}/data/unity_project/Assets/Materials)
+add_test(NAME cli.convert_copies_textures COMMAND sh -c "rm -rf '${CLI_OUT}/conv16' && \
+  '$<TARGET_FILE:toonkit>' convert '${UNITY_MATS}/x.mat' -o '${CLI_OUT}/conv16' && \
+  cmp '${UNITY_MATS}/../Textures/checker.png' '${CLI_OUT}/conv16/textures/checker.png' && \
+  grep -q '\"path\": \"../textures/checker.png\"' '${CLI_OUT}/conv16/json/CheckerToon.json' && \
+  '$<TARGET_FILE:toonkit>' render '${SG}' --material '${CLI_OUT}/conv16/json/CheckerToon.json' \
+    --width 32 --height 24 -o '${CLI_OUT}/conv16/r.png'")
 toonkit_cli(required_extension_named 1 "requires_meshopt.gltf: the file requires the extension EXT_meshopt_compression"
   ${CLI_OUT}/e.png render ${BAD}/requires_meshopt.gltf -o ${CLI_OUT}/e.png)
 toonkit_cli(unknown_camera 1 "--camera Nope: no camera of that name or index" ${CLI_OUT}/e.png

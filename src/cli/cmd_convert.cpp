@@ -69,6 +69,27 @@ void progressBar(size_t done, size_t total, const std::string& what) {
     }
 }
 
+// DIR/textures/: each texture file once, under its own name made plain (ASCII letters,
+// digits, '_'), numbered on a clash. Returns source path → name in DIR/textures/.
+std::map<std::string, std::string> textureNames(const std::vector<std::string>& sources) {
+    std::map<std::string, std::string> names;
+    std::set<std::string> taken;
+    for (const auto& src : sources) {
+        if (names.count(src)) continue;
+        const fs::path p(src);
+        const std::string stem = fileNameStem(p.stem().string(), kMaxIdBytes);
+        std::string ext = fileExtensionLower(src);
+        if (ext.size() > 8 ||
+            ext.find_first_not_of(".abcdefghijklmnopqrstuvwxyz0123456789") != std::string::npos)
+            ext = "";
+        std::string name = stem + ext;
+        for (int n = 2; taken.count(name); ++n) name = stem + "_" + std::to_string(n) + ext;
+        taken.insert(name);
+        names[src] = name;
+    }
+    return names;
+}
+
 }  // namespace
 
 Command addConvertCommand(CLI::App& root) {
@@ -145,6 +166,24 @@ Command addConvertCommand(CLI::App& root) {
             }
             progressBar(files.size(), files.size(), "done");
 
+            // Textures: a material whose texture file is not there is refused.
+            std::vector<std::string> textureSources;
+            for (auto it = converted.begin(); it != converted.end();) {
+                const auto& tex = it->material.mainTex;
+                std::error_code ec;
+                if (tex && !fs::is_regular_file(tex->path, ec)) {
+                    refused.push_back({it->source, tex->path +
+                                                       ": no such texture file (the "
+                                                       "texture of " +
+                                                       tex->referencedBy + ")"});
+                    it = converted.erase(it);
+                    continue;
+                }
+                if (tex) textureSources.push_back(tex->path);
+                ++it;
+            }
+            const auto textureName = textureNames(textureSources);
+
             std::error_code ec;
             if (!converted.empty()) {
                 fs::create_directories(a->out, ec);
@@ -152,12 +191,28 @@ Command addConvertCommand(CLI::App& root) {
             }
             const fs::path out(a->out);
             std::vector<std::string> written;
+            if (!textureName.empty()) {
+                fs::create_directories(out / "textures");
+                for (const auto& [src, name] : textureName)
+                    writeTextFileAtomically((out / "textures" / name).string(), readTextFile(src));
+                written.push_back((out / "textures").string() + "/ (" +
+                                  std::to_string(textureName.size()) + " textures)");
+            }
+            // The exporters get the copies; the JSON files refer to them relatively, so the
+            // folder can move.
+            for (auto& c : converted)
+                if (c.material.mainTex)
+                    c.material.mainTex->path =
+                        (out / "textures" / textureName.at(c.material.mainTex->path)).string();
             if (formats.count("json") && !converted.empty()) {
                 fs::create_directories(out / "json");
                 for (const auto& c : converted) {
                     std::ostringstream j;
-                    writeJsonMaterial(j, c.material,
-                                      a->flat ? JsonLayout::Flat : JsonLayout::Nested);
+                    Material m = c.material;
+                    if (m.mainTex)
+                        m.mainTex->path =
+                            "../textures/" + fs::path(m.mainTex->path).filename().string();
+                    writeJsonMaterial(j, m, a->flat ? JsonLayout::Flat : JsonLayout::Nested);
                     writeTextFileAtomically((out / "json" / (c.id + ".json")).string(), j.str());
                 }
                 written.push_back((out / "json").string() + "/ (" +
