@@ -153,7 +153,8 @@ std::string thresholdsJson(const CompareThresholds& t) {
     return j.dump(2, ' ', false, nlohmann::json::error_handler_t::replace);
 }
 
-DiffResult compareImages(const Image& ref, const Image& cand, const CompareThresholds& t) {
+DiffResult compareImages(const Image& ref, const Image& cand, const CompareThresholds& t,
+                         const std::vector<uint8_t>* regionPixels) {
     if (ref.width != cand.width || ref.height != cand.height)
         throw Error("images differ in size: " + std::to_string(ref.width) + "x" +
                     std::to_string(ref.height) + " and " + std::to_string(cand.width) + "x" +
@@ -228,12 +229,15 @@ DiffResult compareImages(const Image& ref, const Image& cand, const CompareThres
     r.differingPercent = 100.0 * r.differingPixels / double(N);
 
     // Flat regions of the reference: connected pixels whose 3×3 neighbourhood is uniform.
+    if (regionPixels && regionPixels->size() != N)
+        throw Error("internal: region mask of " + std::to_string(regionPixels->size()) +
+                    " pixels for " + std::to_string(N));
     std::vector<uint8_t> flat(N, 0);
     const float flatTol = static_cast<float>(t.flatTolerance);
     for (int y = 1; y + 1 < H; ++y)
         for (int x = 1; x + 1 < W; ++x) {
             const float* c = px(ref, x, y);
-            bool ok = true;
+            bool ok = !regionPixels || (*regionPixels)[static_cast<size_t>(y) * W + x];
             for (int dy = -1; dy <= 1 && ok; ++dy)
                 for (int dx = -1; dx <= 1 && ok; ++dx)
                     ok = maxDiff(c, px(ref, x + dx, y + dy)) <= flatTol;

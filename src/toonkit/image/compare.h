@@ -59,8 +59,11 @@ struct DiffResult {
     Image diffImage, heatMap, mask;
 };
 
+// `regionPixels`, when given (one entry per pixel): where flat regions may be judged; validate
+// leaves out textured surfaces, whose flat patches depend on where each renderer samples.
 DiffResult compareImages(const Image& reference, const Image& candidate,
-                         const CompareThresholds& t);
+                         const CompareThresholds& t,
+                         const std::vector<uint8_t>* regionPixels = nullptr);
 
 std::string diffResultJson(const DiffResult& r, const CompareThresholds& t,
                            const std::string& refPath, const std::string& newPath);

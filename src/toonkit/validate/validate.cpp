@@ -126,6 +126,7 @@ ValidateReport runValidation(const ValidateConfig& cfg, const Scene& scene,
     progress("[" + elapsed() + "] toonkit: rendering " + std::to_string(cfg.width) + "x" +
              std::to_string(cfg.height));
     std::vector<uint32_t> labels;
+    std::vector<uint8_t> untexturedPixels;
     Image reference;
     {
         auto t = Clock::now();
@@ -140,6 +141,15 @@ ValidateReport runValidation(const ValidateConfig& cfg, const Scene& scene,
         // Compared as stored (8-bit), like the other renderers' files.
         reference = readImage((dir / tk.image).string());
         tk.seconds = std::chrono::duration<double>(Clock::now() - t).count();
+        // Flat regions are judged on untextured materials and on outlines (never textured).
+        untexturedPixels.resize(labels.size());
+        for (size_t i = 0; i < labels.size(); ++i) {
+            const int slot = static_cast<int>(labels[i] / 8) - 1;
+            const bool textured = labels[i] && slot < static_cast<int>(materials.size()) &&
+                                  materials[slot].mainTex &&
+                                  labels[i] % 8 != static_cast<uint32_t>(ToonBand::Outline);
+            untexturedPixels[i] = !textured;
+        }
         tk.ran = true;
     }
     progress("[" + elapsed() + "] toonkit: done in " + fmt("%.2f s", tk.seconds));
@@ -188,7 +198,7 @@ ValidateReport runValidation(const ValidateConfig& cfg, const Scene& scene,
                             std::to_string(reference.width) + "x" +
                             std::to_string(reference.height);
             } else {
-                DiffResult d = compareImages(reference, img, r.thresholds);
+                DiffResult d = compareImages(reference, img, r.thresholds, &untexturedPixels);
                 writeImage((dir / (name + "_diff.png")).string(), d.diffImage);
                 writeImage((dir / (name + "_heatmap.png")).string(), d.heatMap);
                 writeImage((dir / (name + "_mask.png")).string(), d.mask);
