@@ -14,6 +14,8 @@
 //                           normals' spread: N.H of HBToon's unnormalised interpolated normal.
 //   HBToon()                the same, from named parameters (HBToon_Color etc., see below),
 //                           each with the shader's default.
+//   HBToon_SetAlbedo(...)   before one of the above: the next texture's albedo is _Color ×
+//                           an image_map at the mesh2's uv_vectors (toonkit's _MainTex).
 //   HBToon_OutlineHull(...) an inverted-hull outline for a mesh given as arrays: a transparent
 //                           hull whose back faces alone show the outline colour.
 //
@@ -104,6 +106,73 @@ HBToon__Defaults()
 // Keys of the N.L and N.V tables that make the exact per-point N.H (HBToon_TextureAt).
 #ifndef (HBToon_AngleKeys) #declare HBToon_AngleKeys = 256; #end
 #declare HBToon__MeshUV = 0;  // set by HBToon_TextureAtMesh
+#declare HBToon__AlbedoOn = 0;  // set by HBToon_SetAlbedo, reset by the next texture
+
+// --- the albedo texture (_MainTex) ------------------------------------------------------
+// albedo = _Color × texture(uv) in the lit/shadowed diffuse term only. Image is an image_map
+// pigment identifier (declared with "interpolate 2": POV-Ray's bilinear weights texels at
+// their centres, (i + 0.5) / width, as the model does; imageutil.cpp Interp). The mesh2's
+// uv_vectors are glTF's (origin top-left, V downward); the texture's uv is
+//   s = M0.x u + M1.x v + M2.x,  t = M0.y u + M1.y v + M2.y
+// (the columns of toonkit's textureFromMeshUv), wrapped per axis (Wrap 0 repeat, 1 clamp to
+// edge, 2 mirrored repeat), and looked up at image y = 1 - t (POV-Ray's image origin is
+// bottom-left). image_map itself repeats; clamp and mirror are done here: clamping to the
+// outermost texel centres is clamp to edge exactly, and a mirrored coordinate clamped the
+// same way is mirrored repeat (the mirrored neighbour of an edge texel is itself). Only the
+// colour channels are read, through a pigment function, so alpha never becomes transmit.
+#macro HBToon_SetAlbedo(Image, M0, M1, M2, WrapS, WrapT)
+  #declare HBToon__AlbedoImage = pigment { Image };
+  #declare HBToon__AlbedoM0 = M0; #declare HBToon__AlbedoM1 = M1; #declare HBToon__AlbedoM2 = M2;
+  #declare HBToon__AlbedoWrapS = WrapS; #declare HBToon__AlbedoWrapT = WrapT;
+  #declare HBToon__AlbedoOn = 1;
+#end
+
+// One axis of the wrap as HBToon__Wrap<Axis>: X a texture coordinate, N the image's texels
+// along it.
+#macro HBToon__WrapFn(Wrap, N)
+  #local HBT_lo = 0.5 / N; #local HBT_hi = 1 - 0.5 / N;
+  #if (Wrap = 1)
+    function(X) { min(max(X, HBT_lo), HBT_hi) }
+  #elseif (Wrap = 2)
+    function(X) { min(max(1 - abs(1 - (X - 2 * floor(X / 2))), HBT_lo), HBT_hi) }
+  #else
+    function(X) { X }
+  #end
+#end
+
+// The functions of the albedo set by HBToon_SetAlbedo: HBToon__AlbedoR(u, v) (G, B) is a channel
+// of the image's colour at the mesh uv (u, v).
+#macro HBToon__AlbedoFunctions()
+  #local HBT_size = max_extent(HBToon__AlbedoImage);
+  #local HBT_a = HBToon__AlbedoM0.x; #local HBT_b = HBToon__AlbedoM0.y;
+  #local HBT_c = HBToon__AlbedoM1.x; #local HBT_d = HBToon__AlbedoM1.y;
+  #local HBT_e = HBToon__AlbedoM2.x; #local HBT_f = HBToon__AlbedoM2.y;
+  // POV-Ray refuses to redeclare a function; the pigments made from the previous ones keep
+  // their own references, so the names are freed first.
+  #ifdef (HBToon__AlbedoR)
+    #undef HBToon__AlbedoR #undef HBToon__AlbedoG #undef HBToon__AlbedoB
+    #undef HBToon__AlbedoS #undef HBToon__AlbedoY #undef HBToon__AlbedoImageFn
+    #undef HBToon__WrapS #undef HBToon__WrapT
+  #end
+  #declare HBToon__WrapS = HBToon__WrapFn(HBToon__AlbedoWrapS, HBT_size.x)
+  #declare HBToon__WrapT = HBToon__WrapFn(HBToon__AlbedoWrapT, HBT_size.y)
+  #declare HBToon__AlbedoImageFn = function { pigment { HBToon__AlbedoImage } }
+  #declare HBToon__AlbedoS = function(u, v) { HBToon__WrapS(HBT_a * u + HBT_c * v + HBT_e) }
+  #declare HBToon__AlbedoY = function(u, v) { 1 - HBToon__WrapT(HBT_b * u + HBT_d * v + HBT_f) }
+  #declare HBToon__AlbedoR = function(u, v) { HBToon__AlbedoImageFn(HBToon__AlbedoS(u, v), HBToon__AlbedoY(u, v), 0).red }
+  #declare HBToon__AlbedoG = function(u, v) { HBToon__AlbedoImageFn(HBToon__AlbedoS(u, v), HBToon__AlbedoY(u, v), 0).green }
+  #declare HBToon__AlbedoB = function(u, v) { HBToon__AlbedoImageFn(HBToon__AlbedoS(u, v), HBToon__AlbedoY(u, v), 0).blue }
+#end
+
+// The body of a uv_mapping pigment: Scale (a colour) × the albedo texture, per channel.
+#macro HBToon__AlbedoPigment(Scale)
+  #local HBT_sc = <1, 1, 1> * Scale;
+  uv_mapping average pigment_map {
+    [1 function { HBToon__AlbedoR(x, y) } color_map { [0 rgb 0] [1 rgb <3 * HBT_sc.x, 0, 0>] }]
+    [1 function { HBToon__AlbedoG(x, y) } color_map { [0 rgb 0] [1 rgb <0, 3 * HBT_sc.y, 0>] }]
+    [1 function { HBToon__AlbedoB(x, y) } color_map { [0 rgb 0] [1 rgb <0, 0, 3 * HBT_sc.z>] }]
+  }
+#end
 
 // --- the model's pieces -----------------------------------------------------------------
 #macro HBToon_Smoothstep(A, B, X)
@@ -356,6 +425,9 @@ HBToon__Defaults()
   #if (Exact_) #local H_ = L_; #else #local H_ = vnormalize(Half); #end
   #local N_ = HBToon_TableKeys;
   #local Li0_ = HBToon_Smoothstep(T_ - S_, T_ + S_, 0);  // the shadowed state: d = 0
+  #local Tex_ = HBToon__AlbedoOn;  // the diffuse term's colour is _Color × the albedo texture
+  #declare HBToon__AlbedoOn = 0;
+  #if (Tex_) HBToon__AlbedoFunctions() #end
   #if (vlength(FlatNormal) > 0)
     // slope-like value 0.5 + asin(N.H)/pi with H = normalize(L + normalize(C - P))
     #local FN_ = vnormalize(FlatNormal);
@@ -415,7 +487,7 @@ HBToon__Defaults()
     #while (I_ < NKV_)
       #local NV_ = HBToon__NVOfAoi(KV_[I_]);
       #local G_ = HBToon_Smoothstep((1 - RA_) - RS_, (1 - RA_) + RS_, 1 - NV_) * RI_;
-      [KV_[I_] color rgb Amb_ + Diffuse0_ + RimOn_ * RimC_ * G_ * Li0_]
+      [KV_[I_] color rgb Amb_ + (1 - Tex_) * Diffuse0_ + RimOn_ * RimC_ * G_ * Li0_]
       #local I_ = I_ + 1;
     #end
   } }
@@ -437,7 +509,7 @@ HBToon__Defaults()
         #while (I_ < NKV_)
           #local NV_ = HBToon__NVOfAoi(KV_[I_]);
           #local G_ = HBToon_Smoothstep((1 - RA_) - RS_, (1 - RA_) + RS_, 1 - NV_) * RI_;
-          [KV_[I_] color rgb ShadowsOn_ * C_ * Lc_ * (Li_ - Li0_) + RimOn_ * RimC_ * G_ * (Li_ - Li0_)]
+          [KV_[I_] color rgb (1 - Tex_) * ShadowsOn_ * C_ * Lc_ * (Li_ - Li0_) + RimOn_ * RimC_ * G_ * (Li_ - Li0_)]
           #local I_ = I_ + 1;
         #end
       }]
@@ -461,7 +533,31 @@ HBToon__Defaults()
       #local I_ = I_ + 1;
     #end
   } }
-  #if (ReceiveShadows)
+  #if (Tex_)
+    // The textured diffuse term, A's and the increase D's: the texture times a colour, and
+    // over N.L the texture times the table of C Lc (li - li0), interpolated as D_Rim_ is.
+    #local A_Tex_ = pigment { HBToon__AlbedoPigment(Diffuse0_) }
+    #local D_Tex_ = pigment { slope { L_ } pigment_map {
+      #local J_ = 0;
+      #while (J_ < NKL_)
+        #local Li_ = HBToon_Smoothstep(T_ - S_, T_ + S_, HBToon__CosOfSlope(KL_[J_]));
+        [KL_[J_] HBToon__AlbedoPigment(ShadowsOn_ * C_ * Lc_ * (Li_ - Li0_))]
+        #local J_ = J_ + 1;
+      #end
+    } }
+    #if (ReceiveShadows)
+      // average of 2 textures of average-of-3 pigments: A + s (B - A) with factors 6
+      average texture_map {
+        [1 pigment { average pigment_map { [1 A_Rim_] [1 A_Spec_] [1 A_Tex_] } }
+           finish { ambient 6 diffuse 0 specular 0 phong 0 reflection 0 }]
+        [1 pigment { average pigment_map { [1 D_Rim_] [1 D_Spec_] [1 D_Tex_] } }
+           finish { ambient 0 diffuse 6 brilliance 0 specular 0 phong 0 reflection 0 }]
+      }
+    #else
+      pigment { average pigment_map { [1 A_Rim_] [1 A_Spec_] [1 A_Tex_] [1 D_Rim_] [1 D_Spec_] [1 D_Tex_] } }
+      finish { ambient 6 diffuse 0 specular 0 phong 0 reflection 0 }
+    #end
+  #elseif (ReceiveShadows)
     // average of 2 textures of average-of-2 pigments: A + s (B - A) with factors 4
     average texture_map {
       [1 pigment { average pigment_map { [1 A_Rim_] [1 A_Spec_] } }

@@ -69,7 +69,7 @@ toonkit_layer(raster
 toonkit_layer(export
   SOURCES ${TOONKIT_TEMPLATES_CPP} export/pov_exporter.cpp export/blender_exporter.cpp
           export/render_external.cpp export/backends.cpp
-          export/parameter_text.cpp
+          export/parameter_text.cpp export/texture_files.cpp
   DEPENDS raster model scene image material util
   LIBS nlohmann_json::nlohmann_json)
 toonkit_layer(validate

@@ -1,6 +1,8 @@
 // The POV-Ray exporter's text, read from the stream it writes to.
 #include <gtest/gtest.h>
 
+#include <filesystem>
+#include <fstream>
 #include <glm/gtc/matrix_inverse.hpp>
 #include <glm/gtc/matrix_transform.hpp>
 #include <regex>
@@ -291,4 +293,150 @@ TEST(PovExport, MeshIncludeNameIsAPlainFileName) {
     std::string scene = readTextFile(out);
     EXPECT_NE(scene.find("#include \"my__scene___x_meshes.inc\"\n"), std::string::npos)
         << scene.substr(0, 600);
+}
+
+// --- issue #16: albedo textures ------------------------------------------------------------
+namespace {
+
+// The sphere with a uv set and a _MainTex of the given wraps and transform.
+Exported texturedSphere(TextureWrap s, TextureWrap t, const std::string& path = "/in/checker.png") {
+    Exported e = exportScene(sphereDoc());
+    for (auto& mesh : e.scene.meshes) {
+        mesh.texcoords.assign(2, {});
+        for (size_t v = 0; v < mesh.objectPositions.size(); ++v) {
+            mesh.texcoords[0].push_back({0.25f * v, 0.5f});
+            mesh.texcoords[1].push_back({0.125f, 0.75f + v});
+        }
+    }
+    TextureRef tex;
+    tex.path = path;
+    tex.texCoord = 1;
+    tex.wrapS = s;
+    tex.wrapT = t;
+    tex.scale = {2, 4};
+    tex.offset = {0.5f, 0.25f};
+    tex.referencedBy = "ball.json: _MainTex";
+    e.materials[0].mainTex = tex;
+    std::ostringstream out;
+    PovExportOptions o;
+    o.width = 320;
+    o.height = 240;
+    o.textureStem = "my scene";
+    writePovScene(out, nullptr, e.scene, e.materials, o);
+    e.text = out.str();
+    return e;
+}
+
+}  // namespace
+
+TEST(PovExport, TexturedMeshCarriesItsUvSetAndTheAlbedo) {
+    auto e = texturedSphere(TextureWrap::ClampToEdge, TextureWrap::MirroredRepeat);
+    const auto& mesh = e.scene.meshes[0];
+    // TEXCOORD_1 as it is (glTF's convention; hbtoon.inc flips V), one per vertex, and mesh2
+    // takes the face indices for it (no uv_indices).
+    ASSERT_NE(e.text.find("uv_vectors { " + std::to_string(mesh.objectPositions.size()) +
+                          ",\n    <0.125, 0.75>, <0.125, 1.75>, <0.125, 2.75>"),
+              std::string::npos)
+        << e.text.substr(e.text.find("uv_vectors"), 200);
+    EXPECT_EQ(e.text.find("uv_indices"), std::string::npos);
+    EXPECT_LT(e.text.find("uv_vectors"), e.text.find("face_indices"));
+    // The copy beside the scene, a plain name, bilinear; alpha is not transparency because
+    // hbtoon.inc reads the colour channels through a function.
+    EXPECT_NE(e.text.find("#declare TK_Tex0 = pigment { image_map { png \"my_scene_tex0.png\" "
+                          "interpolate 2 } }  // \"ball.json: _MainTex\""),
+              std::string::npos);
+    // textureFromMeshUv's columns: Unity's scale and offset seen from glTF's V-down uv:
+    // s = 2u + 0.5, t = 4v + (1 - 4 - 0.25); clamp (1) along s, mirror (2) along t.
+    EXPECT_NE(e.text.find("HBToon_SetAlbedo(TK_Tex0, <2, 0, 0>, <0, 4, 0>, <0.5, -3.25, 0>, 1, 2)\n"
+                          "object { TK_Ball_0\n  texture { HBToon_TextureAt("),
+              std::string::npos)
+        << e.text.substr(e.text.find("HBToon_SetAlbedo"), 200);
+    EXPECT_EQ(count(e.text, "HBToon_SetAlbedo("), 1u);
+}
+
+TEST(PovExport, WrapModesAreNumberedAsTheIncludeReadsThem) {
+    for (auto [w, n] : {std::pair{TextureWrap::Repeat, 0},
+                        {TextureWrap::ClampToEdge, 1},
+                        {TextureWrap::MirroredRepeat, 2}}) {
+        auto e = texturedSphere(w, TextureWrap::Repeat);
+        EXPECT_NE(e.text.find(", " + std::to_string(n) + ", 0)\nobject"), std::string::npos)
+            << toString(w);
+    }
+    const std::string& inc = exportTemplate("pov_templates/hbtoon.inc");
+    EXPECT_NE(inc.find("#if (Wrap = 1)\n    function(X) { min(max(X, HBT_lo), HBT_hi) }"),
+              std::string::npos)
+        << "clamp to edge: to the outermost texel centres";
+    EXPECT_NE(inc.find("#elseif (Wrap = 2)\n    function(X) { min(max(1 - abs(1 - (X - 2 * "
+                       "floor(X / 2))), HBT_lo), HBT_hi) }"),
+              std::string::npos)
+        << "mirrored repeat: a triangle wave of period 2, then clamped the same way";
+    EXPECT_NE(inc.find("1 - HBToon__WrapT("), std::string::npos) << "POV-Ray's V runs upward";
+}
+
+TEST(PovExport, UntexturedMeshesKeepTheirOwnUv) {
+    auto e = texturedSphere(TextureWrap::Repeat, TextureWrap::Repeat);
+    EXPECT_EQ(e.text.find("HBToon_TextureAtMesh"), std::string::npos)
+        << "a textured mesh's uv_vectors are the texture's";
+    auto plain = exportScene(sphereDoc());
+    EXPECT_EQ(plain.text.find("HBToon_SetAlbedo"), std::string::npos);
+    EXPECT_EQ(plain.text.find("image_map"), std::string::npos);
+}
+
+TEST(PovExport, MissingTexcoordSetSamplesUvZero) {
+    Exported e = exportScene(sphereDoc());
+    TextureRef tex;
+    tex.path = "/in/a.png";
+    tex.texCoord = 3;
+    e.materials[0].mainTex = tex;
+    std::ostringstream out;
+    writePovScene(out, nullptr, e.scene, e.materials, {});
+    const std::string text = out.str();
+    const auto& mesh = e.scene.meshes[0];
+    EXPECT_NE(text.find("uv_vectors { " + std::to_string(mesh.objectPositions.size()) +
+                        ",\n    <0, 0>, <0, 0>"),
+              std::string::npos);
+}
+
+TEST(PovExport, TextureFilesAreCopiedBesideTheSceneUnderPlainNames) {
+    TempDir dir;
+    Exported e = exportScene(sphereDoc());
+    const std::string src = dir / "weird \"name\"\n.PNG";
+    { std::ofstream(src, std::ios::binary) << "\x89PNG fake bytes"; }
+    TextureRef tex;
+    tex.path = src;
+    e.materials[0].mainTex = tex;
+    // An embedded glTF image (bytes and a mime type) for a second material.
+    e.scene.images.push_back({"embedded", "", "image/jpeg", "JPEG bytes"});
+    Material second = e.materials[0];
+    second.mainTex->path.clear();
+    second.mainTex->gltfImage = 0;
+    e.materials.push_back(second);
+    e.scene.meshes.push_back(e.scene.meshes[0]);
+    e.scene.meshes.back().materialSlot = 1;
+    auto written = writePovFiles(dir / "out.pov", e.scene, e.materials, {});
+    ASSERT_EQ(written.size(), 4u);
+    EXPECT_EQ(written[2], dir / "out_tex0.png");
+    EXPECT_EQ(written[3], dir / "out_tex1.jpg");
+    EXPECT_EQ(readTextFile(dir / "out_tex0.png"), "\x89PNG fake bytes");
+    EXPECT_EQ(readTextFile(dir / "out_tex1.jpg"), "JPEG bytes");
+    const std::string scene = readTextFile(dir / "out.pov");
+    EXPECT_NE(scene.find("png \"out_tex0.png\""), std::string::npos);
+    EXPECT_NE(scene.find("jpeg \"out_tex1.jpg\""), std::string::npos);
+}
+
+TEST(PovExport, MissingTextureFileIsAnErrorNamingItAndTheReferrer) {
+    TempDir dir;
+    Exported e = exportScene(sphereDoc());
+    TextureRef tex;
+    tex.path = dir / "gone.png";
+    tex.referencedBy = "ball.mat: _MainTex";
+    e.materials[0].mainTex = tex;
+    try {
+        writePovFiles(dir / "out.pov", e.scene, e.materials, {});
+        FAIL() << "no error";
+    } catch (const Error& err) {
+        EXPECT_NE(std::string(err.what()).find("gone.png"), std::string::npos) << err.what();
+        EXPECT_NE(std::string(err.what()).find("ball.mat: _MainTex"), std::string::npos);
+    }
+    EXPECT_FALSE(std::filesystem::exists(dir / "out.pov")) << "no partial output";
 }

@@ -5,10 +5,12 @@
 #include <cstdio>
 #include <filesystem>
 #include <glm/gtc/matrix_inverse.hpp>
+#include <optional>
 #include <ostream>
 #include <sstream>
 
 #include "toonkit/export/parameter_text.h"
+#include "toonkit/export/texture_files.h"
 #include "toonkit/model/outline.h"
 #include "toonkit/scene/frame.h"
 #include "toonkit/util/error.h"
@@ -86,9 +88,18 @@ void writeNormalLengthUVIndices(std::ostream& out, const std::vector<uint32_t>& 
     out << "\n  }\n";
 }
 
+// A textured mesh's uv coordinates, glTF's (origin top-left, V downward), one per vertex:
+// mesh2 then takes face_indices for them too.
+void writeTextureUV(std::ostream& out, const std::vector<glm::vec2>& uv) {
+    out << "  uv_vectors { " << uv.size();
+    for (size_t i = 0; i < uv.size(); ++i)
+        out << (i % 6 ? ", " : ",\n    ") << "<" << num(uv[i].x) << ", " << num(uv[i].y) << ">";
+    out << "\n  }\n";
+}
+
 void writeMesh2(std::ostream& out, const std::string& id, const std::vector<glm::vec3>& positions,
                 const std::vector<glm::vec3>* normals, const std::vector<uint32_t>& indices,
-                bool normalLengthUV = false) {
+                bool normalLengthUV = false, const std::vector<glm::vec2>* textureUV = nullptr) {
     out << "#declare " << id << " = mesh2 {\n  vertex_vectors { " << positions.size();
     for (size_t i = 0; i < positions.size(); ++i)
         out << (i % 4 ? ", " : ",\n    ") << vec(positions[i]);
@@ -99,14 +110,41 @@ void writeMesh2(std::ostream& out, const std::string& id, const std::vector<glm:
             out << (i % 4 ? ", " : ",\n    ") << vec((*normals)[i]);
         out << "\n  }\n";
     }
-    if (normalLengthUV && normals) writeNormalLengthUV(out, *normals, indices);
+    if (textureUV)
+        writeTextureUV(out, *textureUV);
+    else if (normalLengthUV && normals)
+        writeNormalLengthUV(out, *normals, indices);
     out << "  face_indices { " << indices.size() / 3;
     for (size_t t = 0; t < indices.size(); t += 3)
         out << ((t / 3) % 6 ? ", " : ",\n    ") << "<" << indices[t] << ", " << indices[t + 1]
             << ", " << indices[t + 2] << ">";
     out << "\n  }\n";
-    if (normalLengthUV && normals) writeNormalLengthUVIndices(out, indices);
+    if (normalLengthUV && normals && !textureUV) writeNormalLengthUVIndices(out, indices);
     out << "}\n";
+}
+
+int povWrap(TextureWrap w) {
+    switch (w) {
+        case TextureWrap::Repeat:
+            return 0;
+        case TextureWrap::ClampToEdge:
+            return 1;
+        case TextureWrap::MirroredRepeat:
+            return 2;
+    }
+    return 0;
+}
+
+std::string textureId(size_t k) { return "TK_Tex" + std::to_string(k); }
+
+// hbtoon.inc's HBToon_SetAlbedo for the next texture: the image, the columns of
+// textureFromMeshUv() and the wrap modes.
+std::string setAlbedo(size_t file, const TextureRef& t) {
+    const glm::mat3x2 m = t.textureFromMeshUv();
+    auto col = [](const glm::vec2& c) { return "<" + num(c.x) + ", " + num(c.y) + ", 0>"; };
+    return "HBToon_SetAlbedo(" + textureId(file) + ", " + col(m[0]) + ", " + col(m[1]) + ", " +
+           col(m[2]) + ", " + std::to_string(povWrap(t.wrapS)) + ", " +
+           std::to_string(povWrap(t.wrapT)) + ")\n";
 }
 
 }  // namespace
@@ -147,11 +185,15 @@ std::vector<std::string> writePovFiles(const std::string& scenePath, const Scene
     for (const auto& m : s.meshes) vertices += m.objectPositions.size();
     if (vertices > kPovInlineVertexLimit)
         o.meshInclude = fileNameStem(out.stem().string(), 100) + "_meshes.inc";
+    o.textureStem = out.stem().string();
     std::ostringstream scene, meshes;
     writePovScene(scene, &meshes, s, materials, o);
-    // The macros first, so the scene never names an include that is not there.
+    // The macros and textures first, so the scene never names a file that is not there.
     std::vector<std::string> written = {(dir / o.macrosInclude).string()};
+    const TexturePlan textures = planTextures(s, materials, o.textureStem);
+    writeTextureFiles(textures, s, dir.string());
     writeTextFileAtomically(written.back(), povMacrosInclude());
+    for (const auto& t : textures.files) written.push_back((dir / t.file).string());
     if (!o.meshInclude.empty()) {
         written.push_back((dir / o.meshInclude).string());
         writeTextFileAtomically(written.back(), meshes.str());
@@ -233,6 +275,15 @@ void writePovScene(std::ostream& out, std::ostream* meshesOut, const Scene& s,
         << "#declare TK_LightColor = " << vec(s.light.radiance()) << ";\n"
         << "light_source { " << vec(b.center()) << " + TK_LightDir * " << num(far)
         << " color rgb 1 parallel point_at " << vec(b.center()) << " }\n";
+    const TexturePlan textures = planTextures(s, materials, o.textureStem);
+    if (!textures.files.empty())
+        out << "\n// Albedo textures (_MainTex), copied beside the scene. interpolate 2 is "
+               "bilinear\n"
+            << "// between texel centres; hbtoon.inc reads only their colour channels.\n";
+    for (size_t k = 0; k < textures.files.size(); ++k)
+        out << "#declare " << textureId(k) << " = pigment { image_map { "
+            << textures.files[k].povType << " " << includeString(textures.files[k].file)
+            << " interpolate 2 } }  // " << commentText(textures.files[k].referencedBy) << "\n";
 
     std::ostream& meshes = meshesOut && !o.meshInclude.empty() ? *meshesOut : out;
     if (&meshes != &out)
@@ -283,6 +334,12 @@ void writePovScene(std::ostream& out, std::ostream* meshesOut, const Scene& s,
             parts.push_back({glm::vec3(0), indices});
         }
         const glm::vec3 H = povHighlightHalfVector(mesh, f.shadingEye, L);
+        // A textured mesh's uv_vectors are the texture's, so it goes without the normal-length
+        // encoding (HBToon_TextureAtMesh): its highlight uses the renormalised normal.
+        const int texFile = textures.byMaterial[mesh.materialSlot];
+        std::optional<std::vector<glm::vec2>> uv;
+        if (texFile >= 0) uv = meshTextureUv(mesh, *m.mainTex);
+        const std::string albedo = texFile >= 0 ? setAlbedo(texFile, *m.mainTex) : "";
         out << "\n// " << commentText(mesh.name) << ": HBToon material " << commentText(m.name)
             << (parts.size() > 1 ? ", hard-edged: " + std::to_string(parts.size()) + " flat parts"
                                  : std::string())
@@ -295,8 +352,10 @@ void writePovScene(std::ostream& out, std::ostream* meshesOut, const Scene& s,
             // POV-Ray |N| (HBToon_TextureAtMesh).
             const bool smooth = parts[p].first == glm::vec3(0);
             const bool lengthUV =
-                smooth && maxNormalSpread(normals, parts[p].second) > kPovNormalSpreadForUV;
-            writeMesh2(meshes, partId, positions, &normals, parts[p].second, lengthUV);
+                smooth && !uv && maxNormalSpread(normals, parts[p].second) > kPovNormalSpreadForUV;
+            writeMesh2(meshes, partId, positions, &normals, parts[p].second, lengthUV,
+                       uv ? &*uv : nullptr);
+            out << albedo;
             if (smooth)
                 out << "object { " << partId << "\n  texture { HBToon_TextureAt"
                     << (lengthUV ? "Mesh(" : "(") << povMaterialArguments(m)

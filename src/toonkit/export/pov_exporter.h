@@ -19,6 +19,8 @@ struct PovExportOptions {
     // When set, the meshes are declared in this include (written to `meshes`) and the
     // scene includes it; otherwise they are written into the scene.
     std::string meshInclude;
+    // The albedo textures are written beside the scene as <stem>_tex<k>.<ext>.
+    std::string textureStem = "scene";
 };
 
 // Meshes of more vertices than this go into an include file beside the scene.
