@@ -11,6 +11,9 @@
 # feeds an Emission shader. Received shadows come from EEVEE itself: Shader to RGB of a
 # white Diffuse BSDF under the sun reads (N.L / pi) x shadow, which gives the shadow factor.
 # Colour management is "Raw": the written numbers are the model's (Unity's Gamma space).
+# An albedo texture (_MainTex) is an Image Texture node (Non-Color, Linear, no mipmaps) on
+# the mesh's TEXCOORD_n UV map, feeding the group's _MainTex input, which multiplies _Color
+# in the lit/shadowed diffuse term only.
 
 import base64
 import json
@@ -145,6 +148,8 @@ def hbtoon_group():
             new_input(g, "NodeSocketColor", name, default, description=desc)
         else:
             new_input(g, "NodeSocketFloat", name, float(default), lo, hi, desc)
+    new_input(g, "NodeSocketColor", "_MainTex", (1, 1, 1, 1),
+              description="Albedo texture colour: multiplies _Color in the lit/shadowed diffuse term")
     new_input(g, "NodeSocketVector", "Light Direction", (0.0, 0.0, 1.0),
               description="Unit vector towards the sun, world space (set from the scene's sun)")
     new_input(g, "NodeSocketColor", "Light Color", (1, 1, 1, 1),
@@ -203,16 +208,77 @@ def hbtoon_group():
                       b.math("SUBTRACT", 1.0, b.vmath("DOT_PRODUCT", V, N)))
     ri = b.math("MULTIPLY", b.math("MULTIPLY", ri, li), i["_RimIntensity"])
 
-    # final = colour (x light when _EnableShadows) + specular + rim + ambient
+    # final = albedo (x light when _EnableShadows) + specular + rim + ambient, where
+    # albedo = _Color x _MainTex
+    albedo = b.vmath("MULTIPLY", i["_Color"], i["_MainTex"])
     light = b.vmath("SCALE", i["Light Color"], scale=li)
-    lit_color = b.vmath("MULTIPLY", i["_Color"], light)
-    final = b.mix_rgb("MIX", i["_EnableShadows"], i["_Color"], lit_color)
+    lit_color = b.vmath("MULTIPLY", albedo, light)
+    final = b.mix_rgb("MIX", i["_EnableShadows"], albedo, lit_color)
     final = b.vmath("ADD", final, b.vmath("SCALE", i["_SpecularColor"],
                                            scale=b.math("MULTIPLY", si, i["_EnableSpecularLight"])))
     final = b.vmath("ADD", final, b.vmath("SCALE", i["_RimColor"], scale=b.math("MULTIPLY", ri, i["_EnableRimlight"])))
     final = b.vmath("ADD", final, i["_AmbientColor"])
     b.feed(out.inputs["Color"], final)
     return g
+
+
+def script_dir():
+    """The folder of the script toonkit wrote (its textures lie beside it)."""
+    path = globals().get("__file__") or ""
+    return os.path.dirname(os.path.abspath(path)) if path else os.getcwd()
+
+
+def load_texture(albedo):
+    """The image beside the script, its stored values kept: no colour transform (Non-Color),
+    alpha ignored (so fully transparent texels keep their colour), packed on --save."""
+    path = os.path.join(script_dir(), albedo["image"])
+    image = bpy.data.images.load(path, check_existing=True)
+    image.colorspace_settings.name = "Non-Color"
+    image.alpha_mode = "NONE"
+    return image
+
+
+def wrap_axis(b, x, mode, texels):
+    """One texture axis wrapped as glTF samples it. Clamp to edge: clamped to the outermost
+    texel centres, which with Linear interpolation is exactly clamp to edge whatever the node's
+    extension. Mirrored repeat: ping-pong (Blender 3.4's image node has no mirror extension;
+    Blender's glTF importer uses the same PINGPONG node), then clamped the same way, since an
+    edge texel's mirrored neighbour is itself. Repeat: left to the node's REPEAT extension,
+    which blends across the seam as glTF's repeat does."""
+    if mode == "repeat":
+        return x
+    if mode == "mirror":
+        x = b.math("PINGPONG", x, 1.0)
+    half = 0.5 / max(texels, 1)
+    return b.math("MINIMUM", b.math("MAXIMUM", x, half), 1.0 - half)
+
+
+def albedo_nodes(b, albedo):
+    """UV Map -> glTF uv (V = 1 - Blender's V) -> toonkit's textureFromMeshUv affine ->
+    wrap per axis -> Blender image coordinates (y = 1 - t) -> Image Texture."""
+    image = load_texture(albedo)
+    uv = b.node("ShaderNodeUVMap", uv_map=albedo["uv_map"])
+    sep = b.node("ShaderNodeSeparateXYZ")
+    b.feed(sep.inputs["Vector"], uv.outputs["UV"])
+    u = sep.outputs["X"]
+    v = b.math("SUBTRACT", 1.0, sep.outputs["Y"])
+    m = albedo["matrix"]  # columns (m0, m1), (m2, m3), (m4, m5): s = m0 u + m2 v + m4
+    s = b.math("ADD", b.math("ADD", b.math("MULTIPLY", u, m[0]), b.math("MULTIPLY", v, m[2])), m[4])
+    t = b.math("ADD", b.math("ADD", b.math("MULTIPLY", u, m[1]), b.math("MULTIPLY", v, m[3])), m[5])
+    width, height = image.size
+    wrap_s, wrap_t = albedo["wrap"]
+    s = wrap_axis(b, s, wrap_s, width)
+    t = wrap_axis(b, t, wrap_t, height)
+    comb = b.node("ShaderNodeCombineXYZ")
+    b.feed(comb.inputs["X"], s)
+    b.feed(comb.inputs["Y"], b.math("SUBTRACT", 1.0, t))
+    tex = b.node("ShaderNodeTexImage", interpolation="Linear", projection="FLAT",
+                 extension="REPEAT" if "repeat" in (wrap_s, wrap_t) else "EXTEND")
+    tex.image = image
+    tex.label = "_MainTex"
+    tex["toonkit"] = "HBToon _MainTex (" + albedo.get("referenced_by", "") + ")"
+    b.feed(tex.inputs["Vector"], comb.outputs["Vector"])
+    return tex.outputs["Color"]
 
 
 def hbtoon_material(spec, light_dir, light_color):
@@ -234,6 +300,8 @@ def hbtoon_material(spec, light_dir, light_color):
         if kind == "color":
             value = tuple(value) + (1.0,) * (4 - len(value))
         grp.inputs[pname].default_value = value
+    if spec.get("albedo"):
+        b.feed(grp.inputs["_MainTex"], albedo_nodes(b, spec["albedo"]))
     grp.inputs["Light Direction"].default_value = light_dir
     grp.inputs["Light Color"].default_value = tuple(light_color) + (1.0,)
     emission = b.node("ShaderNodeEmission")
@@ -400,9 +468,28 @@ def build_mesh(name, positions, normals, indices, flip=False):
     return mesh
 
 
+def add_uv_layers(mesh, indices, uv_sets):
+    """Each TEXCOORD_n as the UV map "TEXCOORD_n", per face corner (each triangle's corners in
+    the order of `indices`), V turned to Blender's (origin bottom-left): 1 - glTF's V."""
+    for n, flat in enumerate(uv_sets):
+        layer = mesh.uv_layers.new(name="TEXCOORD_%d" % n)
+        if not flat:
+            continue
+        loops = [0.0] * (2 * len(indices))
+        for k, i in enumerate(indices):
+            loops[2 * k] = flat[2 * i]
+            loops[2 * k + 1] = 1.0 - flat[2 * i + 1]
+        layer.data.foreach_set("uv", loops)
+
+
 def setup_render(data):
     scene = bpy.context.scene
     scene.render.engine = "BLENDER_EEVEE"
+    # Textures sampled as the model does: bilinear, no anisotropic filtering (a user
+    # preference, which the GPU textures are made with). Blender 3.4 has no preference that
+    # turns mipmaps off; EEVEE's Linear samples level 0 wherever a texel covers a pixel or
+    # more (magnified), which is where the model's bilinear is meant to be compared.
+    bpy.context.preferences.system.anisotropic_filter = "FILTER_0"
     scene.render.resolution_x = data["width"]
     scene.render.resolution_y = data["height"]
     scene.render.resolution_percentage = 100
@@ -495,6 +582,7 @@ def build_scene(data):
     materials = [hbtoon_material(m, L, light_color) for m in data["materials"]]
     for o in data["objects"]:
         mesh = build_mesh(id_name(o["name"]), o["positions"], o["normals"], o["indices"])
+        add_uv_layers(mesh, o["indices"], o.get("uvs", []))
         mesh.materials.append(materials[o["material"]])
         obj = set_name(bpy.data.objects.new(id_name(o["name"]), mesh), o["name"])
         scene.collection.objects.link(obj)
@@ -559,6 +647,9 @@ def main(data):
     else:
         build_library(data)
     if args["save"]:
+        for image in bpy.data.images:
+            if image.source == "FILE" and not image.packed_file:
+                image.pack()  # the .blend carries its textures
         bpy.ops.wm.save_as_mainfile(filepath=os.path.abspath(args["save"]))
         print("toonkit: saved", args["save"])
     if args["image"]:

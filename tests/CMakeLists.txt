@@ -204,6 +204,23 @@ toonkit_external(pov ortho_camera ${SCENE_ORTHO})
 toonkit_external(blender ortho_camera ${SCENE_ORTHO})
 set_tests_properties(golden.skinned_posed golden.ortho_camera pov.skinned_posed blender.skinned_posed
   pov.ortho_camera blender.ortho_camera PROPERTIES FIXTURES_REQUIRED content)
+# --- issue #16: albedo textures, all three renderers agreeing -------------------------------
+# Scenes written by e2e/gen_textured.cpp: every wrap mode with uv outside [0, 1] (external,
+# data-URI and bufferView images), KHR_texture_transform on a second uv set, shadows, outlines,
+# specular and rim (textured_toon.json's _Color times the glTF texture). Blender at <= 256 px.
+add_executable(toonkit_gen_textured_scenes e2e/gen_textured.cpp)
+target_link_libraries(toonkit_gen_textured_scenes PRIVATE toonkit_core)
+set(TEXTURED ${CMAKE_CURRENT_BINARY_DIR}/textured)
+add_test(NAME textured.generate COMMAND toonkit_gen_textured_scenes ${TEXTURED})
+set_tests_properties(textured.generate PROPERTIES FIXTURES_SETUP textured)
+set(SCENE_TEX_WRAPS ${TEXTURED}/textured_wraps.gltf --material MirrorBall=${MATS}/textured_toon.json)
+set(SCENE_TEX_TRANSFORM ${TEXTURED}/textured_transform.gltf --material Ball=${MATS}/textured_toon.json)
+toonkit_external(pov textured_wraps ${SCENE_TEX_WRAPS} --width 320 --height 240)
+toonkit_external(blender textured_wraps ${SCENE_TEX_WRAPS} --width 192 --height 144)
+toonkit_external(pov textured_transform ${SCENE_TEX_TRANSFORM} --width 320 --height 240)
+toonkit_external(blender textured_transform ${SCENE_TEX_TRANSFORM} --width 192 --height 144)
+set_tests_properties(pov.textured_wraps blender.textured_wraps pov.textured_transform
+  blender.textured_transform PROPERTIES FIXTURES_REQUIRED textured)
 toonkit_cli(required_extension_named 1 "requires_meshopt.gltf: the file requires the extension EXT_meshopt_compression"
   ${CLI_OUT}/e.png render ${BAD}/requires_meshopt.gltf -o ${CLI_OUT}/e.png)
 toonkit_cli(unknown_camera 1 "--camera Nope: no camera of that name or index" ${CLI_OUT}/e.png

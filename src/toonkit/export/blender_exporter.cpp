@@ -1,5 +1,6 @@
 #include "toonkit/export/blender_exporter.h"
 
+#include <filesystem>
 #include <glm/gtc/matrix_inverse.hpp>
 #include <glm/gtc/type_ptr.hpp>
 #include <nlohmann/json.hpp>
@@ -8,6 +9,7 @@
 
 #include "toonkit/export/parameter_text.h"
 #include "toonkit/export/templates.h"
+#include "toonkit/export/texture_files.h"
 #include "toonkit/model/outline.h"
 #include "toonkit/scene/frame.h"
 #include "toonkit/util/fileutil.h"
@@ -46,6 +48,47 @@ json materialJson(const Material& m) {
         }
     }
     return json{{"name", m.name}, {"properties", props}};
+}
+
+// _MainTex for the script: the image file beside it, the uv set, textureFromMeshUv's six
+// numbers (columns, glTF's uv convention) and the wrap per axis.
+json albedoJson(const TextureRef& t, const ExportedTexture& file) {
+    const glm::mat3x2 m = t.textureFromMeshUv();
+    return {{"image", file.file},
+            {"uv_map", "TEXCOORD_" + std::to_string(t.texCoord)},
+            {"matrix", {m[0].x, m[0].y, m[1].x, m[1].y, m[2].x, m[2].y}},
+            {"wrap", {std::string(toString(t.wrapS)), std::string(toString(t.wrapT))}},
+            {"referenced_by", t.referencedBy}};
+}
+
+json materialsJson(const std::vector<Material>& materials, const TexturePlan& textures) {
+    json out = json::array();
+    for (size_t i = 0; i < materials.size(); ++i) {
+        json m = materialJson(materials[i]);
+        if (const ExportedTexture* file = textures.forMaterial(i))
+            m["albedo"] = albedoJson(*materials[i].mainTex, *file);
+        out.push_back(std::move(m));
+    }
+    return out;
+}
+
+// Every TEXCOORD set of the mesh (glTF's convention, flat u, v per vertex; the script turns V
+// for Blender), and, when its material samples a set the mesh lacks, that set as (0, 0).
+json uvSetsJson(const MeshInstance& mesh, const Material& m) {
+    std::vector<std::vector<glm::vec2>> sets = mesh.texcoords;
+    if (m.mainTex && m.mainTex->texCoord >= 0) {
+        const size_t need = static_cast<size_t>(m.mainTex->texCoord);
+        if (sets.size() <= need) sets.resize(need + 1);
+        sets[need] = meshTextureUv(mesh, *m.mainTex);
+    }
+    json out = json::array();
+    for (const auto& set : sets) {
+        json flat = json::array();
+        if (set.size() == mesh.objectPositions.size())
+            for (const auto& uv : set) flat.insert(flat.end(), {uv.x, uv.y});
+        out.push_back(std::move(flat));
+    }
+    return out;
 }
 
 // The data reaches Python as base64 of UTF-8 JSON inside a string literal: base64's alphabet
@@ -93,8 +136,8 @@ void writeBlenderScene(std::ostream& out, const Scene& s, const std::vector<Mate
         far = std::max(far, glm::distance(c, f.cameraPosition));
     }
     data["shadow_distance"] = far * 1.05f;
-    data["materials"] = json::array();
-    for (const auto& m : materials) data["materials"].push_back(materialJson(m));
+    const TexturePlan textures = planTextures(s, materials, o.textureStem);
+    data["materials"] = materialsJson(materials, textures);
     data["objects"] = json::array();
     for (const auto& mesh : s.meshes) {
         const Material& m = materials[mesh.materialSlot];
@@ -109,6 +152,7 @@ void writeBlenderScene(std::ostream& out, const Scene& s, const std::vector<Mate
         o["positions"] = std::move(pos);
         o["normals"] = std::move(nrm);
         o["indices"] = std::move(idx);
+        o["uvs"] = uvSetsJson(mesh, m);
         if (m.enableOutline) {
             json hull = json::array();
             for (const auto& p : outlineHullWorldPositions(mesh, m, f.clipFromWorld, f.aspect))
@@ -149,8 +193,13 @@ void writeBlenderScene(std::ostream& out, const Scene& s, const std::vector<Mate
 void writeBlenderSceneFile(const std::string& path, const Scene& s,
                            const std::vector<Material>& materials,
                            const BlenderExportOptions& options) {
+    BlenderExportOptions o = options;
+    o.textureStem = std::filesystem::path(path).stem().string();
     std::ostringstream script;
-    writeBlenderScene(script, s, materials, options);
+    writeBlenderScene(script, s, materials, o);
+    // The textures first, so the script never names a file that is not there.
+    const std::string dir = std::filesystem::path(path).parent_path().string();
+    writeTextureFiles(planTextures(s, materials, o.textureStem), s, dir.empty() ? "." : dir);
     writeTextFileAtomically(path, script.str());
 }
 

@@ -16,12 +16,14 @@ namespace toonkit {
 struct BlenderExportOptions {
     int width = 640, height = 480;
     std::optional<glm::vec3> background;
+    // The albedo textures are written beside the script as <stem>_tex<k>.<ext>.
+    std::string textureStem = "scene";
 };
 
 void writeBlenderScene(std::ostream& out, const Scene& s, const std::vector<Material>& materials,
                        const BlenderExportOptions& options);
 
-// Writes the scene script to `path` atomically.
+// Writes the scene script to `path` atomically, and its textures beside it.
 void writeBlenderSceneFile(const std::string& path, const Scene& s,
                            const std::vector<Material>& materials,
                            const BlenderExportOptions& options);
