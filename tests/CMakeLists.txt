@@ -213,8 +213,10 @@ target_link_libraries(toonkit_gen_textured_scenes PRIVATE toonkit_core)
 set(TEXTURED ${CMAKE_CURRENT_BINARY_DIR}/textured)
 add_test(NAME textured.generate COMMAND toonkit_gen_textured_scenes ${TEXTURED})
 set_tests_properties(textured.generate PROPERTIES FIXTURES_SETUP textured)
-set(SCENE_TEX_WRAPS ${TEXTURED}/textured_wraps.gltf --material MirrorBall=${MATS}/textured_toon.json)
-set(SCENE_TEX_TRANSFORM ${TEXTURED}/textured_transform.gltf --material Ball=${MATS}/textured_toon.json)
+set(SCENE_TEX_WRAPS ${TEXTURED}/textured_wraps.gltf --material MirrorBall=${MATS}/textured_toon.json
+  --material Ground=${MATS}/textured_ground.json)
+set(SCENE_TEX_TRANSFORM ${TEXTURED}/textured_transform.gltf --material Ball=${MATS}/textured_toon.json
+  --material Ground=${MATS}/textured_ground.json)
 toonkit_external(pov textured_wraps ${SCENE_TEX_WRAPS} --width 320 --height 240)
 toonkit_external(blender textured_wraps ${SCENE_TEX_WRAPS} --width 192 --height 144)
 toonkit_external(pov textured_transform ${SCENE_TEX_TRANSFORM} --width 320 --height 240)

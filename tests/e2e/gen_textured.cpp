@@ -32,10 +32,9 @@ Image8 image(int w, int h, F f) {
 
 // Checkers of eight distinct colours, so a texel in the wrong place changes colour.
 Image8 checker(int w, int h) {
-    static const glm::ivec4 palette[] = {{230, 60, 50, 255},  {250, 200, 40, 255},
-                                         {60, 170, 80, 255},  {40, 110, 220, 255},
-                                         {150, 70, 200, 255}, {240, 240, 240, 255},
-                                         {30, 30, 40, 255},   {250, 130, 190, 255}};
+    static const glm::ivec4 palette[] = {
+        {230, 60, 50, 255},  {250, 200, 40, 255},  {60, 170, 80, 255}, {40, 110, 220, 255},
+        {150, 70, 200, 255}, {240, 240, 240, 255}, {30, 30, 40, 255},  {250, 130, 190, 255}};
     return image(w, h, [](int x, int y) { return palette[(x + 3 * y) % 8]; });
 }
 
@@ -78,15 +77,16 @@ std::vector<glm::vec2> boxUv(const MeshData& m, float scale, glm::vec2 offset) {
     std::vector<glm::vec2> uv;
     for (size_t i = 0; i < m.positions.size(); ++i) {
         const glm::vec3 n = glm::abs(m.normals[i]), p = m.positions[i];
-        glm::vec2 q = n.x > 0.5f ? glm::vec2(p.z, p.y) : n.y > 0.5f ? glm::vec2(p.x, p.z)
-                                                                   : glm::vec2(p.x, p.y);
+        glm::vec2 q = n.x > 0.5f   ? glm::vec2(p.z, p.y)
+                      : n.y > 0.5f ? glm::vec2(p.x, p.z)
+                                   : glm::vec2(p.x, p.y);
         uv.push_back(q * scale + offset);
     }
     return uv;
 }
 
-GltfTexture texture(GltfTexture::Storage storage, const std::string& uri,
-                    const std::string& bytes, TextureWrap s, TextureWrap t) {
+GltfTexture texture(GltfTexture::Storage storage, const std::string& uri, const std::string& bytes,
+                    TextureWrap s, TextureWrap t) {
     GltfTexture tex;
     tex.storage = storage;
     tex.uri = uri;
@@ -126,8 +126,7 @@ void wraps(const std::string& dir) {
     d.nodes[1].baseColorTexture = texture(GltfTexture::Storage::DataUri, "", grad,
                                           TextureWrap::ClampToEdge, TextureWrap::ClampToEdge);
     d.nodes[2].baseColorTexture = texture(GltfTexture::Storage::BufferView, "", odd,
-                                          TextureWrap::MirroredRepeat,
-                                          TextureWrap::MirroredRepeat);
+                                          TextureWrap::MirroredRepeat, TextureWrap::MirroredRepeat);
     d.nodes[3].baseColorTexture = texture(GltfTexture::Storage::External, "wraps_checker.png", "",
                                           TextureWrap::ClampToEdge, TextureWrap::MirroredRepeat);
     d.nodes[3].rotation = glm::angleAxis(0.5f, glm::vec3(0, 1, 0));
