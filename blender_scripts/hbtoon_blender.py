@@ -11,9 +11,10 @@
 # feeds an Emission shader. Received shadows come from EEVEE itself: Shader to RGB of a
 # white Diffuse BSDF under the sun reads (N.L / pi) x shadow, which gives the shadow factor.
 # Colour management is "Raw": the written numbers are the model's (Unity's Gamma space).
-# An albedo texture (_MainTex) is an Image Texture node (Non-Color, Linear, no mipmaps) on
-# the mesh's TEXCOORD_n UV map, feeding the group's _MainTex input, which multiplies _Color
-# in the lit/shadowed diffuse term only.
+# An albedo texture (_MainTex) is read from the mesh's TEXCOORD_n UV map by Image Texture
+# nodes (Non-Color), bilinear between texel centres and wrapped per axis in node math,
+# feeding the group's _MainTex input, which multiplies _Color in the lit/shadowed diffuse
+# term only.
 
 import base64
 import json
@@ -238,24 +239,43 @@ def load_texture(albedo):
     return image
 
 
-def wrap_axis(b, x, mode, texels):
-    """One texture axis wrapped as glTF samples it. Clamp to edge: clamped to the outermost
-    texel centres, which with Linear interpolation is exactly clamp to edge whatever the node's
-    extension. Mirrored repeat: ping-pong (Blender 3.4's image node has no mirror extension;
-    Blender's glTF importer uses the same PINGPONG node), then clamped the same way, since an
-    edge texel's mirrored neighbour is itself. Repeat: left to the node's REPEAT extension,
-    which blends across the seam as glTF's repeat does."""
-    if mode == "repeat":
-        return x
+def wrap_texel(b, i, mode, n):
+    """Texel index i (a float holding an integer) wrapped as glTF samples it, n texels along
+    the axis: repeat modulo n, clamp to edge into [0, n - 1], mirrored repeat modulo 2n and
+    folded back (Blender's glTF importer mirrors with a PINGPONG node on the uv instead)."""
+    if mode == "clamp":
+        return b.math("MINIMUM", b.math("MAXIMUM", i, 0.0), n - 1.0)
+    w = b.node("ShaderNodeMath", operation="WRAP")
+    b.feed(w.inputs[0], i)
+    w.inputs[1].default_value = float(2 * n if mode == "mirror" else n)
+    w.inputs[2].default_value = 0.0
     if mode == "mirror":
-        x = b.math("PINGPONG", x, 1.0)
-    half = 0.5 / max(texels, 1)
-    return b.math("MINIMUM", b.math("MAXIMUM", x, half), 1.0 - half)
+        return b.math("MINIMUM", w.outputs[0], b.math("SUBTRACT", 2.0 * n - 1.0, w.outputs[0]))
+    return w.outputs[0]
+
+
+def texel_sample(b, image, s_index, t_index, width, height):
+    """The one texel (s_index, t_index) (glTF's rows, from the top): a Closest lookup at its
+    centre, which EEVEE neither filters nor mipmaps."""
+    comb = b.node("ShaderNodeCombineXYZ")
+    b.feed(comb.inputs["X"], b.math("DIVIDE", b.math("ADD", s_index, 0.5), float(width)))
+    b.feed(comb.inputs["Y"],
+           b.math("SUBTRACT", 1.0, b.math("DIVIDE", b.math("ADD", t_index, 0.5), float(height))))
+    tex = b.node("ShaderNodeTexImage", interpolation="Closest", projection="FLAT",
+                 extension="EXTEND")
+    tex.image = image
+    tex.label = "_MainTex"
+    b.feed(tex.inputs["Vector"], comb.outputs["Vector"])
+    return tex.outputs["Color"]
 
 
 def albedo_nodes(b, albedo):
     """UV Map -> glTF uv (V = 1 - Blender's V) -> toonkit's textureFromMeshUv affine ->
-    wrap per axis -> Blender image coordinates (y = 1 - t) -> Image Texture."""
+    bilinear between texel centres, as the model samples: the four neighbouring texels, each
+    index wrapped per axis, read at their centres with Closest interpolation and mixed by the
+    fractions. (EEVEE's own Linear interpolation mipmaps where a texel is smaller than a
+    pixel, and Blender 3.4 has no preference against it: 22/255 mean off on a minified
+    texture.)"""
     image = load_texture(albedo)
     uv = b.node("ShaderNodeUVMap", uv_map=albedo["uv_map"])
     sep = b.node("ShaderNodeSeparateXYZ")
@@ -267,18 +287,16 @@ def albedo_nodes(b, albedo):
     t = b.math("ADD", b.math("ADD", b.math("MULTIPLY", u, m[1]), b.math("MULTIPLY", v, m[3])), m[5])
     width, height = image.size
     wrap_s, wrap_t = albedo["wrap"]
-    s = wrap_axis(b, s, wrap_s, width)
-    t = wrap_axis(b, t, wrap_t, height)
-    comb = b.node("ShaderNodeCombineXYZ")
-    b.feed(comb.inputs["X"], s)
-    b.feed(comb.inputs["Y"], b.math("SUBTRACT", 1.0, t))
-    tex = b.node("ShaderNodeTexImage", interpolation="Linear", projection="FLAT",
-                 extension="REPEAT" if "repeat" in (wrap_s, wrap_t) else "EXTEND")
-    tex.image = image
-    tex.label = "_MainTex"
-    tex["toonkit"] = "HBToon _MainTex (" + albedo.get("referenced_by", "") + ")"
-    b.feed(tex.inputs["Vector"], comb.outputs["Vector"])
-    return tex.outputs["Color"]
+    # texel coordinates whose integers are texel centres: x = s W - 1/2
+    x = b.math("SUBTRACT", b.math("MULTIPLY", s, float(width)), 0.5)
+    y = b.math("SUBTRACT", b.math("MULTIPLY", t, float(height)), 0.5)
+    x0, y0 = b.math("FLOOR", x), b.math("FLOOR", y)
+    fx, fy = b.math("SUBTRACT", x, x0), b.math("SUBTRACT", y, y0)
+    xs = [wrap_texel(b, x0, wrap_s, width), wrap_texel(b, b.math("ADD", x0, 1.0), wrap_s, width)]
+    ys = [wrap_texel(b, y0, wrap_t, height), wrap_texel(b, b.math("ADD", y0, 1.0), wrap_t, height)]
+    rows = [b.mix_rgb("MIX", fx, texel_sample(b, image, xs[0], yj, width, height),
+                      texel_sample(b, image, xs[1], yj, width, height)) for yj in ys]
+    return b.mix_rgb("MIX", fy, rows[0], rows[1])
 
 
 def hbtoon_material(spec, light_dir, light_color):
@@ -485,10 +503,8 @@ def add_uv_layers(mesh, indices, uv_sets):
 def setup_render(data):
     scene = bpy.context.scene
     scene.render.engine = "BLENDER_EEVEE"
-    # Textures sampled as the model does: bilinear, no anisotropic filtering (a user
-    # preference, which the GPU textures are made with). Blender 3.4 has no preference that
-    # turns mipmaps off; EEVEE's Linear samples level 0 wherever a texel covers a pixel or
-    # more (magnified), which is where the model's bilinear is meant to be compared.
+    # No anisotropic filtering (a user preference, which GPU textures are made with); the
+    # albedo's texels are read with Closest anyway (albedo_nodes).
     bpy.context.preferences.system.anisotropic_filter = "FILTER_0"
     scene.render.resolution_x = data["width"]
     scene.render.resolution_y = data["height"]

@@ -221,8 +221,13 @@ toonkit_external(pov textured_wraps ${SCENE_TEX_WRAPS} --width 320 --height 240)
 toonkit_external(blender textured_wraps ${SCENE_TEX_WRAPS} --width 192 --height 144)
 toonkit_external(pov textured_transform ${SCENE_TEX_TRANSFORM} --width 320 --height 240)
 toonkit_external(blender textured_transform ${SCENE_TEX_TRANSFORM} --width 192 --height 144)
+set(SCENE_TEX_MINIFIED ${TEXTURED}/textured_minified.gltf --material Ball=${MATS}/textured_toon.json
+  --material Ground=${MATS}/textured_ground.json)
+toonkit_external(pov textured_minified ${SCENE_TEX_MINIFIED} --width 160 --height 120)
+toonkit_external(blender textured_minified ${SCENE_TEX_MINIFIED} --width 96 --height 72)
 set_tests_properties(pov.textured_wraps blender.textured_wraps pov.textured_transform
-  blender.textured_transform PROPERTIES FIXTURES_REQUIRED textured)
+  blender.textured_transform pov.textured_minified blender.textured_minified
+  PROPERTIES FIXTURES_REQUIRED textured)
 toonkit_cli(required_extension_named 1 "requires_meshopt.gltf: the file requires the extension EXT_meshopt_compression"
   ${CLI_OUT}/e.png render ${BAD}/requires_meshopt.gltf -o ${CLI_OUT}/e.png)
 toonkit_cli(unknown_camera 1 "--camera Nope: no camera of that name or index" ${CLI_OUT}/e.png

@@ -158,6 +158,27 @@ void transformUv1(const std::string& dir) {
     writeGltf(dir + "/textured_transform.gltf", d, GltfContainer::Embedded);
 }
 
+// A 128 x 128 texture of random colours seen from afar, so that a texel is smaller than a
+// pixel: the model samples bilinear without mipmaps, which GPU filtering must not replace.
+void minified(const std::string& dir) {
+    uint32_t state = 12345;
+    auto next = [&state] { return (state = state * 1664525u + 1013904223u) >> 24; };
+    pngBytes(dir, "minified_noise.png",
+             image(128, 128, [&](int, int) { return glm::ivec4(next(), next(), next(), 255); }));
+    GltfDoc d = baseDoc();
+    MeshData ground = makePlane(3);
+    ground.texcoords = {planarUv(ground, 0, 2, 0.5f, {0.5f, 0.5f})};
+    MeshData ball = makeUvSphere(0.8f, 48, 32);
+    ball.texcoords = {sphereUv(ball, {1, 1}, {0, 0})};
+    d.meshes = {ground, ball};
+    d.nodes = {{"Ground", 0, "Ground", {1, 1, 1, 1}, {0, 0, 0}},
+               {"Ball", 1, "Ball", {1, 1, 1, 1}, {-0.2f, 0.8f, 0}}};
+    for (auto& n : d.nodes)
+        n.baseColorTexture = texture(GltfTexture::Storage::External, "minified_noise.png", "",
+                                     TextureWrap::Repeat, TextureWrap::ClampToEdge);
+    writeGltf(dir + "/textured_minified.gltf", d, GltfContainer::Embedded);
+}
+
 }  // namespace
 
 int main(int argc, char** argv) {
@@ -168,6 +189,8 @@ int main(int argc, char** argv) {
     std::filesystem::create_directories(argv[1]);
     wraps(argv[1]);
     transformUv1(argv[1]);
-    std::printf("wrote textured_wraps.gltf and textured_transform.gltf to %s\n", argv[1]);
+    minified(argv[1]);
+    std::printf("wrote textured_wraps, textured_transform and textured_minified .gltf to %s\n",
+                argv[1]);
     return 0;
 }
