@@ -225,9 +225,15 @@ set(SCENE_TEX_MINIFIED ${TEXTURED}/textured_minified.gltf --material Ball=${MATS
   --material Ground=${MATS}/textured_ground.json)
 toonkit_external(pov textured_minified ${SCENE_TEX_MINIFIED} --width 160 --height 120)
 toonkit_external(blender textured_minified ${SCENE_TEX_MINIFIED} --width 96 --height 72)
+# The saved .blend carries its textures: it renders with the files beside the script gone.
+add_test(NAME blender.saved_blend_textured
+  COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/e2e/blender_blend.sh $<TARGET_FILE:toonkit>
+          ${CMAKE_CURRENT_BINARY_DIR}/blender/blend_textured ${CMAKE_CURRENT_SOURCE_DIR}/e2e/check_blend.py --
+          ${SCENE_TEX_WRAPS})
+set_tests_properties(blender.saved_blend_textured PROPERTIES SKIP_RETURN_CODE 77 TIMEOUT 300)
 set_tests_properties(pov.textured_wraps blender.textured_wraps pov.textured_transform
   blender.textured_transform pov.textured_minified blender.textured_minified
-  PROPERTIES FIXTURES_REQUIRED textured)
+  blender.saved_blend_textured PROPERTIES FIXTURES_REQUIRED textured)
 toonkit_cli(required_extension_named 1 "requires_meshopt.gltf: the file requires the extension EXT_meshopt_compression"
   ${CLI_OUT}/e.png render ${BAD}/requires_meshopt.gltf -o ${CLI_OUT}/e.png)
 toonkit_cli(unknown_camera 1 "--camera Nope: no camera of that name or index" ${CLI_OUT}/e.png

@@ -10,6 +10,9 @@ assert group is not None, "no HBToon node group"
 names = [s.name for s in group.inputs]
 for required in ("_Color", "_ShadowThreshold", "_SpecularIntensity", "_RimAmount", "_EnableCastShadows"):
     assert required in names, "HBToon group lacks input " + required
+# Albedo textures travel inside the .blend (packed on --save).
+images = [i for i in bpy.data.images if i.source == "FILE"]
+assert all(i.packed_file for i in images), "unpacked images: %s" % [i.name for i in images if not i.packed_file]
 users = [m for m in bpy.data.materials if m.node_tree and any(
     n.type == "GROUP" and n.node_tree == group for n in m.node_tree.nodes)]
 assert users, "no material uses the HBToon group"
@@ -52,5 +55,5 @@ moved = (first_vertex(hulls[0]) - a).length
 assert moved > 0.05, "changing _OutlineSize moved the hull by only %g" % moved
 
 print("check_blend: live outline hull moved %.3f when _OutlineSize grew by 0.1;" % moved, end=" ")
-print("check_blend: HBToon group with %d inputs, %d materials use it, _Color change moved %d values"
-      % (len(names), len(users), changed))
+print("check_blend: HBToon group with %d inputs, %d materials use it, _Color change moved %d values,"
+      " %d packed images" % (len(names), len(users), changed, len(images)))

@@ -10,6 +10,7 @@
 #include "test_paths.h"
 #include "toonkit/export/blender_exporter.h"
 #include "toonkit/scene/gltf_writer.h"
+#include "toonkit/util/fileutil.h"
 
 using namespace toonkit;
 using nlohmann::json;
@@ -194,4 +195,131 @@ TEST(BlenderExport, HostileNamesStayData) {
     EXPECT_EQ(data["objects"][0]["name"], hostile);
     EXPECT_EQ(data["materials"][0]["name"], hostile + "mat");
     EXPECT_EQ(data["source"], s.path);
+}
+
+// --- issue #16: albedo textures ------------------------------------------------------------
+namespace {
+
+// exportScript's scene with uv sets on the ball and a _MainTex on its material.
+Script texturedScript(TextureWrap s, TextureWrap t, int texCoord = 1) {
+    TempDir dir;
+    GltfDoc d;
+    d.meshes = {makeUvSphere(1, 10, 6), makePlane(2)};
+    d.nodes = {{"Ball", 0, "Ball", {0.8f, 0.4f, 0.2f, 1}, {0, 1, 0}},
+               {"Ground", 1, "Ground", {0.3f, 0.6f, 0.3f, 1}}};
+    d.camera = GltfDoc::CameraNode{{0, 1, 5}, {0, 1, 0}, 0.6f, 0.1f, 20.0f};
+    d.light = GltfDoc::LightNode{glm::vec3(0, 1, 0)};
+    writeGltf(dir / "s.gltf", d, GltfContainer::Embedded);
+    Diagnostics diag;
+    Scene sc = loadGltfScene(dir / "s.gltf", {}, diag);
+    auto mats = bindMaterials(sc, {}, diag);
+    MeshInstance& ball = sc.meshes[0];
+    ball.texcoords.assign(2, {});
+    for (size_t v = 0; v < ball.objectPositions.size(); ++v) {
+        ball.texcoords[0].push_back({0.5f, 0.25f * v});
+        ball.texcoords[1].push_back({0.125f * v, 0.75f});
+    }
+    TextureRef tex;
+    tex.path = "/in/checker.png";
+    tex.texCoord = texCoord;
+    tex.wrapS = s;
+    tex.wrapT = t;
+    tex.scale = {2, 4};
+    tex.offset = {0.5f, 0.25f};
+    tex.referencedBy = "ball.json: _MainTex";
+    mats[ball.materialSlot].mainTex = tex;
+    std::ostringstream out;
+    BlenderExportOptions o;
+    o.textureStem = "my scene";
+    writeBlenderScene(out, sc, mats, o);
+    Script script;
+    script.text = out.str();
+    script.data = scriptData(script.text);
+    return script;
+}
+
+}  // namespace
+
+TEST(BlenderExport, UvSetsInGltfConventionPerVertex) {
+    Script s = texturedScript(TextureWrap::Repeat, TextureWrap::Repeat);
+    const json& uvs = s.data["objects"][0]["uvs"];
+    ASSERT_EQ(uvs.size(), 2u);
+    const size_t n = s.data["objects"][0]["positions"].size() / 3;
+    ASSERT_EQ(uvs[1].size(), 2 * n);
+    EXPECT_FLOAT_EQ(uvs[1][2].get<float>(), 0.125f);  // vertex 1's u
+    EXPECT_FLOAT_EQ(uvs[1][3].get<float>(), 0.75f);   // its v, glTF's: the script turns it
+    EXPECT_FLOAT_EQ(uvs[0][3].get<float>(), 0.25f);
+    EXPECT_TRUE(s.data["objects"][1]["uvs"].empty()) << "the ground has no uv set";
+    EXPECT_NE(s.text.find("mesh.uv_layers.new(name=\"TEXCOORD_%d\" % n)"), std::string::npos);
+    EXPECT_NE(s.text.find("loops[2 * k + 1] = 1.0 - flat[2 * i + 1]"), std::string::npos)
+        << "Blender's V is 1 - glTF's, per face corner";
+}
+
+TEST(BlenderExport, AlbedoNamesTheImageUvMapTransformAndWraps) {
+    Script s = texturedScript(TextureWrap::ClampToEdge, TextureWrap::MirroredRepeat);
+    const json& a = s.data["materials"][0]["albedo"];
+    EXPECT_EQ(a["image"], "my_scene_tex0.png") << "the copy beside the script";
+    EXPECT_EQ(a["uv_map"], "TEXCOORD_1");
+    // textureFromMeshUv's columns: s = 2u + 0.5, t = 4v + (1 - 4 - 0.25).
+    const std::vector<float> m = a["matrix"].get<std::vector<float>>();
+    const std::vector<float> want = {2, 0, 0, 4, 0.5f, -3.25f};
+    ASSERT_EQ(m.size(), 6u);
+    for (int i = 0; i < 6; ++i) EXPECT_FLOAT_EQ(m[i], want[i]) << i;
+    EXPECT_EQ(a["wrap"], json::array({"clamp", "mirror"}));
+    EXPECT_FALSE(s.data["materials"][1].contains("albedo")) << "the ground is untextured";
+}
+
+TEST(BlenderExport, MissingUvSetIsWrittenAsZeros) {
+    Script s = texturedScript(TextureWrap::Repeat, TextureWrap::Repeat, 3);
+    const json& uvs = s.data["objects"][0]["uvs"];
+    ASSERT_EQ(uvs.size(), 4u);
+    EXPECT_TRUE(uvs[2].empty());
+    ASSERT_FALSE(uvs[3].empty());
+    for (const auto& x : uvs[3]) EXPECT_EQ(x.get<float>(), 0.0f);
+}
+
+TEST(BlenderExport, AlbedoNodesSampleAsTheModelDoes) {
+    Script s = texturedScript(TextureWrap::Repeat, TextureWrap::Repeat);
+    // The group's _MainTex input multiplies _Color in the diffuse term only.
+    EXPECT_NE(s.text.find("new_input(g, \"NodeSocketColor\", \"_MainTex\", (1, 1, 1, 1)"),
+              std::string::npos);
+    EXPECT_NE(s.text.find("albedo = b.vmath(\"MULTIPLY\", i[\"_Color\"], i[\"_MainTex\"])"),
+              std::string::npos);
+    EXPECT_NE(s.text.find("lit_color = b.vmath(\"MULTIPLY\", albedo, light)"), std::string::npos);
+    // Stored values (no colour transform), alpha ignored, four Closest reads at texel centres.
+    EXPECT_NE(s.text.find("image.colorspace_settings.name = \"Non-Color\""), std::string::npos);
+    EXPECT_NE(s.text.find("image.alpha_mode = \"NONE\""), std::string::npos);
+    EXPECT_NE(s.text.find("interpolation=\"Closest\""), std::string::npos);
+    EXPECT_EQ(s.text.find("interpolation=\"Linear\""), std::string::npos)
+        << "EEVEE mipmaps Linear lookups";
+    EXPECT_NE(s.text.find("b.math(\"SUBTRACT\", b.math(\"MULTIPLY\", s, float(width)), 0.5)"),
+              std::string::npos)
+        << "texel centres at (i + 0.5) / width";
+    // Texel-index wraps: repeat and mirror modulo n and 2n, clamp into [0, n - 1].
+    EXPECT_NE(s.text.find("float(2 * n if mode == \"mirror\" else n)"), std::string::npos);
+    EXPECT_NE(s.text.find("b.math(\"SUBTRACT\", 2.0 * n - 1.0, w.outputs[0])"),
+              std::string::npos);
+    EXPECT_NE(s.text.find("b.math(\"MINIMUM\", b.math(\"MAXIMUM\", i, 0.0), n - 1.0)"),
+              std::string::npos);
+    // Packed into the .blend on --save.
+    EXPECT_NE(s.text.find("image.pack()"), std::string::npos);
+}
+
+TEST(BlenderExport, TexturesAreWrittenBesideTheScript) {
+    TempDir dir;
+    GltfDoc d;
+    d.meshes = {makeUvSphere(1, 10, 6)};
+    d.nodes = {{"Ball", 0, "Ball", {0.8f, 0.4f, 0.2f, 1}}};
+    writeGltf(dir / "s.gltf", d, GltfContainer::Embedded);
+    Diagnostics diag;
+    Scene sc = loadGltfScene(dir / "s.gltf", {}, diag);
+    auto mats = bindMaterials(sc, {}, diag);
+    sc.images.push_back({"embedded", "", "image/png", "PNG bytes"});
+    TextureRef tex;
+    tex.gltfImage = 0;
+    mats[0].mainTex = tex;
+    writeBlenderSceneFile(dir / "out.py", sc, mats, {});
+    EXPECT_EQ(readTextFile(dir / "out_tex0.png"), "PNG bytes");
+    EXPECT_EQ(blenderScriptData(readTextFile(dir / "out.py"))["materials"][0]["albedo"]["image"],
+              "out_tex0.png");
 }
