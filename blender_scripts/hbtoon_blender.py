@@ -11,6 +11,10 @@
 # feeds an Emission shader. Received shadows come from EEVEE itself: Shader to RGB of a
 # white Diffuse BSDF under the sun reads (N.L / pi) x shadow, which gives the shadow factor.
 # Colour management is "Raw": the written numbers are the model's (Unity's Gamma space).
+# An albedo texture (_MainTex) is read from the mesh's TEXCOORD_n UV map by Image Texture
+# nodes (Non-Color), bilinear between texel centres and wrapped per axis in node math,
+# feeding the group's _MainTex input, which multiplies _Color in the lit/shadowed diffuse
+# term only.
 
 import base64
 import json
@@ -145,6 +149,8 @@ def hbtoon_group():
             new_input(g, "NodeSocketColor", name, default, description=desc)
         else:
             new_input(g, "NodeSocketFloat", name, float(default), lo, hi, desc)
+    new_input(g, "NodeSocketColor", "_MainTex", (1, 1, 1, 1),
+              description="Albedo texture colour: multiplies _Color in the lit/shadowed diffuse term")
     new_input(g, "NodeSocketVector", "Light Direction", (0.0, 0.0, 1.0),
               description="Unit vector towards the sun, world space (set from the scene's sun)")
     new_input(g, "NodeSocketColor", "Light Color", (1, 1, 1, 1),
@@ -203,16 +209,94 @@ def hbtoon_group():
                       b.math("SUBTRACT", 1.0, b.vmath("DOT_PRODUCT", V, N)))
     ri = b.math("MULTIPLY", b.math("MULTIPLY", ri, li), i["_RimIntensity"])
 
-    # final = colour (x light when _EnableShadows) + specular + rim + ambient
+    # final = albedo (x light when _EnableShadows) + specular + rim + ambient, where
+    # albedo = _Color x _MainTex
+    albedo = b.vmath("MULTIPLY", i["_Color"], i["_MainTex"])
     light = b.vmath("SCALE", i["Light Color"], scale=li)
-    lit_color = b.vmath("MULTIPLY", i["_Color"], light)
-    final = b.mix_rgb("MIX", i["_EnableShadows"], i["_Color"], lit_color)
+    lit_color = b.vmath("MULTIPLY", albedo, light)
+    final = b.mix_rgb("MIX", i["_EnableShadows"], albedo, lit_color)
     final = b.vmath("ADD", final, b.vmath("SCALE", i["_SpecularColor"],
                                            scale=b.math("MULTIPLY", si, i["_EnableSpecularLight"])))
     final = b.vmath("ADD", final, b.vmath("SCALE", i["_RimColor"], scale=b.math("MULTIPLY", ri, i["_EnableRimlight"])))
     final = b.vmath("ADD", final, i["_AmbientColor"])
     b.feed(out.inputs["Color"], final)
     return g
+
+
+def script_dir():
+    """The folder of the script toonkit wrote (its textures lie beside it)."""
+    path = globals().get("__file__") or ""
+    return os.path.dirname(os.path.abspath(path)) if path else os.getcwd()
+
+
+def load_texture(albedo):
+    """The image beside the script, its stored values kept: no colour transform (Non-Color),
+    alpha ignored (so fully transparent texels keep their colour), packed on --save."""
+    path = os.path.join(script_dir(), albedo["image"])
+    image = bpy.data.images.load(path, check_existing=True)
+    image.colorspace_settings.name = "Non-Color"
+    image.alpha_mode = "NONE"
+    return image
+
+
+def wrap_texel(b, i, mode, n):
+    """Texel index i (a float holding an integer) wrapped as glTF samples it, n texels along
+    the axis: repeat modulo n, clamp to edge into [0, n - 1], mirrored repeat modulo 2n and
+    folded back (Blender's glTF importer mirrors with a PINGPONG node on the uv instead)."""
+    if mode == "clamp":
+        return b.math("MINIMUM", b.math("MAXIMUM", i, 0.0), n - 1.0)
+    w = b.node("ShaderNodeMath", operation="WRAP")
+    b.feed(w.inputs[0], i)
+    w.inputs[1].default_value = float(2 * n if mode == "mirror" else n)
+    w.inputs[2].default_value = 0.0
+    if mode == "mirror":
+        return b.math("MINIMUM", w.outputs[0], b.math("SUBTRACT", 2.0 * n - 1.0, w.outputs[0]))
+    return w.outputs[0]
+
+
+def texel_sample(b, image, s_index, t_index, width, height):
+    """The one texel (s_index, t_index) (glTF's rows, from the top): a Closest lookup at its
+    centre, which EEVEE neither filters nor mipmaps."""
+    comb = b.node("ShaderNodeCombineXYZ")
+    b.feed(comb.inputs["X"], b.math("DIVIDE", b.math("ADD", s_index, 0.5), float(width)))
+    b.feed(comb.inputs["Y"],
+           b.math("SUBTRACT", 1.0, b.math("DIVIDE", b.math("ADD", t_index, 0.5), float(height))))
+    tex = b.node("ShaderNodeTexImage", interpolation="Closest", projection="FLAT",
+                 extension="EXTEND")
+    tex.image = image
+    tex.label = "_MainTex"
+    b.feed(tex.inputs["Vector"], comb.outputs["Vector"])
+    return tex.outputs["Color"]
+
+
+def albedo_nodes(b, albedo):
+    """UV Map -> glTF uv (V = 1 - Blender's V) -> toonkit's textureFromMeshUv affine ->
+    bilinear between texel centres, as the model samples: the four neighbouring texels, each
+    index wrapped per axis, read at their centres with Closest interpolation and mixed by the
+    fractions. (EEVEE's own Linear interpolation mipmaps where a texel is smaller than a
+    pixel, and Blender 3.4 has no preference against it: 22/255 mean off on a minified
+    texture.)"""
+    image = load_texture(albedo)
+    uv = b.node("ShaderNodeUVMap", uv_map=albedo["uv_map"])
+    sep = b.node("ShaderNodeSeparateXYZ")
+    b.feed(sep.inputs["Vector"], uv.outputs["UV"])
+    u = sep.outputs["X"]
+    v = b.math("SUBTRACT", 1.0, sep.outputs["Y"])
+    m = albedo["matrix"]  # columns (m0, m1), (m2, m3), (m4, m5): s = m0 u + m2 v + m4
+    s = b.math("ADD", b.math("ADD", b.math("MULTIPLY", u, m[0]), b.math("MULTIPLY", v, m[2])), m[4])
+    t = b.math("ADD", b.math("ADD", b.math("MULTIPLY", u, m[1]), b.math("MULTIPLY", v, m[3])), m[5])
+    width, height = image.size
+    wrap_s, wrap_t = albedo["wrap"]
+    # texel coordinates whose integers are texel centres: x = s W - 1/2
+    x = b.math("SUBTRACT", b.math("MULTIPLY", s, float(width)), 0.5)
+    y = b.math("SUBTRACT", b.math("MULTIPLY", t, float(height)), 0.5)
+    x0, y0 = b.math("FLOOR", x), b.math("FLOOR", y)
+    fx, fy = b.math("SUBTRACT", x, x0), b.math("SUBTRACT", y, y0)
+    xs = [wrap_texel(b, x0, wrap_s, width), wrap_texel(b, b.math("ADD", x0, 1.0), wrap_s, width)]
+    ys = [wrap_texel(b, y0, wrap_t, height), wrap_texel(b, b.math("ADD", y0, 1.0), wrap_t, height)]
+    rows = [b.mix_rgb("MIX", fx, texel_sample(b, image, xs[0], yj, width, height),
+                      texel_sample(b, image, xs[1], yj, width, height)) for yj in ys]
+    return b.mix_rgb("MIX", fy, rows[0], rows[1])
 
 
 def hbtoon_material(spec, light_dir, light_color):
@@ -234,6 +318,8 @@ def hbtoon_material(spec, light_dir, light_color):
         if kind == "color":
             value = tuple(value) + (1.0,) * (4 - len(value))
         grp.inputs[pname].default_value = value
+    if spec.get("albedo"):
+        b.feed(grp.inputs["_MainTex"], albedo_nodes(b, spec["albedo"]))
     grp.inputs["Light Direction"].default_value = light_dir
     grp.inputs["Light Color"].default_value = tuple(light_color) + (1.0,)
     emission = b.node("ShaderNodeEmission")
@@ -400,9 +486,26 @@ def build_mesh(name, positions, normals, indices, flip=False):
     return mesh
 
 
+def add_uv_layers(mesh, indices, uv_sets):
+    """Each TEXCOORD_n as the UV map "TEXCOORD_n", per face corner (each triangle's corners in
+    the order of `indices`), V turned to Blender's (origin bottom-left): 1 - glTF's V."""
+    for n, flat in enumerate(uv_sets):
+        layer = mesh.uv_layers.new(name="TEXCOORD_%d" % n)
+        if not flat:
+            continue
+        loops = [0.0] * (2 * len(indices))
+        for k, i in enumerate(indices):
+            loops[2 * k] = flat[2 * i]
+            loops[2 * k + 1] = 1.0 - flat[2 * i + 1]
+        layer.data.foreach_set("uv", loops)
+
+
 def setup_render(data):
     scene = bpy.context.scene
     scene.render.engine = "BLENDER_EEVEE"
+    # No anisotropic filtering (a user preference, which GPU textures are made with); the
+    # albedo's texels are read with Closest anyway (albedo_nodes).
+    bpy.context.preferences.system.anisotropic_filter = "FILTER_0"
     scene.render.resolution_x = data["width"]
     scene.render.resolution_y = data["height"]
     scene.render.resolution_percentage = 100
@@ -495,6 +598,7 @@ def build_scene(data):
     materials = [hbtoon_material(m, L, light_color) for m in data["materials"]]
     for o in data["objects"]:
         mesh = build_mesh(id_name(o["name"]), o["positions"], o["normals"], o["indices"])
+        add_uv_layers(mesh, o["indices"], o.get("uvs", []))
         mesh.materials.append(materials[o["material"]])
         obj = set_name(bpy.data.objects.new(id_name(o["name"]), mesh), o["name"])
         scene.collection.objects.link(obj)
@@ -559,6 +663,9 @@ def main(data):
     else:
         build_library(data)
     if args["save"]:
+        for image in bpy.data.images:
+            if image.source == "FILE" and not image.packed_file:
+                image.pack()  # the .blend carries its textures
         bpy.ops.wm.save_as_mainfile(filepath=os.path.abspath(args["save"]))
         print("toonkit: saved", args["save"])
     if args["image"]:

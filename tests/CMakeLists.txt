@@ -235,6 +235,36 @@ add_test(NAME cli.convert_copies_textures COMMAND sh -c "rm -rf '${CLI_OUT}/conv
   grep -q '\"path\": \"../textures/checker.png\"' '${CLI_OUT}/conv16/json/CheckerToon.json' && \
   '$<TARGET_FILE:toonkit>' render '${SG}' --material '${CLI_OUT}/conv16/json/CheckerToon.json' \
     --width 32 --height 24 -o '${CLI_OUT}/conv16/r.png'")
+# --- issue #16: albedo textures, all three renderers agreeing -------------------------------
+# Scenes written by e2e/gen_textured.cpp: every wrap mode with uv outside [0, 1] (external,
+# data-URI and bufferView images), KHR_texture_transform on a second uv set, shadows, outlines,
+# specular and rim (textured_toon.json's _Color times the glTF texture). Blender at <= 256 px.
+add_executable(toonkit_gen_textured_scenes e2e/gen_textured.cpp)
+target_link_libraries(toonkit_gen_textured_scenes PRIVATE toonkit_core)
+set(TEXTURED ${CMAKE_CURRENT_BINARY_DIR}/textured)
+add_test(NAME textured.generate COMMAND toonkit_gen_textured_scenes ${TEXTURED})
+set_tests_properties(textured.generate PROPERTIES FIXTURES_SETUP textured)
+set(SCENE_TEX_WRAPS ${TEXTURED}/textured_wraps.gltf --material MirrorBall=${MATS}/textured_toon.json
+  --material Ground=${MATS}/textured_ground.json)
+set(SCENE_TEX_TRANSFORM ${TEXTURED}/textured_transform.gltf --material Ball=${MATS}/textured_toon.json
+  --material Ground=${MATS}/textured_ground.json)
+toonkit_external(pov textured_wraps ${SCENE_TEX_WRAPS} --width 320 --height 240)
+toonkit_external(blender textured_wraps ${SCENE_TEX_WRAPS} --width 192 --height 144)
+toonkit_external(pov textured_transform ${SCENE_TEX_TRANSFORM} --width 320 --height 240)
+toonkit_external(blender textured_transform ${SCENE_TEX_TRANSFORM} --width 192 --height 144)
+set(SCENE_TEX_MINIFIED ${TEXTURED}/textured_minified.gltf --material Ball=${MATS}/textured_toon.json
+  --material Ground=${MATS}/textured_ground.json)
+toonkit_external(pov textured_minified ${SCENE_TEX_MINIFIED} --width 160 --height 120)
+toonkit_external(blender textured_minified ${SCENE_TEX_MINIFIED} --width 96 --height 72)
+# The saved .blend carries its textures: it renders with the files beside the script gone.
+add_test(NAME blender.saved_blend_textured
+  COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/e2e/blender_blend.sh $<TARGET_FILE:toonkit>
+          ${CMAKE_CURRENT_BINARY_DIR}/blender/blend_textured ${CMAKE_CURRENT_SOURCE_DIR}/e2e/check_blend.py --
+          ${SCENE_TEX_WRAPS})
+set_tests_properties(blender.saved_blend_textured PROPERTIES SKIP_RETURN_CODE 77 TIMEOUT 300)
+set_tests_properties(pov.textured_wraps blender.textured_wraps pov.textured_transform
+  blender.textured_transform pov.textured_minified blender.textured_minified
+  blender.saved_blend_textured PROPERTIES FIXTURES_REQUIRED textured)
 toonkit_cli(required_extension_named 1 "requires_meshopt.gltf: the file requires the extension EXT_meshopt_compression"
   ${CLI_OUT}/e.png render ${BAD}/requires_meshopt.gltf -o ${CLI_OUT}/e.png)
 toonkit_cli(points_only_named 1 "no triangle meshes to draw .1 primitive of points or lines, which toonkit does not draw: 'dots'"
