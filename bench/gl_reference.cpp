@@ -50,14 +50,22 @@ Options parseOptions(int argc, char** argv) {
             if (i + 1 >= argc) usageError(a + " needs a value");
             return argv[++i];
         };
-        if (a == "--material") o.materials.push_back(value());
-        else if (a == "--width") o.width = std::stoi(value());
-        else if (a == "--height") o.height = std::stoi(value());
-        else if (a == "--shadow-map-size") o.shadowMapSize = std::stoi(value());
-        else if (a == "--frames") o.frames = std::stoi(value());
-        else if (a == "--png") o.png = value();
-        else if (o.scene.empty() && a[0] != '-') o.scene = a;
-        else usageError("unknown argument '" + a + "'");
+        if (a == "--material")
+            o.materials.push_back(value());
+        else if (a == "--width")
+            o.width = std::stoi(value());
+        else if (a == "--height")
+            o.height = std::stoi(value());
+        else if (a == "--shadow-map-size")
+            o.shadowMapSize = std::stoi(value());
+        else if (a == "--frames")
+            o.frames = std::stoi(value());
+        else if (a == "--png")
+            o.png = value();
+        else if (o.scene.empty() && a[0] != '-')
+            o.scene = a;
+        else
+            usageError("unknown argument '" + a + "'");
     }
     if (o.scene.empty()) usageError("usage: toonkit_gl_reference SCENE [options]");
     if (o.width < 1 || o.height < 1 || o.frames < 1 || o.shadowMapSize < 16)
@@ -277,8 +285,12 @@ GLint at(GLuint p, const char* name) { return glGetUniformLocation(p, name); }
 void uniform(GLuint p, const char* name, const glm::mat4& m) {
     glUniformMatrix4fv(at(p, name), 1, GL_FALSE, &m[0][0]);
 }
-void uniform(GLuint p, const char* name, const glm::vec4& v) { glUniform4fv(at(p, name), 1, &v[0]); }
-void uniform(GLuint p, const char* name, const glm::vec3& v) { glUniform3fv(at(p, name), 1, &v[0]); }
+void uniform(GLuint p, const char* name, const glm::vec4& v) {
+    glUniform4fv(at(p, name), 1, &v[0]);
+}
+void uniform(GLuint p, const char* name, const glm::vec3& v) {
+    glUniform3fv(at(p, name), 1, &v[0]);
+}
 void uniform(GLuint p, const char* name, float v) { glUniform1f(at(p, name), v); }
 
 // One frame: the three passes.

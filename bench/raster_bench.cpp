@@ -26,7 +26,7 @@ MeshInstance instance(const MeshData& d, int slot, glm::mat4 m, const std::strin
     i.indices = d.indices;
     i.worldFromObject = m;
     i.closed = isClosedSurface(i.objectPositions, i.indices);  // as the glTF loader finds them
-    if (!i.closed) i.seamEdges = seamEdges(i.objectPositions, i.indices, i.triangleCount() / 4);
+    if (!i.closed) i.shadowIndices = shadowIndices(i.objectPositions, i.indices);
     i.clusters = buildTriangleClusters(i.objectPositions, i.indices);
     return i;
 }
@@ -190,14 +190,12 @@ void BM_ShadowPass2048(benchmark::State& state) {
         draws.push_back({m.objectPositions,
                          f.lightClipFromWorld * m.worldFromObject,
                          {},
-                         m.indices,
-                         m.closed || !m.seamEdges.empty() ? Cull::Back : Cull::None,
+                         m.shadowIndices.empty() ? std::span<const uint32_t>(m.indices)
+                                                 : std::span<const uint32_t>(m.shadowIndices),
+                         m.closed || !m.shadowIndices.empty() ? Cull::Back : Cull::None,
                          false,
                          0,
-                         m.clusters,
-                         nullptr,
-                         0,
-                         m.seamEdges});  // as the renderer draws it
+                         m.clusters});  // as the renderer draws it
     DepthTarget target;
     for (auto _ : state) {
         target.reset(2048, 2048, false);

@@ -256,6 +256,13 @@ set(SCENE_TEX_MINIFIED ${TEXTURED}/textured_minified.gltf --material Ball=${MATS
   --material Ground=${MATS}/textured_ground.json)
 toonkit_external(pov textured_minified ${SCENE_TEX_MINIFIED} --width 160 --height 120)
 toonkit_external(blender textured_minified ${SCENE_TEX_MINIFIED} --width 96 --height 72)
+# A Unity project's material: _MainTex by guid through the .meta files, tiling and offset,
+# mirror (wrapU 2) and clamp (wrapV 1) from the texture's importer, with outline and shadows.
+set(SCENE_TEX_UNITY ${TEXTURED}/textured_transform.gltf
+  --material Ball=${CMAKE_CURRENT_SOURCE_DIR}/data/unity_project/Assets/Materials/x.mat
+  --material Ground=${MATS}/textured_ground.json)
+toonkit_external(pov textured_unity ${SCENE_TEX_UNITY} --width 320 --height 240)
+toonkit_external(blender textured_unity ${SCENE_TEX_UNITY} --width 192 --height 144)
 # The saved .blend carries its textures: it renders with the files beside the script gone.
 add_test(NAME blender.saved_blend_textured
   COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/e2e/blender_blend.sh $<TARGET_FILE:toonkit>
@@ -264,7 +271,7 @@ add_test(NAME blender.saved_blend_textured
 set_tests_properties(blender.saved_blend_textured PROPERTIES SKIP_RETURN_CODE 77 TIMEOUT 300)
 set_tests_properties(pov.textured_wraps blender.textured_wraps pov.textured_transform
   blender.textured_transform pov.textured_minified blender.textured_minified
-  blender.saved_blend_textured PROPERTIES FIXTURES_REQUIRED textured)
+  pov.textured_unity blender.textured_unity blender.saved_blend_textured PROPERTIES FIXTURES_REQUIRED textured)
 toonkit_cli(required_extension_named 1 "requires_meshopt.gltf: the file requires the extension EXT_meshopt_compression"
   ${CLI_OUT}/e.png render ${BAD}/requires_meshopt.gltf -o ${CLI_OUT}/e.png)
 toonkit_cli(points_only_named 1 "no triangle meshes to draw .1 primitive of points or lines, which toonkit does not draw: 'dots'"

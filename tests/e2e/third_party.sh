@@ -7,11 +7,13 @@
 #    not black (tests/e2e/png_coverage.py);
 #  - the two broken files (BoxWithInfinites, IndexOutOfRange) exit 1 with one line on stderr
 #    naming the file, and write nothing;
-#  - the features toonkit does not use are named in a warning (textures, KHR_materials_*),
-#    points and lines are either refused by name or warned about;
+#  - the features toonkit does not use are named in a warning (textures other than the base
+#    colour, KHR_materials_*), points and lines are either refused by name or warned about;
+#  - base colour textures are used (issue #16): the picture has the texture's colours, and
+#    a sampler's wrap mode changes it;
 #  - real behaviour: morph animation, mesh weights, skinning animation and the orthographic
-#    camera change the picture (toonkit diff exits 1, FAILURE), and the three containers of
-#    BoxTextured (.gltf + .bin + .png, .glb, data URIs) render the same (toonkit diff PASS).
+#    camera change the picture (toonkit diff exits 1, FAILURE), and BoxTextured's .glb and
+#    data-URI copies render the same (toonkit diff PASS).
 set -u
 toonkit=$1 data=$2 out=$3
 here=$(cd "$(dirname "$0")" && pwd)
@@ -44,6 +46,15 @@ good() {
       "awk -v c=$c 'BEGIN { exit !(c >= 0.01 && c <= 0.95) }'"
     check "$name: the object is not black ($cov)" "awk -v l=$l 'BEGIN { exit !(l > 40) }'"
   fi
+}
+# textured NAME: the render has the many colours of a texture (an untextured toon object
+# has a few flat bands)
+textured() {
+  local cov d
+  cov=$(python3 "$here/png_coverage.py" "$out/$1.png")
+  d=${cov##*distinct=}; d=${d%% *}
+  check "$1: textured, over 20 distinct colours ($cov)" "[[ $d -gt 20 ]]"
+  check "$1: no warning that its base colour texture is unused" "! grep -qi 'baseColorTexture.*not used\|textures are not used:.*baseColor' '$out/$1.err'"
 }
 # bad NAME FILE: exit 1, one line naming the file, nothing written
 bad() {
@@ -85,7 +96,7 @@ differ simplemorph simplemorph_t1 "SimpleMorph --time 1 vs its stored weights"
 # Mesh weights [0.5] on two primitives, and a texture (Khronos MorphPrimitivesTest): the same
 # file with weights [0] (written here) must look different.
 good morphprims MorphPrimitivesTest/MorphPrimitivesTest.gltf
-warns morphprims 'texture' "textures"
+textured morphprims
 mkdir -p "$out/flat_morph"
 python3 -c 'import json, sys
 g = json.load(open(sys.argv[1]))
@@ -107,20 +118,23 @@ good cylinder_t0 blender_io_skinned_cylinder/03_skinned_cylinder.gltf --time 0
 good cylinder_t1 blender_io_skinned_cylinder/03_skinned_cylinder.gltf --time 1
 differ cylinder_t0 cylinder_t1 "03_skinned_cylinder --time 0 vs --time 1"
 
-# Textures in three containers (Khronos BoxTextured): warned about, and the same picture.
+# Textures in three containers (Khronos BoxTextured): used in each. The .glb (bufferView
+# image) and data-URI copies have the same sampler and must agree; the .gltf's own sampler is
+# mirrored repeat × clamp, where the others repeat, and its uv leave [0, 1]: it must differ.
 good box BoxTextured/BoxTextured.gltf
 good box_glb BoxTextured-Binary/BoxTextured.glb
 good box_embedded BoxTextured-Embedded/BoxTextured.gltf
-for n in box box_glb box_embedded; do warns $n 'texture' "textures"; done
-same box box_glb "BoxTextured .gltf vs .glb"
-same box box_embedded "BoxTextured .gltf vs data URIs"
+for n in box box_glb box_embedded; do textured $n; done
+same box_glb box_embedded "BoxTextured .glb vs data URIs"
+differ box box_glb "BoxTextured mirrored-repeat sampler vs repeat"
 
 # A material extension and textures (Khronos ClearCoatTest).
 good clearcoat ClearCoatTest/ClearCoatTest.gltf
 warns clearcoat 'KHR_materials_clearcoat' "KHR_materials_clearcoat"
-warns clearcoat 'texture' "textures"
+warns clearcoat 'normal, occlusion, emissive and metallicRoughness textures are not used' "unused textures"
+warns clearcoat 'alphaMode MASK and BLEND' "alphaMode BLEND"
 check "clearcoat: each unused feature is warned about once" \
-  "[[ \$(grep -c 'KHR_materials_clearcoat' '$out/clearcoat.err') == 1 && \$(grep -ci 'warning:.*texture' '$out/clearcoat.err') == 1 ]]"
+  "[[ \$(grep -c 'KHR_materials_clearcoat' '$out/clearcoat.err') == 1 && \$(grep -ci 'warning:.*textures are not used' '$out/clearcoat.err') == 1 ]]"
 
 # Perspective and orthographic cameras (Khronos Cameras, as assimp keeps it).
 good cam0 Cameras/Cameras.gltf --camera 0

@@ -297,8 +297,7 @@ TEST(BlenderExport, AlbedoNodesSampleAsTheModelDoes) {
         << "texel centres at (i + 0.5) / width";
     // Texel-index wraps: repeat and mirror modulo n and 2n, clamp into [0, n - 1].
     EXPECT_NE(s.text.find("float(2 * n if mode == \"mirror\" else n)"), std::string::npos);
-    EXPECT_NE(s.text.find("b.math(\"SUBTRACT\", 2.0 * n - 1.0, w.outputs[0])"),
-              std::string::npos);
+    EXPECT_NE(s.text.find("b.math(\"SUBTRACT\", 2.0 * n - 1.0, w.outputs[0])"), std::string::npos);
     EXPECT_NE(s.text.find("b.math(\"MINIMUM\", b.math(\"MAXIMUM\", i, 0.0), n - 1.0)"),
               std::string::npos);
     // Packed into the .blend on --save.

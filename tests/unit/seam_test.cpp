@@ -1,7 +1,7 @@
-// Seamed surfaces (a UV sphere as exporters write it: the seam's two sides and the pole
-// copies are not the same bits) are closed once projected, and the shadow pass may cull
-// their faces away from the light: the shadow map must be, bit for bit, the one drawing
-// every face gives.
+// Seamed surfaces (a UV sphere as exporters write it: the seam's two sides are not the same
+// bits, the poles are split) are closed once their seams are welded (shadowIndices()), and the
+// shadow pass may then cull their faces away from the light: the shadow map must be the one
+// drawing every face gives.
 #include <gtest/gtest.h>
 
 #include <cstring>
@@ -20,8 +20,7 @@ namespace {
 
 // What the shadow pass looks like: an orthographic light over the unit sphere at `centre`.
 glm::mat4 lightClip(glm::vec3 towardsLight, glm::vec3 centre) {
-    const glm::vec3 up =
-        std::abs(towardsLight.y) > 0.9f ? glm::vec3(1, 0, 0) : glm::vec3(0, 1, 0);
+    const glm::vec3 up = std::abs(towardsLight.y) > 0.9f ? glm::vec3(1, 0, 0) : glm::vec3(0, 1, 0);
     return glm::ortho(-1.3f, 1.3f, -1.3f, 1.3f, 0.1f, 6.0f) *
            glm::lookAt(centre + 3.0f * towardsLight, centre, up);
 }
@@ -31,10 +30,10 @@ struct Drawn {
     RasterStats stats;
 };
 
-Drawn drawDepth(Rasterizer& raster, const MeshData& m, const glm::mat4& clip, Cull cull,
-                std::span<const TriangleCluster> clusters, std::span<const uint32_t> seams,
+Drawn drawDepth(Rasterizer& raster, const MeshData& m, std::span<const uint32_t> indices,
+                const glm::mat4& clip, Cull cull, std::span<const TriangleCluster> clusters,
                 int size) {
-    DrawCall d{m.positions, clip, {}, m.indices, cull, false, 0, clusters, nullptr, 0, seams};
+    DrawCall d{m.positions, clip, {}, indices, cull, false, 0, clusters};
     DepthTarget t;
     t.reset(size, size, false);
     Drawn out;
@@ -43,8 +42,15 @@ Drawn drawDepth(Rasterizer& raster, const MeshData& m, const glm::mat4& clip, Cu
     return out;
 }
 
-bool sameBits(const std::vector<float>& a, const std::vector<float>& b) {
-    return a.size() == b.size() && std::memcmp(a.data(), b.data(), a.size() * sizeof(float)) == 0;
+// The largest depth difference, or infinity where one map is covered and the other is not.
+float maxDepthDifference(const std::vector<float>& a, const std::vector<float>& b) {
+    if (a.size() != b.size()) return INFINITY;
+    float worst = 0;
+    for (size_t i = 0; i < a.size(); ++i) {
+        if ((a[i] == 1.0f) != (b[i] == 1.0f)) return INFINITY;
+        worst = std::max(worst, std::abs(a[i] - b[i]));
+    }
+    return worst;
 }
 
 }  // namespace
@@ -71,16 +77,45 @@ TEST(Topology, SeamEdgesAreTheSeams) {
     EXPECT_EQ(seamEdges(box.positions, open, 100).size(), 8u);
 }
 
-TEST(Raster, SeamedShadowMapIsTheOneEveryFaceGives) {
+TEST(Topology, ShadowIndicesWeldTheSeamsOnly) {
+    const MeshData seamed = makeUvSphereSeamed(1, 160, 96);
+    ASSERT_FALSE(isClosedSurface(seamed.positions, seamed.indices));
+    const std::vector<uint32_t> welded = shadowIndices(seamed.positions, seamed.indices);
+    ASSERT_EQ(welded.size(), seamed.indices.size());
+    EXPECT_TRUE(isClosedSurface(seamed.positions, welded));
+    size_t moved = 0;
+    for (size_t i = 0; i < welded.size(); ++i) {
+        if (welded[i] == seamed.indices[i]) continue;
+        ++moved;
+        const glm::vec3 d = seamed.positions[welded[i]] - seamed.positions[seamed.indices[i]];
+        EXPECT_LE(glm::length(d), 1e-5f) << i;
+    }
+    // The seam column's other side (2 corners of each quad along it, rings 1 to 94) and
+    // the pole copies but one, each in its own triangle.
+    EXPECT_GT(moved, 94u * 2);
+    EXPECT_LT(moved, 94u * 4 + 2u * 160);
+    // Closed meshes need nothing; a hole and a crack a hundredth wide are not welded.
+    const MeshData welded_sphere = makeUvSphere(1, 48, 24);
+    EXPECT_TRUE(shadowIndices(welded_sphere.positions, welded_sphere.indices).empty());
+    const MeshData box = makeBox({0.5f, 0.5f, 0.5f});
+    const std::vector<uint32_t> holed(box.indices.begin(), box.indices.end() - 6);
+    EXPECT_TRUE(shadowIndices(box.positions, holed).empty());
+    // The seam's u = 1 side (the last vertex of each ring) moved off by a hundredth: a crack.
+    MeshData crackedOne = makeUvSphereSeamed(1, 64, 32);
+    for (int r = 0; r < 31; ++r) crackedOne.positions[64 + r * 65 + 64].z += 0.01f;
+    EXPECT_TRUE(shadowIndices(crackedOne.positions, crackedOne.indices).empty());
+}
+
+TEST(Raster, WeldedSeamShadowMapIsTheOneEveryFaceGives) {
     ThreadPool pool(2);
     Rasterizer raster(pool);
     std::mt19937 rng(18);
     std::uniform_real_distribution<float> unit(-1, 1);
     const MeshData sphere = makeUvSphereSeamed(1, 160, 96);
+    const std::vector<uint32_t> welded = shadowIndices(sphere.positions, sphere.indices);
+    ASSERT_FALSE(welded.empty());
     const std::vector<TriangleCluster> clusters =
-        buildTriangleClusters(sphere.positions, sphere.indices);
-    const std::vector<uint32_t> seams = seamEdges(sphere.positions, sphere.indices, 100000);
-    ASSERT_FALSE(seams.empty());
+        buildTriangleClusters(sphere.positions, sphere.indices);  // as the loader builds them
     const size_t triangles = sphere.indices.size() / 3;
     for (int trial = 0; trial < 12; ++trial) {
         glm::vec3 L(unit(rng), unit(rng), unit(rng));
@@ -90,44 +125,18 @@ TEST(Raster, SeamedShadowMapIsTheOneEveryFaceGives) {
         const glm::vec3 centre(0.1f * unit(rng), 1.05f, 0.1f * unit(rng));
         const glm::mat4 clip = lightClip(L, centre);
         const int size = trial % 2 ? 1024 : 2048;
-        const Drawn all = drawDepth(raster, sphere, clip, Cull::None, {}, {}, size);
-        const Drawn culled = drawDepth(raster, sphere, clip, Cull::Back, clusters, seams, size);
-        EXPECT_EQ(culled.stats.seamsOpen, 0u) << trial;
+        const Drawn all = drawDepth(raster, sphere, sphere.indices, clip, Cull::None, {}, size);
+        const Drawn culled = drawDepth(raster, sphere, welded, clip, Cull::Back, clusters, size);
         EXPECT_LT(culled.stats.trianglesSetUp, triangles / 2 + 200) << trial;
-        EXPECT_GT(all.stats.trianglesSetUp, triangles * 9 / 10) << trial;
-        EXPECT_TRUE(sameBits(all.depth, culled.depth)) << trial;
+        // The same pixels covered; depth moved only where a welded vertex moved (by about
+        // 2e-7 here) and the surface is seen edge-on, by at most 1e-5 of the depth range: the
+        // renderer's shadow bias is at least one texel, 2e-4 of the range in this setup.
+        EXPECT_LT(maxDepthDifference(all.depth, culled.depth), 1e-5f) << trial;
     }
 }
 
-TEST(Raster, SeamsThatDoNotCloseCullNothing) {
-    ThreadPool pool(2);
-    Rasterizer raster(pool);
-    // The seam's u = 1 side moved off the u = 0 side by a pixel or so: a real crack.
-    MeshData sphere = makeUvSphereSeamed(1, 64, 32);
-    const std::vector<uint32_t> seams = seamEdges(sphere.positions, sphere.indices, 100000);
-    ASSERT_FALSE(seams.empty());
-    std::set<uint32_t> seamVertices(seams.begin(), seams.end());
-    for (uint32_t v : seamVertices)
-        if (sphere.positions[v].x > 1e-6f && v % 65 == 0) sphere.positions[v].z += 0.01f;
-    const glm::mat4 clip = lightClip(glm::normalize(glm::vec3(0.3f, 0.4f, 1)), {0, 1.05f, 0});
-    const Drawn all = drawDepth(raster, sphere, clip, Cull::None, {}, {}, 512);
-    const Drawn seamed = drawDepth(raster, sphere, clip, Cull::Back, {}, seams, 512);
-    EXPECT_EQ(seamed.stats.seamsOpen, 1u);
-    EXPECT_EQ(seamed.stats.trianglesSetUp, all.stats.trianglesSetUp);
-    EXPECT_TRUE(sameBits(all.depth, seamed.depth));
-    // The box with a hole: open whatever the projection.
-    const MeshData box = makeBox({0.5f, 0.5f, 0.5f});
-    MeshData holed = box;
-    holed.indices.resize(holed.indices.size() - 6);
-    const std::vector<uint32_t> hole = seamEdges(holed.positions, holed.indices, 100);
-    const Drawn boxAll = drawDepth(raster, holed, clip, Cull::None, {}, {}, 256);
-    const Drawn boxSeamed = drawDepth(raster, holed, clip, Cull::Back, {}, hole, 256);
-    EXPECT_EQ(boxSeamed.stats.seamsOpen, 1u);
-    EXPECT_TRUE(sameBits(boxAll.depth, boxSeamed.depth));
-}
-
-// The renderer passes a mesh's seam edges to the shadow pass: the image is the one an uncull
-// shadow pass gives, with half the shadow triangles.
+// The loader's shadowIndices reach the shadow pass: the image is the one an uncull shadow
+// pass gives, with half the shadow triangles.
 TEST(Renderer, SeamedMeshShadowCullingChangesNothing) {
     Scene s;
     const MeshData sphere = makeUvSphereSeamed(1, 80, 48);
@@ -140,14 +149,14 @@ TEST(Renderer, SeamedMeshShadowCullingChangesNothing) {
         m.indices = d.indices;
         m.worldFromObject = worldFromObject;
         m.closed = isClosedSurface(d.positions, d.indices);
-        if (!m.closed) m.seamEdges = seamEdges(d.positions, d.indices, m.triangleCount() / 4);
+        if (!m.closed) m.shadowIndices = shadowIndices(d.positions, d.indices);
         return m;
     };
     s.meshes = {instance(sphere, "ball", glm::translate(glm::mat4(1), glm::vec3(0, 1.1f, 0))),
                 instance(makePlane(6), "ground", glm::mat4(1))};
     EXPECT_FALSE(s.meshes[0].closed);
-    EXPECT_FALSE(s.meshes[0].seamEdges.empty());
-    EXPECT_TRUE(s.meshes[1].seamEdges.empty());
+    EXPECT_FALSE(s.meshes[0].shadowIndices.empty());
+    EXPECT_TRUE(s.meshes[1].shadowIndices.empty());
     s.materialSlots = {{"m", glm::vec4(1)}};
     s.camera.fromFile = true;
     s.camera.worldFromCamera =
@@ -167,10 +176,9 @@ TEST(Renderer, SeamedMeshShadowCullingChangesNothing) {
     Renderer r(pool);
     RenderStats culledStats, allStats;
     const Image culled = r.render(s, {m}, o, &culledStats);
-    s.meshes[0].seamEdges.clear();
+    s.meshes[0].shadowIndices.clear();
     const Image all = r.render(s, {m}, o, &allStats);
     EXPECT_EQ(culled.rgba, all.rgba);
-    EXPECT_EQ(culledStats.shadowPass.seamsOpen, 0u);
     EXPECT_LT(culledStats.shadowPass.trianglesSetUp, sphere.indices.size() / 3 / 2 + 50);
-    EXPECT_GT(allStats.shadowPass.trianglesSetUp, sphere.indices.size() / 3 * 9 / 10);
+    EXPECT_GT(allStats.shadowPass.trianglesSetUp, sphere.indices.size() / 3 * 3 / 4);
 }

@@ -61,8 +61,7 @@ struct DiffResult {
 
 // `regionPixels`, when given (one entry per pixel): where flat regions may be judged; validate
 // leaves out textured surfaces, whose flat patches depend on where each renderer samples.
-DiffResult compareImages(const Image& reference, const Image& candidate,
-                         const CompareThresholds& t,
+DiffResult compareImages(const Image& reference, const Image& candidate, const CompareThresholds& t,
                          const std::vector<uint8_t>* regionPixels = nullptr);
 
 std::string diffResultJson(const DiffResult& r, const CompareThresholds& t,

@@ -28,7 +28,7 @@ std::string_view toString(TextureWrap w);  // "repeat", "clamp", "mirror"
 std::optional<TextureWrap> parseTextureWrap(std::string_view s);
 
 // HBToon's `_MainTex`: albedo = _Color × texture(uv) in the lit/shadowed diffuse term
-// (docs/hbtoon-model.md, "Extensions: albedo texture"). Texels are used as stored (no sRGB
+// (docs/hbtoon-model.md, "Beyond the seed: albedo texture"). Texels are used as stored (no sRGB
 // decoding), bilinear between texel centres, no mipmaps.
 struct TextureRef {
     // The image file, as the reader resolved it (relative paths made relative to the

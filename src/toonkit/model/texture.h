@@ -1,6 +1,6 @@
 #pragma once
 // HBToon's albedo texture (`_MainTex`): decoded texels and the one sampler every toonkit
-// render uses (docs/hbtoon-model.md, "Extensions: albedo texture"): texel values as stored
+// render uses (docs/hbtoon-model.md, "Beyond the seed: albedo texture"): texel values as stored
 // (no sRGB decoding), RGB only, bilinear between texel centres ((i + 0.5) / width), wrap per
 // axis, no mipmaps.
 

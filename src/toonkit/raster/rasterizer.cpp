@@ -351,33 +351,6 @@ void rasterBand(std::span<const Rasterizer::Chunk> chunks, int band, int width, 
     }
 }
 
-// Whether a draw's seam edges (DrawCall::seamEdges) close up as raster vertices: the
-// directed edges and their reverses compared as multisets through a 64-bit hash sum of the
-// vertices' raster positions, as isClosedSurface() compares object positions. Depth may
-// differ across the seam (an ulp or two: the sides are not the same bits): the surface then
-// has a crack along the rays only, which covers no pixel centre, and the top-left rule gives
-// every centre on the shared raster edge to exactly one side, as on a welded one.
-bool seamsClose(std::span<const uint32_t> edges, std::span<const ScreenVertex> screen) {
-    auto mix = [](uint64_t z) {  // SplitMix64's finaliser
-        z = (z ^ (z >> 30)) * 0xbf58476d1ce4e5b9ull;
-        z = (z ^ (z >> 27)) * 0x94d049bb133111ebull;
-        return z ^ (z >> 31);
-    };
-    auto vertexHash = [&](const ScreenVertex& v) {
-        return mix(mix(static_cast<uint32_t>(v.x)) ^ static_cast<uint32_t>(v.y));
-    };
-    uint64_t forward = 0, backward = 0;
-    for (size_t i = 0; i + 1 < edges.size(); i += 2) {
-        if (edges[i] >= screen.size() || edges[i + 1] >= screen.size()) return false;
-        const ScreenVertex &a = screen[edges[i]], &b = screen[edges[i + 1]];
-        if (a.code | b.code) return false;  // clipped, or not finite
-        const uint64_t ha = vertexHash(a), hb = vertexHash(b);
-        forward += mix(ha * 0x9e3779b97f4a7c15ull + mix(hb));
-        backward += mix(hb * 0x9e3779b97f4a7c15ull + mix(ha));
-    }
-    return forward == backward;
-}
-
 }  // namespace
 
 bool Rasterizer::triangleCulled(const DrawCall& draw, size_t triangle, int width, int height) {
@@ -447,17 +420,6 @@ RasterStats Rasterizer::run(std::span<const DrawCall> draws, int width, int heig
         projectVertices(draws[b.draw], b.first, b.count, width, height, screen_[b.draw].data());
     });
 
-    // A draw whose seams stay open after projection culls nothing.
-    drawn_.assign(draws.begin(), draws.end());
-    uint64_t seamsOpen = 0;
-    for (size_t d = 0; d < draws.size(); ++d)
-        if (!draws[d].seamEdges.empty() && draws[d].cull == Cull::Back &&
-            !seamsClose(draws[d].seamEdges, screen_[d])) {
-            drawn_[d].cull = Cull::None;
-            ++seamsOpen;
-        }
-    draws = drawn_;
-
     // Small chunks keep each chunk's bands few, so a band skips most references quickly.
     const auto t1 = Clock::now();
     size_t chunkCount = 0;
@@ -523,7 +485,6 @@ RasterStats Rasterizer::run(std::span<const DrawCall> draws, int width, int heig
 
     const auto t3 = Clock::now();
     RasterStats total;
-    total.seamsOpen = seamsOpen;
     total.projectMs = ms(t0, t1);
     total.binMs = ms(t1, t2);
     total.rasterMs = ms(t2, t3);

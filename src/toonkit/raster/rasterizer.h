@@ -67,12 +67,6 @@ struct DrawCall {
     std::span<const TriangleCluster> clusters;
     const ClipPositionsFn* clipPositionsOf = nullptr;  // see positions
     size_t vertexCount = 0;                            // with clipPositionsOf
-    // With Cull::Back, for a surface closed but for these edges (seamEdges(): vertex index
-    // pairs, as across a seam whose sides are not the same bits): back faces are culled only
-    // when every one of them has a twin running the other way between the same raster
-    // positions (1/256 pixel, inside the clip planes), which makes the projected surface as
-    // closed as a welded one; otherwise the draw culls nothing (Cull::None).
-    std::span<const uint32_t> seamEdges;
 
     // The one source this draw gives (the rasterizer refuses a draw that gives two), and
     // how many vertices it has.
@@ -105,7 +99,6 @@ struct RasterStats {
     uint64_t trianglesIn = 0;
     uint64_t trianglesSetUp = 0;          // after culling and clipping (clipped pieces counted)
     uint64_t trianglesClusterCulled = 0;  // of trianglesIn, skipped with their whole cluster
-    uint64_t seamsOpen = 0;               // draws with seamEdges that did not close: drawn uncull
     uint64_t fragmentsTested = 0;
     uint64_t fragmentsWritten = 0;
     double projectMs = 0, binMs = 0, rasterMs = 0;  // wall time of the three phases
@@ -150,7 +143,6 @@ class Rasterizer {
         std::vector<uint32_t> ids;
     };
     ThreadPool& pool_;
-    std::vector<DrawCall> drawn_;                     // the draws as drawn (see seamEdges)
     std::vector<NoInitVector<ScreenVertex>> screen_;  // per draw call
     std::vector<Chunk> chunks_;
     std::vector<ClusterCuller> cullers_;  // per draw call

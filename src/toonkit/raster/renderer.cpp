@@ -28,6 +28,10 @@ double msSince(Clock::time_point t) {
 
 bool isMirrored(const glm::mat4& m) { return glm::determinant(glm::mat3(m)) < 0; }
 
+std::span<const uint32_t> shadowIndicesOf(const MeshInstance& m) {
+    return m.shadowIndices.empty() ? std::span<const uint32_t>(m.indices) : m.shadowIndices;
+}
+
 // World-space data of one mesh, computed once per frame.
 struct MeshFrame {
     // What shading reads of a vertex, in one place: clip x, y, w, world position, world normal.
@@ -409,16 +413,15 @@ void Renderer::renderInto(const Scene& scene, const std::vector<Material>& mater
             draws.push_back({scene.meshes[i].objectPositions,
                              frame.lightClipFromWorld * scene.meshes[i].worldFromObject,
                              {},
-                             scene.meshes[i].indices,
-                             scene.meshes[i].closed || !scene.meshes[i].seamEdges.empty()
+                             shadowIndicesOf(scene.meshes[i]),
+                             scene.meshes[i].closed || !scene.meshes[i].shadowIndices.empty()
                                  ? Cull::Back
                                  : Cull::None,
                              isMirrored(scene.meshes[i].worldFromObject),
                              0,
                              scene.meshes[i].clusters,
                              nullptr,
-                             0,
-                             scene.meshes[i].seamEdges});
+                             0});
         stats.shadowPass = raster_.draw(draws, shadowMap);
         stats.shadowMs = msSince(ts);
     }
@@ -445,8 +448,7 @@ void Renderer::renderInto(const Scene& scene, const std::vector<Material>& mater
                          nextId,
                          {},
                          &hullClip[i],
-                         scene.meshes[i].objectPositions.size(),
-                         {}});
+                         scene.meshes[i].objectPositions.size()});
         infos.push_back(
             {nextId, nextId + static_cast<uint32_t>(scene.meshes[i].triangleCount()), i, true});
         nextId += static_cast<uint32_t>(scene.meshes[i].triangleCount());
@@ -462,8 +464,7 @@ void Renderer::renderInto(const Scene& scene, const std::vector<Material>& mater
                          nextId,
                          scene.meshes[i].clusters,
                          nullptr,
-                         0,
-                         {}});
+                         0});
         infos.push_back(
             {nextId, nextId + static_cast<uint32_t>(scene.meshes[i].triangleCount()), i, false});
         nextId += static_cast<uint32_t>(scene.meshes[i].triangleCount());

@@ -340,8 +340,7 @@ class Loader {
         }
         inst.closed = isClosedSurface(inst.objectPositions, inst.indices);
         if (!inst.closed)
-            inst.seamEdges =
-                seamEdges(inst.objectPositions, inst.indices, inst.triangleCount() / 4);
+            inst.shadowIndices = shadowIndices(inst.objectPositions, inst.indices);
         inst.clusters = buildTriangleClusters(inst.objectPositions, inst.indices);
         if (!inst.indices.empty())
             scene.meshes.push_back(std::move(inst));

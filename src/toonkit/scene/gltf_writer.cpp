@@ -161,7 +161,6 @@ void writeGltf(const std::string& path, const GltfDoc& doc, GltfContainer contai
     std::vector<int> posAcc(doc.meshes.size(), -1), nrmAcc(doc.meshes.size(), -1),
         idxAcc(doc.meshes.size(), -1);
     std::vector<std::vector<int>> uvAcc(doc.meshes.size());
-    std::vector<MeshData> flattened(doc.meshes.size());
     for (const auto& n : doc.nodes) {
         if (n.mesh < 0 || n.mesh >= static_cast<int>(doc.meshes.size()))
             throw Error("gltf_writer: bad mesh index");
@@ -178,7 +177,6 @@ void writeGltf(const std::string& path, const GltfDoc& doc, GltfContainer contai
                                      {"count", md.indices.size()},
                                      {"type", "SCALAR"}});
                 idxAcc[n.mesh] = static_cast<int>(accessors.size() - 1);
-                for (const auto& set : md.texcoords) uvAcc[n.mesh].push_back(addVec2(set));
             } else {
                 MeshData flat;
                 flat.texcoords.resize(md.texcoords.size());

@@ -40,10 +40,10 @@ struct MeshInstance {
     // A closed, consistently wound surface (isClosedSurface): the shadow pass culls its
     // faces away from the light. False is always safe.
     bool closed = false;
-    // When not closed: seamEdges() of the mesh, the edges that keep it from being closed, as
-    // across a seam whose sides are not the same bits. The shadow pass culls as if closed
-    // when they close up as raster vertices (DrawCall::seamEdges). Empty is always safe.
-    std::vector<uint32_t> seamEdges;
+    // When not closed: shadowIndices() of the mesh, its indices with the seams' two sides
+    // welded, when that closes it; the shadow pass then draws these and culls as if closed.
+    // Empty is always safe.
+    std::vector<uint32_t> shadowIndices;
     // buildTriangleClusters() of the mesh (empty: the rasterizer culls triangle by triangle).
     std::vector<TriangleCluster> clusters;
     size_t triangleCount() const { return indices.size() / 3; }

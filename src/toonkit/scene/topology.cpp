@@ -102,6 +102,72 @@ std::vector<uint32_t> seamEdges(std::span<const glm::vec3> positions,
     return edges;
 }
 
+namespace {
+
+// Union-find root with path halving.
+uint32_t rootOf(std::vector<uint32_t>& parent, uint32_t v) {
+    while (parent[v] != v) v = parent[v] = parent[parent[v]];
+    return v;
+}
+
+}  // namespace
+
+std::vector<uint32_t> shadowIndices(std::span<const glm::vec3> positions,
+                                    std::span<const uint32_t> indices) {
+    const std::vector<uint32_t> edges = seamEdges(positions, indices, indices.size() / 12);
+    if (edges.empty()) return {};
+    glm::vec3 lo(std::numeric_limits<float>::max()), hi(-std::numeric_limits<float>::max());
+    for (const auto& p : positions) {
+        lo = glm::min(lo, p);
+        hi = glm::max(hi, p);
+    }
+    const float extent = std::max({hi.x - lo.x, hi.y - lo.y, hi.z - lo.z});
+    if (!(extent > 0) || !std::isfinite(extent)) return {};
+    const float tolerance = std::ldexp(extent, -18);
+
+    // The open vertices, by x; each joins every later one within the tolerance (Chebyshev).
+    std::vector<uint32_t> open(edges);
+    std::sort(open.begin(), open.end());
+    open.erase(std::unique(open.begin(), open.end()), open.end());
+    std::sort(open.begin(), open.end(),
+              [&](uint32_t a, uint32_t b) { return positions[a].x < positions[b].x; });
+    std::vector<uint32_t> parent(open.size());
+    for (uint32_t k = 0; k < open.size(); ++k) parent[k] = k;
+    for (size_t i = 0; i < open.size(); ++i)
+        for (size_t j = i + 1;
+             j < open.size() && positions[open[j]].x - positions[open[i]].x <= tolerance; ++j) {
+            const glm::vec3 d = glm::abs(positions[open[j]] - positions[open[i]]);
+            if (std::max(d.y, d.z) <= tolerance)
+                parent[rootOf(parent, static_cast<uint32_t>(j))] =
+                    rootOf(parent, static_cast<uint32_t>(i));
+        }
+    std::vector<std::pair<uint32_t, uint32_t>> representative;  // (vertex, its representative)
+    representative.reserve(open.size());
+    for (uint32_t k = 0; k < open.size(); ++k)
+        representative.push_back({open[k], open[rootOf(parent, k)]});
+    std::sort(representative.begin(), representative.end());
+    auto welded = [&](uint32_t v) {
+        auto it = std::lower_bound(representative.begin(), representative.end(),
+                                   std::make_pair(v, uint32_t(0)));
+        return it != representative.end() && it->first == v ? it->second : v;
+    };
+
+    // Closed when the open edges, welded, pair up with their reverses (all others already do).
+    std::vector<std::pair<uint32_t, uint32_t>> forward, backward;
+    for (size_t i = 0; i + 1 < edges.size(); i += 2) {
+        const uint32_t a = welded(edges[i]), b = welded(edges[i + 1]);
+        if (a == b) continue;  // a triangle's edge welded shut
+        forward.push_back({a, b});
+        backward.push_back({b, a});
+    }
+    std::sort(forward.begin(), forward.end());
+    std::sort(backward.begin(), backward.end());
+    if (forward != backward) return {};
+    std::vector<uint32_t> out(indices.begin(), indices.end());
+    for (uint32_t& v : out) v = welded(v);
+    return out;
+}
+
 std::vector<TriangleCluster> buildTriangleClusters(std::span<const glm::vec3> positions,
                                                    std::span<const uint32_t> indices) {
     const size_t triangles = indices.size() / 3;

@@ -20,11 +20,21 @@ bool isClosedSurface(std::span<const glm::vec3> positions, std::span<const uint3
 // For a surface isClosedSurface() finds open: the directed edges (two vertex indices each, in
 // winding order) that touch a position the surface does not close around, when there are at
 // most `limit` of them; else (or when the surface is closed) none. Every other edge has its
-// twin among the other edges, so the surface is closed wherever these edges close up: as
-// across a seam whose two sides are not the same bits but become the same raster vertices
-// (see DrawCall::seamEdges). O(n); the few vertices with open edges are sorted.
+// twin among the other edges, so the surface is closed wherever these edges close up. O(n);
+// the few vertices with open edges are sorted.
 std::vector<uint32_t> seamEdges(std::span<const glm::vec3> positions,
                                 std::span<const uint32_t> indices, size_t limit);
+
+// For a surface isClosedSurface() finds open only because the two sides of its seams are not
+// the same bits (a UV sphere whose last column is computed from u = 1, not copied from
+// u = 0): `indices` with each vertex at an open position (seamEdges()) replaced by one
+// representative of the vertices within 2^-18 of the bounds' largest extent, when that makes
+// the surface closed; else none. The shadow pass draws these indices with faces away from
+// the light culled: the seam's sides then share their vertices, as on a welded mesh, and no
+// light leaks through a crack. Vertices move by at most the tolerance, far below a shadow
+// texel; shading never sees them.
+std::vector<uint32_t> shadowIndices(std::span<const glm::vec3> positions,
+                                    std::span<const uint32_t> indices);
 
 // Bounds of a run of kClusterTriangles consecutive triangles (cluster k holds triangles
 // [k · kClusterTriangles, (k + 1) · kClusterTriangles)), from which the rasterizer proves
