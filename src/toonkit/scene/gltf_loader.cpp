@@ -339,8 +339,7 @@ class Loader {
             scene.materialSlots.push_back({slotName, baseColor, texture, alphaMode});
         }
         inst.closed = isClosedSurface(inst.objectPositions, inst.indices);
-        if (!inst.closed)
-            inst.shadowIndices = shadowIndices(inst.objectPositions, inst.indices);
+        if (!inst.closed) inst.shadowIndices = shadowIndices(inst.objectPositions, inst.indices);
         inst.clusters = buildTriangleClusters(inst.objectPositions, inst.indices);
         if (!inst.indices.empty())
             scene.meshes.push_back(std::move(inst));
