@@ -258,7 +258,7 @@ toonkit_external(pov textured_minified ${SCENE_TEX_MINIFIED} --width 160 --heigh
 toonkit_external(blender textured_minified ${SCENE_TEX_MINIFIED} --width 96 --height 72)
 # A Unity project's material: _MainTex by guid through the .meta files, tiling and offset,
 # mirror (wrapU 2) and clamp (wrapV 1) from the texture's importer, with outline and shadows.
-set(SCENE_TEX_UNITY ${TEXTURED}/textured_transform.gltf
+set(SCENE_TEX_UNITY ${TEXTURED}/textured_minified.gltf
   --material Ball=${CMAKE_CURRENT_SOURCE_DIR}/data/unity_project/Assets/Materials/x.mat
   --material Ground=${MATS}/textured_ground.json)
 toonkit_external(pov textured_unity ${SCENE_TEX_UNITY} --width 320 --height 240)
