@@ -59,13 +59,17 @@ std::vector<uint32_t> seamEdges(std::span<const glm::vec3> positions,
     // Per vertex, the hash sum of where its edges go less that of where its incoming edges
     // come from: a position is closed when the sum over its vertices is 0 (every edge out of
     // it has a twin into it from the same position).
+    std::vector<uint64_t> mixed(positions.size());
+    for (size_t v = 0; v < positions.size(); ++v) mixed[v] = mix(vertexHash[v]);
     std::vector<uint64_t> balance(positions.size(), 0);
-    for (size_t t = 0; t < triangles; ++t)
-        for (int e = 0; e < 3; ++e) {
-            const uint32_t a = indices[t * 3 + e], b = indices[t * 3 + (e + 1) % 3];
-            balance[a] += mix(vertexHash[b]);
-            balance[b] -= mix(vertexHash[a]);
-        }
+    for (size_t t = 0; t < triangles; ++t) {
+        // Edges a→b, b→c, c→a, each adding its end's mix at its start and taking its start's
+        // at its end.
+        const uint32_t a = indices[t * 3], b = indices[t * 3 + 1], c = indices[t * 3 + 2];
+        balance[a] += mixed[b] - mixed[c];
+        balance[b] += mixed[c] - mixed[a];
+        balance[c] += mixed[a] - mixed[b];
+    }
     // Only vertices with a non-zero balance can make their position open: sum those by
     // position.
     std::vector<std::pair<uint64_t, uint32_t>> unbalanced;
@@ -85,8 +89,13 @@ std::vector<uint32_t> seamEdges(std::span<const glm::vec3> positions,
     if (openPositions.empty()) return {};  // a hash collision made the sums differ
     // An edge with a closed end has its twin (that end's edges pair up), and so does the
     // twin: only edges between two open positions are left to close.
+    // A bit per slot of the hash's top 20 bits rejects almost every vertex before the search.
+    std::vector<uint64_t> maybeOpen(1u << 14, 0);
+    for (uint64_t h : openPositions) maybeOpen[h >> 50] |= uint64_t(1) << ((h >> 44) & 63);
     auto isOpen = [&](uint32_t v) {
-        return std::binary_search(openPositions.begin(), openPositions.end(), vertexHash[v]);
+        const uint64_t h = vertexHash[v];
+        return ((maybeOpen[h >> 50] >> ((h >> 44) & 63)) & 1) &&
+               std::binary_search(openPositions.begin(), openPositions.end(), h);
     };
     std::vector<uint8_t> open(positions.size());
     for (uint32_t v = 0; v < positions.size(); ++v) open[v] = isOpen(v);
@@ -141,16 +150,10 @@ std::vector<uint32_t> shadowIndices(std::span<const glm::vec3> positions,
                 parent[rootOf(parent, static_cast<uint32_t>(j))] =
                     rootOf(parent, static_cast<uint32_t>(i));
         }
-    std::vector<std::pair<uint32_t, uint32_t>> representative;  // (vertex, its representative)
-    representative.reserve(open.size());
-    for (uint32_t k = 0; k < open.size(); ++k)
-        representative.push_back({open[k], open[rootOf(parent, k)]});
-    std::sort(representative.begin(), representative.end());
-    auto welded = [&](uint32_t v) {
-        auto it = std::lower_bound(representative.begin(), representative.end(),
-                                   std::make_pair(v, uint32_t(0)));
-        return it != representative.end() && it->first == v ? it->second : v;
-    };
+    std::vector<uint32_t> representative(positions.size());
+    for (uint32_t v = 0; v < positions.size(); ++v) representative[v] = v;
+    for (uint32_t k = 0; k < open.size(); ++k) representative[open[k]] = open[rootOf(parent, k)];
+    auto welded = [&](uint32_t v) { return representative[v]; };
 
     // Closed when the open edges, welded, pair up with their reverses (all others already do).
     std::vector<std::pair<uint32_t, uint32_t>> forward, backward;
