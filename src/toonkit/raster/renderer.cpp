@@ -308,6 +308,307 @@ void validateRenderOptions(const RenderOptions& o) {
                    std::to_string(o.shadowMapSize));
 }
 
+namespace {
+
+// Everything the passes read of each mesh, computed once per frame (the vertex phase).
+struct FrameMeshes {
+    std::vector<MeshFrame> meshes;
+    std::vector<std::vector<glm::vec3>> smoothNormals;  // per mesh with smooth outline normals
+    std::vector<glm::mat3> normalFromObject;
+    std::vector<glm::mat4> clipFromObject;
+    TextureCache textures;
+    std::vector<const Texture*> slotTexture;  // per material slot, null when untextured
+    std::vector<ClipPositionsFn> hullClip;    // per mesh drawn with an outline hull
+};
+
+// Filled in place: hullClip's functions keep spans of smoothNormals.
+void prepareFrameMeshes(FrameMeshes& fm, const Scene& scene, const std::vector<Material>& materials,
+                        const RenderOptions& options, const FrameSetup& frame, ThreadPool& pool) {
+    const size_t meshCount = scene.meshes.size();
+    fm.meshes.resize(meshCount);
+    fm.smoothNormals.resize(meshCount);
+    fm.normalFromObject.resize(meshCount);
+    fm.clipFromObject.resize(meshCount);
+    fm.hullClip.resize(meshCount);
+    struct Block {
+        size_t mesh, first, count;
+    };
+    std::vector<Block> blocks;
+    constexpr size_t kBlock = 16384;
+    for (size_t i = 0; i < meshCount; ++i) {
+        const MeshInstance& mesh = scene.meshes[i];
+        const Material& mat = materials[mesh.materialSlot];
+        const size_t n = mesh.objectPositions.size();
+        fm.normalFromObject[i] = glm::inverseTranspose(glm::mat3(mesh.worldFromObject));
+        fm.clipFromObject[i] = frame.clipFromWorld * mesh.worldFromObject;
+        fm.meshes[i].shade.resize(n);
+        fm.meshes[i].outline = options.outlines && mat.enableOutline;
+        for (size_t first = 0; first < n; first += kBlock)
+            blocks.push_back({i, first, std::min(kBlock, n - first)});
+    }
+    // Textures: each image decoded once per render, each textured mesh's uv mapped once.
+    fm.slotTexture.assign(materials.size(), nullptr);
+    for (size_t s = 0; s < materials.size(); ++s)
+        if (materials[s].mainTex)
+            fm.slotTexture[s] = &fm.textures.get(*materials[s].mainTex, scene);
+    // Smooth outline normals first (per mesh), then every vertex in blocks across threads.
+    pool.parallelFor(meshCount, [&](size_t i, unsigned) {
+        const MeshInstance& mesh = scene.meshes[i];
+        if (fm.slotTexture[mesh.materialSlot])
+            fm.meshes[i].textureUv = textureUvOf(mesh, *materials[mesh.materialSlot].mainTex);
+        if (fm.meshes[i].outline &&
+            materials[mesh.materialSlot].outlineNormals == OutlineNormals::Smooth)
+            fm.smoothNormals[i] = smoothOutlineNormals(mesh.objectPositions, mesh.objectNormals);
+    });
+    pool.parallelFor(blocks.size(), [&](size_t b, unsigned) {
+        const Block& block = blocks[b];
+        const MeshInstance& mesh = scene.meshes[block.mesh];
+        transformVertices(mesh.worldFromObject, fm.normalFromObject[block.mesh],
+                          fm.clipFromObject[block.mesh], &mesh.objectPositions[block.first],
+                          &mesh.objectNormals[block.first], block.count,
+                          &fm.meshes[block.mesh].shade[block.first]);
+    });
+    // Outline hulls: their clip positions come in blocks as the rasterizer projects them.
+    for (size_t i = 0; i < meshCount; ++i) {
+        if (!fm.meshes[i].outline) continue;
+        const MeshInstance& mesh = scene.meshes[i];
+        const auto& outlineNormals =
+            fm.smoothNormals[i].empty() ? mesh.objectNormals : fm.smoothNormals[i];
+        fm.hullClip[i] = [&mat = materials[mesh.materialSlot],
+                          xf = OutlineTransform{mesh.worldFromObject, fm.normalFromObject[i],
+                                                frame.clipFromWorld, frame.aspect},
+                          positions = std::span<const glm::vec3>(mesh.objectPositions),
+                          normals = std::span<const glm::vec3>(outlineNormals)](
+                             size_t first, size_t count, glm::vec4* out) {
+            outlineClipPositions(mat, xf, positions.subspan(first, count),
+                                 normals.subspan(first, count), std::span<glm::vec4>(out, count));
+        };
+    }
+}
+
+// Every object casts, whatever its material says. A closed surface (or one closed by
+// welding its seams, shadowIndices) casts through its faces towards the light alone: the
+// others are never nearest to it.
+RasterStats drawShadowMap(const Scene& scene, const FrameSetup& frame, int size, Rasterizer& raster,
+                          DepthTarget& shadowMap) {
+    shadowMap.reset(size, size, false);
+    std::vector<DrawCall> draws;
+    for (const MeshInstance& mesh : scene.meshes)
+        draws.push_back({mesh.objectPositions,
+                         frame.lightClipFromWorld * mesh.worldFromObject,
+                         {},
+                         shadowIndicesOf(mesh),
+                         mesh.closed || !mesh.shadowIndices.empty() ? Cull::Back : Cull::None,
+                         isMirrored(mesh.worldFromObject),
+                         0,
+                         mesh.clusters,
+                         nullptr,
+                         0});
+    return raster.draw(draws, shadowMap);
+}
+
+// Which mesh, and whether its hull, a main-pass triangle id belongs to.
+struct DrawInfo {
+    uint32_t idBase, idEnd;
+    size_t mesh;
+    bool outline;
+};
+
+struct MainPassDraws {
+    std::vector<DrawCall> draws;
+    std::vector<DrawInfo> infos;  // by idBase
+};
+
+// Outline hulls first (front faces culled), then the toon pass (back faces culled).
+MainPassDraws mainPassDraws(const Scene& scene, const FrameMeshes& fm) {
+    MainPassDraws out;
+    uint32_t nextId = 0;
+    auto add = [&](size_t i, bool outline) {
+        out.infos.push_back(
+            {nextId, nextId + static_cast<uint32_t>(scene.meshes[i].triangleCount()), i, outline});
+        nextId += static_cast<uint32_t>(scene.meshes[i].triangleCount());
+    };
+    for (size_t i = 0; i < scene.meshes.size(); ++i) {
+        if (!fm.meshes[i].outline) continue;
+        out.draws.push_back({{},
+                             glm::mat4(1.0f),
+                             {},
+                             scene.meshes[i].indices,
+                             Cull::Front,
+                             isMirrored(scene.meshes[i].worldFromObject),
+                             nextId,
+                             {},
+                             &fm.hullClip[i],
+                             scene.meshes[i].objectPositions.size()});
+        add(i, true);
+    }
+    for (size_t i = 0; i < scene.meshes.size(); ++i) {
+        out.draws.push_back({scene.meshes[i].objectPositions,
+                             fm.clipFromObject[i],
+                             {},
+                             scene.meshes[i].indices,
+                             Cull::Back,
+                             isMirrored(scene.meshes[i].worldFromObject),
+                             nextId,
+                             scene.meshes[i].clusters,
+                             nullptr,
+                             0});
+        add(i, false);
+    }
+    return out;
+}
+
+// Where the main pass's colours go, converted in this one place: straight into the 8-bit
+// result when one sample makes a pixel (no float frame is kept), else into the float frame
+// that resolveSamples() averages. Shaded colours are clamped to [0, 1] (quantize8() clamps,
+// and sends NaN to 0, itself).
+class PixelSink {
+  public:
+    // A colour stored as it is (the background, an outline colour) and its 8-bit form.
+    struct Constant {
+        glm::vec4 rgba;
+        uint32_t packed;
+    };
+    static Constant constant(const glm::vec4& c) { return {c, pack(c.r, c.g, c.b, c.a)}; }
+
+    PixelSink(Image8* direct, Image* frame) : direct_(direct), frame_(frame) {}
+
+    void put(int x, int y, const Constant& c) {
+        if (direct_) {
+            std::memcpy(direct_->at(x, y), &c.packed, 4);
+        } else {
+            std::memcpy(frame_->at(x, y), &c.rgba[0], 4 * sizeof(float));
+        }
+    }
+    void put(int y, const ShadeBatch& sb, const int* pixelX) {
+        if (direct_) {
+            uint32_t packed[kShadeBatch];
+            for (int i = 0; i < sb.count; ++i) packed[i] = pack(sb.r[i], sb.g[i], sb.b[i], sb.a[i]);
+            for (int i = 0; i < sb.count; ++i)
+                std::memcpy(direct_->at(pixelX[i], y), &packed[i], 4);
+        } else {
+            for (int i = 0; i < sb.count; ++i) {
+                float* o = frame_->at(pixelX[i], y);
+                o[0] = glm::clamp(sb.r[i], 0.0f, 1.0f);
+                o[1] = glm::clamp(sb.g[i], 0.0f, 1.0f);
+                o[2] = glm::clamp(sb.b[i], 0.0f, 1.0f);
+                o[3] = glm::clamp(sb.a[i], 0.0f, 1.0f);
+            }
+        }
+    }
+
+  private:
+    static uint32_t pack(float r, float g, float b, float a) {
+        return uint32_t(quantize8(r)) | uint32_t(quantize8(g)) << 8 | uint32_t(quantize8(b)) << 16 |
+               uint32_t(quantize8(a)) << 24;
+    }
+    Image8* direct_;
+    Image* frame_;
+};
+
+// Shades the main pass's pixels row by row as the rasterizer completes each band: the
+// background, an outline hull's colour, or HBToon in batches of one material.
+struct MainPassShader {
+    const Scene& scene;
+    const std::vector<Material>& materials;
+    const FrameMeshes& fm;
+    const std::vector<DrawInfo>& infos;
+    std::vector<PreparedMaterial> prepared;
+    ShadeBatchLight light;
+    ShadowLookup shadowLookup;
+    PixelSink& sink;
+    PixelSink::Constant background;
+    std::vector<PixelSink::Constant> outline;  // per material slot
+    std::vector<uint32_t>* labels;             // per pixel, when asked for
+    int width, height;
+    std::vector<uint64_t> shadedPerRow;
+
+    void row(int y, const uint32_t* idRow) {
+        const float ndcY = 1.0f - 2.0f * (y + 0.5f) / height;
+        const DrawInfo* current = &infos.front();
+        uint64_t shaded = 0;  // counted locally: neighbouring rows' counters share cache lines
+        uint32_t* labelRow = labels ? labels->data() + static_cast<size_t>(y) * width : nullptr;
+        ToonRowBatch batch;
+        int batchSlot = -1;
+        auto flush = [&] {
+            if (batch.count() == 0) return;
+            shadeBatch(batch, batchSlot, ndcY);
+            sink.put(y, batch.shade, batch.pixelX);
+            if (labelRow)
+                for (int i = 0; i < batch.count(); ++i)
+                    labelRow[batch.pixelX[i]] =
+                        pixelLabel(batchSlot, static_cast<ToonBand>(batch.shade.band[i]));
+            batch.clear();
+        };
+        for (int x = 0; x < width; ++x) {
+            const uint32_t id = idRow[x];
+            if (id == 0) {
+                sink.put(x, y, background);
+                continue;
+            }
+            ++shaded;
+            const uint32_t key = id - 1;
+            if (key < current->idBase || key >= current->idEnd) {
+                auto it =
+                    std::upper_bound(infos.begin(), infos.end(), key,
+                                     [](uint32_t k, const DrawInfo& d) { return k < d.idBase; });
+                current = &*(it - 1);
+            }
+            const MeshInstance& mesh = scene.meshes[current->mesh];
+            if (current->outline) {
+                sink.put(x, y, outline[mesh.materialSlot]);
+                if (labelRow) labelRow[x] = pixelLabel(mesh.materialSlot, ToonBand::Outline);
+                continue;
+            }
+            if (mesh.materialSlot != batchSlot || batch.full()) {
+                flush();
+                batchSlot = mesh.materialSlot;
+            }
+            batch.add(x, fm.meshes[current->mesh], &mesh.indices[(key - current->idBase) * 3]);
+        }
+        flush();
+        shadedPerRow[y] = shaded;
+    }
+
+    void shadeBatch(ToonRowBatch& batch, int slot, float ndcY) const {
+        const Material& mat = materials[slot];
+        batch.interpolate(ndcY, width);
+        batch.shade.textured = fm.slotTexture[slot] != nullptr;
+        if (batch.shade.textured) batch.sampleTexture(*fm.slotTexture[slot], *mat.mainTex);
+        if (mat.receiveShadows) shadowLookup.fill(batch.shade);
+        shadeHBToonBatch(prepared[slot], light, batch.shade);
+    }
+};
+
+// `ss` × `ss` samples per pixel averaged, into whichever output is wanted.
+void resolveSamples(const Image& frame, int ss, int width, int height, Image* floatOut,
+                    Image8* byteOut, ThreadPool& pool) {
+    if (floatOut)
+        *floatOut = Image(width, height, Image::Uninitialized{});
+    else
+        *byteOut = Image8(width, height);
+    const float inv = 1.0f / float(ss * ss);
+    pool.parallelFor(static_cast<size_t>(height), [&](size_t y, unsigned) {
+        for (int x = 0; x < width; ++x) {
+            float acc[4] = {0, 0, 0, 0};
+            for (int sy = 0; sy < ss; ++sy)
+                for (int sx = 0; sx < ss; ++sx) {
+                    const float* p = frame.at(x * ss + sx, static_cast<int>(y) * ss + sy);
+                    for (int c = 0; c < 4; ++c) acc[c] += p[c];
+                }
+            if (floatOut) {
+                float* o = floatOut->at(x, static_cast<int>(y));
+                for (int c = 0; c < 4; ++c) o[c] = acc[c] * inv;
+            } else {
+                uint8_t* o = byteOut->at(x, static_cast<int>(y));
+                for (int c = 0; c < 4; ++c) o[c] = quantize8(acc[c] * inv);
+            }
+        }
+    });
+}
+
+}  // namespace
+
 Image Renderer::render(const Scene& scene, const std::vector<Material>& materials,
                        const RenderOptions& options, RenderStats* stats) {
     Image out;
@@ -335,296 +636,65 @@ void Renderer::renderInto(const Scene& scene, const std::vector<Material>& mater
     const Bounds bounds = parallelWorldBounds(scene, pool_);
     const FrameSetup frame = computeFrameSetup(scene, W, H, options.shadowMapSize, &bounds);
 
-    // Per-vertex work, once per pass.
     auto t0 = Clock::now();
-    std::vector<MeshFrame> meshes(scene.meshes.size());
-    // Smooth outline normals first (per mesh), then every vertex in blocks across threads.
-    std::vector<std::vector<glm::vec3>> smoothNormals(scene.meshes.size());
-    std::vector<glm::mat3> normalFromObject(scene.meshes.size());
-    std::vector<glm::mat4> clipFromObject(scene.meshes.size());
-    struct Block {
-        size_t mesh, first, count;
-    };
-    std::vector<Block> blocks;
-    constexpr size_t kBlock = 16384;
-    for (size_t i = 0; i < scene.meshes.size(); ++i) {
-        const MeshInstance& mesh = scene.meshes[i];
-        const Material& mat = materials[mesh.materialSlot];
-        const size_t n = mesh.objectPositions.size();
-        normalFromObject[i] = glm::inverseTranspose(glm::mat3(mesh.worldFromObject));
-        clipFromObject[i] = frame.clipFromWorld * mesh.worldFromObject;
-        MeshFrame& mf = meshes[i];
-        mf.shade.resize(n);
-        mf.outline = options.outlines && mat.enableOutline;
-        for (size_t first = 0; first < n; first += kBlock)
-            blocks.push_back({i, first, std::min(kBlock, n - first)});
-    }
-    // Textures: each image decoded once per render, each textured mesh's uv mapped once.
-    TextureCache textureCache;
-    std::vector<const Texture*> slotTexture(materials.size(), nullptr);
-    for (size_t s = 0; s < materials.size(); ++s)
-        if (materials[s].mainTex) slotTexture[s] = &textureCache.get(*materials[s].mainTex, scene);
-    pool_.parallelFor(scene.meshes.size(), [&](size_t i, unsigned) {
-        const MeshInstance& mesh = scene.meshes[i];
-        if (slotTexture[mesh.materialSlot])
-            meshes[i].textureUv = textureUvOf(mesh, *materials[mesh.materialSlot].mainTex);
-        if (meshes[i].outline &&
-            materials[mesh.materialSlot].outlineNormals == OutlineNormals::Smooth)
-            smoothNormals[i] = smoothOutlineNormals(mesh.objectPositions, mesh.objectNormals);
-    });
-    pool_.parallelFor(blocks.size(), [&](size_t b, unsigned) {
-        const Block& block = blocks[b];
-        const MeshInstance& mesh = scene.meshes[block.mesh];
-        MeshFrame& mf = meshes[block.mesh];
-        const glm::mat3& nfo = normalFromObject[block.mesh];
-        transformVertices(mesh.worldFromObject, nfo, clipFromObject[block.mesh],
-                          &mesh.objectPositions[block.first], &mesh.objectNormals[block.first],
-                          block.count, &mf.shade[block.first]);
-    });
-
-    // Outline hulls: their clip positions come in blocks as the rasterizer projects them.
-    std::vector<ClipPositionsFn> hullClip(scene.meshes.size());
-    for (size_t i = 0; i < scene.meshes.size(); ++i) {
-        if (!meshes[i].outline) continue;
-        const MeshInstance& mesh = scene.meshes[i];
-        const auto& outlineNormals =
-            smoothNormals[i].empty() ? mesh.objectNormals : smoothNormals[i];
-        hullClip[i] = [&mat = materials[mesh.materialSlot],
-                       xf = OutlineTransform{mesh.worldFromObject, normalFromObject[i],
-                                             frame.clipFromWorld, frame.aspect},
-                       positions = std::span<const glm::vec3>(mesh.objectPositions),
-                       normals = std::span<const glm::vec3>(outlineNormals)](
-                          size_t first, size_t count, glm::vec4* out) {
-            outlineClipPositions(mat, xf, positions.subspan(first, count),
-                                 normals.subspan(first, count), std::span<glm::vec4>(out, count));
-        };
-    }
-
+    FrameMeshes fm;
+    prepareFrameMeshes(fm, scene, materials, options, frame, pool_);
     stats.vertexMs = msSince(t0);
 
-    // Shadow pass: every object casts, whatever its material says. A closed surface casts
-    // through its faces towards the light alone (the others are never nearest to it).
     DepthTarget shadowMap;
     if (options.shadows) {
         auto ts = Clock::now();
-        shadowMap.reset(options.shadowMapSize, options.shadowMapSize, false);
-        std::vector<DrawCall> draws;
-        for (size_t i = 0; i < scene.meshes.size(); ++i)
-            draws.push_back({scene.meshes[i].objectPositions,
-                             frame.lightClipFromWorld * scene.meshes[i].worldFromObject,
-                             {},
-                             shadowIndicesOf(scene.meshes[i]),
-                             scene.meshes[i].closed || !scene.meshes[i].shadowIndices.empty()
-                                 ? Cull::Back
-                                 : Cull::None,
-                             isMirrored(scene.meshes[i].worldFromObject),
-                             0,
-                             scene.meshes[i].clusters,
-                             nullptr,
-                             0});
-        stats.shadowPass = raster_.draw(draws, shadowMap);
+        stats.shadowPass = drawShadowMap(scene, frame, options.shadowMapSize, raster_, shadowMap);
         stats.shadowMs = msSince(ts);
     }
 
-    // Outline hulls first (front faces culled), then the toon pass (back faces culled).
     auto tm = Clock::now();
-    struct DrawInfo {
-        uint32_t idBase, idEnd;
-        size_t mesh;
-        bool outline;
-    };
-    std::vector<DrawCall> draws;
-    std::vector<DrawInfo> infos;
-    uint32_t nextId = 0;
-    for (size_t i = 0; i < scene.meshes.size(); ++i) {
-        if (!meshes[i].outline) continue;
-        bool mirrored = isMirrored(scene.meshes[i].worldFromObject);
-        draws.push_back({{},
-                         glm::mat4(1.0f),
-                         {},
-                         scene.meshes[i].indices,
-                         Cull::Front,
-                         mirrored,
-                         nextId,
-                         {},
-                         &hullClip[i],
-                         scene.meshes[i].objectPositions.size()});
-        infos.push_back(
-            {nextId, nextId + static_cast<uint32_t>(scene.meshes[i].triangleCount()), i, true});
-        nextId += static_cast<uint32_t>(scene.meshes[i].triangleCount());
-    }
-    for (size_t i = 0; i < scene.meshes.size(); ++i) {
-        bool mirrored = isMirrored(scene.meshes[i].worldFromObject);
-        draws.push_back({scene.meshes[i].objectPositions,
-                         clipFromObject[i],
-                         {},
-                         scene.meshes[i].indices,
-                         Cull::Back,
-                         mirrored,
-                         nextId,
-                         scene.meshes[i].clusters,
-                         nullptr,
-                         0});
-        infos.push_back(
-            {nextId, nextId + static_cast<uint32_t>(scene.meshes[i].triangleCount()), i, false});
-        nextId += static_cast<uint32_t>(scene.meshes[i].triangleCount());
-    }
-    // Shading, once per visible pixel, band by band as the rasterizer completes them,
-    // straight into the 8-bit result when that is what is wanted and nothing is resolved.
+    const MainPassDraws pass = mainPassDraws(scene, fm);
     const bool direct8 = byteOut && ss == 1;
-    Image hi;
+    Image samples;
     if (direct8)
         *byteOut = Image8(W, H);
     else
-        hi = Image(W, H, Image::Uninitialized{});
-    auto store = [&](int x, int y, float r, float g, float b, float a) {
-        if (direct8) {
-            uint8_t* o = byteOut->at(x, y);
-            o[0] = quantize8(r);
-            o[1] = quantize8(g);
-            o[2] = quantize8(b);
-            o[3] = quantize8(a);
-        } else {
-            float* o = hi.at(x, y);
-            o[0] = r;
-            o[1] = g;
-            o[2] = b;
-            o[3] = a;
-        }
-    };
-    const glm::vec4 background =
-        options.background ? glm::vec4(*options.background, 1) : glm::vec4(0);
-    // Constant colours quantized once, not per pixel.
-    auto pack8 = [](const glm::vec4& c) {
-        return uint32_t(quantize8(c.r)) | uint32_t(quantize8(c.g)) << 8 |
-               uint32_t(quantize8(c.b)) << 16 | uint32_t(quantize8(c.a)) << 24;
-    };
-    const uint32_t background8 = pack8(background);
-    std::vector<uint32_t> outline8;
-    for (const Material& m : materials)
-        outline8.push_back(pack8(glm::clamp(m.outlineColor, 0.0f, 1.0f)));
-    auto store8 = [&](int x, int y, uint32_t rgba) { std::memcpy(byteOut->at(x, y), &rgba, 4); };
-    const ShadeBatchLight light{frame.shadingEye, scene.light.towardsLight, scene.light.radiance()};
-    std::vector<PreparedMaterial> prepared;
-    for (const Material& m : materials) prepared.push_back(prepareMaterial(m));
-    std::vector<uint32_t>* labels = ss == 1 ? options.labels : nullptr;
-    if (labels) labels->assign(static_cast<size_t>(W) * H, 0u);
-    ShadowLookup shadowLookup{options.shadows ? &shadowMap : nullptr, frame, options.shadowMapSize,
-                              scene.light.towardsLight};
-    std::vector<uint64_t> shadedPerRow(H, 0);
+        samples = Image(W, H, Image::Uninitialized{});
+    PixelSink sink(direct8 ? byteOut : nullptr, direct8 ? nullptr : &samples);
+    MainPassShader shader{
+        scene,
+        materials,
+        fm,
+        pass.infos,
+        {},
+        {frame.shadingEye, scene.light.towardsLight, scene.light.radiance()},
+        {options.shadows ? &shadowMap : nullptr, frame, options.shadowMapSize,
+         scene.light.towardsLight},
+        sink,
+        PixelSink::constant(options.background ? glm::vec4(*options.background, 1) : glm::vec4(0)),
+        {},
+        ss == 1 ? options.labels : nullptr,
+        W,
+        H,
+        std::vector<uint64_t>(H, 0)};
+    for (const Material& m : materials) {
+        shader.prepared.push_back(prepareMaterial(m));
+        shader.outline.push_back(PixelSink::constant(glm::clamp(m.outlineColor, 0.0f, 1.0f)));
+    }
+    if (shader.labels) shader.labels->assign(static_cast<size_t>(W) * H, 0u);
     std::vector<double> shadeCpuMs(pool_.threadCount(), 0.0);
-    auto shadeRow = [&](int y, const uint32_t* idRow) {
-        const float ndcY = 1.0f - 2.0f * (y + 0.5f) / H;
-        const DrawInfo* current = &infos.front();
-        uint64_t shaded = 0;  // counted locally: neighbouring rows' counters share cache lines
-        uint32_t* labelRow = labels ? labels->data() + static_cast<size_t>(y) * W : nullptr;
-        ToonRowBatch batch;
-        int batchSlot = -1;
-        auto flush = [&] {
-            if (batch.count() == 0) return;
-            const Material& mat = materials[batchSlot];
-            batch.interpolate(ndcY, W);
-            batch.shade.textured = slotTexture[batchSlot] != nullptr;
-            if (batch.shade.textured) batch.sampleTexture(*slotTexture[batchSlot], *mat.mainTex);
-            if (mat.receiveShadows) shadowLookup.fill(batch.shade);
-            shadeHBToonBatch(prepared[batchSlot], light, batch.shade);
-            const ShadeBatch& sb = batch.shade;
-            if (direct8) {
-                // quantize8() clamps (and sends NaN to 0) itself.
-                uint32_t packed[kShadeBatch];
-                for (int i = 0; i < sb.count; ++i)
-                    packed[i] = uint32_t(quantize8(sb.r[i])) | uint32_t(quantize8(sb.g[i])) << 8 |
-                                uint32_t(quantize8(sb.b[i])) << 16 |
-                                uint32_t(quantize8(sb.a[i])) << 24;
-                for (int i = 0; i < sb.count; ++i) store8(batch.pixelX[i], y, packed[i]);
-            } else {
-                for (int i = 0; i < sb.count; ++i)
-                    store(batch.pixelX[i], y, glm::clamp(sb.r[i], 0.0f, 1.0f),
-                          glm::clamp(sb.g[i], 0.0f, 1.0f), glm::clamp(sb.b[i], 0.0f, 1.0f),
-                          glm::clamp(sb.a[i], 0.0f, 1.0f));
-            }
-            if (labelRow)
-                for (int i = 0; i < sb.count; ++i)
-                    labelRow[batch.pixelX[i]] =
-                        pixelLabel(batchSlot, static_cast<ToonBand>(sb.band[i]));
-            batch.clear();
-        };
-        for (int x = 0; x < W; ++x) {
-            const uint32_t id = idRow[x];
-            if (id == 0) {
-                if (direct8)
-                    store8(x, y, background8);
-                else
-                    store(x, y, background.r, background.g, background.b, background.a);
-                continue;
-            }
-            ++shaded;
-            const uint32_t key = id - 1;
-            if (key < current->idBase || key >= current->idEnd) {
-                auto it =
-                    std::upper_bound(infos.begin(), infos.end(), key,
-                                     [](uint32_t k, const DrawInfo& d) { return k < d.idBase; });
-                current = &*(it - 1);
-            }
-            const DrawInfo& info = *current;
-            const MeshInstance& mesh = scene.meshes[info.mesh];
-            if (info.outline) {
-                if (direct8) {
-                    store8(x, y, outline8[mesh.materialSlot]);
-                } else {
-                    const glm::vec4 c =
-                        glm::clamp(materials[mesh.materialSlot].outlineColor, 0.0f, 1.0f);
-                    store(x, y, c.r, c.g, c.b, c.a);
-                }
-                if (labelRow) labelRow[x] = pixelLabel(mesh.materialSlot, ToonBand::Outline);
-                continue;
-            }
-            if (mesh.materialSlot != batchSlot || batch.full()) {
-                flush();
-                batchSlot = mesh.materialSlot;
-            }
-            batch.add(x, meshes[info.mesh], &mesh.indices[(key - info.idBase) * 3]);
-        }
-        flush();
-        shadedPerRow[y] = shaded;
-    };
-    stats.mainPass = raster_.drawBands(draws, W, H, [&](const BandView& band, unsigned thread) {
-        const auto t = Clock::now();
-        for (int r = 0; r < band.rows; ++r)
-            shadeRow(band.y0 + r, band.ids + static_cast<size_t>(r) * W);
-        shadeCpuMs[thread] += msSince(t);
-    });
+    stats.mainPass =
+        raster_.drawBands(pass.draws, W, H, [&](const BandView& band, unsigned thread) {
+            const auto t = Clock::now();
+            for (int r = 0; r < band.rows; ++r)
+                shader.row(band.y0 + r, band.ids + static_cast<size_t>(r) * W);
+            shadeCpuMs[thread] += msSince(t);
+        });
     stats.mainMs = msSince(tm);
     for (double t : shadeCpuMs) stats.shadeCpuMs += t;
-    for (auto n : shadedPerRow) stats.shadedPixels += n;
+    for (auto n : shader.shadedPerRow) stats.shadedPixels += n;
 
     auto tr = Clock::now();
-    if (floatOut && ss == 1) {
-        *floatOut = std::move(hi);
-    } else if (!direct8) {
-        if (floatOut)
-            *floatOut = Image(options.width, options.height, Image::Uninitialized{});
-        else
-            *byteOut = Image8(options.width, options.height);
-        const float inv = 1.0f / float(ss * ss);
-        pool_.parallelFor(static_cast<size_t>(options.height), [&](size_t y, unsigned) {
-            for (int x = 0; x < options.width; ++x) {
-                float acc[4] = {0, 0, 0, 0};
-                for (int sy = 0; sy < ss; ++sy)
-                    for (int sx = 0; sx < ss; ++sx) {
-                        const float* p = hi.at(x * ss + sx, static_cast<int>(y) * ss + sy);
-                        for (int c = 0; c < 4; ++c) acc[c] += p[c];
-                    }
-                if (floatOut) {
-                    float* o = floatOut->at(x, static_cast<int>(y));
-                    for (int c = 0; c < 4; ++c) o[c] = acc[c] * inv;
-                } else {
-                    uint8_t* o = byteOut->at(x, static_cast<int>(y));
-                    for (int c = 0; c < 4; ++c) o[c] = quantize8(acc[c] * inv);
-                }
-            }
-        });
-    }
+    if (floatOut && ss == 1)
+        *floatOut = std::move(samples);
+    else if (!direct8)
+        resolveSamples(samples, ss, options.width, options.height, floatOut, byteOut, pool_);
     stats.resolveMs = msSince(tr);
     if (statsOut) *statsOut = stats;
 }
