@@ -222,7 +222,7 @@ Command addConvertCommand(CLI::App& root) {
                 std::vector<Material> mats;
                 for (const auto& c : converted) mats.push_back(c.material);
                 std::ostringstream py;
-                writeBlenderLibrary(py, mats);
+                writeBlenderLibrary(py, mats, out.string());
                 writeTextFileAtomically((out / "hbtoon_library.py").string(), py.str());
                 written.push_back((out / "hbtoon_library.py").string() +
                                   " (blender -b --factory-startup -P hbtoon_library.py -- --save "
@@ -238,14 +238,22 @@ Command addConvertCommand(CLI::App& root) {
                        "including this file; see\n"
                     << "// hbtoon.inc for the scene setup. Each texture is HBToon_Mat_<name>:\n"
                     << "//   object { MyMesh texture { HBToon_Mat_Ball } }\n"
+                    << "// A textured material (_MainTex) reads its image from textures/ through "
+                       "the mesh2's\n"
+                    << "// uv_vectors (glTF's uv: origin top-left); render from this folder or "
+                       "give POV-Ray +L<it>.\n"
                     << "#ifndef (HBToon_Materials_Inc_Temp)\n#declare HBToon_Materials_Inc_Temp = "
                        "version;\n"
                     << "#include \"hbtoon.inc\"\n";
                 for (const auto& c : converted) {
                     const Material& m = c.material;
                     inc << "\n// " << commentText(m.name) << " (from "
-                        << commentText(fs::path(c.source).filename().string()) << ")\n"
-                        << "#declare HBToon_Mat_" << c.id << " = texture { HBToon_Texture("
+                        << commentText(fs::path(c.source).filename().string()) << ")\n";
+                    if (m.mainTex)
+                        inc << povLibraryAlbedo("HBToon_Albedo_" + c.id, "textures",
+                                                fs::path(m.mainTex->path).filename().string(),
+                                                *m.mainTex);
+                    inc << "#declare HBToon_Mat_" << c.id << " = texture { HBToon_Texture("
                         << povMaterialArguments(m)
                         << ", HBToon_LightDir, HBToon_LightColor, HBToon_Half) }\n";
                     if (m.enableOutline)

@@ -48,6 +48,41 @@ if command -v blender >/dev/null; then
 else
   echo "skipped the Blender check: blender is not installed"
 fi
+# A Unity project's textured material: the texture copied into textures/, and referenced from
+# the POV-Ray include (a uv-mapped quad shows the texture's many colours, not one) and from
+# the Blender library (an Image Texture node on the checker, packed in the saved .blend).
+unity_mat=$(dirname "$batch")/unity_project/Assets/Materials/x.mat
+"$toonkit" convert "$unity_mat" -o "$out/t" > "$out.t.txt" 2>&1
+check "textured convert exits 0 ($(tail -1 "$out.t.txt"))" "[[ $? == 0 ]]"
+check "the texture is copied into textures/" "cmp -s '$(dirname "$unity_mat")/../Textures/checker.png' '$out/t/textures/checker.png'"
+check "the POV-Ray include reads textures/checker.png" "grep -q 'image_map { png \"textures/checker.png\" interpolate 2' '$out/t/hbtoon_materials.inc'"
+if command -v povray >/dev/null; then
+  cat > "$out/t/scene.pov" <<'POV'
+#version 3.6;
+global_settings { ambient_light 1 }
+#declare HBToon_LightDir = <0.45, 0.8, -0.35>;
+#include "hbtoon_materials.inc"
+camera { orthographic location <0, 1, -4> look_at <0, 1, 0> right 2.2 * x up 2.2 * y }
+light_source { HBToon_LightDir * 1000 color rgb 1 parallel point_at 0 }
+mesh2 {
+  vertex_vectors { 4, <-1, 0, 0>, <1, 0, 0>, <1, 2, 0>, <-1, 2, 0> }
+  normal_vectors { 4, <0, 0, -1>, <0, 0, -1>, <0, 0, -1>, <0, 0, -1> }
+  uv_vectors { 4, <0, 1>, <1, 1>, <1, 0>, <0, 0> }
+  face_indices { 2, <0, 1, 2>, <0, 2, 3> }
+  uv_mapping texture { HBToon_Mat_CheckerToon }
+}
+POV
+  (cd "$out/t" && povray +Iscene.pov +Oscene.png +W64 +H64 -D -GS -GR > pov.log 2>&1)
+  cov=$(python3 "$(dirname "$0")/png_coverage.py" "$out/t/scene.png" 2>/dev/null)
+  d=${cov##*distinct=}; d=${d%% *}
+  check "POV-Ray renders the library's textured material with the texture ($cov)" "[[ -n '$d' && '$d' -gt 8 ]]"
+fi
+if command -v blender >/dev/null; then
+  blender -b --factory-startup --python-exit-code 1 -P "$out/t/hbtoon_library.py" -- --save "$out/t/lib.blend" > "$out/t/blender.log" 2>&1
+  tex_py="import bpy; m = bpy.data.materials['CheckerToon']; print('images:', sorted({n.image.name + (':packed' if n.image.packed_file else '') for n in m.node_tree.nodes if n.type == 'TEX_IMAGE' and n.image}))"
+  got=$(blender -b --factory-startup "$out/t/lib.blend" --python-expr "$tex_py" 2>/dev/null | sed -n 's/^images: //p')
+  check "the Blender library's material samples the packed checker.png (got $got)" "[[ \"$got\" == \"['checker.png:packed']\" ]]"
+fi
 if [[ -n $seed && -d $seed ]]; then
   "$toonkit" convert "$seed" -o "$out/seed" > "$out.seed.txt" 2>/dev/null
   check "seed corpus: 27 converted, Wavy.mat refused" "grep -q 'converted 27 materials, .* refused 1' '$out.seed.txt' && grep -q 'refused: .*Wavy.mat' '$out.seed.txt'"

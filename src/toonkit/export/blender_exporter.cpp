@@ -203,11 +203,23 @@ void writeBlenderSceneFile(const std::string& path, const Scene& s,
     writeTextFileAtomically(path, script.str());
 }
 
-void writeBlenderLibrary(std::ostream& out, const std::vector<Material>& materials) {
+void writeBlenderLibrary(std::ostream& out, const std::vector<Material>& materials,
+                         const std::string& textureBase) {
     json data;
     data["kind"] = "library";
     data["materials"] = json::array();
-    for (const auto& m : materials) data["materials"].push_back(materialJson(m));
+    for (const auto& m : materials) {
+        json j = materialJson(m);
+        if (m.mainTex && !m.mainTex->path.empty()) {
+            ExportedTexture file;
+            file.file = std::filesystem::path(m.mainTex->path)
+                            .lexically_relative(textureBase.empty() ? "." : textureBase)
+                            .generic_string();
+            j["albedo"] = albedoJson(*m.mainTex, file);
+            if (m.mainTex->texCoord == 0) j["albedo"]["uv_map"] = "";
+        }
+        data["materials"].push_back(std::move(j));
+    }
     writeScript(
         out, data,
         "toonkit HBToon material library (" + std::to_string(materials.size()) + " materials)");

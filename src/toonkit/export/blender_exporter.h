@@ -29,6 +29,11 @@ void writeBlenderSceneFile(const std::string& path, const Scene& s,
                            const BlenderExportOptions& options);
 
 // A library script: adds every material (with fake users, for appending from the .blend).
-void writeBlenderLibrary(std::ostream& out, const std::vector<Material>& materials);
+// A material whose _MainTex is a file gets its Image Texture nodes, the image named relative
+// to `textureBase` (the script's folder: the script loads it from beside itself), on the
+// active UV map for TEXCOORD_0 (the object's own, as a library material is applied to
+// meshes it never saw), TEXCOORD_n otherwise.
+void writeBlenderLibrary(std::ostream& out, const std::vector<Material>& materials,
+                         const std::string& textureBase = "");
 
 }  // namespace toonkit

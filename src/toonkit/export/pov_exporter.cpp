@@ -139,13 +139,14 @@ std::string textureId(size_t k) { return "TK_Tex" + std::to_string(k); }
 
 // hbtoon.inc's HBToon_SetAlbedo for the next texture: the image, the columns of
 // textureFromMeshUv() and the wrap modes.
-std::string setAlbedo(size_t file, const TextureRef& t) {
+std::string setAlbedo(const std::string& pigmentId, const TextureRef& t) {
     const glm::mat3x2 m = t.textureFromMeshUv();
     auto col = [](const glm::vec2& c) { return "<" + num(c.x) + ", " + num(c.y) + ", 0>"; };
-    return "HBToon_SetAlbedo(" + textureId(file) + ", " + col(m[0]) + ", " + col(m[1]) + ", " +
+    return "HBToon_SetAlbedo(" + pigmentId + ", " + col(m[0]) + ", " + col(m[1]) + ", " +
            col(m[2]) + ", " + std::to_string(povWrap(t.wrapS)) + ", " +
            std::to_string(povWrap(t.wrapT)) + ")\n";
 }
+std::string setAlbedo(size_t file, const TextureRef& t) { return setAlbedo(textureId(file), t); }
 
 }  // namespace
 
@@ -395,6 +396,19 @@ void writePovScene(std::ostream& out, std::ostream* meshesOut, const Scene& s,
                 << ") no_shadow }\n";
         }
     }
+}
+
+std::string povLibraryAlbedo(const std::string& pigmentId, const std::string& folder,
+                             const std::string& file, const TextureRef& t) {
+    const std::string type = povImageType(file);
+    if (type.empty())
+        return "// _MainTex " + commentText(folder + "/" + file) +
+               ": POV-Ray 3.7 does not read this format; untextured here\n";
+    includeString(folder);  // both plain names, or an Error
+    includeString(file);
+    return "#declare " + pigmentId + " = pigment { image_map { " + type + " \"" + folder + "/" +
+           file + "\"" + " interpolate 2 } }  // " + commentText(t.referencedBy) + "\n" +
+           setAlbedo(pigmentId, t);
 }
 
 }  // namespace toonkit

@@ -60,6 +60,12 @@ ExportedTexture plannedFile(const Scene& s, const TextureRef& t, const std::stri
     return e;
 }
 
+}  // namespace
+
+std::string povImageType(const std::string& path) { return povTypeOf(fileExtensionLower(path)); }
+
+namespace {
+
 std::string sourceKey(const Scene& s, const TextureRef& t) {
     if (t.path.empty() && t.gltfImage >= 0 && size_t(t.gltfImage) < s.images.size())
         return s.images[t.gltfImage].bytes.empty() ? "file:" + s.images[t.gltfImage].path

@@ -37,6 +37,10 @@ TexturePlan planTextures(const Scene& s, const std::vector<Material>& materials,
 // or unreadable source is an Error naming the file and who referenced it.
 void writeTextureFiles(const TexturePlan& plan, const Scene& s, const std::string& dir);
 
+// POV-Ray 3.7's image_map keyword for a file, by its extension ("png", "jpeg", …), or "" for
+// a format it does not read.
+std::string povImageType(const std::string& path);
+
 // The uv set a textured mesh samples: its TEXCOORD_n, or (0, 0) per vertex where the mesh
 // has no such set (the model's albedo is then the texel at uv (0, 0) everywhere).
 std::vector<glm::vec2> meshTextureUv(const MeshInstance& mesh, const TextureRef& tex);
