@@ -285,6 +285,9 @@ toonkit_cli(animation_without_time 2 "--animation Bend needs --time" ${CLI_OUT}/
 toonkit_cli(says_which_camera 0 "camera: camera 0 on node 2 'Camera' .perspective" -
   render ${SG} --width 64 --height 48 -o ${CLI_OUT}/camera.png)
 # An orthographic camera keeps ymag; an xmag/ymag of another aspect than the image's is named.
+toonkit_cli(other_scenes_named 0 "scenes other than the default one .scene 0. are not drawn: scene 1 'Alternate'" -
+  render ${CMAKE_CURRENT_SOURCE_DIR}/data/content/two_scenes.gltf
+  --width 32 --height 24 -o ${CLI_OUT}/two_scenes.png)
 toonkit_cli(ortho_aspect_named 0 "xmag 2 is not used: its xmag/ymag is 1.333, the image's aspect 1. the view keeps ymag 1.5 and is 3 wide .render at 64×48" -
   render ${CONTENT}/ortho.gltf --width 64 --height 64 -o ${CLI_OUT}/ortho.png)
 set_tests_properties(cli.ortho_aspect_named PROPERTIES FIXTURES_REQUIRED content)

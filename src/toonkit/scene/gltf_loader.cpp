@@ -586,6 +586,13 @@ void warnUnusedFeatures(const tinygltf::Model& model, const std::string& path,
         for (const auto& [ext, value] : mat.extensions)
             add("the material extension " + ext + " is not used", "material " + name);
     }
+    const int shown = model.defaultScene >= 0 ? model.defaultScene : 0;
+    for (size_t s = 0; s < model.scenes.size(); ++s)
+        if (static_cast<int>(s) != shown)
+            add("scenes other than the default one (scene " + std::to_string(shown) +
+                    ") are not drawn",
+                "scene " + std::to_string(s) +
+                    (model.scenes[s].name.empty() ? "" : " '" + model.scenes[s].name + "'"));
     static const char* kUsed[] = {"KHR_lights_punctual", "KHR_mesh_quantization",
                                   "KHR_draco_mesh_compression"};
     for (const auto& ext : model.extensionsUsed) {
