@@ -5,10 +5,13 @@
 
 #include <gtest/gtest.h>
 
+#include <bit>
 #include <cmath>
 #include <filesystem>
 #include <glm/gtc/constants.hpp>
+#include <random>
 #include <sstream>
+#include <tuple>
 
 #include "gltf_doc.h"
 #include "test_paths.h"
@@ -147,6 +150,55 @@ TEST(TextureMapping, KhrTextureTransformFollowsTheIssuesFormula) {
     EXPECT_NEAR(got.x, c * 2 * u + sn * 3 * v + 0.25f, 1e-5f);
     EXPECT_NEAR(got.y, -sn * 2 * u + c * 3 * v - 0.5f, 1e-5f);
     EXPECT_FALSE(diag.contains("not used")) << "KHR_texture_transform is used";
+}
+
+// The renderer's batch sampler is sampleTexture(), bit for bit: every wrap pair, texture
+// sizes with one texel across, coordinates inside, outside and far outside [0, 1].
+TEST(TextureSampler, BatchIsTheScalarSamplerBitForBit) {
+    std::mt19937 rng(16);
+    std::uniform_real_distribution<float> near(-2.5f, 3.5f), texel(0, 1), far(-5e6f, 5e6f);
+    const TextureWrap wraps[] = {TextureWrap::Repeat, TextureWrap::ClampToEdge,
+                                 TextureWrap::MirroredRepeat};
+    TempDir dir;
+    for (auto [w, h, eightBit] : {std::tuple{1, 1, false},
+                                  {1, 5, false},
+                                  {7, 3, false},
+                                  {16, 16, false},
+                                  {64, 2, false},
+                                  {1, 1, true},
+                                  {5, 3, true},
+                                  {33, 17, true}}) {
+        Texture t;
+        if (eightBit) {  // a PNG, decoded as the renderer decodes it: its bytes are kept too
+            Image8 im(w, h);
+            for (auto& c : im.rgba) c = static_cast<uint8_t>(rng() % 256);
+            writeImage(dir / "t.png", im);
+            t = decodeTexture(dir / "t.png");
+            ASSERT_EQ(t.rgbx8.size(), size_t(w) * h * 4);
+        } else {
+            t.width = w;
+            t.height = h;
+            for (int k = 0; k < w * h * 3; ++k) t.rgb.push_back(texel(rng));
+        }
+        std::vector<float> u(300), v(300);
+        for (size_t i = 0; i < u.size(); ++i) {
+            u[i] = i % 50 == 0 ? far(rng) : near(rng);
+            v[i] = i % 70 == 0 ? far(rng) : (i % 3 == 0 ? 0.5f / h : near(rng));
+        }
+        for (TextureWrap ws : wraps)
+            for (TextureWrap wt : wraps) {
+                std::vector<float> r(u.size()), g(u.size()), b(u.size());
+                sampleTextureBatch(t, ws, wt, static_cast<int>(u.size()), u.data(), v.data(),
+                                   r.data(), g.data(), b.data());
+                for (size_t i = 0; i < u.size(); ++i) {
+                    const glm::vec3 want = sampleTexture(t, ws, wt, {u[i], v[i]});
+                    ASSERT_EQ(std::bit_cast<uint32_t>(r[i]), std::bit_cast<uint32_t>(want.r))
+                        << w << "x" << h << " at " << u[i] << ", " << v[i];
+                    ASSERT_EQ(std::bit_cast<uint32_t>(g[i]), std::bit_cast<uint32_t>(want.g));
+                    ASSERT_EQ(std::bit_cast<uint32_t>(b[i]), std::bit_cast<uint32_t>(want.b));
+                }
+            }
+    }
 }
 
 TEST(GltfTextures, ImagesFromFileDataUriAndBufferViewWithWrapAndSecondUvSet) {

@@ -6,6 +6,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdint>
 #include <glm/vec2.hpp>
 #include <glm/vec3.hpp>
 #include <map>
@@ -21,6 +22,10 @@ namespace toonkit {
 struct Texture {
     int width = 0, height = 0;
     std::vector<float> rgb;  // 3 floats per texel, rows top to bottom (glTF's v = 0 on top)
+    // The same texels as bytes (r, g, b, unused), when every value is exactly q × (1/255)
+    // (an 8-bit image: what PNG and OpenImageIO make of its bytes): the batch sampler reads
+    // these, a quarter of the memory, and gets the same floats back. Empty otherwise.
+    std::vector<uint8_t> rgbx8;
     const float* at(int x, int y) const { return &rgb[(static_cast<size_t>(y) * width + x) * 3]; }
 };
 
@@ -63,6 +68,12 @@ inline glm::vec3 sampleTexture(const Texture& t, TextureWrap wrapS, TextureWrap 
     }
     return out;
 }
+
+// sampleTexture() at `count` points (u[i], v[i]), into r, g, b: the same bits, in phases the
+// compiler vectorizes (coordinates and weights, then the lerps) around the texel reads. Texel
+// indices inside the image need no wrapping, which is most of them.
+void sampleTextureBatch(const Texture& t, TextureWrap wrapS, TextureWrap wrapT, int count,
+                        const float* u, const float* v, float* r, float* g, float* b);
 
 // Decodes each image once (keyed by file path, or by glTF image index for embedded ones).
 // A missing or unreadable image is an error naming the file and who referenced it.

@@ -202,15 +202,16 @@ struct ToonRowBatch {
 
     // _MainTex at every pixel (after interpolate()), into the batch's albedo texels.
     void sampleTexture(const Texture& texture, const TextureRef& ref) {
+        float u[kShadeBatch], v[kShadeBatch];
         for (int i = 0; i < shade.count; ++i) {
             const glm::vec2* uv = textureUv[i];
             const uint32_t* t = triangle[i];
             const glm::vec2 p = b0[i] * uv[t[0]] + b1[i] * uv[t[1]] + b2[i] * uv[t[2]];
-            const glm::vec3 c = toonkit::sampleTexture(texture, ref.wrapS, ref.wrapT, p);
-            shade.texR[i] = c.r;
-            shade.texG[i] = c.g;
-            shade.texB[i] = c.b;
+            u[i] = p.x;
+            v[i] = p.y;
         }
+        sampleTextureBatch(texture, ref.wrapS, ref.wrapT, shade.count, u, v, shade.texR, shade.texG,
+                           shade.texB);
     }
 };
 
@@ -321,11 +322,15 @@ struct FrameMeshes {
     std::vector<ClipPositionsFn> hullClip;    // per mesh drawn with an outline hull
 };
 
-// Filled in place: hullClip's functions keep spans of smoothNormals.
+// Filled in place: hullClip's functions keep spans of smoothNormals. `reuse` holds the
+// shaded-vertex buffers of an earlier frame, taken over here.
 void prepareFrameMeshes(FrameMeshes& fm, const Scene& scene, const std::vector<Material>& materials,
-                        const RenderOptions& options, const FrameSetup& frame, ThreadPool& pool) {
+                        const RenderOptions& options, const FrameSetup& frame, ThreadPool& pool,
+                        std::vector<NoInitVector<MeshFrame::ShadeVertex>>& reuse) {
     const size_t meshCount = scene.meshes.size();
     fm.meshes.resize(meshCount);
+    for (size_t i = 0; i < meshCount && i < reuse.size(); ++i)
+        fm.meshes[i].shade = std::move(reuse[i]);
     fm.smoothNormals.resize(meshCount);
     fm.normalFromObject.resize(meshCount);
     fm.clipFromObject.resize(meshCount);
@@ -609,6 +614,15 @@ void resolveSamples(const Image& frame, int ss, int width, int height, Image* fl
 
 }  // namespace
 
+struct Renderer::FrameBuffers {
+    DepthTarget shadowMap;
+    std::vector<NoInitVector<MeshFrame::ShadeVertex>> shade;  // per mesh
+};
+
+Renderer::Renderer(ThreadPool& pool)
+    : pool_(pool), raster_(pool), buffers_(std::make_unique<FrameBuffers>()) {}
+Renderer::~Renderer() = default;
+
 Image Renderer::render(const Scene& scene, const std::vector<Material>& materials,
                        const RenderOptions& options, RenderStats* stats) {
     Image out;
@@ -638,10 +652,10 @@ void Renderer::renderInto(const Scene& scene, const std::vector<Material>& mater
 
     auto t0 = Clock::now();
     FrameMeshes fm;
-    prepareFrameMeshes(fm, scene, materials, options, frame, pool_);
+    prepareFrameMeshes(fm, scene, materials, options, frame, pool_, buffers_->shade);
     stats.vertexMs = msSince(t0);
 
-    DepthTarget shadowMap;
+    DepthTarget& shadowMap = buffers_->shadowMap;
     if (options.shadows) {
         auto ts = Clock::now();
         stats.shadowPass = drawShadowMap(scene, frame, options.shadowMapSize, raster_, shadowMap);
@@ -696,6 +710,9 @@ void Renderer::renderInto(const Scene& scene, const std::vector<Material>& mater
     else if (!direct8)
         resolveSamples(samples, ss, options.width, options.height, floatOut, byteOut, pool_);
     stats.resolveMs = msSince(tr);
+    buffers_->shade.resize(fm.meshes.size());
+    for (size_t i = 0; i < fm.meshes.size(); ++i)
+        buffers_->shade[i] = std::move(fm.meshes[i].shade);
     if (statsOut) *statsOut = stats;
 }
 

@@ -3,6 +3,7 @@
 // the inverted-hull outlines and the toon pass, each band of rows shaded as soon as it is
 // drawn, once per visible pixel, with the batched form of shadeHBToon().
 
+#include <memory>
 #include <optional>
 #include <vector>
 
@@ -59,7 +60,8 @@ void validateRenderOptions(const RenderOptions& options);
 
 class Renderer {
   public:
-    explicit Renderer(ThreadPool& pool) : pool_(pool), raster_(pool) {}
+    explicit Renderer(ThreadPool& pool);
+    ~Renderer();
     // `materials` has one entry per scene material slot.
     Image render(const Scene& scene, const std::vector<Material>& materials,
                  const RenderOptions& options, RenderStats* stats = nullptr);
@@ -75,6 +77,11 @@ class Renderer {
 
     ThreadPool& pool_;
     Rasterizer raster_;
+    // The per-frame buffers a process that renders several frames (validate, a benchmark)
+    // keeps instead of faulting in fresh pages each time: the shadow map and the shaded
+    // vertices (34 MB for the headline scene).
+    struct FrameBuffers;
+    std::unique_ptr<FrameBuffers> buffers_;
 };
 
 }  // namespace toonkit
