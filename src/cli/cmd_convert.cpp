@@ -229,40 +229,11 @@ Command addConvertCommand(CLI::App& root) {
                                   "hbtoon_library.blend)");
             }
             if (formats.count("pov") && !converted.empty()) {
+                std::vector<PovLibraryEntry> entries;
+                for (const auto& c : converted)
+                    entries.push_back({c.material, c.id, fs::path(c.source).filename().string()});
                 std::ostringstream inc;
-                inc << "// toonkit HBToon material library: " << converted.size()
-                    << " materials as POV-Ray textures.\n"
-                    << "// Declare the scene's light (HBToon_LightDir, towards it; "
-                       "HBToon_LightColor) and, per object if\n"
-                    << "// you can, HBToon_Half (the half vector at the highlight) before "
-                       "including this file; see\n"
-                    << "// hbtoon.inc for the scene setup. Each texture is HBToon_Mat_<name>:\n"
-                    << "//   object { MyMesh texture { HBToon_Mat_Ball } }\n"
-                    << "// A textured material (_MainTex) reads its image from textures/ through "
-                       "the mesh2's\n"
-                    << "// uv_vectors (glTF's uv: origin top-left); render from this folder or "
-                       "give POV-Ray +L<it>.\n"
-                    << "#ifndef (HBToon_Materials_Inc_Temp)\n#declare HBToon_Materials_Inc_Temp = "
-                       "version;\n"
-                    << "#include \"hbtoon.inc\"\n";
-                for (const auto& c : converted) {
-                    const Material& m = c.material;
-                    inc << "\n// " << commentText(m.name) << " (from "
-                        << commentText(fs::path(c.source).filename().string()) << ")\n";
-                    if (m.mainTex)
-                        inc << povLibraryAlbedo("HBToon_Albedo_" + c.id, "textures",
-                                                fs::path(m.mainTex->path).filename().string(),
-                                                *m.mainTex);
-                    inc << "#declare HBToon_Mat_" << c.id << " = texture { HBToon_Texture("
-                        << povMaterialArguments(m)
-                        << ", HBToon_LightDir, HBToon_LightColor, HBToon_Half) }\n";
-                    if (m.enableOutline)
-                        inc << "#declare HBToon_Outline_" << c.id << " = "
-                            << povColor(m.outlineColor) << ";  // _OutlineSize " << m.outlineSize
-                            << ": HBToon_OutlineHull(V, N, F, " << m.outlineSize
-                            << ", HBToon_Outline_" << c.id << ")\n";
-                }
-                inc << "\n#version HBToon_Materials_Inc_Temp;\n#end\n";
+                writePovLibrary(inc, entries);
                 writeTextFileAtomically((out / "hbtoon.inc").string(), povMacrosInclude());
                 writeTextFileAtomically((out / "hbtoon_materials.inc").string(), inc.str());
                 written.push_back((out / "hbtoon_materials.inc").string() +

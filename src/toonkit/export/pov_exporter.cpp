@@ -148,6 +148,22 @@ std::string setAlbedo(const std::string& pigmentId, const TextureRef& t) {
 }
 std::string setAlbedo(size_t file, const TextureRef& t) { return setAlbedo(textureId(file), t); }
 
+// `pigmentId` declared as the image_map of FOLDER/FILE (plain names) and hbtoon.inc's
+// HBToon_SetAlbedo call for the texture declared next; a comment instead when POV-Ray cannot
+// read the format.
+std::string libraryAlbedo(const std::string& pigmentId, const std::string& folder,
+                          const std::string& file, const TextureRef& t) {
+    const std::string type = povImageType(file);
+    if (type.empty())
+        return "// _MainTex " + commentText(folder + "/" + file) +
+               ": POV-Ray 3.7 does not read this format; untextured here\n";
+    includeString(folder);  // both plain names, or an Error
+    includeString(file);
+    return "#declare " + pigmentId + " = pigment { image_map { " + type + " \"" + folder + "/" +
+           file + "\"" + " interpolate 2 } }  // " + commentText(t.referencedBy) + "\n" +
+           setAlbedo(pigmentId, t);
+}
+
 }  // namespace
 
 // HBToon_Texture's surface arguments in the parameter table's order; a new line before
@@ -398,17 +414,36 @@ void writePovScene(std::ostream& out, std::ostream* meshesOut, const Scene& s,
     }
 }
 
-std::string povLibraryAlbedo(const std::string& pigmentId, const std::string& folder,
-                             const std::string& file, const TextureRef& t) {
-    const std::string type = povImageType(file);
-    if (type.empty())
-        return "// _MainTex " + commentText(folder + "/" + file) +
-               ": POV-Ray 3.7 does not read this format; untextured here\n";
-    includeString(folder);  // both plain names, or an Error
-    includeString(file);
-    return "#declare " + pigmentId + " = pigment { image_map { " + type + " \"" + folder + "/" +
-           file + "\"" + " interpolate 2 } }  // " + commentText(t.referencedBy) + "\n" +
-           setAlbedo(pigmentId, t);
+void writePovLibrary(std::ostream& out, const std::vector<PovLibraryEntry>& entries) {
+    out << "// toonkit HBToon material library: " << entries.size()
+        << " materials as POV-Ray textures.\n"
+        << "// Declare the scene's light (HBToon_LightDir, towards it; HBToon_LightColor) and, "
+           "per object if\n"
+        << "// you can, HBToon_Half (the half vector at the highlight) before including this "
+           "file; see\n"
+        << "// hbtoon.inc for the scene setup. Each texture is HBToon_Mat_<name>:\n"
+        << "//   object { MyMesh texture { HBToon_Mat_Ball } }\n"
+        << "// A textured material (_MainTex) reads its image from textures/ through the "
+           "mesh2's\n"
+        << "// uv_vectors (glTF's uv: origin top-left); render from this folder or give POV-Ray "
+           "+L<it>.\n"
+        << "#ifndef (HBToon_Materials_Inc_Temp)\n#declare HBToon_Materials_Inc_Temp = version;\n"
+        << "#include \"hbtoon.inc\"\n";
+    for (const auto& e : entries) {
+        const Material& m = e.material;
+        out << "\n// " << commentText(m.name) << " (from " << commentText(e.source) << ")\n";
+        if (m.mainTex)
+            out << libraryAlbedo("HBToon_Albedo_" + e.id, "textures",
+                                 std::filesystem::path(m.mainTex->path).filename().string(),
+                                 *m.mainTex);
+        out << "#declare HBToon_Mat_" << e.id << " = texture { HBToon_Texture("
+            << povMaterialArguments(m) << ", HBToon_LightDir, HBToon_LightColor, HBToon_Half) }\n";
+        if (m.enableOutline)
+            out << "#declare HBToon_Outline_" << e.id << " = " << povColor(m.outlineColor)
+                << ";  // _OutlineSize " << m.outlineSize << ": HBToon_OutlineHull(V, N, F, "
+                << m.outlineSize << ", HBToon_Outline_" << e.id << ")\n";
+    }
+    out << "\n#version HBToon_Materials_Inc_Temp;\n#end\n";
 }
 
 }  // namespace toonkit

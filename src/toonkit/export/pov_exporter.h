@@ -46,11 +46,16 @@ std::vector<std::string> writePovFiles(const std::string& scenePath, const Scene
 std::string povMaterialArguments(const Material& m);
 std::string povColor(const glm::vec4& c);
 
-// For a material library beside its textures: `pigmentId` declared as the image_map of
-// FOLDER/FILE (plain names) and hbtoon.inc's HBToon_SetAlbedo call for the texture declared
-// next; a comment instead when POV-Ray cannot read the format.
-std::string povLibraryAlbedo(const std::string& pigmentId, const std::string& folder,
-                             const std::string& file, const TextureRef& t);
+// One material of a POV-Ray material library: HBToon_Mat_<id> (and HBToon_Outline_<id>),
+// with the name of the file it came from for a comment.
+struct PovLibraryEntry {
+    Material material;
+    std::string id;  // a plain identifier
+    std::string source;
+};
+// hbtoon_materials.inc, which includes hbtoon.inc: every entry as a texture. A textured one
+// reads textures/<its file name> (where convert copies them) through HBToon_SetAlbedo.
+void writePovLibrary(std::ostream& out, const std::vector<PovLibraryEntry>& entries);
 
 // The half vector used for an object's N.H: H at the visible vertex where N.H is largest.
 glm::vec3 povHighlightHalfVector(const MeshInstance& mesh, const glm::vec3& cameraPosition,
