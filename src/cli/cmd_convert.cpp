@@ -100,6 +100,8 @@ Command addConvertCommand(CLI::App& root) {
                             "toonkit JSON (DIR/json/),\n"
                             "a Blender library script (DIR/hbtoon_library.py) and a POV-Ray "
                             "include (DIR/hbtoon_materials.inc).\n"
+                            "Textures (_MainTex) are copied into DIR/textures/ and referenced "
+                            "from all three.\n"
                             "Exit status 0 only if nothing was refused, or with --keep-going.");
     app->add_option("INPUT", a->inputs, ".mat/.json files or folders of them")->required();
     app->add_option("--to", a->to, "comma-separated: json,blender,pov")->capture_default_str();
