@@ -9,5 +9,5 @@ if command -v npm >/dev/null && [[ ! -d build/npm/node_modules/gltf-validator ]]
 fi
 (cd build && ctest --output-on-failure -j2)
 cmake -S . -B build-asan -G Ninja -DCMAKE_BUILD_TYPE=RelWithDebInfo -DTOONKIT_SANITIZE=ON -DTOONKIT_BUILD_BENCH=OFF >/dev/null
-cmake --build build-asan --target toonkit_tests toonkit toonkit_gen_test_scenes
+cmake --build build-asan --target toonkit_tests toonkit toonkit_gen_test_scenes toonkit_gen_textured_scenes
 (cd build-asan && ctest --output-on-failure -j2 -E '^(pov|blender|pipeline)\.')
