@@ -11,6 +11,7 @@
 #include "toonkit/export/templates.h"
 #include "toonkit/export/texture_files.h"
 #include "toonkit/model/outline.h"
+#include "toonkit/model/texture.h"
 #include "toonkit/scene/frame.h"
 #include "toonkit/util/fileutil.h"
 #include "toonkit/util/text.h"

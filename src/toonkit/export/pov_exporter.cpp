@@ -12,6 +12,7 @@
 #include "toonkit/export/parameter_text.h"
 #include "toonkit/export/texture_files.h"
 #include "toonkit/model/outline.h"
+#include "toonkit/model/texture.h"
 #include "toonkit/scene/frame.h"
 #include "toonkit/util/error.h"
 #include "toonkit/util/fileutil.h"

@@ -1,12 +1,11 @@
 #include "toonkit/export/texture_files.h"
 
 #include <filesystem>
-#include <fstream>
 
 #include "toonkit/image/image.h"
+#include "toonkit/model/texture.h"
 #include "toonkit/util/error.h"
 #include "toonkit/util/fileutil.h"
-#include "toonkit/util/subprocess.h"
 #include "toonkit/util/text.h"
 
 namespace fs = std::filesystem;
@@ -28,12 +27,6 @@ std::string povTypeOf(const std::string& ext) {
     return "";
 }
 
-std::string extensionOfMime(const std::string& mime) {
-    if (mime == "image/png") return ".png";
-    if (mime == "image/jpeg") return ".jpg";
-    return ".img";  // converted below
-}
-
 ExportedTexture plannedFile(const Scene& s, const TextureRef& t, const std::string& stem,
                             size_t k) {
     ExportedTexture e;
@@ -45,7 +38,7 @@ ExportedTexture plannedFile(const Scene& s, const TextureRef& t, const std::stri
             e.sourcePath = img.path;
         else
             e.sceneImage = t.gltfImage;
-        ext = img.bytes.empty() ? fileExtensionLower(img.path) : extensionOfMime(img.mimeType);
+        ext = img.bytes.empty() ? fileExtensionLower(img.path) : imageExtensionOfMime(img.mimeType);
     } else {
         e.sourcePath = t.path;
         ext = fileExtensionLower(t.path);
@@ -103,16 +96,14 @@ void writeTextureFiles(const TexturePlan& plan, const Scene& s, const std::strin
         std::string source = t.sourcePath;
         if (t.sceneImage >= 0) {
             const SceneImage& img = s.images[t.sceneImage];
-            if (!t.convert) {
-                writeFileAtomically(target, [&](const std::string& tmp) {
-                    std::ofstream(tmp, std::ios::binary) << img.bytes;
-                });
-                continue;
-            }
-            TempFolder tmp("toonkit-texture");
-            source = tmp.file("image");
-            std::ofstream(source, std::ios::binary) << img.bytes;
-            writeImage(target, readImage(source));
+            if (t.convert)
+                writeImage(
+                    target,
+                    readImageFromMemory(
+                        reinterpret_cast<const unsigned char*>(img.bytes.data()), img.bytes.size(),
+                        s.path + ": " + img.name + imageExtensionOfMime(img.mimeType)));
+            else
+                writeTextFileAtomically(target, img.bytes);
             continue;
         }
         std::error_code ec;
@@ -127,13 +118,6 @@ void writeTextureFiles(const TexturePlan& plan, const Scene& s, const std::strin
                 throw Error(source + ": cannot copy the texture" + who + ": " + ec.message());
         });
     }
-}
-
-std::vector<glm::vec2> meshTextureUv(const MeshInstance& mesh, const TextureRef& tex) {
-    if (tex.texCoord >= 0 && size_t(tex.texCoord) < mesh.texcoords.size() &&
-        mesh.texcoords[tex.texCoord].size() == mesh.objectPositions.size())
-        return mesh.texcoords[tex.texCoord];
-    return std::vector<glm::vec2>(mesh.objectPositions.size(), glm::vec2(0));
 }
 
 }  // namespace toonkit

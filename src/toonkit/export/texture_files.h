@@ -41,8 +41,4 @@ void writeTextureFiles(const TexturePlan& plan, const Scene& s, const std::strin
 // a format it does not read.
 std::string povImageType(const std::string& path);
 
-// The uv set a textured mesh samples: its TEXCOORD_n, or (0, 0) per vertex where the mesh
-// has no such set (the model's albedo is then the texel at uv (0, 0) everywhere).
-std::vector<glm::vec2> meshTextureUv(const MeshInstance& mesh, const TextureRef& tex);
-
 }  // namespace toonkit

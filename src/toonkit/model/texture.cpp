@@ -1,18 +1,14 @@
 #include "toonkit/model/texture.h"
 
-#include <unistd.h>
 #if defined(__SSE2__)
 #include <immintrin.h>
 #endif
 
 #include <algorithm>
-#include <atomic>
 #include <cstring>
-#include <filesystem>
 
 #include "toonkit/image/image.h"
 #include "toonkit/util/error.h"
-#include "toonkit/util/fileutil.h"
 
 namespace toonkit {
 
@@ -39,35 +35,31 @@ Texture fromImage(const Image& image) {
     return t;
 }
 
-std::string extensionFor(const std::string& mimeType) {
+}  // namespace
+
+std::vector<glm::vec2> meshTextureUv(const MeshInstance& mesh, const TextureRef& tex) {
+    if (tex.texCoord >= 0 && size_t(tex.texCoord) < mesh.texcoords.size() &&
+        mesh.texcoords[tex.texCoord].size() == mesh.objectPositions.size())
+        return mesh.texcoords[tex.texCoord];
+    return std::vector<glm::vec2>(mesh.objectPositions.size(), glm::vec2(0));
+}
+
+std::string imageExtensionOfMime(const std::string& mimeType) {
+    if (mimeType == "image/png") return ".png";
     if (mimeType == "image/jpeg") return ".jpg";
     if (mimeType == "image/webp") return ".webp";
     if (mimeType == "image/ktx2") return ".ktx2";
-    return ".png";
+    return "";
 }
-
-}  // namespace
 
 Texture decodeTexture(const std::string& path) { return fromImage(readImage(path)); }
 
 Texture decodeTexture(const std::string& bytes, const std::string& mimeType,
                       const std::string& name) {
-    // The image layer reads files: the bytes go through a private temporary file.
-    static std::atomic<unsigned> counter{0};
-    namespace fs = std::filesystem;
-    const fs::path tmp =
-        fs::temp_directory_path() / ("toonkit-texture-" + std::to_string(::getpid()) + "-" +
-                                     std::to_string(counter++) + extensionFor(mimeType));
-    struct Remove {
-        fs::path p;
-        ~Remove() {
-            std::error_code ec;
-            fs::remove(p, ec);
-        }
-    } remove{tmp};
-    writeTextFileAtomically(tmp.string(), bytes);
     try {
-        return fromImage(readImage(tmp.string()));
+        // The name's extension tells a non-PNG decoder the format.
+        return fromImage(readImageFromMemory(reinterpret_cast<const unsigned char*>(bytes.data()),
+                                             bytes.size(), name + imageExtensionOfMime(mimeType)));
     } catch (const Error& e) {
         throw Error(name + ": cannot decode the embedded image (" + mimeType + ")");
     }
@@ -99,35 +91,34 @@ const Texture& TextureCache::get(const TextureRef& ref, const Scene& scene) {
 
 namespace {
 
-// sampleTexture()'s two-step lerp of four texels (3 floats each), in that order.
+#if defined(__SSE2__)
+// bilinear() of four texels a channel per lane (r, g, b, and a fourth lane not kept).
+inline void mixLanes(__m128 p00, __m128 p10, __m128 p01, __m128 p11, float ax, float ay, float& r,
+                     float& g, float& b) {
+    const __m128 wx = _mm_set1_ps(ax), wy = _mm_set1_ps(ay);
+    const __m128 top = _mm_add_ps(p00, _mm_mul_ps(_mm_sub_ps(p10, p00), wx));
+    const __m128 bottom = _mm_add_ps(p01, _mm_mul_ps(_mm_sub_ps(p11, p01), wx));
+    alignas(16) float out[4];
+    _mm_store_ps(out, _mm_add_ps(top, _mm_mul_ps(_mm_sub_ps(bottom, top), wy)));
+    r = out[0];
+    g = out[1];
+    b = out[2];
+}
+#endif
+
+// bilinear() of four texels of 3 floats; `last` is the last place a 4-float load may start.
 inline void mixTexels(const float* p00, const float* p10, const float* p01, const float* p11,
                       float ax, float ay, const float* last, float& r, float& g, float& b) {
 #if defined(__SSE2__)
-    if (last && p00 <= last && p10 <= last && p01 <= last && p11 <= last) {
-        const __m128 a = _mm_loadu_ps(p00), bb = _mm_loadu_ps(p10);
-        const __m128 c = _mm_loadu_ps(p01), d = _mm_loadu_ps(p11);
-        const __m128 wx = _mm_set1_ps(ax), wy = _mm_set1_ps(ay);
-        const __m128 top = _mm_add_ps(a, _mm_mul_ps(_mm_sub_ps(bb, a), wx));
-        const __m128 bottom = _mm_add_ps(c, _mm_mul_ps(_mm_sub_ps(d, c), wx));
-        alignas(16) float out[4];
-        _mm_store_ps(out, _mm_add_ps(top, _mm_mul_ps(_mm_sub_ps(bottom, top), wy)));
-        r = out[0];
-        g = out[1];
-        b = out[2];
-        return;
-    }
+    if (last && p00 <= last && p10 <= last && p01 <= last && p11 <= last)
+        return mixLanes(_mm_loadu_ps(p00), _mm_loadu_ps(p10), _mm_loadu_ps(p01), _mm_loadu_ps(p11),
+                        ax, ay, r, g, b);
 #else
     (void)last;
 #endif
-    float o[3];
-    for (int k = 0; k < 3; ++k) {
-        const float top = p00[k] + (p10[k] - p00[k]) * ax;
-        const float bottom = p01[k] + (p11[k] - p01[k]) * ax;
-        o[k] = top + (bottom - top) * ay;
-    }
-    r = o[0];
-    g = o[1];
-    b = o[2];
+    r = bilinear(p00[0], p10[0], p01[0], p11[0], ax, ay);
+    g = bilinear(p00[1], p10[1], p01[1], p11[1], ax, ay);
+    b = bilinear(p00[2], p10[2], p01[2], p11[2], ax, ay);
 }
 
 // The same from 8-bit texels: each byte q is the float q × (1/255) (Texture::rgbx8).
@@ -140,26 +131,13 @@ inline void mixTexels8(const uint8_t* p00, const uint8_t* p10, const uint8_t* p0
         std::memcpy(&v, p, 4);
         return _mm_mul_ps(_mm_cvtepi32_ps(_mm_cvtepu8_epi32(_mm_cvtsi32_si128(v))), scale);
     };
-    const __m128 a = load(p00), bb = load(p10), c = load(p01), d = load(p11);
-    const __m128 wx = _mm_set1_ps(ax), wy = _mm_set1_ps(ay);
-    const __m128 top = _mm_add_ps(a, _mm_mul_ps(_mm_sub_ps(bb, a), wx));
-    const __m128 bottom = _mm_add_ps(c, _mm_mul_ps(_mm_sub_ps(d, c), wx));
-    alignas(16) float out[4];
-    _mm_store_ps(out, _mm_add_ps(top, _mm_mul_ps(_mm_sub_ps(bottom, top), wy)));
-    r = out[0];
-    g = out[1];
-    b = out[2];
+    mixLanes(load(p00), load(p10), load(p01), load(p11), ax, ay, r, g, b);
 #else
     auto f = [](uint8_t q) { return static_cast<float>(q) * (1.0f / 255.0f); };
-    float o[3];
-    for (int k = 0; k < 3; ++k) {
-        const float top = f(p00[k]) + (f(p10[k]) - f(p00[k])) * ax;
-        const float bottom = f(p01[k]) + (f(p11[k]) - f(p01[k])) * ax;
-        o[k] = top + (bottom - top) * ay;
-    }
-    r = o[0];
-    g = o[1];
-    b = o[2];
+    auto mix = [&](int k) { return bilinear(f(p00[k]), f(p10[k]), f(p01[k]), f(p11[k]), ax, ay); };
+    r = mix(0);
+    g = mix(1);
+    b = mix(2);
 #endif
 }
 

@@ -47,6 +47,13 @@ inline int wrapTexel(int i, int n, TextureWrap w) {
     return m < 0 ? m + n : m;
 }
 
+// The model's bilinear mix of four texel values, x first: every sampler uses this order.
+inline float bilinear(float p00, float p10, float p01, float p11, float ax, float ay) {
+    const float top = p00 + (p10 - p00) * ax;
+    const float bottom = p01 + (p11 - p01) * ax;
+    return top + (bottom - top) * ay;
+}
+
 // The texture at uv (glTF convention, after textureFromMeshUv()).
 inline glm::vec3 sampleTexture(const Texture& t, TextureWrap wrapS, TextureWrap wrapT,
                                glm::vec2 uv) {
@@ -61,11 +68,7 @@ inline glm::vec3 sampleTexture(const Texture& t, TextureWrap wrapS, TextureWrap 
     const int j0 = wrapTexel(y0, t.height, wrapT), j1 = wrapTexel(y0 + 1, t.height, wrapT);
     const float *p00 = t.at(i0, j0), *p10 = t.at(i1, j0), *p01 = t.at(i0, j1), *p11 = t.at(i1, j1);
     glm::vec3 out;
-    for (int c = 0; c < 3; ++c) {
-        const float top = p00[c] + (p10[c] - p00[c]) * ax;
-        const float bottom = p01[c] + (p11[c] - p01[c]) * ax;
-        out[c] = top + (bottom - top) * ay;
-    }
+    for (int c = 0; c < 3; ++c) out[c] = bilinear(p00[c], p10[c], p01[c], p11[c], ax, ay);
     return out;
 }
 
@@ -84,6 +87,13 @@ class TextureCache {
   private:
     std::map<std::string, std::unique_ptr<Texture>> textures_;
 };
+
+// The uv set a textured mesh samples: its TEXCOORD_n, or (0, 0) per vertex where the mesh
+// has no such set (the model's albedo is then the texel at uv (0, 0) everywhere).
+std::vector<glm::vec2> meshTextureUv(const MeshInstance& mesh, const TextureRef& tex);
+
+// The file extension of an embedded image's MIME type (".png", ".jpg", …), "" when unknown.
+std::string imageExtensionOfMime(const std::string& mimeType);
 
 // The texels of an image file as stored (RGB; grey expands; alpha dropped).
 Texture decodeTexture(const std::string& path);

@@ -45,16 +45,12 @@ struct MeshFrame {
     std::vector<glm::vec2> textureUv;
 };
 
-// The mesh's uv set for a texture, mapped to the texture's uv; a mesh without that set
-// samples (0, 0), as GPUs read a missing attribute.
+// meshTextureUv() mapped to the texture's uv.
 std::vector<glm::vec2> textureUvOf(const MeshInstance& mesh, const TextureRef& ref) {
     const glm::mat3x2 m = ref.textureFromMeshUv();
-    std::vector<glm::vec2> out(mesh.objectPositions.size(), m[2]);
-    if (ref.texCoord < 0 || ref.texCoord >= static_cast<int>(mesh.texcoords.size())) return out;
-    const auto& set = mesh.texcoords[ref.texCoord];
-    for (size_t i = 0; i < out.size() && i < set.size(); ++i)
-        out[i] = m[0] * set[i].x + m[1] * set[i].y + m[2];
-    return out;
+    std::vector<glm::vec2> uv = meshTextureUv(mesh, ref);
+    for (auto& p : uv) p = m[0] * p.x + m[1] * p.y + m[2];
+    return uv;
 }
 
 // Per vertex: world position, unit world normal and clip position (as worldFromObject,

@@ -32,6 +32,9 @@ struct RenderOptions {
 inline uint32_t pixelLabel(int slot, ToonBand band) {
     return (static_cast<uint32_t>(slot) + 1) * 8 + static_cast<uint32_t>(band);
 }
+// pixelLabel()'s parts: the material slot (-1 for the background) and the band.
+inline int labelSlot(uint32_t label) { return static_cast<int>(label / 8) - 1; }
+inline ToonBand labelBand(uint32_t label) { return static_cast<ToonBand>(label % 8); }
 
 // Limits on what one render may ask for, named in messages.
 constexpr int kMaxImageSide = 16384;

@@ -608,33 +608,6 @@ void warnUnusedFeatures(const tinygltf::Model& model, const std::string& path,
     }
 }
 
-}  // namespace
-
-namespace {
-Scene loadGltfBytes(const std::string& bytesIn, std::string* releasableInput,
-                    const std::string& path, const std::string& baseDir, bool binary,
-                    const SceneLoadOptions& options, Diagnostics& diag);
-}  // namespace
-
-Scene loadGltfScene(const std::string& path, const SceneLoadOptions& options, Diagnostics& diag) {
-    std::error_code ec;
-    if (!std::filesystem::exists(path, ec)) fail(path, "no such file");
-    if (std::filesystem::is_directory(path, ec)) fail(path, "is a folder, not a glTF file");
-    std::string ext = fileExtensionLower(path);
-    if (ext != ".gltf" && ext != ".glb") fail(path, "not a glTF file (expected .gltf or .glb)");
-    std::string bytes = readTextFile(path);
-    std::string baseDir = std::filesystem::path(path).parent_path().string();
-    return loadGltfBytes(bytes, &bytes, path, baseDir, ext == ".glb", options, diag);
-}
-
-Scene loadGltfSceneFromMemory(const std::string& bytes, const std::string& path,
-                              const std::string& baseDir, bool binary,
-                              const SceneLoadOptions& options, Diagnostics& diag) {
-    return loadGltfBytes(bytes, nullptr, path, baseDir, binary, options, diag);
-}
-
-namespace {
-
 // `releasableInput`, when given, is `bytesIn` itself, freed once tinygltf holds its own copy
 // of the buffers: the meshes built next then reuse its memory instead of faulting in fresh
 // pages (28 MB for the seamed headline scene).
@@ -844,5 +817,22 @@ Scene loadGltfBytes(const std::string& bytesIn, std::string* releasableInput,
 }
 
 }  // namespace
+
+Scene loadGltfScene(const std::string& path, const SceneLoadOptions& options, Diagnostics& diag) {
+    std::error_code ec;
+    if (!std::filesystem::exists(path, ec)) fail(path, "no such file");
+    if (std::filesystem::is_directory(path, ec)) fail(path, "is a folder, not a glTF file");
+    std::string ext = fileExtensionLower(path);
+    if (ext != ".gltf" && ext != ".glb") fail(path, "not a glTF file (expected .gltf or .glb)");
+    std::string bytes = readTextFile(path);
+    std::string baseDir = std::filesystem::path(path).parent_path().string();
+    return loadGltfBytes(bytes, &bytes, path, baseDir, ext == ".glb", options, diag);
+}
+
+Scene loadGltfSceneFromMemory(const std::string& bytes, const std::string& path,
+                              const std::string& baseDir, bool binary,
+                              const SceneLoadOptions& options, Diagnostics& diag) {
+    return loadGltfBytes(bytes, nullptr, path, baseDir, binary, options, diag);
+}
 
 }  // namespace toonkit

@@ -53,10 +53,10 @@ std::vector<RegionStat> regionStats(const Image& ref, const Image& cand,
     std::vector<RegionStat> out;
     for (const auto& [label, a] : acc) {
         RegionStat st;
-        int slot = static_cast<int>(label / 8) - 1;
+        const int slot = labelSlot(label);
         st.material =
             slot >= 0 && slot < static_cast<int>(materialNames.size()) ? materialNames[slot] : "?";
-        st.band = toString(static_cast<ToonBand>(label % 8));
+        st.band = toString(labelBand(label));
         st.pixels = a.n;
         st.meanDeltaE = a.sumDE / a.n;
         st.maxDeltaE = a.maxDE;
@@ -145,10 +145,10 @@ ValidateReport runValidation(const ValidateConfig& cfg, const Scene& scene,
         // Flat regions are judged on untextured materials and on outlines (never textured).
         untexturedPixels.resize(labels.size());
         for (size_t i = 0; i < labels.size(); ++i) {
-            const int slot = static_cast<int>(labels[i] / 8) - 1;
-            const bool textured = labels[i] && slot < static_cast<int>(materials.size()) &&
+            const int slot = labelSlot(labels[i]);
+            const bool textured = slot >= 0 && slot < static_cast<int>(materials.size()) &&
                                   materials[slot].mainTex &&
-                                  labels[i] % 8 != static_cast<uint32_t>(ToonBand::Outline);
+                                  labelBand(labels[i]) != ToonBand::Outline;
             untexturedPixels[i] = !textured;
         }
         tk.ran = true;
