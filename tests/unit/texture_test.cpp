@@ -257,6 +257,38 @@ TEST(GltfTextures, ImagesFromFileDataUriAndBufferViewWithWrapAndSecondUvSet) {
     EXPECT_EQ(s.meshes[0].texcoords[1][3], glm::vec2(0.5f, 0.4f));
 }
 
+// A data URI of a type tinygltf does not decode itself (it knows PNG, JPEG, BMP and GIF) is
+// still an embedded image, not a file name. The payload here is a PNG under another label:
+// the decoder goes by the bytes' signature, the exporters by the label.
+TEST(GltfTextures, DataUriOfAnotherTypeIsAnEmbeddedImage) {
+    TempDir dir;
+    writeImage(dir / "c.png", checker(4, 4));
+    GltfDoc doc;
+    MeshData m = quad(1, {0, 1}, {1, 0});
+    doc.meshes.push_back(m);
+    GltfNode n;
+    n.name = "Quad";
+    n.mesh = 0;
+    n.material = "Quad";
+    GltfTexture t;
+    t.storage = GltfTexture::Storage::DataUri;
+    t.bytes = readTextFile(dir / "c.png");
+    t.mimeType = "image/webp";
+    n.baseColorTexture = t;
+    doc.nodes.push_back(n);
+    writeGltf(dir / "s.gltf", doc, GltfContainer::Embedded);
+    Diagnostics diag;
+    Scene s = load(dir / "s.gltf", diag);
+    ASSERT_EQ(s.images.size(), 1u);
+    EXPECT_TRUE(s.images[0].path.empty());
+    EXPECT_EQ(s.images[0].mimeType, "image/webp");
+    EXPECT_EQ(s.images[0].bytes, t.bytes);
+    TextureCache cache;
+    const Texture& tex = cache.get(*s.materialSlots[0].baseColorTexture, s);
+    EXPECT_EQ(tex.width, 4);
+    EXPECT_EQ(tex.height, 4);
+}
+
 TEST(GltfTextures, QuantizedTexcoordsAreNormalized) {
     TempDir dir;
     toonkit::testing::Doc d;

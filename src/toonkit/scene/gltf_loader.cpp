@@ -74,6 +74,16 @@ std::vector<SceneImage> readImages(const tinygltf::Model& model, const std::stri
             si.bytes.assign(reinterpret_cast<const char*>(d), view.byteLength);
         } else if (!im.image.empty()) {
             si.bytes.assign(im.image.begin(), im.image.end());
+        } else if (im.uri.rfind("data:", 0) == 0) {
+            // A data URI whose type tinygltf does not decode (it knows PNG, JPEG, BMP, GIF).
+            const size_t comma = im.uri.find(',');
+            const std::string header = im.uri.substr(0, comma);
+            if (comma == std::string::npos || header.size() < 12 ||
+                header.compare(header.size() - 7, 7, ";base64") != 0)
+                fail(path,
+                     si.name + ": a data URI that is not base64 (" + header.substr(0, 60) + ")");
+            si.mimeType = header.substr(5, header.size() - 12);
+            si.bytes = tinygltf::base64_decode(im.uri.substr(comma + 1));
         } else if (!im.uri.empty()) {
             std::filesystem::path file(percentDecoded(im.uri));
             si.path =
