@@ -87,17 +87,6 @@ Image8 checkerGradient(int w, int h) {
     return im;
 }
 
-// A square facing +Z, side 2·half, its uv running from uv0 (bottom left) to uv1 (top right)
-// in glTF's convention (v downward: the top edge has the smaller v when uv0.y > uv1.y).
-MeshData texturedQuad(float half, glm::vec2 uv0, glm::vec2 uv1) {
-    MeshData m;
-    m.positions = {{-half, -half, 0}, {half, -half, 0}, {half, half, 0}, {-half, half, 0}};
-    m.normals.assign(4, glm::vec3(0, 0, 1));
-    m.indices = {0, 1, 2, 0, 2, 3};
-    m.texcoords = {{{uv0.x, uv0.y}, {uv1.x, uv0.y}, {uv1.x, uv1.y}, {uv0.x, uv1.y}}};
-    return m;
-}
-
 // Issue 16: textured quads for every wrap mode, image storage, KHR_texture_transform and a
 // second uv set, and a textured ball in front casting its shadow on them (outlined by the
 // material bound to it). The texture is also written beside the scene as checker.png.
@@ -132,27 +121,27 @@ void textured(const std::filesystem::path& dir) {
     const glm::vec2 lo(-0.5f, 1.5f), hi(1.5f, -0.5f);  // two periods across, V downward
     GltfTexture file;
     file.uri = "checker.png";
-    quad("Repeat", {-2.1f, 1.05f, 0}, texturedQuad(1, lo, hi), file);
+    quad("Repeat", {-2.1f, 1.05f, 0}, makeQuad(1, lo, hi), file);
     GltfTexture clamp;
     clamp.storage = GltfTexture::Storage::DataUri;
     clamp.bytes = pngBytes;
     clamp.wrapS = clamp.wrapT = TextureWrap::ClampToEdge;
-    quad("Clamp", {0, 1.05f, 0}, texturedQuad(1, lo, hi), clamp);
+    quad("Clamp", {0, 1.05f, 0}, makeQuad(1, lo, hi), clamp);
     GltfTexture mirror;
     mirror.storage = GltfTexture::Storage::BufferView;
     mirror.bytes = pngBytes;
     mirror.wrapS = mirror.wrapT = TextureWrap::MirroredRepeat;
-    quad("Mirror", {2.1f, 1.05f, 0}, texturedQuad(1, lo, hi), mirror);
+    quad("Mirror", {2.1f, 1.05f, 0}, makeQuad(1, lo, hi), mirror);
     GltfTexture mixed = file;  // mirror along u, clamp along v, on a KHR transform
     mixed.wrapS = TextureWrap::MirroredRepeat;
     mixed.wrapT = TextureWrap::ClampToEdge;
     mixed.transform = GltfTexture::Transform{{0.25f, 0.1f}, {1.5f, 0.75f}, 0.5f, std::nullopt};
-    quad("Transform", {-2.1f, -1.05f, 0}, texturedQuad(1, {0, 1}, {1, 0}), mixed);
+    quad("Transform", {-2.1f, -1.05f, 0}, makeQuad(1, {0, 1}, {1, 0}), mixed);
     GltfTexture noSampler = file;
     noSampler.withSampler = false;  // the spec's default: repeat
-    quad("NoSampler", {0, -1.05f, 0}, texturedQuad(1, {0, 2}, {2, 0}), noSampler);
+    quad("NoSampler", {0, -1.05f, 0}, makeQuad(1, {0, 2}, {2, 0}), noSampler);
     // TEXCOORD_1 turns the texture a quarter; TEXCOORD_0 would sample one texel.
-    MeshData second = texturedQuad(1, {0, 1}, {1, 0});
+    MeshData second = makeQuad(1, {0, 1}, {1, 0});
     const auto set1 = second.texcoords[0];
     second.texcoords = {std::vector<glm::vec2>(4, glm::vec2(0.01f)),
                         {set1[1], set1[2], set1[3], set1[0]}};

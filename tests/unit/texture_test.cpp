@@ -53,18 +53,9 @@ Image8 checker(int w, int h) {
     return im;
 }
 
-MeshData quad(float half, glm::vec2 uv0, glm::vec2 uv1) {
-    MeshData m;
-    m.positions = {{-half, -half, 0}, {half, -half, 0}, {half, half, 0}, {-half, half, 0}};
-    m.normals.assign(4, glm::vec3(0, 0, 1));
-    m.indices = {0, 1, 2, 0, 2, 3};
-    m.texcoords = {{{uv0.x, uv0.y}, {uv1.x, uv0.y}, {uv1.x, uv1.y}, {uv0.x, uv1.y}}};
-    return m;
-}
-
 GltfDoc quadDoc(const GltfTexture& tex, glm::vec2 uv0 = {0, 1}, glm::vec2 uv1 = {1, 0}) {
     GltfDoc doc;
-    doc.meshes.push_back(quad(1, uv0, uv1));
+    doc.meshes.push_back(makeQuad(1, uv0, uv1));
     GltfNode n;
     n.name = "Quad";
     n.mesh = 0;
@@ -208,7 +199,7 @@ TEST(GltfTextures, ImagesFromFileDataUriAndBufferViewWithWrapAndSecondUvSet) {
     GltfDoc doc;
     const char* names[] = {"File", "DataUri", "BufferView"};
     for (int k = 0; k < 3; ++k) {
-        MeshData m = quad(1, {0, 1}, {1, 0});
+        MeshData m = makeQuad(1, {0, 1}, {1, 0});
         m.texcoords.push_back({{0.5f, 0.5f}, {0.6f, 0.5f}, {0.6f, 0.4f}, {0.5f, 0.4f}});
         doc.meshes.push_back(m);
         GltfNode n;
@@ -264,7 +255,7 @@ TEST(GltfTextures, DataUriOfAnotherTypeIsAnEmbeddedImage) {
     TempDir dir;
     writeImage(dir / "c.png", checker(4, 4));
     GltfDoc doc;
-    MeshData m = quad(1, {0, 1}, {1, 0});
+    MeshData m = makeQuad(1, {0, 1}, {1, 0});
     doc.meshes.push_back(m);
     GltfNode n;
     n.name = "Quad";
@@ -292,7 +283,7 @@ TEST(GltfTextures, DataUriOfAnotherTypeIsAnEmbeddedImage) {
 TEST(GltfTextures, QuantizedTexcoordsAreNormalized) {
     TempDir dir;
     toonkit::testing::Doc d;
-    MeshData q = quad(1, {0, 1}, {1, 0});
+    MeshData q = makeQuad(1, {0, 1}, {1, 0});
     std::vector<uint8_t> u8 = {0, 255, 255, 255, 255, 0, 0, 0};
     std::vector<uint16_t> u16 = {0, 65535, 32768, 65535, 65535, 0, 0, 0};
     const int a0 = d.accessor(u8, 5121, "VEC2", 4, true);

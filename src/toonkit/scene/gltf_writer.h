@@ -26,6 +26,9 @@ MeshData makeUvSphere(float radius, int segments, int rings);
 MeshData makeUvSphereSeamed(float radius, int segments, int rings);
 MeshData makeBox(glm::vec3 halfExtent);  // hard edges: 24 vertices, split normals
 MeshData makePlane(float halfSize);      // in XZ, facing +Y
+// A square in XY facing +Z, side 2·half, TEXCOORD_0 from uv0 (bottom left) to uv1 (top right)
+// in glTF's convention (v downward: the top edge has the smaller v when uv0.y > uv1.y).
+MeshData makeQuad(float half, glm::vec2 uv0, glm::vec2 uv1);
 MeshData makeIcosahedron(float radius);  // flat-shaded, 60 vertices
 MeshData makeTorus(float major, float minor, int segments, int sides);
 

@@ -79,6 +79,15 @@ MeshData makeUvSphereSeamed(float radius, int segments, int rings) {
     return m;
 }
 
+MeshData makeQuad(float half, glm::vec2 uv0, glm::vec2 uv1) {
+    MeshData m;
+    m.positions = {{-half, -half, 0}, {half, -half, 0}, {half, half, 0}, {-half, half, 0}};
+    m.normals.assign(4, glm::vec3(0, 0, 1));
+    m.indices = {0, 1, 2, 0, 2, 3};
+    m.texcoords = {{{uv0.x, uv0.y}, {uv1.x, uv0.y}, {uv1.x, uv1.y}, {uv0.x, uv1.y}}};
+    return m;
+}
+
 MeshData makeBox(glm::vec3 h) {
     MeshData m;
     const glm::vec3 normals[6] = {{1, 0, 0},  {-1, 0, 0}, {0, 1, 0},
