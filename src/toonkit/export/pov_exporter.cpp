@@ -138,6 +138,14 @@ int povWrap(TextureWrap w) {
 
 std::string textureId(size_t k) { return "TK_Tex" + std::to_string(k); }
 
+// `id` declared as the image_map pigment of `quotedFile` (a POV-Ray string): interpolate 2
+// is bilinear between texel centres; hbtoon.inc reads only its colour channels.
+std::string imageMapDeclaration(const std::string& id, const std::string& type,
+                                const std::string& quotedFile, const std::string& referencedBy) {
+    return "#declare " + id + " = pigment { image_map { " + type + " " + quotedFile +
+           " interpolate 2 } }  // " + commentText(referencedBy) + "\n";
+}
+
 // hbtoon.inc's HBToon_SetAlbedo for the next texture: the image, the columns of
 // textureFromMeshUv() and the wrap modes.
 std::string setAlbedo(const std::string& pigmentId, const TextureRef& t) {
@@ -160,8 +168,7 @@ std::string libraryAlbedo(const std::string& pigmentId, const std::string& folde
                ": POV-Ray 3.7 does not read this format; untextured here\n";
     includeString(folder);  // both plain names, or an Error
     includeString(file);
-    return "#declare " + pigmentId + " = pigment { image_map { " + type + " \"" + folder + "/" +
-           file + "\"" + " interpolate 2 } }  // " + commentText(t.referencedBy) + "\n" +
+    return imageMapDeclaration(pigmentId, type, "\"" + folder + "/" + file + "\"", t.referencedBy) +
            setAlbedo(pigmentId, t);
 }
 
@@ -299,9 +306,9 @@ void writePovScene(std::ostream& out, std::ostream* meshesOut, const Scene& s,
                "bilinear\n"
             << "// between texel centres; hbtoon.inc reads only their colour channels.\n";
     for (size_t k = 0; k < textures.files.size(); ++k)
-        out << "#declare " << textureId(k) << " = pigment { image_map { "
-            << textures.files[k].povType << " " << includeString(textures.files[k].file)
-            << " interpolate 2 } }  // " << commentText(textures.files[k].referencedBy) << "\n";
+        out << imageMapDeclaration(textureId(k), textures.files[k].povType,
+                                   includeString(textures.files[k].file),
+                                   textures.files[k].referencedBy);
 
     std::ostream& meshes = meshesOut && !o.meshInclude.empty() ? *meshesOut : out;
     if (&meshes != &out)
