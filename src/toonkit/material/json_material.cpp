@@ -48,11 +48,7 @@ TextureRef mainTexOf(const json& v, const std::string& where, const std::string&
         throw Error(where + ": _MainTex must be {\"path\": \"file\", …}, not " + v.dump());
     TextureRef ref;
     ref.referencedBy = where + ": _MainTex";
-    std::filesystem::path file(v["path"].get<std::string>());
-    ref.path =
-        (file.is_absolute() || baseDir.empty() ? file : std::filesystem::path(baseDir) / file)
-            .lexically_normal()
-            .string();
+    ref.path = pathRelativeTo(baseDir, v["path"].get<std::string>());
     static const std::set<std::string> kKeys = {"path", "scale",    "offset",
                                                 "wrap", "texCoord", "transform"};
     for (auto it = v.begin(); it != v.end(); ++it)

@@ -85,12 +85,7 @@ std::vector<SceneImage> readImages(const tinygltf::Model& model, const std::stri
             si.mimeType = header.substr(5, header.size() - 12);
             si.bytes = tinygltf::base64_decode(im.uri.substr(comma + 1));
         } else if (!im.uri.empty()) {
-            std::filesystem::path file(percentDecoded(im.uri));
-            si.path =
-                (file.is_absolute() || baseDir.empty() ? file
-                                                       : std::filesystem::path(baseDir) / file)
-                    .lexically_normal()
-                    .string();
+            si.path = pathRelativeTo(baseDir, percentDecoded(im.uri));
         }
         out.push_back(std::move(si));
     }

@@ -78,6 +78,13 @@ void writeTextFileAtomically(const std::string& path, const std::string& content
     });
 }
 
+std::string pathRelativeTo(const std::string& baseDir, const std::string& file) {
+    const fs::path p(file);
+    return (p.is_absolute() || baseDir.empty() ? p : fs::path(baseDir) / p)
+        .lexically_normal()
+        .string();
+}
+
 std::string fileExtensionLower(const std::string& path) {
     std::string ext = fs::path(path).extension().string();
     std::transform(ext.begin(), ext.end(), ext.begin(),

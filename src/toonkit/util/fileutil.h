@@ -14,6 +14,10 @@ void writeFileAtomically(const std::string& path,
                          const std::function<void(const std::string& tmpPath)>& write);
 void writeTextFileAtomically(const std::string& path, const std::string& contents);
 
+// `file` as written in a document in folder `baseDir`: kept when absolute (or when there is no
+// folder), else joined to the folder; lexically normalised either way.
+std::string pathRelativeTo(const std::string& baseDir, const std::string& file);
+
 std::string fileExtensionLower(const std::string& path);
 std::string fileStem(const std::string& path);
 

@@ -149,9 +149,7 @@ struct Reader {
     std::string absPath(const std::string& where, const std::string& p) const {
         if (p.empty()) bad(where, "an empty path");
         if (!couldBeFilePath(p)) bad(where, "not a usable file path");
-        fs::path q(p);
-        if (q.is_relative()) q = fs::path(file).parent_path() / q;
-        return q.lexically_normal().string();
+        return pathRelativeTo(fs::path(file).parent_path().string(), p);
     }
     std::string str(const json& v, const std::string& where) const {
         if (!v.is_string()) bad(where, "must be a string");
