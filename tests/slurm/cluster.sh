@@ -73,10 +73,17 @@ slurm_stop() {
   _slurm_kill_pidfile /run/munge/munged.pid munged
 }
 slurm_wait() {  # ID[,ID...] [timeout_s]: until every job / array task is in a final state
-  local tmo=${2:-3600} t0=$SECONDS out
+  # Seen twice in a row, a second apart: right after an scancel of one array task, squeue can
+  # list the array's records mid-change (a RUNNING task missing), which once let this return
+  # while a task and the merge job depending on it were still to run.
+  local tmo=${2:-3600} t0=$SECONDS out final=0
   while :; do
-    if out=$(squeue -h -t all -r -j "$1" -o %T 2>/dev/null); then
-      echo "$out" | grep -qvE '^(COMPLETED|FAILED|CANCELLED|TIMEOUT|OUT_OF_MEMORY|NODE_FAIL|BOOT_FAIL|DEADLINE|PREEMPTED)$' || return 0
+    if out=$(squeue -h -t all -r -j "$1" -o %T 2>/dev/null) && [[ -n $out ]] &&
+       ! echo "$out" | grep -qvE '^(COMPLETED|FAILED|CANCELLED|TIMEOUT|OUT_OF_MEMORY|NODE_FAIL|BOOT_FAIL|DEADLINE|PREEMPTED)$'; then
+      final=$((final + 1))
+      ((final >= 2)) && return 0
+    else
+      final=0
     fi
     [ $((SECONDS - t0)) -ge "$tmo" ] && { echo "slurm_wait: timeout ($1)" >&2; return 124; }
     sleep 1
