@@ -252,13 +252,14 @@ HBToon__Defaults()
 
 // |N| of HBToon's normal, interpolated from unit vertex normals and not renormalised, from
 // the uv coordinates toonkit's exporter writes for a smooth mesh: each triangle has its own
-// cell, corners (U, V), (U + 1/2, V), (U, V + 1/2), so the fractions give the weights w1, w2;
-// U = n01 + 2^18 n12 and V = n02 hold k_ij = 1 - n_i.n_j in steps of 1e-5, and
+// cell, corners (U + 1/4, V + 1/4), (U + 3/4, V + 1/4), (U + 1/4, V + 3/4), so the fractions
+// less 1/4, doubled, give the weights w1, w2; U = n01 + 2^15 (n12 div 128) and
+// V = n02 + 2^15 (n12 mod 128) hold k_ij = 1 - n_i.n_j in steps of 1e-4, and
 // |N|^2 = 1 - 2 (k01 w0 w1 + k02 w0 w2 + k12 w1 w2).
 #declare HBToon__NormalLength = function(x, y, z) {
-  sqrt(max(1 - 2e-5 * (mod(floor(x), 262144) * (1 - 2 * (x - floor(x)) - 2 * (y - floor(y))) * 2 * (x - floor(x))
-                       + floor(y) * (1 - 2 * (x - floor(x)) - 2 * (y - floor(y))) * 2 * (y - floor(y))
-                       + floor(floor(x) / 262144) * 4 * (x - floor(x)) * (y - floor(y))), 0)) }
+  sqrt(max(1 - 2e-4 * (mod(floor(x), 32768) * (1 - 2 * (x - floor(x) - 0.25) - 2 * (y - floor(y) - 0.25)) * 2 * (x - floor(x) - 0.25)
+                       + mod(floor(y), 32768) * (1 - 2 * (x - floor(x) - 0.25) - 2 * (y - floor(y) - 0.25)) * 2 * (y - floor(y) - 0.25)
+                       + (128 * floor(floor(x) / 32768) + floor(floor(y) / 32768)) * 4 * (x - floor(x) - 0.25) * (y - floor(y) - 0.25)), 0)) }
 
 // A pigment whose grey value is (N.H + 1) / 2 at each point of a smooth surface, exactly:
 // H = normalize(L + V) with V towards the camera at C, so N.H = (N.L + N.V) g where

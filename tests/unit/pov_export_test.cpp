@@ -139,19 +139,25 @@ TEST(PovExport, CoarseSmoothMeshCarriesItsNormalSpreadAsUV) {
               std::string::npos);
     EXPECT_LT(e.text.find("uv_vectors"), e.text.find("face_indices")) << "mesh2's order";
     EXPECT_GT(e.text.find("uv_indices"), e.text.find("face_indices"));
-    // The first triangle's cell: U = n01 + 2^18 n12, V = n02, k_ij = 1 - n_i.n_j in 1e-5 steps.
+    // The first triangle's cell: U = n01 + 2^15 (n12 div 128), V = n02 + 2^15 (n12 mod 128),
+    // k_ij = 1 - n_i.n_j in 1e-4 steps; corners a quarter cell inside it.
     std::smatch m;
     std::string uv = e.text.substr(e.text.find("uv_vectors"));
     ASSERT_TRUE(std::regex_search(
-        uv, m, std::regex(R"(<(\d+), (\d+)>, <(\d+)\.5, (\d+)>, <(\d+), (\d+)\.5>)")));
+        uv, m,
+        std::regex(R"(<(\d+)\.25, (\d+)\.25>, <(\d+)\.75, (\d+)\.25>, <(\d+)\.25, (\d+)\.75>)")));
     EXPECT_EQ(m[1], m[3]);
+    EXPECT_EQ(m[1], m[5]);
+    EXPECT_EQ(m[2], m[4]);
     EXPECT_EQ(m[2], m[6]);
     long long U = std::stoll(m[1]), V = std::stoll(m[2]);
+    EXPECT_LT(U, 1LL << 23) << "cells stay small enough for POV-Ray's uv interpolation";
+    EXPECT_LT(V, 1LL << 23);
     glm::mat3 nf = glm::inverseTranspose(glm::mat3(mesh.worldFromObject));
     auto n = [&](int c) { return glm::normalize(nf * mesh.objectNormals[mesh.indices[c]]); };
-    EXPECT_NEAR((U % 262144) * 1e-5, 1 - glm::dot(n(0), n(1)), 1e-5);
-    EXPECT_NEAR((U / 262144) * 1e-5, 1 - glm::dot(n(1), n(2)), 1e-5);
-    EXPECT_NEAR(V * 1e-5, 1 - glm::dot(n(0), n(2)), 1e-5);
+    EXPECT_NEAR((U % 32768) * 1e-4, 1 - glm::dot(n(0), n(1)), 0.5e-4);
+    EXPECT_NEAR(((U / 32768) * 128 + V / 32768) * 1e-4, 1 - glm::dot(n(1), n(2)), 0.5e-4);
+    EXPECT_NEAR((V % 32768) * 1e-4, 1 - glm::dot(n(0), n(2)), 0.5e-4);
     EXPECT_GT(U + V, 0);
 
     GltfDoc dense = sphereDoc();
@@ -159,6 +165,29 @@ TEST(PovExport, CoarseSmoothMeshCarriesItsNormalSpreadAsUV) {
     auto d = exportScene(dense);
     EXPECT_EQ(count(d.text, "HBToon_TextureAt("), 1u);
     EXPECT_EQ(d.text.find("uv_vectors"), std::string::npos);
+}
+
+// Vertex normals up to opposite on one triangle (FlightHelmet has them): each k_ij is read
+// back within a step, and the cell stays under 2^23, where POV-Ray's uv interpolation (its
+// three weights need not sum to 1) still lands in the right cell.
+TEST(PovExport, NormalSpreadCellsStaySmallForOppositeNormals) {
+    GltfDoc doc = sphereDoc();
+    MeshData tri;
+    tri.positions = {{0, 0, 0}, {1, 0, 0}, {0, 1, 0}};
+    tri.normals = {{0, 0, 1}, {0, 0, -1}, {1, 0, 0}};  // k01 = 2, k02 = 1, k12 = 1
+    tri.indices = {0, 1, 2};
+    doc.meshes = {tri};
+    auto e = exportScene(doc);
+    ASSERT_EQ(count(e.text, "HBToon_TextureAtMesh("), 1u);
+    std::smatch m;
+    std::string uv = e.text.substr(e.text.find("uv_vectors"));
+    ASSERT_TRUE(std::regex_search(uv, m, std::regex(R"(<(\d+)\.25, (\d+)\.25>)")));
+    const long long U = std::stoll(m[1]), V = std::stoll(m[2]);
+    EXPECT_LT(U, 1LL << 23);
+    EXPECT_LT(V, 1LL << 23);
+    EXPECT_EQ(U % 32768, 20000) << "k01 = 2";
+    EXPECT_EQ(V % 32768, 10000) << "k02 = 1";
+    EXPECT_EQ((U / 32768) * 128 + V / 32768, 10000) << "k12 = 1";
 }
 
 TEST(PovExport, OutlineHullOnlyWhenEnabledAndCastsNoShadow) {

@@ -62,22 +62,28 @@ float maxNormalSpread(const std::vector<glm::vec3>& normals, const std::vector<u
 }
 
 // HBToon__NormalLength's encoding (hbtoon.inc): each triangle its own uv cell, whose integer
-// parts hold k_ij = 1 - n_i.n_j of its corners in steps of 1e-5 and whose fractions are the
-// barycentric weights. Exact in the doubles POV-Ray keeps uv coordinates in. mesh2 wants the
-// uv_vectors before face_indices, the uv_indices after them.
+// parts hold k_ij = 1 - n_i.n_j of its corners in steps of 1e-4 (0 to 20000, 15 bits) and
+// whose fractions give the barycentric weights. mesh2 wants the uv_vectors before
+// face_indices, the uv_indices after them.
+// POV-Ray's Mesh::UVCoord() sums the three corners' uv with weights it computes one by one,
+// which need not sum to 1, so the error grows with the cell's coordinates. Splitting n12
+// between U and V keeps both under 2^23. (Packing all of n12 into U, with k in 1e-5 steps,
+// put U near 5e10 on FlightHelmet: whole patches read the wrong cell and lost their
+// highlight.) Corners at .25 and .75 keep floor() a quarter cell from the point's value.
 void writeNormalLengthUV(std::ostream& out, const std::vector<glm::vec3>& normals,
                          const std::vector<uint32_t>& indices) {
     auto step = [&](uint32_t a, uint32_t b) {
         float k = std::clamp(1 - glm::dot(normals[a], normals[b]), 0.0f, 2.0f);
-        return static_cast<long long>(std::lround(k * 1e5f));
+        return static_cast<long long>(std::lround(k * 1e4f));
     };
     out << "  uv_vectors { " << indices.size();
     for (size_t t = 0; t < indices.size(); t += 3) {
         long long n01 = step(indices[t], indices[t + 1]), n02 = step(indices[t], indices[t + 2]),
                   n12 = step(indices[t + 1], indices[t + 2]);
-        std::string u = std::to_string(n01 + 262144 * n12), v = std::to_string(n02);
-        out << ((t / 3) % 2 ? ", " : ",\n    ") << "<" << u << ", " << v << ">, <" << u << ".5, "
-            << v << ">, <" << u << ", " << v << ".5>";
+        std::string u = std::to_string(n01 + 32768 * (n12 >> 7)),
+                    v = std::to_string(n02 + 32768 * (n12 & 127));
+        out << ((t / 3) % 2 ? ", " : ",\n    ") << "<" << u << ".25, " << v << ".25>, <" << u
+            << ".75, " << v << ".25>, <" << u << ".25, " << v << ".75>";
     }
     out << "\n  }\n";
 }
