@@ -1,6 +1,8 @@
 // toonkit's rasterizer under Google Benchmark, at 1920×1080. Scenes are built in memory.
 //   build/bench/toonkit_bench --benchmark_repetitions=5 --benchmark_report_aggregates_only=true
 // Each benchmark runs with 1 and 2 threads (the /threads:N suffix is toonkit's pool size).
+// A frame is Renderer::render8(), the 8-bit image `toonkit render -o x.png` writes: the float
+// image of render() (33 MB at 1080p, for EXR and TIFF output) costs a third more on one thread.
 #include <benchmark/benchmark.h>
 
 #include <algorithm>
@@ -135,7 +137,7 @@ void run(benchmark::State& state, const BenchScene& bs, RenderOptions o) {
     RenderStats st;
     double shadow = 0, main = 0, shade = 0, vertex = 0;
     for (auto _ : state) {
-        Image img = renderer.render(bs.scene, bs.materials, o, &st);
+        Image8 img = renderer.render8(bs.scene, bs.materials, o, &st);
         benchmark::DoNotOptimize(img.rgba.data());
         shadow += st.shadowMs;
         main += st.mainMs;
