@@ -54,8 +54,10 @@ TEST(Subprocess, HangIsStoppedAtTheTimeoutWithItsChildren) {
     TempDir dir;
     const std::string pidFile = dir / "child.pid";
     const auto start = std::chrono::steady_clock::now();
-    // The shell starts a child of its own: the whole process group must go.
-    ProcessResult r = runProcess({"sh", "-c", "sleep 60 & echo $! > '" + pidFile + "'; wait"}, 0.5,
+    // The shell starts a child of its own: the whole process group must go. The timeout leaves
+    // a loaded machine time to start both and write the pid (0.5 s did not, once, in a full
+    // ctest -j2 beside Blender renders: the test failed after 0.61 s).
+    ProcessResult r = runProcess({"sh", "-c", "sleep 60 & echo $! > '" + pidFile + "'; wait"}, 3.0,
                                  dir / "log.txt");
     const double seconds =
         std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
