@@ -250,3 +250,121 @@ TEST(Raster, ClipPositionsOnDemandDrawTheSame) {
         if (cull == Cull::Front) EXPECT_GT(drawn, 320u * 240u / 2);
     }
 }
+
+namespace {
+
+// An object and its outline hull as the renderer draws them: the hull first (front faces
+// culled, clip positions on demand: p + size · n, clip z + offset), the object after it.
+struct HullScene {
+    MeshData mesh = makeUvSphere(1.0f, 240, 120);
+    std::vector<TriangleCluster> clusters = buildTriangleClusters(mesh.positions, mesh.indices);
+    glm::mat4 clipFromObject =
+        glm::perspective(0.7f, 4.0f / 3, 0.5f, 20.0f) *
+        glm::lookAt(glm::vec3(0.5f, 1.0f, 4.0f), glm::vec3(0, -0.2f, 0), glm::vec3(0, 1, 0));
+    float size = 0.05f, offset = 0.02f;
+    Cull hullCull = Cull::Front;
+    ClipPositionsFn hullClip = [this](size_t first, size_t count, glm::vec4* out) {
+        for (size_t i = 0; i < count; ++i) {
+            const glm::vec3 p = mesh.positions[first + i] + size * mesh.normals[first + i];
+            out[i] = clipFromObject * glm::vec4(p, 1);
+            out[i].z += offset;
+        }
+    };
+
+    std::vector<DrawCall> draws(bool occluded, bool spheres) const {
+        const uint32_t n = static_cast<uint32_t>(mesh.indices.size() / 3);
+        DrawCall hull{{},        glm::mat4(1.0f),
+                      {},        mesh.indices,
+                      hullCull,  false,
+                      0,         {},
+                      &hullClip, mesh.positions.size(),
+                      occluded,  {}};
+        if (spheres) hull.clusterSpheres = {clusters, clipFromObject, size, offset};
+        DrawCall object{mesh.positions, clipFromObject, {}, mesh.indices, Cull::Back, false, n,
+                        clusters,       nullptr,        0,  false,        {}};
+        return {hull, object};
+    }
+};
+
+struct Drawn {
+    std::vector<float> depth;
+    std::vector<uint32_t> ids;
+    RasterStats stats;
+};
+
+Drawn drawBoth(Rasterizer& raster, std::span<const DrawCall> draws, int W, int H, bool bands) {
+    Drawn d;
+    if (!bands) {
+        DepthTarget t;
+        t.reset(W, H, true);
+        d.stats = raster.draw(draws, t);
+        d.depth.assign(t.depth.begin(), t.depth.end());
+        d.ids.assign(t.id.begin(), t.id.end());
+        return d;
+    }
+    d.depth.assign(static_cast<size_t>(W) * H, -1.0f);
+    d.ids.assign(static_cast<size_t>(W) * H, ~0u);
+    d.stats = raster.drawBands(draws, W, H, [&](const BandView& v, unsigned) {
+        std::copy_n(v.depth, static_cast<size_t>(v.rows) * W, &d.depth[size_t(v.y0) * W]);
+        std::copy_n(v.ids, static_cast<size_t>(v.rows) * W, &d.ids[size_t(v.y0) * W]);
+    });
+    return d;
+}
+
+void expectSame(const Drawn& a, const Drawn& b) {
+    EXPECT_TRUE(a.ids == b.ids);
+    ASSERT_EQ(a.depth.size(), b.depth.size());
+    EXPECT_EQ(std::memcmp(a.depth.data(), b.depth.data(), a.depth.size() * sizeof(float)), 0);
+}
+
+}  // namespace
+
+// occludedByOthers draws the hull after the object, against its tiles, and drops most of the
+// hull unread: the result must be that of submission order, bit for bit, through both entry
+// points, with and without whole runs dropped.
+TEST(Raster, OccludedDrawsGiveWhatSubmissionOrderGives) {
+    ThreadPool pool(2);
+    Rasterizer raster(pool);
+    HullScene s;
+    const int W = 320, H = 240;
+    for (bool bands : {false, true}) {
+        const Drawn inOrder = drawBoth(raster, s.draws(false, false), W, H, bands);
+        EXPECT_EQ(inOrder.stats.trianglesOccluded, 0u);
+        size_t hullPixels = 0;
+        for (uint32_t id : inOrder.ids) hullPixels += id != 0 && id <= s.mesh.indices.size() / 3;
+        EXPECT_GT(hullPixels, 500u) << "the outline shows";
+        for (bool spheres : {false, true}) {
+            SCOPED_TRACE(std::string(bands ? "drawBands" : "draw") +
+                         (spheres ? ", runs dropped whole" : ", triangle by triangle"));
+            const Drawn occluded = drawBoth(raster, s.draws(true, spheres), W, H, bands);
+            expectSame(inOrder, occluded);
+            // Most of the hull's back half lies behind the sphere.
+            EXPECT_GT(occluded.stats.trianglesOccluded, s.mesh.indices.size() / 3 / 4);
+            EXPECT_LT(occluded.stats.trianglesSetUp, inOrder.stats.trianglesSetUp);
+        }
+    }
+}
+
+// Where the hull's depth ties the object's (a hull of size 0 drawn over the same faces), the
+// hull, submitted first, must keep every pixel, as the LESS test in submission order gives.
+TEST(Raster, OccludedDrawsWinTiesAsIfSubmittedFirst) {
+    ThreadPool pool(2);
+    Rasterizer raster(pool);
+    HullScene s;
+    s.size = 0;
+    s.offset = 0;
+    s.hullCull = Cull::Back;
+    const uint32_t n = static_cast<uint32_t>(s.mesh.indices.size() / 3);
+    for (bool bands : {false, true}) {
+        const Drawn inOrder = drawBoth(raster, s.draws(false, false), 200, 150, bands);
+        const Drawn occluded = drawBoth(raster, s.draws(true, true), 200, 150, bands);
+        expectSame(inOrder, occluded);
+        size_t objectPixels = 0, hullPixels = 0;
+        for (uint32_t id : occluded.ids) {
+            objectPixels += id > n;
+            hullPixels += id != 0 && id <= n;
+        }
+        EXPECT_EQ(objectPixels, 0u) << "every tie goes to the hull";
+        EXPECT_GT(hullPixels, 5000u);
+    }
+}

@@ -236,11 +236,36 @@ inline void emitLane(BinContext& ctx, const Candidates& cand, int l) {
     ctx.count[cand.bandOf[l]] += static_cast<uint32_t>(m);
 }
 
+// The fast lanes ctx.coarse hides leave the fast path for nothing (binInside()'s test).
+inline void dropOccluded(BinContext& ctx, const Lanes& v, Classes& c) {
+    alignas(32) float minZ[8];
+    alignas(32) int32_t x0[8], y0[8], lastX[8], lastY[8];
+    _mm256_store_ps(minZ, _mm256_min_ps(_mm256_min_ps(v.Z[0], v.Z[1]), v.Z[2]));
+    _mm256_store_si256(reinterpret_cast<__m256i*>(x0), c.x0);
+    _mm256_store_si256(reinterpret_cast<__m256i*>(y0), c.y0);
+    _mm256_store_si256(reinterpret_cast<__m256i*>(lastX), c.lastX);
+    _mm256_store_si256(reinterpret_cast<__m256i*>(lastY), c.lastY);
+    alignas(32) int32_t hidden[8] = {};
+    int hiddenBits = 0;
+    for (int l = 0; l < 8; ++l)
+        if ((c.fastBits >> l) & 1 &&
+            ctx.coarse->hides(minZ[l], x0[l], y0[l], x0[l] + lastX[l], y0[l] + lastY[l])) {
+            hidden[l] = -1;
+            hiddenBits |= 1 << l;
+        }
+    if (!hiddenBits) return;
+    c.fast =
+        _mm256_andnot_si256(_mm256_load_si256(reinterpret_cast<const __m256i*>(hidden)), c.fast);
+    c.fastBits &= ~hiddenBits;
+    ctx.occluded += static_cast<unsigned>(__builtin_popcount(hiddenBits));
+}
+
 }  // namespace
 
 void binEight(BinContext& ctx, size_t t) {
     const Lanes v = loadLanes(ctx, t);
-    const Classes c = classify(ctx, v);
+    Classes c = classify(ctx, v);
+    if (ctx.coarse && c.fastBits) dropOccluded(ctx, v, c);
     if (c.fastBits == 0) {
         for (int l = 0; l < 8; ++l)
             if (c.otherBits & (1 << l)) binTriangle(ctx, t + l);

@@ -94,6 +94,10 @@ inline void binInside(BinContext& ctx, size_t t, const ScreenVertex& a, const Sc
     if (culled(area, ctx.draw)) return;
     const PixelBounds px = pixelBounds(X, Y, ctx.width, ctx.height);
     if (px.empty()) return;
+    if (ctx.coarse && ctx.coarse->hides(std::min({a.z, b.z, c.z}), px.x0, px.y0, px.x1, px.y1)) {
+        ++ctx.occluded;
+        return;
+    }
     ++ctx.survivors;
     const uint32_t tri = static_cast<uint32_t>(t - ctx.chunk.firstTriangle);
     if (!ctx.fragments || px.x1 - px.x0 > 1 || px.y1 - px.y0 > 1 ||
@@ -161,20 +165,28 @@ void binRun(BinContext& ctx, size_t t, size_t runEnd, size_t end) {
     }
 }
 
-// Walks the chunk's runs of kClusterTriangles: a run the culler proves culled is skipped
-// unread. Returns the triangles skipped so.
+// Walks the chunk's runs of kClusterTriangles: a run the culler proves culled, or that
+// ctx.coarse hides whole, is skipped unread. Returns the triangles culled so.
 uint64_t binRuns(BinContext& ctx) {
     const Rasterizer::Chunk& chunk = ctx.chunk;
     const DrawCall& draw = ctx.draw;
     const size_t end = chunk.firstTriangle + chunk.triangleCount;
+    const std::span<const TriangleCluster> spheres =
+        ctx.coarse ? draw.clusterSpheres.clusters : std::span<const TriangleCluster>{};
     uint64_t clusterCulled = 0;
     for (size_t t = chunk.firstTriangle; t < end;) {
         size_t runEnd = end;
-        if (!draw.clusters.empty()) {
+        if (!draw.clusters.empty() || !spheres.empty()) {
             const size_t k = t / kClusterTriangles;
             runEnd = std::min(end, (k + 1) * kClusterTriangles);
-            if (chunk.culler->culls(draw.clusters[k])) {
+            if (!draw.clusters.empty() && chunk.culler->culls(draw.clusters[k])) {
                 clusterCulled += runEnd - t;
+                t = runEnd;
+                continue;
+            }
+            if (k < spheres.size() &&
+                ctx.coarse->hidesRun(draw.clusterSpheres, spheres[k], ctx.width, ctx.height)) {
+                ctx.occluded += runEnd - t;
                 t = runEnd;
                 continue;
             }
@@ -202,6 +214,45 @@ void scatterToBands(const BinContext& ctx) {
 
 }  // namespace
 
+}  // namespace toonkit::binning
+
+namespace toonkit {
+
+bool Rasterizer::CoarseDepth::hidesRun(const ClusterSpheres& spheres,
+                                       const TriangleCluster& cluster, int width,
+                                       int height) const {
+    const glm::dvec3 c(cluster.center);
+    // The float vertices may stray past the exact sphere by their rounding.
+    const double r = (cluster.radius + std::abs(double(spheres.growth))) * (1 + 1e-5) +
+                     1e-6 * (glm::length(c) + 1);
+    const glm::dmat4 M(spheres.clipFromPosition);
+    double lo[2] = {1e300, 1e300}, hi[2] = {-1e300, -1e300}, nearest = 1e300;
+    for (int i = 0; i < 8; ++i) {
+        const glm::dvec4 p =
+            M * glm::dvec4(c + r * glm::dvec3(i & 1 ? 1 : -1, i & 2 ? 1 : -1, i & 4 ? 1 : -1), 1);
+        if (!(p.w > 1e-9 * (std::abs(p.x) + std::abs(p.y) + std::abs(p.z)) + 1e-30)) return false;
+        const double sx = (p.x / p.w * 0.5 + 0.5) * width, sy = (0.5 - p.y / p.w * 0.5) * height;
+        lo[0] = std::min(lo[0], sx);
+        hi[0] = std::max(hi[0], sx);
+        lo[1] = std::min(lo[1], sy);
+        hi[1] = std::max(hi[1], sy);
+        nearest = std::min(nearest, (p.z + spheres.clipZOffset) / p.w * 0.5 + 0.5);
+    }
+    // Pixel centres (i + 0.5) within the box, a pixel wider on each side, clamped to the image.
+    if (!(hi[0] - lo[0] < 4.0 * width && hi[1] - lo[1] < 4.0 * height)) return false;
+    const int x0 = std::max(0, static_cast<int>(std::floor(lo[0])) - 1),
+              x1 = std::min(width - 1, static_cast<int>(std::ceil(hi[0])) + 1);
+    const int y0 = std::max(0, static_cast<int>(std::floor(lo[1])) - 1),
+              y1 = std::min(height - 1, static_cast<int>(std::ceil(hi[1])) + 1);
+    if (x0 > x1 || y0 > y1) return false;
+    // The float projection of a vertex may come out nearer than this exact bound.
+    return hides(static_cast<float>(nearest - 1e-5), x0, y0, x1, y1);
+}
+
+}  // namespace toonkit
+
+namespace toonkit::binning {
+
 void binTriangle(BinContext& ctx, size_t t) {
     const uint32_t* idx = &ctx.draw.indices[t * 3];
     const ScreenVertex &a = ctx.screen[idx[0]], &b = ctx.screen[idx[1]], &c = ctx.screen[idx[2]];
@@ -220,7 +271,7 @@ void binTriangle(BinContext& ctx, size_t t) {
 // dense mesh, is scanned here instead, with the edge values and depth arithmetic of
 // scanSmall(), and listed as the fragments it covers: the band then only depth-tests them.
 void binChunk(Rasterizer::Chunk& chunk, Rasterizer::BinScratch& scratch, int width, int height,
-              int bands) {
+              int bands, const Rasterizer::CoarseDepth* coarse) {
     chunk.clipped.clear();
     chunk.binOffsets.assign(static_cast<size_t>(bands) + 1, 0);
     const bool fragments =
@@ -228,11 +279,13 @@ void binChunk(Rasterizer::Chunk& chunk, Rasterizer::BinScratch& scratch, int wid
     BinContext ctx{*chunk.draw, chunk.screen, chunk,
                    scratch,     width,        height,
                    bands,       fragments,    chunk.binOffsets.data() + 1};
+    ctx.coarse = coarse;
     const uint64_t clusterCulled = binRuns(ctx);
     scatterToBands(ctx);
     chunk.stats.trianglesIn = chunk.triangleCount;
     chunk.stats.trianglesSetUp = ctx.survivors;
     chunk.stats.trianglesClusterCulled = clusterCulled;
+    chunk.stats.trianglesOccluded = ctx.occluded;
 }
 
 }  // namespace toonkit::binning

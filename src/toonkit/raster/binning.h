@@ -169,6 +169,36 @@ struct Rasterizer::Chunk {
     RasterStats stats;
 };
 
+// The farthest depth of each 8 × 8 pixel tile after the draws that come first
+// (DrawCall::occludedByOthers), for rejecting what lies wholly behind it.
+struct Rasterizer::CoarseDepth {
+    static constexpr int kTileShift = 3;
+    // Below the nearest of a triangle's vertex depths, how far an interpolated depth
+    // z0 + E2 dz1 + E0 dz2 may fall by float rounding: a few units of 2^-24 per term, with
+    // every term at most 1 in [0, 1] depth; this is five times that.
+    static constexpr float kSlack = 4e-6f;
+    const float* farthest = nullptr;  // per tile, row by row
+    int tilesX = 0;
+
+    // Every pixel centre in [x0, x1] × [y0, y1] holds something nearer than minZ, by more
+    // than any fragment of a triangle whose vertices' nearest depth is minZ can fall below it:
+    // no fragment of that triangle passes the depth test there, ties included.
+    bool hides(float minZ, int x0, int y0, int x1, int y1) const {
+        const float z = minZ - kSlack;
+        for (int ty = y0 >> kTileShift; ty <= y1 >> kTileShift; ++ty)
+            for (int tx = x0 >> kTileShift; tx <= x1 >> kTileShift; ++tx)
+                if (!(z > farthest[static_cast<size_t>(ty) * tilesX + tx])) return false;
+        return true;
+    }
+
+    // The same for a whole run of a draw's triangles (binning.cpp): its vertices lie within
+    // the grown sphere of `cluster`, so its triangles cover pixel centres only inside the
+    // sphere's projected bounding box, at window depths no nearer than that box's nearest
+    // corner (z / w over a box is least at a corner).
+    bool hidesRun(const ClusterSpheres& spheres, const TriangleCluster& cluster, int width,
+                  int height) const;
+};
+
 namespace binning {
 
 using ScreenVertex = Rasterizer::ScreenVertex;
@@ -303,6 +333,8 @@ struct BinContext {
     uint32_t* count;  // per band, the words it gets (chunk.binOffsets + 1)
     size_t n = 0;     // words listed
     uint64_t survivors = 0;
+    const Rasterizer::CoarseDepth* coarse = nullptr;  // set: drop what lies behind it
+    uint64_t occluded = 0;
 
     // Room for `more` words after the n listed.
     void reserve(size_t more) {
@@ -321,9 +353,10 @@ struct BinContext {
     }
 };
 
-// Phase one for a chunk (binning.cpp): culls, clips, and lists every surviving triangle.
+// Phase one for a chunk (binning.cpp): culls, clips, and lists every surviving triangle;
+// with `coarse`, not those it hides.
 void binChunk(Rasterizer::Chunk& chunk, Rasterizer::BinScratch& scratch, int width, int height,
-              int bands);
+              int bands, const Rasterizer::CoarseDepth* coarse = nullptr);
 
 // One triangle of the chunk, as the rules say: culled, clipped, binned whole or as its
 // fragments (binning.cpp).

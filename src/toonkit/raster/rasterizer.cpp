@@ -122,8 +122,17 @@ void projectVertices(const DrawCall& draw, size_t first, size_t count, int width
     }
 }
 
+// The depth test: LESS, or with ByIdTies (DrawCall::occludedByOthers) LESS or equal with a
+// lower id, which gives what submission order would have. And never in front of the near plane.
+template <bool ByIdTies>
+inline bool depthPasses(float z, float stored, uint32_t id, uint32_t storedId) {
+    const bool nearer = ByIdTies ? (z < stored) | ((z == stored) & (id < storedId)) : z < stored;
+    return nearer & (z >= 0.0f);
+}
+
 // Scans [minX, maxX] × [minY, maxY] of a small triangle (no edge value can overflow 32
 // bits) a pixel at a time: the fallback of scanSmallAvx2() where AVX2 is not built in.
+template <bool ByIdTies>
 [[maybe_unused]] inline void scanSmall(const SetupTriangle& t, int minX, int minY, int maxX,
                                        int maxY, const BandBuffer& target, RasterStats& stats) {
     using Int = int32_t;
@@ -141,7 +150,7 @@ void projectVertices(const DrawCall& draw, size_t first, size_t count, int width
                 const float z =
                     t.z0 + static_cast<float>(e2) * t.dz1 + static_cast<float>(e0) * t.dz2;
                 ++tested;
-                if (z < depth[base + x] && z >= 0.0f) {
+                if (depthPasses<ByIdTies>(z, depth[base + x], t.id, ByIdTies ? ids[base + x] : 0)) {
                     depth[base + x] = z;
                     if (ids) ids[base + x] = t.id;
                     ++written;
@@ -163,6 +172,7 @@ void projectVertices(const DrawCall& draw, size_t first, size_t count, int width
 // scanSmall() eight pixels of a row at a time: the same integer edge values and
 // the same float operations for depth, so the same pixels and bits, without a branch per
 // pixel. Masked loads and stores keep it inside [minX, maxX].
+template <bool ByIdTies>
 inline void scanSmallAvx2(const SetupTriangle& t, int minX, int minY, int maxX, int maxY,
                           const BandBuffer& target, RasterStats& stats) {
     int32_t row[3], stepX[3], stepY[3];
@@ -200,9 +210,18 @@ inline void scanSmallAvx2(const SetupTriangle& t, int minX, int minY, int maxX, 
                                   _mm256_mul_ps(_mm256_cvtepi32_ps(e0), dz2));
                 float* d = depth + base + x;
                 const __m256 stored = _mm256_maskload_ps(d, inside);
-                const __m256 pass = _mm256_and_ps(
-                    _mm256_castsi256_ps(inside), _mm256_and_ps(_mm256_cmp_ps(z, stored, _CMP_LT_OQ),
-                                                               _mm256_cmp_ps(z, zero, _CMP_GE_OQ)));
+                __m256 nearer = _mm256_cmp_ps(z, stored, _CMP_LT_OQ);
+                if constexpr (ByIdTies) {
+                    const __m256i storedId =
+                        _mm256_maskload_epi32(reinterpret_cast<const int*>(ids + base + x), inside);
+                    nearer = _mm256_or_ps(
+                        nearer,
+                        _mm256_and_ps(_mm256_cmp_ps(z, stored, _CMP_EQ_OQ),
+                                      _mm256_castsi256_ps(_mm256_cmpgt_epi32(storedId, id))));
+                }
+                const __m256 pass =
+                    _mm256_and_ps(_mm256_castsi256_ps(inside),
+                                  _mm256_and_ps(nearer, _mm256_cmp_ps(z, zero, _CMP_GE_OQ)));
                 const __m256i passMask = _mm256_castps_si256(pass);
                 _mm256_maskstore_ps(d, passMask, z);
                 if (ids)
@@ -225,13 +244,13 @@ inline void scanSmallAvx2(const SetupTriangle& t, int minX, int minY, int maxX, 
 
 // One row of a large triangle: the depth test over the covered span [k0, k1] (pixels from
 // the row's first), depth from the plane. Branch-free so that it vectorizes.
-template <bool WriteIds>
+template <bool WriteIds, bool ByIdTies>
 inline uint64_t fillSpan(float* __restrict depth, uint32_t* __restrict ids, int k0, int k1,
                          float zRow, float dzdx, uint32_t id) {
     uint64_t written = 0;
     for (int k = k0; k <= k1; ++k) {
         const float z = zRow + dzdx * static_cast<float>(k);
-        const bool pass = (z < depth[k]) & (z >= 0.0f);
+        const bool pass = depthPasses<ByIdTies>(z, depth[k], id, ByIdTies ? ids[k] : 0);
         depth[k] = pass ? z : depth[k];
         if constexpr (WriteIds) ids[k] = pass ? id : ids[k];
         written += pass;
@@ -241,6 +260,7 @@ inline uint64_t fillSpan(float* __restrict depth, uint32_t* __restrict ids, int 
 
 // Triangles of 64 px and more: per row, the span where all three edge functions pass,
 // solved exactly in 64-bit integers, then a vectorized depth test along it.
+template <bool ByIdTies>
 inline void scanLarge(const SetupTriangle& t, int minX, int minY, int maxX, int maxY,
                       const BandBuffer& target, RasterStats& stats) {
     int64_t row[3], stepX[3], stepY[3];
@@ -270,9 +290,10 @@ inline void scanLarge(const SetupTriangle& t, int minX, int minY, int maxX, int 
             const float zRow =
                 t.z0 + static_cast<float>(row[2]) * t.dz1 + static_cast<float>(row[0]) * t.dz2;
             const size_t base = static_cast<size_t>(y - target.y0) * W + minX;
-            written +=
-                ids ? fillSpan<true>(depth + base, ids + base, int(k0), int(k1), zRow, dzdx, t.id)
-                    : fillSpan<false>(depth + base, nullptr, int(k0), int(k1), zRow, dzdx, t.id);
+            written += ids ? fillSpan<true, ByIdTies>(depth + base, ids + base, int(k0), int(k1),
+                                                      zRow, dzdx, t.id)
+                           : fillSpan<false, false>(depth + base, nullptr, int(k0), int(k1), zRow,
+                                                    dzdx, t.id);
             tested += static_cast<uint64_t>(k1 - k0 + 1);
         }
         row[0] += stepY[0];
@@ -284,20 +305,22 @@ inline void scanLarge(const SetupTriangle& t, int minX, int minY, int maxX, int 
 }
 
 // Rasterizes the rows [y0, y1] of one set-up triangle.
+template <bool ByIdTies>
 inline void scanRows(const SetupTriangle& t, int y0, int y1, const BandBuffer& target,
                      RasterStats& stats) {
     const int minY = std::max<int>(t.minY, y0), maxY = std::min<int>(t.maxY, y1);
     if (minY > maxY) return;
 #if defined(__AVX2__)
-    if (t.small) scanSmallAvx2(t, t.minX, minY, t.maxX, maxY, target, stats);
+    if (t.small) scanSmallAvx2<ByIdTies>(t, t.minX, minY, t.maxX, maxY, target, stats);
 #else
-    if (t.small) scanSmall(t, t.minX, minY, t.maxX, maxY, target, stats);
+    if (t.small) scanSmall<ByIdTies>(t, t.minX, minY, t.maxX, maxY, target, stats);
 #endif
     else
-        scanLarge(t, t.minX, minY, t.maxX, maxY, target, stats);
+        scanLarge<ByIdTies>(t, t.minX, minY, t.maxX, maxY, target, stats);
 }
 
 // Phase two for one band of rows: every chunk's triangles in order.
+template <bool ByIdTies>
 void rasterBand(std::span<const Rasterizer::Chunk> chunks, int band, int width, int height,
                 const BandBuffer& target, RasterStats& stats) {
     const int y0 = band * Rasterizer::kBandHeight,
@@ -323,19 +346,18 @@ void rasterBand(std::span<const Rasterizer::Chunk> chunks, int band, int width, 
                 const float z = std::bit_cast<float>(c.binned[++k]);
                 const uint32_t pixel = ref & ((1u << kFragmentPixelBits) - 1);
                 const float stored = target.depth[pixel];
-                const bool pass = (z < stored) & (z >= 0.0f);
+                const uint32_t id = draw.idBase + static_cast<uint32_t>(c.firstTriangle) +
+                                    ((ref & ~kFragment) >> kFragmentPixelBits) + 1;
+                const bool pass =
+                    depthPasses<ByIdTies>(z, stored, id, ByIdTies ? target.ids[pixel] : 0);
                 target.depth[pixel] = pass ? z : stored;
-                if (target.ids) {
-                    const uint32_t id = draw.idBase + static_cast<uint32_t>(c.firstTriangle) +
-                                        ((ref & ~kFragment) >> kFragmentPixelBits) + 1;
-                    target.ids[pixel] = pass ? id : target.ids[pixel];
-                }
+                if (target.ids) target.ids[pixel] = pass ? id : target.ids[pixel];
                 ++stats.fragmentsTested;
                 stats.fragmentsWritten += pass;
                 continue;
             }
             if (ref & kClipped) {
-                scanRows(c.clipped[ref & ~kClipped], y0, y1, target, stats);
+                scanRows<ByIdTies>(c.clipped[ref & ~kClipped], y0, y1, target, stats);
                 continue;
             }
             const size_t tri = c.firstTriangle + ref;
@@ -346,7 +368,25 @@ void rasterBand(std::span<const Rasterizer::Chunk> chunks, int band, int width, 
             const PixelBounds px = pixelBounds(X, Y, width, height);
             const SetupTriangle t =
                 setUp(X, Y, Z, signedArea(X, Y), px, draw.idBase + static_cast<uint32_t>(tri) + 1);
-            scanRows(t, y0, y1, target, stats);
+            scanRows<ByIdTies>(t, y0, y1, target, stats);
+        }
+    }
+}
+
+// CoarseDepth of the rows [y0, y0 + rows) of a band just drawn (y0 a multiple of the tile).
+void farthestPerTile(const float* depth, int y0, int rows, int width, float* farthest, int tilesX) {
+    constexpr int kTile = 1 << Rasterizer::CoarseDepth::kTileShift;
+    for (int r0 = 0; r0 < rows; r0 += kTile) {
+        float* out = farthest + static_cast<size_t>((y0 + r0) / kTile) * tilesX;
+        std::fill_n(out, tilesX, 0.0f);
+        for (int r = r0; r < std::min(rows, r0 + kTile); ++r) {
+            const float* row = depth + static_cast<size_t>(r) * width;
+            for (int tx = 0; tx < tilesX; ++tx) {
+                float m = out[tx];
+                for (int x = tx * kTile; x < std::min(width, (tx + 1) * kTile); ++x)
+                    m = std::max(m, row[x]);
+                out[tx] = m;
+            }
         }
     }
 }
@@ -389,13 +429,55 @@ RasterStats Rasterizer::drawBands(std::span<const DrawCall> draws, int width, in
 RasterStats Rasterizer::run(std::span<const DrawCall> draws, int width, int height,
                             DepthTarget* target, const BandSink* sink) {
     const int bands = (height + kBandHeight - 1) / kBandHeight;
-
     using Clock = std::chrono::steady_clock;
     auto ms = [](Clock::time_point a, Clock::time_point b) {
         return std::chrono::duration<double, std::milli>(b - a).count();
     };
+    RasterStats total;
     const auto t0 = Clock::now();
-    // Every vertex projected once, in blocks across the threads.
+    projectAll(draws, width, height);
+    const auto t1 = Clock::now();
+    total.projectMs = ms(t0, t1);
+    // Chunks in draw order, those of draws occludedByOthers after all the others.
+    const size_t first = buildChunks(draws, width, height);
+    std::span<Chunk> all(chunks_.data(), chunkCount_);
+    if (first == all.size()) {
+        binChunks(all, width, height, bands, nullptr);
+        const auto t2 = Clock::now();
+        rasterizeBands<false>(all, width, height, target, sink, nullptr, total);
+        total.binMs = ms(t1, t2);
+        total.rasterMs = ms(t2, Clock::now());
+    } else {
+        if (target && !target->writeIds)
+            throw std::logic_error("internal: occludedByOthers needs a target that keeps ids");
+        // What comes first, drawn whole into a frame-sized buffer, and its tiles' farthest
+        // depth; then the rest, binned against those tiles and drawn over it.
+        CoarseDepth coarse;
+        coarse.tilesX = (width + 7) >> CoarseDepth::kTileShift;
+        coarse_.resize(static_cast<size_t>(coarse.tilesX) *
+                       ((height + 7) >> CoarseDepth::kTileShift));
+        coarse.farthest = coarse_.data();
+        binChunks(all.first(first), width, height, bands, nullptr);
+        const auto t2 = Clock::now();
+        rasterizeBands<false>(all.first(first), width, height, target, nullptr, &coarse, total);
+        const auto t3 = Clock::now();
+        binChunks(all.subspan(first), width, height, bands, &coarse);
+        const auto t4 = Clock::now();
+        rasterizeBands<true>(all.subspan(first), width, height, target, sink, nullptr, total);
+        total.binMs = ms(t1, t2) + ms(t3, t4);
+        total.rasterMs = ms(t2, t3) + ms(t4, Clock::now());
+    }
+    for (const auto& c : all) {
+        total.trianglesIn += c.stats.trianglesIn;
+        total.trianglesSetUp += c.stats.trianglesSetUp;
+        total.trianglesClusterCulled += c.stats.trianglesClusterCulled;
+        total.trianglesOccluded += c.stats.trianglesOccluded;
+    }
+    return total;
+}
+
+// Every vertex projected once, in blocks across the threads.
+void Rasterizer::projectAll(std::span<const DrawCall> draws, int width, int height) {
     screen_.resize(draws.size());
     struct Block {
         size_t draw, first, count;
@@ -419,38 +501,60 @@ RasterStats Rasterizer::run(std::span<const DrawCall> draws, int width, int heig
         const Block& b = blocks[i];
         projectVertices(draws[b.draw], b.first, b.count, width, height, screen_[b.draw].data());
     });
+}
 
-    // Small chunks keep each chunk's bands few, so a band skips most references quickly.
-    const auto t1 = Clock::now();
-    size_t chunkCount = 0;
+// Small chunks keep each chunk's bands few, so a band skips most references quickly.
+// Returns how many chunks come before those of draws occludedByOthers.
+size_t Rasterizer::buildChunks(std::span<const DrawCall> draws, int width, int height) {
+    chunkCount_ = 0;
     for (const auto& d : draws)
-        chunkCount += (d.indices.size() / 3 + kChunkTriangles - 1) / kChunkTriangles;
-    if (chunks_.size() < chunkCount) chunks_.resize(chunkCount);
+        chunkCount_ += (d.indices.size() / 3 + kChunkTriangles - 1) / kChunkTriangles;
+    if (chunks_.size() < chunkCount_) chunks_.resize(chunkCount_);
     cullers_.clear();
     for (const auto& d : draws) cullers_.emplace_back(d, width, height);
-    size_t ci = 0;
-    for (size_t d = 0; d < draws.size(); ++d) {
-        size_t n = draws[d].indices.size() / 3;
-        for (size_t first = 0; first < n; first += kChunkTriangles) {
-            Chunk& c = chunks_[ci++];
-            c.draw = &draws[d];
-            c.culler = &cullers_[d];
-            c.screen = screen_[d].data();
-            c.firstTriangle = first;
-            c.triangleCount = std::min(kChunkTriangles, n - first);
-            c.stats = {};
+    size_t ci = 0, first = 0;
+    for (const bool occluded : {false, true}) {
+        for (size_t d = 0; d < draws.size(); ++d) {
+            if (draws[d].occludedByOthers != occluded) continue;
+            const size_t n = draws[d].indices.size() / 3;
+            for (size_t start = 0; start < n; start += kChunkTriangles) {
+                Chunk& c = chunks_[ci++];
+                c.draw = &draws[d];
+                c.culler = &cullers_[d];
+                c.screen = screen_[d].data();
+                c.firstTriangle = start;
+                c.triangleCount = std::min(kChunkTriangles, n - start);
+                c.stats = {};
+            }
         }
+        if (!occluded) first = ci;
     }
-    std::span<Chunk> chunks(chunks_.data(), chunkCount);
+    return first;
+}
+
+void Rasterizer::binChunks(std::span<Chunk> chunks, int width, int height, int bands,
+                           const CoarseDepth* coarse) {
     binScratch_.resize(pool_.threadCount());
     pool_.parallelFor(chunks.size(), [&](size_t i, unsigned thread) {
-        binChunk(chunks[i], binScratch_[thread], width, height, bands);
+        binChunk(chunks[i], binScratch_[thread], width, height, bands, coarse);
     });
+}
 
-    const auto t2 = Clock::now();
+// Phase two, band by band across the threads, into `target`, or a band-sized buffer per thread
+// handed to `sink`, or, when draws occludedByOthers come later (coarseOut, or ByIdTies for those
+// draws), a frame-sized buffer that both stages draw into. coarseOut: each band's tiles too.
+template <bool ByIdTies>
+void Rasterizer::rasterizeBands(std::span<const Chunk> chunks, int width, int height,
+                                DepthTarget* target, const BandSink* sink,
+                                const CoarseDepth* coarseOut, RasterStats& total) {
+    const int bands = (height + kBandHeight - 1) / kBandHeight;
+    const bool staged = ByIdTies || coarseOut;
     std::vector<RasterStats> bandStats(static_cast<size_t>(bands));
     const size_t bandPixels = static_cast<size_t>(kBandHeight) * width;
-    if (sink) {
+    if (staged && !target) {
+        frame_.depth.resize(static_cast<size_t>(width) * height);
+        frame_.ids.resize(static_cast<size_t>(width) * height);
+    } else if (sink) {
         scratch_.resize(pool_.threadCount());
         for (auto& sc : scratch_) {
             sc.depth.resize(bandPixels);
@@ -461,43 +565,36 @@ RasterStats Rasterizer::run(std::span<const DrawCall> draws, int width, int heig
         RasterStats local;  // neighbouring bands' counters share cache lines
         const int y0 = static_cast<int>(band) * kBandHeight,
                   rows = std::min(kBandHeight, height - y0);
+        const size_t offset = static_cast<size_t>(y0) * width,
+                     pixels = static_cast<size_t>(rows) * width;
+        float* depth;
+        uint32_t* ids;
         if (target) {
-            const size_t offset = static_cast<size_t>(y0) * width,
-                         pixels = static_cast<size_t>(rows) * width;
-            std::fill_n(target->depth.begin() + offset, pixels, 1.0f);
-            if (target->writeIds) std::fill_n(target->id.begin() + offset, pixels, 0u);
-            const BandBuffer out{target->depth.data() + offset,
-                                 target->writeIds ? target->id.data() + offset : nullptr, width,
-                                 y0};
-            rasterBand(chunks, static_cast<int>(band), width, height, out, local);
+            depth = target->depth.data() + offset;
+            ids = target->writeIds ? target->id.data() + offset : nullptr;
+        } else if (staged) {
+            depth = frame_.depth.data() + offset;
+            ids = frame_.ids.data() + offset;
         } else {
             // A band-sized buffer per thread, cleared per band and kept in cache: no
             // full-frame visibility buffer is ever allocated.
-            Scratch& sc = scratch_[thread];
-            std::fill_n(sc.depth.begin(), static_cast<size_t>(rows) * width, 1.0f);
-            std::fill_n(sc.ids.begin(), static_cast<size_t>(rows) * width, 0u);
-            rasterBand(chunks, static_cast<int>(band), width, height,
-                       BandBuffer{sc.depth.data(), sc.ids.data(), width, y0}, local);
-            (*sink)(BandView{y0, rows, width, sc.depth.data(), sc.ids.data()}, thread);
+            depth = scratch_[thread].depth.data();
+            ids = scratch_[thread].ids.data();
         }
+        if (!ByIdTies) {
+            std::fill_n(depth, pixels, 1.0f);
+            if (ids) std::fill_n(ids, pixels, 0u);
+        }
+        rasterBand<ByIdTies>(chunks, static_cast<int>(band), width, height,
+                             BandBuffer{depth, ids, width, y0}, local);
+        if (coarseOut) farthestPerTile(depth, y0, rows, width, coarse_.data(), coarseOut->tilesX);
+        if (sink) (*sink)(BandView{y0, rows, width, depth, ids}, thread);
         bandStats[band] = local;
     });
-
-    const auto t3 = Clock::now();
-    RasterStats total;
-    total.projectMs = ms(t0, t1);
-    total.binMs = ms(t1, t2);
-    total.rasterMs = ms(t2, t3);
-    for (const auto& c : chunks) {
-        total.trianglesIn += c.stats.trianglesIn;
-        total.trianglesSetUp += c.stats.trianglesSetUp;
-        total.trianglesClusterCulled += c.stats.trianglesClusterCulled;
-    }
     for (const auto& s : bandStats) {
         total.fragmentsTested += s.fragmentsTested;
         total.fragmentsWritten += s.fragmentsWritten;
     }
-    return total;
 }
 
 }  // namespace toonkit

@@ -10,6 +10,11 @@
 // triangles of a dense mesh cover one pixel or none, so nothing bigger than a reference is
 // written per triangle.
 //
+// Draws marked occludedByOthers (outline hulls) are binned and drawn after all the others,
+// against the farthest depth of each 8 × 8 tile those drew: what lies wholly behind it is
+// dropped unread, by runs of a cluster or triangle by triangle, and where depths tie the lower
+// id wins, so the result is the same as in submission order.
+//
 // It writes visibility, not colour: per pixel the depth and the id of the nearest
 // triangle. Shading happens afterwards, once per visible pixel, band by band (see
 // drawBands() and renderer.h).
@@ -48,6 +53,16 @@ enum class VertexSource {
     ClipPositionsOf,  // clipPositionsOf(vertexCount vertices), computed a block at a time
 };
 
+// Bounds on a draw's triangles by runs of kClusterTriangles, for draws whose vertices come
+// from clipPositionsOf (an outline hull): run k's vertices lie within `clusters[k]`'s sphere
+// grown by `growth`, in the space `clipFromPosition` maps to clip space, and their clip z is
+// then moved by `clipZOffset`. Used with occludedByOthers, to drop whole runs.
+struct ClusterSpheres {
+    std::span<const TriangleCluster> clusters;
+    glm::mat4 clipFromPosition{1.0f};
+    float growth = 0, clipZOffset = 0;
+};
+
 struct DrawCall {
     // Vertex positions in clip space: `positions` transformed by `clipFromPosition` in the
     // projection phase (nothing stored per vertex), or, when the caller has them,
@@ -67,6 +82,13 @@ struct DrawCall {
     std::span<const TriangleCluster> clusters;
     const ClipPositionsFn* clipPositionsOf = nullptr;  // see positions
     size_t vertexCount = 0;                            // with clipPositionsOf
+    // Drawn after every draw of the call without it, against what they drew, with the same
+    // result as in submission order: where depths tie, the lower id wins. Its triangles that
+    // lie wholly behind that depth (an outline hull's back half, behind its object) are
+    // dropped while binning, against the farthest depth of each 8 × 8 pixel tile. Only where
+    // ids are written.
+    bool occludedByOthers = false;
+    ClusterSpheres clusterSpheres;  // with occludedByOthers: runs dropped whole
 
     // The one source this draw gives (the rasterizer refuses a draw that gives two), and
     // how many vertices it has.
@@ -99,6 +121,7 @@ struct RasterStats {
     uint64_t trianglesIn = 0;
     uint64_t trianglesSetUp = 0;          // after culling and clipping (clipped pieces counted)
     uint64_t trianglesClusterCulled = 0;  // of trianglesIn, skipped with their whole cluster
+    uint64_t trianglesOccluded = 0;  // of trianglesIn, behind the tiles' depth (occludedByOthers)
     uint64_t fragmentsTested = 0;
     uint64_t fragmentsWritten = 0;
     double projectMs = 0, binMs = 0, rasterMs = 0;  // wall time of the three phases
@@ -133,6 +156,7 @@ class Rasterizer {
     struct Chunk;
     struct ClusterCuller;
     struct BinScratch;
+    struct CoarseDepth;
 
   private:
     RasterStats run(std::span<const DrawCall> draws, int width, int height, DepthTarget* target,
@@ -142,12 +166,22 @@ class Rasterizer {
         std::vector<float> depth;
         std::vector<uint32_t> ids;
     };
+    void projectAll(std::span<const DrawCall> draws, int width, int height);
+    size_t buildChunks(std::span<const DrawCall> draws, int width, int height);
+    void binChunks(std::span<Chunk> chunks, int width, int height, int bands,
+                   const CoarseDepth* coarse);
+    template <bool ByIdTies>
+    void rasterizeBands(std::span<const Chunk> chunks, int width, int height, DepthTarget* target,
+                        const BandSink* sink, const CoarseDepth* coarseOut, RasterStats& total);
     ThreadPool& pool_;
     std::vector<NoInitVector<ScreenVertex>> screen_;  // per draw call
     std::vector<Chunk> chunks_;
+    size_t chunkCount_ = 0;               // of chunks_, this draw's
     std::vector<ClusterCuller> cullers_;  // per draw call
     std::vector<BinScratch> binScratch_;  // per thread
     std::vector<Scratch> scratch_;        // per thread, for drawBands
+    Scratch frame_;                       // the whole image, for drawBands with occludedByOthers
+    std::vector<float> coarse_;           // per 8 × 8 tile, the farthest depth drawn first
 };
 
 }  // namespace toonkit

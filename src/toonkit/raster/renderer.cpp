@@ -404,7 +404,9 @@ RasterStats drawShadowMap(const Scene& scene, const FrameSetup& frame, int size,
                          0,
                          mesh.clusters,
                          nullptr,
-                         0});
+                         0,
+                         false,
+                         {}});
     return raster.draw(draws, shadowMap);
 }
 
@@ -420,8 +422,21 @@ struct MainPassDraws {
     std::vector<DrawInfo> infos;  // by idBase
 };
 
-// Outline hulls first (front faces culled), then the toon pass (back faces culled).
-MainPassDraws mainPassDraws(const Scene& scene, const FrameMeshes& fm) {
+// Where an object-space hull's vertices lie, run by run: within the object's clusters grown by
+// the outline's size (outlineClipPositions(): p + size · unit normal, then clip z + offset).
+// Other spaces move vertices by amounts that depend on the view: no bounds, every triangle
+// is tested.
+ClusterSpheres hullSpheres(const MeshInstance& mesh, const Material& mat,
+                           const glm::mat4& clipFromObject) {
+    if (mat.outlineSpace != OutlineSpace::Object) return {};
+    return {mesh.clusters, clipFromObject, mat.outlineSize, mat.depthOffset};
+}
+
+// Outline hulls first (front faces culled), then the toon pass (back faces culled). The
+// rasterizer draws the hulls last (occludedByOthers), with the same result, so that what lies
+// behind the objects, most of a hull, is dropped before it is set up.
+MainPassDraws mainPassDraws(const Scene& scene, const std::vector<Material>& materials,
+                            const FrameMeshes& fm) {
     MainPassDraws out;
     uint32_t nextId = 0;
     auto add = [&](size_t i, bool outline) {
@@ -440,7 +455,10 @@ MainPassDraws mainPassDraws(const Scene& scene, const FrameMeshes& fm) {
                              nextId,
                              {},
                              &fm.hullClip[i],
-                             scene.meshes[i].objectPositions.size()});
+                             scene.meshes[i].objectPositions.size(),
+                             true,
+                             hullSpheres(scene.meshes[i], materials[scene.meshes[i].materialSlot],
+                                         fm.clipFromObject[i])});
         add(i, true);
     }
     for (size_t i = 0; i < scene.meshes.size(); ++i) {
@@ -453,7 +471,9 @@ MainPassDraws mainPassDraws(const Scene& scene, const FrameMeshes& fm) {
                              nextId,
                              scene.meshes[i].clusters,
                              nullptr,
-                             0});
+                             0,
+                             false,
+                             {}});
         add(i, false);
     }
     return out;
@@ -659,7 +679,7 @@ void Renderer::renderInto(const Scene& scene, const std::vector<Material>& mater
     }
 
     auto tm = Clock::now();
-    const MainPassDraws pass = mainPassDraws(scene, fm);
+    const MainPassDraws pass = mainPassDraws(scene, materials, fm);
     const bool direct8 = byteOut && ss == 1;
     Image samples;
     if (direct8)
