@@ -842,3 +842,43 @@ TEST(GltfContent, QuantizedRotationKeyframesAreDequantized) {
         for (int k = 0; k < 3; ++k)
             EXPECT_NEAR(s.meshes[0].worldFromObject[c][k], want[c][k], 1e-4f);
 }
+
+// --- found on third-party files (a sweep of ~580 public glTF files) -----------------------
+
+namespace {
+std::string allMessages(const Diagnostics& diag) {
+    std::string all;
+    for (const auto& e : diag.entries) all += e.message + "\n";
+    return all;
+}
+}  // namespace
+
+// Blender-IO's 01_single_vs_double_sided: a ball with holes whose inside shows only when the
+// material is doubleSided. HBToon culls back faces, so an open doubleSided surface is named.
+TEST(GltfContent, DoubleSidedOpenSurfaceIsNamedClosedOneIsNot) {
+    TempDir dir;
+    MeshData plane = makePlane(1), box = makeBox({0.5f, 0.5f, 0.5f});
+    Doc d;
+    d.node(
+        {{"name", "Sheet"},
+         {"mesh", d.mesh({{"POSITION", d.vec3(plane.positions)}, {"NORMAL", d.vec3(plane.normals)}},
+                         d.indices(plane.indices))}});
+    d.node({{"name", "Crate"},
+            {"translation", {3, 0, 0}},
+            {"mesh", d.mesh({{"POSITION", d.vec3(box.positions)}, {"NORMAL", d.vec3(box.normals)}},
+                            d.indices(box.indices))}});
+    d.j["materials"][0]["doubleSided"] = true;
+    Diagnostics diag;
+    load(d.write(dir / "ds.gltf"), diag);
+    const std::string all = allMessages(diag);
+    EXPECT_TRUE(
+        diag.contains("doubleSided is not honoured (HBToon culls back faces): the back of "
+                      "these open surfaces is not drawn: 'Sheet' (material 'Toon')"))
+        << all;
+    EXPECT_EQ(all.find("'Crate'"), std::string::npos) << all;
+
+    d.j["materials"][0]["doubleSided"] = false;
+    Diagnostics single;
+    load(d.write(dir / "ss.gltf"), single);
+    EXPECT_FALSE(single.contains("doubleSided")) << allMessages(single);
+}

@@ -344,6 +344,13 @@ class Loader {
             scene.materialSlots.push_back({slotName, baseColor, texture, alphaMode});
         }
         inst.closed = isClosedSurface(inst.objectPositions, inst.indices);
+        // HBToon culls back faces; on a closed surface they are hidden anyway, on an open one
+        // (a plane, a cloth, a shell with holes) a glTF viewer shows them.
+        if (!inst.closed && prim.material >= 0 && model_.materials[prim.material].doubleSided)
+            drop(
+                "doubleSided is not honoured (HBToon culls back faces): the back of these "
+                "open surfaces is not drawn",
+                "'" + objectName + "' (material '" + slotName + "')");
         if (!inst.closed) inst.shadowIndices = shadowIndices(inst.objectPositions, inst.indices);
         inst.clusters = buildTriangleClusters(inst.objectPositions, inst.indices);
         if (!inst.indices.empty())
