@@ -882,3 +882,36 @@ TEST(GltfContent, DoubleSidedOpenSurfaceIsNamedClosedOneIsNot) {
     load(d.write(dir / "ss.gltf"), single);
     EXPECT_FALSE(single.contains("doubleSided")) << allMessages(single);
 }
+
+// glTF-Transform's feature-ID test files and Blender-IO's 09_texture_transform sample their
+// base colour with magFilter NEAREST; toonkit is bilinear.
+TEST(GltfContent, NearestMagFilterOfTheBaseColourTextureIsNamed) {
+    TempDir dir;
+    MeshData quad = makeQuad(1, {0, 1}, {1, 0});
+    Doc d;
+    d.node({{"name", "Pixels"},
+            {"mesh", d.mesh({{"POSITION", d.vec3(quad.positions)},
+                             {"NORMAL", d.vec3(quad.normals)},
+                             {"TEXCOORD_0", d.accessor(std::vector<glm::vec2>(quad.texcoords[0]),
+                                                       5126, "VEC2", quad.positions.size())}},
+                            d.indices(quad.indices))}});
+    // A 1x1 PNG, so that the texture loads.
+    d.j["images"] = json::array(
+        {{{"uri",
+           "data:image/png;base64,iVBORw0KGgoAAAANSUhEUgAAAAEAAAABCAYAAAAfFcSJAAAADUlEQVR42mP8z8"
+           "DwHwAFBQIAX8jx0gAAAABJRU5ErkJggg=="}}});
+    d.j["samplers"] = json::array({{{"magFilter", 9728}, {"minFilter", 9728}}});
+    d.j["textures"] = json::array({{{"source", 0}, {"sampler", 0}}});
+    d.j["materials"][0]["pbrMetallicRoughness"]["baseColorTexture"] = {{"index", 0}};
+    Diagnostics diag;
+    load(d.write(dir / "n.gltf"), diag);
+    EXPECT_TRUE(
+        diag.contains("the sampler's magFilter NEAREST is not used (toonkit samples "
+                      "textures bilinearly): material 'Toon' (texture 0)"))
+        << allMessages(diag);
+
+    d.j["samplers"][0]["magFilter"] = 9729;
+    Diagnostics linear;
+    load(d.write(dir / "l.gltf"), linear);
+    EXPECT_FALSE(linear.contains("NEAREST")) << allMessages(linear);
+}

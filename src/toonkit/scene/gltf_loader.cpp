@@ -591,6 +591,16 @@ void warnUnusedFeatures(const tinygltf::Model& model, const std::string& path,
             add("normal, occlusion, emissive and metallicRoughness textures are not used "
                 "(HBToon's one texture is the albedo, baseColorTexture)",
                 "material " + name + " (" + unusedTextures + ")");
+        // toonkit samples bilinearly; a pixel-art texture asks for NEAREST magnification.
+        const int baseTex = pbr.baseColorTexture.index;
+        if (baseTex >= 0 && baseTex < static_cast<int>(model.textures.size())) {
+            const int sampler = model.textures[baseTex].sampler;
+            if (sampler >= 0 && sampler < static_cast<int>(model.samplers.size()) &&
+                model.samplers[sampler].magFilter == TINYGLTF_TEXTURE_FILTER_NEAREST)
+                add("the sampler's magFilter NEAREST is not used (toonkit samples textures "
+                    "bilinearly)",
+                    "material " + name + " (texture " + std::to_string(baseTex) + ")");
+        }
         if (mat.alphaMode == "MASK" || mat.alphaMode == "BLEND")
             add("alphaMode MASK and BLEND are drawn opaque (toonkit ignores texture and colour "
                 "alpha)",
