@@ -915,3 +915,35 @@ TEST(GltfContent, NearestMagFilterOfTheBaseColourTextureIsNamed) {
     load(d.write(dir / "l.gltf"), linear);
     EXPECT_FALSE(linear.contains("NEAREST")) << allMessages(linear);
 }
+
+// Blender-IO's 24_gpu_instancing said "EXT_mesh_gpu_instancing is not used: the whole file";
+// KHR_materials_variants (on primitives, not materials) and KHR_texture_basisu (on textures)
+// were not named at all, taken for material and texture extensions by their prefix.
+TEST(GltfContent, ExtensionsOnNodesPrimitivesAndTexturesNameTheirObjects) {
+    TempDir dir;
+    MeshData box = makeBox({0.5f, 0.5f, 0.5f});
+    Doc d;
+    d.node({{"name", "Forest"},
+            {"extensions", {{"EXT_mesh_gpu_instancing", {{"attributes", {{"TRANSLATION", 0}}}}}}},
+            {"mesh",
+             d.mesh({{"POSITION", d.vec3(box.positions)}, {"NORMAL", d.vec3(box.normals)}},
+                    d.indices(box.indices),
+                    {{"extensions",
+                      {{"KHR_materials_variants",
+                        {{"mappings", json::array({{{"material", 0}, {"variants", {0}}}})}}}}}})}});
+    d.j["extensions"]["KHR_materials_variants"] = {{"variants", json::array({{{"name", "Red"}}})}};
+    d.j["textures"] = json::array({{{"extensions", {{"KHR_texture_basisu", {{"source", 0}}}}}}});
+    d.j["images"] = json::array({{{"uri", "unused.ktx2"}}});
+    d.j["extensionsUsed"] = {"EXT_mesh_gpu_instancing", "KHR_materials_variants",
+                             "KHR_texture_basisu", "EXT_unheard_of"};
+    Diagnostics diag;
+    load(d.write(dir / "x.gltf"), diag);
+    const std::string all = allMessages(diag);
+    EXPECT_TRUE(diag.contains("the extension EXT_mesh_gpu_instancing is not used: node 0 'Forest'"))
+        << all;
+    EXPECT_TRUE(diag.contains(
+        "the extension KHR_materials_variants is not used: mesh 0 'Mesh0' primitive 0"))
+        << all;
+    EXPECT_TRUE(diag.contains("the extension KHR_texture_basisu is not used: texture 0")) << all;
+    EXPECT_TRUE(diag.contains("the extension EXT_unheard_of is not used: the whole file")) << all;
+}

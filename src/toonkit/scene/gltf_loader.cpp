@@ -615,12 +615,54 @@ void warnUnusedFeatures(const tinygltf::Model& model, const std::string& path,
                     ") are not drawn",
                 "scene " + std::to_string(s) +
                     (model.scenes[s].name.empty() ? "" : " '" + model.scenes[s].name + "'"));
+    // Every other extension the file uses, with the objects that carry it (a material's are
+    // named above); "the whole file" when only the root, or nothing toonkit reads, has it.
     static const char* kUsed[] = {"KHR_lights_punctual", "KHR_mesh_quantization",
-                                  "KHR_draco_mesh_compression"};
+                                  "KHR_draco_mesh_compression", "KHR_texture_transform"};
     for (const auto& ext : model.extensionsUsed) {
-        bool known = ext.rfind("KHR_materials_", 0) == 0 || ext.rfind("KHR_texture_", 0) == 0;
+        bool known = false;
         for (const char* k : kUsed) known |= ext == k;
-        if (!known) add("the extension " + ext + " is not used", "the whole file");
+        if (known) continue;
+        bool onMaterial = false;
+        for (const auto& mat : model.materials) onMaterial |= mat.extensions.count(ext) > 0;
+        std::vector<std::string> carriers;
+        auto named = [](const std::string& kind, size_t i, const std::string& name) {
+            return kind + " " + std::to_string(i) + (name.empty() ? "" : " '" + name + "'");
+        };
+        for (size_t i = 0; i < model.nodes.size(); ++i)
+            if (model.nodes[i].extensions.count(ext))
+                carriers.push_back(named("node", i, model.nodes[i].name));
+        for (size_t i = 0; i < model.meshes.size(); ++i) {
+            const auto& mesh = model.meshes[i];
+            if (mesh.extensions.count(ext)) carriers.push_back(named("mesh", i, mesh.name));
+            for (size_t p = 0; p < mesh.primitives.size(); ++p)
+                if (mesh.primitives[p].extensions.count(ext))
+                    carriers.push_back(named("mesh", i, mesh.name) + " primitive " +
+                                       std::to_string(p));
+        }
+        for (size_t i = 0; i < model.textures.size(); ++i)
+            if (model.textures[i].extensions.count(ext))
+                carriers.push_back(named("texture", i, model.textures[i].name));
+        for (size_t i = 0; i < model.images.size(); ++i)
+            if (model.images[i].extensions.count(ext))
+                carriers.push_back(named("image", i, model.images[i].name));
+        for (size_t i = 0; i < model.animations.size(); ++i) {
+            bool has = model.animations[i].extensions.count(ext) > 0;
+            for (const auto& c : model.animations[i].channels)
+                has |= c.target_extensions.count(ext) > 0;
+            if (has) carriers.push_back(named("animation", i, model.animations[i].name));
+        }
+        for (size_t i = 0; i < model.cameras.size(); ++i)
+            if (model.cameras[i].extensions.count(ext))
+                carriers.push_back(named("camera", i, model.cameras[i].name));
+        for (size_t i = 0; i < model.skins.size(); ++i)
+            if (model.skins[i].extensions.count(ext))
+                carriers.push_back(named("skin", i, model.skins[i].name));
+        // Declared but on no material: a material extension then changes nothing.
+        if (carriers.empty() && !onMaterial &&
+            (model.extensions.count(ext) || ext.rfind("KHR_materials_", 0) != 0))
+            carriers.push_back("the whole file");
+        for (const auto& c : carriers) add("the extension " + ext + " is not used", c);
     }
     for (const auto& [feature, objects] : dropped) {
         std::string list;
