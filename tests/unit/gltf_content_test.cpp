@@ -947,3 +947,55 @@ TEST(GltfContent, ExtensionsOnNodesPrimitivesAndTexturesNameTheirObjects) {
     EXPECT_TRUE(diag.contains("the extension KHR_texture_basisu is not used: texture 0")) << all;
     EXPECT_TRUE(diag.contains("the extension EXT_unheard_of is not used: the whole file")) << all;
 }
+
+// glTF-Validator's mesh/valid.gltf: an indices accessor without a bufferView (zeros, or
+// sparse values), which the spec allows; tinygltf refused it ("accessor[0] invalid
+// bufferView").
+TEST(GltfContent, IndicesAccessorWithoutBufferViewIsReadWithItsSparseValues) {
+    TempDir dir;
+    MeshData box = makeBox({0.5f, 0.5f, 0.5f});
+    Doc d;
+    std::vector<uint32_t> which(box.indices.size());
+    for (uint32_t i = 0; i < which.size(); ++i) which[i] = i;
+    int iv = d.view(which.data(), which.size() * 4),
+        vv = d.view(box.indices.data(), which.size() * 4);
+    d.j["accessors"].push_back({{"componentType", 5125},
+                                {"count", box.indices.size()},
+                                {"type", "SCALAR"},
+                                {"sparse",
+                                 {{"count", which.size()},
+                                  {"indices", {{"bufferView", iv}, {"componentType", 5125}}},
+                                  {"values", {{"bufferView", vv}}}}}});
+    const int indices = static_cast<int>(d.j["accessors"].size() - 1);
+    d.node({{"name", "Box"},
+            {"mesh", d.mesh({{"POSITION", d.vec3(box.positions)}, {"NORMAL", d.vec3(box.normals)}},
+                            indices)}});
+    for (const bool glb : {false, true}) {
+        Diagnostics diag;
+        std::string path = d.write(dir / "i.gltf");
+        if (glb) {
+            // The same document as a .glb, the buffer in its BIN chunk.
+            json j = d.j;
+            j["buffers"] = json::array({{{"byteLength", d.bin.size()}}});
+            std::string text = j.dump();
+            while (text.size() % 4) text += ' ';
+            std::vector<unsigned char> bin = d.bin;
+            while (bin.size() % 4) bin.push_back(0);
+            std::string out = "glTF";
+            auto u32 = [&](uint32_t v) { out.append(reinterpret_cast<const char*>(&v), 4); };
+            u32(2);
+            u32(static_cast<uint32_t>(12 + 8 + text.size() + 8 + bin.size()));
+            u32(static_cast<uint32_t>(text.size()));
+            u32(0x4E4F534A);
+            out += text;
+            u32(static_cast<uint32_t>(bin.size()));
+            u32(0x004E4942);
+            out.append(reinterpret_cast<const char*>(bin.data()), bin.size());
+            path = dir / "i.glb";
+            std::ofstream(path, std::ios::binary) << out;
+        }
+        Scene s = load(path, diag);
+        ASSERT_EQ(s.meshes.size(), 1u) << path;
+        EXPECT_EQ(s.meshes[0].indices, box.indices) << path;
+    }
+}

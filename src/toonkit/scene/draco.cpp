@@ -76,8 +76,24 @@ GltfPrepass prepareGltf(const std::string& bytes, bool binary, const std::string
             continue;
         for (size_t p = 0; p < mesh["primitives"].size(); ++p) {
             auto& prim = mesh["primitives"][p];
-            if (!prim.is_object() || !prim.contains("extensions") ||
-                !prim["extensions"].is_object() ||
+            if (!prim.is_object()) continue;
+            // Indices in an accessor without a bufferView (zeros, or sparse values), which
+            // the spec allows and tinygltf refuses ("accessor[N] invalid bufferView").
+            if (prim.contains("indices") && prim["indices"].is_number_integer() &&
+                (!prim.contains("extensions") || !prim["extensions"].is_object() ||
+                 !prim["extensions"].contains("KHR_draco_mesh_compression"))) {
+                const auto index = prim["indices"].get<int64_t>();
+                if (j.contains("accessors") && j["accessors"].is_array() && index >= 0 &&
+                    index < static_cast<int64_t>(j["accessors"].size()) &&
+                    j["accessors"][index].is_object() &&
+                    !j["accessors"][index].contains("bufferView")) {
+                    out.bufferlessIndices.push_back(
+                        {static_cast<int>(m), static_cast<int>(p), static_cast<int>(index)});
+                    prim.erase("indices");
+                    changed = true;
+                }
+            }
+            if (!prim.contains("extensions") || !prim["extensions"].is_object() ||
                 !prim["extensions"].contains("KHR_draco_mesh_compression"))
                 continue;
             const std::string label =
@@ -121,6 +137,13 @@ GltfPrepass prepareGltf(const std::string& bytes, bool binary, const std::string
     glb += rest;
     out.rewritten = std::move(glb);
     return out;
+}
+
+void restoreBufferlessIndices(tinygltf::Model& model, const GltfPrepass& prepass) {
+    for (const auto& b : prepass.bufferlessIndices)
+        if (b.mesh < static_cast<int>(model.meshes.size()) &&
+            b.primitive < static_cast<int>(model.meshes[b.mesh].primitives.size()))
+            model.meshes[b.mesh].primitives[b.primitive].indices = b.indices;
 }
 
 void decodeDracoPrimitives(tinygltf::Model& model, const GltfPrepass& prepass,

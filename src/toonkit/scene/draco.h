@@ -25,11 +25,17 @@ struct GltfPrepass {
         int mesh, primitive, indices;  // indices: the accessor set aside, -1 for none
     };
     std::vector<DracoPrimitive> draco;
+    // Primitives whose indices accessor has no bufferView, set aside the same way and put
+    // back by restoreBufferlessIndices() (the accessor reader reads zeros and sparse values).
+    std::vector<DracoPrimitive> bufferlessIndices;
 };
 
 // Reads the JSON of a .gltf or .glb; refuses an `extensionsRequired` entry toonkit does not
 // implement. Unparseable input is passed on unchanged, for tinygltf's own message.
 GltfPrepass prepareGltf(const std::string& bytes, bool binary, const std::string& path);
+
+// Gives the primitives in `prepass.bufferlessIndices` their indices accessor back.
+void restoreBufferlessIndices(tinygltf::Model& model, const GltfPrepass& prepass);
 
 // Decodes every Draco primitive into new buffers that its accessors then point at.
 void decodeDracoPrimitives(tinygltf::Model& model, const GltfPrepass& prepass,

@@ -701,6 +701,7 @@ Scene loadGltfBytes(const std::string& bytesIn, std::string* releasableInput,
     if (releasableInput) std::string().swap(*releasableInput);  // bytesIn is gone from here
 
     checkRequiredExtensions(model, path);
+    restoreBufferlessIndices(model, prepass);
     decodeDracoPrimitives(model, prepass, path);
     const std::string animated =
         applyAnimation(model, {options.animation, options.time}, path, diag);
