@@ -999,3 +999,39 @@ TEST(GltfContent, IndicesAccessorWithoutBufferViewIsReadWithItsSparseValues) {
         EXPECT_EQ(s.meshes[0].indices, box.indices) << path;
     }
 }
+
+// assimp's test/models/glTF/ (glTF 1.0: asset.version "1.0", CesiumMilkTruck's the number 1,
+// a GLB of container version 1) loaded as "the scene has no triangle meshes to draw" or
+// "Invalid glTF binary", never saying why.
+TEST(GltfContent, GltfOneIsRefusedNamingTheVersion) {
+    TempDir dir;
+    for (const json& version : {json("1.0"), json(1)}) {
+        std::ofstream(dir / "old.gltf")
+            << json({{"asset", {{"version", version}}}, {"scene", "defaultScene"}}).dump();
+        const std::string e = loadError(dir / "old.gltf");
+        EXPECT_NE(
+            e.find("old.gltf: asset.version is " + version.dump() + ": toonkit reads glTF 2.0"),
+            std::string::npos)
+            << e;
+    }
+    std::string glb = "glTF";
+    const std::string text = R"({"asset":{"version":"1.0"}} )";
+    auto u32 = [&](uint32_t v) { glb.append(reinterpret_cast<const char*>(&v), 4); };
+    u32(1);
+    u32(static_cast<uint32_t>(20 + text.size()));
+    u32(static_cast<uint32_t>(text.size()));
+    u32(0);  // glTF 1.0's binary glTF: content format 0, JSON
+    glb += text;
+    std::ofstream(dir / "old.glb", std::ios::binary) << glb;
+    const std::string e = loadError(dir / "old.glb");
+    EXPECT_NE(e.find("old.glb: a GLB container of version 1 (glTF 1.0's binary format); toonkit "
+                     "reads glTF 2.0"),
+              std::string::npos)
+        << e;
+    // glTF 2.1 is read (a minor version is backwards compatible).
+    Doc d;
+    d.j["asset"]["version"] = "2.1";
+    d.node({{"name", "Tri"},
+            {"mesh", d.mesh({{"POSITION", d.vec3({{0, 0, 0}, {0, 0, 1}, {1, 0, 0}})}}, -1)}});
+    EXPECT_EQ(loadError(d.write(dir / "new.gltf")), "");
+}

@@ -54,6 +54,10 @@ GltfPrepass prepareGltf(const std::string& bytes, bool binary, const std::string
     if (binary) {
         if (bytes.size() < 20 || bytes.compare(0, 4, "glTF") != 0) return out;
         jsonLength = readU32(bytes, 12);
+        if (readU32(bytes, 4) != 2)
+            fail(path, "a GLB container of version " + std::to_string(readU32(bytes, 4)) +
+                           " (glTF 1.0's binary format); toonkit reads glTF 2.0 (convert the file "
+                           "to 2.0 first)");
         if (readU32(bytes, 16) != 0x4E4F534A || jsonLength > bytes.size() - 20) return out;
         jsonStart = 20;
     } else {
@@ -62,6 +66,14 @@ GltfPrepass prepareGltf(const std::string& bytes, bool binary, const std::string
     nlohmann::json j = nlohmann::json::parse(
         bytes.begin() + jsonStart, bytes.begin() + jsonStart + jsonLength, nullptr, false);
     if (j.is_discarded() || !j.is_object()) return out;
+    // glTF 1.0 (asset.version "1.0", or the number 1) loads in tinygltf as an empty scene.
+    if (j.contains("asset") && j["asset"].is_object() && j["asset"].contains("version")) {
+        const auto& v = j["asset"]["version"];
+        const std::string version = v.is_string() ? v.get<std::string>() : v.dump();
+        if (version.substr(0, version.find('.')) != "2")
+            fail(path, "asset.version is " + v.dump().substr(0, 24) +
+                           ": toonkit reads glTF 2.0 (convert the file to 2.0 first)");
+    }
     std::vector<std::string> required;
     if (j.contains("extensionsRequired") && j["extensionsRequired"].is_array())
         for (const auto& e : j["extensionsRequired"])
