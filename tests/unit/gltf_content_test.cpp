@@ -1035,3 +1035,25 @@ TEST(GltfContent, GltfOneIsRefusedNamingTheVersion) {
             {"mesh", d.mesh({{"POSITION", d.vec3({{0, 0, 0}, {0, 0, 1}, {1, 0, 0}})}}, -1)}});
     EXPECT_EQ(loadError(d.write(dir / "new.gltf")), "");
 }
+
+// glTF-Validator's buffer/custom_property.gltf and skin/empty_object.gltf: tinygltf's own
+// messages were "'uri' is missing from non binary glTF file buffer.;File not found :" and
+// "unknown error", naming neither the buffer nor the skin.
+TEST(GltfContent, BufferWithoutUriAndSkinWithoutJointsAreNamed) {
+    TempDir dir;
+    Doc d;
+    d.node({{"name", "Tri"},
+            {"mesh", d.mesh({{"POSITION", d.vec3({{0, 0, 0}, {0, 0, 1}, {1, 0, 0}})}}, -1)}});
+    d.write(dir / "b.gltf");
+    json j = json::parse(std::ifstream(dir / "b.gltf"));
+    j["buffers"].push_back({{"byteLength", 16}});
+    std::ofstream(dir / "b.gltf") << j.dump();
+    std::string e = loadError(dir / "b.gltf");
+    EXPECT_NE(e.find("b.gltf: buffer 1 has no uri, and a .gltf file has no BIN chunk to hold its "
+                     "data"),
+              std::string::npos)
+        << e;
+    d.j["skins"] = json::array({json::object()});
+    e = loadError(d.write(dir / "s.gltf"));
+    EXPECT_NE(e.find("s.gltf: skin 0 has no joints (a required property)"), std::string::npos) << e;
+}

@@ -79,6 +79,17 @@ GltfPrepass prepareGltf(const std::string& bytes, bool binary, const std::string
         for (const auto& e : j["extensionsRequired"])
             if (e.is_string()) required.push_back(e.get<std::string>());
     checkRequiredExtensions(required, path);
+    // tinygltf refuses these too, but as "'uri' is missing …;File not found :", naming no
+    // buffer; a skin without joints it refuses with no message at all.
+    if (!binary && j.contains("buffers") && j["buffers"].is_array())
+        for (size_t b = 0; b < j["buffers"].size(); ++b)
+            if (j["buffers"][b].is_object() && !j["buffers"][b].contains("uri"))
+                fail(path, "buffer " + std::to_string(b) +
+                               " has no uri, and a .gltf file has no BIN chunk to hold its data");
+    if (j.contains("skins") && j["skins"].is_array())
+        for (size_t s = 0; s < j["skins"].size(); ++s)
+            if (j["skins"][s].is_object() && !j["skins"][s].contains("joints"))
+                fail(path, "skin " + std::to_string(s) + " has no joints (a required property)");
 
     if (!j.contains("meshes") || !j["meshes"].is_array()) return out;
     bool changed = false;

@@ -696,7 +696,11 @@ Scene loadGltfBytes(const std::string& bytesIn, std::string* releasableInput,
         fail(path, std::string("not a valid glTF file: ") + e.what());
     }
     if (!warn.empty()) diag.warn(path + ": " + oneLine(warn));
-    if (!ok) fail(path, "cannot load glTF: " + oneLine(err.empty() ? "unknown error" : err));
+    if (!ok)
+        fail(path, "cannot load glTF: " +
+                       oneLine(err.empty() ? "tinygltf refused it without saying why (the Khronos "
+                                             "glTF validator names the problem)"
+                                           : err));
     std::string().swap(prepass.rewritten);
     if (releasableInput) std::string().swap(*releasableInput);  // bytesIn is gone from here
 
