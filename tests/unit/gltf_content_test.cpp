@@ -1057,3 +1057,33 @@ TEST(GltfContent, BufferWithoutUriAndSkinWithoutJointsAreNamed) {
     e = loadError(d.write(dir / "s.gltf"));
     EXPECT_NE(e.find("s.gltf: skin 0 has no joints (a required property)"), std::string::npos) << e;
 }
+
+// A Blender Emission material with strength 1 is exported as emissiveFactor alone (no
+// texture, no KHR_materials_emissive_strength): it was dropped without a word.
+TEST(GltfContent, EmissiveFactorIsNamed) {
+    TempDir dir;
+    MeshData box = makeBox({0.5f, 0.5f, 0.5f});
+    Doc d;
+    d.node({{"name", "Lamp"},
+            {"mesh", d.mesh({{"POSITION", d.vec3(box.positions)}, {"NORMAL", d.vec3(box.normals)}},
+                            d.indices(box.indices))}});
+    d.j["materials"][0]["emissiveFactor"] = {1, 0.5, 0};
+    Diagnostics diag;
+    load(d.write(dir / "e.gltf"), diag);
+    EXPECT_TRUE(diag.contains(
+        "emissiveFactor is not used (HBToon has no emission term): material 'Toon' (1, 0.5, 0)"))
+        << allMessages(diag);
+    d.j["materials"][0]["emissiveFactor"] = {0, 0, 0};
+    Diagnostics dark;
+    load(d.write(dir / "d.gltf"), dark);
+    EXPECT_FALSE(dark.contains("emissiveFactor")) << allMessages(dark);
+    // With an emissive texture the factor is its multiplier: one line, the texture's.
+    d.j["materials"][0]["emissiveFactor"] = {1, 1, 1};
+    d.j["materials"][0]["emissiveTexture"] = {{"index", 0}};
+    d.j["textures"] = json::array({{{"source", 0}}});
+    d.j["images"] = json::array({{{"uri", "glow.png"}}});
+    Diagnostics textured;
+    load(d.write(dir / "t.gltf"), textured);
+    EXPECT_TRUE(textured.contains("material 'Toon' (emissive)")) << allMessages(textured);
+    EXPECT_FALSE(textured.contains("emissiveFactor")) << allMessages(textured);
+}

@@ -591,6 +591,15 @@ void warnUnusedFeatures(const tinygltf::Model& model, const std::string& path,
             add("normal, occlusion, emissive and metallicRoughness textures are not used "
                 "(HBToon's one texture is the albedo, baseColorTexture)",
                 "material " + name + " (" + unusedTextures + ")");
+        // A glowing material (Blender exports Emission so) looks unlit-dark in HBToon. With an
+        // emissive texture the factor is its multiplier, and the texture is named above.
+        const auto& e = mat.emissiveFactor;
+        if (mat.emissiveTexture.index < 0 && e.size() == 3 && (e[0] > 0 || e[1] > 0 || e[2] > 0)) {
+            std::ostringstream factor;
+            factor << e[0] << ", " << e[1] << ", " << e[2];
+            add("emissiveFactor is not used (HBToon has no emission term)",
+                "material " + name + " (" + factor.str() + ")");
+        }
         // toonkit samples bilinearly; a pixel-art texture asks for NEAREST magnification.
         const int baseTex = pbr.baseColorTexture.index;
         if (baseTex >= 0 && baseTex < static_cast<int>(model.textures.size())) {
