@@ -842,3 +842,248 @@ TEST(GltfContent, QuantizedRotationKeyframesAreDequantized) {
         for (int k = 0; k < 3; ++k)
             EXPECT_NEAR(s.meshes[0].worldFromObject[c][k], want[c][k], 1e-4f);
 }
+
+// --- found on third-party files (a sweep of ~580 public glTF files) -----------------------
+
+namespace {
+std::string allMessages(const Diagnostics& diag) {
+    std::string all;
+    for (const auto& e : diag.entries) all += e.message + "\n";
+    return all;
+}
+}  // namespace
+
+// Blender-IO's 01_single_vs_double_sided: a ball with holes whose inside shows only when the
+// material is doubleSided. HBToon culls back faces, so an open doubleSided surface is named.
+TEST(GltfContent, DoubleSidedOpenSurfaceIsNamedClosedOneIsNot) {
+    TempDir dir;
+    MeshData plane = makePlane(1), box = makeBox({0.5f, 0.5f, 0.5f});
+    Doc d;
+    d.node(
+        {{"name", "Sheet"},
+         {"mesh", d.mesh({{"POSITION", d.vec3(plane.positions)}, {"NORMAL", d.vec3(plane.normals)}},
+                         d.indices(plane.indices))}});
+    d.node({{"name", "Crate"},
+            {"translation", {3, 0, 0}},
+            {"mesh", d.mesh({{"POSITION", d.vec3(box.positions)}, {"NORMAL", d.vec3(box.normals)}},
+                            d.indices(box.indices))}});
+    d.j["materials"][0]["doubleSided"] = true;
+    Diagnostics diag;
+    load(d.write(dir / "ds.gltf"), diag);
+    const std::string all = allMessages(diag);
+    EXPECT_TRUE(
+        diag.contains("doubleSided is not honoured (HBToon culls back faces): the back of "
+                      "these open surfaces is not drawn: 'Sheet' (material 'Toon')"))
+        << all;
+    EXPECT_EQ(all.find("'Crate'"), std::string::npos) << all;
+
+    d.j["materials"][0]["doubleSided"] = false;
+    Diagnostics single;
+    load(d.write(dir / "ss.gltf"), single);
+    EXPECT_FALSE(single.contains("doubleSided")) << allMessages(single);
+}
+
+// glTF-Transform's feature-ID test files and Blender-IO's 09_texture_transform sample their
+// base colour with magFilter NEAREST; toonkit is bilinear.
+TEST(GltfContent, NearestMagFilterOfTheBaseColourTextureIsNamed) {
+    TempDir dir;
+    MeshData quad = makeQuad(1, {0, 1}, {1, 0});
+    Doc d;
+    d.node({{"name", "Pixels"},
+            {"mesh", d.mesh({{"POSITION", d.vec3(quad.positions)},
+                             {"NORMAL", d.vec3(quad.normals)},
+                             {"TEXCOORD_0", d.accessor(std::vector<glm::vec2>(quad.texcoords[0]),
+                                                       5126, "VEC2", quad.positions.size())}},
+                            d.indices(quad.indices))}});
+    // A 1x1 PNG, so that the texture loads.
+    d.j["images"] = json::array(
+        {{{"uri",
+           "data:image/png;base64,iVBORw0KGgoAAAANSUhEUgAAAAEAAAABCAYAAAAfFcSJAAAADUlEQVR42mP8z8"
+           "DwHwAFBQIAX8jx0gAAAABJRU5ErkJggg=="}}});
+    d.j["samplers"] = json::array({{{"magFilter", 9728}, {"minFilter", 9728}}});
+    d.j["textures"] = json::array({{{"source", 0}, {"sampler", 0}}});
+    d.j["materials"][0]["pbrMetallicRoughness"]["baseColorTexture"] = {{"index", 0}};
+    Diagnostics diag;
+    load(d.write(dir / "n.gltf"), diag);
+    EXPECT_TRUE(
+        diag.contains("the sampler's magFilter NEAREST is not used (toonkit samples "
+                      "textures bilinearly): material 'Toon' (texture 0)"))
+        << allMessages(diag);
+
+    d.j["samplers"][0]["magFilter"] = 9729;
+    Diagnostics linear;
+    load(d.write(dir / "l.gltf"), linear);
+    EXPECT_FALSE(linear.contains("NEAREST")) << allMessages(linear);
+}
+
+// Blender-IO's 24_gpu_instancing said "EXT_mesh_gpu_instancing is not used: the whole file";
+// KHR_materials_variants (on primitives, not materials) and KHR_texture_basisu (on textures)
+// were not named at all, taken for material and texture extensions by their prefix.
+TEST(GltfContent, ExtensionsOnNodesPrimitivesAndTexturesNameTheirObjects) {
+    TempDir dir;
+    MeshData box = makeBox({0.5f, 0.5f, 0.5f});
+    Doc d;
+    d.node({{"name", "Forest"},
+            {"extensions", {{"EXT_mesh_gpu_instancing", {{"attributes", {{"TRANSLATION", 0}}}}}}},
+            {"mesh",
+             d.mesh({{"POSITION", d.vec3(box.positions)}, {"NORMAL", d.vec3(box.normals)}},
+                    d.indices(box.indices),
+                    {{"extensions",
+                      {{"KHR_materials_variants",
+                        {{"mappings", json::array({{{"material", 0}, {"variants", {0}}}})}}}}}})}});
+    d.j["extensions"]["KHR_materials_variants"] = {{"variants", json::array({{{"name", "Red"}}})}};
+    d.j["textures"] = json::array({{{"extensions", {{"KHR_texture_basisu", {{"source", 0}}}}}}});
+    d.j["images"] = json::array({{{"uri", "unused.ktx2"}}});
+    d.j["extensionsUsed"] = {"EXT_mesh_gpu_instancing", "KHR_materials_variants",
+                             "KHR_texture_basisu", "EXT_unheard_of"};
+    Diagnostics diag;
+    load(d.write(dir / "x.gltf"), diag);
+    const std::string all = allMessages(diag);
+    EXPECT_TRUE(diag.contains("the extension EXT_mesh_gpu_instancing is not used: node 0 'Forest'"))
+        << all;
+    EXPECT_TRUE(diag.contains(
+        "the extension KHR_materials_variants is not used: mesh 0 'Mesh0' primitive 0"))
+        << all;
+    EXPECT_TRUE(diag.contains("the extension KHR_texture_basisu is not used: texture 0")) << all;
+    EXPECT_TRUE(diag.contains("the extension EXT_unheard_of is not used: the whole file")) << all;
+}
+
+// glTF-Validator's mesh/valid.gltf: an indices accessor without a bufferView (zeros, or
+// sparse values), which the spec allows; tinygltf refused it ("accessor[0] invalid
+// bufferView").
+TEST(GltfContent, IndicesAccessorWithoutBufferViewIsReadWithItsSparseValues) {
+    TempDir dir;
+    MeshData box = makeBox({0.5f, 0.5f, 0.5f});
+    Doc d;
+    std::vector<uint32_t> which(box.indices.size());
+    for (uint32_t i = 0; i < which.size(); ++i) which[i] = i;
+    int iv = d.view(which.data(), which.size() * 4),
+        vv = d.view(box.indices.data(), which.size() * 4);
+    d.j["accessors"].push_back({{"componentType", 5125},
+                                {"count", box.indices.size()},
+                                {"type", "SCALAR"},
+                                {"sparse",
+                                 {{"count", which.size()},
+                                  {"indices", {{"bufferView", iv}, {"componentType", 5125}}},
+                                  {"values", {{"bufferView", vv}}}}}});
+    const int indices = static_cast<int>(d.j["accessors"].size() - 1);
+    d.node({{"name", "Box"},
+            {"mesh", d.mesh({{"POSITION", d.vec3(box.positions)}, {"NORMAL", d.vec3(box.normals)}},
+                            indices)}});
+    for (const bool glb : {false, true}) {
+        Diagnostics diag;
+        std::string path = d.write(dir / "i.gltf");
+        if (glb) {
+            // The same document as a .glb, the buffer in its BIN chunk.
+            json j = d.j;
+            j["buffers"] = json::array({{{"byteLength", d.bin.size()}}});
+            std::string text = j.dump();
+            while (text.size() % 4) text += ' ';
+            std::vector<unsigned char> bin = d.bin;
+            while (bin.size() % 4) bin.push_back(0);
+            std::string out = "glTF";
+            auto u32 = [&](uint32_t v) { out.append(reinterpret_cast<const char*>(&v), 4); };
+            u32(2);
+            u32(static_cast<uint32_t>(12 + 8 + text.size() + 8 + bin.size()));
+            u32(static_cast<uint32_t>(text.size()));
+            u32(0x4E4F534A);
+            out += text;
+            u32(static_cast<uint32_t>(bin.size()));
+            u32(0x004E4942);
+            out.append(reinterpret_cast<const char*>(bin.data()), bin.size());
+            path = dir / "i.glb";
+            std::ofstream(path, std::ios::binary) << out;
+        }
+        Scene s = load(path, diag);
+        ASSERT_EQ(s.meshes.size(), 1u) << path;
+        EXPECT_EQ(s.meshes[0].indices, box.indices) << path;
+    }
+}
+
+// assimp's test/models/glTF/ (glTF 1.0: asset.version "1.0", CesiumMilkTruck's the number 1,
+// a GLB of container version 1) loaded as "the scene has no triangle meshes to draw" or
+// "Invalid glTF binary", never saying why.
+TEST(GltfContent, GltfOneIsRefusedNamingTheVersion) {
+    TempDir dir;
+    for (const json& version : {json("1.0"), json(1)}) {
+        std::ofstream(dir / "old.gltf")
+            << json({{"asset", {{"version", version}}}, {"scene", "defaultScene"}}).dump();
+        const std::string e = loadError(dir / "old.gltf");
+        EXPECT_NE(
+            e.find("old.gltf: asset.version is " + version.dump() + ": toonkit reads glTF 2.0"),
+            std::string::npos)
+            << e;
+    }
+    std::string glb = "glTF";
+    const std::string text = R"({"asset":{"version":"1.0"}} )";
+    auto u32 = [&](uint32_t v) { glb.append(reinterpret_cast<const char*>(&v), 4); };
+    u32(1);
+    u32(static_cast<uint32_t>(20 + text.size()));
+    u32(static_cast<uint32_t>(text.size()));
+    u32(0);  // glTF 1.0's binary glTF: content format 0, JSON
+    glb += text;
+    std::ofstream(dir / "old.glb", std::ios::binary) << glb;
+    const std::string e = loadError(dir / "old.glb");
+    EXPECT_NE(e.find("old.glb: a GLB container of version 1 (glTF 1.0's binary format); toonkit "
+                     "reads glTF 2.0"),
+              std::string::npos)
+        << e;
+    // glTF 2.1 is read (a minor version is backwards compatible).
+    Doc d;
+    d.j["asset"]["version"] = "2.1";
+    d.node({{"name", "Tri"},
+            {"mesh", d.mesh({{"POSITION", d.vec3({{0, 0, 0}, {0, 0, 1}, {1, 0, 0}})}}, -1)}});
+    EXPECT_EQ(loadError(d.write(dir / "new.gltf")), "");
+}
+
+// glTF-Validator's buffer/custom_property.gltf and skin/empty_object.gltf: tinygltf's own
+// messages were "'uri' is missing from non binary glTF file buffer.;File not found :" and
+// "unknown error", naming neither the buffer nor the skin.
+TEST(GltfContent, BufferWithoutUriAndSkinWithoutJointsAreNamed) {
+    TempDir dir;
+    Doc d;
+    d.node({{"name", "Tri"},
+            {"mesh", d.mesh({{"POSITION", d.vec3({{0, 0, 0}, {0, 0, 1}, {1, 0, 0}})}}, -1)}});
+    d.write(dir / "b.gltf");
+    json j = json::parse(std::ifstream(dir / "b.gltf"));
+    j["buffers"].push_back({{"byteLength", 16}});
+    std::ofstream(dir / "b.gltf") << j.dump();
+    std::string e = loadError(dir / "b.gltf");
+    EXPECT_NE(e.find("b.gltf: buffer 1 has no uri, and a .gltf file has no BIN chunk to hold its "
+                     "data"),
+              std::string::npos)
+        << e;
+    d.j["skins"] = json::array({json::object()});
+    e = loadError(d.write(dir / "s.gltf"));
+    EXPECT_NE(e.find("s.gltf: skin 0 has no joints (a required property)"), std::string::npos) << e;
+}
+
+// A Blender Emission material with strength 1 is exported as emissiveFactor alone (no
+// texture, no KHR_materials_emissive_strength): it was dropped without a word.
+TEST(GltfContent, EmissiveFactorIsNamed) {
+    TempDir dir;
+    MeshData box = makeBox({0.5f, 0.5f, 0.5f});
+    Doc d;
+    d.node({{"name", "Lamp"},
+            {"mesh", d.mesh({{"POSITION", d.vec3(box.positions)}, {"NORMAL", d.vec3(box.normals)}},
+                            d.indices(box.indices))}});
+    d.j["materials"][0]["emissiveFactor"] = {1, 0.5, 0};
+    Diagnostics diag;
+    load(d.write(dir / "e.gltf"), diag);
+    EXPECT_TRUE(diag.contains(
+        "emissiveFactor is not used (HBToon has no emission term): material 'Toon' (1, 0.5, 0)"))
+        << allMessages(diag);
+    d.j["materials"][0]["emissiveFactor"] = {0, 0, 0};
+    Diagnostics dark;
+    load(d.write(dir / "d.gltf"), dark);
+    EXPECT_FALSE(dark.contains("emissiveFactor")) << allMessages(dark);
+    // With an emissive texture the factor is its multiplier: one line, the texture's.
+    d.j["materials"][0]["emissiveFactor"] = {1, 1, 1};
+    d.j["materials"][0]["emissiveTexture"] = {{"index", 0}};
+    d.j["textures"] = json::array({{{"source", 0}}});
+    d.j["images"] = json::array({{{"uri", "glow.png"}}});
+    Diagnostics textured;
+    load(d.write(dir / "t.gltf"), textured);
+    EXPECT_TRUE(textured.contains("material 'Toon' (emissive)")) << allMessages(textured);
+    EXPECT_FALSE(textured.contains("emissiveFactor")) << allMessages(textured);
+}

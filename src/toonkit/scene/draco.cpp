@@ -54,6 +54,10 @@ GltfPrepass prepareGltf(const std::string& bytes, bool binary, const std::string
     if (binary) {
         if (bytes.size() < 20 || bytes.compare(0, 4, "glTF") != 0) return out;
         jsonLength = readU32(bytes, 12);
+        if (readU32(bytes, 4) != 2)
+            fail(path, "a GLB container of version " + std::to_string(readU32(bytes, 4)) +
+                           " (glTF 1.0's binary format); toonkit reads glTF 2.0 (convert the file "
+                           "to 2.0 first)");
         if (readU32(bytes, 16) != 0x4E4F534A || jsonLength > bytes.size() - 20) return out;
         jsonStart = 20;
     } else {
@@ -62,11 +66,30 @@ GltfPrepass prepareGltf(const std::string& bytes, bool binary, const std::string
     nlohmann::json j = nlohmann::json::parse(
         bytes.begin() + jsonStart, bytes.begin() + jsonStart + jsonLength, nullptr, false);
     if (j.is_discarded() || !j.is_object()) return out;
+    // glTF 1.0 (asset.version "1.0", or the number 1) loads in tinygltf as an empty scene.
+    if (j.contains("asset") && j["asset"].is_object() && j["asset"].contains("version")) {
+        const auto& v = j["asset"]["version"];
+        const std::string version = v.is_string() ? v.get<std::string>() : v.dump();
+        if (version.substr(0, version.find('.')) != "2")
+            fail(path, "asset.version is " + v.dump().substr(0, 24) +
+                           ": toonkit reads glTF 2.0 (convert the file to 2.0 first)");
+    }
     std::vector<std::string> required;
     if (j.contains("extensionsRequired") && j["extensionsRequired"].is_array())
         for (const auto& e : j["extensionsRequired"])
             if (e.is_string()) required.push_back(e.get<std::string>());
     checkRequiredExtensions(required, path);
+    // tinygltf refuses these too, but as "'uri' is missing …;File not found :", naming no
+    // buffer; a skin without joints it refuses with no message at all.
+    if (!binary && j.contains("buffers") && j["buffers"].is_array())
+        for (size_t b = 0; b < j["buffers"].size(); ++b)
+            if (j["buffers"][b].is_object() && !j["buffers"][b].contains("uri"))
+                fail(path, "buffer " + std::to_string(b) +
+                               " has no uri, and a .gltf file has no BIN chunk to hold its data");
+    if (j.contains("skins") && j["skins"].is_array())
+        for (size_t s = 0; s < j["skins"].size(); ++s)
+            if (j["skins"][s].is_object() && !j["skins"][s].contains("joints"))
+                fail(path, "skin " + std::to_string(s) + " has no joints (a required property)");
 
     if (!j.contains("meshes") || !j["meshes"].is_array()) return out;
     bool changed = false;
@@ -76,8 +99,24 @@ GltfPrepass prepareGltf(const std::string& bytes, bool binary, const std::string
             continue;
         for (size_t p = 0; p < mesh["primitives"].size(); ++p) {
             auto& prim = mesh["primitives"][p];
-            if (!prim.is_object() || !prim.contains("extensions") ||
-                !prim["extensions"].is_object() ||
+            if (!prim.is_object()) continue;
+            // Indices in an accessor without a bufferView (zeros, or sparse values), which
+            // the spec allows and tinygltf refuses ("accessor[N] invalid bufferView").
+            if (prim.contains("indices") && prim["indices"].is_number_integer() &&
+                (!prim.contains("extensions") || !prim["extensions"].is_object() ||
+                 !prim["extensions"].contains("KHR_draco_mesh_compression"))) {
+                const auto index = prim["indices"].get<int64_t>();
+                if (j.contains("accessors") && j["accessors"].is_array() && index >= 0 &&
+                    index < static_cast<int64_t>(j["accessors"].size()) &&
+                    j["accessors"][index].is_object() &&
+                    !j["accessors"][index].contains("bufferView")) {
+                    out.bufferlessIndices.push_back(
+                        {static_cast<int>(m), static_cast<int>(p), static_cast<int>(index)});
+                    prim.erase("indices");
+                    changed = true;
+                }
+            }
+            if (!prim.contains("extensions") || !prim["extensions"].is_object() ||
                 !prim["extensions"].contains("KHR_draco_mesh_compression"))
                 continue;
             const std::string label =
@@ -121,6 +160,13 @@ GltfPrepass prepareGltf(const std::string& bytes, bool binary, const std::string
     glb += rest;
     out.rewritten = std::move(glb);
     return out;
+}
+
+void restoreBufferlessIndices(tinygltf::Model& model, const GltfPrepass& prepass) {
+    for (const auto& b : prepass.bufferlessIndices)
+        if (b.mesh < static_cast<int>(model.meshes.size()) &&
+            b.primitive < static_cast<int>(model.meshes[b.mesh].primitives.size()))
+            model.meshes[b.mesh].primitives[b.primitive].indices = b.indices;
 }
 
 void decodeDracoPrimitives(tinygltf::Model& model, const GltfPrepass& prepass,

@@ -344,6 +344,13 @@ class Loader {
             scene.materialSlots.push_back({slotName, baseColor, texture, alphaMode});
         }
         inst.closed = isClosedSurface(inst.objectPositions, inst.indices);
+        // HBToon culls back faces; on a closed surface they are hidden anyway, on an open one
+        // (a plane, a cloth, a shell with holes) a glTF viewer shows them.
+        if (!inst.closed && prim.material >= 0 && model_.materials[prim.material].doubleSided)
+            drop(
+                "doubleSided is not honoured (HBToon culls back faces): the back of these "
+                "open surfaces is not drawn",
+                "'" + objectName + "' (material '" + slotName + "')");
         if (!inst.closed) inst.shadowIndices = shadowIndices(inst.objectPositions, inst.indices);
         inst.clusters = buildTriangleClusters(inst.objectPositions, inst.indices);
         if (!inst.indices.empty())
@@ -584,6 +591,25 @@ void warnUnusedFeatures(const tinygltf::Model& model, const std::string& path,
             add("normal, occlusion, emissive and metallicRoughness textures are not used "
                 "(HBToon's one texture is the albedo, baseColorTexture)",
                 "material " + name + " (" + unusedTextures + ")");
+        // A glowing material (Blender exports Emission so) looks unlit-dark in HBToon. With an
+        // emissive texture the factor is its multiplier, and the texture is named above.
+        const auto& e = mat.emissiveFactor;
+        if (mat.emissiveTexture.index < 0 && e.size() == 3 && (e[0] > 0 || e[1] > 0 || e[2] > 0)) {
+            std::ostringstream factor;
+            factor << e[0] << ", " << e[1] << ", " << e[2];
+            add("emissiveFactor is not used (HBToon has no emission term)",
+                "material " + name + " (" + factor.str() + ")");
+        }
+        // toonkit samples bilinearly; a pixel-art texture asks for NEAREST magnification.
+        const int baseTex = pbr.baseColorTexture.index;
+        if (baseTex >= 0 && baseTex < static_cast<int>(model.textures.size())) {
+            const int sampler = model.textures[baseTex].sampler;
+            if (sampler >= 0 && sampler < static_cast<int>(model.samplers.size()) &&
+                model.samplers[sampler].magFilter == TINYGLTF_TEXTURE_FILTER_NEAREST)
+                add("the sampler's magFilter NEAREST is not used (toonkit samples textures "
+                    "bilinearly)",
+                    "material " + name + " (texture " + std::to_string(baseTex) + ")");
+        }
         if (mat.alphaMode == "MASK" || mat.alphaMode == "BLEND")
             add("alphaMode MASK and BLEND are drawn opaque (toonkit ignores texture and colour "
                 "alpha)",
@@ -598,12 +624,54 @@ void warnUnusedFeatures(const tinygltf::Model& model, const std::string& path,
                     ") are not drawn",
                 "scene " + std::to_string(s) +
                     (model.scenes[s].name.empty() ? "" : " '" + model.scenes[s].name + "'"));
+    // Every other extension the file uses, with the objects that carry it (a material's are
+    // named above); "the whole file" when only the root, or nothing toonkit reads, has it.
     static const char* kUsed[] = {"KHR_lights_punctual", "KHR_mesh_quantization",
-                                  "KHR_draco_mesh_compression"};
+                                  "KHR_draco_mesh_compression", "KHR_texture_transform"};
     for (const auto& ext : model.extensionsUsed) {
-        bool known = ext.rfind("KHR_materials_", 0) == 0 || ext.rfind("KHR_texture_", 0) == 0;
+        bool known = false;
         for (const char* k : kUsed) known |= ext == k;
-        if (!known) add("the extension " + ext + " is not used", "the whole file");
+        if (known) continue;
+        bool onMaterial = false;
+        for (const auto& mat : model.materials) onMaterial |= mat.extensions.count(ext) > 0;
+        std::vector<std::string> carriers;
+        auto named = [](const std::string& kind, size_t i, const std::string& name) {
+            return kind + " " + std::to_string(i) + (name.empty() ? "" : " '" + name + "'");
+        };
+        for (size_t i = 0; i < model.nodes.size(); ++i)
+            if (model.nodes[i].extensions.count(ext))
+                carriers.push_back(named("node", i, model.nodes[i].name));
+        for (size_t i = 0; i < model.meshes.size(); ++i) {
+            const auto& mesh = model.meshes[i];
+            if (mesh.extensions.count(ext)) carriers.push_back(named("mesh", i, mesh.name));
+            for (size_t p = 0; p < mesh.primitives.size(); ++p)
+                if (mesh.primitives[p].extensions.count(ext))
+                    carriers.push_back(named("mesh", i, mesh.name) + " primitive " +
+                                       std::to_string(p));
+        }
+        for (size_t i = 0; i < model.textures.size(); ++i)
+            if (model.textures[i].extensions.count(ext))
+                carriers.push_back(named("texture", i, model.textures[i].name));
+        for (size_t i = 0; i < model.images.size(); ++i)
+            if (model.images[i].extensions.count(ext))
+                carriers.push_back(named("image", i, model.images[i].name));
+        for (size_t i = 0; i < model.animations.size(); ++i) {
+            bool has = model.animations[i].extensions.count(ext) > 0;
+            for (const auto& c : model.animations[i].channels)
+                has |= c.target_extensions.count(ext) > 0;
+            if (has) carriers.push_back(named("animation", i, model.animations[i].name));
+        }
+        for (size_t i = 0; i < model.cameras.size(); ++i)
+            if (model.cameras[i].extensions.count(ext))
+                carriers.push_back(named("camera", i, model.cameras[i].name));
+        for (size_t i = 0; i < model.skins.size(); ++i)
+            if (model.skins[i].extensions.count(ext))
+                carriers.push_back(named("skin", i, model.skins[i].name));
+        // Declared but on no material: a material extension then changes nothing.
+        if (carriers.empty() && !onMaterial &&
+            (model.extensions.count(ext) || ext.rfind("KHR_materials_", 0) != 0))
+            carriers.push_back("the whole file");
+        for (const auto& c : carriers) add("the extension " + ext + " is not used", c);
     }
     for (const auto& [feature, objects] : dropped) {
         std::string list;
@@ -637,11 +705,16 @@ Scene loadGltfBytes(const std::string& bytesIn, std::string* releasableInput,
         fail(path, std::string("not a valid glTF file: ") + e.what());
     }
     if (!warn.empty()) diag.warn(path + ": " + oneLine(warn));
-    if (!ok) fail(path, "cannot load glTF: " + oneLine(err.empty() ? "unknown error" : err));
+    if (!ok)
+        fail(path, "cannot load glTF: " +
+                       oneLine(err.empty() ? "tinygltf refused it without saying why (the Khronos "
+                                             "glTF validator names the problem)"
+                                           : err));
     std::string().swap(prepass.rewritten);
     if (releasableInput) std::string().swap(*releasableInput);  // bytesIn is gone from here
 
     checkRequiredExtensions(model, path);
+    restoreBufferlessIndices(model, prepass);
     decodeDracoPrimitives(model, prepass, path);
     const std::string animated =
         applyAnimation(model, {options.animation, options.time}, path, diag);
