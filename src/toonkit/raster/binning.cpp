@@ -232,19 +232,29 @@ bool Rasterizer::CoarseDepth::hidesRun(const ClusterSpheres& spheres,
             M * glm::dvec4(c + r * glm::dvec3(i & 1 ? 1 : -1, i & 2 ? 1 : -1, i & 4 ? 1 : -1), 1);
         if (!(p.w > 1e-9 * (std::abs(p.x) + std::abs(p.y) + std::abs(p.z)) + 1e-30)) return false;
         const double sx = (p.x / p.w * 0.5 + 0.5) * width, sy = (0.5 - p.y / p.w * 0.5) * height;
+        const double z = (p.z + spheres.clipZOffset) / p.w * 0.5 + 0.5;
+        if (!std::isfinite(sx) || !std::isfinite(sy) || !std::isfinite(z)) return false;
         lo[0] = std::min(lo[0], sx);
         hi[0] = std::max(hi[0], sx);
         lo[1] = std::min(lo[1], sy);
         hi[1] = std::max(hi[1], sy);
-        nearest = std::min(nearest, (p.z + spheres.clipZOffset) / p.w * 0.5 + 0.5);
+        nearest = std::min(nearest, z);
     }
-    // Pixel centres (i + 0.5) within the box, a pixel wider on each side, clamped to the image.
-    if (!(hi[0] - lo[0] < 4.0 * width && hi[1] - lo[1] < 4.0 * height)) return false;
-    const int x0 = std::max(0, static_cast<int>(std::floor(lo[0])) - 1),
-              x1 = std::min(width - 1, static_cast<int>(std::ceil(hi[0])) + 1);
-    const int y0 = std::max(0, static_cast<int>(std::floor(lo[1])) - 1),
-              y1 = std::min(height - 1, static_cast<int>(std::ceil(hi[1])) + 1);
+    // Pixel centres (i + 0.5) within the box, a pixel wider on each side, clamped to the image
+    // (before the conversion, which the box of a far-off run would overflow).
+    auto pixel = [](double v, int size) {
+        return static_cast<int>(std::clamp(v, -2.0, double(size) + 2.0));
+    };
+    const int x0 = std::max(0, pixel(std::floor(lo[0]), width) - 1),
+              x1 = std::min(width - 1, pixel(std::ceil(hi[0]), width) + 1);
+    const int y0 = std::max(0, pixel(std::floor(lo[1]), height) - 1),
+              y1 = std::min(height - 1, pixel(std::ceil(hi[1]), height) + 1);
     if (x0 > x1 || y0 > y1) return false;
+    // A run this large is cheaper to test triangle by triangle than tile by tile.
+    if (((x1 >> kTileShift) - (x0 >> kTileShift) + 1) *
+            ((y1 >> kTileShift) - (y0 >> kTileShift) + 1) >
+        256)
+        return false;
     // The float projection of a vertex may come out nearer than this exact bound.
     return hides(static_cast<float>(nearest - 1e-5), x0, y0, x1, y1);
 }
