@@ -5,7 +5,7 @@ packages=(
   build-essential cmake ninja-build pkg-config
   libglm-dev libtinygltf-dev libpng-dev libopenimageio-dev openimageio-tools
   libyaml-cpp-dev nlohmann-json3-dev libcli11-dev libjemalloc-dev
-  libgtest-dev libgmock-dev libbenchmark-dev libdraco-dev draco
+  libgtest-dev libgmock-dev libbenchmark-dev libdraco-dev draco libmeshoptimizer-dev
   povray blender python3 time bubblewrap clang-format
   slurm-wlm munge  # tests/slurm: a single-node cluster for toonkit validate --slurm
   python3-jsonschema  # tests/e2e/plan.sh checks plans against schemas/plan.schema.json

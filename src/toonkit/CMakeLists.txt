@@ -61,6 +61,7 @@ toonkit_layer(scene
   SOURCES scene/scene.cpp scene/frame.cpp scene/gltf_loader.cpp scene/gltf_writer.cpp
           scene/primitives.cpp scene/topology.cpp scene/accessor.cpp scene/skin.cpp
           scene/morph.cpp scene/animation.cpp scene/scene_checks.cpp scene/draco.cpp
+          scene/meshopt.cpp
   DEPENDS material util
   LIBS glm::glm nlohmann_json::nlohmann_json)
 # KHR_draco_mesh_compression (Debian's libdraco-dev); without it Draco files are refused by name.
@@ -70,6 +71,15 @@ if(draco_FOUND)
   target_compile_definitions(toonkit_scene PUBLIC TOONKIT_HAVE_DRACO=1)
 else()
   message(STATUS "libdraco not found: KHR_draco_mesh_compression files will be refused")
+endif()
+# EXT_meshopt_compression (Debian's libmeshoptimizer-dev); without it files requiring it are
+# refused by name.
+find_package(meshoptimizer CONFIG QUIET)
+if(meshoptimizer_FOUND)
+  target_link_libraries(toonkit_scene PRIVATE meshoptimizer::meshoptimizer)
+  target_compile_definitions(toonkit_scene PUBLIC TOONKIT_HAVE_MESHOPT=1)
+else()
+  message(STATUS "libmeshoptimizer not found: EXT_meshopt_compression files will be refused")
 endif()
 toonkit_layer(model
   SOURCES model/hbtoon.cpp model/hbtoon_batch.cpp model/outline.cpp model/texture.cpp

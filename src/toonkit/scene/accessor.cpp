@@ -342,6 +342,9 @@ void checkRequiredExtensions(const std::vector<std::string>& required, const std
 #if defined(TOONKIT_HAVE_DRACO)
         "KHR_draco_mesh_compression",
 #endif
+#if defined(TOONKIT_HAVE_MESHOPT)
+        "EXT_meshopt_compression",
+#endif
     };
     for (const auto& ext : required) {
         bool known = false;

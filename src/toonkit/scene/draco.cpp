@@ -79,6 +79,8 @@ GltfPrepass prepareGltf(const std::string& bytes, bool binary, const std::string
         for (const auto& e : j["extensionsRequired"])
             if (e.is_string()) required.push_back(e.get<std::string>());
     checkRequiredExtensions(required, path);
+    // Before the check below: a meshopt fallback buffer has no uri and needs none.
+    bool changed = prepareMeshopt(j, out, path);
     // tinygltf refuses these too, but as "'uri' is missing …;File not found :", naming no
     // buffer; a skin without joints it refuses with no message at all.
     if (!binary && j.contains("buffers") && j["buffers"].is_array())
@@ -91,9 +93,8 @@ GltfPrepass prepareGltf(const std::string& bytes, bool binary, const std::string
             if (j["skins"][s].is_object() && !j["skins"][s].contains("joints"))
                 fail(path, "skin " + std::to_string(s) + " has no joints (a required property)");
 
-    if (!j.contains("meshes") || !j["meshes"].is_array()) return out;
-    bool changed = false;
-    for (size_t m = 0; m < j["meshes"].size(); ++m) {
+    const size_t meshes = j.contains("meshes") && j["meshes"].is_array() ? j["meshes"].size() : 0;
+    for (size_t m = 0; m < meshes; ++m) {
         auto& mesh = j["meshes"][m];
         if (!mesh.is_object() || !mesh.contains("primitives") || !mesh["primitives"].is_array())
             continue;

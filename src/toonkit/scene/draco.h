@@ -12,11 +12,14 @@
 #include <string>
 #include <vector>
 
+#include "toonkit/scene/meshopt.h"
+
 namespace toonkit {
 
 struct GltfPrepass {
     // What tinygltf is to load when it is not the input itself: the input with the Draco
-    // indices set aside. Empty otherwise (a 1M-triangle .glb is not copied for nothing).
+    // indices set aside, or the meshopt fallback buffers replaced. Empty otherwise (a
+    // 1M-triangle .glb is not copied for nothing).
     std::string rewritten;
     const std::string& bytes(const std::string& input) const {
         return rewritten.empty() ? input : rewritten;
@@ -28,6 +31,8 @@ struct GltfPrepass {
     // Primitives whose indices accessor has no bufferView, set aside the same way and put
     // back by restoreBufferlessIndices() (the accessor reader reads zeros and sparse values).
     std::vector<DracoPrimitive> bufferlessIndices;
+    // EXT_meshopt_compression bufferViews, decoded by decodeMeshoptBufferViews().
+    std::vector<MeshoptView> meshopt;
 };
 
 // Reads the JSON of a .gltf or .glb; refuses an `extensionsRequired` entry toonkit does not

@@ -626,8 +626,15 @@ void warnUnusedFeatures(const tinygltf::Model& model, const std::string& path,
                     (model.scenes[s].name.empty() ? "" : " '" + model.scenes[s].name + "'"));
     // Every other extension the file uses, with the objects that carry it (a material's are
     // named above); "the whole file" when only the root, or nothing toonkit reads, has it.
-    static const char* kUsed[] = {"KHR_lights_punctual", "KHR_mesh_quantization",
-                                  "KHR_draco_mesh_compression", "KHR_texture_transform"};
+    static const char* kUsed[] = {
+        "KHR_lights_punctual",
+        "KHR_mesh_quantization",
+        "KHR_draco_mesh_compression",
+        "KHR_texture_transform",
+#if defined(TOONKIT_HAVE_MESHOPT)
+        "EXT_meshopt_compression",
+#endif
+    };
     for (const auto& ext : model.extensionsUsed) {
         bool known = false;
         for (const char* k : kUsed) known |= ext == k;
@@ -715,6 +722,7 @@ Scene loadGltfBytes(const std::string& bytesIn, std::string* releasableInput,
 
     checkRequiredExtensions(model, path);
     restoreBufferlessIndices(model, prepass);
+    decodeMeshoptBufferViews(model, prepass, path);
     decodeDracoPrimitives(model, prepass, path);
     const std::string animated =
         applyAnimation(model, {options.animation, options.time}, path, diag);
