@@ -22,6 +22,11 @@ add_executable(toonkit_tests
   unit/texture_test.cpp
 )
 target_link_libraries(toonkit_tests PRIVATE toonkit_core GTest::gtest_main)
+# The meshopt tests compress their files with meshoptimizer's own encoders.
+find_package(meshoptimizer CONFIG QUIET)
+if(meshoptimizer_FOUND)
+  target_link_libraries(toonkit_tests PRIVATE meshoptimizer::meshoptimizer)
+endif()
 target_compile_definitions(toonkit_tests PRIVATE TOONKIT_TEST_DATA="${CMAKE_CURRENT_SOURCE_DIR}/data")
 target_include_directories(toonkit_tests PRIVATE unit)
 include(GoogleTest)

@@ -1,7 +1,8 @@
 // Issue 15: real glTF content. Each test writes a small file with a packed, posed or
 // compressed feature and holds what toonkit makes of it against an equivalent plain file (or
 // values) computed here independently: skins, morph targets, animation, quantized and sparse
-// accessors, flat normals, orthographic cameras, far-from-origin and tiny scenes.
+// accessors, Draco and meshopt compression, flat normals, orthographic cameras,
+// far-from-origin and tiny scenes.
 
 #include <gtest/gtest.h>
 
@@ -11,6 +12,7 @@
 #include <cstdlib>
 #include <cstring>
 #include <fstream>
+#include <functional>
 #include <glm/gtc/matrix_transform.hpp>
 #include <glm/gtc/quaternion.hpp>
 #include <nlohmann/json.hpp>
@@ -29,6 +31,10 @@
 #include "toonkit/scene/scene_checks.h"
 #include "toonkit/util/threadpool.h"
 #include "toonkit/validate/validate.h"
+
+#if defined(TOONKIT_HAVE_MESHOPT)
+#include <meshoptimizer.h>
+#endif
 
 using namespace toonkit;
 using nlohmann::json;
@@ -218,13 +224,19 @@ TEST(GltfContent, UnimplementedRequiredExtensionIsRefusedByName) {
     Doc d;
     d.node({{"name", "Tri"},
             {"mesh", d.mesh({{"POSITION", d.vec3({{0, 0, 0}, {0, 0, 1}, {1, 0, 0}})}}, -1)}});
-    d.j["extensionsUsed"] = {"EXT_meshopt_compression"};
-    d.j["extensionsRequired"] = {"EXT_meshopt_compression"};
-    std::string e = loadError(d.write(dir / "m.gltf"));
-    EXPECT_NE(e.find("m.gltf: the file requires the extension EXT_meshopt_compression, which "
-                     "toonkit does not implement"),
-              std::string::npos)
-        << e;
+    std::vector<std::string> unimplemented = {"KHR_texture_basisu"};
+#if !defined(TOONKIT_HAVE_MESHOPT)
+    unimplemented.push_back("EXT_meshopt_compression");  // a build without libmeshoptimizer
+#endif
+    for (const auto& ext : unimplemented) {
+        d.j["extensionsUsed"] = {ext};
+        d.j["extensionsRequired"] = {ext};
+        std::string e = loadError(d.write(dir / "m.gltf"));
+        EXPECT_NE(e.find("m.gltf: the file requires the extension " + ext +
+                         ", which toonkit does not implement"),
+                  std::string::npos)
+            << e;
+    }
 }
 
 // --- normals ------------------------------------------------------------------------------
@@ -727,6 +739,284 @@ TEST(GltfContent, CorruptDracoDataIsRefusedNamingTheExtension) {
         e.find("bad.gltf: mesh 0 primitive 0 (KHR_draco_mesh_compression): Draco cannot decode it"),
         std::string::npos)
         << e;
+#endif
+}
+
+// --- EXT_meshopt_compression ---------------------------------------------------------------
+
+namespace {
+#if defined(TOONKIT_HAVE_MESHOPT)
+// A column compressed with meshoptimizer's own encoders as glTF-Transform writes it: float
+// positions (ATTRIBUTES), 16-bit octahedral normals (ATTRIBUTES, OCTAHEDRAL filter, SHORT
+// normalized), UNSIGNED_SHORT indices (TRIANGLES, or INDICES when `sequence`). The compressed
+// bytes are in buffer 0; the bufferViews' own buffer 1 is a fallback without data.
+struct MeshoptColumn {
+    MeshData column = makeColumn(0.5f, 1.5f, 4);
+    Doc d;
+    size_t fallbackBytes = 0;
+
+    // Appends `bytes` to buffer 0 and a compressed view of `count` × `stride` to the file.
+    int view(const std::vector<unsigned char>& bytes, size_t count, size_t stride,
+             const std::string& mode, const std::string& filter = "NONE") {
+        while (d.bin.size() % 4) d.bin.push_back(0);
+        const size_t at = d.bin.size();
+        d.bin.insert(d.bin.end(), bytes.begin(), bytes.end());
+        json ext = {{"buffer", 0},          {"byteOffset", at}, {"byteLength", bytes.size()},
+                    {"byteStride", stride}, {"count", count},   {"mode", mode}};
+        if (filter != "NONE") ext["filter"] = filter;
+        json v = {{"buffer", 1},
+                  {"byteOffset", fallbackBytes},
+                  {"byteLength", count * stride},
+                  {"extensions", {{"EXT_meshopt_compression", ext}}}};
+        if (mode == "ATTRIBUTES") v["byteStride"] = stride;
+        fallbackBytes += (count * stride + 3) / 4 * 4;
+        d.j["bufferViews"].push_back(v);
+        return static_cast<int>(d.j["bufferViews"].size() - 1);
+    }
+
+    explicit MeshoptColumn(bool sequence = false) {
+        const size_t n = column.positions.size();
+        std::vector<float> pos;
+        for (const auto& p : column.positions) pos.insert(pos.end(), {p.x, p.y, p.z});
+        std::vector<unsigned char> enc(meshopt_encodeVertexBufferBound(n, 12));
+        enc.resize(meshopt_encodeVertexBuffer(enc.data(), enc.size(), pos.data(), n, 12));
+        const int pv = view(enc, n, 12, "ATTRIBUTES");
+
+        std::vector<float> nrm;
+        for (const auto& v : column.normals) nrm.insert(nrm.end(), {v.x, v.y, v.z, 0});
+        std::vector<int16_t> oct(n * 4);
+        meshopt_encodeFilterOct(oct.data(), n, 8, 16, nrm.data());
+        enc.assign(meshopt_encodeVertexBufferBound(n, 8), 0);
+        enc.resize(meshopt_encodeVertexBuffer(enc.data(), enc.size(), oct.data(), n, 8));
+        const int nv = view(enc, n, 8, "ATTRIBUTES", "OCTAHEDRAL");
+
+        const auto& idx = column.indices;
+        if (sequence) {
+            enc.assign(meshopt_encodeIndexSequenceBound(idx.size(), n), 0);
+            enc.resize(meshopt_encodeIndexSequence(enc.data(), enc.size(), idx.data(), idx.size()));
+        } else {
+            enc.assign(meshopt_encodeIndexBufferBound(idx.size(), n), 0);
+            enc.resize(meshopt_encodeIndexBuffer(enc.data(), enc.size(), idx.data(), idx.size()));
+        }
+        const int iv = view(enc, idx.size(), 2, sequence ? "INDICES" : "TRIANGLES");
+
+        glm::vec3 lo(1e30f), hi(-1e30f);
+        for (const auto& p : column.positions) {
+            lo = glm::min(lo, p);
+            hi = glm::max(hi, p);
+        }
+        d.j["accessors"].push_back({{"bufferView", pv},
+                                    {"componentType", 5126},
+                                    {"count", n},
+                                    {"type", "VEC3"},
+                                    {"min", {lo.x, lo.y, lo.z}},
+                                    {"max", {hi.x, hi.y, hi.z}}});
+        d.j["accessors"].push_back({{"bufferView", nv},
+                                    {"componentType", 5122},
+                                    {"normalized", true},
+                                    {"count", n},
+                                    {"type", "VEC3"}});
+        d.j["accessors"].push_back({{"bufferView", iv},
+                                    {"componentType", 5123},
+                                    {"count", idx.size()},
+                                    {"type", "SCALAR"}});
+        d.node({{"name", "Column"}, {"mesh", d.mesh({{"POSITION", 0}, {"NORMAL", 1}}, 2)}});
+        d.j["extensionsUsed"] = {"EXT_meshopt_compression", "KHR_mesh_quantization"};
+        d.j["extensionsRequired"] = {"EXT_meshopt_compression", "KHR_mesh_quantization"};
+    }
+
+    json fallbackBuffer() const {
+        return {{"byteLength", fallbackBytes},
+                {"extensions", {{"EXT_meshopt_compression", {{"fallback", true}}}}}};
+    }
+    // A .gltf: buffer 0 as a data URI, buffer 1 the fallback.
+    std::string writeGltf(const std::string& path) {
+        d.write(path);
+        json j;
+        std::ifstream(path) >> j;
+        j["buffers"].push_back(fallbackBuffer());
+        std::ofstream(path) << j.dump(1);
+        return path;
+    }
+    // A .glb: buffer 0 the BIN chunk, buffer 1 the fallback.
+    std::string writeGlb(const std::string& path) const {
+        json j = d.j;
+        j["buffers"] = json::array({{{"byteLength", d.bin.size()}}, fallbackBuffer()});
+        std::string text = j.dump();
+        while (text.size() % 4) text += ' ';
+        std::vector<unsigned char> bin = d.bin;
+        while (bin.size() % 4) bin.push_back(0);
+        std::string out = "glTF";
+        auto u32 = [&](uint32_t v) { out.append(reinterpret_cast<const char*>(&v), 4); };
+        u32(2);
+        u32(static_cast<uint32_t>(12 + 8 + text.size() + 8 + bin.size()));
+        u32(static_cast<uint32_t>(text.size()));
+        u32(0x4E4F534A);
+        out += text;
+        u32(static_cast<uint32_t>(bin.size()));
+        u32(0x004E4942);
+        out.append(reinterpret_cast<const char*>(bin.data()), bin.size());
+        std::ofstream(path, std::ios::binary) << out;
+        return path;
+    }
+};
+
+// Each triangle's corners rotated so that the smallest index comes first (winding kept).
+std::vector<uint32_t> rotatedToSmallestFirst(std::vector<uint32_t> idx) {
+    for (size_t t = 0; t + 2 < idx.size(); t += 3)
+        std::rotate(idx.begin() + t, std::min_element(idx.begin() + t, idx.begin() + t + 3),
+                    idx.begin() + t + 3);
+    return idx;
+}
+
+std::string meshoptWarnings(const Diagnostics& diag) {
+    std::string out;
+    for (const auto& e : diag.entries)
+        if (e.message.find("meshopt") != std::string::npos) out += e.message + "\n";
+    return out;
+}
+#endif
+}  // namespace
+
+TEST(GltfContent, MeshoptCompressedMeshDecodesToTheSamePositionsNormalsAndIndices) {
+#if !defined(TOONKIT_HAVE_MESHOPT)
+    GTEST_SKIP() << "built without libmeshoptimizer";
+#else
+    TempDir dir;
+    Doc plainDoc;
+    MeshData column = MeshoptColumn().column;
+    plainDoc.node({{"name", "Column"},
+                   {"mesh", plainDoc.mesh({{"POSITION", plainDoc.vec3(column.positions)},
+                                           {"NORMAL", plainDoc.vec3(column.normals, false)}},
+                                          plainDoc.indices(column.indices))}});
+    Diagnostics plainDiag;
+    Scene plain = load(plainDoc.write(dir / "plain.gltf"), plainDiag);
+    ASSERT_EQ(plain.meshes.size(), 1u);
+    const Image plainImage = renderScene(plain);
+    for (int variant = 0; variant < 3; ++variant) {
+        // .gltf with TRIANGLES, .glb with TRIANGLES, .glb with INDICES.
+        MeshoptColumn mc(variant == 2);
+        const std::string path =
+            variant == 0 ? mc.writeGltf(dir / "meshopt.gltf")
+                         : mc.writeGlb(dir / ("meshopt" + std::to_string(variant) + ".glb"));
+        Diagnostics diag;
+        Scene s = load(path, diag);
+        ASSERT_EQ(s.meshes.size(), 1u) << path;
+        expectNear(worldPositions(s.meshes[0]), worldPositions(plain.meshes[0]), 0);
+        // 16-bit octahedral normals: within 1e-4 of the unit vectors.
+        expectNear(worldNormals(s.meshes[0]), worldNormals(plain.meshes[0]), 1e-4f);
+        // The index codec keeps the triangles' order and winding but may rotate a triangle's
+        // corners; an index sequence (INDICES) is kept as it is.
+        if (variant == 2)
+            EXPECT_EQ(s.meshes[0].indices, plain.meshes[0].indices) << path;
+        else
+            EXPECT_EQ(rotatedToSmallestFirst(s.meshes[0].indices),
+                      rotatedToSmallestFirst(plain.meshes[0].indices))
+                << path;
+        EXPECT_EQ(meshoptWarnings(diag), "") << path;
+        const Image image = renderScene(s);
+        EXPECT_GT(coveredPixels(image), 500u);
+        EXPECT_LE(differingPercent(image, plainImage), 0.2) << path;
+    }
+#endif
+}
+
+TEST(GltfContent, BrokenMeshoptDataIsAOneLineErrorNamingTheBufferView) {
+#if !defined(TOONKIT_HAVE_MESHOPT)
+    GTEST_SKIP() << "built without libmeshoptimizer";
+#else
+    TempDir dir;
+    // Views: 0 positions (stride 12), 1 normals (stride 8, OCTAHEDRAL), 2 indices.
+    auto error = [&](const std::function<void(json&)>& edit, const std::string& name,
+                     int view = 1) {
+        MeshoptColumn mc;
+        edit(mc.d.j["bufferViews"][view]["extensions"]["EXT_meshopt_compression"]);
+        return loadError(mc.writeGltf(dir / name));
+    };
+    auto expectOneLine = [](const std::string& e, const std::string& want) {
+        EXPECT_NE(e.find(want), std::string::npos) << "wanted: " << want << "\ngot: " << e;
+        EXPECT_EQ(e.find('\n'), std::string::npos) << e;
+    };
+    // The normals' stream cut short: it no longer holds 'count' vertices.
+    std::string e = error(
+        [](json& ext) { ext["byteLength"] = ext["byteLength"].get<size_t>() / 2; }, "cut.gltf");
+    expectOneLine(e,
+                  "cut.gltf: bufferView 1 (EXT_meshopt_compression): meshoptimizer cannot "
+                  "decode its ATTRIBUTES data");
+    e = error([](json& ext) { ext["byteLength"] = 100000; }, "long.gltf");
+    expectOneLine(e, "long.gltf: bufferView 1 (EXT_meshopt_compression): its compressed bytes");
+    expectOneLine(e, "reach past the end of buffer 0");
+    e = error([](json& ext) { ext["buffer"] = 7; }, "nobuffer.gltf");
+    expectOneLine(e, "nobuffer.gltf: bufferView 1 (EXT_meshopt_compression) refers to buffer 7");
+    e = error([](json& ext) { ext["mode"] = "STRIPS"; }, "mode.gltf");
+    expectOneLine(e,
+                  "mode.gltf: bufferView 1 (EXT_meshopt_compression): mode \"STRIPS\" is not "
+                  "ATTRIBUTES, TRIANGLES or INDICES");
+    e = error([](json& ext) { ext["filter"] = "SPHERICAL"; }, "filter.gltf");
+    expectOneLine(e,
+                  "filter.gltf: bufferView 1 (EXT_meshopt_compression): filter \"SPHERICAL\" "
+                  "is not NONE, OCTAHEDRAL, QUATERNION or EXPONENTIAL");
+    e = error([](json& ext) { ext["filter"] = "QUATERNION"; }, "quat.gltf", 0);
+    expectOneLine(e,
+                  "quat.gltf: bufferView 0 (EXT_meshopt_compression): byteStride 12 for "
+                  "QUATERNION");
+    e = error([](json& ext) { ext["filter"] = "OCTAHEDRAL"; }, "indexfilter.gltf", 2);
+    expectOneLine(e,
+                  "indexfilter.gltf: bufferView 2 (EXT_meshopt_compression): filter "
+                  "OCTAHEDRAL on TRIANGLES data");
+    e = error([](json& ext) { ext["count"] = ext["count"].get<size_t>() - 1; }, "count.gltf", 2);
+    expectOneLine(e, "count.gltf: bufferView 2 (EXT_meshopt_compression): count");
+    expectOneLine(e, "for TRIANGLES is not a multiple of 3");
+    e = error([](json& ext) { ext["byteStride"] = 6; }, "stride.gltf");
+    expectOneLine(e,
+                  "stride.gltf: bufferView 1 (EXT_meshopt_compression): byteStride 6 for "
+                  "ATTRIBUTES");
+    // A buffer without uri that is not a meshopt fallback is still refused as before.
+    MeshoptColumn mc;
+    std::string path = mc.writeGltf(dir / "nouri.gltf");
+    json j;
+    std::ifstream(path) >> j;
+    j["buffers"][1].erase("extensions");
+    std::ofstream(path) << j.dump();
+    expectOneLine(loadError(path), "nouri.gltf: buffer 1 has no uri");
+#endif
+}
+
+// glTF-Transform's own meshopt test file (tests/data/third_party/README.md): a box with
+// TRIANGLES indices, OCTAHEDRAL BYTE normals and quantized SHORT positions, as .gltf with a
+// fallback buffer and as .glb. It renders as the same box written plainly here.
+TEST(GltfContent, GltfTransformMeshoptBoxRendersAsThePlainBox) {
+#if !defined(TOONKIT_HAVE_MESHOPT)
+    GTEST_SKIP() << "built without libmeshoptimizer";
+#else
+    TempDir dir;
+    Doc plainDoc;
+    plainDoc.j["materials"][0]["pbrMetallicRoughness"]["baseColorFactor"] = {0.8, 0, 0, 1};
+    MeshData box = makeBox({0.5f, 0.5f, 0.5f});
+    plainDoc.node({{"name", "Box"},
+                   {"mesh", plainDoc.mesh({{"POSITION", plainDoc.vec3(box.positions)},
+                                           {"NORMAL", plainDoc.vec3(box.normals, false)}},
+                                          plainDoc.indices(box.indices))}});
+    Diagnostics plainDiag;
+    const Image plainImage = renderScene(load(plainDoc.write(dir / "plain.gltf"), plainDiag));
+    for (const char* file : {"BoxMeshopt.gltf", "BoxMeshopt.glb"}) {
+        const std::string path = testData(std::string("third_party/BoxMeshopt/") + file);
+        Diagnostics diag;
+        Scene s = load(path, diag);
+        ASSERT_EQ(s.meshes.size(), 1u) << path;
+        EXPECT_EQ(s.meshes[0].indices.size(), 36u) << path;
+        glm::vec3 lo(1e30f), hi(-1e30f);
+        for (const auto& p : worldPositions(s.meshes[0])) {
+            lo = glm::min(lo, p);
+            hi = glm::max(hi, p);
+        }
+        EXPECT_LE(glm::distance(lo, glm::vec3(-0.5f)), 1e-4f) << path;
+        EXPECT_LE(glm::distance(hi, glm::vec3(0.5f)), 1e-4f) << path;
+        EXPECT_EQ(meshoptWarnings(diag), "") << path;
+        const Image image = renderScene(s);
+        EXPECT_GT(coveredPixels(image), 500u) << path;
+        EXPECT_LE(differingPercent(image, plainImage), 0.2) << path;
+    }
 #endif
 }
 
