@@ -967,6 +967,11 @@ TEST(GltfContent, BrokenMeshoptDataIsAOneLineErrorNamingTheBufferView) {
     e = error([](json& ext) { ext["count"] = ext["count"].get<size_t>() - 1; }, "count.gltf", 2);
     expectOneLine(e, "count.gltf: bufferView 2 (EXT_meshopt_compression): count");
     expectOneLine(e, "for TRIANGLES is not a multiple of 3");
+    // A corrupt count that would decode to far more than the stream holds is refused before
+    // the output is allocated.
+    e = error([](json& ext) { ext["count"] = size_t(1) << 40; }, "huge.gltf");
+    expectOneLine(e, "huge.gltf: bufferView 1 (EXT_meshopt_compression): count 1099511627776");
+    expectOneLine(e, "compressed bytes can hold");
     e = error([](json& ext) { ext["byteStride"] = 6; }, "stride.gltf");
     expectOneLine(e,
                   "stride.gltf: bufferView 1 (EXT_meshopt_compression): byteStride 6 for "

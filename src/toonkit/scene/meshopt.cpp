@@ -65,7 +65,8 @@ MeshoptView readView(const nlohmann::json& e, int view, const std::string& path)
     mv.filter = "NONE";
     if (e.contains("filter")) {
         if (!e["filter"].is_string())
-            fail(path, label + ": filter is " + e["filter"].dump().substr(0, 24) + ", not a string");
+            fail(path,
+                 label + ": filter is " + e["filter"].dump().substr(0, 24) + ", not a string");
         mv.filter = e["filter"].get<std::string>();
     }
     // meshoptimizer asserts on these rather than failing, so they are checked here.
@@ -76,7 +77,8 @@ MeshoptView readView(const nlohmann::json& e, int view, const std::string& path)
                            " for ATTRIBUTES (it must be a multiple of 4 from 4 to 256)");
     } else if (mv.mode == "TRIANGLES" || mv.mode == "INDICES") {
         if (mv.byteStride != 2 && mv.byteStride != 4)
-            fail(path, label + ": byteStride " + stride + " for " + mv.mode + " (it must be 2 or 4)");
+            fail(path,
+                 label + ": byteStride " + stride + " for " + mv.mode + " (it must be 2 or 4)");
         if (mv.mode == "TRIANGLES" && mv.count % 3)
             fail(path, label + ": count " + std::to_string(mv.count) +
                            " for TRIANGLES is not a multiple of 3");
@@ -90,7 +92,8 @@ MeshoptView readView(const nlohmann::json& e, int view, const std::string& path)
                            " data (filters apply to ATTRIBUTES only)");
         if (mv.filter == "OCTAHEDRAL") {
             if (mv.byteStride != 4 && mv.byteStride != 8)
-                fail(path, label + ": byteStride " + stride + " for OCTAHEDRAL (it must be 4 or 8)");
+                fail(path,
+                     label + ": byteStride " + stride + " for OCTAHEDRAL (it must be 4 or 8)");
         } else if (mv.filter == "QUATERNION") {
             if (mv.byteStride != 8)
                 fail(path, label + ": byteStride " + stride + " for QUATERNION (it must be 8)");
@@ -101,6 +104,13 @@ MeshoptView readView(const nlohmann::json& e, int view, const std::string& path)
     }
     if (mv.count > std::numeric_limits<size_t>::max() / mv.byteStride)
         fail(path, label + ": count " + std::to_string(mv.count) + " is too large");
+    // meshoptimizer's codecs spend at least 2 bits per 16 bytes of vertex data (all zeros) and
+    // more on indices, so a count that decodes to 256 times the compressed bytes is corrupt:
+    // refuse it before allocating the output.
+    if (mv.count * mv.byteStride > 256 * static_cast<size_t>(mv.byteLength) + 65536)
+        fail(path, label + ": count " + std::to_string(mv.count) + " × byteStride " + stride +
+                       " is more than its " + std::to_string(mv.byteLength) +
+                       " compressed bytes can hold");
     return mv;
 }
 #endif
@@ -160,11 +170,10 @@ void decodeMeshoptBufferViews(tinygltf::Model& model, const GltfPrepass& prepass
         std::vector<unsigned char> data(mv.count * mv.byteStride);
         int rc;
         if (mv.mode == "ATTRIBUTES")
-            rc = meshopt_decodeVertexBuffer(data.data(), mv.count, mv.byteStride, in,
-                                            mv.byteLength);
+            rc =
+                meshopt_decodeVertexBuffer(data.data(), mv.count, mv.byteStride, in, mv.byteLength);
         else if (mv.mode == "TRIANGLES")
-            rc = meshopt_decodeIndexBuffer(data.data(), mv.count, mv.byteStride, in,
-                                           mv.byteLength);
+            rc = meshopt_decodeIndexBuffer(data.data(), mv.count, mv.byteStride, in, mv.byteLength);
         else
             rc = meshopt_decodeIndexSequence(data.data(), mv.count, mv.byteStride, in,
                                              mv.byteLength);
