@@ -277,8 +277,8 @@ set_tests_properties(blender.saved_blend_textured PROPERTIES SKIP_RETURN_CODE 77
 set_tests_properties(pov.textured_wraps blender.textured_wraps pov.textured_transform
   blender.textured_transform pov.textured_minified blender.textured_minified
   pov.textured_unity blender.textured_unity blender.saved_blend_textured PROPERTIES FIXTURES_REQUIRED textured)
-toonkit_cli(required_extension_named 1 "requires_meshopt.gltf: the file requires the extension EXT_meshopt_compression"
-  ${CLI_OUT}/e.png render ${BAD}/requires_meshopt.gltf -o ${CLI_OUT}/e.png)
+toonkit_cli(required_extension_named 1 "requires_basisu.gltf: the file requires the extension KHR_texture_basisu"
+  ${CLI_OUT}/e.png render ${BAD}/requires_basisu.gltf -o ${CLI_OUT}/e.png)
 toonkit_cli(points_only_named 1 "no triangle meshes to draw .1 primitive of points or lines, which toonkit does not draw: 'dots'"
   ${CLI_OUT}/e.png render ${BAD}/points_only.gltf -o ${CLI_OUT}/e.png)
 toonkit_cli(unknown_camera 1 "--camera Nope: no camera of that name or index" ${CLI_OUT}/e.png
