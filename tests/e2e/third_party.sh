@@ -11,6 +11,8 @@
 #    colour, KHR_materials_*), points and lines are either refused by name or warned about;
 #  - base colour textures are used (issue #16): the picture has the texture's colours, and
 #    a sampler's wrap mode changes it;
+#  - compressed meshes (EXT_meshopt_compression, Draco with KHR_mesh_quantization) are
+#    decoded and not called unused;
 #  - real behaviour: morph animation, mesh weights, skinning animation and the orthographic
 #    camera change the picture (toonkit diff exits 1, FAILURE), and BoxTextured's .glb and
 #    data-URI copies render the same (toonkit diff PASS).
@@ -127,6 +129,18 @@ good box_embedded BoxTextured-Embedded/BoxTextured.gltf
 for n in box box_glb box_embedded; do textured $n; done
 same box_glb box_embedded "BoxTextured .glb vs data URIs"
 differ box box_glb "BoxTextured mirrored-repeat sampler vs repeat"
+
+# Compressed meshes as glTF-Transform writes them: EXT_meshopt_compression (BoxMeshopt, .gltf
+# and .glb the same) and KHR_draco_mesh_compression with KHR_mesh_quantization (DenseSphere),
+# decoded, not refused, and not called unused.
+good meshopt BoxMeshopt/BoxMeshopt.gltf
+good meshopt_glb BoxMeshopt/BoxMeshopt.glb
+same meshopt meshopt_glb "BoxMeshopt .gltf vs .glb"
+good dense DenseSphere/DenseSphere.glb
+for n in meshopt meshopt_glb dense; do
+  check "$n: no warning that its compression extension is unused" \
+    "! grep -qiE 'extension (EXT_meshopt_compression|KHR_draco_mesh_compression|KHR_mesh_quantization) is not used' '$out/$n.err'"
+done
 
 # A material extension and textures (Khronos ClearCoatTest).
 good clearcoat ClearCoatTest/ClearCoatTest.gltf
