@@ -656,21 +656,7 @@ std::string dracoBox(const TempDir& dir, const MeshData& box, bool glb) {
     // The same as a .glb: JSON chunk and BIN chunk.
     json j = d.j;
     j["buffers"] = json::array({{{"byteLength", d.bin.size()}}});
-    std::string text = j.dump();
-    while (text.size() % 4) text += ' ';
-    std::vector<unsigned char> bin = d.bin;
-    while (bin.size() % 4) bin.push_back(0);
-    std::string out = "glTF";
-    auto u32 = [&](uint32_t v) { out.append(reinterpret_cast<const char*>(&v), 4); };
-    u32(2);
-    u32(static_cast<uint32_t>(12 + 8 + text.size() + 8 + bin.size()));
-    u32(static_cast<uint32_t>(text.size()));
-    u32(0x4E4F534A);
-    out += text;
-    u32(static_cast<uint32_t>(bin.size()));
-    u32(0x004E4942);
-    out.append(reinterpret_cast<const char*>(bin.data()), bin.size());
-    std::ofstream(dir / "draco.glb", std::ios::binary) << out;
+    std::ofstream(dir / "draco.glb", std::ios::binary) << glbBytes(j.dump(), d.bin);
     return dir / "draco.glb";
 }
 }  // namespace
@@ -842,21 +828,7 @@ struct MeshoptColumn {
     std::string writeGlb(const std::string& path) const {
         json j = d.j;
         j["buffers"] = json::array({{{"byteLength", d.bin.size()}}, fallbackBuffer()});
-        std::string text = j.dump();
-        while (text.size() % 4) text += ' ';
-        std::vector<unsigned char> bin = d.bin;
-        while (bin.size() % 4) bin.push_back(0);
-        std::string out = "glTF";
-        auto u32 = [&](uint32_t v) { out.append(reinterpret_cast<const char*>(&v), 4); };
-        u32(2);
-        u32(static_cast<uint32_t>(12 + 8 + text.size() + 8 + bin.size()));
-        u32(static_cast<uint32_t>(text.size()));
-        u32(0x4E4F534A);
-        out += text;
-        u32(static_cast<uint32_t>(bin.size()));
-        u32(0x004E4942);
-        out.append(reinterpret_cast<const char*>(bin.data()), bin.size());
-        std::ofstream(path, std::ios::binary) << out;
+        std::ofstream(path, std::ios::binary) << glbBytes(j.dump(), d.bin);
         return path;
     }
 };
@@ -1272,22 +1244,8 @@ TEST(GltfContent, IndicesAccessorWithoutBufferViewIsReadWithItsSparseValues) {
             // The same document as a .glb, the buffer in its BIN chunk.
             json j = d.j;
             j["buffers"] = json::array({{{"byteLength", d.bin.size()}}});
-            std::string text = j.dump();
-            while (text.size() % 4) text += ' ';
-            std::vector<unsigned char> bin = d.bin;
-            while (bin.size() % 4) bin.push_back(0);
-            std::string out = "glTF";
-            auto u32 = [&](uint32_t v) { out.append(reinterpret_cast<const char*>(&v), 4); };
-            u32(2);
-            u32(static_cast<uint32_t>(12 + 8 + text.size() + 8 + bin.size()));
-            u32(static_cast<uint32_t>(text.size()));
-            u32(0x4E4F534A);
-            out += text;
-            u32(static_cast<uint32_t>(bin.size()));
-            u32(0x004E4942);
-            out.append(reinterpret_cast<const char*>(bin.data()), bin.size());
             path = dir / "i.glb";
-            std::ofstream(path, std::ios::binary) << out;
+            std::ofstream(path, std::ios::binary) << glbBytes(j.dump(), d.bin);
         }
         Scene s = load(path, diag);
         ASSERT_EQ(s.meshes.size(), 1u) << path;

@@ -439,12 +439,11 @@ RasterStats Rasterizer::run(std::span<const DrawCall> draws, int width, int heig
     const auto t1 = Clock::now();
     total.projectMs = ms(t0, t1);
     // Chunks in draw order, those of draws occludedByOthers after all the others.
-    const size_t first = buildChunks(draws, width, height);
-    std::span<Chunk> all(chunks_.data(), chunkCount_);
+    const auto [all, first] = buildChunks(draws, width, height);
     if (first == all.size()) {
         binChunks(all, width, height, bands, nullptr);
         const auto t2 = Clock::now();
-        rasterizeBands<false>(all, width, height, target, sink, nullptr, total);
+        rasterizeBands<false>(all, width, height, target, sink, nullptr, 0, total);
         total.binMs = ms(t1, t2);
         total.rasterMs = ms(t2, Clock::now());
     } else {
@@ -452,18 +451,20 @@ RasterStats Rasterizer::run(std::span<const DrawCall> draws, int width, int heig
             throw std::logic_error("internal: occludedByOthers needs a target that keeps ids");
         // What comes first, drawn whole into a frame-sized buffer, and its tiles' farthest
         // depth; then the rest, binned against those tiles and drawn over it.
+        constexpr int kTileMask = (1 << CoarseDepth::kTileShift) - 1;
         CoarseDepth coarse;
-        coarse.tilesX = (width + 7) >> CoarseDepth::kTileShift;
+        coarse.tilesX = (width + kTileMask) >> CoarseDepth::kTileShift;
         coarse_.resize(static_cast<size_t>(coarse.tilesX) *
-                       ((height + 7) >> CoarseDepth::kTileShift));
+                       ((height + kTileMask) >> CoarseDepth::kTileShift));
         coarse.farthest = coarse_.data();
         binChunks(all.first(first), width, height, bands, nullptr);
         const auto t2 = Clock::now();
-        rasterizeBands<false>(all.first(first), width, height, target, nullptr, &coarse, total);
+        rasterizeBands<false>(all.first(first), width, height, target, nullptr, coarse_.data(),
+                              coarse.tilesX, total);
         const auto t3 = Clock::now();
         binChunks(all.subspan(first), width, height, bands, &coarse);
         const auto t4 = Clock::now();
-        rasterizeBands<true>(all.subspan(first), width, height, target, sink, nullptr, total);
+        rasterizeBands<true>(all.subspan(first), width, height, target, sink, nullptr, 0, total);
         total.binMs = ms(t1, t2) + ms(t3, t4);
         total.rasterMs = ms(t2, t3) + ms(t4, Clock::now());
     }
@@ -504,12 +505,13 @@ void Rasterizer::projectAll(std::span<const DrawCall> draws, int width, int heig
 }
 
 // Small chunks keep each chunk's bands few, so a band skips most references quickly.
-// Returns how many chunks come before those of draws occludedByOthers.
-size_t Rasterizer::buildChunks(std::span<const DrawCall> draws, int width, int height) {
-    chunkCount_ = 0;
+// Returns the draw's chunks and how many come before those of draws occludedByOthers.
+std::pair<std::span<Rasterizer::Chunk>, size_t> Rasterizer::buildChunks(
+    std::span<const DrawCall> draws, int width, int height) {
+    size_t count = 0;
     for (const auto& d : draws)
-        chunkCount_ += (d.indices.size() / 3 + kChunkTriangles - 1) / kChunkTriangles;
-    if (chunks_.size() < chunkCount_) chunks_.resize(chunkCount_);
+        count += (d.indices.size() / 3 + kChunkTriangles - 1) / kChunkTriangles;
+    if (chunks_.size() < count) chunks_.resize(count);
     cullers_.clear();
     for (const auto& d : draws) cullers_.emplace_back(d, width, height);
     size_t ci = 0, first = 0;
@@ -529,7 +531,7 @@ size_t Rasterizer::buildChunks(std::span<const DrawCall> draws, int width, int h
         }
         if (!occluded) first = ci;
     }
-    return first;
+    return {std::span<Chunk>(chunks_.data(), count), first};
 }
 
 void Rasterizer::binChunks(std::span<Chunk> chunks, int width, int height, int bands,
@@ -541,14 +543,15 @@ void Rasterizer::binChunks(std::span<Chunk> chunks, int width, int height, int b
 }
 
 // Phase two, band by band across the threads, into `target`, or a band-sized buffer per thread
-// handed to `sink`, or, when draws occludedByOthers come later (coarseOut, or ByIdTies for those
-// draws), a frame-sized buffer that both stages draw into. coarseOut: each band's tiles too.
+// handed to `sink`, or, when draws occludedByOthers come later (farthestOut, or ByIdTies for
+// those draws), a frame-sized buffer that both stages draw into. farthestOut: each band's
+// CoarseDepth tiles, tilesX to a row, too.
 template <bool ByIdTies>
 void Rasterizer::rasterizeBands(std::span<const Chunk> chunks, int width, int height,
-                                DepthTarget* target, const BandSink* sink,
-                                const CoarseDepth* coarseOut, RasterStats& total) {
+                                DepthTarget* target, const BandSink* sink, float* farthestOut,
+                                int tilesX, RasterStats& total) {
     const int bands = (height + kBandHeight - 1) / kBandHeight;
-    const bool staged = ByIdTies || coarseOut;
+    const bool staged = ByIdTies || farthestOut;
     std::vector<RasterStats> bandStats(static_cast<size_t>(bands));
     const size_t bandPixels = static_cast<size_t>(kBandHeight) * width;
     if (staged && !target) {
@@ -587,7 +590,7 @@ void Rasterizer::rasterizeBands(std::span<const Chunk> chunks, int width, int he
         }
         rasterBand<ByIdTies>(chunks, static_cast<int>(band), width, height,
                              BandBuffer{depth, ids, width, y0}, local);
-        if (coarseOut) farthestPerTile(depth, y0, rows, width, coarse_.data(), coarseOut->tilesX);
+        if (farthestOut) farthestPerTile(depth, y0, rows, width, farthestOut, tilesX);
         if (sink) (*sink)(BandView{y0, rows, width, depth, ids}, thread);
         bandStats[band] = local;
     });

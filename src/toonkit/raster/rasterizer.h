@@ -23,6 +23,7 @@
 #include <functional>
 #include <glm/glm.hpp>
 #include <span>
+#include <utility>
 #include <vector>
 
 #include "toonkit/scene/topology.h"
@@ -167,16 +168,16 @@ class Rasterizer {
         std::vector<uint32_t> ids;
     };
     void projectAll(std::span<const DrawCall> draws, int width, int height);
-    size_t buildChunks(std::span<const DrawCall> draws, int width, int height);
+    std::pair<std::span<Chunk>, size_t> buildChunks(std::span<const DrawCall> draws, int width,
+                                                    int height);
     void binChunks(std::span<Chunk> chunks, int width, int height, int bands,
                    const CoarseDepth* coarse);
     template <bool ByIdTies>
     void rasterizeBands(std::span<const Chunk> chunks, int width, int height, DepthTarget* target,
-                        const BandSink* sink, const CoarseDepth* coarseOut, RasterStats& total);
+                        const BandSink* sink, float* farthestOut, int tilesX, RasterStats& total);
     ThreadPool& pool_;
     std::vector<NoInitVector<ScreenVertex>> screen_;  // per draw call
     std::vector<Chunk> chunks_;
-    size_t chunkCount_ = 0;               // of chunks_, this draw's
     std::vector<ClusterCuller> cullers_;  // per draw call
     std::vector<BinScratch> binScratch_;  // per thread
     std::vector<Scratch> scratch_;        // per thread, for drawBands

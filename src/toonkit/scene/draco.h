@@ -24,13 +24,14 @@ struct GltfPrepass {
     const std::string& bytes(const std::string& input) const {
         return rewritten.empty() ? input : rewritten;
     }
-    struct DracoPrimitive {
+    // A primitive whose indices accessor the prepass set aside (tinygltf would refuse it).
+    struct SetAsidePrimitive {
         int mesh, primitive, indices;  // indices: the accessor set aside, -1 for none
     };
-    std::vector<DracoPrimitive> draco;
+    std::vector<SetAsidePrimitive> draco;
     // Primitives whose indices accessor has no bufferView, set aside the same way and put
     // back by restoreBufferlessIndices() (the accessor reader reads zeros and sparse values).
-    std::vector<DracoPrimitive> bufferlessIndices;
+    std::vector<SetAsidePrimitive> bufferlessIndices;
     // EXT_meshopt_compression bufferViews, decoded by decodeMeshoptBufferViews().
     std::vector<MeshoptView> meshopt;
 };

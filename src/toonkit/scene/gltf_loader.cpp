@@ -645,9 +645,13 @@ void warnUnusedFeatures(const tinygltf::Model& model, const std::string& path,
         auto named = [](const std::string& kind, size_t i, const std::string& name) {
             return kind + " " + std::to_string(i) + (name.empty() ? "" : " '" + name + "'");
         };
-        for (size_t i = 0; i < model.nodes.size(); ++i)
-            if (model.nodes[i].extensions.count(ext))
-                carriers.push_back(named("node", i, model.nodes[i].name));
+        // Objects of one kind whose own extensions hold `ext`.
+        auto carried = [&](const char* kind, const auto& objects) {
+            for (size_t i = 0; i < objects.size(); ++i)
+                if (objects[i].extensions.count(ext))
+                    carriers.push_back(named(kind, i, objects[i].name));
+        };
+        carried("node", model.nodes);
         for (size_t i = 0; i < model.meshes.size(); ++i) {
             const auto& mesh = model.meshes[i];
             if (mesh.extensions.count(ext)) carriers.push_back(named("mesh", i, mesh.name));
@@ -656,24 +660,16 @@ void warnUnusedFeatures(const tinygltf::Model& model, const std::string& path,
                     carriers.push_back(named("mesh", i, mesh.name) + " primitive " +
                                        std::to_string(p));
         }
-        for (size_t i = 0; i < model.textures.size(); ++i)
-            if (model.textures[i].extensions.count(ext))
-                carriers.push_back(named("texture", i, model.textures[i].name));
-        for (size_t i = 0; i < model.images.size(); ++i)
-            if (model.images[i].extensions.count(ext))
-                carriers.push_back(named("image", i, model.images[i].name));
+        carried("texture", model.textures);
+        carried("image", model.images);
         for (size_t i = 0; i < model.animations.size(); ++i) {
             bool has = model.animations[i].extensions.count(ext) > 0;
             for (const auto& c : model.animations[i].channels)
                 has |= c.target_extensions.count(ext) > 0;
             if (has) carriers.push_back(named("animation", i, model.animations[i].name));
         }
-        for (size_t i = 0; i < model.cameras.size(); ++i)
-            if (model.cameras[i].extensions.count(ext))
-                carriers.push_back(named("camera", i, model.cameras[i].name));
-        for (size_t i = 0; i < model.skins.size(); ++i)
-            if (model.skins[i].extensions.count(ext))
-                carriers.push_back(named("skin", i, model.skins[i].name));
+        carried("camera", model.cameras);
+        carried("skin", model.skins);
         // Declared but on no material: a material extension then changes nothing.
         if (carriers.empty() && !onMaterial &&
             (model.extensions.count(ext) || ext.rfind("KHR_materials_", 0) != 0))

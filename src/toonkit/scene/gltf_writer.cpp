@@ -272,21 +272,25 @@ void writeGltf(const std::string& path, const GltfDoc& doc, GltfContainer contai
         writeTextFileAtomically(path, j.dump(1) + "\n");
     } else {
         j["buffers"] = json::array({{{"byteLength", bin.size()}}});
-        std::string text = j.dump();
-        while (text.size() % 4) text += ' ';
-        std::string out;
-        auto u32 = [&](uint32_t v) { out.append(reinterpret_cast<const char*>(&v), 4); };
-        u32(0x46546C67);
-        u32(2);
-        u32(static_cast<uint32_t>(12 + 8 + text.size() + 8 + bin.size()));
-        u32(static_cast<uint32_t>(text.size()));
-        u32(0x4E4F534A);
-        out += text;
-        u32(static_cast<uint32_t>(bin.size()));
-        u32(0x004E4942);
-        out.append(bin.begin(), bin.end());
-        writeTextFileAtomically(path, out);
+        writeTextFileAtomically(path, glbBytes(j.dump(), bin));
     }
+}
+
+std::string glbBytes(std::string jsonText, std::vector<unsigned char> bin) {
+    while (jsonText.size() % 4) jsonText += ' ';
+    pad4(bin);
+    std::string out;
+    auto u32 = [&](uint32_t v) { out.append(reinterpret_cast<const char*>(&v), 4); };
+    u32(0x46546C67);  // "glTF"
+    u32(2);
+    u32(static_cast<uint32_t>(12 + 8 + jsonText.size() + 8 + bin.size()));
+    u32(static_cast<uint32_t>(jsonText.size()));
+    u32(0x4E4F534A);  // "JSON"
+    out += jsonText;
+    u32(static_cast<uint32_t>(bin.size()));
+    u32(0x004E4942);  // "BIN"
+    out.append(bin.begin(), bin.end());
+    return out;
 }
 
 }  // namespace toonkit

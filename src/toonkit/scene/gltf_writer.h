@@ -88,4 +88,8 @@ enum class GltfContainer { Embedded, ExternalBin, Glb };
 // For ExternalBin the buffer goes beside `path` as <stem>.bin.
 void writeGltf(const std::string& path, const GltfDoc& doc, GltfContainer container);
 
+// A .glb file's bytes: the JSON chunk (`jsonText`, padded with spaces) and the BIN chunk
+// (`bin`, padded with zeros), as writeGltf() writes them.
+std::string glbBytes(std::string jsonText, std::vector<unsigned char> bin);
+
 }  // namespace toonkit
