@@ -135,7 +135,7 @@ void run(benchmark::State& state, const BenchScene& bs, RenderOptions o) {
     o.width = 1920;
     o.height = 1080;
     RenderStats st;
-    double shadow = 0, main = 0, shade = 0, vertex = 0;
+    double shadow = 0, main = 0, shade = 0, vertex = 0, project = 0, bin = 0;
     for (auto _ : state) {
         Image8 img = renderer.render8(bs.scene, bs.materials, o, &st);
         benchmark::DoNotOptimize(img.rgba.data());
@@ -143,11 +143,16 @@ void run(benchmark::State& state, const BenchScene& bs, RenderOptions o) {
         main += st.mainMs;
         shade += st.shadeCpuMs;
         vertex += st.vertexMs;
+        project += st.mainPass.projectMs;
+        bin += st.mainPass.binMs;
     }
     const double n = static_cast<double>(state.iterations());
     state.counters["vertex_ms"] = vertex / n;
     state.counters["shadow_ms"] = shadow / n;
     state.counters["main_ms"] = main / n;
+    // The main pass's projection and binning phases; the rest of it rasterizes and shades.
+    state.counters["main_project_ms"] = project / n;
+    state.counters["main_bin_ms"] = bin / n;
     state.counters["shade_cpu_ms"] = shade / n;
     const double tris = static_cast<double>(bs.scene.triangleCount()) *
                         ((o.shadows ? 1 : 0) + (o.outlines ? 2 : 1));

@@ -118,37 +118,76 @@ inline void barycentricsLane(float ax, float ay, float aw, float bx, float by, f
 }
 
 // The toon pixels of one row that share a material, gathered for shadeHBToonBatch(): the
-// three vertices of each pixel's triangle, then perspective-correct interpolation.
+// three vertices of each pixel's triangle, then perspective-correct interpolation. Pixels come
+// in runs that share a triangle (a ground plane's run is the width of the image): a long run
+// is interpolated from its three vertices as they are, the pixels between long runs from
+// their vertices gathered across the batch, with the same arithmetic and so the same bits.
 struct ToonRowBatch {
+    // A long run: batch pixels [first, first + count) are x0, x0 + 1, … of the row, on one
+    // triangle.
+    struct Run {
+        int x0, first, count;
+        const MeshFrame::ShadeVertex* vertex[3];
+    };
+    static constexpr int kLongRun = 4;
+    Run runs[kShadeBatch];
+    int runCount = 0;
     int pixelX[kShadeBatch];
-    const MeshFrame::ShadeVertex* vertex[3][kShadeBatch];
+    const MeshFrame::ShadeVertex* vertex[3][kShadeBatch];     // of pixels outside long runs
     const uint32_t* triangle[kShadeBatch];                    // the pixel's three vertex indices
     const glm::vec2* textureUv[kShadeBatch];                  // its mesh's MeshFrame::textureUv
     float b0[kShadeBatch], b1[kShadeBatch], b2[kShadeBatch];  // perspective-correct barycentrics
-    // The vertices' clip x, y, w, world position and normal: the ShadeVertex fields in order,
-    // [field][vertex][pixel].
+    // The vertices' clip x, y, w, world position and normal, gathered: the ShadeVertex fields
+    // in order, [field][vertex][pixel].
     alignas(32) float field[9][3][kShadeBatch];
     ShadeBatch shade;
 
     int count() const { return shade.count; }
-    bool full() const { return shade.count == kShadeBatch; }
-    void clear() { shade.count = 0; }
+    int room() const { return kShadeBatch - shade.count; }
+    void clear() { shade.count = runCount = 0; }
 
-    void add(int x, const MeshFrame& mf, const uint32_t* idx) {
+    // Pixel x of the triangle `idx` of `mf`, outside a long run.
+    void addPixel(int x, const MeshFrame& mf, const uint32_t* idx) {
         const int i = shade.count++;
         pixelX[i] = x;
         triangle[i] = idx;
         textureUv[i] = mf.textureUv.data();
-        for (int k = 0; k < 3; ++k) vertex[k][i] = &mf.shade[idx[k]];
+        for (int k = 0; k < 3; ++k) {
+            const MeshFrame::ShadeVertex* v = &mf.shade[idx[k]];
+            vertex[k][i] = v;
+            __builtin_prefetch(v);
+            __builtin_prefetch(reinterpret_cast<const char*>(v) + sizeof(*v) - 1);
+        }
+    }
+    // Pixels x0 … x0 + count - 1 of it, a long run (kLongRun <= count <= room()).
+    void addRun(int x0, int count, const MeshFrame& mf, const uint32_t* idx) {
+        const int first = shade.count;
+        runs[runCount++] = {
+            x0, first, count, {&mf.shade[idx[0]], &mf.shade[idx[1]], &mf.shade[idx[2]]}};
+        shade.count += count;
+        for (int i = first; i < first + count; ++i) {
+            pixelX[i] = x0 + (i - first);
+            triangle[i] = idx;
+            textureUv[i] = mf.textureUv.data();
+        }
     }
 
-    // The fields of every pixel's vertices into `field`, four pixels at a time with 16-byte
-    // loads and a transpose where SSE is there.
-    void gather() {
-        const int n = shade.count;
-        int i = 0;
+    void interpolate(float ndcY, int width) {
+        int pending = 0;  // the first pixel not interpolated yet
+        for (int r = 0; r < runCount; ++r) {
+            const Run& run = runs[r];
+            interpolateGathered(pending, run.first, ndcY, width);
+            interpolateRun(run, ndcY, width);
+            pending = run.first + run.count;
+        }
+        interpolateGathered(pending, shade.count, ndcY, width);
+    }
+
+    // The fields of the vertices of pixels [i, end) into `field`, four pixels at a time with
+    // 16-byte loads and a transpose where SSE is there.
+    void gather(int i, int end) {
 #if defined(__SSE2__)
-        for (; i + 4 <= n; i += 4)
+        for (; i + 4 <= end; i += 4)
             for (int k = 0; k < 3; ++k) {
                 const float* v[4];
                 for (int l = 0; l < 4; ++l) v[l] = &vertex[k][i + l]->cx;
@@ -164,20 +203,21 @@ struct ToonRowBatch {
                 for (int l = 0; l < 4; ++l) field[8][k][i + l] = v[l][8];
             }
 #endif
-        for (; i < n; ++i)
+        for (; i < end; ++i)
             for (int k = 0; k < 3; ++k) {
                 const float* v = &vertex[k][i]->cx;
                 for (int f = 0; f < 9; ++f) field[f][k][i] = v[f];
             }
     }
 
-    void interpolate(float ndcY, int width) {
-        gather();
-        const int n = shade.count;
+    // Pixels [i0, i1), none in a long run.
+    void interpolateGathered(int i0, int i1, float ndcY, int width) {
+        if (i0 == i1) return;
+        gather(i0, i1);
         const auto& cx = field[0];
         const auto& cy = field[1];
         const auto& cw = field[2];
-        for (int i = 0; i < n; ++i) {
+        for (int i = i0; i < i1; ++i) {
             const float ndcX = 2.0f * (pixelX[i] + 0.5f) / width - 1.0f;
             barycentricsLane(cx[0][i], cy[0][i], cw[0][i], cx[1][i], cy[1][i], cw[1][i], cx[2][i],
                              cy[2][i], cw[2][i], ndcX, ndcY, b0[i], b1[i], b2[i]);
@@ -189,9 +229,32 @@ struct ToonRowBatch {
             float* __restrict q = outN[a];
             const auto& vp = field[3 + a];
             const auto& vn = field[6 + a];
-            for (int i = 0; i < n; ++i) {
+            for (int i = i0; i < i1; ++i) {
                 p[i] = b0[i] * vp[0][i] + b1[i] * vp[1][i] + b2[i] * vp[2][i];
                 q[i] = b0[i] * vn[0][i] + b1[i] * vn[1][i] + b2[i] * vn[2][i];
+            }
+        }
+    }
+
+    // A long run: the same arithmetic on its triangle's vertex fields as they are.
+    void interpolateRun(const Run& run, float ndcY, int width) {
+        const MeshFrame::ShadeVertex &a = *run.vertex[0], &b = *run.vertex[1], &c = *run.vertex[2];
+        const int i0 = run.first, i1 = run.first + run.count;
+        for (int i = i0; i < i1; ++i) {
+            const float ndcX = 2.0f * (pixelX[i] + 0.5f) / width - 1.0f;
+            barycentricsLane(a.cx, a.cy, a.cw, b.cx, b.cy, b.cw, c.cx, c.cy, c.cw, ndcX, ndcY,
+                             b0[i], b1[i], b2[i]);
+        }
+        float* outP[3] = {shade.px, shade.py, shade.pz};
+        float* outN[3] = {shade.nx, shade.ny, shade.nz};
+        for (int k = 0; k < 3; ++k) {
+            float* __restrict p = outP[k];
+            float* __restrict q = outN[k];
+            const float pa = a.p[k], pb = b.p[k], pc = c.p[k];
+            const float na = a.n[k], nb = b.n[k], nc = c.n[k];
+            for (int i = i0; i < i1; ++i) {
+                p[i] = b0[i] * pa + b1[i] * pb + b2[i] * pc;
+                q[i] = b0[i] * na + b1[i] * nb + b2[i] * nc;
             }
         }
     }
@@ -263,8 +326,10 @@ struct ShadowLookup {
             depth[i] = cz * 0.5f + 0.5f - biasWorld / range;
             lit[i] = cosTheta <= 0 ? 0.0f : 1.0f;
         }
-        // Branch-free, so that the texel loads (cache misses, mostly) overlap.
+        // The texel loads are cache misses, mostly: all of them started first, then read.
         const float* shadowDepth = map->depth.data();
+        for (int i = 0; i < n; ++i)
+            __builtin_prefetch(&shadowDepth[texelIndex[i] < 0 ? 0 : texelIndex[i]]);
         for (int i = 0; i < n; ++i) {
             const int t = texelIndex[i];
             const float stored = shadowDepth[t < 0 ? 0 : t];
@@ -494,22 +559,35 @@ class PixelSink {
 
     PixelSink(Image8* direct, Image* frame) : direct_(direct), frame_(frame) {}
 
-    void put(int x, int y, const Constant& c) {
+    // Pixels x … x + count - 1 of row y.
+    void put(int x, int count, int y, const Constant& c) {
         if (direct_) {
-            std::memcpy(direct_->at(x, y), &c.packed, 4);
+            uint32_t* o = reinterpret_cast<uint32_t*>(direct_->at(x, y));
+            std::fill_n(o, count, c.packed);
         } else {
-            std::memcpy(frame_->at(x, y), &c.rgba[0], 4 * sizeof(float));
+            float* o = frame_->at(x, y);
+            for (int i = 0; i < count; ++i) std::memcpy(o + 4 * i, &c.rgba[0], 4 * sizeof(float));
         }
     }
-    void put(int y, const ShadeBatch& sb, const int* pixelX) {
+    void put(int y, const ToonRowBatch& batch) {
+        const ShadeBatch& sb = batch.shade;
         if (direct_) {
             uint32_t packed[kShadeBatch];
             for (int i = 0; i < sb.count; ++i) packed[i] = pack(sb.r[i], sb.g[i], sb.b[i], sb.a[i]);
-            for (int i = 0; i < sb.count; ++i)
-                std::memcpy(direct_->at(pixelX[i], y), &packed[i], 4);
+            uint32_t* row = reinterpret_cast<uint32_t*>(direct_->at(0, y));
+            int i = 0;
+            for (int r = 0; r <= batch.runCount; ++r) {
+                const bool last = r == batch.runCount;
+                for (const int end = last ? sb.count : batch.runs[r].first; i < end; ++i)
+                    row[batch.pixelX[i]] = packed[i];
+                if (last) break;
+                const ToonRowBatch::Run& run = batch.runs[r];
+                std::copy_n(&packed[run.first], run.count, row + run.x0);
+                i = run.first + run.count;
+            }
         } else {
             for (int i = 0; i < sb.count; ++i) {
-                float* o = frame_->at(pixelX[i], y);
+                float* o = frame_->at(batch.pixelX[i], y);
                 o[0] = glm::clamp(sb.r[i], 0.0f, 1.0f);
                 o[1] = glm::clamp(sb.g[i], 0.0f, 1.0f);
                 o[2] = glm::clamp(sb.b[i], 0.0f, 1.0f);
@@ -544,9 +622,14 @@ struct MainPassShader {
     int width, height;
     std::vector<uint64_t> shadedPerRow;
 
+    static constexpr int kAhead = 24;
     void row(int y, const uint32_t* idRow) {
         const float ndcY = 1.0f - 2.0f * (y + 0.5f) / height;
+        // The draw of the last id seen, and its mesh.
         const DrawInfo* current = &infos.front();
+        const MeshFrame* meshFrame = &fm.meshes[current->mesh];
+        const uint32_t* indices = scene.meshes[current->mesh].indices.data();
+        int slot = scene.meshes[current->mesh].materialSlot;
         uint64_t shaded = 0;  // counted locally: neighbouring rows' counters share cache lines
         uint32_t* labelRow = labels ? labels->data() + static_cast<size_t>(y) * width : nullptr;
         ToonRowBatch batch;
@@ -554,38 +637,66 @@ struct MainPassShader {
         auto flush = [&] {
             if (batch.count() == 0) return;
             shadeBatch(batch, batchSlot, ndcY);
-            sink.put(y, batch.shade, batch.pixelX);
+            sink.put(y, batch);
             if (labelRow)
                 for (int i = 0; i < batch.count(); ++i)
                     labelRow[batch.pixelX[i]] =
                         pixelLabel(batchSlot, static_cast<ToonBand>(batch.shade.band[i]));
             batch.clear();
         };
-        for (int x = 0; x < width; ++x) {
+        for (int x = 0, end; x < width; x = end) {
             const uint32_t id = idRow[x];
+            // The loads of a pixel are a dependent chain (id, indices, vertices): start the
+            // indices of the pixel kAhead on, which addPixel() follows with its vertices.
+            if (x + kAhead < width) {
+                const uint32_t ahead = idRow[x + kAhead] - 1 - current->idBase;
+                if (ahead < current->idEnd - current->idBase)
+                    __builtin_prefetch(&indices[ahead * 3]);
+            }
+            // Runs shorter than kLongRun go pixel by pixel: on a dense mesh their lengths are
+            // a coin toss, and a branch each is not.
+            end = x + 1;
+            static_assert(ToonRowBatch::kLongRun == 4);
+            if (x + 4 <= width &&
+                ((idRow[x + 1] == id) & (idRow[x + 2] == id) & (idRow[x + 3] == id)))
+                for (end = x + 4; end < width && idRow[end] == id;) ++end;
+            const int count = end - x;
             if (id == 0) {
-                sink.put(x, y, background);
+                sink.put(x, count, y, background);
                 continue;
             }
-            ++shaded;
+            shaded += static_cast<uint64_t>(count);
             const uint32_t key = id - 1;
-            if (key < current->idBase || key >= current->idEnd) {
+            if (key - current->idBase >= current->idEnd - current->idBase) {
                 auto it =
                     std::upper_bound(infos.begin(), infos.end(), key,
                                      [](uint32_t k, const DrawInfo& d) { return k < d.idBase; });
                 current = &*(it - 1);
+                meshFrame = &fm.meshes[current->mesh];
+                indices = scene.meshes[current->mesh].indices.data();
+                slot = scene.meshes[current->mesh].materialSlot;
             }
-            const MeshInstance& mesh = scene.meshes[current->mesh];
             if (current->outline) {
-                sink.put(x, y, outline[mesh.materialSlot]);
-                if (labelRow) labelRow[x] = pixelLabel(mesh.materialSlot, ToonBand::Outline);
+                sink.put(x, count, y, outline[slot]);
+                if (labelRow) std::fill_n(labelRow + x, count, pixelLabel(slot, ToonBand::Outline));
                 continue;
             }
-            if (mesh.materialSlot != batchSlot || batch.full()) {
+            if (slot != batchSlot) {
                 flush();
-                batchSlot = mesh.materialSlot;
+                batchSlot = slot;
             }
-            batch.add(x, fm.meshes[current->mesh], &mesh.indices[(key - current->idBase) * 3]);
+            const uint32_t* idx = &indices[(key - current->idBase) * 3];
+            if (count < ToonRowBatch::kLongRun) {
+                if (batch.room() == 0) flush();
+                batch.addPixel(x, *meshFrame, idx);
+                continue;
+            }
+            for (int from = x; from < end;) {
+                if (batch.room() < ToonRowBatch::kLongRun) flush();
+                const int take = std::min(end - from, batch.room());
+                batch.addRun(from, take, *meshFrame, idx);
+                from += take;
+            }
         }
         flush();
         shadedPerRow[y] = shaded;
