@@ -51,7 +51,8 @@ void addPassJson(nlohmann::ordered_json& j, const std::string& pass, const Raste
     j[pass + "_triangles_in"] = p.trianglesIn;
     j[pass + "_triangles_cluster_culled"] = p.trianglesClusterCulled;
     j[pass + "_triangles_occluded"] = p.trianglesOccluded;  // behind what was drawn first
-    j[pass + "_triangles_set_up"] = p.trianglesSetUp;       // after culling and clipping
+    j[pass + "_triangles_occluded_whole"] = p.trianglesOccludedWhole;  // of those, by whole runs
+    j[pass + "_triangles_set_up"] = p.trianglesSetUp;                  // after culling and clipping
     j[pass + "_fragments_tested"] = p.fragmentsTested;
     j[pass + "_phases_ms"] = {ms(p.projectMs), ms(p.binMs), ms(p.rasterMs)};
 }

@@ -368,3 +368,54 @@ TEST(Raster, OccludedDrawsWinTiesAsIfSubmittedFirst) {
         EXPECT_GT(hullPixels, 5000u);
     }
 }
+
+// A run along a thin strip (as a UV sphere's runs lie along its rings) is dropped whole behind
+// a wall nearer than the strip but not nearer than the strip's bounding sphere: the run's box
+// bounds it, not the sphere alone. In front of the wall it is drawn.
+TEST(Raster, ThinRunsBehindAWallAreDroppedWhole) {
+    ThreadPool pool(2);
+    Rasterizer raster(pool);
+    const glm::mat4 clipFromWorld = glm::perspective(0.9f, 4.0f / 3, 0.5f, 20.0f);
+    MeshData wall;
+    wall.positions = {{-9, -9, -2}, {9, -9, -2}, {9, 9, -2}, {-9, 9, -2}};
+    wall.indices = {0, 1, 2, 0, 2, 3};
+    for (const float stripZ : {-2.6f, -1.6f}) {
+        SCOPED_TRACE(stripZ < -2 ? "behind the wall" : "in front of it");
+        MeshData strip;  // 64 triangles, 2 long and 0.02 high, facing the camera
+        for (int i = 0; i <= 32; ++i) {
+            const float x = -1 + i / 16.0f;
+            strip.positions.insert(strip.positions.end(), {{x, 0, stripZ}, {x, 0.02f, stripZ}});
+        }
+        for (uint32_t i = 0; i < 32; ++i)
+            strip.indices.insert(strip.indices.end(),
+                                 {2 * i, 2 * i + 2, 2 * i + 3, 2 * i, 2 * i + 3, 2 * i + 1});
+        const auto clusters = buildTriangleClusters(strip.positions, strip.indices);
+        ASSERT_EQ(clusters.size(), 1u);
+        ASSERT_GT(clusters[0].radius, 0.9f) << "the sphere reaches past the wall";
+        const ClipPositionsFn of = [&](size_t first, size_t count, glm::vec4* out) {
+            for (size_t k = 0; k < count; ++k)
+                out[k] = clipFromWorld * glm::vec4(strip.positions[first + k], 1);
+        };
+        const DrawCall stripDraw{{},         glm::mat4(1.0f),
+                                 {},         strip.indices,
+                                 Cull::Back, false,
+                                 0,          {},
+                                 &of,        strip.positions.size(),
+                                 true,       {clusters, clipFromWorld, 0.0f, 0.0f}};
+        const DrawCall wallDraw{wall.positions, clipFromWorld, {}, wall.indices,
+                                Cull::Back,     false,         64};
+        const std::vector<DrawCall> draws{stripDraw, wallDraw};
+        DepthTarget t;
+        t.reset(320, 240, true);
+        const RasterStats stats = raster.draw(draws, t);
+        size_t stripPixels = 0;
+        for (uint32_t id : t.id) stripPixels += id != 0 && id <= 64;
+        if (stripZ < -2) {
+            EXPECT_EQ(stats.trianglesOccludedWhole, 64u);
+            EXPECT_EQ(stripPixels, 0u);
+        } else {
+            EXPECT_EQ(stats.trianglesOccluded, 0u);
+            EXPECT_GT(stripPixels, 500u);
+        }
+    }
+}

@@ -187,6 +187,7 @@ uint64_t binRuns(BinContext& ctx) {
             if (k < spheres.size() &&
                 ctx.coarse->hidesRun(draw.clusterSpheres, spheres[k], ctx.width, ctx.height)) {
                 ctx.occluded += runEnd - t;
+                ctx.occludedWhole += runEnd - t;
                 t = runEnd;
                 continue;
             }
@@ -221,15 +222,20 @@ namespace toonkit {
 bool Rasterizer::CoarseDepth::hidesRun(const ClusterSpheres& spheres,
                                        const TriangleCluster& cluster, int width,
                                        int height) const {
+    if (!(cluster.radius > 0)) return false;  // no bounds (a vertex is not finite)
     const glm::dvec3 c(cluster.center);
-    // The float vertices may stray past the exact sphere by their rounding.
-    const double r = (cluster.radius + std::abs(double(spheres.growth))) * (1 + 1e-5) +
-                     1e-6 * (glm::length(c) + 1);
+    // The run's vertices, moved by at most `growth`, within the sphere's cube and the box both,
+    // each grown by what the float vertices may stray past them by their rounding.
+    const double g = std::abs(double(spheres.growth));
+    const double slack = 1e-5 * (cluster.radius + g) + 1e-6 * (glm::length(c) + 1);
+    const double r = cluster.radius + g + slack;
+    const glm::dvec3 boxLo = glm::max(c - r, glm::dvec3(cluster.boxMin) - (g + slack)),
+                     boxHi = glm::min(c + r, glm::dvec3(cluster.boxMax) + (g + slack));
     const glm::dmat4 M(spheres.clipFromPosition);
     double lo[2] = {1e300, 1e300}, hi[2] = {-1e300, -1e300}, nearest = 1e300;
     for (int i = 0; i < 8; ++i) {
-        const glm::dvec4 p =
-            M * glm::dvec4(c + r * glm::dvec3(i & 1 ? 1 : -1, i & 2 ? 1 : -1, i & 4 ? 1 : -1), 1);
+        const glm::dvec4 p = M * glm::dvec4(i & 1 ? boxHi.x : boxLo.x, i & 2 ? boxHi.y : boxLo.y,
+                                            i & 4 ? boxHi.z : boxLo.z, 1);
         if (!(p.w > 1e-9 * (std::abs(p.x) + std::abs(p.y) + std::abs(p.z)) + 1e-30)) return false;
         const double sx = (p.x / p.w * 0.5 + 0.5) * width, sy = (0.5 - p.y / p.w * 0.5) * height;
         const double z = (p.z + spheres.clipZOffset) / p.w * 0.5 + 0.5;
@@ -296,6 +302,7 @@ void binChunk(Rasterizer::Chunk& chunk, Rasterizer::BinScratch& scratch, int wid
     chunk.stats.trianglesSetUp = ctx.survivors;
     chunk.stats.trianglesClusterCulled = clusterCulled;
     chunk.stats.trianglesOccluded = ctx.occluded;
+    chunk.stats.trianglesOccludedWhole = ctx.occludedWhole;
 }
 
 }  // namespace toonkit::binning

@@ -192,9 +192,9 @@ struct Rasterizer::CoarseDepth {
     }
 
     // The same for a whole run of a draw's triangles (binning.cpp): its vertices lie within
-    // the grown sphere of `cluster`, so its triangles cover pixel centres only inside the
-    // sphere's projected bounding box, at window depths no nearer than that box's nearest
-    // corner (z / w over a box is least at a corner).
+    // the grown sphere and box of `cluster`, so its triangles cover pixel centres only inside
+    // the projected bounding box of where those meet, at window depths no nearer than its
+    // nearest corner (z / w over a box is least at a corner).
     bool hidesRun(const ClusterSpheres& spheres, const TriangleCluster& cluster, int width,
                   int height) const;
 };
@@ -334,7 +334,7 @@ struct BinContext {
     size_t n = 0;     // words listed
     uint64_t survivors = 0;
     const Rasterizer::CoarseDepth* coarse = nullptr;  // set: drop what lies behind it
-    uint64_t occluded = 0;
+    uint64_t occluded = 0, occludedWhole = 0;
 
     // Room for `more` words after the n listed.
     void reserve(size_t more) {

@@ -473,6 +473,7 @@ RasterStats Rasterizer::run(std::span<const DrawCall> draws, int width, int heig
         total.trianglesSetUp += c.stats.trianglesSetUp;
         total.trianglesClusterCulled += c.stats.trianglesClusterCulled;
         total.trianglesOccluded += c.stats.trianglesOccluded;
+        total.trianglesOccludedWhole += c.stats.trianglesOccludedWhole;
     }
     return total;
 }

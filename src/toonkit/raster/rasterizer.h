@@ -123,6 +123,7 @@ struct RasterStats {
     uint64_t trianglesSetUp = 0;          // after culling and clipping (clipped pieces counted)
     uint64_t trianglesClusterCulled = 0;  // of trianglesIn, skipped with their whole cluster
     uint64_t trianglesOccluded = 0;  // of trianglesIn, behind the tiles' depth (occludedByOthers)
+    uint64_t trianglesOccludedWhole = 0;  // of trianglesOccluded, dropped with their whole run
     uint64_t fragmentsTested = 0;
     uint64_t fragmentsWritten = 0;
     double projectMs = 0, binMs = 0, rasterMs = 0;  // wall time of the three phases

@@ -214,6 +214,9 @@ std::vector<TriangleCluster> buildTriangleClusters(std::span<const glm::vec3> po
                 radius = std::max(radius,
                                   glm::length(glm::dvec3(positions[indices[t * 3 + i]]) - center));
         c.center = glm::vec3(center);
+        // Rounded outwards to float.
+        c.boxMin = glm::vec3(lo - glm::abs(lo) * 1e-6 - 1e-30);
+        c.boxMax = glm::vec3(hi + glm::abs(hi) * 1e-6 + 1e-30);
         // The float centre moved from the exact one: the radius covers that too.
         c.radius =
             static_cast<float>((radius + glm::length(glm::dvec3(c.center) - center)) * kUp + 1e-30);

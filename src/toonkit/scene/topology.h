@@ -50,6 +50,9 @@ struct TriangleCluster {
           sinSpread = 1;      // every unit face normal within this cone; cosSpread <= 0: no cone
     float minDoubleArea = 0;  // the smallest |(p1 - p0) × (p2 - p0)|: 0 when one is degenerate
     float maxEdge = 0;        // the longest edge
+    // Every vertex of the run within [boxMin, boxMax] (a run along a UV sphere's ring is far
+    // thinner than its sphere).
+    glm::vec3 boxMin{0}, boxMax{0};
 };
 std::vector<TriangleCluster> buildTriangleClusters(std::span<const glm::vec3> positions,
                                                    std::span<const uint32_t> indices);
