@@ -502,3 +502,43 @@ TEST(TextureRender, FlatLitQuadMatchesTheModelComputedDirectly) {
         EXPECT_EQ(off, 0) << "wrap " << toString(wrap);
     }
 }
+
+// A cache kept across frames decodes an image once, again when its file changes, and drops
+// what a frame did not ask for; an embedded image is known by its bytes, not its index.
+TEST(TextureCacheAcrossFrames, DecodesOnceAgainOnChangeAndDropsWhatIsNotAsked) {
+    TempDir dir;
+    writeImage(dir / "c.png", checker(4, 4));
+    Scene scene;
+    TextureRef file;
+    file.path = dir / "c.png";
+    file.referencedBy = "test";
+    TextureCache cache;
+    EXPECT_EQ(cache.get(file, scene).width, 4);
+    cache.endFrame();
+    EXPECT_EQ(cache.get(file, scene).width, 4);
+    cache.endFrame();
+    EXPECT_EQ(cache.decodes(), 1u);
+    writeImage(dir / "c.png", checker(8, 2));  // another size: another file
+    EXPECT_EQ(cache.get(file, scene).width, 8);
+    EXPECT_EQ(cache.decodes(), 2u);
+    cache.endFrame();
+    cache.endFrame();  // a frame without it
+    EXPECT_EQ(cache.get(file, scene).width, 8);
+    EXPECT_EQ(cache.decodes(), 3u);
+
+    SceneImage image;
+    image.name = "image 0";
+    image.mimeType = "image/png";
+    image.bytes = readTextFile(dir / "c.png");
+    scene.images = {image};
+    TextureRef embedded;
+    embedded.gltfImage = 0;
+    embedded.referencedBy = "test";
+    EXPECT_EQ(cache.get(embedded, scene).width, 8);
+    EXPECT_EQ(cache.get(embedded, scene).width, 8);
+    EXPECT_EQ(cache.decodes(), 4u);
+    writeImage(dir / "d.png", checker(4, 4));
+    scene.images[0].bytes = readTextFile(dir / "d.png");
+    EXPECT_EQ(cache.get(embedded, scene).width, 4) << "same index, other bytes";
+    EXPECT_EQ(cache.decodes(), 5u);
+}

@@ -5,7 +5,10 @@
 #endif
 
 #include <algorithm>
+#include <cmath>
 #include <cstring>
+#include <filesystem>
+#include <string_view>
 
 #include "toonkit/image/image.h"
 #include "toonkit/util/error.h"
@@ -65,28 +68,74 @@ Texture decodeTexture(const std::string& bytes, const std::string& mimeType,
     }
 }
 
+namespace {
+
+// A file's size and time of change, or zeros when it cannot be read (decoding then says why).
+std::pair<uintmax_t, int64_t> fileStamp(const std::string& path) {
+    std::error_code e1, e2;
+    const uintmax_t size = std::filesystem::file_size(path, e1);
+    const auto time = std::filesystem::last_write_time(path, e2);
+    if (e1 || e2) return {0, 0};
+    return {size, static_cast<int64_t>(time.time_since_epoch().count())};
+}
+
+}  // namespace
+
 const Texture& TextureCache::get(const TextureRef& ref, const Scene& scene) {
     const bool embedded = ref.path.empty();
-    const std::string key = embedded ? "#gltf image " + std::to_string(ref.gltfImage) : ref.path;
+    const SceneImage* image = nullptr;
+    std::string key;
+    std::pair<uintmax_t, int64_t> stamp{0, 0};
+    if (embedded) {
+        if (ref.gltfImage < 0 || ref.gltfImage >= static_cast<int>(scene.images.size()))
+            throw Error("no image " + std::to_string(ref.gltfImage) + " in " + scene.path +
+                        " (the texture of " + ref.referencedBy + ")");
+        image = &scene.images[ref.gltfImage];
+        key = "#" + image->mimeType + " " + std::to_string(image->bytes.size()) + " " +
+              std::to_string(std::hash<std::string_view>{}(image->bytes));
+    } else {
+        key = ref.path;
+        stamp = fileStamp(ref.path);
+    }
     auto it = textures_.find(key);
-    if (it != textures_.end()) return *it->second;
+    if (it != textures_.end()) {
+        Entry& e = it->second;
+        const bool same =
+            embedded ? e.bytes == image->bytes
+                     : stamp.first != 0 && e.fileSize == stamp.first && e.fileTime == stamp.second;
+        if (same) {
+            e.used = true;
+            return *e.texture;
+        }
+        textures_.erase(it);
+    }
     auto texture = std::make_unique<Texture>();
     try {
         if (!embedded) {
             *texture = decodeTexture(ref.path);
         } else {
-            if (ref.gltfImage < 0 || ref.gltfImage >= static_cast<int>(scene.images.size()))
-                throw Error("no image " + std::to_string(ref.gltfImage) + " in " + scene.path);
-            const SceneImage& image = scene.images[ref.gltfImage];
-            if (image.bytes.empty()) throw Error(scene.path + ": " + image.name + " has no data");
-            *texture = decodeTexture(image.bytes, image.mimeType, scene.path + ": " + image.name);
+            if (image->bytes.empty()) throw Error(scene.path + ": " + image->name + " has no data");
+            *texture =
+                decodeTexture(image->bytes, image->mimeType, scene.path + ": " + image->name);
         }
     } catch (const Error& e) {
         throw Error(std::string(e.what()) + " (the texture of " + ref.referencedBy + ")");
     }
+    ++decodes_;
     if (texture->width <= 0 || texture->height <= 0)
-        throw Error(key + ": the texture has no texels (the texture of " + ref.referencedBy + ")");
-    return *textures_.emplace(key, std::move(texture)).first->second;
+        throw Error((embedded ? scene.path + ": " + image->name : ref.path) +
+                    ": the texture has no texels (the texture of " + ref.referencedBy + ")");
+    Entry entry;
+    entry.texture = std::move(texture);
+    if (embedded) entry.bytes = image->bytes;
+    entry.fileSize = stamp.first;
+    entry.fileTime = stamp.second;
+    return *textures_.insert_or_assign(key, std::move(entry)).first->second.texture;
+}
+
+void TextureCache::endFrame() {
+    std::erase_if(textures_, [](const auto& kv) { return !kv.second.used; });
+    for (auto& [key, e] : textures_) e.used = false;
 }
 
 namespace {
@@ -143,6 +192,72 @@ inline void mixTexels8(const uint8_t* p00, const uint8_t* p10, const uint8_t* p0
 
 }  // namespace
 
+namespace {
+
+// wrapTexel() of texels i and i + 1 for `count` points, without a division where it can: the
+// common wraps branch-free (a double holds every quotient exactly), the mirrored one as is.
+void wrapPairs(const int* i, int count, int n, TextureWrap w, int* lo, int* hi) {
+    switch (w) {
+        case TextureWrap::ClampToEdge:
+            for (int k = 0; k < count; ++k) {
+                lo[k] = std::clamp(i[k], 0, n - 1);
+                hi[k] = std::clamp(i[k] + 1, 0, n - 1);
+            }
+            return;
+        case TextureWrap::Repeat: {
+            const double dn = n;
+            for (int k = 0; k < count; ++k) {
+                int m = i[k] - n * static_cast<int>(std::floor(i[k] / dn));
+                m = m < 0 ? m + n : (m >= n ? m - n : m);
+                lo[k] = m;
+                hi[k] = m + 1 == n ? 0 : m + 1;
+            }
+            return;
+        }
+        case TextureWrap::MirroredRepeat:
+            break;
+    }
+    for (int k = 0; k < count; ++k) {
+        lo[k] = wrapTexel(i[k], n, w);
+        hi[k] = wrapTexel(i[k] + 1, n, w);
+    }
+}
+
+#if defined(__AVX2__)
+// mixTexels8() for eight points at once: the same float operations lane by lane.
+void mixTexels8x8(const uint8_t* bytes, int width, const int* i0, const int* i1, const int* j0,
+                  const int* j1, const float* ax, const float* ay, float* r, float* g, float* b) {
+    const __m256i W = _mm256_set1_epi32(width);
+    const __m256i x0 = _mm256_loadu_si256(reinterpret_cast<const __m256i*>(i0)),
+                  x1 = _mm256_loadu_si256(reinterpret_cast<const __m256i*>(i1));
+    const __m256i row0 = _mm256_mullo_epi32(
+                      _mm256_loadu_si256(reinterpret_cast<const __m256i*>(j0)), W),
+                  row1 = _mm256_mullo_epi32(
+                      _mm256_loadu_si256(reinterpret_cast<const __m256i*>(j1)), W);
+    const int* base = reinterpret_cast<const int*>(bytes);
+    const __m256i t00 = _mm256_i32gather_epi32(base, _mm256_add_epi32(row0, x0), 4),
+                  t10 = _mm256_i32gather_epi32(base, _mm256_add_epi32(row0, x1), 4),
+                  t01 = _mm256_i32gather_epi32(base, _mm256_add_epi32(row1, x0), 4),
+                  t11 = _mm256_i32gather_epi32(base, _mm256_add_epi32(row1, x1), 4);
+    const __m256 wx = _mm256_loadu_ps(ax), wy = _mm256_loadu_ps(ay);
+    const __m256 scale = _mm256_set1_ps(1.0f / 255.0f);
+    const __m256i mask = _mm256_set1_epi32(0xff);
+    float* out[3] = {r, g, b};
+    for (int c = 0; c < 3; ++c) {
+        auto channel = [&](__m256i t) {
+            const __m256i q = _mm256_and_si256(_mm256_srli_epi32(t, 8 * c), mask);
+            return _mm256_mul_ps(_mm256_cvtepi32_ps(q), scale);
+        };
+        const __m256 p00 = channel(t00), p10 = channel(t10), p01 = channel(t01), p11 = channel(t11);
+        const __m256 top = _mm256_add_ps(p00, _mm256_mul_ps(_mm256_sub_ps(p10, p00), wx));
+        const __m256 bottom = _mm256_add_ps(p01, _mm256_mul_ps(_mm256_sub_ps(p11, p01), wx));
+        _mm256_storeu_ps(out[c], _mm256_add_ps(top, _mm256_mul_ps(_mm256_sub_ps(bottom, top), wy)));
+    }
+}
+#endif
+
+}  // namespace
+
 void sampleTextureBatch(const Texture& t, TextureWrap wrapS, TextureWrap wrapT, int count,
                         const float* __restrict u, const float* __restrict v, float* __restrict r,
                         float* __restrict g, float* __restrict b) {
@@ -165,28 +280,30 @@ void sampleTextureBatch(const Texture& t, TextureWrap wrapS, TextureWrap wrapT, 
             x0[i] = static_cast<int>(fx);
             y0[i] = static_cast<int>(fy);
         }
-        // Phase 2, per point: the four texels, wrapped only when a neighbour falls outside
-        // the image, mixed as sampleTexture() does, a channel per SSE lane (r, g, b and a
-        // fourth lane that is not kept).
-        for (int i = 0; i < n; ++i) {
-            int i0 = x0[i], i1 = x0[i] + 1, j0 = y0[i], j1 = y0[i] + 1;
-            if (static_cast<unsigned>(i0) >= static_cast<unsigned>(t.width - 1)) {
-                i0 = wrapTexel(x0[i], t.width, wrapS);
-                i1 = wrapTexel(x0[i] + 1, t.width, wrapS);
-            }
-            if (static_cast<unsigned>(j0) >= static_cast<unsigned>(t.height - 1)) {
-                j0 = wrapTexel(y0[i], t.height, wrapT);
-                j1 = wrapTexel(y0[i] + 1, t.height, wrapT);
-            }
+        // Phase 2: the four texels' columns and rows, wrapped.
+        int i0[kChunk], i1[kChunk], j0[kChunk], j1[kChunk];
+        wrapPairs(x0, n, t.width, wrapS, i0, i1);
+        wrapPairs(y0, n, t.height, wrapT, j0, j1);
+        // Phase 3: the texels mixed as sampleTexture() does (eight points at a time from
+        // 8-bit texels where AVX2 is built in, else a channel per SSE lane).
+        int i = 0;
+#if defined(__AVX2__)
+        if (bytes)
+            for (; i + 8 <= n; i += 8)
+                mixTexels8x8(bytes, t.width, i0 + i, i1 + i, j0 + i, j1 + i, ax + i, ay + i,
+                             r + first + i, g + first + i, b + first + i);
+#endif
+        for (; i < n; ++i) {
             if (bytes)
-                mixTexels8(bytes + (static_cast<size_t>(j0) * t.width + i0) * 4,
-                           bytes + (static_cast<size_t>(j0) * t.width + i1) * 4,
-                           bytes + (static_cast<size_t>(j1) * t.width + i0) * 4,
-                           bytes + (static_cast<size_t>(j1) * t.width + i1) * 4, ax[i], ay[i],
+                mixTexels8(bytes + (static_cast<size_t>(j0[i]) * t.width + i0[i]) * 4,
+                           bytes + (static_cast<size_t>(j0[i]) * t.width + i1[i]) * 4,
+                           bytes + (static_cast<size_t>(j1[i]) * t.width + i0[i]) * 4,
+                           bytes + (static_cast<size_t>(j1[i]) * t.width + i1[i]) * 4, ax[i], ay[i],
                            r[first + i], g[first + i], b[first + i]);
             else
-                mixTexels(t.at(i0, j0), t.at(i1, j0), t.at(i0, j1), t.at(i1, j1), ax[i], ay[i],
-                          last, r[first + i], g[first + i], b[first + i]);
+                mixTexels(t.at(i0[i], j0[i]), t.at(i1[i], j0[i]), t.at(i0[i], j1[i]),
+                          t.at(i1[i], j1[i]), ax[i], ay[i], last, r[first + i], g[first + i],
+                          b[first + i]);
         }
     }
 }

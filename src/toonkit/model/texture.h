@@ -78,14 +78,28 @@ inline glm::vec3 sampleTexture(const Texture& t, TextureWrap wrapS, TextureWrap 
 void sampleTextureBatch(const Texture& t, TextureWrap wrapS, TextureWrap wrapT, int count,
                         const float* u, const float* v, float* r, float* g, float* b);
 
-// Decodes each image once (keyed by file path, or by glTF image index for embedded ones).
-// A missing or unreadable image is an error naming the file and who referenced it.
+// Decodes each image once, and keeps it for as long as frames ask for it: a renderer that
+// draws several frames (validate, --time sequences, benchmarks) decodes each image once. A
+// file is known by its path and is decoded again when its size or time of change differ; an
+// embedded image by its bytes (compared whole on a match of MIME type, size and hash). A
+// missing or unreadable image is an error naming the file and who referenced it.
 class TextureCache {
   public:
     const Texture& get(const TextureRef& ref, const Scene& scene);
+    // Ends a frame: the images it did not ask for are dropped.
+    void endFrame();
+    size_t decodes() const { return decodes_; }  // images decoded so far
 
   private:
-    std::map<std::string, std::unique_ptr<Texture>> textures_;
+    struct Entry {
+        std::unique_ptr<Texture> texture;
+        std::string bytes;       // an embedded image's
+        uintmax_t fileSize = 0;  // a file's, when decoded
+        int64_t fileTime = 0;
+        bool used = true;
+    };
+    std::map<std::string, Entry> textures_;
+    size_t decodes_ = 0;
 };
 
 // The uv set a textured mesh samples: its TEXCOORD_n, or (0, 0) per vertex where the mesh

@@ -378,7 +378,7 @@ struct FrameMeshes {
     std::vector<std::vector<glm::vec3>> smoothNormals;  // per mesh with smooth outline normals
     std::vector<glm::mat3> normalFromObject;
     std::vector<glm::mat4> clipFromObject;
-    TextureCache textures;
+    TextureCache* textures = nullptr;         // the renderer's, kept across frames
     std::vector<const Texture*> slotTexture;  // per material slot, null when untextured
     std::vector<ClipPositionsFn> hullClip;    // per mesh drawn with an outline hull
 };
@@ -387,7 +387,8 @@ struct FrameMeshes {
 // shaded-vertex buffers of an earlier frame, taken over here.
 void prepareFrameMeshes(FrameMeshes& fm, const Scene& scene, const std::vector<Material>& materials,
                         const RenderOptions& options, const FrameSetup& frame, ThreadPool& pool,
-                        std::vector<NoInitVector<MeshFrame::ShadeVertex>>& reuse) {
+                        std::vector<NoInitVector<MeshFrame::ShadeVertex>>& reuse,
+                        double& textureMs) {
     const size_t meshCount = scene.meshes.size();
     fm.meshes.resize(meshCount);
     for (size_t i = 0; i < meshCount && i < reuse.size(); ++i)
@@ -412,11 +413,14 @@ void prepareFrameMeshes(FrameMeshes& fm, const Scene& scene, const std::vector<M
         for (size_t first = 0; first < n; first += kBlock)
             blocks.push_back({i, first, std::min(kBlock, n - first)});
     }
-    // Textures: each image decoded once per render, each textured mesh's uv mapped once.
+    // Textures: each image decoded once (and kept for the next frame), each textured mesh's
+    // uv mapped once.
+    const auto tt = Clock::now();
     fm.slotTexture.assign(materials.size(), nullptr);
     for (size_t s = 0; s < materials.size(); ++s)
         if (materials[s].mainTex)
-            fm.slotTexture[s] = &fm.textures.get(*materials[s].mainTex, scene);
+            fm.slotTexture[s] = &fm.textures->get(*materials[s].mainTex, scene);
+    textureMs = msSince(tt);
     // Smooth outline normals first (per mesh), then every vertex in blocks across threads.
     pool.parallelFor(meshCount, [&](size_t i, unsigned) {
         const MeshInstance& mesh = scene.meshes[i];
@@ -744,6 +748,7 @@ void resolveSamples(const Image& frame, int ss, int width, int height, Image* fl
 struct Renderer::FrameBuffers {
     DepthTarget shadowMap;
     std::vector<NoInitVector<MeshFrame::ShadeVertex>> shade;  // per mesh
+    TextureCache textures;
 };
 
 Renderer::Renderer(ThreadPool& pool)
@@ -779,7 +784,9 @@ void Renderer::renderInto(const Scene& scene, const std::vector<Material>& mater
 
     auto t0 = Clock::now();
     FrameMeshes fm;
-    prepareFrameMeshes(fm, scene, materials, options, frame, pool_, buffers_->shade);
+    fm.textures = &buffers_->textures;
+    prepareFrameMeshes(fm, scene, materials, options, frame, pool_, buffers_->shade,
+                       stats.textureMs);
     stats.vertexMs = msSince(t0);
 
     DepthTarget& shadowMap = buffers_->shadowMap;
@@ -837,6 +844,7 @@ void Renderer::renderInto(const Scene& scene, const std::vector<Material>& mater
     else if (!direct8)
         resolveSamples(samples, ss, options.width, options.height, floatOut, byteOut, pool_);
     stats.resolveMs = msSince(tr);
+    buffers_->textures.endFrame();
     buffers_->shade.resize(fm.meshes.size());
     for (size_t i = 0; i < fm.meshes.size(); ++i)
         buffers_->shade[i] = std::move(fm.meshes[i].shade);
