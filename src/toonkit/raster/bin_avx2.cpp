@@ -222,18 +222,15 @@ inline void scanCandidates(const BinContext& ctx, size_t t, const Lanes& v, cons
 
 // Lane l's covered candidates, as fragment words and their depths, under its band.
 inline void emitLane(BinContext& ctx, const Candidates& cand, int l) {
-    uint32_t* out = ctx.scratch.words.data() + ctx.n;
-    uint32_t* outBands = ctx.scratch.wordBands.data() + ctx.n;
-    const uint32_t bandPair = static_cast<uint32_t>(cand.bandOf[l]) * 0x10001u;
+    const int band = cand.bandOf[l];
+    uint32_t* out = ctx.room(band, 2 * kCandidates);
     size_t m = 0;
     for (int k = 0; k < cand.count; ++k) {
         out[m] = cand.words[k][l];
         out[m + 1] = cand.depths[k][l];
-        outBands[m] = outBands[m + 1] = bandPair;
         m += 2 * cand.inBits[k][l];
     }
-    ctx.n += m;
-    ctx.count[cand.bandOf[l]] += static_cast<uint32_t>(m);
+    ctx.count[band] += static_cast<uint32_t>(m);
 }
 
 // The fast lanes ctx.coarse hides leave the fast path for nothing (binInside()'s test).
@@ -275,7 +272,6 @@ void binEight(BinContext& ctx, size_t t) {
     Candidates cand;
     scanCandidates(ctx, t, v, c, e, cand);
     ctx.survivors += static_cast<unsigned>(__builtin_popcount(c.fastBits));
-    ctx.reserve(16 * kCandidates);
     if (c.otherBits == 0) {
         // Without a branch per lane: which lanes list fragments is a coin toss too.
         for (int l = 0; l < 8; ++l) emitLane(ctx, cand, l);
@@ -284,7 +280,6 @@ void binEight(BinContext& ctx, size_t t) {
     for (int l = 0; l < 8; ++l) {
         if (c.otherBits & (1 << l)) {
             binTriangle(ctx, t + l);
-            ctx.reserve(16 * kCandidates);
         } else {
             emitLane(ctx, cand, l);
         }

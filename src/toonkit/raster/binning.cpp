@@ -58,14 +58,11 @@ void listFragments(BinContext& ctx, uint32_t tri, int32_t X[3], int32_t Y[3], fl
     const SetupTriangle st = setUp(X, Y, Z, area, px, 0);
     int32_t row[3], stepX[3], stepY[3];
     edgeFunctions(st, px.x0, px.y0, row, stepX, stepY);
-    ctx.reserve(8);
-    uint32_t* out = ctx.scratch.words.data() + ctx.n;
-    uint32_t* outBands = ctx.scratch.wordBands.data() + ctx.n;
+    uint32_t* out = ctx.room(band, 8);
     const int width = ctx.width;
     const uint32_t word =
         kFragment | tri << kFragmentPixelBits |
         static_cast<uint32_t>((px.y0 & (Rasterizer::kBandHeight - 1)) * width + px.x0);
-    const uint32_t bandPair = static_cast<uint32_t>(band) * 0x10001u;
     const int lastX = px.x1 - px.x0, lastY = px.y1 - px.y0;
     size_t m = 0;
     for (int dy = 0; dy < 2; ++dy)
@@ -78,10 +75,8 @@ void listFragments(BinContext& ctx, uint32_t tri, int32_t X[3], int32_t Y[3], fl
                 st.z0 + static_cast<float>(e2) * st.dz1 + static_cast<float>(e0) * st.dz2;
             out[m] = word + static_cast<uint32_t>(dy * width + dx);
             out[m + 1] = std::bit_cast<uint32_t>(z);
-            outBands[m] = outBands[m + 1] = bandPair;
             m += inside ? 2 : 0;
         }
-    ctx.n += m;
     ctx.count[band] += static_cast<uint32_t>(m);
 }
 
@@ -198,19 +193,15 @@ uint64_t binRuns(BinContext& ctx) {
     return clusterCulled;
 }
 
-// The listed words, grouped by band into chunk.binned (a word under each band it touches).
-void scatterToBands(const BinContext& ctx) {
+// The listed words, band after band, into chunk.binned.
+void gatherBands(const BinContext& ctx) {
     Rasterizer::Chunk& chunk = ctx.chunk;
     const int bands = ctx.bands;
     for (int b = 0; b < bands; ++b) chunk.binOffsets[b + 1] += chunk.binOffsets[b];
     chunk.binned.resize(chunk.binOffsets[bands]);
-    std::vector<uint32_t>& next = ctx.scratch.cursor;
-    next.assign(chunk.binOffsets.begin(), chunk.binOffsets.end() - 1);
-    for (size_t i = 0; i < ctx.n; ++i) {
-        const uint32_t range = ctx.scratch.wordBands[i];
-        for (uint32_t b = range & 0xffff; b <= range >> 16; ++b)
-            chunk.binned[next[b]++] = ctx.scratch.words[i];
-    }
+    for (int b = 0; b < bands; ++b)
+        std::copy_n(ctx.scratch.bandWords[b].data(), chunk.binOffsets[b + 1] - chunk.binOffsets[b],
+                    chunk.binned.data() + chunk.binOffsets[b]);
 }
 
 }  // namespace
@@ -290,6 +281,7 @@ void binChunk(Rasterizer::Chunk& chunk, Rasterizer::BinScratch& scratch, int wid
               int bands, const Rasterizer::CoarseDepth* coarse) {
     chunk.clipped.clear();
     chunk.binOffsets.assign(static_cast<size_t>(bands) + 1, 0);
+    if (scratch.bandWords.size() < static_cast<size_t>(bands)) scratch.bandWords.resize(bands);
     const bool fragments =
         static_cast<size_t>(Rasterizer::kBandHeight) * width <= size_t(1) << kFragmentPixelBits;
     BinContext ctx{*chunk.draw, chunk.screen, chunk,
@@ -297,7 +289,7 @@ void binChunk(Rasterizer::Chunk& chunk, Rasterizer::BinScratch& scratch, int wid
                    bands,       fragments,    chunk.binOffsets.data() + 1};
     ctx.coarse = coarse;
     const uint64_t clusterCulled = binRuns(ctx);
-    scatterToBands(ctx);
+    gatherBands(ctx);
     chunk.stats.trianglesIn = chunk.triangleCount;
     chunk.stats.trianglesSetUp = ctx.survivors;
     chunk.stats.trianglesClusterCulled = clusterCulled;

@@ -151,9 +151,7 @@ struct Rasterizer::ClusterCuller {
 
 // What binChunk() needs only while it runs: one per thread, so it stays small and in cache.
 struct Rasterizer::BinScratch {
-    NoInitVector<uint32_t> words;      // references in order
-    NoInitVector<uint32_t> wordBands;  // first | last << 16, the bands of each word
-    std::vector<uint32_t> cursor;      // per band, the next free slot in binned
+    std::vector<NoInitVector<uint32_t>> bandWords;  // per band, its words in order
 };
 
 struct Rasterizer::Chunk {
@@ -321,8 +319,8 @@ constexpr size_t kPrefetchAhead = 48;  // triangles: the vertex loads are the bi
 // kEightSide pixel centres (at 1080p most of a 1M-triangle sphere's are 3 × 3).
 constexpr int kEightSide = 3;
 
-// One chunk's binning in progress: the words listed so far, in order, each with the bands it
-// goes to (BinScratch::wordBands), and per band how many words it gets.
+// One chunk's binning in progress: per band, the words listed so far, in order
+// (BinScratch::bandWords), and how many.
 struct BinContext {
     const DrawCall& draw;
     const ScreenVertex* screen;
@@ -331,25 +329,23 @@ struct BinContext {
     int width, height, bands;
     bool fragments;   // a band's pixels fit kFragmentPixelBits: small triangles as fragments
     uint32_t* count;  // per band, the words it gets (chunk.binOffsets + 1)
-    size_t n = 0;     // words listed
     uint64_t survivors = 0;
     const Rasterizer::CoarseDepth* coarse = nullptr;  // set: drop what lies behind it
     uint64_t occluded = 0, occludedWhole = 0;
 
-    // Room for `more` words after the n listed.
-    void reserve(size_t more) {
-        if (scratch.words.size() < n + more) {
-            scratch.words.resize(2 * (n + more));
-            scratch.wordBands.resize(2 * (n + more));
-        }
+    // Where band b's next `more` words go (count[b] moves on as they are listed).
+    uint32_t* room(int b, size_t more) {
+        NoInitVector<uint32_t>& words = scratch.bandWords[b];
+        if (words.size() < count[b] + more) words.resize(2 * (count[b] + more));
+        return words.data() + count[b];
     }
     // Lists `ref` under every band px touches.
     void keep(uint32_t ref, const PixelBounds& px) {
         const int b0 = px.y0 >> kBandShift, b1 = px.y1 >> kBandShift;
-        reserve(1);
-        scratch.words[n] = ref;
-        scratch.wordBands[n++] = static_cast<uint32_t>(b0) | static_cast<uint32_t>(b1) << 16;
-        for (int b = b0; b <= b1; ++b) ++count[b];
+        for (int b = b0; b <= b1; ++b) {
+            *room(b, 1) = ref;
+            ++count[b];
+        }
     }
 };
 

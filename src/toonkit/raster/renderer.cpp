@@ -1,6 +1,7 @@
 #include "toonkit/raster/renderer.h"
 
 #include <algorithm>
+#include <bit>
 #include <chrono>
 #include <cmath>
 #include <cstddef>
@@ -326,10 +327,8 @@ struct ShadowLookup {
             depth[i] = cz * 0.5f + 0.5f - biasWorld / range;
             lit[i] = cosTheta <= 0 ? 0.0f : 1.0f;
         }
-        // The texel loads are cache misses, mostly: all of them started first, then read.
+        // Branch-free, so that the texel loads (cache misses, mostly) overlap.
         const float* shadowDepth = map->depth.data();
-        for (int i = 0; i < n; ++i)
-            __builtin_prefetch(&shadowDepth[texelIndex[i] < 0 ? 0 : texelIndex[i]]);
         for (int i = 0; i < n; ++i) {
             const int t = texelIndex[i];
             const float stored = shadowDepth[t < 0 ? 0 : t];
@@ -609,6 +608,23 @@ class PixelSink {
     Image* frame_;
 };
 
+// The first x from `from` on where ids[x] is not `id` (or `width`).
+inline int runEnd(const uint32_t* ids, int from, int width, uint32_t id) {
+    int x = from;
+#if defined(__AVX2__)
+    const __m256i v = _mm256_set1_epi32(static_cast<int>(id));
+    for (; x + 8 <= width; x += 8) {
+        const __m256i same =
+            _mm256_cmpeq_epi32(_mm256_loadu_si256(reinterpret_cast<const __m256i*>(ids + x)), v);
+        const unsigned other =
+            ~static_cast<unsigned>(_mm256_movemask_ps(_mm256_castsi256_ps(same))) & 0xffu;
+        if (other) return x + std::countr_zero(other);
+    }
+#endif
+    while (x < width && ids[x] == id) ++x;
+    return x;
+}
+
 // Shades the main pass's pixels row by row as the rasterizer completes each band: the
 // background, an outline hull's colour, or HBToon in batches of one material.
 struct MainPassShader {
@@ -663,7 +679,7 @@ struct MainPassShader {
             static_assert(ToonRowBatch::kLongRun == 4);
             if (x + 4 <= width &&
                 ((idRow[x + 1] == id) & (idRow[x + 2] == id) & (idRow[x + 3] == id)))
-                for (end = x + 4; end < width && idRow[end] == id;) ++end;
+                end = runEnd(idRow, x + 4, width, id);
             const int count = end - x;
             if (id == 0) {
                 sink.put(x, count, y, background);
