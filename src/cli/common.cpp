@@ -7,6 +7,7 @@
 
 #include "toonkit/scene/scene_checks.h"
 #include "toonkit/util/error.h"
+#include "toonkit/util/memory.h"
 
 namespace toonkit::cli {
 
@@ -89,6 +90,7 @@ LoadedScene loadSceneAndMaterials(const SceneOptions& o, const std::string& comm
     std::cerr << "toonkit " << command << ": light: " << out.scene.light.rule << "\n";
     std::cerr << "toonkit " << command << ": camera: " << out.scene.camera.rule << "\n";
     warnOrthographicAspect(out.scene.camera, o, command);
+    returnFreedMemory();  // the file's buffers, before the frames reuse what they free
     return out;
 }
 

@@ -37,6 +37,7 @@ endfunction()
 
 toonkit_layer(util
   SOURCES util/error.cpp util/fileutil.cpp util/text.cpp util/threadpool.cpp util/subprocess.cpp
+          util/memory.cpp
   LIBS Threads::Threads)
 toonkit_layer(material
   SOURCES material/material.cpp material/unity_mat.cpp material/json_material.cpp
