@@ -132,6 +132,7 @@ for b in raster["benchmarks"]:
 
 names = [("BM_Headline", "headline: 1M-triangle sphere + ground, shadow + outline + toon"),
          ("BM_HeadlineSeamed", "the same sphere seamed as exporters write it"),
+         ("BM_HeadlineTextured", "the headline with both materials textured (512² PNG)"),
          ("BM_NoShadowNoOutline", "the same without shadows and outline"),
          ("BM_Tiny20px", "the sphere 20 px across (sub-pixel triangles)"),
          ("BM_FullScreenFill", "full-screen toon fill"),
@@ -223,13 +224,22 @@ if pov and by_scene["seamed"]:
     t = median(by_scene["seamed"], "elapsed_s")
     r = pov[0]["whole_s"] / t
     ratios.append(("export pov + povray / toonkit render, whole process", f"{pov[0]['whole_s']:.1f} / {t:.2f} s", f"{r:.0f}×", "≥ 50×", r >= 50))
+# Issue 16's bound: the textured headline frame against the untextured one. The renderer
+# decodes the image in its first frame only; that frame is given too.
+tex, plain = agg.get("BM_HeadlineTextured/threads:2/real_time"), gb["welded"]
+tex_ratios = []
+if tex and plain:
+    t, u = tex["median"]["real_time"], plain["median"]["real_time"]
+    first = tex["median"].get("first_frame_texture_ms", 0.0)
+    tex_ratios.append(("textured / untextured headline frame (issue #16)", f"{t:.1f} / {u:.1f} ms (Google Benchmark)", f"{t/u:.2f}×", "≤ 1.3×", t / u <= 1.3))
+    tex_ratios.append(("the same, the first frame (decoding the image)", f"{t + first:.1f} / {u:.1f} ms", f"{(t + first)/u:.2f}×", "≤ 1.3×", (t + first) / u <= 1.3))
 if ratios:
     lines.append("")
     lines.append("Acceptance of the start-up and speed issue (#18), from this run:")
     lines.append("")
     lines.append("| ratio | measured | ratio | wanted | |")
     lines.append("| --- | --- | --- | --- | --- |")
-    for name, measured, value, wanted, ok in ratios:
+    for name, measured, value, wanted, ok in ratios + tex_ratios:
         lines.append(f"| {name} | {measured} | {value} | {wanted} | {'met' if ok else 'not met'} |")
 report = "\n".join(lines) + "\n"
 open(os.path.join(out, "report.md"), "w").write(report)
