@@ -33,7 +33,7 @@ constexpr uint32_t kNonFinite = 1u << 6;
 }  // namespace binning
 
 // A vertex as the setup sees it, computed once per vertex rather than once per triangle.
-struct Rasterizer::ScreenVertex {
+struct alignas(16) Rasterizer::ScreenVertex {
     int32_t x, y;   // raster position in 1/256 pixel (only when code == 0)
     float z;        // window depth (only when code == 0)
     uint32_t code;  // outcode against the clip planes, or kNonFinite

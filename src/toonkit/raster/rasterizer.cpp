@@ -10,6 +10,7 @@
 #include <stdexcept>
 
 #include "toonkit/raster/binning.h"
+#include "toonkit/util/stream_copy.h"
 #if defined(__AVX2__)
 #include <immintrin.h>
 #endif
@@ -118,8 +119,17 @@ void projectVertices(const DrawCall& draw, size_t first, size_t count, int width
             sz[i] = inside ? z * invW * 0.5f + 0.5f : 0.0f;
             code[i] = cc;
         }
+#if defined(__AVX2__)
+        // Past the cache (util/stream_copy.h); ScreenVertex is 16-byte aligned.
+        for (size_t i = 0; i < n; ++i)
+            _mm_stream_si128(reinterpret_cast<__m128i*>(&out[start + i]),
+                             _mm_setr_epi32(sx[i], sy[i], std::bit_cast<int32_t>(sz[i]),
+                                            static_cast<int32_t>(code[i])));
+#else
         for (size_t i = 0; i < n; ++i) out[start + i] = ScreenVertex{sx[i], sy[i], sz[i], code[i]};
+#endif
     }
+    streamFence();
 }
 
 // The depth test: LESS, or with ByIdTies (DrawCall::occludedByOthers) LESS or equal with a

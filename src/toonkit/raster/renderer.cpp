@@ -17,6 +17,7 @@
 #include "toonkit/model/hbtoon_batch.h"
 #include "toonkit/model/outline.h"
 #include "toonkit/model/texture.h"
+#include "toonkit/util/stream_copy.h"
 
 namespace toonkit {
 
@@ -91,10 +92,12 @@ void transformVertices(const glm::mat4& W, const glm::mat3& N, const glm::mat4& 
             res[7][i] = ok ? ny / len : 0.0f;
             res[8][i] = ok ? nz / len : 1.0f;
         }
-        float* o = &out[first].cx;
+        float packed[9 * kLanes];
         for (size_t i = 0; i < m; ++i)
-            for (int k = 0; k < 9; ++k) o[9 * i + k] = res[k][i];
+            for (int k = 0; k < 9; ++k) packed[9 * i + k] = res[k][i];
+        streamCopy(packed, 9 * m, &out[first].cx);
     }
+    streamFence();
 }
 
 // perspectiveBarycentrics() on plain floats, branch-free, so that the shading's loop over a

@@ -3,8 +3,8 @@
 #include <cstddef>
 
 // jemalloc's control interface, when the executable links jemalloc; null otherwise.
-extern "C" int mallctl(const char* name, void* oldp, size_t* oldlenp, void* newp,
-                       size_t newlen) __attribute__((weak));
+extern "C" int mallctl(const char* name, void* oldp, size_t* oldlenp, void* newp, size_t newlen)
+    __attribute__((weak));
 
 namespace toonkit {
 
