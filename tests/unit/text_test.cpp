@@ -3,7 +3,11 @@
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <nlohmann/json.hpp>
+#include <vector>
+
+#include "toonkit/util/stream_copy.h"
 
 using namespace toonkit;
 
@@ -104,4 +108,25 @@ TEST(Text, CouldBeFilePath) {
     EXPECT_TRUE(couldBeFilePath("dir/" + std::string(255, 'x')));
     EXPECT_FALSE(couldBeFilePath(std::string("a\0b", 3)));
     EXPECT_FALSE(couldBeFilePath(std::string(4096, 'x')));
+}
+
+// The streamed copy (util/stream_copy.h) copies exactly the words asked for, whatever the
+// alignment of either end and the count, and touches nothing past them.
+TEST(StreamCopy, CopiesExactlyTheWordsAtAnyAlignment) {
+    std::vector<uint32_t> in(200), out(220);
+    for (size_t i = 0; i < in.size(); ++i) in[i] = static_cast<uint32_t>(i * 2654435761u);
+    for (size_t from : {0, 1, 3, 7}) {
+        for (size_t to : {0, 1, 5, 8}) {
+            for (size_t n : {0, 1, 7, 8, 9, 31, 64, 150}) {
+                std::fill(out.begin(), out.end(), 0xdeadbeefu);
+                toonkit::streamCopy(in.data() + from, n, out.data() + to);
+                toonkit::streamFence();
+                for (size_t i = 0; i < out.size(); ++i) {
+                    const bool inside = i >= to && i < to + n;
+                    ASSERT_EQ(out[i], inside ? in[from + i - to] : 0xdeadbeefu)
+                        << "from " << from << ", to " << to << ", n " << n << ", word " << i;
+                }
+            }
+        }
+    }
 }
