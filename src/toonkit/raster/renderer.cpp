@@ -163,7 +163,8 @@ struct ToonRowBatch {
             __builtin_prefetch(reinterpret_cast<const char*>(v) + sizeof(*v) - 1);
         }
     }
-    // Pixels x0 … x0 + count - 1 of it, a long run (kLongRun <= count <= room()).
+    // Pixels x0 … x0 + count - 1 of it, a long run or the last piece of one split across
+    // batches (count <= room()).
     void addRun(int x0, int count, const MeshFrame& mf, const uint32_t* idx) {
         const int first = shade.count;
         runs[runCount++] = {
