@@ -71,11 +71,11 @@ Texture decodeTexture(const std::string& bytes, const std::string& mimeType,
 namespace {
 
 // A file's size and time of change, or zeros when it cannot be read (decoding then says why).
-std::pair<uintmax_t, int64_t> fileStamp(const std::string& path) {
+TextureCache::FileStamp fileStamp(const std::string& path) {
     std::error_code e1, e2;
     const uintmax_t size = std::filesystem::file_size(path, e1);
     const auto time = std::filesystem::last_write_time(path, e2);
-    if (e1 || e2) return {0, 0};
+    if (e1 || e2) return {};
     return {size, static_cast<int64_t>(time.time_since_epoch().count())};
 }
 
@@ -85,7 +85,7 @@ const Texture& TextureCache::get(const TextureRef& ref, const Scene& scene) {
     const bool embedded = ref.path.empty();
     const SceneImage* image = nullptr;
     std::string key;
-    std::pair<uintmax_t, int64_t> stamp{0, 0};
+    FileStamp stamp;
     if (embedded) {
         if (ref.gltfImage < 0 || ref.gltfImage >= static_cast<int>(scene.images.size()))
             throw Error("no image " + std::to_string(ref.gltfImage) + " in " + scene.path +
@@ -100,9 +100,7 @@ const Texture& TextureCache::get(const TextureRef& ref, const Scene& scene) {
     auto it = textures_.find(key);
     if (it != textures_.end()) {
         Entry& e = it->second;
-        const bool same =
-            embedded ? e.bytes == image->bytes
-                     : stamp.first != 0 && e.fileSize == stamp.first && e.fileTime == stamp.second;
+        const bool same = embedded ? e.bytes == image->bytes : stamp.size != 0 && e.file == stamp;
         if (same) {
             e.used = true;
             return *e.texture;
@@ -128,8 +126,7 @@ const Texture& TextureCache::get(const TextureRef& ref, const Scene& scene) {
     Entry entry;
     entry.texture = std::move(texture);
     if (embedded) entry.bytes = image->bytes;
-    entry.fileSize = stamp.first;
-    entry.fileTime = stamp.second;
+    entry.file = stamp;
     return *textures_.insert_or_assign(key, std::move(entry)).first->second.texture;
 }
 
@@ -194,8 +191,9 @@ inline void mixTexels8(const uint8_t* p00, const uint8_t* p10, const uint8_t* p0
 
 namespace {
 
-// wrapTexel() of texels i and i + 1 for `count` points, without a division where it can: the
-// common wraps branch-free (a double holds every quotient exactly), the mirrored one as is.
+// wrapTexel() of texels i and i + 1 for `count` points: the common wraps branch-free, Repeat
+// with a double division that vectorizes (a double holds every quotient exactly) instead of
+// an integer one per texel, the mirrored wrap as wrapTexel() does it.
 void wrapPairs(const int* i, int count, int n, TextureWrap w, int* lo, int* hi) {
     switch (w) {
         case TextureWrap::ClampToEdge:

@@ -90,12 +90,17 @@ class TextureCache {
     void endFrame();
     size_t decodes() const { return decodes_; }  // images decoded so far
 
+    struct FileStamp {
+        uintmax_t size = 0;  // 0: not read
+        int64_t time = 0;    // of the last change
+        bool operator==(const FileStamp&) const = default;
+    };
+
   private:
     struct Entry {
         std::unique_ptr<Texture> texture;
-        std::string bytes;       // an embedded image's
-        uintmax_t fileSize = 0;  // a file's, when decoded
-        int64_t fileTime = 0;
+        std::string bytes;  // an embedded image's
+        FileStamp file;     // a file's, when decoded
         bool used = true;
     };
     std::map<std::string, Entry> textures_;

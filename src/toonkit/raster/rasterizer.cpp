@@ -120,7 +120,9 @@ void projectVertices(const DrawCall& draw, size_t first, size_t count, int width
             code[i] = cc;
         }
 #if defined(__AVX2__)
-        // Past the cache (util/stream_copy.h); ScreenVertex is 16-byte aligned.
+        // Past the cache (as util/stream_copy.h does), one 16-byte store per vertex straight
+        // from the lanes: staging them for streamCopy() measured slower. ScreenVertex is
+        // 16-byte aligned.
         for (size_t i = 0; i < n; ++i)
             _mm_stream_si128(reinterpret_cast<__m128i*>(&out[start + i]),
                              _mm_setr_epi32(sx[i], sy[i], std::bit_cast<int32_t>(sz[i]),

@@ -215,51 +215,44 @@ struct ToonRowBatch {
             }
     }
 
-    // Pixels [i0, i1), none in a long run.
+    // Pixels [i0, i1), none in a long run: their vertices gathered first.
     void interpolateGathered(int i0, int i1, float ndcY, int width) {
         if (i0 == i1) return;
         gather(i0, i1);
-        const auto& cx = field[0];
-        const auto& cy = field[1];
-        const auto& cw = field[2];
+        interpolatePixels(i0, i1, ndcY, width,
+                          [this](int f, int k, int i) { return field[f][k][i]; });
+    }
+
+    // A long run: its triangle's vertex fields as they are, the same for every pixel.
+    void interpolateRun(const Run& run, float ndcY, int width) {
+        float v[9][3];
+        for (int k = 0; k < 3; ++k)
+            for (int f = 0; f < 9; ++f) v[f][k] = (&run.vertex[k]->cx)[f];
+        interpolatePixels(run.first, run.first + run.count, ndcY, width,
+                          [&v](int f, int k, int) { return v[f][k]; });
+    }
+
+    // Perspective-correct barycentrics and the interpolated position and normal of pixels
+    // [i0, i1), from vertex(f, k, i): field f (the ShadeVertex fields in order) of pixel i's
+    // vertex k.
+    template <typename VertexField>
+    void interpolatePixels(int i0, int i1, float ndcY, int width, const VertexField& vertex) {
         for (int i = i0; i < i1; ++i) {
             const float ndcX = 2.0f * (pixelX[i] + 0.5f) / width - 1.0f;
-            barycentricsLane(cx[0][i], cy[0][i], cw[0][i], cx[1][i], cy[1][i], cw[1][i], cx[2][i],
-                             cy[2][i], cw[2][i], ndcX, ndcY, b0[i], b1[i], b2[i]);
+            barycentricsLane(vertex(0, 0, i), vertex(1, 0, i), vertex(2, 0, i), vertex(0, 1, i),
+                             vertex(1, 1, i), vertex(2, 1, i), vertex(0, 2, i), vertex(1, 2, i),
+                             vertex(2, 2, i), ndcX, ndcY, b0[i], b1[i], b2[i]);
         }
         float* outP[3] = {shade.px, shade.py, shade.pz};
         float* outN[3] = {shade.nx, shade.ny, shade.nz};
         for (int a = 0; a < 3; ++a) {
             float* __restrict p = outP[a];
             float* __restrict q = outN[a];
-            const auto& vp = field[3 + a];
-            const auto& vn = field[6 + a];
             for (int i = i0; i < i1; ++i) {
-                p[i] = b0[i] * vp[0][i] + b1[i] * vp[1][i] + b2[i] * vp[2][i];
-                q[i] = b0[i] * vn[0][i] + b1[i] * vn[1][i] + b2[i] * vn[2][i];
-            }
-        }
-    }
-
-    // A long run: the same arithmetic on its triangle's vertex fields as they are.
-    void interpolateRun(const Run& run, float ndcY, int width) {
-        const MeshFrame::ShadeVertex &a = *run.vertex[0], &b = *run.vertex[1], &c = *run.vertex[2];
-        const int i0 = run.first, i1 = run.first + run.count;
-        for (int i = i0; i < i1; ++i) {
-            const float ndcX = 2.0f * (pixelX[i] + 0.5f) / width - 1.0f;
-            barycentricsLane(a.cx, a.cy, a.cw, b.cx, b.cy, b.cw, c.cx, c.cy, c.cw, ndcX, ndcY,
-                             b0[i], b1[i], b2[i]);
-        }
-        float* outP[3] = {shade.px, shade.py, shade.pz};
-        float* outN[3] = {shade.nx, shade.ny, shade.nz};
-        for (int k = 0; k < 3; ++k) {
-            float* __restrict p = outP[k];
-            float* __restrict q = outN[k];
-            const float pa = a.p[k], pb = b.p[k], pc = c.p[k];
-            const float na = a.n[k], nb = b.n[k], nc = c.n[k];
-            for (int i = i0; i < i1; ++i) {
-                p[i] = b0[i] * pa + b1[i] * pb + b2[i] * pc;
-                q[i] = b0[i] * na + b1[i] * nb + b2[i] * nc;
+                p[i] = b0[i] * vertex(3 + a, 0, i) + b1[i] * vertex(3 + a, 1, i) +
+                       b2[i] * vertex(3 + a, 2, i);
+                q[i] = b0[i] * vertex(6 + a, 0, i) + b1[i] * vertex(6 + a, 1, i) +
+                       b2[i] * vertex(6 + a, 2, i);
             }
         }
     }
@@ -381,17 +374,17 @@ struct FrameMeshes {
     std::vector<std::vector<glm::vec3>> smoothNormals;  // per mesh with smooth outline normals
     std::vector<glm::mat3> normalFromObject;
     std::vector<glm::mat4> clipFromObject;
-    TextureCache* textures = nullptr;         // the renderer's, kept across frames
     std::vector<const Texture*> slotTexture;  // per material slot, null when untextured
     std::vector<ClipPositionsFn> hullClip;    // per mesh drawn with an outline hull
 };
 
 // Filled in place: hullClip's functions keep spans of smoothNormals. `reuse` holds the
-// shaded-vertex buffers of an earlier frame, taken over here.
+// shaded-vertex buffers of an earlier frame, taken over here; `textures`, the renderer's
+// decoded images, kept across frames (the time spent getting them in textureMs).
 void prepareFrameMeshes(FrameMeshes& fm, const Scene& scene, const std::vector<Material>& materials,
                         const RenderOptions& options, const FrameSetup& frame, ThreadPool& pool,
                         std::vector<NoInitVector<MeshFrame::ShadeVertex>>& reuse,
-                        double& textureMs) {
+                        TextureCache& textures, double& textureMs) {
     const size_t meshCount = scene.meshes.size();
     fm.meshes.resize(meshCount);
     for (size_t i = 0; i < meshCount && i < reuse.size(); ++i)
@@ -421,8 +414,7 @@ void prepareFrameMeshes(FrameMeshes& fm, const Scene& scene, const std::vector<M
     const auto tt = Clock::now();
     fm.slotTexture.assign(materials.size(), nullptr);
     for (size_t s = 0; s < materials.size(); ++s)
-        if (materials[s].mainTex)
-            fm.slotTexture[s] = &fm.textures->get(*materials[s].mainTex, scene);
+        if (materials[s].mainTex) fm.slotTexture[s] = &textures.get(*materials[s].mainTex, scene);
     textureMs = msSince(tt);
     // Smooth outline normals first (per mesh), then every vertex in blocks across threads.
     pool.parallelFor(meshCount, [&](size_t i, unsigned) {
@@ -804,9 +796,8 @@ void Renderer::renderInto(const Scene& scene, const std::vector<Material>& mater
 
     auto t0 = Clock::now();
     FrameMeshes fm;
-    fm.textures = &buffers_->textures;
     prepareFrameMeshes(fm, scene, materials, options, frame, pool_, buffers_->shade,
-                       stats.textureMs);
+                       buffers_->textures, stats.textureMs);
     stats.vertexMs = msSince(t0);
 
     DepthTarget& shadowMap = buffers_->shadowMap;
