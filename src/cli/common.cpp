@@ -3,11 +3,13 @@
 #include <cmath>
 #include <cstdio>
 #include <iostream>
+#include <optional>
 #include <sstream>
 
 #include "toonkit/scene/scene_checks.h"
 #include "toonkit/util/error.h"
 #include "toonkit/util/memory.h"
+#include "toonkit/util/threadpool.h"
 
 namespace toonkit::cli {
 
@@ -71,7 +73,8 @@ void warnOrthographicAspect(const Camera& cam, const SceneOptions& o, const std:
 }
 }  // namespace
 
-LoadedScene loadSceneAndMaterials(const SceneOptions& o, const std::string& command) {
+LoadedScene loadSceneAndMaterials(const SceneOptions& o, const std::string& command,
+                                  ThreadPool* pool) {
     if (o.lightIntensity &&
         !(std::isfinite(*o.lightIntensity) && *o.lightIntensity >= 0 && *o.lightIntensity <= 1e6))
         usageError("--light-intensity must be a finite number between 0 and 1e6");
@@ -82,6 +85,8 @@ LoadedScene loadSceneAndMaterials(const SceneOptions& o, const std::string& comm
     lo.camera = o.camera;
     lo.animation = o.animation;
     lo.time = o.time;
+    std::optional<ThreadPool> ownPool;
+    lo.pool = pool ? pool : &ownPool.emplace();
     LoadedScene out;
     out.scene = loadGltfScene(o.scene, lo, diag);
     out.materials = bindMaterials(out.scene, parseMaterialBindings(o.materials), diag);

@@ -41,8 +41,10 @@ struct LoadedScene {
     Scene scene;
     std::vector<Material> materials;
 };
-// Loads the scene and binds the materials, printing warnings, notes and the light rule.
-LoadedScene loadSceneAndMaterials(const SceneOptions& o, const std::string& command);
+// Loads the scene and binds the materials, printing warnings, notes and the light rule. The
+// meshes' topology is worked out on `pool`'s threads (without one, on a pool of every core).
+LoadedScene loadSceneAndMaterials(const SceneOptions& o, const std::string& command,
+                                  ThreadPool* pool = nullptr);
 
 glm::vec3 parseBackground(const std::string& text);
 

@@ -10,6 +10,7 @@
 #include "toonkit/raster/rasterizer.h"
 #include "toonkit/scene/gltf_writer.h"
 #include "toonkit/scene/topology.h"
+#include "toonkit/util/threadpool.h"
 
 using namespace toonkit;
 
@@ -90,6 +91,26 @@ TEST(Topology, ClusterBoundsHoldEveryTriangle) {
                         {1, 0, 0}, {0, 0, 0}, {0, -1, 0}, {1, 0, 0}};
     folded.indices = {0, 2, 1, 3, 5, 4, 6, 8, 7};  // up, towards +z, towards -z: a half-space apart
     EXPECT_LE(buildTriangleClusters(folded.positions, folded.indices)[0].cosSpread, 0.0f);
+}
+
+TEST(Topology, LoadTimeTopologyOnThreadsIsTheSame) {
+    // Large enough for several blocks of each: 400 × 200 × 2 = 160,000 triangles.
+    MeshData sphere = makeUvSphere(1.0f, 400, 200);
+    ThreadPool pool(3);
+    EXPECT_TRUE(isClosedSurface(sphere.positions, sphere.indices, &pool));
+    const auto serial = buildTriangleClusters(sphere.positions, sphere.indices);
+    const auto threaded = buildTriangleClusters(sphere.positions, sphere.indices, &pool);
+    ASSERT_EQ(serial.size(), threaded.size());
+    EXPECT_EQ(std::memcmp(serial.data(), threaded.data(), serial.size() * sizeof(TriangleCluster)),
+              0);
+    // An open surface, and an index out of range in the last block, on threads as alone.
+    MeshData open = sphere;
+    open.indices.resize(open.indices.size() - 3);
+    EXPECT_FALSE(isClosedSurface(open.positions, open.indices, &pool));
+    MeshData broken = sphere;
+    broken.indices.back() = static_cast<uint32_t>(broken.positions.size());
+    EXPECT_FALSE(isClosedSurface(broken.positions, broken.indices, &pool));
+    EXPECT_FALSE(isClosedSurface(broken.positions, broken.indices));
 }
 
 TEST(Raster, ClusterCullingNeverChangesAPixel) {

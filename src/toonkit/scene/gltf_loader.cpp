@@ -343,7 +343,7 @@ class Loader {
             inst.materialSlot = static_cast<int>(scene.materialSlots.size());
             scene.materialSlots.push_back({slotName, baseColor, texture, alphaMode});
         }
-        inst.closed = isClosedSurface(inst.objectPositions, inst.indices);
+        inst.closed = isClosedSurface(inst.objectPositions, inst.indices, pool_);
         // HBToon culls back faces; on a closed surface they are hidden anyway, on an open one
         // (a plane, a cloth, a shell with holes) a glTF viewer shows them.
         if (!inst.closed && prim.material >= 0 && model_.materials[prim.material].doubleSided)
@@ -352,7 +352,7 @@ class Loader {
                 "open surfaces is not drawn",
                 "'" + objectName + "' (material '" + slotName + "')");
         if (!inst.closed) inst.shadowIndices = shadowIndices(inst.objectPositions, inst.indices);
-        inst.clusters = buildTriangleClusters(inst.objectPositions, inst.indices);
+        inst.clusters = buildTriangleClusters(inst.objectPositions, inst.indices, pool_);
         if (!inst.indices.empty())
             scene.meshes.push_back(std::move(inst));
         else
@@ -514,6 +514,7 @@ class Loader {
     std::vector<glm::dmat4> pendingWorld_;  // per scene.meshes entry, before the scene is rebased
     std::vector<glm::dmat4> nodeWorld_;     // every node's world matrix, for the joints of skins
     std::vector<std::pair<std::string, std::vector<std::string>>> dropped_;
+    ThreadPool* pool_ = nullptr;
     std::vector<std::string> posed_;
 
   private:
@@ -729,6 +730,7 @@ Scene loadGltfBytes(const std::string& bytesIn, std::string* releasableInput,
     scene.generator = model.asset.generator;
     scene.images = readImages(model, path, baseDir);
     Loader loader(model, path, diag);
+    loader.pool_ = options.pool;
     if (!model.skins.empty()) loader.nodeWorld_ = nodeWorldMatrices(model, path);
     std::vector<int> roots;
     int sceneIndex = model.defaultScene >= 0 ? model.defaultScene : 0;

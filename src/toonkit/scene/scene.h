@@ -115,6 +115,9 @@ struct SceneLoadOptions {
     // --animation NAME|INDEX and --time SECONDS (none: the pose the nodes store).
     std::string animation;
     std::optional<double> time;
+    // When given, what a mesh's topology costs at load (isClosedSurface(), the clusters) is
+    // spread over its threads.
+    ThreadPool* pool = nullptr;
 };
 
 // glTF 2.0 (.gltf with embedded or external buffers, .glb) through tinygltf.

@@ -6,6 +6,8 @@
 #include <limits>
 #include <vector>
 
+#include "toonkit/util/threadpool.h"
+
 namespace toonkit {
 
 namespace {
@@ -28,22 +30,55 @@ inline uint64_t edgeHash(uint64_t from, uint64_t to) {
     return mix(from * 0x9e3779b97f4a7c15ull + mix(to));
 }
 
+// fn(first, count) over [0, n) in blocks of `block`, across the pool's threads when there is
+// one and more than one block.
+template <typename Fn>
+void forBlocks(size_t n, size_t block, ThreadPool* pool, Fn&& fn) {
+    const size_t blocks = (n + block - 1) / block;
+    auto run = [&](size_t b, unsigned) { fn(b * block, std::min(block, n - b * block)); };
+    if (pool && blocks > 1)
+        pool->parallelFor(blocks, run);
+    else
+        for (size_t b = 0; b < blocks; ++b) run(b, 0);
+}
+
 }  // namespace
 
-bool isClosedSurface(std::span<const glm::vec3> positions, std::span<const uint32_t> indices) {
+bool isClosedSurface(std::span<const glm::vec3> positions, std::span<const uint32_t> indices,
+                     ThreadPool* pool) {
     if (indices.size() < 12) return false;  // fewer than 4 triangles close nothing
+    constexpr size_t kBlock = 1 << 16;
     std::vector<uint64_t> vertexHash(positions.size());
-    for (size_t v = 0; v < positions.size(); ++v) vertexHash[v] = positionHash(positions[v]);
-    uint64_t forward = 0, backward = 0;
-    for (size_t t = 0; t + 2 < indices.size(); t += 3) {
-        const uint32_t i[3] = {indices[t], indices[t + 1], indices[t + 2]};
-        if (i[0] >= positions.size() || i[1] >= positions.size() || i[2] >= positions.size())
-            return false;
-        for (int e = 0; e < 3; ++e) {
-            const uint64_t a = vertexHash[i[e]], b = vertexHash[i[(e + 1) % 3]];
-            forward += edgeHash(a, b);
-            backward += edgeHash(b, a);
+    forBlocks(positions.size(), kBlock, pool, [&](size_t first, size_t count) {
+        for (size_t v = first; v < first + count; ++v) vertexHash[v] = positionHash(positions[v]);
+    });
+    const size_t triangles = indices.size() / 3;
+    struct Sums {
+        uint64_t forward = 0, backward = 0;
+        bool outOfRange = false;
+    };
+    std::vector<Sums> sums((triangles + kBlock - 1) / kBlock);
+    forBlocks(triangles, kBlock, pool, [&](size_t first, size_t count) {
+        Sums s;
+        for (size_t t = first; t < first + count; ++t) {
+            const uint32_t i[3] = {indices[3 * t], indices[3 * t + 1], indices[3 * t + 2]};
+            if (i[0] >= positions.size() || i[1] >= positions.size() || i[2] >= positions.size()) {
+                s.outOfRange = true;
+                break;
+            }
+            for (int e = 0; e < 3; ++e) {
+                const uint64_t a = vertexHash[i[e]], b = vertexHash[i[(e + 1) % 3]];
+                s.forward += edgeHash(a, b);
+                s.backward += edgeHash(b, a);
+            }
         }
+        sums[first / kBlock] = s;
+    });
+    uint64_t forward = 0, backward = 0;
+    for (const Sums& s : sums) {
+        if (s.outOfRange) return false;
+        forward += s.forward;
+        backward += s.backward;
     }
     return forward == backward;
 }
@@ -171,12 +206,14 @@ std::vector<uint32_t> shadowIndices(std::span<const glm::vec3> positions,
     return out;
 }
 
-std::vector<TriangleCluster> buildTriangleClusters(std::span<const glm::vec3> positions,
-                                                   std::span<const uint32_t> indices) {
+namespace {
+
+// Clusters [firstCluster, firstCluster + count) of buildTriangleClusters().
+void buildClusters(std::span<const glm::vec3> positions, std::span<const uint32_t> indices,
+                   size_t firstCluster, size_t count, TriangleCluster* clusters) {
     const size_t triangles = indices.size() / 3;
-    std::vector<TriangleCluster> clusters((triangles + kClusterTriangles - 1) / kClusterTriangles);
     constexpr double kUp = 1 + 1e-5, kDown = 1 - 1e-5;
-    for (size_t k = 0; k < clusters.size(); ++k) {
+    for (size_t k = firstCluster; k < firstCluster + count; ++k) {
         const size_t first = k * kClusterTriangles,
                      last = std::min(triangles, first + kClusterTriangles);
         glm::dvec3 lo(std::numeric_limits<double>::max()), hi(-std::numeric_limits<double>::max());
@@ -239,6 +276,18 @@ std::vector<TriangleCluster> buildTriangleClusters(std::span<const glm::vec3> po
         c.sinSpread =
             static_cast<float>(std::min(1.0, std::sqrt(1 - cosSpread * cosSpread) * kUp + 1e-6));
     }
+}
+
+}  // namespace
+
+std::vector<TriangleCluster> buildTriangleClusters(std::span<const glm::vec3> positions,
+                                                   std::span<const uint32_t> indices,
+                                                   ThreadPool* pool) {
+    const size_t triangles = indices.size() / 3;
+    std::vector<TriangleCluster> clusters((triangles + kClusterTriangles - 1) / kClusterTriangles);
+    forBlocks(clusters.size(), 256, pool, [&](size_t first, size_t count) {
+        buildClusters(positions, indices, first, count, clusters.data());
+    });
     return clusters;
 }
 

@@ -8,6 +8,11 @@
 
 namespace toonkit {
 
+class ThreadPool;
+
+// With a `pool`, isClosedSurface() and buildTriangleClusters() spread their work over its
+// threads, with the same results (sums of integers and independent runs, in any order).
+
 // True when every edge has a twin running the other way between the same two positions
 // (vertices that share a position count as one, as across a UV seam): a closed,
 // consistently wound surface. Along any light ray such a surface is entered through a
@@ -15,7 +20,8 @@ namespace toonkit {
 // faces away from the light. O(n), no allocation: the directed edges and their reverses
 // are compared as multisets through a 64-bit hash sum, so a false "closed" needs a hash
 // collision (about 2^-64 for a mesh that is not).
-bool isClosedSurface(std::span<const glm::vec3> positions, std::span<const uint32_t> indices);
+bool isClosedSurface(std::span<const glm::vec3> positions, std::span<const uint32_t> indices,
+                     ThreadPool* pool = nullptr);
 
 // For a surface isClosedSurface() finds open: the directed edges (two vertex indices each, in
 // winding order) that touch a position the surface does not close around, when there are at
@@ -55,6 +61,7 @@ struct TriangleCluster {
     glm::vec3 boxMin{0}, boxMax{0};
 };
 std::vector<TriangleCluster> buildTriangleClusters(std::span<const glm::vec3> positions,
-                                                   std::span<const uint32_t> indices);
+                                                   std::span<const uint32_t> indices,
+                                                   ThreadPool* pool = nullptr);
 
 }  // namespace toonkit
