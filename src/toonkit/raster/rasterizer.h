@@ -164,9 +164,9 @@ class Rasterizer {
     RasterStats run(std::span<const DrawCall> draws, int width, int height, DepthTarget* target,
                     const BandSink* sink);
 
-    struct Scratch {
-        std::vector<float> depth;
-        std::vector<uint32_t> ids;
+    struct Scratch {  // filled band by band before it is read
+        NoInitVector<float> depth;
+        NoInitVector<uint32_t> ids;
     };
     void projectAll(std::span<const DrawCall> draws, int width, int height);
     std::pair<std::span<Chunk>, size_t> buildChunks(std::span<const DrawCall> draws, int width,
