@@ -114,11 +114,11 @@ Command addRenderCommand(CLI::App& root) {
                 validateRenderOptions(ro);
                 if (args->threads > 256) usageError("--threads must be at most 256");
 
+                ThreadPool pool(args->threads);
                 auto t0 = std::chrono::steady_clock::now();
-                LoadedScene loaded = loadSceneAndMaterials(args->scene, "render");
+                LoadedScene loaded = loadSceneAndMaterials(args->scene, "render", &pool);
                 double loadMs = msSince(t0);
 
-                ThreadPool pool(args->threads);
                 Renderer renderer(pool);
                 RenderStats rs;
                 const double rssBeforeMb = residentMb();
@@ -136,9 +136,9 @@ Command addRenderCommand(CLI::App& root) {
 
                 auto t2 = std::chrono::steady_clock::now();
                 if (png)
-                    writeImage(args->output, image8);
+                    writeImage(args->output, image8, &pool);
                 else
-                    writeImage(args->output, image);
+                    writeImage(args->output, image, &pool);
                 double writeMs = msSince(t2);
                 if (args->stats) {
                     StatsLine line{loadMs,

@@ -46,7 +46,7 @@ toonkit_layer(material
 toonkit_layer(image
   SOURCES image/image.cpp image/compare.cpp image/png_io.cpp image/oiio_module.cpp
   DEPENDS util
-  LIBS PNG::PNG ${CMAKE_DL_LIBS} nlohmann_json::nlohmann_json)
+  LIBS PNG::PNG ZLIB::ZLIB ${CMAKE_DL_LIBS} nlohmann_json::nlohmann_json)
 # OpenImageIO (~260 shared libraries on Debian 12, ~0.4 s of CPU to load) lives in a module that
 # toonkit dlopen()s for the first non-PNG image; it is built beside the executables.
 add_library(toonkit_oiio MODULE image/oiio_plugin.cpp)

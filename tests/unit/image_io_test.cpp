@@ -3,11 +3,14 @@
 
 #include <gtest/gtest.h>
 #include <png.h>
+#include <zlib.h>
 
 #include <cstdio>
 #include <cstring>
 #include <fstream>
 #include <iterator>
+#include <string>
+#include <utility>
 #include <vector>
 
 #include "test_paths.h"
@@ -129,6 +132,73 @@ TEST(ImageIo, PngFromLibpngIsTheFileOpenImageIoWrote) {
     expectSameBits(readImage(dir / "libpng.png"), readImageWithOiio(dir / "oiio.png"), "frame");
     Image back = readImage(dir / "libpng.png");
     EXPECT_EQ(back.at(48, 30)[1], float(quantize8(0.74f)) * (1.0f / 255.0f));
+}
+
+// A PNG file's chunks in order: type and data.
+std::vector<std::pair<std::string, std::vector<unsigned char>>> pngChunks(
+    const std::vector<unsigned char>& file) {
+    std::vector<std::pair<std::string, std::vector<unsigned char>>> chunks;
+    for (size_t at = 8; at + 12 <= file.size();) {
+        const size_t length = size_t(file[at]) << 24 | size_t(file[at + 1]) << 16 |
+                              size_t(file[at + 2]) << 8 | file[at + 3];
+        if (at + 12 + length > file.size()) break;
+        chunks.push_back({std::string(file.begin() + at + 4, file.begin() + at + 8),
+                          {file.begin() + at + 8, file.begin() + at + 8 + length}});
+        at += 12 + length;
+    }
+    return chunks;
+}
+
+TEST(ImageIo, LargePngIsDeflatedInStripsAndReadsBackBitForBit) {
+    // Several strips of ~1 MB of rows, deflated on their own threads: flat colour, gradients,
+    // and a band of noise (the strips then differ in cost and in size).
+    Image8 image(1500, 1100);
+    uint32_t noise = 12345;
+    for (int y = 0; y < image.height; ++y)
+        for (int x = 0; x < image.width; ++x) {
+            uint8_t* p = image.at(x, y);
+            noise = noise * 1664525u + 1013904223u;
+            const bool noisy = y >= 400 && y < 520;
+            p[0] = noisy ? uint8_t(noise >> 24) : uint8_t(x * 255 / image.width);
+            p[1] = noisy ? uint8_t(noise >> 16) : uint8_t(y < 700 ? 190 : 40);
+            p[2] = uint8_t((x / 64 + y / 64) % 2 ? 117 : 64);
+            p[3] = uint8_t(y % 3 == 0 ? 255 : 128);
+        }
+    TempDir dir;
+    writeImage(dir / "big.png", image);
+    const std::vector<unsigned char> file = fileBytes(dir / "big.png");
+    const auto chunks = pngChunks(file);
+    ASSERT_GE(chunks.size(), 4u);
+    EXPECT_EQ(chunks.front().first, "IHDR");
+    EXPECT_EQ(chunks.back().first, "IEND");
+    // The IDAT chunks hold one zlib stream (inflate checks its header and Adler-32): every row
+    // as filter byte 0 and its pixels.
+    std::vector<unsigned char> stream;
+    size_t idats = 0;
+    for (const auto& [type, data] : chunks)
+        if (type == "IDAT") {
+            stream.insert(stream.end(), data.begin(), data.end());
+            ++idats;
+        }
+    EXPECT_GE(idats, 4u) << "one IDAT chunk per strip";
+    const size_t rowBytes = size_t(image.width) * 4 + 1;
+    std::vector<unsigned char> rows(rowBytes * image.height + 1);
+    uLongf rowsLength = rows.size();
+    ASSERT_EQ(uncompress(rows.data(), &rowsLength, stream.data(), stream.size()), Z_OK);
+    ASSERT_EQ(rowsLength, rowBytes * image.height);
+    size_t differ = 0;
+    for (int y = 0; y < image.height; ++y) {
+        differ += rows[y * rowBytes] != 0;
+        differ += std::memcmp(&rows[y * rowBytes + 1], image.at(0, y), rowBytes - 1) != 0;
+    }
+    EXPECT_EQ(differ, 0u);
+    // libpng and OpenImageIO read the pixels written.
+    const Image viaLibpng = readImage(dir / "big.png");
+    expectSameBits(viaLibpng, readImageWithOiio(dir / "big.png"), "big.png");
+    EXPECT_EQ(viaLibpng.at(700, 450)[0], float(image.at(700, 450)[0]) * (1.0f / 255.0f));
+    // The strips depend on the image only: the same file again.
+    writeImage(dir / "again.png", image);
+    EXPECT_EQ(fileBytes(dir / "again.png"), file);
 }
 
 TEST(ImageIo, Image8PngIsTheSameFileAsTheFloatImages) {

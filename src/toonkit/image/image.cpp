@@ -40,7 +40,7 @@ bool isSupportedOutputImage(const std::string& path) {
     return ext == ".png" || ext == ".tif" || ext == ".tiff" || ext == ".exr";
 }
 
-void writeImage(const std::string& path, const Image& image) {
+void writeImage(const std::string& path, const Image& image, ThreadPool* pool) {
     std::string ext = fileExtensionLower(path);
     if (!isSupportedOutputImage(path))
         fail(path, "unsupported output format '" + ext + "' (use .png, .exr or .tif)");
@@ -48,7 +48,7 @@ void writeImage(const std::string& path, const Image& image) {
         if (ext == ".png") {
             NoInitVector<uint8_t> bytes(image.rgba.size());
             for (size_t i = 0; i < bytes.size(); ++i) bytes[i] = quantize8(image.rgba[i]);
-            writePng(path, tmp, image.width, image.height, bytes.data());
+            writePng(path, tmp, image.width, image.height, bytes.data(), pool);
         } else {
             // The numbers are the model's own (Unity's Gamma colour space): no transfer
             // function.
@@ -59,11 +59,11 @@ void writeImage(const std::string& path, const Image& image) {
     });
 }
 
-void writeImage(const std::string& path, const Image8& image) {
+void writeImage(const std::string& path, const Image8& image, ThreadPool* pool) {
     const std::string ext = fileExtensionLower(path);
     if (ext != ".png") fail(path, "8-bit images are written as .png only, not '" + ext + "'");
     writeFileAtomically(path, [&](const std::string& tmp) {
-        writePng(path, tmp, image.width, image.height, image.rgba.data());
+        writePng(path, tmp, image.width, image.height, image.rgba.data(), pool);
     });
 }
 

@@ -13,6 +13,8 @@
 
 namespace toonkit {
 
+class ThreadPool;
+
 struct Image {
     struct Uninitialized {};
     int width = 0, height = 0;
@@ -54,10 +56,11 @@ Image readImage(const std::string& path);
 Image readImageFromMemory(const unsigned char* data, size_t size, const std::string& name);
 
 // By extension: .png (8-bit RGBA), .tif/.tiff (16-bit RGBA), .exr (32-bit float RGBA).
-// Written to a temporary file, then renamed.
-void writeImage(const std::string& path, const Image& image);
+// Written to a temporary file, then renamed. A large PNG is deflated on `pool`'s threads
+// (without one, on a pool of every core).
+void writeImage(const std::string& path, const Image& image, ThreadPool* pool = nullptr);
 bool isSupportedOutputImage(const std::string& path);
 // .png only (the one 8-bit format).
-void writeImage(const std::string& path, const Image8& image);
+void writeImage(const std::string& path, const Image8& image, ThreadPool* pool = nullptr);
 
 }  // namespace toonkit

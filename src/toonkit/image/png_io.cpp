@@ -1,13 +1,18 @@
 #include "toonkit/image/png_io.h"
 
 #include <png.h>
+#include <zlib.h>
 
+#include <algorithm>
 #include <cstdio>
 #include <cstring>
 #include <memory>
+#include <optional>
+#include <thread>
 #include <vector>
 
 #include "toonkit/util/error.h"
+#include "toonkit/util/threadpool.h"
 
 namespace toonkit {
 
@@ -145,17 +150,122 @@ Image readPng(const unsigned char* data, size_t size, const std::string& name) {
 
 namespace {
 
-bool encode(png_structp png, png_infop info, FILE* file, int width, int height, png_bytep* rows) {
-    if (setjmp(png_jmpbuf(png))) return false;
+constexpr int kDeflateLevel = 6;
+constexpr size_t kWindow = 32768;  // deflate's, and the dictionary each strip starts from
+
+// The rows of one strip of the IDAT stream, deflated: [firstRow, firstRow + rows), each as PNG
+// stores it (filter byte 0, then the pixels).
+struct Strip {
+    int firstRow = 0, rows = 0;
+    std::vector<unsigned char> deflated;
+    uLong adler = 1, length = 0;  // Adler-32 and length of the strip's uncompressed bytes
+    bool failed = false;
+};
+
+// Strip `s` as a raw deflate stream primed with the kWindow bytes of the stream before it, ended
+// by a sync flush (byte-aligned, not final) or, for the last strip, by the final block: the
+// strips' streams concatenate into one (as pigz compresses in parallel).
+void deflateStrip(Strip& s, int width, const uint8_t* rgba, bool last) {
+    const size_t pixelBytes = static_cast<size_t>(width) * 4, rowBytes = pixelBytes + 1;
+    static const unsigned char kFilterNone = 0;
+    z_stream z{};
+    if (deflateInit2(&z, kDeflateLevel, Z_DEFLATED, -15, 8, Z_DEFAULT_STRATEGY) != Z_OK) {
+        s.failed = true;
+        return;
+    }
+    if (s.firstRow > 0) {
+        const int back =
+            static_cast<int>(std::min<size_t>(s.firstRow, (kWindow + rowBytes - 1) / rowBytes));
+        std::vector<unsigned char> before;
+        before.reserve(back * rowBytes);
+        for (int y = s.firstRow - back; y < s.firstRow; ++y) {
+            const uint8_t* row = rgba + static_cast<size_t>(y) * pixelBytes;
+            before.push_back(kFilterNone);
+            before.insert(before.end(), row, row + pixelBytes);
+        }
+        const size_t keep = std::min(before.size(), kWindow);
+        deflateSetDictionary(&z, before.data() + before.size() - keep, static_cast<uInt>(keep));
+    }
+    // Toon frames deflate to a few percent: start small (fresh pages cost), grow as needed.
+    s.deflated.resize(std::max<size_t>(4096, rowBytes * s.rows / 16));
+    size_t written = 0;
+    // Deflates what z.next_in holds with `flush`, growing the output as it fills.
+    auto pump = [&](int flush) {
+        for (;;) {
+            z.next_out = s.deflated.data() + written;
+            z.avail_out = static_cast<uInt>(s.deflated.size() - written);
+            const int result = deflate(&z, flush);
+            written = s.deflated.size() - z.avail_out;
+            if (result == Z_STREAM_ERROR) return false;
+            if (z.avail_out != 0 && z.avail_in == 0)
+                return flush != Z_FINISH || result == Z_STREAM_END;
+            s.deflated.resize(s.deflated.size() * 2);
+        }
+    };
+    for (int r = 0; r < s.rows && !s.failed; ++r) {
+        const uint8_t* row = rgba + static_cast<size_t>(s.firstRow + r) * pixelBytes;
+        s.adler = adler32(s.adler, &kFilterNone, 1);
+        s.adler = adler32(s.adler, row, static_cast<uInt>(pixelBytes));
+        z.next_in = const_cast<Bytef*>(&kFilterNone);
+        z.avail_in = 1;
+        s.failed = !pump(Z_NO_FLUSH);
+        z.next_in = const_cast<Bytef*>(row);
+        z.avail_in = static_cast<uInt>(pixelBytes);
+        const int flush = r + 1 < s.rows ? Z_NO_FLUSH : last ? Z_FINISH : Z_SYNC_FLUSH;
+        s.failed = s.failed || !pump(flush);
+    }
+    s.length = static_cast<uLong>(rowBytes * s.rows);
+    s.deflated.resize(written);
+    deflateEnd(&z);
+}
+
+// The strips of a large image, each at least ~1 MB of rows, so the bytes written depend on
+// the image only, whatever the threads; empty when one deflate stream is as fast (small images).
+std::vector<Strip> stripsOf(int width, int height) {
+    const size_t rowBytes = static_cast<size_t>(width) * 4 + 1;
+    const int rowsPerStrip = static_cast<int>(std::max<size_t>(16, (size_t(1) << 20) / rowBytes));
+    if (height < 2 * rowsPerStrip) return {};
+    std::vector<Strip> strips;
+    for (int y = 0; y < height; y += rowsPerStrip)
+        strips.push_back({y, std::min(rowsPerStrip, height - y), {}});
+    return strips;
+}
+
+void setHeader(png_structp png, png_infop info, FILE* file, int width, int height) {
     png_init_io(png, file);
     png_set_IHDR(png, info, png_uint_32(width), png_uint_32(height), 8, PNG_COLOR_TYPE_RGBA,
                  PNG_INTERLACE_NONE, PNG_COMPRESSION_TYPE_DEFAULT, PNG_FILTER_TYPE_DEFAULT);
     png_set_oFFs(png, info, 0, 0, PNG_OFFSET_PIXEL);  // as OpenImageIO wrote toonkit's PNGs
-    png_set_compression_level(png, 6);
+}
+
+bool encode(png_structp png, png_infop info, FILE* file, int width, int height, png_bytep* rows) {
+    if (setjmp(png_jmpbuf(png))) return false;
+    setHeader(png, info, file, width, height);
+    png_set_compression_level(png, kDeflateLevel);
     png_set_filter(png, PNG_FILTER_TYPE_BASE, PNG_FILTER_NONE);
     png_write_info(png, info);
     png_write_image(png, rows);
     png_write_end(png, info);
+    return true;
+}
+
+// The same file layout with the IDAT stream deflated in strips (one IDAT chunk each): the zlib
+// header, the strips' streams, the Adler-32 of the whole.
+bool encodeStrips(png_structp png, png_infop info, FILE* file, int width, int height,
+                  std::vector<Strip>& strips) {
+    if (setjmp(png_jmpbuf(png))) return false;
+    setHeader(png, info, file, width, height);
+    png_write_info(png, info);
+    uLong adler = 1;
+    for (const Strip& s : strips) adler = adler32_combine(adler, s.adler, s.length);
+    const unsigned char zlibHeader[2] = {0x78, 0x9c};  // deflate, 32 KB window, default level
+    strips.front().deflated.insert(strips.front().deflated.begin(), zlibHeader, zlibHeader + 2);
+    for (int shift = 24; shift >= 0; shift -= 8)
+        strips.back().deflated.push_back(static_cast<unsigned char>(adler >> shift));
+    for (const Strip& s : strips)
+        png_write_chunk(png, reinterpret_cast<png_const_bytep>("IDAT"), s.deflated.data(),
+                        s.deflated.size());
+    png_write_chunk(png, reinterpret_cast<png_const_bytep>("IEND"), nullptr, 0);
     return true;
 }
 
@@ -173,16 +283,31 @@ struct WriteStructs {
 }  // namespace
 
 void writePng(const std::string& path, const std::string& tmp, int width, int height,
-              const uint8_t* rgba) {
+              const uint8_t* rgba, ThreadPool* pool) {
     std::unique_ptr<FILE, FileCloser> file(std::fopen(tmp.c_str(), "wb"));
     if (!file) fail(path, std::string("cannot write image: ") + std::strerror(errno));
     WriteStructs s;
     if (!s.info) fail(path, "cannot write image: out of memory");
-    std::vector<png_bytep> rows(static_cast<size_t>(height));
-    for (int y = 0; y < height; ++y)
-        rows[y] = const_cast<png_bytep>(rgba + static_cast<size_t>(y) * width * 4);
-    if (!encode(s.png, s.info, file.get(), width, height, rows.data()))
-        fail(path, std::string("cannot write image: ") + s.error.text);
+    std::vector<Strip> strips = stripsOf(width, height);
+    if (!strips.empty()) {
+        std::optional<ThreadPool> ownPool;
+        if (!pool)
+            pool = &ownPool.emplace(static_cast<unsigned>(std::min<size_t>(
+                strips.size(), std::max(1u, std::thread::hardware_concurrency()))));
+        pool->parallelFor(strips.size(), [&](size_t i, unsigned) {
+            deflateStrip(strips[i], width, rgba, i + 1 == strips.size());
+        });
+        for (const Strip& strip : strips)
+            if (strip.failed) fail(path, "cannot write image: zlib failed (out of memory?)");
+        if (!encodeStrips(s.png, s.info, file.get(), width, height, strips))
+            fail(path, std::string("cannot write image: ") + s.error.text);
+    } else {
+        std::vector<png_bytep> rows(static_cast<size_t>(height));
+        for (int y = 0; y < height; ++y)
+            rows[y] = const_cast<png_bytep>(rgba + static_cast<size_t>(y) * width * 4);
+        if (!encode(s.png, s.info, file.get(), width, height, rows.data()))
+            fail(path, std::string("cannot write image: ") + s.error.text);
+    }
     if (std::fflush(file.get()) != 0 || std::ferror(file.get()))
         fail(path, std::string("cannot write image: ") + std::strerror(errno));
     if (std::fclose(file.release()) != 0)

@@ -10,6 +10,8 @@
 
 namespace toonkit {
 
+class ThreadPool;
+
 bool hasPngSignature(const unsigned char* bytes, size_t size);
 
 // The stored values scaled to 0..1 (8-bit v → v · (1/255), 16-bit v → v · (1/65535)), as
@@ -19,9 +21,13 @@ Image readPng(const std::string& path);
 Image readPng(const unsigned char* data, size_t size, const std::string& name);
 
 // 8-bit RGBA to `tmp`; errors name `path`. Deflate level 6 and no row filter: flat toon colours
-// deflate well unfiltered, so a 1080p frame is written in ~32 ms at half the size of level 3
-// with libpng's adaptive filters (~60 ms), measured on the README's machine.
+// deflate well unfiltered, at half the size of level 3 with libpng's adaptive filters and in a
+// third of its time. An image of 2 MB or more is deflated in strips of ~1 MB of rows across
+// the cores, as pigz does (each strip primed with the 32 KB before it, so the file is as small):
+// a 1080p frame in ~13 ms on the README's 2-core machine instead of ~23 ms. Smaller images go
+// through libpng's own writer.
+// The strips go to `pool`'s threads (without one, to a pool of every core).
 void writePng(const std::string& path, const std::string& tmp, int width, int height,
-              const uint8_t* rgba);
+              const uint8_t* rgba, ThreadPool* pool = nullptr);
 
 }  // namespace toonkit
