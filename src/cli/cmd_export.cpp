@@ -42,6 +42,7 @@ Prepared prepare(const ExportArgs& a, const std::string& ext, const std::string&
     Prepared p;
     if (!a.background.empty()) p.background = parseBackground(a.background);
     p.loaded = loadSceneAndMaterials(a.scene, command);
+    returnFreedMemory();
     return p;
 }
 

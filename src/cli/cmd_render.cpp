@@ -121,10 +121,12 @@ Command addRenderCommand(CLI::App& root) {
 
                 Renderer renderer(pool);
                 RenderStats rs;
-                const double rssBeforeMb = residentMb();
                 auto t1 = std::chrono::steady_clock::now();
                 // A PNG is rendered to 8 bits directly: the same pixels, a quarter of the memory.
                 const bool png = fileExtensionLower(args->output) == ".png";
+                renderer.reserve(loaded.scene, loaded.materials, ro, png);
+                returnFreedMemory();
+                const double rssBeforeMb = residentMb();
                 Image image;
                 Image8 image8;
                 if (png)

@@ -80,6 +80,7 @@ Command addValidateCommand(CLI::App& root) {
                 c.renderers.push_back(r);
             }
             LoadedScene loaded = loadSceneAndMaterials(a->scene, "validate");
+            returnFreedMemory();
             ValidateReport rep =
                 runValidation(c, loaded.scene, loaded.materials, [](const std::string& line) {
                     std::cerr << "toonkit validate: " << line << std::endl;

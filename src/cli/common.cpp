@@ -95,7 +95,6 @@ LoadedScene loadSceneAndMaterials(const SceneOptions& o, const std::string& comm
     std::cerr << "toonkit " << command << ": light: " << out.scene.light.rule << "\n";
     std::cerr << "toonkit " << command << ": camera: " << out.scene.camera.rule << "\n";
     warnOrthographicAspect(out.scene.camera, o, command);
-    returnFreedMemory();  // the file's buffers, before the frames reuse what they free
     return out;
 }
 

@@ -8,6 +8,7 @@
 
 #include "toonkit/material/material.h"
 #include "toonkit/scene/scene.h"
+#include "toonkit/util/memory.h"
 
 namespace toonkit::cli {
 
@@ -43,6 +44,8 @@ struct LoadedScene {
 };
 // Loads the scene and binds the materials, printing warnings, notes and the light rule. The
 // meshes' topology is worked out on `pool`'s threads (without one, on a pool of every core).
+// What loading freed (the file's buffers) stays with the process until the caller calls
+// returnFreedMemory() (util/memory.h): a renderer reserves its buffers from it first.
 LoadedScene loadSceneAndMaterials(const SceneOptions& o, const std::string& command,
                                   ThreadPool* pool = nullptr);
 

@@ -284,6 +284,32 @@ TEST(Renderer, OutputIsIdenticalForOneAndTwoThreads) {
         for (size_t i = 0; i < f.rgba.size(); ++i) mismatches += q.rgba[i] != quantize8(f.rgba[i]);
         EXPECT_EQ(mismatches, 0u) << samples << " samples";
     }
+
+    // Buffers reserved ahead (Renderer::reserve(), as `toonkit render` reserves them) are not
+    // cleared: after a frame of another view left them full, the same image as a fresh
+    // renderer's, for the reserved size, a smaller one, 8-bit and float.
+    o.samples = 1;
+    RenderOptions other = o;
+    other.width = 260;
+    other.height = 190;
+    auto plain = mats;
+    for (auto& m : plain) m.enableOutline = false;
+    for (const bool eightBit : {true, false})
+        for (const int width : {200, 120}) {
+            RenderOptions want = o;
+            want.width = width;
+            Renderer reused(two);
+            (void)reused.render8(s, plain, other);
+            reused.reserve(s, mats, o, eightBit);
+            if (eightBit)
+                EXPECT_EQ(reused.render8(s, mats, want).rgba,
+                          Renderer(two).render8(s, mats, want).rgba)
+                    << width;
+            else
+                EXPECT_EQ(reused.render(s, mats, want).rgba,
+                          Renderer(two).render(s, mats, want).rgba)
+                    << width;
+        }
 }
 
 // Closed meshes cast through their faces towards the light only (isClosedSurface): the

@@ -490,6 +490,16 @@ RasterStats Rasterizer::run(std::span<const DrawCall> draws, int width, int heig
     return total;
 }
 
+void Rasterizer::reserve(int width, int height, bool staged, std::span<const size_t> vertices) {
+    if (staged) {
+        frame_.depth.resize(static_cast<size_t>(width) * height);
+        frame_.ids.resize(static_cast<size_t>(width) * height);
+    }
+    if (screen_.size() < vertices.size()) screen_.resize(vertices.size());
+    for (size_t d = 0; d < vertices.size(); ++d)
+        if (screen_[d].size() < vertices[d]) screen_[d].resize(vertices[d]);
+}
+
 // Every vertex projected once, in blocks across the threads.
 void Rasterizer::projectAll(std::span<const DrawCall> draws, int width, int height) {
     screen_.resize(draws.size());

@@ -7,6 +7,7 @@
 #include <cstddef>
 #include <cstring>
 #include <limits>
+#include <utility>
 #if defined(__SSE2__)
 #include <immintrin.h>
 #endif
@@ -761,7 +762,24 @@ struct Renderer::FrameBuffers {
     DepthTarget shadowMap;
     std::vector<NoInitVector<MeshFrame::ShadeVertex>> shade;  // per mesh
     TextureCache textures;
+    // From reserve(), for the next frame of their size.
+    Image8 image8;
+    Image samples;
 };
+
+namespace {
+
+// `reserved` when it has the size asked for (and then no longer), else a new image.
+Image8 takeImage8(Image8& reserved, int w, int h) {
+    Image8 out = std::exchange(reserved, Image8{});
+    return out.width == w && out.height == h ? std::move(out) : Image8(w, h);
+}
+Image takeImage(Image& reserved, int w, int h) {
+    Image out = std::exchange(reserved, Image{});
+    return out.width == w && out.height == h ? std::move(out) : Image(w, h, Image::Uninitialized{});
+}
+
+}  // namespace
 
 Renderer::Renderer(ThreadPool& pool)
     : pool_(pool), raster_(pool), buffers_(std::make_unique<FrameBuffers>()) {}
@@ -779,6 +797,38 @@ Image8 Renderer::render8(const Scene& scene, const std::vector<Material>& materi
     Image8 out;
     renderInto(scene, materials, options, stats, nullptr, &out);
     return out;
+}
+
+void Renderer::reserve(const Scene& scene, const std::vector<Material>& materials,
+                       const RenderOptions& options, bool eightBit) {
+    validateRenderOptions(options);
+    const int ss = static_cast<int>(std::lround(std::sqrt(options.samples)));
+    const int W = options.width * ss, H = options.height * ss;
+    if (options.shadows)
+        buffers_->shadowMap.reset(options.shadowMapSize, options.shadowMapSize, false);
+    // The draws' vertices, as drawShadowMap() and mainPassDraws() list them: the shadow pass
+    // draws mesh d as draw d; the main pass draws the hulls, then every mesh.
+    const size_t meshes = scene.meshes.size();
+    std::vector<size_t> hulls, vertices(meshes, 0);
+    buffers_->shade.resize(meshes);
+    for (size_t i = 0; i < meshes; ++i) {
+        const size_t n = scene.meshes[i].objectPositions.size();
+        buffers_->shade[i].resize(n);
+        if (options.shadows) vertices[i] = n;
+        const int slot = scene.meshes[i].materialSlot;
+        if (options.outlines && slot >= 0 && static_cast<size_t>(slot) < materials.size() &&
+            materials[slot].enableOutline)
+            hulls.push_back(n);
+    }
+    std::vector<size_t> mainPass = hulls;
+    for (const auto& mesh : scene.meshes) mainPass.push_back(mesh.objectPositions.size());
+    vertices.resize(mainPass.size(), 0);
+    for (size_t d = 0; d < mainPass.size(); ++d) vertices[d] = std::max(vertices[d], mainPass[d]);
+    raster_.reserve(W, H, !hulls.empty(), vertices);
+    if (eightBit && ss == 1)
+        buffers_->image8 = Image8(W, H);
+    else
+        buffers_->samples = Image(W, H, Image::Uninitialized{});
 }
 
 void Renderer::renderInto(const Scene& scene, const std::vector<Material>& materials,
@@ -812,9 +862,9 @@ void Renderer::renderInto(const Scene& scene, const std::vector<Material>& mater
     const bool direct8 = byteOut && ss == 1;
     Image samples;
     if (direct8)
-        *byteOut = Image8(W, H);
+        *byteOut = takeImage8(buffers_->image8, W, H);
     else
-        samples = Image(W, H, Image::Uninitialized{});
+        samples = takeImage(buffers_->samples, W, H);
     PixelSink sink(direct8 ? byteOut : nullptr, direct8 ? nullptr : &samples);
     MainPassShader shader{
         scene,

@@ -76,6 +76,15 @@ class Renderer {
     Image8 render8(const Scene& scene, const std::vector<Material>& materials,
                    const RenderOptions& options, RenderStats* stats = nullptr);
 
+    // Allocates the largest buffers a frame of this scene and these options needs (the shadow
+    // map, the shaded vertices, the frame the outline hulls are drawn over, the image: 8-bit
+    // for render8(), else float) without touching them; the next frame uses them. A process
+    // that has just loaded a scene calls it before returnFreedMemory() (util/memory.h), so
+    // that they take the pages loading freed instead of fresh ones, which cost the first frame
+    // ~0.1 ms per MB to fault in (ten times that on a host short of memory).
+    void reserve(const Scene& scene, const std::vector<Material>& materials,
+                 const RenderOptions& options, bool eightBit);
+
   private:
     void renderInto(const Scene& scene, const std::vector<Material>& materials,
                     const RenderOptions& options, RenderStats* stats, Image* floatOut,
