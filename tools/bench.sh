@@ -213,6 +213,13 @@ welded_ms, welded_src = frame_ms("welded")
 if seamed_ms and "seamed" in gl:
     r = gl["seamed"]["median_ms"] / seamed_ms
     ratios.append(("headline frame, seamed: llvmpipe / toonkit", f"{gl['seamed']['median_ms']:.1f} / {seamed_ms:.1f} ms ({seamed_src})", f"{r:.1f}×", "≥ 12× (goal 24×)", r >= 12))
+# For a view of what one `toonkit render` process feels: its only frame (render_ms, buffers
+# faulted in) against llvmpipe's first (its shaders compiled). Not the acceptance's measure,
+# which is the steady frame above.
+if by_scene["seamed"] and "seamed" in gl:
+    t = median(by_scene["seamed"], "render_ms")
+    r = gl["seamed"]["first_frame_ms"] / t
+    ratios.append(("a process's first frame, seamed: llvmpipe's first / `toonkit render` render_ms", f"{gl['seamed']['first_frame_ms']:.0f} / {t:.1f} ms", f"{r:.1f}×", "(for comparison)", None))
 if seamed_ms and welded_ms:
     r = seamed_ms / welded_ms
     ratios.append(("seamed / welded frame", f"{seamed_ms:.1f} / {welded_ms:.1f} ms ({seamed_src})", f"{r:.2f}×", "≤ 1.15×", r <= 1.15))
@@ -240,7 +247,7 @@ if ratios:
     lines.append("| ratio | measured | ratio | wanted | |")
     lines.append("| --- | --- | --- | --- | --- |")
     for name, measured, value, wanted, ok in ratios + tex_ratios:
-        lines.append(f"| {name} | {measured} | {value} | {wanted} | {'met' if ok else 'not met'} |")
+        lines.append(f"| {name} | {measured} | {value} | {wanted} | {'' if ok is None else 'met' if ok else 'not met'} |")
 report = "\n".join(lines) + "\n"
 open(os.path.join(out, "report.md"), "w").write(report)
 print(report)
