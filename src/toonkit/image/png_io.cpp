@@ -249,19 +249,23 @@ bool encode(png_structp png, png_infop info, FILE* file, int width, int height, 
     return true;
 }
 
-// The same file layout with the IDAT stream deflated in strips (one IDAT chunk each): the zlib
-// header, the strips' streams, the Adler-32 of the whole.
-bool encodeStrips(png_structp png, png_infop info, FILE* file, int width, int height,
-                  std::vector<Strip>& strips) {
-    if (setjmp(png_jmpbuf(png))) return false;
-    setHeader(png, info, file, width, height);
-    png_write_info(png, info);
+// The strips' streams made one zlib stream: its header before the first, the Adler-32 of the
+// whole after the last.
+void joinStrips(std::vector<Strip>& strips) {
     uLong adler = 1;
     for (const Strip& s : strips) adler = adler32_combine(adler, s.adler, s.length);
     const unsigned char zlibHeader[2] = {0x78, 0x9c};  // deflate, 32 KB window, default level
     strips.front().deflated.insert(strips.front().deflated.begin(), zlibHeader, zlibHeader + 2);
     for (int shift = 24; shift >= 0; shift -= 8)
         strips.back().deflated.push_back(static_cast<unsigned char>(adler >> shift));
+}
+
+// The same file layout with the IDAT stream of joinStrips(), one IDAT chunk a strip.
+bool encodeStrips(png_structp png, png_infop info, FILE* file, int width, int height,
+                  const std::vector<Strip>& strips) {
+    if (setjmp(png_jmpbuf(png))) return false;
+    setHeader(png, info, file, width, height);
+    png_write_info(png, info);
     for (const Strip& s : strips)
         png_write_chunk(png, reinterpret_cast<png_const_bytep>("IDAT"), s.deflated.data(),
                         s.deflated.size());
@@ -299,6 +303,7 @@ void writePng(const std::string& path, const std::string& tmp, int width, int he
         });
         for (const Strip& strip : strips)
             if (strip.failed) fail(path, "cannot write image: zlib failed (out of memory?)");
+        joinStrips(strips);
         if (!encodeStrips(s.png, s.info, file.get(), width, height, strips))
             fail(path, std::string("cannot write image: ") + s.error.text);
     } else {
