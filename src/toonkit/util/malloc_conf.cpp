@@ -5,8 +5,9 @@
 // that renders several frames (validate, --time sequences, the benchmarks) frees a frame's
 // image and buffers and asks for the same again a few milliseconds later, and each page
 // returned meanwhile was faulted in and cleared again (13 huge pages a frame on the 1080p
-// headline scene, 1.3 ms of its 27). What loading a scene freed is handed back at once
-// (returnFreedMemory(), util/memory.h), so a one-frame render's peak stays where it was.
+// headline scene, 1.3 ms of its 27). What loading a scene freed is handed back once the
+// renderer has reserved its largest buffers from it (Renderer::reserve(), returnFreedMemory()
+// in util/memory.h), so a one-frame render's peak stays where it was.
 // MALLOC_CONF in the environment still overrides it, e.g. MALLOC_CONF=thp:default to compare.
 extern "C" {
 extern const char* malloc_conf;
