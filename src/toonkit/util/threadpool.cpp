@@ -1,6 +1,7 @@
 #include "toonkit/util/threadpool.h"
 
 #include <atomic>
+#include <utility>
 
 namespace toonkit {
 
@@ -23,7 +24,13 @@ void ThreadPool::runShare(unsigned threadIndex) {
     for (;;) {
         size_t i = next_.fetch_add(1, std::memory_order_relaxed);
         if (i >= jobCount_) break;
-        (*job_)(i, threadIndex);
+        try {
+            (*job_)(i, threadIndex);
+        } catch (...) {
+            std::lock_guard lock(errorMutex_);
+            if (!error_) error_ = std::current_exception();
+            next_.store(jobCount_, std::memory_order_relaxed);  // hand out no more
+        }
     }
 }
 
@@ -77,6 +84,9 @@ void ThreadPool::parallelFor(size_t count, const std::function<void(size_t, unsi
     std::unique_lock lock(mutex_);
     done_.wait(lock, [&] { return busy_.load(std::memory_order_acquire) == 0; });
     job_ = nullptr;
+    lock.unlock();
+    std::lock_guard errorLock(errorMutex_);
+    if (error_) std::rethrow_exception(std::exchange(error_, nullptr));
 }
 
 }  // namespace toonkit

@@ -3,6 +3,7 @@
 #include <condition_variable>
 #include <cstddef>
 #include <cstdint>
+#include <exception>
 #include <functional>
 #include <mutex>
 #include <thread>
@@ -23,6 +24,8 @@ class ThreadPool {
     unsigned threadCount() const { return threadCount_; }
 
     // Calls fn(i, threadIndex) for every i in [0, count), indices handed out dynamically.
+    // When a call throws (out of memory, say), no further indices are handed out, the calls
+    // running finish, and the first exception is rethrown here.
     void parallelFor(size_t count, const std::function<void(size_t, unsigned)>& fn);
 
   private:
@@ -40,6 +43,8 @@ class ThreadPool {
     uint64_t generation_ = 0;
     std::atomic<uint64_t> published_{0};  // generation_, for the spin before sleeping
     bool stopping_ = false;
+    std::mutex errorMutex_;
+    std::exception_ptr error_;  // the job's first exception
 };
 
 }  // namespace toonkit
