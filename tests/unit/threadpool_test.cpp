@@ -1,14 +1,14 @@
 // The thread pool's loops: every index once, and an exception thrown by one call comes back
 // from parallelFor() instead of ending the process.
 
+#include "toonkit/util/threadpool.h"
+
 #include <gtest/gtest.h>
 
 #include <atomic>
 #include <new>
 #include <stdexcept>
 #include <vector>
-
-#include "toonkit/util/threadpool.h"
 
 using namespace toonkit;
 
