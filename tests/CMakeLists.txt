@@ -96,6 +96,14 @@ toonkit_cli(bad_output_format 2 "unsupported output format" ${CLI_OUT}/b.jpg2 re
 toonkit_cli(bad_background 2 "--background" ${CLI_OUT}/b.png render ${SG} --background 1,2 -o ${CLI_OUT}/b.png)
 toonkit_cli(diff_missing 2 "nope.png" - diff ${CLI_OUT}/nope.png ${CLI_OUT}/nope2.png)
 toonkit_cli(no_subcommand 2 "subcommand" - )
+# Out of memory (300 MB of address space for a 16384 × 8192 frame) is the one-line error, not
+# a crash, and writes nothing. Not under the sanitizers, which reserve terabytes of address
+# space for their shadow memory.
+if(NOT TOONKIT_SANITIZE)
+  add_test(NAME cli.out_of_memory COMMAND ${EXPECT} 1 "toonkit render: out of memory" ${CLI_OUT}/oom.png --
+    sh -c "ulimit -v 300000 && exec \"$0\" \"$@\"" $<TARGET_FILE:toonkit> render ${SG}
+    --width 16384 --height 8192 --threads 2 -o ${CLI_OUT}/oom.png)
+endif()
 set(BAD ${CMAKE_CURRENT_SOURCE_DIR}/data/bad)
 toonkit_cli(gltf_truncated 1 "truncated.gltf: cannot load glTF" ${CLI_OUT}/c.png render ${BAD}/truncated.gltf -o ${CLI_OUT}/c.png)
 toonkit_cli(gltf_cycle 1 "cycle.gltf: .*cycle" ${CLI_OUT}/c.png render ${BAD}/cycle.gltf -o ${CLI_OUT}/c.png)
