@@ -152,11 +152,12 @@ class Rasterizer {
     // when it is culled (or its area is 0), the clip-plane cases aside (false when any vertex
     // is outside a clip plane). And whether the draw's cluster k is skipped whole. For tests.
     static bool triangleCulled(const DrawCall& draw, size_t triangle, int width, int height);
+    static bool clusterCulled(const DrawCall& draw, size_t cluster, int width, int height);
+
     // Sizes, without touching, the width × height depth and ids drawBands() draws into when
-    // draws occludedByOthers come later, and the projected vertices of draw d for
+    // draws occludedByOthers come later (`staged`), and the projected vertices of draw d for
     // vertices[d] of them (Renderer::reserve()).
     void reserve(int width, int height, bool staged, std::span<const size_t> vertices);
-    static bool clusterCulled(const DrawCall& draw, size_t cluster, int width, int height);
 
     struct ScreenVertex;
     struct Chunk;

@@ -346,6 +346,15 @@ glm::vec3 perspectiveBarycentrics(const glm::vec4& c0, const glm::vec4& c1, cons
     return b;
 }
 
+namespace {
+
+// The side of the n × n grid of samples per pixel.
+int samplesPerSide(const RenderOptions& o) {
+    return static_cast<int>(std::lround(std::sqrt(o.samples)));
+}
+
+}  // namespace
+
 void validateRenderOptions(const RenderOptions& o) {
     if (o.width <= 0 || o.height <= 0)
         usageError("--width/--height must be positive, got " + std::to_string(o.width) + "x" +
@@ -356,7 +365,7 @@ void validateRenderOptions(const RenderOptions& o) {
     if (o.samples != 1 && o.samples != 4 && o.samples != 9 && o.samples != 16)
         usageError("--samples must be 1, 4, 9 or 16 (an n×n grid per pixel), got " +
                    std::to_string(o.samples));
-    int n = static_cast<int>(std::lround(std::sqrt(o.samples)));
+    const int n = samplesPerSide(o);
     if (int64_t(o.width) * o.height * n * n > kMaxRenderPixels)
         usageError("--width × --height × --samples = " +
                    std::to_string(int64_t(o.width) * o.height * n * n) +
@@ -378,6 +387,11 @@ struct FrameMeshes {
     std::vector<const Texture*> slotTexture;  // per material slot, null when untextured
     std::vector<ClipPositionsFn> hullClip;    // per mesh drawn with an outline hull
 };
+
+// Whether a mesh of material `m` is drawn with an outline hull.
+bool drawsHull(const RenderOptions& options, const Material& m) {
+    return options.outlines && m.enableOutline;
+}
 
 // Filled in place: hullClip's functions keep spans of smoothNormals. `reuse` holds the
 // shaded-vertex buffers of an earlier frame, taken over here; `textures`, the renderer's
@@ -406,7 +420,7 @@ void prepareFrameMeshes(FrameMeshes& fm, const Scene& scene, const std::vector<M
         fm.normalFromObject[i] = glm::inverseTranspose(glm::mat3(mesh.worldFromObject));
         fm.clipFromObject[i] = frame.clipFromWorld * mesh.worldFromObject;
         fm.meshes[i].shade.resize(n);
-        fm.meshes[i].outline = options.outlines && mat.enableOutline;
+        fm.meshes[i].outline = drawsHull(options, mat);
         for (size_t first = 0; first < n; first += kBlock)
             blocks.push_back({i, first, std::min(kBlock, n - first)});
     }
@@ -769,14 +783,22 @@ struct Renderer::FrameBuffers {
 
 namespace {
 
-// `reserved` when it has the size asked for (and then no longer), else a new image.
-Image8 takeImage8(Image8& reserved, int w, int h) {
-    Image8 out = std::exchange(reserved, Image8{});
-    return out.width == w && out.height == h ? std::move(out) : Image8(w, h);
+// `reserved` when it has the size asked for (and then no longer), else a new image, made as
+// Img(w, h, init...).
+template <typename Img, typename... Init>
+Img takeImage(Img& reserved, int w, int h, Init... init) {
+    Img out = std::exchange(reserved, Img{});
+    return out.width == w && out.height == h ? std::move(out) : Img(w, h, init...);
 }
-Image takeImage(Image& reserved, int w, int h) {
-    Image out = std::exchange(reserved, Image{});
-    return out.width == w && out.height == h ? std::move(out) : Image(w, h, Image::Uninitialized{});
+
+// What a frame refuses before it starts: bad options, or materials that are not the scene's
+// slots.
+void checkFrameInputs(const Scene& scene, const std::vector<Material>& materials,
+                      const RenderOptions& options) {
+    validateRenderOptions(options);
+    if (materials.size() != scene.materialSlots.size())
+        throw Error("internal: " + std::to_string(materials.size()) + " materials for " +
+                    std::to_string(scene.materialSlots.size()) + " material slots");
 }
 
 }  // namespace
@@ -801,30 +823,27 @@ Image8 Renderer::render8(const Scene& scene, const std::vector<Material>& materi
 
 void Renderer::reserve(const Scene& scene, const std::vector<Material>& materials,
                        const RenderOptions& options, bool eightBit) {
-    validateRenderOptions(options);
-    const int ss = static_cast<int>(std::lround(std::sqrt(options.samples)));
+    checkFrameInputs(scene, materials, options);
+    const int ss = samplesPerSide(options);
     const int W = options.width * ss, H = options.height * ss;
     if (options.shadows)
         buffers_->shadowMap.reset(options.shadowMapSize, options.shadowMapSize, false);
-    // The draws' vertices, as drawShadowMap() and mainPassDraws() list them: the shadow pass
-    // draws mesh d as draw d; the main pass draws the hulls, then every mesh.
-    const size_t meshes = scene.meshes.size();
-    std::vector<size_t> hulls, vertices(meshes, 0);
-    buffers_->shade.resize(meshes);
-    for (size_t i = 0; i < meshes; ++i) {
-        const size_t n = scene.meshes[i].objectPositions.size();
-        buffers_->shade[i].resize(n);
-        if (options.shadows) vertices[i] = n;
-        const int slot = scene.meshes[i].materialSlot;
-        if (options.outlines && slot >= 0 && static_cast<size_t>(slot) < materials.size() &&
-            materials[slot].enableOutline)
-            hulls.push_back(n);
+    // Each draw's vertices in whichever pass has more, the draws as mainPassDraws() lists them
+    // (the hulls, then every mesh); drawShadowMap() draws mesh d as draw d.
+    std::vector<size_t> vertices;
+    buffers_->shade.resize(scene.meshes.size());
+    for (size_t i = 0; i < scene.meshes.size(); ++i) {
+        const MeshInstance& mesh = scene.meshes[i];
+        buffers_->shade[i].resize(mesh.objectPositions.size());
+        if (drawsHull(options, materials[mesh.materialSlot]))
+            vertices.push_back(mesh.objectPositions.size());
     }
-    std::vector<size_t> mainPass = hulls;
-    for (const auto& mesh : scene.meshes) mainPass.push_back(mesh.objectPositions.size());
-    vertices.resize(mainPass.size(), 0);
-    for (size_t d = 0; d < mainPass.size(); ++d) vertices[d] = std::max(vertices[d], mainPass[d]);
-    raster_.reserve(W, H, !hulls.empty(), vertices);
+    const bool hulls = !vertices.empty();
+    for (const MeshInstance& mesh : scene.meshes) vertices.push_back(mesh.objectPositions.size());
+    if (options.shadows)
+        for (size_t d = 0; d < scene.meshes.size(); ++d)
+            vertices[d] = std::max(vertices[d], scene.meshes[d].objectPositions.size());
+    raster_.reserve(W, H, hulls, vertices);
     if (eightBit && ss == 1)
         buffers_->image8 = Image8(W, H);
     else
@@ -834,12 +853,9 @@ void Renderer::reserve(const Scene& scene, const std::vector<Material>& material
 void Renderer::renderInto(const Scene& scene, const std::vector<Material>& materials,
                           const RenderOptions& options, RenderStats* statsOut, Image* floatOut,
                           Image8* byteOut) {
-    validateRenderOptions(options);
-    if (materials.size() != scene.materialSlots.size())
-        throw Error("internal: " + std::to_string(materials.size()) + " materials for " +
-                    std::to_string(scene.materialSlots.size()) + " material slots");
+    checkFrameInputs(scene, materials, options);
     RenderStats stats;
-    const int ss = static_cast<int>(std::lround(std::sqrt(options.samples)));
+    const int ss = samplesPerSide(options);
     const int W = options.width * ss, H = options.height * ss;
     const Bounds bounds = parallelWorldBounds(scene, pool_);
     const FrameSetup frame = computeFrameSetup(scene, W, H, options.shadowMapSize, &bounds);
@@ -862,9 +878,9 @@ void Renderer::renderInto(const Scene& scene, const std::vector<Material>& mater
     const bool direct8 = byteOut && ss == 1;
     Image samples;
     if (direct8)
-        *byteOut = takeImage8(buffers_->image8, W, H);
+        *byteOut = takeImage(buffers_->image8, W, H);
     else
-        samples = takeImage(buffers_->samples, W, H);
+        samples = takeImage(buffers_->samples, W, H, Image::Uninitialized{});
     PixelSink sink(direct8 ? byteOut : nullptr, direct8 ? nullptr : &samples);
     MainPassShader shader{
         scene,
