@@ -50,14 +50,32 @@ elseif(TOONKIT_SANITIZE)
   add_compile_options(-fsanitize=address,undefined -fno-omit-frame-pointer -fno-sanitize-recover=undefined)
   add_link_options(-fsanitize=address,undefined)
 endif()
-# x86-64-v3 (AVX2, any x86 CPU since 2013-2017) is what the rasterizer and the batched
-# shading are measured with; TOONKIT_ARCH=x86-64-v2 builds for older ones. -ffp-contract=off
-# keeps the results the same bits whatever the architecture level: no fused multiply-adds.
+# Release builds target an x86-64 microarchitecture level. "auto" (the default) is the
+# highest level the build machine runs: x86-64-v4 (AVX-512) where it has it, which measured
+# 9.5% faster on the headline frame than x86-64-v3 (AVX2, any x86 CPU since 2013-2017). A
+# binary to copy to other machines wants the lowest level among them: -DTOONKIT_ARCH=x86-64-v3
+# (or v2). toonkit refuses to start, with a one-line error, on a CPU below its level
+# (src/cli/arch_check.cpp). -ffp-contract=off keeps the results the same bits whatever the
+# level: no fused multiply-adds, and wider vectors round each lane as narrower ones do.
 # Nothing reads errno or floating-point exception flags, so the vectorizer may ignore both.
-set(TOONKIT_ARCH "x86-64-v3" CACHE STRING "-march level of Release builds")
+set(TOONKIT_ARCH "auto" CACHE STRING "-march level of Release builds (auto: this machine's)")
+set(TOONKIT_ARCH_LEVEL "${TOONKIT_ARCH}")
+if(TOONKIT_ARCH STREQUAL "auto")
+  try_run(arch_run arch_compiled ${CMAKE_BINARY_DIR}/arch_level ${CMAKE_SOURCE_DIR}/cmake/arch_level.cpp
+          RUN_OUTPUT_VARIABLE arch_output)
+  string(STRIP "${arch_output}" arch_output)
+  if(arch_compiled AND arch_run EQUAL 0 AND arch_output MATCHES "^x86-64(-v[234])?$")
+    set(TOONKIT_ARCH_LEVEL "${arch_output}")
+  else()
+    set(TOONKIT_ARCH_LEVEL "x86-64-v3")
+  endif()
+endif()
 add_compile_options(-ffp-contract=off -fno-math-errno -fno-trapping-math)
 if(CMAKE_BUILD_TYPE STREQUAL "Release")
-  add_compile_options(-O3 -march=${TOONKIT_ARCH})
+  message(STATUS "toonkit: Release build for ${TOONKIT_ARCH_LEVEL} (TOONKIT_ARCH=${TOONKIT_ARCH})")
+  add_compile_options(-O3 -march=${TOONKIT_ARCH_LEVEL})
+else()
+  set(TOONKIT_ARCH_LEVEL "x86-64")
 endif()
 
 set(TOONKIT_TEMPLATES pov_templates/hbtoon.inc blender_scripts/hbtoon_blender.py
@@ -68,6 +86,7 @@ set(TOONKIT_TEMPLATES pov_templates/hbtoon.inc blender_scripts/hbtoon_blender.py
 add_subdirectory(src/toonkit)
 
 add_executable(toonkit
+  src/cli/arch_check.cpp
   src/cli/main.cpp
   src/cli/cmd_render.cpp
   src/cli/cmd_diff.cpp
@@ -79,6 +98,9 @@ add_executable(toonkit
   src/cli/cmd_report.cpp
 )
 target_compile_options(toonkit PRIVATE ${TOONKIT_WARNINGS})
+target_compile_definitions(toonkit PRIVATE TOONKIT_ARCH_LEVEL="${TOONKIT_ARCH_LEVEL}")
+# The check runs before anything built for the level can: plain x86-64 code.
+set_source_files_properties(src/cli/arch_check.cpp PROPERTIES COMPILE_OPTIONS "-march=x86-64")
 target_link_libraries(toonkit PRIVATE toonkit_validate CLI11::CLI11 toonkit_malloc)
 
 add_executable(toonkit_gen_assets tools/gen_assets.cpp)

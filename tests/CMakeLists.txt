@@ -96,6 +96,10 @@ toonkit_cli(bad_output_format 2 "unsupported output format" ${CLI_OUT}/b.jpg2 re
 toonkit_cli(bad_background 2 "--background" ${CLI_OUT}/b.png render ${SG} --background 1,2 -o ${CLI_OUT}/b.png)
 toonkit_cli(diff_missing 2 "nope.png" - diff ${CLI_OUT}/nope.png ${CLI_OUT}/nope2.png)
 toonkit_cli(no_subcommand 2 "subcommand" - )
+# --version names the x86-64 level the build is for (TOONKIT_ARCH, the top CMakeLists.txt).
+add_test(NAME cli.version_names_the_build_level COMMAND $<TARGET_FILE:toonkit> --version)
+set_tests_properties(cli.version_names_the_build_level PROPERTIES
+  PASS_REGULAR_EXPRESSION "^toonkit [0-9.]+ \\(built for x86-64(-v[234])?\\)")
 # Out of memory (300 MB of address space for a 16384 × 8192 frame) is the one-line error, not
 # a crash, and writes nothing. Not under the sanitizers, which reserve terabytes of address
 # space for their shadow memory.

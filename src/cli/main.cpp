@@ -12,7 +12,7 @@ int main(int argc, char** argv) {
     CLI::App app{"toonkit: one toon shading model (Unity's HBToon), three renderers that agree",
                  "toonkit"};
     app.require_subcommand(1);
-    app.set_version_flag("--version", "toonkit 0.1.0");
+    app.set_version_flag("--version", "toonkit 0.1.0 (built for " TOONKIT_ARCH_LEVEL ")");
     std::vector<cli::Command> commands = {cli::addRenderCommand(app),  cli::addDiffCommand(app),
                                           cli::addExportCommand(app),  cli::addValidateCommand(app),
                                           cli::addConvertCommand(app), cli::addReportCommand(app)};
