@@ -44,16 +44,21 @@ struct MeshFrame {
     NoInitVector<ShadeVertex> shade;  // written in full by the vertex pass
     bool outline = false;             // drawn with an outline hull
     // The texture's uv per vertex (textureFromMeshUv() applied: affine, so interpolating
-    // after it is the same), when the mesh's material has a _MainTex.
-    std::vector<glm::vec2> textureUv;
+    // after it is the same), when the mesh's material has a _MainTex; written in full by the
+    // vertex pass.
+    NoInitVector<glm::vec2> textureUv;
 };
 
-// meshTextureUv() mapped to the texture's uv.
-std::vector<glm::vec2> textureUvOf(const MeshInstance& mesh, const TextureRef& ref) {
+// Vertices [first, first + count) of meshTextureUv() mapped to the texture's uv, into `out`.
+void textureUvOf(const MeshInstance& mesh, const TextureRef& ref, size_t first, size_t count,
+                 glm::vec2* out) {
     const glm::mat3x2 m = ref.textureFromMeshUv();
-    std::vector<glm::vec2> uv = meshTextureUv(mesh, ref);
-    for (auto& p : uv) p = m[0] * p.x + m[1] * p.y + m[2];
-    return uv;
+    const bool given = ref.texCoord >= 0 && size_t(ref.texCoord) < mesh.texcoords.size() &&
+                       mesh.texcoords[ref.texCoord].size() == mesh.objectPositions.size();
+    for (size_t i = 0; i < count; ++i) {
+        const glm::vec2 p = given ? mesh.texcoords[ref.texCoord][first + i] : glm::vec2(0);
+        out[first + i] = m[0] * p.x + m[1] * p.y + m[2];
+    }
 }
 
 // Per vertex: world position, unit world normal and clip position (as worldFromObject,
@@ -393,17 +398,24 @@ bool drawsHull(const RenderOptions& options, const Material& m) {
     return options.outlines && m.enableOutline;
 }
 
+// Per mesh, the vertex buffers of an earlier frame, which the next one takes over.
+struct MeshBuffers {
+    std::vector<NoInitVector<MeshFrame::ShadeVertex>> shade;
+    std::vector<NoInitVector<glm::vec2>> textureUv;
+};
+
 // Filled in place: hullClip's functions keep spans of smoothNormals. `reuse` holds the
-// shaded-vertex buffers of an earlier frame, taken over here; `textures`, the renderer's
-// decoded images, kept across frames (the time spent getting them in textureMs).
+// vertex buffers of an earlier frame, taken over here; `textures`, the renderer's decoded
+// images, kept across frames (the time spent getting them in textureMs).
 void prepareFrameMeshes(FrameMeshes& fm, const Scene& scene, const std::vector<Material>& materials,
                         const RenderOptions& options, const FrameSetup& frame, ThreadPool& pool,
-                        std::vector<NoInitVector<MeshFrame::ShadeVertex>>& reuse,
-                        TextureCache& textures, double& textureMs) {
+                        MeshBuffers& reuse, TextureCache& textures, double& textureMs) {
     const size_t meshCount = scene.meshes.size();
     fm.meshes.resize(meshCount);
-    for (size_t i = 0; i < meshCount && i < reuse.size(); ++i)
-        fm.meshes[i].shade = std::move(reuse[i]);
+    for (size_t i = 0; i < meshCount && i < reuse.shade.size(); ++i)
+        fm.meshes[i].shade = std::move(reuse.shade[i]);
+    for (size_t i = 0; i < meshCount && i < reuse.textureUv.size(); ++i)
+        fm.meshes[i].textureUv = std::move(reuse.textureUv[i]);
     fm.smoothNormals.resize(meshCount);
     fm.normalFromObject.resize(meshCount);
     fm.clipFromObject.resize(meshCount);
@@ -420,12 +432,12 @@ void prepareFrameMeshes(FrameMeshes& fm, const Scene& scene, const std::vector<M
         fm.normalFromObject[i] = glm::inverseTranspose(glm::mat3(mesh.worldFromObject));
         fm.clipFromObject[i] = frame.clipFromWorld * mesh.worldFromObject;
         fm.meshes[i].shade.resize(n);
+        fm.meshes[i].textureUv.resize(mat.mainTex ? n : 0);
         fm.meshes[i].outline = drawsHull(options, mat);
         for (size_t first = 0; first < n; first += kBlock)
             blocks.push_back({i, first, std::min(kBlock, n - first)});
     }
-    // Textures: each image decoded once (and kept for the next frame), each textured mesh's
-    // uv mapped once.
+    // Textures: each image decoded once (and kept for the next frame).
     const auto tt = Clock::now();
     fm.slotTexture.assign(materials.size(), nullptr);
     for (size_t s = 0; s < materials.size(); ++s)
@@ -434,8 +446,6 @@ void prepareFrameMeshes(FrameMeshes& fm, const Scene& scene, const std::vector<M
     // Smooth outline normals first (per mesh), then every vertex in blocks across threads.
     pool.parallelFor(meshCount, [&](size_t i, unsigned) {
         const MeshInstance& mesh = scene.meshes[i];
-        if (fm.slotTexture[mesh.materialSlot])
-            fm.meshes[i].textureUv = textureUvOf(mesh, *materials[mesh.materialSlot].mainTex);
         if (fm.meshes[i].outline &&
             materials[mesh.materialSlot].outlineNormals == OutlineNormals::Smooth)
             fm.smoothNormals[i] = smoothOutlineNormals(mesh.objectPositions, mesh.objectNormals);
@@ -447,6 +457,9 @@ void prepareFrameMeshes(FrameMeshes& fm, const Scene& scene, const std::vector<M
                           fm.clipFromObject[block.mesh], &mesh.objectPositions[block.first],
                           &mesh.objectNormals[block.first], block.count,
                           &fm.meshes[block.mesh].shade[block.first]);
+        if (const auto& tex = materials[mesh.materialSlot].mainTex)
+            textureUvOf(mesh, *tex, block.first, block.count,
+                        fm.meshes[block.mesh].textureUv.data());
     });
     // Outline hulls: their clip positions come in blocks as the rasterizer projects them.
     for (size_t i = 0; i < meshCount; ++i) {
@@ -774,7 +787,7 @@ void resolveSamples(const Image& frame, int ss, int width, int height, Image* fl
 
 struct Renderer::FrameBuffers {
     DepthTarget shadowMap;
-    std::vector<NoInitVector<MeshFrame::ShadeVertex>> shade;  // per mesh
+    MeshBuffers meshes;
     TextureCache textures;
     // From reserve(), for the next frame of their size.
     Image8 image8;
@@ -831,10 +844,14 @@ void Renderer::reserve(const Scene& scene, const std::vector<Material>& material
     // Each draw's vertices in whichever pass has more, the draws as mainPassDraws() lists them
     // (the hulls, then every mesh); drawShadowMap() draws mesh d as draw d.
     std::vector<size_t> vertices;
-    buffers_->shade.resize(scene.meshes.size());
+    MeshBuffers& meshes = buffers_->meshes;
+    meshes.shade.resize(scene.meshes.size());
+    meshes.textureUv.resize(scene.meshes.size());
     for (size_t i = 0; i < scene.meshes.size(); ++i) {
         const MeshInstance& mesh = scene.meshes[i];
-        buffers_->shade[i].resize(mesh.objectPositions.size());
+        meshes.shade[i].resize(mesh.objectPositions.size());
+        if (materials[mesh.materialSlot].mainTex)
+            meshes.textureUv[i].resize(mesh.objectPositions.size());
         if (drawsHull(options, materials[mesh.materialSlot]))
             vertices.push_back(mesh.objectPositions.size());
     }
@@ -862,7 +879,7 @@ void Renderer::renderInto(const Scene& scene, const std::vector<Material>& mater
 
     auto t0 = Clock::now();
     FrameMeshes fm;
-    prepareFrameMeshes(fm, scene, materials, options, frame, pool_, buffers_->shade,
+    prepareFrameMeshes(fm, scene, materials, options, frame, pool_, buffers_->meshes,
                        buffers_->textures, stats.textureMs);
     stats.vertexMs = msSince(t0);
 
@@ -922,9 +939,12 @@ void Renderer::renderInto(const Scene& scene, const std::vector<Material>& mater
         resolveSamples(samples, ss, options.width, options.height, floatOut, byteOut, pool_);
     stats.resolveMs = msSince(tr);
     buffers_->textures.endFrame();
-    buffers_->shade.resize(fm.meshes.size());
-    for (size_t i = 0; i < fm.meshes.size(); ++i)
-        buffers_->shade[i] = std::move(fm.meshes[i].shade);
+    buffers_->meshes.shade.resize(fm.meshes.size());
+    buffers_->meshes.textureUv.resize(fm.meshes.size());
+    for (size_t i = 0; i < fm.meshes.size(); ++i) {
+        buffers_->meshes.shade[i] = std::move(fm.meshes[i].shade);
+        buffers_->meshes.textureUv[i] = std::move(fm.meshes[i].textureUv);
+    }
     if (statsOut) *statsOut = stats;
 }
 
