@@ -110,9 +110,9 @@ if ((!quick)); then
   done
 fi
 
-python3 - "$out" <<'EOF'
+python3 - "$out" "$build/toonkit" <<'EOF'
 import json, os, platform, statistics, subprocess, sys
-out = sys.argv[1]
+out, toonkit = sys.argv[1], sys.argv[2]
 raster = json.load(open(os.path.join(out, "raster.json")))
 cli = [json.loads(l) for l in open(os.path.join(out, "cli.jsonl"))]
 idle = json.load(open(os.path.join(out, "idle.json")))
@@ -143,7 +143,8 @@ def ms(a, key="real_time"): return a[key]
 def rate(v): return "–" if not v else (f"{v/1e6:.1f} M" if v >= 1e6 else f"{v/1e3:.0f} k" if v >= 1e3 else f"{v:.0f}")
 lines = []
 lines.append(f"Machine: {os.cpu_count()} cores of an {cpu()}, Debian 12, "
-             f"{subprocess.run(['g++', '--version'], capture_output=True, text=True).stdout.splitlines()[0]}; "
+             f"{subprocess.run(['g++', '--version'], capture_output=True, text=True).stdout.splitlines()[0]}, "
+             f"{subprocess.run([toonkit, '--version'], capture_output=True, text=True).stdout.strip()}; "
              f"{raster['context']['date'][:10]}. Median (minimum) of {agg['BM_Headline/threads:2/real_time']['median']['repetitions']} repetitions.")
 lines.append("")
 lines.append("| scene | 1 thread | 2 threads | per pass, 2 threads (ms) | triangles/s | shaded pixels/s |")
