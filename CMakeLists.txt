@@ -52,7 +52,7 @@ elseif(TOONKIT_SANITIZE)
 endif()
 # Release builds target an x86-64 microarchitecture level. "auto" (the default) is the
 # highest level the build machine runs: x86-64-v4 (AVX-512) where it has it, which measured
-# 9.5% faster on the headline frame than x86-64-v3 (AVX2, any x86 CPU since 2013-2017). A
+# 8-10% faster on the headline frame than x86-64-v3 (AVX2, any x86 CPU since 2013-2017). A
 # binary to copy to other machines wants the lowest level among them: -DTOONKIT_ARCH=x86-64-v3
 # (or v2). toonkit refuses to start, with a one-line error, on a CPU below its level
 # (src/cli/arch_check.cpp). -ffp-contract=off keeps the results the same bits whatever the
@@ -60,7 +60,13 @@ endif()
 # Nothing reads errno or floating-point exception flags, so the vectorizer may ignore both.
 set(TOONKIT_ARCH "auto" CACHE STRING "-march level of Release builds (auto: this machine's)")
 set(TOONKIT_ARCH_LEVEL "${TOONKIT_ARCH}")
-if(TOONKIT_ARCH STREQUAL "auto")
+set(TOONKIT_X86 OFF)
+if(CMAKE_SYSTEM_PROCESSOR MATCHES "^(x86_64|AMD64|amd64)$")
+  set(TOONKIT_X86 ON)
+endif()
+if(TOONKIT_ARCH STREQUAL "auto" AND NOT TOONKIT_X86)
+  set(TOONKIT_ARCH_LEVEL "native")  # no x86-64 levels: the compiler's own for this machine
+elseif(TOONKIT_ARCH STREQUAL "auto")
   try_run(arch_run arch_compiled ${CMAKE_BINARY_DIR}/arch_level ${CMAKE_SOURCE_DIR}/cmake/arch_level.cpp
           RUN_OUTPUT_VARIABLE arch_output)
   string(STRIP "${arch_output}" arch_output)
@@ -74,8 +80,10 @@ add_compile_options(-ffp-contract=off -fno-math-errno -fno-trapping-math)
 if(CMAKE_BUILD_TYPE STREQUAL "Release")
   message(STATUS "toonkit: Release build for ${TOONKIT_ARCH_LEVEL} (TOONKIT_ARCH=${TOONKIT_ARCH})")
   add_compile_options(-O3 -march=${TOONKIT_ARCH_LEVEL})
-else()
+elseif(TOONKIT_X86)
   set(TOONKIT_ARCH_LEVEL "x86-64")
+else()
+  set(TOONKIT_ARCH_LEVEL "${CMAKE_SYSTEM_PROCESSOR}")
 endif()
 
 set(TOONKIT_TEMPLATES pov_templates/hbtoon.inc blender_scripts/hbtoon_blender.py
@@ -100,7 +108,9 @@ add_executable(toonkit
 target_compile_options(toonkit PRIVATE ${TOONKIT_WARNINGS})
 target_compile_definitions(toonkit PRIVATE TOONKIT_ARCH_LEVEL="${TOONKIT_ARCH_LEVEL}")
 # The check runs before anything built for the level can: plain x86-64 code.
-set_source_files_properties(src/cli/arch_check.cpp PROPERTIES COMPILE_OPTIONS "-march=x86-64")
+if(TOONKIT_X86)
+  set_source_files_properties(src/cli/arch_check.cpp PROPERTIES COMPILE_OPTIONS "-march=x86-64")
+endif()
 target_link_libraries(toonkit PRIVATE toonkit_validate CLI11::CLI11 toonkit_malloc)
 
 add_executable(toonkit_gen_assets tools/gen_assets.cpp)

@@ -5,6 +5,7 @@
 
 #include <cstdio>
 
+#if defined(__x86_64__)
 namespace {
 
 __attribute__((constructor(101))) void checkArchitectureLevel() {
@@ -23,3 +24,4 @@ __attribute__((constructor(101))) void checkArchitectureLevel() {
 }
 
 }  // namespace
+#endif
