@@ -6,10 +6,12 @@
 #include <benchmark/benchmark.h>
 
 #include <algorithm>
+#include <chrono>
 #include <glm/gtc/matrix_transform.hpp>
 #include <map>
 #include <memory>
 #include <tuple>
+#include <vector>
 
 #include "toonkit/raster/renderer.h"
 #include "toonkit/scene/gltf_writer.h"
@@ -147,6 +149,22 @@ void run(benchmark::State& state, const BenchScene& bs, RenderOptions o) {
         project += st.mainPass.projectMs;
         bin += st.mainPass.binMs;
     }
+    // What decoding the images adds to a frame whose buffers are warm: a frame without the
+    // textures makes the renderer drop them, and the next frame decodes them again (the
+    // median of three such frames).
+    std::vector<double> decodingFrames;
+    std::vector<Material> untextured = bs.materials;
+    for (Material& m : untextured) m.mainTex.reset();
+    if (untextured != bs.materials)
+        for (int k = 0; k < 3; ++k) {
+            renderer.render8(bs.scene, untextured, o);
+            const auto t0 = std::chrono::steady_clock::now();
+            benchmark::DoNotOptimize(renderer.render8(bs.scene, bs.materials, o).rgba.data());
+            decodingFrames.push_back(
+                std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0)
+                    .count());
+        }
+    std::sort(decodingFrames.begin(), decodingFrames.end());
     const double n = static_cast<double>(state.iterations());
     state.counters["vertex_ms"] = vertex / n;
     state.counters["shadow_ms"] = shadow / n;
@@ -155,8 +173,10 @@ void run(benchmark::State& state, const BenchScene& bs, RenderOptions o) {
     state.counters["main_project_ms"] = project / n;
     state.counters["main_bin_ms"] = bin / n;
     state.counters["shade_cpu_ms"] = shade / n;
-    // The renderer decodes each image in its first frame and keeps it: what that frame adds.
+    // The renderer decodes each image in its first frame and keeps it: how long decoding
+    // takes (on one thread, while the others transform vertices), and that frame's time.
     state.counters["first_frame_texture_ms"] = firstTexture;
+    if (!decodingFrames.empty()) state.counters["decoding_frame_ms"] = decodingFrames[1];
     const double tris = static_cast<double>(bs.scene.triangleCount()) *
                         ((o.shadows ? 1 : 0) + (o.outlines ? 2 : 1));
     state.counters["triangles/s"] =
@@ -244,7 +264,7 @@ BENCHMARK_MAIN();
 
 // --- issue 16: the headline frame with both materials textured (a 512² texture, repeated 4×
 // on the ground) against BM_Headline: within 1.3× is the target. The renderer decodes the
-// image in its first frame only (first_frame_texture_ms says what that frame adds).
+// image in its first frame only (decoding_frame_ms is such a frame).
 #include <filesystem>
 
 #include "toonkit/image/image.h"

@@ -437,21 +437,31 @@ void prepareFrameMeshes(FrameMeshes& fm, const Scene& scene, const std::vector<M
         for (size_t first = 0; first < n; first += kBlock)
             blocks.push_back({i, first, std::min(kBlock, n - first)});
     }
-    // Textures: each image decoded once (and kept for the next frame).
-    const auto tt = Clock::now();
-    fm.slotTexture.assign(materials.size(), nullptr);
-    for (size_t s = 0; s < materials.size(); ++s)
-        if (materials[s].mainTex) fm.slotTexture[s] = &textures.get(*materials[s].mainTex, scene);
-    textureMs = msSince(tt);
-    // Smooth outline normals first (per mesh), then every vertex in blocks across threads.
+    // Smooth outline normals first (per mesh), then every vertex in blocks across threads,
+    // after one task that gets the textures: each image decoded once and kept for the next
+    // frame, so a first frame's decodes (one thread's work) overlap the vertex blocks.
     pool.parallelFor(meshCount, [&](size_t i, unsigned) {
         const MeshInstance& mesh = scene.meshes[i];
         if (fm.meshes[i].outline &&
             materials[mesh.materialSlot].outlineNormals == OutlineNormals::Smooth)
             fm.smoothNormals[i] = smoothOutlineNormals(mesh.objectPositions, mesh.objectNormals);
     });
-    pool.parallelFor(blocks.size(), [&](size_t b, unsigned) {
-        const Block& block = blocks[b];
+    fm.slotTexture.assign(materials.size(), nullptr);
+    textureMs = 0;
+    const size_t textureTasks =
+        std::any_of(materials.begin(), materials.end(), [](const Material& m) { return m.mainTex; })
+            ? 1
+            : 0;
+    pool.parallelFor(textureTasks + blocks.size(), [&](size_t b, unsigned) {
+        if (b < textureTasks) {
+            const auto tt = Clock::now();
+            for (size_t s = 0; s < materials.size(); ++s)
+                if (materials[s].mainTex)
+                    fm.slotTexture[s] = &textures.get(*materials[s].mainTex, scene);
+            textureMs = msSince(tt);
+            return;
+        }
+        const Block& block = blocks[b - textureTasks];
         const MeshInstance& mesh = scene.meshes[block.mesh];
         transformVertices(mesh.worldFromObject, fm.normalFromObject[block.mesh],
                           fm.clipFromObject[block.mesh], &mesh.objectPositions[block.first],

@@ -46,8 +46,9 @@ struct RenderStats {
     // pass and shades each band of rows as soon as it is drawn. shadeCpuMs is the part of
     // it spent shading, summed over the threads.
     double vertexMs = 0, shadowMs = 0, mainMs = 0, resolveMs = 0;
-    // Of vertexMs, getting the textures: decoding those no earlier frame of this renderer
-    // decoded (Renderer keeps them while frames ask for them).
+    // Within vertexMs, on one of its threads while the others transform vertices, getting
+    // the textures: decoding those no earlier frame of this renderer decoded (Renderer keeps
+    // them while frames ask for them).
     double textureMs = 0;
     double shadeCpuMs = 0;
     double renderMs() const { return vertexMs + shadowMs + mainMs + resolveMs; }
