@@ -238,10 +238,10 @@ tex, plain = agg.get("BM_HeadlineTextured/threads:2/real_time"), gb["welded"]
 tex_ratios = []
 if tex and plain:
     t, u = tex["median"]["real_time"], plain["median"]["real_time"]
-    first = tex["median"].get("decoding_frame_ms", 0.0)
+    decoding = tex["median"].get("decoding_frame_ms", 0.0)
     tex_ratios.append(("textured / untextured headline frame (issue #16)", f"{t:.1f} / {u:.1f} ms (Google Benchmark)", f"{t/u:.2f}×", "≤ 1.3×", t / u <= 1.3))
-    if first:
-        tex_ratios.append(("the same, a frame that decodes the image (its buffers warm)", f"{first:.1f} / {u:.1f} ms", f"{first/u:.2f}×", "≤ 1.3×", first / u <= 1.3))
+    if decoding:
+        tex_ratios.append(("the same, a frame that decodes the image (its buffers warm)", f"{decoding:.1f} / {u:.1f} ms", f"{decoding/u:.2f}×", "≤ 1.3×", decoding / u <= 1.3))
 if ratios:
     lines.append("")
     lines.append("Acceptance of the start-up and speed issue (#18), from this run:")

@@ -40,10 +40,16 @@ Texture fromImage(const Image& image) {
 
 }  // namespace
 
-std::vector<glm::vec2> meshTextureUv(const MeshInstance& mesh, const TextureRef& tex) {
+std::span<const glm::vec2> meshTextureUvSet(const MeshInstance& mesh, const TextureRef& tex) {
     if (tex.texCoord >= 0 && size_t(tex.texCoord) < mesh.texcoords.size() &&
         mesh.texcoords[tex.texCoord].size() == mesh.objectPositions.size())
         return mesh.texcoords[tex.texCoord];
+    return {};
+}
+
+std::vector<glm::vec2> meshTextureUv(const MeshInstance& mesh, const TextureRef& tex) {
+    const std::span<const glm::vec2> set = meshTextureUvSet(mesh, tex);
+    if (!set.empty()) return {set.begin(), set.end()};
     return std::vector<glm::vec2>(mesh.objectPositions.size(), glm::vec2(0));
 }
 

@@ -11,6 +11,7 @@
 #include <glm/vec3.hpp>
 #include <map>
 #include <memory>
+#include <span>
 #include <string>
 #include <vector>
 
@@ -110,6 +111,8 @@ class TextureCache {
 // The uv set a textured mesh samples: its TEXCOORD_n, or (0, 0) per vertex where the mesh
 // has no such set (the model's albedo is then the texel at uv (0, 0) everywhere).
 std::vector<glm::vec2> meshTextureUv(const MeshInstance& mesh, const TextureRef& tex);
+// The same without a copy: the TEXCOORD_n set, or empty where it stands for (0, 0).
+std::span<const glm::vec2> meshTextureUvSet(const MeshInstance& mesh, const TextureRef& tex);
 
 // The file extension of an embedded image's MIME type (".png", ".jpg", …), "" when unknown.
 std::string imageExtensionOfMime(const std::string& mimeType);

@@ -53,10 +53,9 @@ struct MeshFrame {
 void textureUvOf(const MeshInstance& mesh, const TextureRef& ref, size_t first, size_t count,
                  glm::vec2* out) {
     const glm::mat3x2 m = ref.textureFromMeshUv();
-    const bool given = ref.texCoord >= 0 && size_t(ref.texCoord) < mesh.texcoords.size() &&
-                       mesh.texcoords[ref.texCoord].size() == mesh.objectPositions.size();
+    const std::span<const glm::vec2> set = meshTextureUvSet(mesh, ref);
     for (size_t i = 0; i < count; ++i) {
-        const glm::vec2 p = given ? mesh.texcoords[ref.texCoord][first + i] : glm::vec2(0);
+        const glm::vec2 p = set.empty() ? glm::vec2(0) : set[first + i];
         out[first + i] = m[0] * p.x + m[1] * p.y + m[2];
     }
 }
@@ -398,24 +397,15 @@ bool drawsHull(const RenderOptions& options, const Material& m) {
     return options.outlines && m.enableOutline;
 }
 
-// Per mesh, the vertex buffers of an earlier frame, which the next one takes over.
-struct MeshBuffers {
-    std::vector<NoInitVector<MeshFrame::ShadeVertex>> shade;
-    std::vector<NoInitVector<glm::vec2>> textureUv;
-};
-
 // Filled in place: hullClip's functions keep spans of smoothNormals. `reuse` holds the
-// vertex buffers of an earlier frame, taken over here; `textures`, the renderer's decoded
-// images, kept across frames (the time spent getting them in textureMs).
+// meshes of an earlier frame, whose vertex buffers are taken over here; `textures`, the
+// renderer's decoded images, kept across frames (the time spent getting them in textureMs).
 void prepareFrameMeshes(FrameMeshes& fm, const Scene& scene, const std::vector<Material>& materials,
                         const RenderOptions& options, const FrameSetup& frame, ThreadPool& pool,
-                        MeshBuffers& reuse, TextureCache& textures, double& textureMs) {
+                        std::vector<MeshFrame>& reuse, TextureCache& textures, double& textureMs) {
     const size_t meshCount = scene.meshes.size();
+    fm.meshes = std::move(reuse);
     fm.meshes.resize(meshCount);
-    for (size_t i = 0; i < meshCount && i < reuse.shade.size(); ++i)
-        fm.meshes[i].shade = std::move(reuse.shade[i]);
-    for (size_t i = 0; i < meshCount && i < reuse.textureUv.size(); ++i)
-        fm.meshes[i].textureUv = std::move(reuse.textureUv[i]);
     fm.smoothNormals.resize(meshCount);
     fm.normalFromObject.resize(meshCount);
     fm.clipFromObject.resize(meshCount);
@@ -797,7 +787,7 @@ void resolveSamples(const Image& frame, int ss, int width, int height, Image* fl
 
 struct Renderer::FrameBuffers {
     DepthTarget shadowMap;
-    MeshBuffers meshes;
+    std::vector<MeshFrame> meshes;  // the last frame's, for their vertex buffers
     TextureCache textures;
     // From reserve(), for the next frame of their size.
     Image8 image8;
@@ -854,14 +844,12 @@ void Renderer::reserve(const Scene& scene, const std::vector<Material>& material
     // Each draw's vertices in whichever pass has more, the draws as mainPassDraws() lists them
     // (the hulls, then every mesh); drawShadowMap() draws mesh d as draw d.
     std::vector<size_t> vertices;
-    MeshBuffers& meshes = buffers_->meshes;
-    meshes.shade.resize(scene.meshes.size());
-    meshes.textureUv.resize(scene.meshes.size());
+    buffers_->meshes.resize(scene.meshes.size());
     for (size_t i = 0; i < scene.meshes.size(); ++i) {
         const MeshInstance& mesh = scene.meshes[i];
-        meshes.shade[i].resize(mesh.objectPositions.size());
-        if (materials[mesh.materialSlot].mainTex)
-            meshes.textureUv[i].resize(mesh.objectPositions.size());
+        MeshFrame& mf = buffers_->meshes[i];
+        mf.shade.resize(mesh.objectPositions.size());
+        if (materials[mesh.materialSlot].mainTex) mf.textureUv.resize(mesh.objectPositions.size());
         if (drawsHull(options, materials[mesh.materialSlot]))
             vertices.push_back(mesh.objectPositions.size());
     }
@@ -949,12 +937,7 @@ void Renderer::renderInto(const Scene& scene, const std::vector<Material>& mater
         resolveSamples(samples, ss, options.width, options.height, floatOut, byteOut, pool_);
     stats.resolveMs = msSince(tr);
     buffers_->textures.endFrame();
-    buffers_->meshes.shade.resize(fm.meshes.size());
-    buffers_->meshes.textureUv.resize(fm.meshes.size());
-    for (size_t i = 0; i < fm.meshes.size(); ++i) {
-        buffers_->meshes.shade[i] = std::move(fm.meshes[i].shade);
-        buffers_->meshes.textureUv[i] = std::move(fm.meshes[i].textureUv);
-    }
+    buffers_->meshes = std::move(fm.meshes);
     if (statsOut) *statsOut = stats;
 }
 
