@@ -86,7 +86,8 @@ toonkit_layer(model
   SOURCES model/hbtoon.cpp model/hbtoon_batch.cpp model/outline.cpp model/texture.cpp
   DEPENDS scene image material util)
 toonkit_layer(raster
-  SOURCES raster/rasterizer.cpp raster/binning.cpp raster/bin_avx2.cpp raster/renderer.cpp
+  SOURCES raster/rasterizer.cpp raster/binning.cpp raster/bin_avx2.cpp raster/bin_avx512.cpp
+          raster/renderer.cpp
   DEPENDS model scene image material util)
 toonkit_layer(export
   SOURCES ${TOONKIT_TEMPLATES_CPP} export/pov_exporter.cpp export/blender_exporter.cpp

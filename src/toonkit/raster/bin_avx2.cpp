@@ -160,17 +160,10 @@ inline Edges setUpLanes(const Lanes& v, const Classes& c) {
     return e;
 }
 
-// Per candidate pixel centre and lane: the fragment word, its depth bits, and 1 where the
-// fast lane covers it (0 for every other lane).
-constexpr int kCandidates = kEightSide * kEightSide;
-struct Candidates {
-    alignas(32) uint32_t words[kCandidates][8], depths[kCandidates][8], inBits[kCandidates][8];
-    alignas(32) int32_t bandOf[8];
-    int count;
-};
+using Candidates8 = Candidates<8>;
 
 inline void scanCandidates(const BinContext& ctx, size_t t, const Lanes& v, const Classes& c,
-                           const Edges& e, Candidates& out) {
+                           const Edges& e, Candidates8& out) {
     const int width = ctx.width;
     const __m256i one = _mm256_set1_epi32(1);
     const __m256i word = _mm256_add_epi32(
@@ -220,20 +213,7 @@ inline void scanCandidates(const BinContext& ctx, size_t t, const Lanes& v, cons
         _mm256_min_epi32(_mm256_srai_epi32(c.y0, kBandShift), _mm256_set1_epi32(ctx.bands - 1)));
 }
 
-// Lane l's covered candidates, as fragment words and their depths, under its band.
-inline void emitLane(BinContext& ctx, const Candidates& cand, int l) {
-    const int band = cand.bandOf[l];
-    uint32_t* out = ctx.room(band, 2 * kCandidates);
-    size_t m = 0;
-    for (int k = 0; k < cand.count; ++k) {
-        out[m] = cand.words[k][l];
-        out[m + 1] = cand.depths[k][l];
-        m += 2 * cand.inBits[k][l];
-    }
-    ctx.count[band] += static_cast<uint32_t>(m);
-}
-
-// The fast lanes ctx.coarse hides leave the fast path for nothing (binInside()'s test).
+// The fast lanes ctx.coarse hides leave the fast path for nothing.
 inline void dropOccluded(BinContext& ctx, const Lanes& v, Classes& c) {
     alignas(32) float minZ[8];
     alignas(32) int32_t x0[8], y0[8], lastX[8], lastY[8];
@@ -242,19 +222,14 @@ inline void dropOccluded(BinContext& ctx, const Lanes& v, Classes& c) {
     _mm256_store_si256(reinterpret_cast<__m256i*>(y0), c.y0);
     _mm256_store_si256(reinterpret_cast<__m256i*>(lastX), c.lastX);
     _mm256_store_si256(reinterpret_cast<__m256i*>(lastY), c.lastY);
-    alignas(32) int32_t hidden[8] = {};
-    int hiddenBits = 0;
-    for (int l = 0; l < 8; ++l)
-        if ((c.fastBits >> l) & 1 &&
-            ctx.coarse->hides(minZ[l], x0[l], y0[l], x0[l] + lastX[l], y0[l] + lastY[l])) {
-            hidden[l] = -1;
-            hiddenBits |= 1 << l;
-        }
-    if (!hiddenBits) return;
-    c.fast =
-        _mm256_andnot_si256(_mm256_load_si256(reinterpret_cast<const __m256i*>(hidden)), c.fast);
-    c.fastBits &= ~hiddenBits;
-    ctx.occluded += static_cast<unsigned>(__builtin_popcount(hiddenBits));
+    const unsigned hidden =
+        hiddenLanes<8>(ctx, static_cast<unsigned>(c.fastBits), minZ, x0, y0, lastX, lastY);
+    if (!hidden) return;
+    const __m256i bit = _mm256_setr_epi32(1, 2, 4, 8, 16, 32, 64, 128);
+    const __m256i hiddenMask =
+        _mm256_cmpeq_epi32(_mm256_and_si256(_mm256_set1_epi32(static_cast<int>(hidden)), bit), bit);
+    c.fast = _mm256_andnot_si256(hiddenMask, c.fast);
+    c.fastBits &= ~static_cast<int>(hidden);
 }
 
 }  // namespace
@@ -269,19 +244,19 @@ void binEight(BinContext& ctx, size_t t) {
         return;
     }
     const Edges e = setUpLanes(v, c);
-    Candidates cand;
+    Candidates8 cand;
     scanCandidates(ctx, t, v, c, e, cand);
     ctx.survivors += static_cast<unsigned>(__builtin_popcount(c.fastBits));
     if (c.otherBits == 0) {
         // Without a branch per lane: which lanes list fragments is a coin toss too.
-        for (int l = 0; l < 8; ++l) emitLane(ctx, cand, l);
+        for (int l = 0; l < 8; ++l) cand.emit(ctx, l);
         return;
     }
     for (int l = 0; l < 8; ++l) {
         if (c.otherBits & (1 << l)) {
             binTriangle(ctx, t + l);
         } else {
-            emitLane(ctx, cand, l);
+            cand.emit(ctx, l);
         }
     }
 }

@@ -1,5 +1,6 @@
 // Phase one of the rasterizer: culling, clipping and binning a chunk of triangles, one
-// triangle at a time (bin_avx2.cpp takes eight at a time where it can).
+// triangle at a time (bin_avx2.cpp and bin_avx512.cpp take eight or sixteen at a time where
+// they can).
 #include "toonkit/raster/binning.h"
 
 #include <bit>
@@ -145,8 +146,16 @@ inline void prefetch(const BinContext& ctx, size_t t, size_t end) {
     }
 }
 
-// Triangles [t, runEnd) of the chunk, eight at a time where AVX2 is built in.
+// Triangles [t, runEnd) of the chunk, sixteen or eight at a time where AVX-512 or AVX2 is
+// built in.
 void binRun(BinContext& ctx, size_t t, size_t runEnd, size_t end) {
+#if defined(TOONKIT_BIN_SIXTEEN)
+    if (ctx.fragments)
+        for (; t + 16 <= runEnd; t += 16) {
+            for (size_t l = 0; l < 16; ++l) prefetch(ctx, t + l, end);
+            binSixteen(ctx, t);
+        }
+#endif
 #if defined(__AVX2__)
     if (ctx.fragments)
         for (; t + 8 <= runEnd; t += 8) {
@@ -222,14 +231,21 @@ bool Rasterizer::CoarseDepth::hidesRun(const ClusterSpheres& spheres,
     const double r = cluster.radius + g + slack;
     const glm::dvec3 boxLo = glm::max(c - r, glm::dvec3(cluster.boxMin) - (g + slack)),
                      boxHi = glm::min(c + r, glm::dvec3(cluster.boxMax) + (g + slack));
+    // The corners' clip positions from the nearest one and the box's three edges (a few ulps
+    // of a double from M × corner, far inside the slack below).
     const glm::dmat4 M(spheres.clipFromPosition);
+    const glm::dvec4 base = M * glm::dvec4(boxLo, 1.0);
+    const glm::dvec4 edge[3] = {M[0] * (boxHi.x - boxLo.x), M[1] * (boxHi.y - boxLo.y),
+                                M[2] * (boxHi.z - boxLo.z)};
     double lo[2] = {1e300, 1e300}, hi[2] = {-1e300, -1e300}, nearest = 1e300;
     for (int i = 0; i < 8; ++i) {
-        const glm::dvec4 p = M * glm::dvec4(i & 1 ? boxHi.x : boxLo.x, i & 2 ? boxHi.y : boxLo.y,
-                                            i & 4 ? boxHi.z : boxLo.z, 1);
+        glm::dvec4 p = base;
+        for (int k = 0; k < 3; ++k)
+            if (i & (1 << k)) p += edge[k];
         if (!(p.w > 1e-9 * (std::abs(p.x) + std::abs(p.y) + std::abs(p.z)) + 1e-30)) return false;
-        const double sx = (p.x / p.w * 0.5 + 0.5) * width, sy = (0.5 - p.y / p.w * 0.5) * height;
-        const double z = (p.z + spheres.clipZOffset) / p.w * 0.5 + 0.5;
+        const double invW = 1.0 / p.w;
+        const double sx = (p.x * invW * 0.5 + 0.5) * width, sy = (0.5 - p.y * invW * 0.5) * height;
+        const double z = (p.z + spheres.clipZOffset) * invW * 0.5 + 0.5;
         if (!std::isfinite(sx) || !std::isfinite(sy) || !std::isfinite(z)) return false;
         lo[0] = std::min(lo[0], sx);
         hi[0] = std::max(hi[0], sx);

@@ -5,6 +5,7 @@
 
 #include <algorithm>
 #include <array>
+#include <bit>
 #include <cmath>
 #include <cstdint>
 
@@ -349,6 +350,44 @@ struct BinContext {
     }
 };
 
+// What binEight() and binSixteen() share: per candidate pixel centre (kEightSide ×
+// kEightSide of them at most) and lane, the fragment word, its depth bits, and 1 where the
+// lane's fast path covers it (0 for every other lane); and each lane's band.
+template <int Lanes>
+struct Candidates {
+    static constexpr int kMax = kEightSide * kEightSide;
+    alignas(64) uint32_t words[kMax][Lanes], depths[kMax][Lanes], inBits[kMax][Lanes];
+    alignas(64) int32_t bandOf[Lanes];
+    int count;
+
+    // Lane l's covered candidates, as fragment words and their depths, under its band.
+    void emit(BinContext& ctx, int l) const {
+        const int band = bandOf[l];
+        uint32_t* out = ctx.room(band, 2 * kMax);
+        size_t m = 0;
+        for (int k = 0; k < count; ++k) {
+            out[m] = words[k][l];
+            out[m + 1] = depths[k][l];
+            m += 2 * inBits[k][l];
+        }
+        ctx.count[band] += static_cast<uint32_t>(m);
+    }
+};
+
+// Of the fast lanes (bits of `fast`), those ctx.coarse hides (binInside()'s test), from each
+// lane's nearest vertex depth and pixel bounds.
+template <int Lanes>
+unsigned hiddenLanes(BinContext& ctx, unsigned fast, const float* minZ, const int32_t* x0,
+                     const int32_t* y0, const int32_t* lastX, const int32_t* lastY) {
+    unsigned hidden = 0;
+    for (int l = 0; l < Lanes; ++l)
+        if ((fast >> l) & 1 &&
+            ctx.coarse->hides(minZ[l], x0[l], y0[l], x0[l] + lastX[l], y0[l] + lastY[l]))
+            hidden |= 1u << l;
+    ctx.occluded += static_cast<unsigned>(std::popcount(hidden));
+    return hidden;
+}
+
 // Phase one for a chunk (binning.cpp): culls, clips, and lists every surviving triangle;
 // with `coarse`, not those it hides.
 void binChunk(Rasterizer::Chunk& chunk, Rasterizer::BinScratch& scratch, int width, int height,
@@ -362,6 +401,11 @@ void binTriangle(BinContext& ctx, size_t t);
 // binTriangle() for triangles [t, t + 8) at once (bin_avx2.cpp): the same words in the same
 // order.
 void binEight(BinContext& ctx, size_t t);
+#endif
+#if defined(__AVX512F__) && defined(__AVX512BW__) && defined(__AVX512DQ__) && defined(__AVX512VL__)
+#define TOONKIT_BIN_SIXTEEN 1
+// The same for [t, t + 16) (bin_avx512.cpp).
+void binSixteen(BinContext& ctx, size_t t);
 #endif
 
 }  // namespace binning

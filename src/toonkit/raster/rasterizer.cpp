@@ -385,19 +385,31 @@ void rasterBand(std::span<const Rasterizer::Chunk> chunks, int band, int width, 
     }
 }
 
-// CoarseDepth of the rows [y0, y0 + rows) of a band just drawn (y0 a multiple of the tile).
+// CoarseDepth of the rows [y0, y0 + rows) of a band just drawn (y0 a multiple of the tile):
+// a block of columns at a time, the farthest of each column over the tile's rows first (a
+// loop that vectorizes), then of each tile's columns. Depths are never NaN, and the tiles
+// are only compared with, so which zero a maximum keeps does not matter.
 void farthestPerTile(const float* depth, int y0, int rows, int width, float* farthest, int tilesX) {
     constexpr int kTile = 1 << Rasterizer::CoarseDepth::kTileShift;
+    constexpr int kBlock = 8 * kTile;
     for (int r0 = 0; r0 < rows; r0 += kTile) {
         float* out = farthest + static_cast<size_t>((y0 + r0) / kTile) * tilesX;
-        std::fill_n(out, tilesX, 0.0f);
-        for (int r = r0; r < std::min(rows, r0 + kTile); ++r) {
-            const float* row = depth + static_cast<size_t>(r) * width;
-            for (int tx = 0; tx < tilesX; ++tx) {
-                float m = out[tx];
-                for (int x = tx * kTile; x < std::min(width, (tx + 1) * kTile); ++x)
-                    m = std::max(m, row[x]);
-                out[tx] = m;
+        const int r1 = std::min(rows, r0 + kTile);
+        for (int x0 = 0; x0 < width; x0 += kBlock) {
+            const int n = std::min(kBlock, width - x0);
+            float column[kBlock] = {};
+            for (int r = r0; r < r1; ++r) {
+                const float* row = depth + static_cast<size_t>(r) * width + x0;
+                if (n == kBlock)
+                    for (int i = 0; i < kBlock; ++i) column[i] = std::max(column[i], row[i]);
+                else
+                    for (int i = 0; i < n; ++i) column[i] = std::max(column[i], row[i]);
+            }
+            for (int t = 0; t * kTile < n; ++t) {
+                float m = 0.0f;
+                for (int i = t * kTile; i < std::min(n, (t + 1) * kTile); ++i)
+                    m = std::max(m, column[i]);
+                out[x0 / kTile + t] = m;
             }
         }
     }

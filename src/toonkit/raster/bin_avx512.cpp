@@ -1,0 +1,252 @@
+// binEight() sixteen triangles at a time, with AVX-512 and mask registers: the same common
+// case (every vertex inside the clip planes, under 64 px, not culled, bounds of at most
+// kEightSide × kEightSide pixel centres in one band), the same integer and float operations
+// lane by lane, so the same fragments and depth bits in the same order; any other lane goes
+// through binTriangle(). Built where the build's -march has AVX-512 (x86-64-v4): on CPUs
+// that execute 512-bit operations whole (AMD Zen 5, Intel's since Skylake-SP) it bins a
+// dense mesh's triangles in fewer instructions than two binEight() calls.
+#include "toonkit/raster/binning.h"
+
+#if defined(TOONKIT_BIN_SIXTEEN)
+#include <immintrin.h>
+
+// GCC 12's AVX-512 intrinsics pass _mm512_undefined_epi32() as the unused merge source, which
+// -Wuninitialized reports once inlined (GCC bug 105593): not a use of anything of ours.
+#pragma GCC diagnostic ignored "-Wuninitialized"
+#pragma GCC diagnostic ignored "-Wmaybe-uninitialized"
+
+namespace toonkit::binning {
+
+namespace {
+
+// The sixteen triangles' vertices, transposed to x, y, z and code across the lanes.
+struct Lanes {
+    __m512i X[3], Y[3];
+    __m512 Z[3];
+    __m512i code;     // or of the three outcodes
+    __m512i codeAnd;  // and of the three
+};
+
+// Each vertex as one 16-byte load: four of them to a register (lanes l, l + 4, l + 8,
+// l + 12 in its four 128-bit quarters), then binEight()'s transpose within each quarter.
+inline Lanes loadLanes(const BinContext& ctx, size_t t) {
+    const uint32_t* idx = &ctx.draw.indices[t * 3];
+    static_assert(sizeof(ScreenVertex) == 16);
+    Lanes v;
+    v.code = _mm512_setzero_si512();
+    v.codeAnd = _mm512_set1_epi32(-1);
+    for (int k = 0; k < 3; ++k) {
+        auto load = [&](int l) {
+            return _mm_loadu_si128(reinterpret_cast<const __m128i*>(&ctx.screen[idx[3 * l + k]]));
+        };
+        auto quarters = [&](int l) {
+            const __m256i lo = _mm256_set_m128i(load(l + 4), load(l));
+            const __m256i hi = _mm256_set_m128i(load(l + 12), load(l + 8));
+            return _mm512_inserti64x4(_mm512_castsi256_si512(lo), hi, 1);
+        };
+        const __m512i a0 = quarters(0), a1 = quarters(1), a2 = quarters(2), a3 = quarters(3);
+        const __m512i t0 = _mm512_unpacklo_epi32(a0, a1), t1 = _mm512_unpacklo_epi32(a2, a3);
+        const __m512i t2 = _mm512_unpackhi_epi32(a0, a1), t3 = _mm512_unpackhi_epi32(a2, a3);
+        v.X[k] = _mm512_unpacklo_epi64(t0, t1);
+        v.Y[k] = _mm512_unpackhi_epi64(t0, t1);
+        v.Z[k] = _mm512_castsi512_ps(_mm512_unpacklo_epi64(t2, t3));
+        const __m512i c = _mm512_unpackhi_epi64(t2, t3);
+        v.code = _mm512_or_si512(v.code, c);
+        v.codeAnd = _mm512_and_si512(v.codeAnd, c);
+    }
+    return v;
+}
+
+// What binTriangle() would do with each lane: list its fragments here (fast), nothing
+// (dropped), or the rest (other, handed to binTriangle()).
+struct Classes {
+    __m512i area;                  // signedArea()
+    __mmask16 negative;            // its sign
+    __m512i x0, y0, lastX, lastY;  // pixelBounds(): the first centre and the extents
+    __mmask16 fast, other;
+};
+
+inline Classes classify(const BinContext& ctx, const Lanes& v) {
+    const DrawCall& draw = ctx.draw;
+    const __m512i zero = _mm512_setzero_si512();
+    const __m512i minX = _mm512_min_epi32(_mm512_min_epi32(v.X[0], v.X[1]), v.X[2]);
+    const __m512i maxX = _mm512_max_epi32(_mm512_max_epi32(v.X[0], v.X[1]), v.X[2]);
+    const __m512i minY = _mm512_min_epi32(_mm512_min_epi32(v.Y[0], v.Y[1]), v.Y[2]);
+    const __m512i maxY = _mm512_max_epi32(_mm512_max_epi32(v.Y[0], v.Y[1]), v.Y[2]);
+    const __m512i kSmall = _mm512_set1_epi32(1 << 14);
+    const __mmask16 small = _mm512_cmplt_epi32_mask(_mm512_sub_epi32(maxX, minX), kSmall) &
+                            _mm512_cmplt_epi32_mask(_mm512_sub_epi32(maxY, minY), kSmall);
+    Classes c;
+    // signedArea() in 32 bits (exact for small lanes).
+    c.area = _mm512_sub_epi32(
+        _mm512_mullo_epi32(_mm512_sub_epi32(v.X[1], v.X[0]), _mm512_sub_epi32(v.Y[2], v.Y[0])),
+        _mm512_mullo_epi32(_mm512_sub_epi32(v.Y[1], v.Y[0]), _mm512_sub_epi32(v.X[2], v.X[0])));
+    // culled(): zero, or the culled winding.
+    c.negative = _mm512_cmplt_epi32_mask(c.area, zero);
+    const __mmask16 front = draw.mirrored ? static_cast<__mmask16>(~c.negative) : c.negative;
+    __mmask16 culled = _mm512_cmpeq_epi32_mask(c.area, zero);
+    if (draw.cull == Cull::Back) culled |= static_cast<__mmask16>(~front);
+    if (draw.cull == Cull::Front) culled |= front;
+    // pixelBounds().
+    c.x0 = _mm512_max_epi32(
+        zero, _mm512_srai_epi32(_mm512_add_epi32(minX, _mm512_set1_epi32(kSub / 2 - 1)), 8));
+    c.y0 = _mm512_max_epi32(
+        zero, _mm512_srai_epi32(_mm512_add_epi32(minY, _mm512_set1_epi32(kSub / 2 - 1)), 8));
+    const __m512i x1 =
+        _mm512_min_epi32(_mm512_set1_epi32(ctx.width - 1),
+                         _mm512_srai_epi32(_mm512_sub_epi32(maxX, _mm512_set1_epi32(kSub / 2)), 8));
+    const __m512i y1 =
+        _mm512_min_epi32(_mm512_set1_epi32(ctx.height - 1),
+                         _mm512_srai_epi32(_mm512_sub_epi32(maxY, _mm512_set1_epi32(kSub / 2)), 8));
+    c.lastX = _mm512_sub_epi32(x1, c.x0);
+    c.lastY = _mm512_sub_epi32(y1, c.y0);
+    const __mmask16 empty =
+        _mm512_cmplt_epi32_mask(c.lastX, zero) | _mm512_cmplt_epi32_mask(c.lastY, zero);
+    const __mmask16 inside = _mm512_cmpeq_epi32_mask(v.code, zero);
+    const __m512i side = _mm512_set1_epi32(kEightSide - 1);
+    const __mmask16 oversize = _mm512_cmpgt_epi32_mask(c.lastX, side) |
+                               _mm512_cmpgt_epi32_mask(c.lastY, side) |
+                               _mm512_cmpgt_epi32_mask(_mm512_srai_epi32(y1, kBandShift),
+                                                       _mm512_srai_epi32(c.y0, kBandShift));
+    c.fast = inside & small & static_cast<__mmask16>(~(culled | empty | oversize));
+    // Dropped without a look: culled or empty small lanes inside the planes, and lanes
+    // wholly outside one plane (or not finite).
+    const __mmask16 dropped = (inside & small & (culled | empty)) |
+                              _mm512_cmpgt_epi32_mask(v.codeAnd, zero) |
+                              _mm512_test_epi32_mask(v.code, _mm512_set1_epi32(kNonFinite));
+    c.other = static_cast<__mmask16>(~(c.fast | dropped));
+    return c;
+}
+
+// setUp() and edgeFunctions() lane by lane: counter-clockwise on screen (positive area),
+// the depth plane, and the edge values at the centre of (x0, y0) with their steps.
+struct Edges {
+    __m512 dz1, dz2;
+    __m512i row[3], stepX[3], stepY[3];
+};
+
+inline Edges setUpLanes(const Lanes& v, const Classes& c) {
+    const __m512i zero = _mm512_setzero_si512(), one = _mm512_set1_epi32(1);
+    const __mmask16 swap = c.negative;
+    const __m512i X1 = _mm512_mask_blend_epi32(swap, v.X[1], v.X[2]),
+                  X2 = _mm512_mask_blend_epi32(swap, v.X[2], v.X[1]);
+    const __m512i Y1 = _mm512_mask_blend_epi32(swap, v.Y[1], v.Y[2]),
+                  Y2 = _mm512_mask_blend_epi32(swap, v.Y[2], v.Y[1]);
+    const __m512 Z1 = _mm512_mask_blend_ps(swap, v.Z[1], v.Z[2]),
+                 Z2 = _mm512_mask_blend_ps(swap, v.Z[2], v.Z[1]);
+    const __m512 invArea =
+        _mm512_div_ps(_mm512_set1_ps(1.0f), _mm512_cvtepi32_ps(_mm512_abs_epi32(c.area)));
+    Edges e;
+    e.dz1 = _mm512_mul_ps(_mm512_sub_ps(Z1, v.Z[0]), invArea);
+    e.dz2 = _mm512_mul_ps(_mm512_sub_ps(Z2, v.Z[0]), invArea);
+    const __m512i px = _mm512_add_epi32(_mm512_slli_epi32(c.x0, 8), _mm512_set1_epi32(kSub / 2));
+    const __m512i py = _mm512_add_epi32(_mm512_slli_epi32(c.y0, 8), _mm512_set1_epi32(kSub / 2));
+    const __m512i VX[3] = {v.X[0], X1, X2}, VY[3] = {v.Y[0], Y1, Y2};
+    for (int k = 0; k < 3; ++k) {
+        const int a = k, b = (k + 1) % 3;
+        const __m512i dx = _mm512_sub_epi32(VX[b], VX[a]), dy = _mm512_sub_epi32(VY[b], VY[a]);
+        const __mmask16 topLeft =
+            _mm512_cmplt_epi32_mask(dy, zero) |
+            (_mm512_cmpeq_epi32_mask(dy, zero) & _mm512_cmpgt_epi32_mask(dx, zero));
+        e.row[k] = _mm512_sub_epi32(_mm512_mullo_epi32(dx, _mm512_sub_epi32(py, VY[a])),
+                                    _mm512_mullo_epi32(dy, _mm512_sub_epi32(px, VX[a])));
+        e.row[k] = _mm512_mask_sub_epi32(e.row[k], static_cast<__mmask16>(~topLeft), e.row[k], one);
+        e.stepX[k] = _mm512_slli_epi32(_mm512_sub_epi32(zero, dy), 8);
+        e.stepY[k] = _mm512_slli_epi32(dx, 8);
+    }
+    return e;
+}
+
+inline void scanCandidates(const BinContext& ctx, size_t t, const Lanes& v, const Classes& c,
+                           const Edges& e, Candidates<16>& out) {
+    const int width = ctx.width;
+    const __m512i one = _mm512_set1_epi32(1);
+    const __m512i word = _mm512_add_epi32(
+        _mm512_set1_epi32(static_cast<int>(
+            kFragment | static_cast<uint32_t>(t - ctx.chunk.firstTriangle) << kFragmentPixelBits)),
+        _mm512_add_epi32(
+            _mm512_slli_epi32(
+                _mm512_setr_epi32(0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15),
+                kFragmentPixelBits),
+            _mm512_add_epi32(
+                _mm512_mullo_epi32(
+                    _mm512_and_si512(c.y0, _mm512_set1_epi32(Rasterizer::kBandHeight - 1)),
+                    _mm512_set1_epi32(width)),
+                c.x0)));
+    // 2 × 2 candidates unless a lane needs 3 × 3 (most shadow-map triangles do not).
+    const __mmask16 wide =
+        c.fast & (_mm512_cmpgt_epi32_mask(c.lastX, one) | _mm512_cmpgt_epi32_mask(c.lastY, one));
+    const int side = wide ? kEightSide : 2;
+    out.count = side * side;
+    for (int dy = 0; dy < side; ++dy)
+        for (int dx = 0; dx < side; ++dx) {
+            const int k = dy * side + dx;
+            __m512i edge[3];
+            for (int j = 0; j < 3; ++j) {
+                edge[j] = e.row[j];
+                for (int i = 0; i < dx; ++i) edge[j] = _mm512_add_epi32(edge[j], e.stepX[j]);
+                for (int i = 0; i < dy; ++i) edge[j] = _mm512_add_epi32(edge[j], e.stepY[j]);
+            }
+            __mmask16 in = c.fast & _mm512_cmpgt_epi32_mask(
+                                        _mm512_or_si512(_mm512_or_si512(edge[0], edge[1]), edge[2]),
+                                        _mm512_set1_epi32(-1));
+            if (dx) in &= _mm512_cmpge_epi32_mask(c.lastX, _mm512_set1_epi32(dx));
+            if (dy) in &= _mm512_cmpge_epi32_mask(c.lastY, _mm512_set1_epi32(dy));
+            const __m512 z = _mm512_add_ps(
+                _mm512_add_ps(v.Z[0], _mm512_mul_ps(_mm512_cvtepi32_ps(edge[2]), e.dz1)),
+                _mm512_mul_ps(_mm512_cvtepi32_ps(edge[0]), e.dz2));
+            _mm512_store_si512(out.words[k],
+                               _mm512_add_epi32(word, _mm512_set1_epi32(dy * width + dx)));
+            _mm512_store_ps(out.depths[k], z);
+            _mm512_store_si512(out.inBits[k], _mm512_maskz_mov_epi32(in, one));
+        }
+    // Lanes not on the fast path list nothing (their band is clamped into range: an empty
+    // one may lie below the image).
+    _mm512_store_si512(out.bandOf, _mm512_min_epi32(_mm512_srai_epi32(c.y0, kBandShift),
+                                                    _mm512_set1_epi32(ctx.bands - 1)));
+}
+
+// The fast lanes ctx.coarse hides leave the fast path for nothing.
+inline void dropOccluded(BinContext& ctx, const Lanes& v, Classes& c) {
+    alignas(64) float minZ[16];
+    alignas(64) int32_t x0[16], y0[16], lastX[16], lastY[16];
+    _mm512_store_ps(minZ, _mm512_min_ps(_mm512_min_ps(v.Z[0], v.Z[1]), v.Z[2]));
+    _mm512_store_si512(x0, c.x0);
+    _mm512_store_si512(y0, c.y0);
+    _mm512_store_si512(lastX, c.lastX);
+    _mm512_store_si512(lastY, c.lastY);
+    c.fast &= static_cast<__mmask16>(~hiddenLanes<16>(ctx, c.fast, minZ, x0, y0, lastX, lastY));
+}
+
+}  // namespace
+
+void binSixteen(BinContext& ctx, size_t t) {
+    const Lanes v = loadLanes(ctx, t);
+    Classes c = classify(ctx, v);
+    if (ctx.coarse && c.fast) dropOccluded(ctx, v, c);
+    if (c.fast == 0) {
+        for (unsigned other = c.other; other; other &= other - 1)
+            binTriangle(ctx, t + static_cast<size_t>(std::countr_zero(other)));
+        return;
+    }
+    const Edges e = setUpLanes(v, c);
+    Candidates<16> cand;
+    scanCandidates(ctx, t, v, c, e, cand);
+    ctx.survivors += static_cast<unsigned>(std::popcount(static_cast<unsigned>(c.fast)));
+    if (c.other == 0) {
+        // Without a branch per lane: which lanes list fragments is a coin toss too.
+        for (int l = 0; l < 16; ++l) cand.emit(ctx, l);
+        return;
+    }
+    for (int l = 0; l < 16; ++l) {
+        if (c.other & (1u << l)) {
+            binTriangle(ctx, t + l);
+        } else {
+            cand.emit(ctx, l);
+        }
+    }
+}
+
+}  // namespace toonkit::binning
+
+#endif
