@@ -131,6 +131,13 @@ inline void barycentricsLane(float ax, float ay, float aw, float bx, float by, f
 // in runs that share a triangle (a ground plane's run is the width of the image): a long run
 // is interpolated from its three vertices as they are, the pixels between long runs from
 // their vertices gathered across the batch, with the same arithmetic and so the same bits.
+// Where each pixel of a batch looks in the shadow map (ShadowLookup::locate()) and its depth
+// there, kept until the texels are read.
+struct ShadowTexels {
+    int texel[kShadeBatch];  // -1: outside the map
+    float depth[kShadeBatch], lit[kShadeBatch];
+};
+
 struct ToonRowBatch {
     // A long run: batch pixels [first, first + count) are x0, x0 + 1, … of the row, on one
     // triangle.
@@ -150,6 +157,7 @@ struct ToonRowBatch {
     // in order, [field][vertex][pixel].
     alignas(32) float field[9][3][kShadeBatch];
     ShadeBatch shade;
+    ShadowTexels shadowAt;
 
     int count() const { return shade.count; }
     int room() const { return kShadeBatch - shade.count; }
@@ -289,12 +297,11 @@ struct ShadowLookup {
     int size;
     glm::vec3 L;
 
-    void fill(ShadeBatch& b) const {
+    // Where each pixel of the batch looks in the map, and its depth there; the texels are
+    // prefetched, for resolve() to read after other work (they miss the cache, mostly).
+    void locate(const ShadeBatch& b, ShadowTexels& out) const {
         const int n = b.count;
-        if (!map) {
-            for (int i = 0; i < n; ++i) b.shadow[i] = 1.0f;
-            return;
-        }
+        if (!map) return;
         const glm::mat4& M = frame.lightClipFromWorld;
         // Locals and restrict pointers: what the vectorizer needs to see that nothing aliases.
         const float m00 = M[0][0], m10 = M[1][0], m20 = M[2][0], m30 = M[3][0];
@@ -304,8 +311,9 @@ struct ShadowLookup {
         const float S = static_cast<float>(size);
         const int side = size;
         const float texel = frame.shadowTexelWorld, range = frame.shadowDepthRange;
-        int texelIndex[kShadeBatch];
-        float depth[kShadeBatch], lit[kShadeBatch];
+        int* __restrict texelIndex = out.texel;
+        float* __restrict depth = out.depth;
+        float* __restrict lit = out.lit;
         const float* __restrict bnx = b.nx, * __restrict bny = b.ny, * __restrict bnz = b.nz;
         const float* __restrict bpx = b.px, * __restrict bpy = b.py, * __restrict bpz = b.pz;
         for (int i = 0; i < n; ++i) {
@@ -329,13 +337,22 @@ struct ShadowLookup {
             depth[i] = cz * 0.5f + 0.5f - biasWorld / range;
             lit[i] = cosTheta <= 0 ? 0.0f : 1.0f;
         }
-        // Branch-free, so that the texel loads (cache misses, mostly) overlap.
+        const float* shadowDepth = map->depth.data();
+        for (int i = 0; i < n; ++i) __builtin_prefetch(&shadowDepth[std::max(texelIndex[i], 0)]);
+    }
+
+    void resolve(const ShadowTexels& in, ShadeBatch& b) const {
+        const int n = b.count;
+        if (!map) {
+            for (int i = 0; i < n; ++i) b.shadow[i] = 1.0f;
+            return;
+        }
         const float* shadowDepth = map->depth.data();
         for (int i = 0; i < n; ++i) {
-            const int t = texelIndex[i];
+            const int t = in.texel[i];
             const float stored = shadowDepth[t < 0 ? 0 : t];
-            const float s = t < 0 ? 1.0f : (depth[i] <= stored ? 1.0f : 0.0f);
-            b.shadow[i] = lit[i] > 0 ? s : lit[i];
+            const float s = t < 0 ? 1.0f : (in.depth[i] <= stored ? 1.0f : 0.0f);
+            b.shadow[i] = in.lit[i] > 0 ? s : in.lit[i];
         }
     }
 };
@@ -676,17 +693,30 @@ struct MainPassShader {
         int slot = scene.meshes[current->mesh].materialSlot;
         uint64_t shaded = 0;  // counted locally: neighbouring rows' counters share cache lines
         uint32_t* labelRow = labels ? labels->data() + static_cast<size_t>(y) * width : nullptr;
-        ToonRowBatch batch;
-        int batchSlot = -1;
-        auto flush = [&] {
-            if (batch.count() == 0) return;
-            shadeBatch(batch, batchSlot, ndcY);
-            sink.put(y, batch);
+        // Two batches in turn: one filling, and one located whose shadow texels are on their
+        // way while the next fills and is located in turn.
+        ToonRowBatch batches[2];
+        ToonRowBatch* batch = &batches[0];
+        ToonRowBatch* located = nullptr;
+        int batchSlot = -1, locatedSlot = -1;
+        auto finish = [&] {
+            if (!located) return;
+            finishBatch(*located, locatedSlot);
+            sink.put(y, *located);
             if (labelRow)
-                for (int i = 0; i < batch.count(); ++i)
-                    labelRow[batch.pixelX[i]] =
-                        pixelLabel(batchSlot, static_cast<ToonBand>(batch.shade.band[i]));
-            batch.clear();
+                for (int i = 0; i < located->count(); ++i)
+                    labelRow[located->pixelX[i]] =
+                        pixelLabel(locatedSlot, static_cast<ToonBand>(located->shade.band[i]));
+            located->clear();
+            located = nullptr;
+        };
+        auto flush = [&] {
+            if (batch->count() == 0) return;
+            locateBatch(*batch, batchSlot, ndcY);
+            finish();
+            located = batch;
+            locatedSlot = batchSlot;
+            batch = batch == &batches[0] ? &batches[1] : &batches[0];
         };
         for (int x = 0, end; x < width; x = end) {
             const uint32_t id = idRow[x];
@@ -731,27 +761,33 @@ struct MainPassShader {
             }
             const uint32_t* idx = &indices[(key - current->idBase) * 3];
             if (count < ToonRowBatch::kLongRun) {
-                if (batch.room() == 0) flush();
-                batch.addPixel(x, *meshFrame, idx);
+                if (batch->room() == 0) flush();
+                batch->addPixel(x, *meshFrame, idx);
                 continue;
             }
             for (int from = x; from < end;) {
-                if (batch.room() < ToonRowBatch::kLongRun) flush();
-                const int take = std::min(end - from, batch.room());
-                batch.addRun(from, take, *meshFrame, idx);
+                if (batch->room() < ToonRowBatch::kLongRun) flush();
+                const int take = std::min(end - from, batch->room());
+                batch->addRun(from, take, *meshFrame, idx);
                 from += take;
             }
         }
         flush();
+        finish();
         shadedPerRow[y] = shaded;
     }
 
-    void shadeBatch(ToonRowBatch& batch, int slot, float ndcY) const {
+    // A batch's pixels interpolated, textured, and located in the shadow map; then, once the
+    // texels have had time to arrive, shadowed and shaded.
+    void locateBatch(ToonRowBatch& batch, int slot, float ndcY) const {
         const Material& mat = materials[slot];
         batch.interpolate(ndcY, width);
         batch.shade.textured = fm.slotTexture[slot] != nullptr;
         if (batch.shade.textured) batch.sampleTexture(*fm.slotTexture[slot], *mat.mainTex);
-        if (mat.receiveShadows) shadowLookup.fill(batch.shade);
+        if (mat.receiveShadows) shadowLookup.locate(batch.shade, batch.shadowAt);
+    }
+    void finishBatch(ToonRowBatch& batch, int slot) const {
+        if (materials[slot].receiveShadows) shadowLookup.resolve(batch.shadowAt, batch.shade);
         shadeHBToonBatch(prepared[slot], light, batch.shade);
     }
 };
