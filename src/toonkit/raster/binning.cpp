@@ -5,6 +5,8 @@
 
 #include <bit>
 
+#include "toonkit/util/stream_copy.h"
+
 namespace toonkit::binning {
 
 namespace {
@@ -209,8 +211,9 @@ void gatherBands(const BinContext& ctx) {
     for (int b = 0; b < bands; ++b) chunk.binOffsets[b + 1] += chunk.binOffsets[b];
     chunk.binned.resize(chunk.binOffsets[bands]);
     for (int b = 0; b < bands; ++b)
-        std::copy_n(ctx.scratch.bandWords[b].data(), chunk.binOffsets[b + 1] - chunk.binOffsets[b],
-                    chunk.binned.data() + chunk.binOffsets[b]);
+        streamCopy(ctx.scratch.bandWords[b].data(), chunk.binOffsets[b + 1] - chunk.binOffsets[b],
+                   chunk.binned.data() + chunk.binOffsets[b]);
+    streamFence();
 }
 
 }  // namespace

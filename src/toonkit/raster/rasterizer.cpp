@@ -398,17 +398,19 @@ void farthestPerTile(const float* depth, int y0, int rows, int width, float* far
         for (int x0 = 0; x0 < width; x0 += kBlock) {
             const int n = std::min(kBlock, width - x0);
             float column[kBlock] = {};
+            // Values, not std::max()'s references, so that the loops become vector maxima.
+            auto farther = [](float a, float b) { return a < b ? b : a; };
             for (int r = r0; r < r1; ++r) {
-                const float* row = depth + static_cast<size_t>(r) * width + x0;
+                const float* __restrict row = depth + static_cast<size_t>(r) * width + x0;
                 if (n == kBlock)
-                    for (int i = 0; i < kBlock; ++i) column[i] = std::max(column[i], row[i]);
+                    for (int i = 0; i < kBlock; ++i) column[i] = farther(column[i], row[i]);
                 else
-                    for (int i = 0; i < n; ++i) column[i] = std::max(column[i], row[i]);
+                    for (int i = 0; i < n; ++i) column[i] = farther(column[i], row[i]);
             }
             for (int t = 0; t * kTile < n; ++t) {
                 float m = 0.0f;
                 for (int i = t * kTile; i < std::min(n, (t + 1) * kTile); ++i)
-                    m = std::max(m, column[i]);
+                    m = farther(m, column[i]);
                 out[x0 / kTile + t] = m;
             }
         }
@@ -592,7 +594,8 @@ void Rasterizer::rasterizeBands(std::span<const Chunk> chunks, int width, int he
     if (staged && !target) {
         frame_.depth.resize(static_cast<size_t>(width) * height);
         frame_.ids.resize(static_cast<size_t>(width) * height);
-    } else if (sink) {
+    }
+    if (!ByIdTies) {
         scratch_.resize(pool_.threadCount());
         for (auto& sc : scratch_) {
             sc.depth.resize(bandPixels);
@@ -605,21 +608,24 @@ void Rasterizer::rasterizeBands(std::span<const Chunk> chunks, int width, int he
                   rows = std::min(kBandHeight, height - y0);
         const size_t offset = static_cast<size_t>(y0) * width,
                      pixels = static_cast<size_t>(rows) * width;
-        float* depth;
-        uint32_t* ids;
+        // Where the band's rows end up (nowhere when only `sink` sees them).
+        float* outDepth = nullptr;
+        uint32_t* outIds = nullptr;
         if (target) {
-            depth = target->depth.data() + offset;
-            ids = target->writeIds ? target->id.data() + offset : nullptr;
+            outDepth = target->depth.data() + offset;
+            outIds = target->writeIds ? target->id.data() + offset : nullptr;
         } else if (staged) {
-            depth = frame_.depth.data() + offset;
-            ids = frame_.ids.data() + offset;
-        } else {
-            // A band-sized buffer per thread, cleared per band and kept in cache: no
-            // full-frame visibility buffer is ever allocated.
-            depth = scratch_[thread].depth.data();
-            ids = scratch_[thread].ids.data();
+            outDepth = frame_.depth.data() + offset;
+            outIds = frame_.ids.data() + offset;
         }
+        // A band drawn from clear goes into a band-sized buffer per thread, cleared and kept
+        // in cache, then streamed out whole (an ordinary store that missed the cache would
+        // first read the line it clears); one drawn over the first stage's, in place.
+        float* depth = outDepth;
+        uint32_t* ids = outIds;
         if (!ByIdTies) {
+            depth = scratch_[thread].depth.data();
+            ids = !outDepth || outIds ? scratch_[thread].ids.data() : nullptr;
             std::fill_n(depth, pixels, 1.0f);
             if (ids) std::fill_n(ids, pixels, 0u);
         }
@@ -627,6 +633,11 @@ void Rasterizer::rasterizeBands(std::span<const Chunk> chunks, int width, int he
                              BandBuffer{depth, ids, width, y0}, local);
         if (farthestOut) farthestPerTile(depth, y0, rows, width, farthestOut, tilesX);
         if (sink) (*sink)(BandView{y0, rows, width, depth, ids}, thread);
+        if (!ByIdTies && outDepth) {
+            streamCopy(depth, pixels, outDepth);
+            if (outIds) streamCopy(ids, pixels, outIds);
+            streamFence();
+        }
         bandStats[band] = local;
     });
     for (const auto& s : bandStats) {

@@ -601,24 +601,27 @@ class PixelSink {
     };
     static Constant constant(const glm::vec4& c) { return {c, pack(c.r, c.g, c.b, c.a)}; }
 
-    PixelSink(Image8* direct, Image* frame) : direct_(direct), frame_(frame) {}
+    // The 8-bit rows are put together in a row per thread, in cache, and streamed out whole
+    // by endRow(): a store that missed the cache would first read the line it overwrites.
+    PixelSink(Image8* direct, Image* frame, unsigned threads) : direct_(direct), frame_(frame) {
+        if (direct) staging_.assign(threads, NoInitVector<uint32_t>(direct->width));
+    }
 
-    // Pixels x … x + count - 1 of row y.
-    void put(int x, int count, int y, const Constant& c) {
+    // Pixels x … x + count - 1 of row y, shaded on `thread`.
+    void put(int x, int count, int y, unsigned thread, const Constant& c) {
         if (direct_) {
-            uint32_t* o = reinterpret_cast<uint32_t*>(direct_->at(x, y));
-            std::fill_n(o, count, c.packed);
+            std::fill_n(staging_[thread].data() + x, count, c.packed);
         } else {
             float* o = frame_->at(x, y);
             for (int i = 0; i < count; ++i) std::memcpy(o + 4 * i, &c.rgba[0], 4 * sizeof(float));
         }
     }
-    void put(int y, const ToonRowBatch& batch) {
+    void put(int y, unsigned thread, const ToonRowBatch& batch) {
         const ShadeBatch& sb = batch.shade;
         if (direct_) {
             uint32_t packed[kShadeBatch];
             for (int i = 0; i < sb.count; ++i) packed[i] = pack(sb.r[i], sb.g[i], sb.b[i], sb.a[i]);
-            uint32_t* row = reinterpret_cast<uint32_t*>(direct_->at(0, y));
+            uint32_t* row = staging_[thread].data();
             int i = 0;
             for (int r = 0; r <= batch.runCount; ++r) {
                 const bool last = r == batch.runCount;
@@ -640,6 +643,12 @@ class PixelSink {
         }
     }
 
+    // Row y is complete. Call streamFence() before another thread reads the image.
+    void endRow(int y, unsigned thread) {
+        if (direct_)
+            streamCopy(staging_[thread].data(), staging_[thread].size(), direct_->at(0, y));
+    }
+
   private:
     static uint32_t pack(float r, float g, float b, float a) {
         return uint32_t(quantize8(r)) | uint32_t(quantize8(g)) << 8 | uint32_t(quantize8(b)) << 16 |
@@ -647,6 +656,7 @@ class PixelSink {
     }
     Image8* direct_;
     Image* frame_;
+    std::vector<NoInitVector<uint32_t>> staging_;  // per thread, a row of the 8-bit image
 };
 
 // The first x from `from` on where ids[x] is not `id` (or `width`).
@@ -684,7 +694,7 @@ struct MainPassShader {
     std::vector<uint64_t> shadedPerRow;
 
     static constexpr int kAhead = 24;
-    void row(int y, const uint32_t* idRow) {
+    void row(int y, unsigned thread, const uint32_t* idRow) {
         const float ndcY = 1.0f - 2.0f * (y + 0.5f) / height;
         // The draw of the last id seen, and its mesh.
         const DrawInfo* current = &infos.front();
@@ -702,7 +712,7 @@ struct MainPassShader {
         auto finish = [&] {
             if (!located) return;
             finishBatch(*located, locatedSlot);
-            sink.put(y, *located);
+            sink.put(y, thread, *located);
             if (labelRow)
                 for (int i = 0; i < located->count(); ++i)
                     labelRow[located->pixelX[i]] =
@@ -736,7 +746,7 @@ struct MainPassShader {
                 end = runEnd(idRow, x + 4, width, id);
             const int count = end - x;
             if (id == 0) {
-                sink.put(x, count, y, background);
+                sink.put(x, count, y, thread, background);
                 continue;
             }
             shaded += static_cast<uint64_t>(count);
@@ -751,7 +761,7 @@ struct MainPassShader {
                 slot = scene.meshes[current->mesh].materialSlot;
             }
             if (current->outline) {
-                sink.put(x, count, y, outline[slot]);
+                sink.put(x, count, y, thread, outline[slot]);
                 if (labelRow) std::fill_n(labelRow + x, count, pixelLabel(slot, ToonBand::Outline));
                 continue;
             }
@@ -774,6 +784,7 @@ struct MainPassShader {
         }
         flush();
         finish();
+        sink.endRow(y, thread);
         shadedPerRow[y] = shaded;
     }
 
@@ -932,7 +943,7 @@ void Renderer::renderInto(const Scene& scene, const std::vector<Material>& mater
         *byteOut = takeImage(buffers_->image8, W, H);
     else
         samples = takeImage(buffers_->samples, W, H, Image::Uninitialized{});
-    PixelSink sink(direct8 ? byteOut : nullptr, direct8 ? nullptr : &samples);
+    PixelSink sink(direct8 ? byteOut : nullptr, direct8 ? nullptr : &samples, pool_.threadCount());
     MainPassShader shader{
         scene,
         materials,
@@ -959,7 +970,8 @@ void Renderer::renderInto(const Scene& scene, const std::vector<Material>& mater
         raster_.drawBands(pass.draws, W, H, [&](const BandView& band, unsigned thread) {
             const auto t = Clock::now();
             for (int r = 0; r < band.rows; ++r)
-                shader.row(band.y0 + r, band.ids + static_cast<size_t>(r) * W);
+                shader.row(band.y0 + r, thread, band.ids + static_cast<size_t>(r) * W);
+            streamFence();
             shadeCpuMs[thread] += msSince(t);
         });
     stats.mainMs = msSince(tm);
