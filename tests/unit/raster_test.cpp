@@ -126,19 +126,28 @@ TEST(Raster, CoverageMatchesBruteForceForEveryTriangleSize) {
 }
 
 // Thousands of small triangles, as a dense mesh gives the binning's 8- and 16-wide paths
-// (those take runs of triangles, never one alone): sub-pixel to a few pixels, across band
-// boundaries and the image's edges, each at its own constant depth, both windings. Every
-// pixel must hold the nearest triangle whose edge functions pass there by the top-left rule,
-// as a brute-force evaluation finds, with back faces culled or not.
+// (those take runs of triangles, never one alone): sub-pixel to a few pixels, overlapping
+// their neighbours in submission order, across band
+// boundaries and the image's edges, both windings. Every pixel must hold the nearest triangle
+// whose edge functions pass there by the top-left rule, as a brute-force evaluation finds,
+// with back faces culled or not: at distinct depths, and all at one depth, where every
+// overlap is a tie that submission order decides (the first triangle keeps the pixel).
 TEST(Raster, ManySmallTrianglesMatchBruteForce) {
     constexpr int W = 128, H = 128, kTriangles = 8000;
     std::mt19937 rng(5);
     std::uniform_real_distribution<float> centreX(-4, W + 4), centreY(-4, H + 4), size(0.3f, 4);
     std::vector<std::array<int64_t, 6>> tri;  // X0, Y0, X1, Y1, X2, Y2 in 1/256 px
-    std::vector<float> ndcZ;
     Fixture f;
+    float groupX = 0, groupY = 0;
     for (int i = 0; i < kTriangles; ++i) {
-        const float cx = centreX(rng), cy = centreY(rng), s = size(rng);
+        // In groups of 16 a few pixels apart, as a mesh's neighbouring triangles come: a wide
+        // path's lanes then overlap one another, mostly within one band.
+        if (i % 16 == 0) {
+            groupX = centreX(rng);
+            groupY = centreY(rng);
+        }
+        std::uniform_real_distribution<float> jitter(-3, 3);
+        const float cx = groupX + jitter(rng), cy = groupY + jitter(rng), s = size(rng);
         std::uniform_real_distribution<float> offset(-s, s);
         std::array<int64_t, 6> t;
         for (int k = 0; k < 3; ++k) {
@@ -151,56 +160,67 @@ TEST(Raster, ManySmallTrianglesMatchBruteForce) {
             t[2 * k + 1] = std::llround(py * 256);
         }
         tri.push_back(t);
-        // Distinct depths in a shuffled order, so neither submission order decides.
-        ndcZ.push_back(-0.8f +
-                       1.6f * static_cast<float>((i * 2654435761u) % kTriangles) / kTriangles);
-        for (int k = 0; k < 3; ++k)
-            f.clip.push_back(clipAt(t[2 * k] / 256.0f, t[2 * k + 1] / 256.0f, ndcZ.back(), W, H));
         for (int k = 0; k < 3; ++k) f.idx.push_back(static_cast<uint32_t>(3 * i + k));
     }
-    for (const Cull cull : {Cull::None, Cull::Back}) {
-        f.run(W, H, cull);
-        std::vector<uint32_t> want(static_cast<size_t>(W) * H, 0);
-        std::vector<float> nearest(want.size(), 2.0f);
-        std::vector<int> layers(want.size(), 0);
+    for (const bool oneDepth : {false, true}) {
+        // Distinct depths in a shuffled order, so that submission order does not decide.
+        std::vector<float> ndcZ;
+        f.clip.clear();
         for (int i = 0; i < kTriangles; ++i) {
-            int64_t X[3] = {tri[i][0], tri[i][2], tri[i][4]},
-                    Y[3] = {tri[i][1], tri[i][3], tri[i][5]};
-            const int64_t area = (X[1] - X[0]) * (Y[2] - Y[0]) - (Y[1] - Y[0]) * (X[2] - X[0]);
-            if (area == 0 || (cull == Cull::Back && area > 0)) continue;  // front: negative, y down
-            if (area < 0) {
-                std::swap(X[1], X[2]);
-                std::swap(Y[1], Y[2]);
-            }
-            for (int y = 0; y < H; ++y)
-                for (int x = 0; x < W; ++x) {
-                    const int64_t px = int64_t(x) * 256 + 128, py = int64_t(y) * 256 + 128;
-                    bool inside = true;
-                    for (int e = 0; e < 3 && inside; ++e) {
-                        const int a = e, b = (e + 1) % 3;
-                        const int64_t dx = X[b] - X[a], dy = Y[b] - Y[a];
-                        const int64_t E = dx * (py - Y[a]) - dy * (px - X[a]);
-                        const bool topLeft = dy < 0 || (dy == 0 && dx > 0);
-                        inside = topLeft ? E >= 0 : E > 0;
-                    }
-                    const size_t p = static_cast<size_t>(y) * W + x;
-                    layers[p] += inside;
-                    if (inside && ndcZ[i] < nearest[p]) {
-                        nearest[p] = ndcZ[i];
-                        want[p] = static_cast<uint32_t>(i) + 1;
-                    }
+            ndcZ.push_back(oneDepth
+                               ? 0.25f
+                               : -0.8f + 1.6f * static_cast<float>((i * 2654435761u) % kTriangles) /
+                                             kTriangles);
+            for (int k = 0; k < 3; ++k)
+                f.clip.push_back(
+                    clipAt(tri[i][2 * k] / 256.0f, tri[i][2 * k + 1] / 256.0f, ndcZ.back(), W, H));
+        }
+        for (const Cull cull : {Cull::None, Cull::Back}) {
+            f.run(W, H, cull);
+            std::vector<uint32_t> want(static_cast<size_t>(W) * H, 0);
+            std::vector<float> nearest(want.size(), 2.0f);
+            std::vector<int> layers(want.size(), 0);
+            for (int i = 0; i < kTriangles; ++i) {
+                int64_t X[3] = {tri[i][0], tri[i][2], tri[i][4]},
+                        Y[3] = {tri[i][1], tri[i][3], tri[i][5]};
+                const int64_t area = (X[1] - X[0]) * (Y[2] - Y[0]) - (Y[1] - Y[0]) * (X[2] - X[0]);
+                if (area == 0 || (cull == Cull::Back && area > 0))
+                    continue;  // front: negative, y down
+                if (area < 0) {
+                    std::swap(X[1], X[2]);
+                    std::swap(Y[1], Y[2]);
                 }
+                for (int y = 0; y < H; ++y)
+                    for (int x = 0; x < W; ++x) {
+                        const int64_t px = int64_t(x) * 256 + 128, py = int64_t(y) * 256 + 128;
+                        bool inside = true;
+                        for (int e = 0; e < 3 && inside; ++e) {
+                            const int a = e, b = (e + 1) % 3;
+                            const int64_t dx = X[b] - X[a], dy = Y[b] - Y[a];
+                            const int64_t E = dx * (py - Y[a]) - dy * (px - X[a]);
+                            const bool topLeft = dy < 0 || (dy == 0 && dx > 0);
+                            inside = topLeft ? E >= 0 : E > 0;
+                        }
+                        const size_t p = static_cast<size_t>(y) * W + x;
+                        layers[p] += inside;
+                        if (inside && ndcZ[i] < nearest[p]) {
+                            nearest[p] = ndcZ[i];
+                            want[p] = static_cast<uint32_t>(i) + 1;
+                        }
+                    }
+            }
+            int mismatches = 0, covered = 0, contested = 0;
+            for (size_t p = 0; p < want.size(); ++p) {
+                mismatches += f.target.id[p] != want[p];
+                covered += layers[p] > 0;
+                contested += layers[p] > 1;
+            }
+            EXPECT_EQ(mismatches, 0) << (cull == Cull::Back ? "back faces culled" : "no culling")
+                                     << (oneDepth ? ", one depth" : ", distinct depths");
+            // Dense enough that the depth test decides between triangles at many pixels.
+            EXPECT_GT(covered, W * H / 5);
+            EXPECT_GT(contested, W * H / 20);
         }
-        int mismatches = 0, covered = 0, contested = 0;
-        for (size_t p = 0; p < want.size(); ++p) {
-            mismatches += f.target.id[p] != want[p];
-            covered += layers[p] > 0;
-            contested += layers[p] > 1;
-        }
-        EXPECT_EQ(mismatches, 0) << (cull == Cull::Back ? "back faces culled" : "no culling");
-        // Dense enough that the depth test decides between triangles at many pixels.
-        EXPECT_GT(covered, W * H / 5);
-        EXPECT_GT(contested, W * H / 20);
     }
 }
 

@@ -158,7 +158,7 @@ inline Edges setUpLanes(const Lanes& v, const Classes& c) {
 }
 
 inline void scanCandidates(const BinContext& ctx, size_t t, const Lanes& v, const Classes& c,
-                           const Edges& e, Candidates<16>& out) {
+                           const Edges& e, Candidates<16>& out, __mmask16* inMask) {
     const int width = ctx.width;
     const __m512i one = _mm512_set1_epi32(1);
     const __m512i word = _mm512_add_epi32(
@@ -199,11 +199,41 @@ inline void scanCandidates(const BinContext& ctx, size_t t, const Lanes& v, cons
                                _mm512_add_epi32(word, _mm512_set1_epi32(dy * width + dx)));
             _mm512_store_ps(out.depths[k], z);
             _mm512_store_si512(out.inBits[k], _mm512_maskz_mov_epi32(in, one));
+            inMask[k] = in;
         }
     // Lanes not on the fast path list nothing (their band is clamped into range: an empty
     // one may lie below the image).
     _mm512_store_si512(out.bandOf, _mm512_min_epi32(_mm512_srai_epi32(c.y0, kBandShift),
                                                     _mm512_set1_epi32(ctx.bands - 1)));
+}
+
+// The fast lanes' fragments, when they all lie in one band: candidate by candidate, the
+// words and depths of the lanes that cover it, compressed together and interleaved. Not in
+// triangle order, which the bands' depth test does not need (where ids are written, the lower
+// id wins a tie, as in submission order; without them only the nearest depth is kept).
+// Returns false, listing nothing, when the lanes span bands.
+inline bool emitOneBand(BinContext& ctx, const Classes& c, const Candidates<16>& cand,
+                        const __mmask16* inMask) {
+    const __m512i bandOf = _mm512_load_si512(cand.bandOf);
+    const int band = _mm512_mask_reduce_min_epi32(c.fast, bandOf);
+    if (band != _mm512_mask_reduce_max_epi32(c.fast, bandOf)) return false;
+    constexpr int kMax = Candidates<16>::kMax;
+    uint32_t* out = ctx.room(band, 2 * 16 * kMax + 32);  // whole-register stores past the end
+    const __m512i low = _mm512_setr_epi32(0, 16, 1, 17, 2, 18, 3, 19, 4, 20, 5, 21, 6, 22, 7, 23);
+    const __m512i high =
+        _mm512_setr_epi32(8, 24, 9, 25, 10, 26, 11, 27, 12, 28, 13, 29, 14, 30, 15, 31);
+    size_t m = 0;
+    for (int k = 0; k < cand.count; ++k) {
+        const __m512i words =
+            _mm512_maskz_compress_epi32(inMask[k], _mm512_load_si512(cand.words[k]));
+        const __m512i depths =
+            _mm512_maskz_compress_epi32(inMask[k], _mm512_load_si512(cand.depths[k]));
+        _mm512_storeu_si512(out + m, _mm512_permutex2var_epi32(words, low, depths));
+        _mm512_storeu_si512(out + m + 16, _mm512_permutex2var_epi32(words, high, depths));
+        m += 2 * static_cast<size_t>(std::popcount(static_cast<unsigned>(inMask[k])));
+    }
+    ctx.count[band] += static_cast<uint32_t>(m);
+    return true;
 }
 
 // The fast lanes ctx.coarse hides leave the fast path for nothing.
@@ -231,8 +261,14 @@ void binSixteen(BinContext& ctx, size_t t) {
     }
     const Edges e = setUpLanes(v, c);
     Candidates<16> cand;
-    scanCandidates(ctx, t, v, c, e, cand);
+    __mmask16 inMask[Candidates<16>::kMax];
+    scanCandidates(ctx, t, v, c, e, cand, inMask);
     ctx.survivors += static_cast<unsigned>(std::popcount(static_cast<unsigned>(c.fast)));
+    if (emitOneBand(ctx, c, cand, inMask)) {
+        for (unsigned other = c.other; other; other &= other - 1)
+            binTriangle(ctx, t + static_cast<size_t>(std::countr_zero(other)));
+        return;
+    }
     if (c.other == 0) {
         // Without a branch per lane: which lanes list fragments is a coin toss too.
         for (int l = 0; l < 16; ++l) cand.emit(ctx, l);

@@ -459,6 +459,18 @@ RasterStats Rasterizer::run(std::span<const DrawCall> draws, int width, int heig
     auto ms = [](Clock::time_point a, Clock::time_point b) {
         return std::chrono::duration<double, std::milli>(b - a).count();
     };
+    // Where ids are written a depth tie goes to the lower id, which is submission order only
+    // while ids ascend with it (occludedByOthers draws aside, which are drawn after the rest).
+    if (sink || (target && target->writeIds)) {
+        uint64_t next = 0;
+        for (size_t d = 0; d < draws.size(); ++d) {
+            if (draws[d].occludedByOthers) continue;
+            if (draws[d].idBase < next)
+                throw std::logic_error("internal: draw " + std::to_string(d) +
+                                       "'s ids do not follow the previous draw's");
+            next = uint64_t(draws[d].idBase) + draws[d].indices.size() / 3;
+        }
+    }
     RasterStats total;
     const auto t0 = Clock::now();
     projectAll(draws, width, height);
@@ -629,8 +641,14 @@ void Rasterizer::rasterizeBands(std::span<const Chunk> chunks, int width, int he
             std::fill_n(depth, pixels, 1.0f);
             if (ids) std::fill_n(ids, pixels, 0u);
         }
-        rasterBand<ByIdTies>(chunks, static_cast<int>(band), width, height,
+        // Where ids are written, the lower id wins a tie: what submission order gives (ids
+        // ascend with it, run() checks), whatever order binning listed fragments in.
+        if (ids)
+            rasterBand<true>(chunks, static_cast<int>(band), width, height,
                              BandBuffer{depth, ids, width, y0}, local);
+        else
+            rasterBand<false>(chunks, static_cast<int>(band), width, height,
+                              BandBuffer{depth, ids, width, y0}, local);
         if (farthestOut) farthestPerTile(depth, y0, rows, width, farthestOut, tilesX);
         if (sink) (*sink)(BandView{y0, rows, width, depth, ids}, thread);
         if (!ByIdTies && outDepth) {
