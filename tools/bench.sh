@@ -9,12 +9,14 @@
 #  3. Start-up: CPU time and peak RSS of `toonkit --version`, of a tiny render (64×48) and of
 #     `povray --version`, 20 processes each (rusage of each child).
 #  4. Mesa's llvmpipe drawing the same three passes (build/bench/toonkit_gl_reference, when
-#     built) on both headline scenes, LP_NUM_THREADS = the core count, median of 10 frames.
+#     built) on both headline scenes, LP_NUM_THREADS = the core count, median of 10 frames;
+#     then the seamed headline in three turns of toonkit (Google Benchmark, 3 repetitions) and
+#     llvmpipe: the median of the turns' ratios is the acceptance figure.
 #  5. The seamed headline scene through the exporters: POV-Ray and Blender (EEVEE) render it
 #     at 1920x1080; each whole process is timed, export included.
 #
 # Writes build/bench/report.md (the README's tables and the issue's acceptance ratios) and
-# build/bench/*.json. --quick: 2 repetitions, 3 CLI runs, no POV-Ray or Blender.
+# build/bench/*.json. --quick: 2 repetitions, 3 CLI runs, no POV-Ray, Blender or turns.
 # TOONKIT_BENCH_REUSE=1 keeps the Google Benchmark results of the last run;
 # TOONKIT_BENCH_FILTER=regex runs only those benchmarks.
 set -euo pipefail
@@ -88,6 +90,21 @@ if [[ -x $build/bench/toonkit_gl_reference ]]; then
 else
   echo "toonkit bench: build/bench/toonkit_gl_reference not built (libegl-dev, libgles-dev), skipped" >&2
 fi
+# The headline ratio again in turns, toonkit then llvmpipe, three times: the machine's speed
+# drifts within a run, and the full runs above measure the two a minute apart.
+: >"$out/paired.jsonl"
+if [[ -x $build/bench/toonkit_gl_reference ]] && ((!quick)); then
+  echo "toonkit bench: the seamed headline, 3 turns of toonkit and llvmpipe" >&2
+  for turn in 1 2 3; do
+    toonkit_ms=$("$build/bench/toonkit_bench" --benchmark_filter='^BM_HeadlineSeamed/threads:2/' \
+      --benchmark_repetitions=3 --benchmark_report_aggregates_only=true --benchmark_format=json 2>/dev/null |
+      python3 -c 'import json,sys; print(next(b["real_time"] for b in json.load(sys.stdin)["benchmarks"] if b.get("aggregate_name") == "median"))')
+    llvmpipe_ms=$(LIBGL_ALWAYS_SOFTWARE=1 GALLIUM_DRIVER=llvmpipe LP_NUM_THREADS=$(nproc) \
+      "$build/bench/toonkit_gl_reference" "$seamed" "${mats[@]}" "${size[@]}" --frames 10 2>/dev/null |
+      python3 -c 'import json,sys; print(json.loads(sys.stdin.read())["median_ms"])')
+    echo "{\"turn\": $turn, \"toonkit_ms\": $toonkit_ms, \"llvmpipe_ms\": $llvmpipe_ms}" >>"$out/paired.jsonl"
+  done
+fi
 scene=$seamed
 
 : >"$out/external.jsonl"
@@ -119,6 +136,7 @@ idle = json.load(open(os.path.join(out, "idle.json")))
 ext = [json.loads(l) for l in open(os.path.join(out, "external.jsonl")) if l.strip()]
 startup = json.load(open(os.path.join(out, "startup.json")))
 gl = {g["kind"]: g for g in (json.loads(l) for l in open(os.path.join(out, "gl.jsonl")) if l.strip())}
+paired = [json.loads(l) for l in open(os.path.join(out, "paired.jsonl")) if l.strip()]
 
 def cpu():
     for l in open("/proc/cpuinfo"):
@@ -211,9 +229,16 @@ def frame_ms(kind):
 ratios = []
 seamed_ms, seamed_src = frame_ms("seamed")
 welded_ms, welded_src = frame_ms("welded")
+# With the paired turns, the median of their ratios is the measure, each turn shown.
+if paired:
+    turns = sorted(paired, key=lambda p: p["llvmpipe_ms"] / p["toonkit_ms"])
+    mid = turns[len(turns) // 2]
+    r = mid["llvmpipe_ms"] / mid["toonkit_ms"]
+    shown = ", ".join(f"{p['llvmpipe_ms']:.1f} / {p['toonkit_ms']:.1f} ms" for p in paired)
+    ratios.append(("headline frame, seamed: llvmpipe / toonkit, the median of 3 paired turns", f"{shown} (Google Benchmark, llvmpipe's median of 10 frames)", f"{r:.1f}× ({min(p['llvmpipe_ms'] / p['toonkit_ms'] for p in paired):.1f}–{max(p['llvmpipe_ms'] / p['toonkit_ms'] for p in paired):.1f}×)", "≥ 12× (goal 24×)", r >= 12))
 if seamed_ms and "seamed" in gl:
     r = gl["seamed"]["median_ms"] / seamed_ms
-    ratios.append(("headline frame, seamed: llvmpipe / toonkit", f"{gl['seamed']['median_ms']:.1f} / {seamed_ms:.1f} ms ({seamed_src})", f"{r:.1f}×", "≥ 12× (goal 24×)", r >= 12))
+    ratios.append(("headline frame, seamed: llvmpipe / toonkit" + (", the full runs above" if paired else ""), f"{gl['seamed']['median_ms']:.1f} / {seamed_ms:.1f} ms ({seamed_src})", f"{r:.1f}×", "(for comparison)" if paired else "≥ 12× (goal 24×)", None if paired else r >= 12))
 # For a view of what one `toonkit render` process feels: its only frame (render_ms, buffers
 # faulted in) against llvmpipe's first (its shaders compiled). Not the acceptance's measure,
 # which is the steady frame above.
