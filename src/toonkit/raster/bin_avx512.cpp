@@ -237,10 +237,23 @@ inline bool emitOneBand(BinContext& ctx, const Classes& c, const Candidates<16>&
 }
 
 // The fast lanes ctx.coarse hides leave the fast path for nothing.
+// First all of them at once, over the union of their bounds and below their nearest depth
+// (a hull's back half mostly lies wholly behind its object, sixteen neighbours together);
+// where that fails, lane by lane.
 inline void dropOccluded(BinContext& ctx, const Lanes& v, Classes& c) {
+    const __m512 nearest = _mm512_min_ps(_mm512_min_ps(v.Z[0], v.Z[1]), v.Z[2]);
+    const __m512i x1 = _mm512_add_epi32(c.x0, c.lastX), y1 = _mm512_add_epi32(c.y0, c.lastY);
+    if (ctx.coarse->hides(
+            _mm512_mask_reduce_min_ps(c.fast, nearest), _mm512_mask_reduce_min_epi32(c.fast, c.x0),
+            _mm512_mask_reduce_min_epi32(c.fast, c.y0), _mm512_mask_reduce_max_epi32(c.fast, x1),
+            _mm512_mask_reduce_max_epi32(c.fast, y1))) {
+        ctx.occluded += static_cast<unsigned>(std::popcount(static_cast<unsigned>(c.fast)));
+        c.fast = 0;
+        return;
+    }
     alignas(64) float minZ[16];
     alignas(64) int32_t x0[16], y0[16], lastX[16], lastY[16];
-    _mm512_store_ps(minZ, _mm512_min_ps(_mm512_min_ps(v.Z[0], v.Z[1]), v.Z[2]));
+    _mm512_store_ps(minZ, nearest);
     _mm512_store_si512(x0, c.x0);
     _mm512_store_si512(y0, c.y0);
     _mm512_store_si512(lastX, c.lastX);
