@@ -287,6 +287,28 @@ TEST(Raster, DepthTestKeepsNearestWhateverTheOrder) {
     }
 }
 
+// The tie rule (the lower id) is submission order only while ids ascend with it: a draw
+// whose ids come before the previous draw's is refused, where ids are written.
+TEST(Raster, RefusesDrawsWhoseIdsDoNotAscend) {
+    ThreadPool pool{2};
+    Rasterizer raster{pool};
+    const std::vector<glm::vec4> clip = {clipAt(0, 0, 0, 8, 8), clipAt(0, 8, 0, 8, 8),
+                                         clipAt(8, 0, 0, 8, 8)};
+    const std::vector<uint32_t> idx = {0, 1, 2};
+    DrawCall first{{}, glm::mat4(1.0f), clip, idx, Cull::None, false, 10};
+    DrawCall second = first;
+    second.idBase = 5;  // before the first draw's
+    const DrawCall draws[2] = {first, second};
+    DepthTarget target;
+    target.reset(8, 8, true);
+    EXPECT_THROW(raster.draw(draws, target), std::logic_error);
+    second.idBase = 11;
+    const DrawCall ascending[2] = {first, second};
+    EXPECT_NO_THROW(raster.draw(ascending, target));
+    target.reset(8, 8, false);  // without ids, nothing to tie-break
+    EXPECT_NO_THROW(raster.draw(draws, target));
+}
+
 TEST(Raster, BackFacesAreCulled) {
     Fixture f;
     // Counter-clockwise in NDC (y up) is front: in raster terms (0,0) → (0,8) → (8,0) is

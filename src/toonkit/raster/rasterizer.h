@@ -1,19 +1,23 @@
 #pragma once
 // toonkit's triangle rasterizer: homogeneous clipping, fixed-point edge functions with the
 // top-left fill rule (8 sub-pixel bits), a float depth buffer with a LESS test, and screen
-// bands of kBandHeight rows rasterized in parallel. Within a band triangles are visited in
-// submission order, so the result does not depend on the thread count.
+// bands of kBandHeight rows rasterized in parallel. The result is that of drawing every
+// triangle in submission order, whatever the thread count: where ids are written a depth tie
+// goes to the lower id, and ids ascend with submission order (DrawCall::idBase; checked);
+// without ids only the nearest depth is kept, which no order changes. So binning may list a
+// band's fragments in any order (the 16-wide path lists them candidate by candidate).
 //
 // Three phases, all parallel: every vertex is projected once, chunks of triangles are culled
-// and binned (a 4-byte reference per triangle and band it touches), then each band sets up
-// and scans its triangles. Most
-// triangles of a dense mesh cover one pixel or none, so nothing bigger than a reference is
-// written per triangle.
+// and binned (a 4-byte reference per triangle and band it touches, or the fragments of a
+// small one), then each band sets up and scans its triangles and depth-tests the fragments.
+// Most triangles of a dense mesh cover one pixel or none, so little more than a reference
+// or a fragment is written per triangle.
 //
 // Draws marked occludedByOthers (outline hulls) are binned and drawn after all the others,
 // against the farthest depth of each 8 × 8 tile those drew: what lies wholly behind it is
-// dropped unread, by runs of a cluster or triangle by triangle, and where depths tie the lower
-// id wins, so the result is the same as in submission order.
+// dropped unread, by runs of a cluster, sixteen triangles together, or triangle by triangle.
+// Their ids come before the others' (they are submitted first), and the same tie rule gives
+// the result of submission order.
 //
 // It writes visibility, not colour: per pixel the depth and the id of the nearest
 // triangle. Shading happens afterwards, once per visible pixel, band by band (see
@@ -77,6 +81,8 @@ struct DrawCall {
     Cull cull = Cull::Back;
     bool mirrored =
         false;  // the object's transform flips handedness: front faces wind the other way
+    // Where ids are written, at least the previous draw's idBase plus its triangle count
+    // (draws occludedByOthers aside): ties go to the lower id.
     uint32_t idBase = 0;
     // buildTriangleClusters() of `positions` and `indices` (not for clipPositions): runs the
     // rasterizer can prove culled are skipped whole. Empty: every triangle is tested.
