@@ -17,6 +17,7 @@ namespace toonkit {
 // stores from the first aligned word on where AVX is there. Call streamFence() before
 // another thread may read `out`.
 inline void streamCopy(const void* in, size_t n, void* out) {
+    if (n == 0) return;  // an empty vector's data() may be null, which memcpy must not get
     const char* from = static_cast<const char*>(in);
     char* to = static_cast<char*>(out);
     size_t i = 0;
