@@ -1,13 +1,17 @@
 // binTriangle() for eight triangles at once with AVX2, for the common case: all three
 // vertices inside the clip planes, under 64 px (so the area fits 32 bits), not culled, and
 // bounds of at most kEightSide × kEightSide pixel centres in one band. The same integer and
-// float operations lane by lane, so the same fragments and depth bits; any other lane goes
-// through binTriangle(), in order. Built where the build's -march has AVX2 (TOONKIT_ARCH);
-// without it binning.cpp's scalar path does everything.
+// float operations lane by lane, so the same fragments and depth bits (listed candidate by
+// candidate when the lanes share a band: a band's order does not matter, rasterizer.h); any
+// other lane goes through binTriangle(). Built where the build's -march has AVX2
+// (TOONKIT_ARCH); without it binning.cpp's scalar path does everything.
 #include "toonkit/raster/binning.h"
 
 #if defined(__AVX2__)
 #include <immintrin.h>
+
+#include <array>
+#include <bit>
 
 namespace toonkit::binning {
 
@@ -163,7 +167,7 @@ inline Edges setUpLanes(const Lanes& v, const Classes& c) {
 using Candidates8 = Candidates<8>;
 
 inline void scanCandidates(const BinContext& ctx, size_t t, const Lanes& v, const Classes& c,
-                           const Edges& e, Candidates8& out) {
+                           const Edges& e, Candidates8& out, int* inMask) {
     const int width = ctx.width;
     const __m256i one = _mm256_set1_epi32(1);
     const __m256i word = _mm256_add_epi32(
@@ -203,14 +207,60 @@ inline void scanCandidates(const BinContext& ctx, size_t t, const Lanes& v, cons
             _mm256_store_si256(reinterpret_cast<__m256i*>(out.words[k]),
                                _mm256_add_epi32(word, _mm256_set1_epi32(dy * width + dx)));
             _mm256_store_ps(reinterpret_cast<float*>(out.depths[k]), z);
+            const __m256i covered = _mm256_and_si256(in, c.fast);
             _mm256_store_si256(reinterpret_cast<__m256i*>(out.inBits[k]),
-                               _mm256_and_si256(_mm256_and_si256(in, one), c.fast));
+                               _mm256_and_si256(covered, one));
+            inMask[k] = _mm256_movemask_ps(_mm256_castsi256_ps(covered));
         }
     // Lanes not on the fast path list nothing (their band is clamped into range: an empty
     // one may lie below the image).
     _mm256_store_si256(
         reinterpret_cast<__m256i*>(out.bandOf),
         _mm256_min_epi32(_mm256_srai_epi32(c.y0, kBandShift), _mm256_set1_epi32(ctx.bands - 1)));
+}
+
+// AVX2 has no compress: per 8-bit mask, the indices of its set lanes first, in order.
+constexpr std::array<std::array<uint8_t, 8>, 256> kCompressOrder = [] {
+    std::array<std::array<uint8_t, 8>, 256> order{};
+    for (int mask = 0; mask < 256; ++mask) {
+        int n = 0;
+        for (int l = 0; l < 8; ++l)
+            if (mask & (1 << l)) order[mask][n++] = static_cast<uint8_t>(l);
+    }
+    return order;
+}();
+
+// binSixteen()'s listing of a batch's fragments when its fast lanes all lie in one band,
+// with a table's permutation in place of the compress: candidate by candidate, the covered
+// lanes' words and depths packed together and interleaved (see bin_avx512.cpp for why the
+// order may differ from the triangles'). Returns false, listing nothing, otherwise.
+inline bool emitOneBand(BinContext& ctx, const Classes& c, const Candidates8& cand,
+                        const int* inMask) {
+    int band = -1;
+    for (unsigned fast = static_cast<unsigned>(c.fastBits); fast; fast &= fast - 1) {
+        const int b = cand.bandOf[std::countr_zero(fast)];
+        if (band >= 0 && b != band) return false;
+        band = b;
+    }
+    uint32_t* out = ctx.room(band, 2 * 8 * Candidates8::kMax + 16);  // whole-register stores
+    size_t m = 0;
+    for (int k = 0; k < cand.count; ++k) {
+        const __m256i order = _mm256_cvtepu8_epi32(
+            _mm_loadl_epi64(reinterpret_cast<const __m128i*>(kCompressOrder[inMask[k]].data())));
+        const __m256i words = _mm256_permutevar8x32_epi32(
+            _mm256_load_si256(reinterpret_cast<const __m256i*>(cand.words[k])), order);
+        const __m256i depths = _mm256_permutevar8x32_epi32(
+            _mm256_load_si256(reinterpret_cast<const __m256i*>(cand.depths[k])), order);
+        const __m256i low = _mm256_unpacklo_epi32(words, depths),
+                      high = _mm256_unpackhi_epi32(words, depths);
+        _mm256_storeu_si256(reinterpret_cast<__m256i*>(out + m),
+                            _mm256_permute2x128_si256(low, high, 0x20));
+        _mm256_storeu_si256(reinterpret_cast<__m256i*>(out + m + 8),
+                            _mm256_permute2x128_si256(low, high, 0x31));
+        m += 2 * static_cast<size_t>(std::popcount(static_cast<unsigned>(inMask[k])));
+    }
+    ctx.count[band] += static_cast<uint32_t>(m);
+    return true;
 }
 
 // The fast lanes ctx.coarse hides leave the fast path for nothing.
@@ -245,8 +295,14 @@ void binEight(BinContext& ctx, size_t t) {
     }
     const Edges e = setUpLanes(v, c);
     Candidates8 cand;
-    scanCandidates(ctx, t, v, c, e, cand);
+    int inMask[Candidates8::kMax];
+    scanCandidates(ctx, t, v, c, e, cand, inMask);
     ctx.survivors += static_cast<unsigned>(__builtin_popcount(c.fastBits));
+    if (emitOneBand(ctx, c, cand, inMask)) {
+        for (int l = 0; l < 8; ++l)
+            if (c.otherBits & (1 << l)) binTriangle(ctx, t + l);
+        return;
+    }
     if (c.otherBits == 0) {
         // Without a branch per lane: which lanes list fragments is a coin toss too.
         for (int l = 0; l < 8; ++l) cand.emit(ctx, l);
