@@ -398,8 +398,9 @@ void binChunk(Rasterizer::Chunk& chunk, Rasterizer::BinScratch& scratch, int wid
 void binTriangle(BinContext& ctx, size_t t);
 
 #if defined(__AVX2__)
-// binTriangle() for triangles [t, t + 8) at once (bin_avx2.cpp): the same words in the same
-// order.
+// binTriangle() for triangles [t, t + 8) at once (bin_avx2.cpp): the same words, those of a
+// batch whose fragments lie in one band listed candidate by candidate (rasterizer.h: a band's
+// order does not change the result).
 void binEight(BinContext& ctx, size_t t);
 #endif
 #if defined(__AVX512F__) && defined(__AVX512BW__) && defined(__AVX512DQ__) && defined(__AVX512VL__)
