@@ -126,11 +126,6 @@ inline void barycentricsLane(float ax, float ay, float aw, float bx, float by, f
     b2 = ok ? k2 / sum : 1.0f / 3;
 }
 
-// The toon pixels of one row that share a material, gathered for shadeHBToonBatch(): the
-// three vertices of each pixel's triangle, then perspective-correct interpolation. Pixels come
-// in runs that share a triangle (a ground plane's run is the width of the image): a long run
-// is interpolated from its three vertices as they are, the pixels between long runs from
-// their vertices gathered across the batch, with the same arithmetic and so the same bits.
 // Where each pixel of a batch looks in the shadow map (ShadowLookup::locate()) and its depth
 // there, kept until the texels are read.
 struct ShadowTexels {
@@ -138,6 +133,11 @@ struct ShadowTexels {
     float depth[kShadeBatch], lit[kShadeBatch];
 };
 
+// The toon pixels of one row that share a material, gathered for shadeHBToonBatch(): the
+// three vertices of each pixel's triangle, then perspective-correct interpolation. Pixels come
+// in runs that share a triangle (a ground plane's run is the width of the image): a long run
+// is interpolated from its three vertices as they are, the pixels between long runs from
+// their vertices gathered across the batch, with the same arithmetic and so the same bits.
 struct ToonRowBatch {
     // A long run: batch pixels [first, first + count) are x0, x0 + 1, … of the row, on one
     // triangle.
