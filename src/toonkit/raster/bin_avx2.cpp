@@ -167,7 +167,7 @@ inline Edges setUpLanes(const Lanes& v, const Classes& c) {
 using Candidates8 = Candidates<8>;
 
 inline void scanCandidates(const BinContext& ctx, size_t t, const Lanes& v, const Classes& c,
-                           const Edges& e, Candidates8& out, int* inMask) {
+                           const Edges& e, Candidates8& out) {
     const int width = ctx.width;
     const __m256i one = _mm256_set1_epi32(1);
     const __m256i word = _mm256_add_epi32(
@@ -207,10 +207,8 @@ inline void scanCandidates(const BinContext& ctx, size_t t, const Lanes& v, cons
             _mm256_store_si256(reinterpret_cast<__m256i*>(out.words[k]),
                                _mm256_add_epi32(word, _mm256_set1_epi32(dy * width + dx)));
             _mm256_store_ps(reinterpret_cast<float*>(out.depths[k]), z);
-            const __m256i covered = _mm256_and_si256(in, c.fast);
-            _mm256_store_si256(reinterpret_cast<__m256i*>(out.inBits[k]),
-                               _mm256_and_si256(covered, one));
-            inMask[k] = _mm256_movemask_ps(_mm256_castsi256_ps(covered));
+            out.covered[k] = static_cast<unsigned>(
+                _mm256_movemask_ps(_mm256_castsi256_ps(_mm256_and_si256(in, c.fast))));
         }
     // Lanes not on the fast path list nothing (their band is clamped into range: an empty
     // one may lie below the image).
@@ -234,8 +232,7 @@ constexpr std::array<std::array<uint8_t, 8>, 256> kCompressOrder = [] {
 // with a table's permutation in place of the compress: candidate by candidate, the covered
 // lanes' words and depths packed together and interleaved (see bin_avx512.cpp for why the
 // order may differ from the triangles'). Returns false, listing nothing, otherwise.
-inline bool emitOneBand(BinContext& ctx, const Classes& c, const Candidates8& cand,
-                        const int* inMask) {
+inline bool emitOneBand(BinContext& ctx, const Classes& c, const Candidates8& cand) {
     int band = -1;
     for (unsigned fast = static_cast<unsigned>(c.fastBits); fast; fast &= fast - 1) {
         const int b = cand.bandOf[std::countr_zero(fast)];
@@ -245,8 +242,8 @@ inline bool emitOneBand(BinContext& ctx, const Classes& c, const Candidates8& ca
     uint32_t* out = ctx.room(band, 2 * 8 * Candidates8::kMax + 16);  // whole-register stores
     size_t m = 0;
     for (int k = 0; k < cand.count; ++k) {
-        const __m256i order = _mm256_cvtepu8_epi32(
-            _mm_loadl_epi64(reinterpret_cast<const __m128i*>(kCompressOrder[inMask[k]].data())));
+        const __m256i order = _mm256_cvtepu8_epi32(_mm_loadl_epi64(
+            reinterpret_cast<const __m128i*>(kCompressOrder[cand.covered[k]].data())));
         const __m256i words = _mm256_permutevar8x32_epi32(
             _mm256_load_si256(reinterpret_cast<const __m256i*>(cand.words[k])), order);
         const __m256i depths = _mm256_permutevar8x32_epi32(
@@ -257,7 +254,7 @@ inline bool emitOneBand(BinContext& ctx, const Classes& c, const Candidates8& ca
                             _mm256_permute2x128_si256(low, high, 0x20));
         _mm256_storeu_si256(reinterpret_cast<__m256i*>(out + m + 8),
                             _mm256_permute2x128_si256(low, high, 0x31));
-        m += 2 * static_cast<size_t>(std::popcount(static_cast<unsigned>(inMask[k])));
+        m += 2 * static_cast<size_t>(std::popcount(cand.covered[k]));
     }
     ctx.count[band] += static_cast<uint32_t>(m);
     return true;
@@ -288,33 +285,13 @@ void binEight(BinContext& ctx, size_t t) {
     const Lanes v = loadLanes(ctx, t);
     Classes c = classify(ctx, v);
     if (ctx.coarse && c.fastBits) dropOccluded(ctx, v, c);
-    if (c.fastBits == 0) {
-        for (int l = 0; l < 8; ++l)
-            if (c.otherBits & (1 << l)) binTriangle(ctx, t + l);
-        return;
-    }
+    const unsigned other = static_cast<unsigned>(c.otherBits);
+    if (c.fastBits == 0) return finishBatch<8>(ctx, t, other, nullptr);
     const Edges e = setUpLanes(v, c);
     Candidates8 cand;
-    int inMask[Candidates8::kMax];
-    scanCandidates(ctx, t, v, c, e, cand, inMask);
+    scanCandidates(ctx, t, v, c, e, cand);
     ctx.survivors += static_cast<unsigned>(__builtin_popcount(c.fastBits));
-    if (emitOneBand(ctx, c, cand, inMask)) {
-        for (int l = 0; l < 8; ++l)
-            if (c.otherBits & (1 << l)) binTriangle(ctx, t + l);
-        return;
-    }
-    if (c.otherBits == 0) {
-        // Without a branch per lane: which lanes list fragments is a coin toss too.
-        for (int l = 0; l < 8; ++l) cand.emit(ctx, l);
-        return;
-    }
-    for (int l = 0; l < 8; ++l) {
-        if (c.otherBits & (1 << l)) {
-            binTriangle(ctx, t + l);
-        } else {
-            cand.emit(ctx, l);
-        }
-    }
+    finishBatch<8>(ctx, t, other, emitOneBand(ctx, c, cand) ? nullptr : &cand);
 }
 
 }  // namespace toonkit::binning

@@ -158,7 +158,7 @@ inline Edges setUpLanes(const Lanes& v, const Classes& c) {
 }
 
 inline void scanCandidates(const BinContext& ctx, size_t t, const Lanes& v, const Classes& c,
-                           const Edges& e, Candidates<16>& out, __mmask16* inMask) {
+                           const Edges& e, Candidates<16>& out) {
     const int width = ctx.width;
     const __m512i one = _mm512_set1_epi32(1);
     const __m512i word = _mm512_add_epi32(
@@ -198,8 +198,7 @@ inline void scanCandidates(const BinContext& ctx, size_t t, const Lanes& v, cons
             _mm512_store_si512(out.words[k],
                                _mm512_add_epi32(word, _mm512_set1_epi32(dy * width + dx)));
             _mm512_store_ps(out.depths[k], z);
-            _mm512_store_si512(out.inBits[k], _mm512_maskz_mov_epi32(in, one));
-            inMask[k] = in;
+            out.covered[k] = in;
         }
     // Lanes not on the fast path list nothing (their band is clamped into range: an empty
     // one may lie below the image).
@@ -212,8 +211,7 @@ inline void scanCandidates(const BinContext& ctx, size_t t, const Lanes& v, cons
 // triangle order, which the bands' depth test does not need (where ids are written, the lower
 // id wins a tie, as in submission order; without them only the nearest depth is kept).
 // Returns false, listing nothing, when the lanes span bands.
-inline bool emitOneBand(BinContext& ctx, const Classes& c, const Candidates<16>& cand,
-                        const __mmask16* inMask) {
+inline bool emitOneBand(BinContext& ctx, const Classes& c, const Candidates<16>& cand) {
     const __m512i bandOf = _mm512_load_si512(cand.bandOf);
     const int band = _mm512_mask_reduce_min_epi32(c.fast, bandOf);
     if (band != _mm512_mask_reduce_max_epi32(c.fast, bandOf)) return false;
@@ -225,21 +223,20 @@ inline bool emitOneBand(BinContext& ctx, const Classes& c, const Candidates<16>&
     size_t m = 0;
     for (int k = 0; k < cand.count; ++k) {
         const __m512i words =
-            _mm512_maskz_compress_epi32(inMask[k], _mm512_load_si512(cand.words[k]));
+            _mm512_maskz_compress_epi32(cand.covered[k], _mm512_load_si512(cand.words[k]));
         const __m512i depths =
-            _mm512_maskz_compress_epi32(inMask[k], _mm512_load_si512(cand.depths[k]));
+            _mm512_maskz_compress_epi32(cand.covered[k], _mm512_load_si512(cand.depths[k]));
         _mm512_storeu_si512(out + m, _mm512_permutex2var_epi32(words, low, depths));
         _mm512_storeu_si512(out + m + 16, _mm512_permutex2var_epi32(words, high, depths));
-        m += 2 * static_cast<size_t>(std::popcount(static_cast<unsigned>(inMask[k])));
+        m += 2 * static_cast<size_t>(std::popcount(cand.covered[k]));
     }
     ctx.count[band] += static_cast<uint32_t>(m);
     return true;
 }
 
-// The fast lanes ctx.coarse hides leave the fast path for nothing.
-// First all of them at once, over the union of their bounds and below their nearest depth
-// (a hull's back half mostly lies wholly behind its object, sixteen neighbours together);
-// where that fails, lane by lane.
+// The fast lanes ctx.coarse hides leave the fast path for nothing: first all of them at once, over
+// the union of their bounds and below their nearest depth (a hull's back half mostly lies wholly
+// behind its object, sixteen neighbours together); where that fails, lane by lane.
 inline void dropOccluded(BinContext& ctx, const Lanes& v, Classes& c) {
     const __m512 nearest = _mm512_min_ps(_mm512_min_ps(v.Z[0], v.Z[1]), v.Z[2]);
     const __m512i x1 = _mm512_add_epi32(c.x0, c.lastX), y1 = _mm512_add_epi32(c.y0, c.lastY);
@@ -267,33 +264,12 @@ void binSixteen(BinContext& ctx, size_t t) {
     const Lanes v = loadLanes(ctx, t);
     Classes c = classify(ctx, v);
     if (ctx.coarse && c.fast) dropOccluded(ctx, v, c);
-    if (c.fast == 0) {
-        for (unsigned other = c.other; other; other &= other - 1)
-            binTriangle(ctx, t + static_cast<size_t>(std::countr_zero(other)));
-        return;
-    }
+    if (c.fast == 0) return finishBatch<16>(ctx, t, c.other, nullptr);
     const Edges e = setUpLanes(v, c);
     Candidates<16> cand;
-    __mmask16 inMask[Candidates<16>::kMax];
-    scanCandidates(ctx, t, v, c, e, cand, inMask);
+    scanCandidates(ctx, t, v, c, e, cand);
     ctx.survivors += static_cast<unsigned>(std::popcount(static_cast<unsigned>(c.fast)));
-    if (emitOneBand(ctx, c, cand, inMask)) {
-        for (unsigned other = c.other; other; other &= other - 1)
-            binTriangle(ctx, t + static_cast<size_t>(std::countr_zero(other)));
-        return;
-    }
-    if (c.other == 0) {
-        // Without a branch per lane: which lanes list fragments is a coin toss too.
-        for (int l = 0; l < 16; ++l) cand.emit(ctx, l);
-        return;
-    }
-    for (int l = 0; l < 16; ++l) {
-        if (c.other & (1u << l)) {
-            binTriangle(ctx, t + l);
-        } else {
-            cand.emit(ctx, l);
-        }
-    }
+    finishBatch<16>(ctx, t, c.other, emitOneBand(ctx, c, cand) ? nullptr : &cand);
 }
 
 }  // namespace toonkit::binning

@@ -148,22 +148,25 @@ inline void prefetch(const BinContext& ctx, size_t t, size_t end) {
     }
 }
 
+// Triangles [t, runEnd) as batches of `lanes` for binBatch() while they last; returns the
+// first triangle left.
+[[maybe_unused]] size_t binBatches(BinContext& ctx, size_t t, size_t runEnd, size_t end,
+                                   size_t lanes, void (*binBatch)(BinContext&, size_t)) {
+    for (; t + lanes <= runEnd; t += lanes) {
+        for (size_t l = 0; l < lanes; ++l) prefetch(ctx, t + l, end);
+        binBatch(ctx, t);
+    }
+    return t;
+}
+
 // Triangles [t, runEnd) of the chunk, sixteen or eight at a time where AVX-512 or AVX2 is
 // built in.
 void binRun(BinContext& ctx, size_t t, size_t runEnd, size_t end) {
 #if defined(TOONKIT_BIN_SIXTEEN)
-    if (ctx.fragments)
-        for (; t + 16 <= runEnd; t += 16) {
-            for (size_t l = 0; l < 16; ++l) prefetch(ctx, t + l, end);
-            binSixteen(ctx, t);
-        }
+    if (ctx.fragments) t = binBatches(ctx, t, runEnd, end, 16, binSixteen);
 #endif
 #if defined(__AVX2__)
-    if (ctx.fragments)
-        for (; t + 8 <= runEnd; t += 8) {
-            for (size_t l = 0; l < 8; ++l) prefetch(ctx, t + l, end);
-            binEight(ctx, t);
-        }
+    if (ctx.fragments) t = binBatches(ctx, t, runEnd, end, 8, binEight);
 #endif
     for (; t < runEnd; ++t) {
         prefetch(ctx, t, end);
@@ -234,7 +237,7 @@ bool Rasterizer::CoarseDepth::hidesRun(const ClusterSpheres& spheres,
     const double r = cluster.radius + g + slack;
     const glm::dvec3 boxLo = glm::max(c - r, glm::dvec3(cluster.boxMin) - (g + slack)),
                      boxHi = glm::min(c + r, glm::dvec3(cluster.boxMax) + (g + slack));
-    // The corners' clip positions from the nearest one and the box's three edges (a few ulps
+    // The corners' clip positions from the low one and the box's three edges (a few ulps
     // of a double from M × corner, far inside the slack below).
     const glm::dmat4 M(spheres.clipFromPosition);
     const glm::dvec4 base = M * glm::dvec4(boxLo, 1.0);

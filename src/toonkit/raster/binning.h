@@ -350,14 +350,19 @@ struct BinContext {
     }
 };
 
+// One triangle of the chunk, as the rules say: culled, clipped, binned whole or as its
+// fragments (binning.cpp).
+void binTriangle(BinContext& ctx, size_t t);
+
 // What binEight() and binSixteen() share: per candidate pixel centre (kEightSide ×
-// kEightSide of them at most) and lane, the fragment word, its depth bits, and 1 where the
-// lane's fast path covers it (0 for every other lane); and each lane's band.
+// kEightSide of them at most) and lane, the fragment word and its depth bits, and per
+// candidate the fast lanes that cover it (a bit each); and each lane's band.
 template <int Lanes>
 struct Candidates {
     static constexpr int kMax = kEightSide * kEightSide;
-    alignas(64) uint32_t words[kMax][Lanes], depths[kMax][Lanes], inBits[kMax][Lanes];
+    alignas(64) uint32_t words[kMax][Lanes], depths[kMax][Lanes];
     alignas(64) int32_t bandOf[Lanes];
+    unsigned covered[kMax];
     int count;
 
     // Lane l's covered candidates, as fragment words and their depths, under its band.
@@ -368,11 +373,34 @@ struct Candidates {
         for (int k = 0; k < count; ++k) {
             out[m] = words[k][l];
             out[m + 1] = depths[k][l];
-            m += 2 * inBits[k][l];
+            m += 2 * ((covered[k] >> l) & 1);
         }
         ctx.count[band] += static_cast<uint32_t>(m);
     }
 };
+
+// A wide batch's end: the lanes off the fast path (bits of `other`) through binTriangle(),
+// and, when `cand` is given, the fast lanes' fragments lane by lane, all in triangle order
+// (null: no fast lane is left to list, or they are listed already).
+template <int Lanes>
+void finishBatch(BinContext& ctx, size_t t, unsigned other, const Candidates<Lanes>* cand) {
+    if (!cand) {
+        for (; other; other &= other - 1)
+            binTriangle(ctx, t + static_cast<size_t>(std::countr_zero(other)));
+        return;
+    }
+    if (other == 0) {
+        // Without a branch per lane: which lanes list fragments is a coin toss too.
+        for (int l = 0; l < Lanes; ++l) cand->emit(ctx, l);
+        return;
+    }
+    for (int l = 0; l < Lanes; ++l) {
+        if (other & (1u << l))
+            binTriangle(ctx, t + l);
+        else
+            cand->emit(ctx, l);
+    }
+}
 
 // Of the fast lanes (bits of `fast`), those ctx.coarse hides (binInside()'s test), from each
 // lane's nearest vertex depth and pixel bounds.
@@ -392,10 +420,6 @@ unsigned hiddenLanes(BinContext& ctx, unsigned fast, const float* minZ, const in
 // with `coarse`, not those it hides.
 void binChunk(Rasterizer::Chunk& chunk, Rasterizer::BinScratch& scratch, int width, int height,
               int bands, const Rasterizer::CoarseDepth* coarse = nullptr);
-
-// One triangle of the chunk, as the rules say: culled, clipped, binned whole or as its
-// fragments (binning.cpp).
-void binTriangle(BinContext& ctx, size_t t);
 
 #if defined(__AVX2__)
 // binTriangle() for triangles [t, t + 8) at once (bin_avx2.cpp): the same words, those of a
