@@ -187,6 +187,13 @@ void run(benchmark::State& state, const BenchScene& bs, RenderOptions o) {
 
 void BM_Headline(benchmark::State& s) { run(s, headline(), {}); }
 void BM_HeadlineSeamed(benchmark::State& s) { run(s, headline(1.0f, 3.8f, true), {}); }
+// The seamed headline with the outline on smooth normals (_OutlineNormals: smooth): each
+// frame averages the normals of the sphere's coincident vertices (smoothOutlineNormals()).
+void BM_HeadlineSmoothOutline(benchmark::State& s) {
+    BenchScene bs = headline(1.0f, 3.8f, true);
+    bs.materials[0].outlineNormals = OutlineNormals::Smooth;
+    run(s, bs, {});
+}
 void BM_NoShadowNoOutline(benchmark::State& s) {
     RenderOptions o;
     o.shadows = o.outlines = false;
@@ -253,6 +260,7 @@ double minimum(const std::vector<double>& v) {
         ->ComputeStatistics("min", minimum)
 TOONKIT_BENCH(BM_Headline);
 TOONKIT_BENCH(BM_HeadlineSeamed);
+TOONKIT_BENCH(BM_HeadlineSmoothOutline);
 TOONKIT_BENCH(BM_NoShadowNoOutline);
 TOONKIT_BENCH(BM_Tiny20px);
 TOONKIT_BENCH(BM_FullScreenFill);

@@ -3,11 +3,13 @@
 
 #include <glm/gtc/matrix_inverse.hpp>
 #include <glm/gtc/matrix_transform.hpp>
+#include <limits>
 #include <random>
 
 #include "toonkit/model/hbtoon.h"
 #include "toonkit/model/hbtoon_batch.h"
 #include "toonkit/model/outline.h"
+#include "toonkit/util/threadpool.h"
 
 using namespace toonkit;
 
@@ -258,6 +260,55 @@ TEST(Outline, SmoothNormalsKeepOwnNormalWhenSumIsZero) {
     std::vector<glm::vec3> nrm = {{1, 0, 0}, {-1, 0, 0}};
     auto s = smoothOutlineNormals(pos, nrm);
     EXPECT_EQ(s[0], glm::vec3(1, 0, 0));
+}
+
+// The grid search against the definition itself, pair by pair: vertices in groups that
+// straddle the grid's cell faces (multiples of 2^-10) and a tolerance's width apart, at the
+// tolerance and just past it, far from the origin, and not finite.
+TEST(Outline, SmoothNormalsMatchTheirDefinition) {
+    std::mt19937 rng(7);
+    std::uniform_real_distribution<float> unit(-1, 1), jitter(-1.5e-6f, 1.5e-6f);
+    std::vector<glm::vec3> pos, nrm;
+    auto add = [&](glm::vec3 p) {
+        pos.push_back(p);
+        nrm.push_back(glm::normalize(glm::vec3(unit(rng), unit(rng), unit(rng)) + 1e-3f));
+    };
+    for (int g = 0; g < 400; ++g) {
+        // On a cell face in one, two or three axes, or anywhere.
+        glm::vec3 c(unit(rng), unit(rng), unit(rng));
+        for (int a = 0; a < 3; ++a)
+            if (g % 4 > a) c[a] = std::round(c[a] * 1024) / 1024;
+        const int members = 1 + g % 5;
+        for (int m = 0; m < members; ++m) add(c + glm::vec3(jitter(rng), jitter(rng), jitter(rng)));
+    }
+    add({0.25f, 0.5f, 0.75f});
+    add({0.25f, 0.5f, 0.75f + 1e-6f});
+    add({0.25f, 0.5f, 0.75f - 1.2e-6f});
+    add({3e7f, -2e9f, 1e12f});
+    add({3e7f, -2e9f, 1e12f});
+    add({std::numeric_limits<float>::quiet_NaN(), 0, 0});
+    add({std::numeric_limits<float>::infinity(), 0, 0});
+    add({std::numeric_limits<float>::infinity(), 0, 0});
+    std::vector<glm::vec3> want(pos.size());
+    for (size_t i = 0; i < pos.size(); ++i) {
+        glm::dvec3 sum(0);
+        for (size_t j = 0; j < pos.size(); ++j) {
+            const glm::dvec3 d = glm::abs(glm::dvec3(pos[j]) - glm::dvec3(pos[i]));
+            if (d.x <= 1e-6 && d.y <= 1e-6 && d.z <= 1e-6) sum += glm::dvec3(nrm[j]);
+        }
+        const double len = glm::length(sum);
+        want[i] = len > 1e-12 ? glm::vec3(sum / len) : nrm[i];
+    }
+    ThreadPool pool(2);
+    const std::vector<glm::vec3> serial = smoothOutlineNormals(pos, nrm);
+    const std::vector<glm::vec3> threaded = smoothOutlineNormals(pos, nrm, &pool);
+    size_t shared = 0;  // vertices that found another within the tolerance
+    for (size_t i = 0; i < pos.size(); ++i) {
+        EXPECT_EQ(serial[i], want[i]) << i;
+        EXPECT_EQ(threaded[i], serial[i]) << i;
+        shared += glm::distance(want[i], nrm[i]) > 1e-3f;
+    }
+    EXPECT_GT(shared, 400u);  // the groups are not all singletons
 }
 
 TEST(Outline, SmoothNormalsCloseTheHullOfAHardEdgedCube) {

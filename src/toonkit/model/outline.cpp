@@ -4,7 +4,10 @@
 #include <cmath>
 #include <cstdint>
 #include <glm/gtc/matrix_inverse.hpp>
-#include <unordered_map>
+#include <span>
+#include <vector>
+
+#include "toonkit/util/threadpool.h"
 
 namespace toonkit {
 
@@ -95,44 +98,106 @@ void outlineClipPositions(const Material& m, const OutlineTransform& xf,
     }
 }
 
-std::vector<glm::vec3> smoothOutlineNormals(std::span<const glm::vec3> positions,
-                                            std::span<const glm::vec3> normals) {
-    constexpr double kTolerance = 1e-6;
-    constexpr double kCell = 1e-5;  // cells larger than the tolerance: only neighbours can match
-    auto cellOf = [](const glm::vec3& p) {
-        return glm::i64vec3(std::floor(p.x / kCell), std::floor(p.y / kCell),
-                            std::floor(p.z / kCell));
+namespace {
+
+// The grid of smoothOutlineNormals(): cells of kCell (a power of two, so that a cell's
+// bounds are exact in double), far larger than the tolerance, so that a vertex's matches lie
+// in its own cell or across a face it is near. Cells are hashed into 2^k buckets, at least
+// twice the vertex count, and the vertices sorted by bucket (in index order within one), with
+// their positions and normals: a bucket is then read as one stretch.
+struct VertexGrid {
+    static constexpr double kCell = 1.0 / 1024;
+    struct Entry {
+        glm::vec3 position, normal;
+        uint32_t vertex;
     };
-    auto key = [](const glm::i64vec3& c) {
+    std::vector<Entry> sorted;
+    std::vector<uint32_t> bucketStart;  // bucket b holds sorted[bucketStart[b], bucketStart[b + 1])
+    uint64_t mask = 0;
+
+    static glm::i64vec3 cellOf(const glm::vec3& p) {
+        auto axis = [](float v) {
+            constexpr double kLimit = 4e18;  // within int64: far-off vertices share end cells
+            return static_cast<int64_t>(std::clamp(std::floor(double(v) / kCell), -kLimit, kLimit));
+        };
+        return {axis(p.x), axis(p.y), axis(p.z)};
+    }
+    uint64_t bucketOf(const glm::i64vec3& c) const {
         uint64_t h = static_cast<uint64_t>(c.x) * 0x9E3779B97F4A7C15ull;
         h ^= static_cast<uint64_t>(c.y) * 0xC2B2AE3D27D4EB4Full + (h << 6) + (h >> 2);
         h ^= static_cast<uint64_t>(c.z) * 0x165667B19E3779F9ull + (h << 6) + (h >> 2);
-        return h;
-    };
-    std::unordered_multimap<uint64_t, uint32_t> grid;
-    grid.reserve(positions.size());
-    for (uint32_t i = 0; i < positions.size(); ++i) grid.emplace(key(cellOf(positions[i])), i);
+        return (h ^ (h >> 29)) & mask;
+    }
 
-    std::vector<glm::vec3> out(positions.size());
-    for (uint32_t i = 0; i < positions.size(); ++i) {
+    // Only finite positions are placed.
+    VertexGrid(std::span<const glm::vec3> positions, std::span<const glm::vec3> normals) {
+        const size_t n = positions.size();
+        size_t buckets = 16;
+        while (buckets < 2 * n) buckets *= 2;
+        mask = buckets - 1;
+        std::vector<uint32_t> bucket(n);
+        bucketStart.assign(buckets + 1, 0);
+        for (size_t i = 0; i < n; ++i) {
+            if (!finite(positions[i])) continue;
+            bucket[i] = static_cast<uint32_t>(bucketOf(cellOf(positions[i])));
+            ++bucketStart[bucket[i] + 1];
+        }
+        for (size_t b = 0; b < buckets; ++b) bucketStart[b + 1] += bucketStart[b];
+        sorted.resize(bucketStart[buckets]);
+        std::vector<uint32_t> next(bucketStart.begin(), bucketStart.end() - 1);
+        for (size_t i = 0; i < n; ++i)
+            if (finite(positions[i]))
+                sorted[next[bucket[i]]++] = {positions[i], normals[i], static_cast<uint32_t>(i)};
+    }
+    static bool finite(const glm::vec3& p) {
+        return std::isfinite(p.x) && std::isfinite(p.y) && std::isfinite(p.z);
+    }
+};
+
+}  // namespace
+
+std::vector<glm::vec3> smoothOutlineNormals(std::span<const glm::vec3> positions,
+                                            std::span<const glm::vec3> normals, ThreadPool* pool) {
+    constexpr double kTolerance = 1e-6;
+    // A neighbour cell is searched from within twice the tolerance of the face between them:
+    // the float-to-double differences below are exact, and so are the cells' bounds.
+    constexpr double kReach = 2 * kTolerance;
+    const VertexGrid grid(positions, normals);
+    std::vector<glm::vec3> out(normals.begin(), normals.end());  // a vertex that is not finite
+                                                                 // matches nothing, itself included
+    // Bucket by bucket, so that a vertex's own cell is the stretch being read; in blocks
+    // across the pool's threads (each vertex's sum is its own).
+    auto smooth = [&](const VertexGrid::Entry& e) {
+        const glm::dvec3 p(e.position);
+        const glm::i64vec3 c = VertexGrid::cellOf(e.position);
+        // Per axis, the neighbours worth searching: from lo to hi of -1, 0, +1.
+        int lo[3], hi[3];
+        for (int a = 0; a < 3; ++a) {
+            const double low = double(c[a]) * VertexGrid::kCell;
+            lo[a] = p[a] - low <= kReach ? -1 : 0;
+            hi[a] = low + VertexGrid::kCell - p[a] <= kReach ? 1 : 0;
+        }
         glm::dvec3 sum(0);
-        glm::i64vec3 c = cellOf(positions[i]);
-        for (int dz = -1; dz <= 1; ++dz)
-            for (int dy = -1; dy <= 1; ++dy)
-                for (int dx = -1; dx <= 1; ++dx) {
-                    glm::i64vec3 cell = c + glm::i64vec3(dx, dy, dz);
-                    auto range = grid.equal_range(key(cell));
-                    for (auto it = range.first; it != range.second; ++it) {
-                        if (cellOf(positions[it->second]) != cell) continue;  // a hash collision
-                        glm::dvec3 d =
-                            glm::abs(glm::dvec3(positions[it->second]) - glm::dvec3(positions[i]));
-                        if (d.x <= kTolerance && d.y <= kTolerance && d.z <= kTolerance)
-                            sum += glm::dvec3(normals[it->second]);
+        for (int dz = lo[2]; dz <= hi[2]; ++dz)
+            for (int dy = lo[1]; dy <= hi[1]; ++dy)
+                for (int dx = lo[0]; dx <= hi[0]; ++dx) {
+                    const glm::i64vec3 cell = c + glm::i64vec3(dx, dy, dz);
+                    const uint64_t b = grid.bucketOf(cell);
+                    for (uint32_t k = grid.bucketStart[b]; k < grid.bucketStart[b + 1]; ++k) {
+                        const glm::vec3& q = grid.sorted[k].position;
+                        const glm::dvec3 d = glm::abs(glm::dvec3(q) - p);
+                        // Within the tolerance and in `cell` (not another cell of the bucket).
+                        if (d.x <= kTolerance && d.y <= kTolerance && d.z <= kTolerance &&
+                            VertexGrid::cellOf(q) == cell)
+                            sum += glm::dvec3(grid.sorted[k].normal);
                     }
                 }
-        double len = glm::length(sum);
-        out[i] = len > 1e-12 ? glm::vec3(sum / len) : normals[i];
-    }
+        const double len = glm::length(sum);
+        if (len > 1e-12) out[e.vertex] = glm::vec3(sum / len);
+    };
+    forBlocks(grid.sorted.size(), size_t(1) << 14, pool, [&](size_t first, size_t count) {
+        for (size_t k = first; k < first + count; ++k) smooth(grid.sorted[k]);
+    });
     return out;
 }
 

@@ -12,6 +12,8 @@
 
 namespace toonkit {
 
+class ThreadPool;
+
 struct OutlineTransform {
     glm::mat4 worldFromObject;
     glm::mat3 worldNormalFromObject;  // inverse transpose of worldFromObject's 3×3
@@ -31,9 +33,11 @@ glm::vec4 outlineClipPosition(const Material& m, const OutlineTransform& xf,
                               const glm::vec3& objectPosition, const glm::vec3& objectNormal);
 
 // For every vertex, the normalised sum of the normals of all vertices at the same position
-// (each coordinate within 1e-6). Zero-length sums fall back to the vertex's own normal.
+// (each coordinate within 1e-6). Zero-length sums fall back to the vertex's own normal. With
+// a `pool`, spread over its threads (the same results).
 std::vector<glm::vec3> smoothOutlineNormals(std::span<const glm::vec3> positions,
-                                            std::span<const glm::vec3> normals);
+                                            std::span<const glm::vec3> normals,
+                                            ThreadPool* pool = nullptr);
 
 // World-space hull vertices exactly where toonkit's outline pass puts them (inflation in the
 // material's outline space, then the clip-z depth offset as a move along the camera ray).

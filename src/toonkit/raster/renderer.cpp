@@ -447,12 +447,13 @@ void prepareFrameMeshes(FrameMeshes& fm, const Scene& scene, const std::vector<M
     // Smooth outline normals first (per mesh), then every vertex in blocks across threads,
     // after one task that gets the textures: each image decoded once and kept for the next
     // frame, so a first frame's decodes (one thread's work) overlap the vertex blocks.
-    pool.parallelFor(meshCount, [&](size_t i, unsigned) {
+    for (size_t i = 0; i < meshCount; ++i) {
         const MeshInstance& mesh = scene.meshes[i];
         if (fm.meshes[i].outline &&
             materials[mesh.materialSlot].outlineNormals == OutlineNormals::Smooth)
-            fm.smoothNormals[i] = smoothOutlineNormals(mesh.objectPositions, mesh.objectNormals);
-    });
+            fm.smoothNormals[i] =
+                smoothOutlineNormals(mesh.objectPositions, mesh.objectNormals, &pool);
+    }
     fm.slotTexture.assign(materials.size(), nullptr);
     textureMs = 0;
     const size_t textureTasks =

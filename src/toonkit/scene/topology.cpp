@@ -30,18 +30,6 @@ inline uint64_t edgeHash(uint64_t from, uint64_t to) {
     return mix(from * 0x9e3779b97f4a7c15ull + mix(to));
 }
 
-// fn(first, count) over [0, n) in blocks of `block`, across the pool's threads when there is
-// one and more than one block.
-template <typename Fn>
-void forBlocks(size_t n, size_t block, ThreadPool* pool, Fn&& fn) {
-    const size_t blocks = (n + block - 1) / block;
-    auto run = [&](size_t b, unsigned) { fn(b * block, std::min(block, n - b * block)); };
-    if (pool && blocks > 1)
-        pool->parallelFor(blocks, run);
-    else
-        for (size_t b = 0; b < blocks; ++b) run(b, 0);
-}
-
 }  // namespace
 
 bool isClosedSurface(std::span<const glm::vec3> positions, std::span<const uint32_t> indices,

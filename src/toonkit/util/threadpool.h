@@ -1,4 +1,5 @@
 #pragma once
+#include <algorithm>
 #include <atomic>
 #include <condition_variable>
 #include <cstddef>
@@ -46,5 +47,17 @@ class ThreadPool {
     std::mutex errorMutex_;
     std::exception_ptr error_;  // the job's first exception
 };
+
+// fn(first, count) over [0, n) in blocks of `block`, across the pool's threads when there is
+// one (it may be null) and more than one block, else in order on this thread.
+template <typename Fn>
+void forBlocks(size_t n, size_t block, ThreadPool* pool, Fn&& fn) {
+    const size_t blocks = (n + block - 1) / block;
+    auto run = [&](size_t b, unsigned) { fn(b * block, std::min(block, n - b * block)); };
+    if (pool && blocks > 1)
+        pool->parallelFor(blocks, run);
+    else
+        for (size_t b = 0; b < blocks; ++b) run(b, 0);
+}
 
 }  // namespace toonkit
