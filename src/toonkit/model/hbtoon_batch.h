@@ -11,7 +11,7 @@
 
 namespace toonkit {
 
-constexpr int kShadeBatch = 64;
+constexpr int kShadeBatch = 128;
 
 struct ShadeBatch {
     int count = 0;
