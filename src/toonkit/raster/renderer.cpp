@@ -348,7 +348,24 @@ struct ShadowLookup {
             return;
         }
         const float* shadowDepth = map->depth.data();
-        for (int i = 0; i < n; ++i) {
+        int i = 0;
+#if defined(__AVX512F__)
+        // Sixteen texels a gather: the scalar loop's loads, each a dependent address.
+        for (; i + 16 <= n; i += 16) {
+            const __m512i t = _mm512_loadu_si512(&in.texel[i]);
+            const __mmask16 inside = _mm512_cmpge_epi32_mask(t, _mm512_setzero_si512());
+            const __m512 stored =
+                _mm512_mask_i32gather_ps(_mm512_setzero_ps(), inside, t, shadowDepth, 4);
+            const __m512 one = _mm512_set1_ps(1.0f), lit = _mm512_loadu_ps(&in.lit[i]);
+            const __mmask16 nearer =
+                _mm512_cmp_ps_mask(_mm512_loadu_ps(&in.depth[i]), stored, _CMP_LE_OQ);
+            const __m512 s = _mm512_mask_blend_ps(
+                inside, one, _mm512_maskz_mov_ps(nearer, one));  // outside the map: lit
+            const __mmask16 facing = _mm512_cmp_ps_mask(lit, _mm512_setzero_ps(), _CMP_GT_OQ);
+            _mm512_storeu_ps(&b.shadow[i], _mm512_mask_blend_ps(facing, lit, s));
+        }
+#endif
+        for (; i < n; ++i) {
             const int t = in.texel[i];
             const float stored = shadowDepth[t < 0 ? 0 : t];
             const float s = t < 0 ? 1.0f : (in.depth[i] <= stored ? 1.0f : 0.0f);
