@@ -270,16 +270,34 @@ struct ToonRowBatch {
         }
     }
 
-    // _MainTex at every pixel (after interpolate()), into the batch's albedo texels.
+    // _MainTex at every pixel (after interpolate()), into the batch's albedo texels: a long
+    // run's uv from its triangle's three, in a loop that vectorizes, the other pixels' each
+    // from its own.
     void sampleTexture(const Texture& texture, const TextureRef& ref) {
         float u[kShadeBatch], v[kShadeBatch];
-        for (int i = 0; i < shade.count; ++i) {
-            const glm::vec2* uv = textureUv[i];
-            const uint32_t* t = triangle[i];
-            const glm::vec2 p = b0[i] * uv[t[0]] + b1[i] * uv[t[1]] + b2[i] * uv[t[2]];
-            u[i] = p.x;
-            v[i] = p.y;
+        auto gathered = [&](int i0, int i1) {
+            for (int i = i0; i < i1; ++i) {
+                const glm::vec2* uv = textureUv[i];
+                const uint32_t* t = triangle[i];
+                const glm::vec2 p = b0[i] * uv[t[0]] + b1[i] * uv[t[1]] + b2[i] * uv[t[2]];
+                u[i] = p.x;
+                v[i] = p.y;
+            }
+        };
+        int pending = 0;
+        for (int r = 0; r < runCount; ++r) {
+            const Run& run = runs[r];
+            gathered(pending, run.first);
+            const glm::vec2* uv = textureUv[run.first];
+            const uint32_t* t = triangle[run.first];
+            const glm::vec2 a = uv[t[0]], b = uv[t[1]], c = uv[t[2]];
+            for (int i = run.first; i < run.first + run.count; ++i) {
+                u[i] = (b0[i] * a.x + b1[i] * b.x) + b2[i] * c.x;  // glm's vec2 sum, per lane
+                v[i] = (b0[i] * a.y + b1[i] * b.y) + b2[i] * c.y;
+            }
+            pending = run.first + run.count;
         }
+        gathered(pending, shade.count);
         sampleTextureBatch(texture, ref.wrapS, ref.wrapT, shade.count, u, v, shade.texR, shade.texG,
                            shade.texB);
     }
