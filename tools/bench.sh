@@ -151,6 +151,7 @@ for b in raster["benchmarks"]:
 names = [("BM_Headline", "headline: 1M-triangle sphere + ground, shadow + outline + toon"),
          ("BM_HeadlineSeamed", "the same sphere seamed as exporters write it"),
          ("BM_HeadlineTextured", "the headline with both materials textured (512² PNG)"),
+         ("BM_HeadlineSmoothOutline", "the seamed headline, its outline on smooth normals"),
          ("BM_NoShadowNoOutline", "the same without shadows and outline"),
          ("BM_Tiny20px", "the sphere 20 px across (sub-pixel triangles)"),
          ("BM_FullScreenFill", "full-screen toon fill"),
