@@ -311,6 +311,31 @@ TEST(Outline, SmoothNormalsMatchTheirDefinition) {
     EXPECT_GT(shared, 400u);  // the groups are not all singletons
 }
 
+TEST(Outline, SmoothNormalsCacheComputesOnlyWhatChanged) {
+    std::vector<glm::vec3> pos = {{0, 0, 0}, {0, 0, 0}, {1, 0, 0}};
+    std::vector<glm::vec3> nrm = {{1, 0, 0}, {0, 1, 0}, {0, 0, 1}};
+    SmoothNormalsCache cache;
+    auto get = [&] {
+        const std::span<const glm::vec3> s = cache.get(0, pos, nrm, nullptr);
+        return std::vector<glm::vec3>(s.begin(), s.end());
+    };
+    EXPECT_EQ(get(), smoothOutlineNormals(pos, nrm));
+    cache.endFrame();
+    EXPECT_EQ(get(), smoothOutlineNormals(pos, nrm));  // the same bytes: kept
+    EXPECT_EQ(cache.computed(), 1u);
+    cache.endFrame();
+    nrm[1] = {0, 0, 1};  // a changed normal
+    EXPECT_EQ(get(), smoothOutlineNormals(pos, nrm));
+    pos[2].x = 0;  // a changed position
+    cache.endFrame();
+    EXPECT_EQ(get(), smoothOutlineNormals(pos, nrm));
+    EXPECT_EQ(cache.computed(), 3u);
+    cache.endFrame();
+    cache.endFrame();  // a frame that did not ask drops it
+    get();
+    EXPECT_EQ(cache.computed(), 4u);
+}
+
 TEST(Outline, SmoothNormalsCloseTheHullOfAHardEdgedCube) {
     // makeBox-like corner: three faces meet with three split normals at one position.
     std::vector<glm::vec3> pos = {{0.5f, 0.5f, 0.5f}, {0.5f, 0.5f, 0.5f}, {0.5f, 0.5f, 0.5f}};

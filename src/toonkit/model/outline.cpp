@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdint>
+#include <cstring>
 #include <glm/gtc/matrix_inverse.hpp>
 #include <span>
 #include <vector>
@@ -199,6 +200,33 @@ std::vector<glm::vec3> smoothOutlineNormals(std::span<const glm::vec3> positions
         for (size_t k = first; k < first + count; ++k) smooth(grid.sorted[k]);
     });
     return out;
+}
+
+std::span<const glm::vec3> SmoothNormalsCache::get(size_t mesh,
+                                                   std::span<const glm::vec3> positions,
+                                                   std::span<const glm::vec3> normals,
+                                                   ThreadPool* pool) {
+    if (entries_.size() <= mesh) entries_.resize(mesh + 1);
+    Entry& e = entries_[mesh];
+    auto same = [](const std::vector<glm::vec3>& kept, std::span<const glm::vec3> now) {
+        return kept.size() == now.size() &&
+               std::memcmp(kept.data(), now.data(), now.size_bytes()) == 0;
+    };
+    if (e.smooth.empty() || !same(e.positions, positions) || !same(e.normals, normals)) {
+        e.positions.assign(positions.begin(), positions.end());
+        e.normals.assign(normals.begin(), normals.end());
+        e.smooth = smoothOutlineNormals(positions, normals, pool);
+        ++computed_;
+    }
+    e.used = true;
+    return e.smooth;
+}
+
+void SmoothNormalsCache::endFrame() {
+    for (Entry& e : entries_) {
+        if (!e.used) e = Entry{};
+        e.used = false;
+    }
 }
 
 std::vector<glm::vec3> outlineHullWorldPositions(const MeshInstance& mesh, const Material& m,

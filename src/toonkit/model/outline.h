@@ -39,6 +39,25 @@ std::vector<glm::vec3> smoothOutlineNormals(std::span<const glm::vec3> positions
                                             std::span<const glm::vec3> normals,
                                             ThreadPool* pool = nullptr);
 
+// smoothOutlineNormals() kept from one frame to the next (a Renderer's): computed again only
+// when a mesh's positions or normals are not byte for byte those of the last frame. Keeps a
+// copy of them to compare, per mesh; a frame's meshes that do not ask are dropped at its end.
+class SmoothNormalsCache {
+  public:
+    std::span<const glm::vec3> get(size_t mesh, std::span<const glm::vec3> positions,
+                                   std::span<const glm::vec3> normals, ThreadPool* pool);
+    void endFrame();
+    size_t computed() const { return computed_; }  // calls that had to compute
+
+  private:
+    struct Entry {
+        std::vector<glm::vec3> positions, normals, smooth;
+        bool used = false;
+    };
+    std::vector<Entry> entries_;  // per mesh index
+    size_t computed_ = 0;
+};
+
 // World-space hull vertices exactly where toonkit's outline pass puts them (inflation in the
 // material's outline space, then the clip-z depth offset as a move along the camera ray).
 std::vector<glm::vec3> outlineHullWorldPositions(const MeshInstance& mesh, const Material& m,

@@ -437,7 +437,8 @@ namespace {
 // Everything the passes read of each mesh, computed once per frame (the vertex phase).
 struct FrameMeshes {
     std::vector<MeshFrame> meshes;
-    std::vector<std::vector<glm::vec3>> smoothNormals;  // per mesh with smooth outline normals
+    std::vector<std::span<const glm::vec3>> smoothNormals;  // per mesh with smooth outline
+                                                            // normals (the renderer's cache)
     std::vector<glm::mat3> normalFromObject;
     std::vector<glm::mat4> clipFromObject;
     std::vector<const Texture*> slotTexture;  // per material slot, null when untextured
@@ -449,12 +450,13 @@ bool drawsHull(const RenderOptions& options, const Material& m) {
     return options.outlines && m.enableOutline;
 }
 
-// Filled in place: hullClip's functions keep spans of smoothNormals. `reuse` holds the
-// meshes of an earlier frame, whose vertex buffers are taken over here; `textures`, the
-// renderer's decoded images, kept across frames (the time spent getting them in textureMs).
+// Filled in place. `reuse` holds the meshes of an earlier frame, whose vertex buffers are
+// taken over here; `textures` and `smooth`, the renderer's decoded images and smooth outline
+// normals, kept across frames (the time spent getting the images in textureMs).
 void prepareFrameMeshes(FrameMeshes& fm, const Scene& scene, const std::vector<Material>& materials,
                         const RenderOptions& options, const FrameSetup& frame, ThreadPool& pool,
-                        std::vector<MeshFrame>& reuse, TextureCache& textures, double& textureMs) {
+                        std::vector<MeshFrame>& reuse, TextureCache& textures,
+                        SmoothNormalsCache& smooth, double& textureMs) {
     const size_t meshCount = scene.meshes.size();
     fm.meshes = std::move(reuse);
     fm.meshes.resize(meshCount);
@@ -486,8 +488,7 @@ void prepareFrameMeshes(FrameMeshes& fm, const Scene& scene, const std::vector<M
         const MeshInstance& mesh = scene.meshes[i];
         if (fm.meshes[i].outline &&
             materials[mesh.materialSlot].outlineNormals == OutlineNormals::Smooth)
-            fm.smoothNormals[i] =
-                smoothOutlineNormals(mesh.objectPositions, mesh.objectNormals, &pool);
+            fm.smoothNormals[i] = smooth.get(i, mesh.objectPositions, mesh.objectNormals, &pool);
     }
     fm.slotTexture.assign(materials.size(), nullptr);
     textureMs = 0;
@@ -518,8 +519,9 @@ void prepareFrameMeshes(FrameMeshes& fm, const Scene& scene, const std::vector<M
     for (size_t i = 0; i < meshCount; ++i) {
         if (!fm.meshes[i].outline) continue;
         const MeshInstance& mesh = scene.meshes[i];
-        const auto& outlineNormals =
-            fm.smoothNormals[i].empty() ? mesh.objectNormals : fm.smoothNormals[i];
+        const auto& outlineNormals = fm.smoothNormals[i].empty()
+                                         ? std::span<const glm::vec3>(mesh.objectNormals)
+                                         : fm.smoothNormals[i];
         fm.hullClip[i] = [&mat = materials[mesh.materialSlot],
                           xf = OutlineTransform{mesh.worldFromObject, fm.normalFromObject[i],
                                                 frame.clipFromWorld, frame.aspect},
@@ -872,6 +874,7 @@ struct Renderer::FrameBuffers {
     DepthTarget shadowMap;
     std::vector<MeshFrame> meshes;  // the last frame's, for their vertex buffers
     TextureCache textures;
+    SmoothNormalsCache smoothNormals;
     // From reserve(), for the next frame of their size.
     Image8 image8;
     Image samples;
@@ -961,7 +964,7 @@ void Renderer::renderInto(const Scene& scene, const std::vector<Material>& mater
     auto t0 = Clock::now();
     FrameMeshes fm;
     prepareFrameMeshes(fm, scene, materials, options, frame, pool_, buffers_->meshes,
-                       buffers_->textures, stats.textureMs);
+                       buffers_->textures, buffers_->smoothNormals, stats.textureMs);
     stats.vertexMs = msSince(t0);
 
     DepthTarget& shadowMap = buffers_->shadowMap;
@@ -1021,6 +1024,7 @@ void Renderer::renderInto(const Scene& scene, const std::vector<Material>& mater
         resolveSamples(samples, ss, options.width, options.height, floatOut, byteOut, pool_);
     stats.resolveMs = msSince(tr);
     buffers_->textures.endFrame();
+    buffers_->smoothNormals.endFrame();
     buffers_->meshes = std::move(fm.meshes);
     if (statsOut) *statsOut = stats;
 }
