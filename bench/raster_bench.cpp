@@ -190,8 +190,11 @@ void BM_HeadlineSeamed(benchmark::State& s) { run(s, headline(1.0f, 3.8f, true),
 // The seamed headline with the outline on smooth normals (_OutlineNormals: smooth): each
 // frame averages the normals of the sphere's coincident vertices (smoothOutlineNormals()).
 void BM_HeadlineSmoothOutline(benchmark::State& s) {
-    BenchScene bs = headline(1.0f, 3.8f, true);
-    bs.materials[0].outlineNormals = OutlineNormals::Smooth;
+    static const BenchScene bs = [] {
+        BenchScene smooth = headline(1.0f, 3.8f, true);  // copied once, not per repetition
+        smooth.materials[0].outlineNormals = OutlineNormals::Smooth;
+        return smooth;
+    }();
     run(s, bs, {});
 }
 void BM_NoShadowNoOutline(benchmark::State& s) {

@@ -136,22 +136,34 @@ struct VertexGrid {
         size_t buckets = 16;
         while (buckets < 2 * n) buckets *= 2;
         mask = buckets - 1;
-        std::vector<uint32_t> bucket(n);
+        constexpr uint32_t kNotPlaced = UINT32_MAX;  // above every bucket (at most 2^32 - 1)
+        std::vector<uint32_t> bucket(n, kNotPlaced);
         bucketStart.assign(buckets + 1, 0);
         for (size_t i = 0; i < n; ++i) {
-            if (!finite(positions[i])) continue;
-            bucket[i] = static_cast<uint32_t>(bucketOf(cellOf(positions[i])));
+            const glm::vec3& p = positions[i];
+            if (!(std::isfinite(p.x) && std::isfinite(p.y) && std::isfinite(p.z))) continue;
+            bucket[i] = static_cast<uint32_t>(bucketOf(cellOf(p)));
             ++bucketStart[bucket[i] + 1];
         }
         for (size_t b = 0; b < buckets; ++b) bucketStart[b + 1] += bucketStart[b];
         sorted.resize(bucketStart[buckets]);
         std::vector<uint32_t> next(bucketStart.begin(), bucketStart.end() - 1);
         for (size_t i = 0; i < n; ++i)
-            if (finite(positions[i]))
+            if (bucket[i] != kNotPlaced)
                 sorted[next[bucket[i]]++] = {positions[i], normals[i], static_cast<uint32_t>(i)};
     }
-    static bool finite(const glm::vec3& p) {
-        return std::isfinite(p.x) && std::isfinite(p.y) && std::isfinite(p.z);
+
+    // Adds to `sum`, in order, the normals of the vertices in `cell` within `tolerance` of p,
+    // each coordinate (the bucket's other cells skipped).
+    void addNormalsNear(const glm::i64vec3& cell, const glm::dvec3& p, double tolerance,
+                        glm::dvec3& sum) const {
+        const uint64_t b = bucketOf(cell);
+        for (uint32_t k = bucketStart[b]; k < bucketStart[b + 1]; ++k) {
+            const glm::dvec3 d = glm::abs(glm::dvec3(sorted[k].position) - p);
+            if (d.x <= tolerance && d.y <= tolerance && d.z <= tolerance &&
+                cellOf(sorted[k].position) == cell)
+                sum += glm::dvec3(sorted[k].normal);
+        }
     }
 };
 
@@ -181,18 +193,8 @@ std::vector<glm::vec3> smoothOutlineNormals(std::span<const glm::vec3> positions
         glm::dvec3 sum(0);
         for (int dz = lo[2]; dz <= hi[2]; ++dz)
             for (int dy = lo[1]; dy <= hi[1]; ++dy)
-                for (int dx = lo[0]; dx <= hi[0]; ++dx) {
-                    const glm::i64vec3 cell = c + glm::i64vec3(dx, dy, dz);
-                    const uint64_t b = grid.bucketOf(cell);
-                    for (uint32_t k = grid.bucketStart[b]; k < grid.bucketStart[b + 1]; ++k) {
-                        const glm::vec3& q = grid.sorted[k].position;
-                        const glm::dvec3 d = glm::abs(glm::dvec3(q) - p);
-                        // Within the tolerance and in `cell` (not another cell of the bucket).
-                        if (d.x <= kTolerance && d.y <= kTolerance && d.z <= kTolerance &&
-                            VertexGrid::cellOf(q) == cell)
-                            sum += glm::dvec3(grid.sorted[k].normal);
-                    }
-                }
+                for (int dx = lo[0]; dx <= hi[0]; ++dx)
+                    grid.addNormalsNear(c + glm::i64vec3(dx, dy, dz), p, kTolerance, sum);
         const double len = glm::length(sum);
         if (len > 1e-12) out[e.vertex] = glm::vec3(sum / len);
     };

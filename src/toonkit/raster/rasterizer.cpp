@@ -134,8 +134,8 @@ void projectVertices(const DrawCall& draw, size_t first, size_t count, int width
     streamFence();
 }
 
-// The depth test: LESS, or with ByIdTies (DrawCall::occludedByOthers) LESS or equal with a
-// lower id, which gives what submission order would have. And never in front of the near plane.
+// The depth test: LESS, or with ByIdTies (where ids are written) LESS or equal with a lower
+// id, which gives what submission order would have. And never in front of the near plane.
 template <bool ByIdTies>
 inline bool depthPasses(float z, float stored, uint32_t id, uint32_t storedId) {
     const bool nearer = ByIdTies ? (z < stored) | ((z == stored) & (id < storedId)) : z < stored;
@@ -592,22 +592,22 @@ void Rasterizer::binChunks(std::span<Chunk> chunks, int width, int height, int b
 }
 
 // Phase two, band by band across the threads, into `target`, or a band-sized buffer per thread
-// handed to `sink`, or, when draws occludedByOthers come later (farthestOut, or ByIdTies for
-// those draws), a frame-sized buffer that both stages draw into. farthestOut: each band's
+// handed to `sink`, or, when draws occludedByOthers come later (farthestOut, or OverFirstStage
+// for those draws), a frame-sized buffer that both stages draw into. farthestOut: each band's
 // CoarseDepth tiles, tilesX to a row, too.
-template <bool ByIdTies>
+template <bool OverFirstStage>
 void Rasterizer::rasterizeBands(std::span<const Chunk> chunks, int width, int height,
                                 DepthTarget* target, const BandSink* sink, float* farthestOut,
                                 int tilesX, RasterStats& total) {
     const int bands = (height + kBandHeight - 1) / kBandHeight;
-    const bool staged = ByIdTies || farthestOut;
+    const bool staged = OverFirstStage || farthestOut;
     std::vector<RasterStats> bandStats(static_cast<size_t>(bands));
     const size_t bandPixels = static_cast<size_t>(kBandHeight) * width;
     if (staged && !target) {
         frame_.depth.resize(static_cast<size_t>(width) * height);
         frame_.ids.resize(static_cast<size_t>(width) * height);
     }
-    if (!ByIdTies) {
+    if (!OverFirstStage) {
         scratch_.resize(pool_.threadCount());
         for (auto& sc : scratch_) {
             sc.depth.resize(bandPixels);
@@ -635,7 +635,7 @@ void Rasterizer::rasterizeBands(std::span<const Chunk> chunks, int width, int he
         // first read the line it clears); one drawn over the first stage's, in place.
         float* depth = outDepth;
         uint32_t* ids = outIds;
-        if (!ByIdTies) {
+        if (!OverFirstStage) {
             depth = scratch_[thread].depth.data();
             ids = !outDepth || outIds ? scratch_[thread].ids.data() : nullptr;
             std::fill_n(depth, pixels, 1.0f);
@@ -651,7 +651,7 @@ void Rasterizer::rasterizeBands(std::span<const Chunk> chunks, int width, int he
                               BandBuffer{depth, ids, width, y0}, local);
         if (farthestOut) farthestPerTile(depth, y0, rows, width, farthestOut, tilesX);
         if (sink) (*sink)(BandView{y0, rows, width, depth, ids}, thread);
-        if (!ByIdTies && outDepth) {
+        if (!OverFirstStage && outDepth) {
             streamCopy(depth, pixels, outDepth);
             if (outIds) streamCopy(ids, pixels, outIds);
             streamFence();

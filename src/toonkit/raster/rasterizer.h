@@ -184,7 +184,7 @@ class Rasterizer {
                                                     int height);
     void binChunks(std::span<Chunk> chunks, int width, int height, int bands,
                    const CoarseDepth* coarse);
-    template <bool ByIdTies>
+    template <bool OverFirstStage>
     void rasterizeBands(std::span<const Chunk> chunks, int width, int height, DepthTarget* target,
                         const BandSink* sink, float* farthestOut, int tilesX, RasterStats& total);
     ThreadPool& pool_;

@@ -190,15 +190,22 @@ struct ToonRowBatch {
         }
     }
 
-    void interpolate(float ndcY, int width) {
-        int pending = 0;  // the first pixel not interpolated yet
+    // The batch in order: gathered(i0, i1) for each stretch of pixels [i0, i1) outside the
+    // long runs (maybe empty), run(r) for each long run.
+    template <typename Gathered, typename RunFn>
+    void walk(const Gathered& gathered, const RunFn& run) const {
+        int pending = 0;  // the first pixel not visited yet
         for (int r = 0; r < runCount; ++r) {
-            const Run& run = runs[r];
-            interpolateGathered(pending, run.first, ndcY, width);
-            interpolateRun(run, ndcY, width);
-            pending = run.first + run.count;
+            gathered(pending, runs[r].first);
+            run(runs[r]);
+            pending = runs[r].first + runs[r].count;
         }
-        interpolateGathered(pending, shade.count, ndcY, width);
+        gathered(pending, shade.count);
+    }
+
+    void interpolate(float ndcY, int width) {
+        walk([&](int i0, int i1) { interpolateGathered(i0, i1, ndcY, width); },
+             [&](const Run& run) { interpolateRun(run, ndcY, width); });
     }
 
     // The fields of the vertices of pixels [i, end) into `field`, four pixels at a time with
@@ -284,10 +291,7 @@ struct ToonRowBatch {
                 v[i] = p.y;
             }
         };
-        int pending = 0;
-        for (int r = 0; r < runCount; ++r) {
-            const Run& run = runs[r];
-            gathered(pending, run.first);
+        walk(gathered, [&](const Run& run) {
             const glm::vec2* uv = textureUv[run.first];
             const uint32_t* t = triangle[run.first];
             const glm::vec2 a = uv[t[0]], b = uv[t[1]], c = uv[t[2]];
@@ -295,9 +299,7 @@ struct ToonRowBatch {
                 u[i] = (b0[i] * a.x + b1[i] * b.x) + b2[i] * c.x;  // glm's vec2 sum, per lane
                 v[i] = (b0[i] * a.y + b1[i] * b.y) + b2[i] * c.y;
             }
-            pending = run.first + run.count;
-        }
-        gathered(pending, shade.count);
+        });
         sampleTextureBatch(texture, ref.wrapS, ref.wrapT, shade.count, u, v, shade.texR, shade.texG,
                            shade.texB);
     }
@@ -660,16 +662,13 @@ class PixelSink {
             uint32_t packed[kShadeBatch];
             for (int i = 0; i < sb.count; ++i) packed[i] = pack(sb.r[i], sb.g[i], sb.b[i], sb.a[i]);
             uint32_t* row = staging_[thread].data();
-            int i = 0;
-            for (int r = 0; r <= batch.runCount; ++r) {
-                const bool last = r == batch.runCount;
-                for (const int end = last ? sb.count : batch.runs[r].first; i < end; ++i)
-                    row[batch.pixelX[i]] = packed[i];
-                if (last) break;
-                const ToonRowBatch::Run& run = batch.runs[r];
-                std::copy_n(&packed[run.first], run.count, row + run.x0);
-                i = run.first + run.count;
-            }
+            batch.walk(
+                [&](int i0, int i1) {
+                    for (int i = i0; i < i1; ++i) row[batch.pixelX[i]] = packed[i];
+                },
+                [&](const ToonRowBatch::Run& run) {
+                    std::copy_n(&packed[run.first], run.count, row + run.x0);
+                });
         } else {
             for (int i = 0; i < sb.count; ++i) {
                 float* o = frame_->at(batch.pixelX[i], y);
