@@ -323,12 +323,29 @@ Drawn drawBoth(Rasterizer& raster, std::span<const DrawCall> draws, int W, int H
         d.ids.assign(t.id.begin(), t.id.end());
         return d;
     }
+    // Each band as the first stage leaves it, then the pixels the hull wins over it.
     d.depth.assign(static_cast<size_t>(W) * H, -1.0f);
     d.ids.assign(static_cast<size_t>(W) * H, ~0u);
-    d.stats = raster.drawBands(draws, W, H, [&](const BandView& v, unsigned) {
-        std::copy_n(v.depth, static_cast<size_t>(v.rows) * W, &d.depth[size_t(v.y0) * W]);
-        std::copy_n(v.ids, static_cast<size_t>(v.rows) * W, &d.ids[size_t(v.y0) * W]);
-    });
+    size_t overBands = 0;
+    const Rasterizer::BandSink over = [&](const BandView& v, unsigned) {
+        ++overBands;
+        for (size_t i = 0; i < static_cast<size_t>(v.rows) * W; ++i) {
+            if (v.ids[i] == BandView::kUnchanged) continue;
+            EXPECT_NE(v.ids[i], 0u);
+            d.ids[size_t(v.y0) * W + i] = v.ids[i];
+            d.depth[size_t(v.y0) * W + i] = v.depth[i];
+        }
+    };
+    d.stats = raster.drawBands(
+        draws, W, H,
+        [&](const BandView& v, unsigned) {
+            std::copy_n(v.depth, static_cast<size_t>(v.rows) * W, &d.depth[size_t(v.y0) * W]);
+            std::copy_n(v.ids, static_cast<size_t>(v.rows) * W, &d.ids[size_t(v.y0) * W]);
+        },
+        &over);
+    const bool staged = std::any_of(draws.begin(), draws.end(),
+                                    [](const DrawCall& c) { return c.occludedByOthers; });
+    if (!staged) EXPECT_EQ(overBands, 0u);
     return d;
 }
 

@@ -32,6 +32,9 @@ namespace {
 
 using binning::SetupTriangle;
 
+// The largest float below 1: what a staged frame's empty pixels hold (rasterizeBands()).
+constexpr float kBelowOne = 0x1.fffffep-1f;
+
 // Where a band's pixels go: rows from y0, `width` pixels apart (ids may be null).
 struct BandBuffer {
     float* depth;
@@ -444,16 +447,16 @@ bool Rasterizer::clusterCulled(const DrawCall& draw, size_t cluster, int width, 
 }
 
 RasterStats Rasterizer::draw(std::span<const DrawCall> draws, DepthTarget& target) {
-    return run(draws, target.width, target.height, &target, nullptr);
+    return run(draws, target.width, target.height, &target, nullptr, nullptr);
 }
 
 RasterStats Rasterizer::drawBands(std::span<const DrawCall> draws, int width, int height,
-                                  const BandSink& sink) {
-    return run(draws, width, height, nullptr, &sink);
+                                  const BandSink& sink, const BandSink* over) {
+    return run(draws, width, height, nullptr, &sink, over);
 }
 
 RasterStats Rasterizer::run(std::span<const DrawCall> draws, int width, int height,
-                            DepthTarget* target, const BandSink* sink) {
+                            DepthTarget* target, const BandSink* sink, const BandSink* over) {
     const int bands = (height + kBandHeight - 1) / kBandHeight;
     using Clock = std::chrono::steady_clock;
     auto ms = [](Clock::time_point a, Clock::time_point b) {
@@ -470,6 +473,8 @@ RasterStats Rasterizer::run(std::span<const DrawCall> draws, int width, int heig
                                        "'s ids do not follow the previous draw's");
             next = uint64_t(draws[d].idBase) + draws[d].indices.size() / 3;
         }
+        if (next >= BandView::kUnchanged)
+            throw std::logic_error("internal: ids reach BandView::kUnchanged");
     }
     RasterStats total;
     const auto t0 = Clock::now();
@@ -487,6 +492,8 @@ RasterStats Rasterizer::run(std::span<const DrawCall> draws, int width, int heig
     } else {
         if (target && !target->writeIds)
             throw std::logic_error("internal: occludedByOthers needs a target that keeps ids");
+        if (sink && !over)
+            throw std::logic_error("internal: occludedByOthers needs drawBands()'s `over`");
         // What comes first, drawn whole into a frame-sized buffer, and its tiles' farthest
         // depth; then the rest, binned against those tiles and drawn over it.
         constexpr int kTileMask = (1 << CoarseDepth::kTileShift) - 1;
@@ -497,12 +504,12 @@ RasterStats Rasterizer::run(std::span<const DrawCall> draws, int width, int heig
         coarse.farthest = coarse_.data();
         binChunks(all.first(first), width, height, bands, nullptr);
         const auto t2 = Clock::now();
-        rasterizeBands<false>(all.first(first), width, height, target, nullptr, coarse_.data(),
+        rasterizeBands<false>(all.first(first), width, height, target, sink, coarse_.data(),
                               coarse.tilesX, total);
         const auto t3 = Clock::now();
         binChunks(all.subspan(first), width, height, bands, &coarse);
         const auto t4 = Clock::now();
-        rasterizeBands<true>(all.subspan(first), width, height, target, sink, nullptr, 0, total);
+        rasterizeBands<true>(all.subspan(first), width, height, target, over, nullptr, 0, total);
         total.binMs = ms(t1, t2) + ms(t3, t4);
         total.rasterMs = ms(t2, t3) + ms(t4, Clock::now());
     }
@@ -517,10 +524,7 @@ RasterStats Rasterizer::run(std::span<const DrawCall> draws, int width, int heig
 }
 
 void Rasterizer::reserve(int width, int height, bool staged, std::span<const size_t> vertices) {
-    if (staged) {
-        frame_.depth.resize(static_cast<size_t>(width) * height);
-        frame_.ids.resize(static_cast<size_t>(width) * height);
-    }
+    if (staged) frameDepth_.resize(static_cast<size_t>(width) * height);
     if (screen_.size() < vertices.size()) screen_.resize(vertices.size());
     for (size_t d = 0; d < vertices.size(); ++d)
         if (screen_[d].size() < vertices[d]) screen_[d].resize(vertices[d]);
@@ -592,9 +596,10 @@ void Rasterizer::binChunks(std::span<Chunk> chunks, int width, int height, int b
 }
 
 // Phase two, band by band across the threads, into `target`, or a band-sized buffer per thread
-// handed to `sink`, or, when draws occludedByOthers come later (farthestOut, or OverFirstStage
-// for those draws), a frame-sized buffer that both stages draw into. farthestOut: each band's
-// CoarseDepth tiles, tilesX to a row, too.
+// handed to `sink`. When draws occludedByOthers come later (farthestOut, with each band's
+// CoarseDepth tiles, tilesX to a row), the depth goes to a frame-sized buffer (or `target`) too,
+// and those draws (OverFirstStage) are drawn over it: in `target`, or with their ids in a band
+// buffer that starts as BandView::kUnchanged, handed to `sink` where they won a pixel.
 template <bool OverFirstStage>
 void Rasterizer::rasterizeBands(std::span<const Chunk> chunks, int width, int height,
                                 DepthTarget* target, const BandSink* sink, float* farthestOut,
@@ -603,16 +608,12 @@ void Rasterizer::rasterizeBands(std::span<const Chunk> chunks, int width, int he
     const bool staged = OverFirstStage || farthestOut;
     std::vector<RasterStats> bandStats(static_cast<size_t>(bands));
     const size_t bandPixels = static_cast<size_t>(kBandHeight) * width;
-    if (staged && !target) {
-        frame_.depth.resize(static_cast<size_t>(width) * height);
-        frame_.ids.resize(static_cast<size_t>(width) * height);
-    }
-    if (!OverFirstStage) {
-        scratch_.resize(pool_.threadCount());
-        for (auto& sc : scratch_) {
-            sc.depth.resize(bandPixels);
-            sc.ids.resize(bandPixels);
-        }
+    if (staged && !target) frameDepth_.resize(static_cast<size_t>(width) * height);
+    const bool keepIds = !target || target->writeIds;
+    scratch_.resize(pool_.threadCount());
+    for (auto& sc : scratch_) {
+        sc.depth.resize(bandPixels);
+        if (keepIds) sc.ids.resize(bandPixels);
     }
     pool_.parallelFor(bandStats.size(), [&](size_t band, unsigned thread) {
         RasterStats local;  // neighbouring bands' counters share cache lines
@@ -620,24 +621,28 @@ void Rasterizer::rasterizeBands(std::span<const Chunk> chunks, int width, int he
                   rows = std::min(kBandHeight, height - y0);
         const size_t offset = static_cast<size_t>(y0) * width,
                      pixels = static_cast<size_t>(rows) * width;
-        // Where the band's rows end up (nowhere when only `sink` sees them).
+        // Where the band's depth and ids end up (nowhere when only `sink` sees them).
         float* outDepth = nullptr;
         uint32_t* outIds = nullptr;
         if (target) {
             outDepth = target->depth.data() + offset;
             outIds = target->writeIds ? target->id.data() + offset : nullptr;
         } else if (staged) {
-            outDepth = frame_.depth.data() + offset;
-            outIds = frame_.ids.data() + offset;
+            outDepth = frameDepth_.data() + offset;
         }
         // A band drawn from clear goes into a band-sized buffer per thread, cleared and kept
         // in cache, then streamed out whole (an ordinary store that missed the cache would
-        // first read the line it clears); one drawn over the first stage's, in place.
-        float* depth = outDepth;
-        uint32_t* ids = outIds;
-        if (!OverFirstStage) {
-            depth = scratch_[thread].depth.data();
-            ids = !outDepth || outIds ? scratch_[thread].ids.data() : nullptr;
+        // first read the line it clears); one drawn over the first stage's, in place, but for
+        // the ids of a band handed to `sink`.
+        float* depth = scratch_[thread].depth.data();
+        uint32_t* ids = keepIds ? scratch_[thread].ids.data() : nullptr;
+        if (OverFirstStage) {
+            depth = outDepth;
+            if (target)
+                ids = outIds;
+            else
+                std::fill_n(ids, pixels, BandView::kUnchanged);
+        } else {
             std::fill_n(depth, pixels, 1.0f);
             if (ids) std::fill_n(ids, pixels, 0u);
         }
@@ -650,10 +655,19 @@ void Rasterizer::rasterizeBands(std::span<const Chunk> chunks, int width, int he
             rasterBand<false>(chunks, static_cast<int>(band), width, height,
                               BandBuffer{depth, ids, width, y0}, local);
         if (farthestOut) farthestPerTile(depth, y0, rows, width, farthestOut, tilesX);
-        if (sink) (*sink)(BandView{y0, rows, width, depth, ids}, thread);
+        if (sink && (!OverFirstStage || local.fragmentsWritten))
+            (*sink)(BandView{y0, rows, width, depth, ids}, thread);
         if (!OverFirstStage && outDepth) {
-            streamCopy(depth, pixels, outDepth);
-            if (outIds) streamCopy(ids, pixels, outIds);
+            if (target) {
+                streamCopy(depth, pixels, outDepth);
+                if (outIds) streamCopy(ids, pixels, outIds);
+            } else {
+                // Without the first stage's ids, an empty pixel keeps the largest depth
+                // below 1 instead: a fragment at 1 loses to it, as to empty (id 0), and any
+                // nearer one wins, as it would from empty (which kUnchanged's tie would
+                // give a fragment at 1). Every depth drawn is below 1, so no other changes.
+                streamCopyAtMost(depth, pixels, outDepth, kBelowOne);
+            }
             streamFence();
         }
         bandStats[band] = local;

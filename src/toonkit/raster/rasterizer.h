@@ -17,7 +17,8 @@
 // against the farthest depth of each 8 × 8 tile those drew: what lies wholly behind it is
 // dropped unread, by runs of a cluster, sixteen triangles together, or triangle by triangle.
 // Their ids come before the others' (they are submitted first), and the same tie rule gives
-// the result of submission order.
+// the result of submission order. drawBands() hands over the two stages one after the
+// other: each band as the other draws left it, then the pixels these draws won.
 //
 // It writes visibility, not colour: per pixel the depth and the id of the nearest
 // triangle. Shading happens afterwards, once per visible pixel, band by band (see
@@ -117,8 +118,11 @@ struct DrawCall {
 };
 
 // Rows [y0, y0 + rows) of a drawBands() image: depth and ids (0 = empty, as DepthTarget)
-// of pixel (x, y) at [(y - y0) * width + x].
+// of pixel (x, y) at [(y - y0) * width + x]. In the view of what draws occludedByOthers
+// changed, kUnchanged is the id of every pixel they did not win: above every id (ids are
+// compared as signed 32-bit lanes, so they stay below it).
 struct BandView {
+    static constexpr uint32_t kUnchanged = 0x7fffffffu;
     int y0, rows, width;
     const float* depth;
     const uint32_t* ids;
@@ -150,9 +154,14 @@ class Rasterizer {
     // The same into a width × height image that is never stored whole: each band of rows is
     // handed to `sink` as soon as it is complete, on the thread that drew it (so `sink` must
     // only write what belongs to those rows). The view is valid during the call only.
+    // Draws occludedByOthers need `over`: `sink` then sees each band without them, its ids
+    // in cache (no frame of ids is kept), and once every band has been through `sink`,
+    // `over` sees each band they drew into, the ids of the pixels they won and kUnchanged
+    // elsewhere (at most a hull's outline, usually). Ids put together so, `over`'s where
+    // they are not kUnchanged, are those draw() gives.
     using BandSink = std::function<void(const BandView&, unsigned thread)>;
     RasterStats drawBands(std::span<const DrawCall> draws, int width, int height,
-                          const BandSink& sink);
+                          const BandSink& sink, const BandSink* over = nullptr);
 
     // What binChunk() decides for one triangle of a draw on a width × height target: true
     // when it is culled (or its area is 0), the clip-plane cases aside (false when any vertex
@@ -160,8 +169,8 @@ class Rasterizer {
     static bool triangleCulled(const DrawCall& draw, size_t triangle, int width, int height);
     static bool clusterCulled(const DrawCall& draw, size_t cluster, int width, int height);
 
-    // Sizes, without touching, the width × height depth and ids drawBands() draws into when
-    // draws occludedByOthers come later (`staged`), and the projected vertices of draw d for
+    // Sizes, without touching, the width × height depth drawBands() draws into when draws
+    // occludedByOthers come later (`staged`), and the projected vertices of draw d for
     // vertices[d] of them (Renderer::reserve()).
     void reserve(int width, int height, bool staged, std::span<const size_t> vertices);
 
@@ -173,7 +182,7 @@ class Rasterizer {
 
   private:
     RasterStats run(std::span<const DrawCall> draws, int width, int height, DepthTarget* target,
-                    const BandSink* sink);
+                    const BandSink* sink, const BandSink* over);
 
     struct Scratch {  // filled band by band before it is read
         NoInitVector<float> depth;
@@ -193,7 +202,7 @@ class Rasterizer {
     std::vector<ClusterCuller> cullers_;  // per draw call
     std::vector<BinScratch> binScratch_;  // per thread
     std::vector<Scratch> scratch_;        // per thread, for drawBands
-    Scratch frame_;                       // the whole image, for drawBands with occludedByOthers
+    NoInitVector<float> frameDepth_;      // the whole image's, for drawBands with occludedByOthers
     std::vector<float> coarse_;           // per 8 × 8 tile, the farthest depth drawn first
 };
 

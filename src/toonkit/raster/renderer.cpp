@@ -680,6 +680,16 @@ class PixelSink {
         }
     }
 
+    // Pixels x … x + count - 1 of row y, after the rows were complete (an outline over them).
+    void paint(int x, int count, int y, const Constant& c) {
+        if (direct_) {
+            std::fill_n(reinterpret_cast<uint32_t*>(direct_->at(x, y)), count, c.packed);
+        } else {
+            float* o = frame_->at(x, y);
+            for (int i = 0; i < count; ++i) std::memcpy(o + 4 * i, &c.rgba[0], 4 * sizeof(float));
+        }
+    }
+
     // Row y is complete. Call streamFence() before another thread reads the image.
     void endRow(int y, unsigned thread) {
         if (direct_)
@@ -729,6 +739,27 @@ struct MainPassShader {
     std::vector<uint32_t>* labels;             // per pixel, when asked for
     int width, height;
     std::vector<uint64_t> shadedPerRow;
+
+    // The draw of triangle id `key` + 1.
+    const DrawInfo& drawOf(uint32_t key) const {
+        return *(std::upper_bound(infos.begin(), infos.end(), key,
+                                  [](uint32_t k, const DrawInfo& d) { return k < d.idBase; }) -
+                 1);
+    }
+
+    // Row y's pixels an outline hull won after row() shaded them: the ids of a view of what
+    // draws occludedByOthers changed that are not BandView::kUnchanged.
+    void over(int y, const uint32_t* idRow) {
+        uint32_t* labelRow = labels ? labels->data() + static_cast<size_t>(y) * width : nullptr;
+        for (int x = runEnd(idRow, 0, width, BandView::kUnchanged); x < width;) {
+            const uint32_t id = idRow[x];
+            const int end = runEnd(idRow, x + 1, width, id);
+            const int slot = scene.meshes[drawOf(id - 1).mesh].materialSlot;
+            sink.paint(x, end - x, y, outline[slot]);
+            if (labelRow) std::fill_n(labelRow + x, end - x, pixelLabel(slot, ToonBand::Outline));
+            x = runEnd(idRow, end, width, BandView::kUnchanged);
+        }
+    }
 
     static constexpr int kAhead = 24;
     void row(int y, unsigned thread, const uint32_t* idRow) {
@@ -786,13 +817,9 @@ struct MainPassShader {
                 sink.put(x, count, y, thread, background);
                 continue;
             }
-            shaded += static_cast<uint64_t>(count);
             const uint32_t key = id - 1;
             if (key - current->idBase >= current->idEnd - current->idBase) {
-                auto it =
-                    std::upper_bound(infos.begin(), infos.end(), key,
-                                     [](uint32_t k, const DrawInfo& d) { return k < d.idBase; });
-                current = &*(it - 1);
+                current = &drawOf(key);
                 meshFrame = &fm.meshes[current->mesh];
                 indices = scene.meshes[current->mesh].indices.data();
                 slot = scene.meshes[current->mesh].materialSlot;
@@ -802,6 +829,7 @@ struct MainPassShader {
                 if (labelRow) std::fill_n(labelRow + x, count, pixelLabel(slot, ToonBand::Outline));
                 continue;
             }
+            shaded += static_cast<uint64_t>(count);
             if (slot != batchSlot) {
                 flush();
                 batchSlot = slot;
@@ -1004,14 +1032,22 @@ void Renderer::renderInto(const Scene& scene, const std::vector<Material>& mater
     }
     if (shader.labels) shader.labels->assign(static_cast<size_t>(W) * H, 0u);
     std::vector<double> shadeCpuMs(pool_.threadCount(), 0.0);
-    stats.mainPass =
-        raster_.drawBands(pass.draws, W, H, [&](const BandView& band, unsigned thread) {
+    const Rasterizer::BandSink over = [&](const BandView& band, unsigned thread) {
+        const auto t = Clock::now();
+        for (int r = 0; r < band.rows; ++r)
+            shader.over(band.y0 + r, band.ids + static_cast<size_t>(r) * W);
+        shadeCpuMs[thread] += msSince(t);
+    };
+    stats.mainPass = raster_.drawBands(
+        pass.draws, W, H,
+        [&](const BandView& band, unsigned thread) {
             const auto t = Clock::now();
             for (int r = 0; r < band.rows; ++r)
                 shader.row(band.y0 + r, thread, band.ids + static_cast<size_t>(r) * W);
             streamFence();
             shadeCpuMs[thread] += msSince(t);
-        });
+        },
+        &over);
     stats.mainMs = msSince(tm);
     for (double t : shadeCpuMs) stats.shadeCpuMs += t;
     for (auto n : shader.shadedPerRow) stats.shadedPixels += n;

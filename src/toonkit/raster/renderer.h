@@ -1,7 +1,8 @@
 #pragma once
 // A frame of the HBToon model: shadow map from the directional light, then the main pass:
-// the inverted-hull outlines and the toon pass, each band of rows shaded as soon as it is
-// drawn, once per visible pixel, with the batched form of shadeHBToon().
+// the toon pass, each band of rows shaded as soon as it is drawn, once per pixel an object
+// shows, with the batched form of shadeHBToon(); then the inverted-hull outlines, drawn over
+// it, which paint their colour on the pixels they win.
 
 #include <memory>
 #include <optional>
@@ -53,7 +54,7 @@ struct RenderStats {
     double shadeCpuMs = 0;
     double renderMs() const { return vertexMs + shadowMs + mainMs + resolveMs; }
     RasterStats shadowPass, mainPass;
-    uint64_t shadedPixels = 0;
+    uint64_t shadedPixels = 0;  // by HBToon (an outline may cover a few of them afterwards)
 };
 
 // Perspective-correct barycentrics of the point at `ndc` in the triangle given by its clip

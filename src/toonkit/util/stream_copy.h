@@ -4,6 +4,7 @@
 // about to overwrite. With two threads on this project's machine that read was a third of
 // the projection's time.
 
+#include <algorithm>
 #include <cstddef>
 #include <cstdint>
 #include <cstring>
@@ -29,6 +30,18 @@ inline void streamCopy(const void* in, size_t n, void* out) {
                             _mm256_loadu_si256(reinterpret_cast<const __m256i*>(from + 4 * i)));
 #endif
     std::memcpy(to + 4 * i, from + 4 * i, 4 * (n - i));
+}
+
+// streamCopy() of n floats (none NaN), each made at most `limit` on the way.
+inline void streamCopyAtMost(const float* in, size_t n, float* out, float limit) {
+    size_t i = 0;
+#if defined(__AVX__)
+    for (; i < n && (reinterpret_cast<uintptr_t>(out + i) & 31) != 0; ++i)
+        out[i] = std::min(in[i], limit);
+    const __m256 l = _mm256_set1_ps(limit);
+    for (; i + 8 <= n; i += 8) _mm256_stream_ps(out + i, _mm256_min_ps(_mm256_loadu_ps(in + i), l));
+#endif
+    for (; i < n; ++i) out[i] = std::min(in[i], limit);
 }
 
 // Orders the streamed stores before the stores that follow (a thread pool's "done").
