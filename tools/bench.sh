@@ -10,8 +10,9 @@
 #     `povray --version`, 20 processes each (rusage of each child).
 #  4. Mesa's llvmpipe drawing the same three passes (build/bench/toonkit_gl_reference, when
 #     built) on both headline scenes, LP_NUM_THREADS = the core count, median of 10 frames;
-#     then the seamed headline in three turns of toonkit (Google Benchmark, 3 repetitions) and
-#     llvmpipe: the median of the turns' ratios is the acceptance figure.
+#     then three turns, each toonkit's welded, seamed and textured headlines (Google
+#     Benchmark, 3 repetitions) and llvmpipe's seamed one: the median of the turns' ratios
+#     (llvmpipe / seamed, seamed / welded, textured / welded) is the acceptance figure.
 #  5. The seamed headline scene through the exporters: POV-Ray and Blender (EEVEE) render it
 #     at 1920x1080; each whole process is timed, export included.
 #
@@ -90,19 +91,25 @@ if [[ -x $build/bench/toonkit_gl_reference ]]; then
 else
   echo "toonkit bench: build/bench/toonkit_gl_reference not built (libegl-dev, libgles-dev), skipped" >&2
 fi
-# The headline ratio again in turns, toonkit then llvmpipe, three times: the machine's speed
-# drifts within a run, and the full runs above measure the two a minute apart.
+# The acceptance's frame ratios again in turns, three times: the machine's speed drifts within
+# a run (by half, some hours), and the full runs above measure the frames minutes apart. A
+# turn is toonkit's welded, seamed and textured headlines (Google Benchmark, one process),
+# then llvmpipe's seamed one.
 : >"$out/paired.jsonl"
-if [[ -x $build/bench/toonkit_gl_reference ]] && ((!quick)); then
-  echo "toonkit bench: the seamed headline, 3 turns of toonkit and llvmpipe" >&2
+if ((!quick)); then
+  echo "toonkit bench: the headlines, 3 turns of toonkit and llvmpipe" >&2
   for turn in 1 2 3; do
-    toonkit_ms=$("$build/bench/toonkit_bench" --benchmark_filter='^BM_HeadlineSeamed/threads:2/' \
+    toonkit=$("$build/bench/toonkit_bench" --benchmark_filter='^BM_Headline(Seamed|Textured)?/threads:2/' \
       --benchmark_repetitions=3 --benchmark_report_aggregates_only=true --benchmark_format=json 2>/dev/null |
-      python3 -c 'import json,sys; print(next(b["real_time"] for b in json.load(sys.stdin)["benchmarks"] if b.get("aggregate_name") == "median"))')
-    llvmpipe_ms=$(LIBGL_ALWAYS_SOFTWARE=1 GALLIUM_DRIVER=llvmpipe LP_NUM_THREADS=$(nproc) \
-      "$build/bench/toonkit_gl_reference" "$seamed" "${mats[@]}" "${size[@]}" --frames 10 2>/dev/null |
-      python3 -c 'import json,sys; print(json.loads(sys.stdin.read())["median_ms"])')
-    echo "{\"turn\": $turn, \"toonkit_ms\": $toonkit_ms, \"llvmpipe_ms\": $llvmpipe_ms}" >>"$out/paired.jsonl"
+      python3 -c 'import json,sys; m={b["run_name"].split("/")[0]: b["real_time"] for b in json.load(sys.stdin)["benchmarks"] if b.get("aggregate_name") == "median"}; print(json.dumps({"toonkit_ms": m["BM_HeadlineSeamed"], "welded_ms": m["BM_Headline"], "textured_ms": m["BM_HeadlineTextured"]}))')
+    llvmpipe_ms=null
+    if [[ -x $build/bench/toonkit_gl_reference ]]; then
+      llvmpipe_ms=$(LIBGL_ALWAYS_SOFTWARE=1 GALLIUM_DRIVER=llvmpipe LP_NUM_THREADS=$(nproc) \
+        "$build/bench/toonkit_gl_reference" "$seamed" "${mats[@]}" "${size[@]}" --frames 10 2>/dev/null |
+        python3 -c 'import json,sys; print(json.loads(sys.stdin.read())["median_ms"])')
+    fi
+    python3 -c 'import json,sys; a=json.loads(sys.argv[2]); a["turn"]=int(sys.argv[1]); a["llvmpipe_ms"]=json.loads(sys.argv[3]); print(json.dumps(a))' \
+      "$turn" "$toonkit" "$llvmpipe_ms" >>"$out/paired.jsonl"
   done
 fi
 scene=$seamed
@@ -231,12 +238,16 @@ ratios = []
 seamed_ms, seamed_src = frame_ms("seamed")
 welded_ms, welded_src = frame_ms("welded")
 # With the paired turns, the median of their ratios is the measure, each turn shown.
-if paired:
-    turns = sorted(paired, key=lambda p: p["llvmpipe_ms"] / p["toonkit_ms"])
-    mid = turns[len(turns) // 2]
-    r = mid["llvmpipe_ms"] / mid["toonkit_ms"]
-    shown = ", ".join(f"{p['llvmpipe_ms']:.1f} / {p['toonkit_ms']:.1f} ms" for p in paired)
-    ratios.append(("headline frame, seamed: llvmpipe / toonkit, the median of 3 paired turns", f"{shown} (Google Benchmark, llvmpipe's median of 10 frames)", f"{r:.1f}× ({min(p['llvmpipe_ms'] / p['toonkit_ms'] for p in paired):.1f}–{max(p['llvmpipe_ms'] / p['toonkit_ms'] for p in paired):.1f}×)", "≥ 12× (goal 24×)", r >= 12))
+def paired_ratio(num, den):
+    turns = [p for p in paired if p.get(num) and p.get(den)]
+    if not turns: return None
+    values = sorted(p[num] / p[den] for p in turns)
+    shown = ", ".join(f"{p[num]:.1f} / {p[den]:.1f} ms" for p in turns)
+    return values[len(values) // 2], values[0], values[-1], shown, len(turns)
+gl_turns = paired_ratio("llvmpipe_ms", "toonkit_ms")
+if gl_turns:
+    r, lo, hi, shown, n = gl_turns
+    ratios.append((f"headline frame, seamed: llvmpipe / toonkit, the median of {n} paired turns", f"{shown} (Google Benchmark, llvmpipe's median of 10 frames)", f"{r:.1f}× ({lo:.1f}–{hi:.1f}×)", "≥ 12× (goal 24×)", r >= 12))
 if seamed_ms and "seamed" in gl:
     r = gl["seamed"]["median_ms"] / seamed_ms
     ratios.append(("headline frame, seamed: llvmpipe / toonkit" + (", the full runs above" if paired else ""), f"{gl['seamed']['median_ms']:.1f} / {seamed_ms:.1f} ms ({seamed_src})", f"{r:.1f}×", "(for comparison)" if paired else "≥ 12× (goal 24×)", None if paired else r >= 12))
@@ -247,9 +258,13 @@ if by_scene["seamed"] and "seamed" in gl:
     t = median(by_scene["seamed"], "render_ms")
     r = gl["seamed"]["first_frame_ms"] / t
     ratios.append(("a process's first frame, seamed: llvmpipe's first / `toonkit render` render_ms", f"{gl['seamed']['first_frame_ms']:.0f} / {t:.1f} ms", f"{r:.1f}×", "(for comparison)", None))
+seam_turns = paired_ratio("toonkit_ms", "welded_ms")
+if seam_turns:
+    r, lo, hi, shown, n = seam_turns
+    ratios.append((f"seamed / welded frame, the median of {n} paired turns", f"{shown} (Google Benchmark)", f"{r:.2f}× ({lo:.2f}–{hi:.2f}×)", "≤ 1.15×", r <= 1.15))
 if seamed_ms and welded_ms:
     r = seamed_ms / welded_ms
-    ratios.append(("seamed / welded frame", f"{seamed_ms:.1f} / {welded_ms:.1f} ms ({seamed_src})", f"{r:.2f}×", "≤ 1.15×", r <= 1.15))
+    ratios.append(("seamed / welded frame" + (", the full runs above" if seam_turns else ""), f"{seamed_ms:.1f} / {welded_ms:.1f} ms ({seamed_src})", f"{r:.2f}×", "(for comparison)" if seam_turns else "≤ 1.15×", None if seam_turns else r <= 1.15))
 if "povray --version" in startup:
     a, b = startup["toonkit --version"]["cpu_ms"], startup["povray --version"]["cpu_ms"]
     ratios.append(("`toonkit --version` / `povray --version` CPU", f"{a:.1f} / {b:.1f} ms", f"{a/b:.2f}×", "≤ 2×", a / b <= 2))
@@ -262,10 +277,14 @@ if pov and by_scene["seamed"]:
 # decodes the image in its first frame only; that frame is given too.
 tex, plain = agg.get("BM_HeadlineTextured/threads:2/real_time"), gb["welded"]
 tex_ratios = []
+tex_turns = paired_ratio("textured_ms", "welded_ms")
+if tex_turns:
+    r, lo, hi, shown, n = tex_turns
+    tex_ratios.append((f"textured / untextured headline frame (issue #16), the median of {n} paired turns", f"{shown} (Google Benchmark)", f"{r:.2f}× ({lo:.2f}–{hi:.2f}×)", "≤ 1.3×", r <= 1.3))
 if tex and plain:
     t, u = tex["median"]["real_time"], plain["median"]["real_time"]
     decoding = tex["median"].get("decoding_frame_ms", 0.0)
-    tex_ratios.append(("textured / untextured headline frame (issue #16)", f"{t:.1f} / {u:.1f} ms (Google Benchmark)", f"{t/u:.2f}×", "≤ 1.3×", t / u <= 1.3))
+    tex_ratios.append(("textured / untextured headline frame (issue #16)" + (", the full runs above" if tex_turns else ""), f"{t:.1f} / {u:.1f} ms (Google Benchmark)", f"{t/u:.2f}×", "(for comparison)" if tex_turns else "≤ 1.3×", None if tex_turns else t / u <= 1.3))
     if decoding:
         tex_ratios.append(("the same, a frame that decodes the image (its buffers warm)", f"{decoding:.1f} / {u:.1f} ms", f"{decoding/u:.2f}×", "≤ 1.3×", decoding / u <= 1.3))
 if ratios:
