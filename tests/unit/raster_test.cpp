@@ -1,5 +1,6 @@
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <array>
 #include <fstream>
 #include <glm/gtc/matrix_transform.hpp>
@@ -307,6 +308,71 @@ TEST(Raster, RefusesDrawsWhoseIdsDoNotAscend) {
     EXPECT_NO_THROW(raster.draw(ascending, target));
     target.reset(8, 8, false);  // without ids, nothing to tie-break
     EXPECT_NO_THROW(raster.draw(draws, target));
+}
+
+// A draw projected with another (DrawCall::projectWith) and the caller's work run as its
+// leader is projected (DrawCall::beforeProject): the same depth and ids as each projected on
+// its own; the work covers every vertex exactly once; a draw that cannot follow is refused.
+TEST(Raster, DrawsProjectedTogetherDrawTheSameAndRunTheWorkOnce) {
+    ThreadPool pool{2};
+    Rasterizer raster{pool};
+    const MeshData sphere = makeUvSphere(1.0f, 160, 120);  // 19k vertices: several stretches
+    const size_t n = sphere.positions.size();
+    const int W = 160, H = 120;
+    const glm::mat4 clipFromPosition =
+        glm::perspective(0.8f, float(W) / H, 0.1f, 10.0f) *
+        glm::lookAt(glm::vec3(0.3f, 0.4f, 3.0f), glm::vec3(0.0f), glm::vec3(0, 1, 0));
+    // A hull-like second draw: the same vertices moved out along their normals, front faces
+    // culled, its clip positions computed a block at a time.
+    const ClipPositionsFn grown = [&](size_t first, size_t count, glm::vec4* out) {
+        for (size_t i = 0; i < count; ++i)
+            out[i] = clipFromPosition *
+                     glm::vec4(sphere.positions[first + i] + 0.05f * sphere.normals[first + i], 1);
+    };
+    std::vector<int> visits(n, 0);
+    const VertexBlockFn work = [&](size_t first, size_t count) {
+        for (size_t i = first; i < first + count; ++i) ++visits[i];  // stretches never overlap
+    };
+    const uint32_t triangles = static_cast<uint32_t>(sphere.indices.size() / 3);
+    DrawCall object{sphere.positions, clipFromPosition, {}, sphere.indices, Cull::Back, false,
+                    triangles};
+    DrawCall hull{{}, glm::mat4(1.0f), {}, sphere.indices, Cull::Front, false, 0, {}, &grown, n};
+    auto draw = [&](const DrawCall& first, const DrawCall& second) {
+        const DrawCall draws[2] = {first, second};
+        DepthTarget target;
+        target.reset(W, H, true);
+        raster.draw(draws, target);
+        return target;
+    };
+    const DepthTarget apart = draw(hull, object);
+    DrawCall leader = object, follower = hull;
+    leader.beforeProject = &work;
+    follower.projectWith = 1;
+    const DepthTarget together = draw(follower, leader);
+    EXPECT_EQ(together.depth, apart.depth);
+    EXPECT_EQ(together.id, apart.id);
+    EXPECT_EQ(std::count(visits.begin(), visits.end(), 1), static_cast<long>(n));
+    size_t drawn = 0;
+    for (uint32_t id : apart.id) drawn += id > triangles;
+    EXPECT_GT(drawn, size_t(W * H / 8));  // the object's front, over the hull's back
+    // A follower with another vertex count, of itself, or of a follower is refused.
+    DrawCall shorter = follower;
+    shorter.vertexCount = n - 1;
+    DrawCall self = follower;
+    self.projectWith = 0;
+    DrawCall chained = leader;
+    chained.beforeProject = nullptr;
+    chained.projectWith = 0;
+    for (const DrawCall& bad : {shorter, self}) {
+        const DrawCall draws[2] = {bad, leader};
+        DepthTarget target;
+        target.reset(W, H, true);
+        EXPECT_THROW(raster.draw(draws, target), std::logic_error);
+    }
+    const DrawCall chain[2] = {follower, chained};
+    DepthTarget target;
+    target.reset(W, H, true);
+    EXPECT_THROW(raster.draw(chain, target), std::logic_error);
 }
 
 TEST(Raster, BackFacesAreCulled) {

@@ -530,14 +530,17 @@ void Rasterizer::reserve(int width, int height, bool staged, std::span<const siz
         if (screen_[d].size() < vertices[d]) screen_[d].resize(vertices[d]);
 }
 
-// Every vertex projected once, in blocks across the threads.
+// Every vertex projected once, in blocks across the threads: a draw's blocks with those of
+// the draws projected with it (DrawCall::projectWith), stretch by stretch of kStretch
+// vertices, each after its DrawCall::beforeProject, so that what they read stays in cache.
 void Rasterizer::projectAll(std::span<const DrawCall> draws, int width, int height) {
     screen_.resize(draws.size());
     struct Block {
         size_t draw, first, count;
     };
-    constexpr size_t kBlock = 16384;
+    constexpr size_t kBlock = 16384, kStretch = 2048;
     std::vector<Block> blocks;
+    std::vector<std::vector<size_t>> with(draws.size());  // the draws projected with each
     for (size_t d = 0; d < draws.size(); ++d) {
         const DrawCall& draw = draws[d];
         const int sources = !draw.positions.empty() + !draw.clipPositions.empty() +
@@ -548,12 +551,28 @@ void Rasterizer::projectAll(std::span<const DrawCall> draws, int width, int heig
                 " vertex sources; a draw gives positions, clipPositions or clipPositionsOf");
         const size_t n = draw.vertices();
         screen_[d].resize(n);
+        if (draw.projectWith >= 0) {
+            const size_t lead = static_cast<size_t>(draw.projectWith);
+            if (lead >= draws.size() || lead == d || draws[lead].projectWith >= 0 ||
+                draws[lead].vertices() != n || draw.beforeProject)
+                throw std::logic_error("internal: draw " + std::to_string(d) +
+                                       " is projected with a draw it cannot follow");
+            with[lead].push_back(d);
+            continue;
+        }
         for (size_t first = 0; first < n; first += kBlock)
             blocks.push_back({d, first, std::min(kBlock, n - first)});
     }
     pool_.parallelFor(blocks.size(), [&](size_t i, unsigned) {
         const Block& b = blocks[i];
-        projectVertices(draws[b.draw], b.first, b.count, width, height, screen_[b.draw].data());
+        const DrawCall& draw = draws[b.draw];
+        for (size_t first = b.first; first < b.first + b.count; first += kStretch) {
+            const size_t count = std::min(kStretch, b.first + b.count - first);
+            if (draw.beforeProject) (*draw.beforeProject)(first, count);
+            projectVertices(draw, first, count, width, height, screen_[b.draw].data());
+            for (size_t f : with[b.draw])
+                projectVertices(draws[f], first, count, width, height, screen_[f].data());
+        }
     });
 }
 

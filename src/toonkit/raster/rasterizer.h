@@ -51,6 +51,8 @@ struct DepthTarget {
 
 // Clip positions of vertices [first, first + count) of a draw, into out.
 using ClipPositionsFn = std::function<void(size_t first, size_t count, glm::vec4* out)>;
+// The caller's own work on vertices [first, first + count) of a draw (DrawCall::beforeProject).
+using VertexBlockFn = std::function<void(size_t first, size_t count)>;
 
 // Where a draw's clip-space vertices come from (DrawCall::vertexSource()).
 enum class VertexSource {
@@ -97,6 +99,14 @@ struct DrawCall {
     // ids are written.
     bool occludedByOthers = false;
     ClusterSpheres clusterSpheres;  // with occludedByOthers: runs dropped whole
+    // The caller's work on the same vertices (a renderer's per-vertex shading inputs), run on
+    // the thread that projects them just before it does, a few thousand at a time: arrays
+    // the two both read then come from memory once.
+    const VertexBlockFn* beforeProject = nullptr;
+    // The index, in the same call, of a draw with as many vertices that reads the same
+    // arrays (an outline hull's object): this draw's vertices are projected right after
+    // that draw's same ones, on the same thread, while they are in cache. -1: on its own.
+    int projectWith = -1;
 
     // The one source this draw gives (the rasterizer refuses a draw that gives two), and
     // how many vertices it has.

@@ -445,6 +445,9 @@ struct FrameMeshes {
     std::vector<glm::mat4> clipFromObject;
     std::vector<const Texture*> slotTexture;  // per material slot, null when untextured
     std::vector<ClipPositionsFn> hullClip;    // per mesh drawn with an outline hull
+    // Per untextured mesh: its shaded vertices, computed as the main pass projects the same
+    // vertices (DrawCall::beforeProject), not in the vertex phase; empty for the others.
+    std::vector<VertexBlockFn> shadeWhileProjected;
 };
 
 // Whether a mesh of material `m` is drawn with an outline hull.
@@ -466,6 +469,7 @@ void prepareFrameMeshes(FrameMeshes& fm, const Scene& scene, const std::vector<M
     fm.normalFromObject.resize(meshCount);
     fm.clipFromObject.resize(meshCount);
     fm.hullClip.resize(meshCount);
+    fm.shadeWhileProjected.assign(meshCount, {});
     struct Block {
         size_t mesh, first, count;
     };
@@ -480,6 +484,16 @@ void prepareFrameMeshes(FrameMeshes& fm, const Scene& scene, const std::vector<M
         fm.meshes[i].shade.resize(n);
         fm.meshes[i].textureUv.resize(mat.mainTex ? n : 0);
         fm.meshes[i].outline = drawsHull(options, mat);
+        // An untextured mesh's vertices wait for the main pass, which reads them anyway; a
+        // textured one's are done here, alongside the decoding of its images.
+        if (!mat.mainTex) {
+            fm.shadeWhileProjected[i] = [&fm, &mesh, i](size_t first, size_t count) {
+                transformVertices(mesh.worldFromObject, fm.normalFromObject[i],
+                                  fm.clipFromObject[i], &mesh.objectPositions[first],
+                                  &mesh.objectNormals[first], count, &fm.meshes[i].shade[first]);
+            };
+            continue;
+        }
         for (size_t first = 0; first < n; first += kBlock)
             blocks.push_back({i, first, std::min(kBlock, n - first)});
     }
@@ -622,9 +636,14 @@ MainPassDraws mainPassDraws(const Scene& scene, const std::vector<Material>& mat
                              nullptr,
                              0,
                              false,
-                             {}});
+                             {},
+                             fm.shadeWhileProjected[i] ? &fm.shadeWhileProjected[i] : nullptr});
         add(i, false);
     }
+    // Each hull is projected with its object, whose vertices it reads too.
+    const size_t hulls = out.draws.size() - scene.meshes.size();
+    for (size_t k = 0; k < hulls; ++k)
+        out.draws[k].projectWith = static_cast<int>(hulls + out.infos[k].mesh);
     return out;
 }
 
