@@ -462,6 +462,9 @@ TEST(TextureRender, FlatLitQuadMatchesTheModelComputedDirectly) {
         o.width = 120;
         o.height = 120;
         const Image out = r.render(s, mats, o);
+        // The next frame finds the image kept, and its vertices and uvs are then computed
+        // as the main pass projects them: the same pixels.
+        EXPECT_EQ(r.render(s, mats, o).rgba, out.rgba) << "wrap " << toString(wrap);
 
         auto texel = [&](int i, int j, int c) {
             auto wrapIndex = [](int k, int n, TextureWrap w) {
@@ -541,4 +544,20 @@ TEST(TextureCacheAcrossFrames, DecodesOnceAgainOnChangeAndDropsWhatIsNotAsked) {
     scene.images[0].bytes = readTextFile(dir / "d.png");
     EXPECT_EQ(cache.get(embedded, scene).width, 4) << "same index, other bytes";
     EXPECT_EQ(cache.decodes(), 5u);
+
+    // kept(): what get() would give without decoding, or null; it never decodes, and keeps
+    // what it finds for the frame as get() does.
+    EXPECT_NE(cache.kept(embedded, scene), nullptr);
+    writeImage(dir / "e.png", checker(2, 6));
+    scene.images[0].bytes = readTextFile(dir / "e.png");
+    EXPECT_EQ(cache.kept(embedded, scene), nullptr) << "bytes never decoded";
+    EXPECT_EQ(cache.decodes(), 5u);
+    EXPECT_EQ(cache.get(embedded, scene).width, 2);
+    EXPECT_EQ(cache.kept(embedded, scene), &cache.get(embedded, scene));
+    EXPECT_EQ(cache.decodes(), 6u);
+    cache.endFrame();
+    EXPECT_NE(cache.kept(embedded, scene), nullptr);
+    cache.endFrame();  // kept() asked for it: still there
+    EXPECT_NE(cache.kept(embedded, scene), nullptr);
+    EXPECT_EQ(cache.decodes(), 6u);
 }

@@ -87,32 +87,48 @@ TextureCache::FileStamp fileStamp(const std::string& path) {
 
 }  // namespace
 
-const Texture& TextureCache::get(const TextureRef& ref, const Scene& scene) {
-    const bool embedded = ref.path.empty();
-    const SceneImage* image = nullptr;
-    std::string key;
-    FileStamp stamp;
-    if (embedded) {
+TextureCache::Key TextureCache::keyOf(const TextureRef& ref, const Scene& scene) {
+    Key k;
+    if (ref.path.empty()) {
         if (ref.gltfImage < 0 || ref.gltfImage >= static_cast<int>(scene.images.size()))
             throw Error("no image " + std::to_string(ref.gltfImage) + " in " + scene.path +
                         " (the texture of " + ref.referencedBy + ")");
-        image = &scene.images[ref.gltfImage];
-        key = "#" + image->mimeType + " " + std::to_string(image->bytes.size()) + " " +
-              std::to_string(std::hash<std::string_view>{}(image->bytes));
+        k.image = &scene.images[ref.gltfImage];
+        k.key = "#" + k.image->mimeType + " " + std::to_string(k.image->bytes.size()) + " " +
+                std::to_string(std::hash<std::string_view>{}(k.image->bytes));
     } else {
-        key = ref.path;
-        stamp = fileStamp(ref.path);
+        k.key = ref.path;
+        k.stamp = fileStamp(ref.path);
     }
-    auto it = textures_.find(key);
-    if (it != textures_.end()) {
-        Entry& e = it->second;
-        const bool same = embedded ? e.bytes == image->bytes : stamp.size != 0 && e.file == stamp;
-        if (same) {
-            e.used = true;
-            return *e.texture;
-        }
+    return k;
+}
+
+// The kept texture of `k` if its image is unchanged (marked used); else null, and a kept
+// texture of an image that changed is dropped.
+const Texture* TextureCache::find(const Key& k) {
+    auto it = textures_.find(k.key);
+    if (it == textures_.end()) return nullptr;
+    Entry& e = it->second;
+    const bool same = k.image ? e.bytes == k.image->bytes : k.stamp.size != 0 && e.file == k.stamp;
+    if (!same) {
         textures_.erase(it);
+        return nullptr;
     }
+    e.used = true;
+    return e.texture.get();
+}
+
+const Texture* TextureCache::kept(const TextureRef& ref, const Scene& scene) {
+    return find(keyOf(ref, scene));
+}
+
+const Texture& TextureCache::get(const TextureRef& ref, const Scene& scene) {
+    const Key k = keyOf(ref, scene);
+    if (const Texture* t = find(k)) return *t;
+    const bool embedded = k.image != nullptr;
+    const SceneImage* image = k.image;
+    const std::string& key = k.key;
+    const FileStamp& stamp = k.stamp;
     auto texture = std::make_unique<Texture>();
     try {
         if (!embedded) {

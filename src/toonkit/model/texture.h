@@ -87,6 +87,9 @@ void sampleTextureBatch(const Texture& t, TextureWrap wrapS, TextureWrap wrapT, 
 class TextureCache {
   public:
     const Texture& get(const TextureRef& ref, const Scene& scene);
+    // The texture get() would return without decoding, if it is kept and its image has not
+    // changed (marked used, as get() does); else null.
+    const Texture* kept(const TextureRef& ref, const Scene& scene);
     // Ends a frame: the images it did not ask for are dropped.
     void endFrame();
     size_t decodes() const { return decodes_; }  // images decoded so far
@@ -98,6 +101,14 @@ class TextureCache {
     };
 
   private:
+    // Where get() looks an image up, and what tells whether its kept texture is current.
+    struct Key {
+        std::string key;
+        FileStamp stamp;                    // a file's
+        const SceneImage* image = nullptr;  // an embedded image
+    };
+    static Key keyOf(const TextureRef& ref, const Scene& scene);
+    const Texture* find(const Key& k);
     struct Entry {
         std::unique_ptr<Texture> texture;
         std::string bytes;  // an embedded image's

@@ -445,8 +445,9 @@ struct FrameMeshes {
     std::vector<glm::mat4> clipFromObject;
     std::vector<const Texture*> slotTexture;  // per material slot, null when untextured
     std::vector<ClipPositionsFn> hullClip;    // per mesh drawn with an outline hull
-    // Per untextured mesh: its shaded vertices, computed as the main pass projects the same
-    // vertices (DrawCall::beforeProject), not in the vertex phase; empty for the others.
+    // Per mesh: its shaded vertices (and texture uvs), computed as the main pass projects the
+    // same vertices (DrawCall::beforeProject), not in the vertex phase; empty for a textured
+    // mesh in a frame that decodes images, whose vertices are done as they decode.
     std::vector<VertexBlockFn> shadeWhileProjected;
 };
 
@@ -475,6 +476,14 @@ void prepareFrameMeshes(FrameMeshes& fm, const Scene& scene, const std::vector<M
     };
     std::vector<Block> blocks;
     constexpr size_t kBlock = 16384;
+    // The textures a previous frame decoded, still current; any other is decoded below.
+    fm.slotTexture.assign(materials.size(), nullptr);
+    bool toDecode = false;
+    for (size_t s = 0; s < materials.size(); ++s)
+        if (materials[s].mainTex) {
+            fm.slotTexture[s] = textures.kept(*materials[s].mainTex, scene);
+            toDecode |= fm.slotTexture[s] == nullptr;
+        }
     for (size_t i = 0; i < meshCount; ++i) {
         const MeshInstance& mesh = scene.meshes[i];
         const Material& mat = materials[mesh.materialSlot];
@@ -484,13 +493,15 @@ void prepareFrameMeshes(FrameMeshes& fm, const Scene& scene, const std::vector<M
         fm.meshes[i].shade.resize(n);
         fm.meshes[i].textureUv.resize(mat.mainTex ? n : 0);
         fm.meshes[i].outline = drawsHull(options, mat);
-        // An untextured mesh's vertices wait for the main pass, which reads them anyway; a
-        // textured one's are done here, alongside the decoding of its images.
-        if (!mat.mainTex) {
-            fm.shadeWhileProjected[i] = [&fm, &mesh, i](size_t first, size_t count) {
+        // A mesh's vertices wait for the main pass, which reads them anyway, unless images
+        // are to be decoded: a textured mesh's are then done here, alongside the decoding.
+        if (!mat.mainTex || !toDecode) {
+            fm.shadeWhileProjected[i] = [&fm, &mesh, &mat, i](size_t first, size_t count) {
                 transformVertices(mesh.worldFromObject, fm.normalFromObject[i],
                                   fm.clipFromObject[i], &mesh.objectPositions[first],
                                   &mesh.objectNormals[first], count, &fm.meshes[i].shade[first]);
+                if (mat.mainTex)
+                    textureUvOf(mesh, *mat.mainTex, first, count, fm.meshes[i].textureUv.data());
             };
             continue;
         }
@@ -506,17 +517,13 @@ void prepareFrameMeshes(FrameMeshes& fm, const Scene& scene, const std::vector<M
             materials[mesh.materialSlot].outlineNormals == OutlineNormals::Smooth)
             fm.smoothNormals[i] = smooth.get(i, mesh.objectPositions, mesh.objectNormals, &pool);
     }
-    fm.slotTexture.assign(materials.size(), nullptr);
     textureMs = 0;
-    const size_t textureTasks =
-        std::any_of(materials.begin(), materials.end(), [](const Material& m) { return m.mainTex; })
-            ? 1
-            : 0;
+    const size_t textureTasks = toDecode ? 1 : 0;
     pool.parallelFor(textureTasks + blocks.size(), [&](size_t b, unsigned) {
         if (b < textureTasks) {
             const auto tt = Clock::now();
             for (size_t s = 0; s < materials.size(); ++s)
-                if (materials[s].mainTex)
+                if (materials[s].mainTex && !fm.slotTexture[s])
                     fm.slotTexture[s] = &textures.get(*materials[s].mainTex, scene);
             textureMs = msSince(tt);
             return;

@@ -45,8 +45,9 @@ constexpr int64_t kMaxRenderPixels = int64_t(1)
 struct RenderStats {
     // Wall times of the stages; the main pass rasterizes the outline hulls and the toon
     // pass and shades each band of rows as soon as it is drawn. shadeCpuMs is the part of
-    // it spent shading, summed over the threads. vertexMs is the textured meshes' vertices
-    // (and the images' decoding); the main pass's projection computes the others'.
+    // it spent shading, summed over the threads. vertexMs is the images' decoding and, in a
+    // frame that decodes, the textured meshes' vertices; the main pass's projection computes
+    // the others'.
     double vertexMs = 0, shadowMs = 0, mainMs = 0, resolveMs = 0;
     // Within vertexMs, on one of its threads while the others transform vertices, getting
     // the textures: decoding those no earlier frame of this renderer decoded (Renderer keeps
