@@ -451,6 +451,15 @@ struct FrameMeshes {
     std::vector<VertexBlockFn> shadeWhileProjected;
 };
 
+// Mesh i's shaded vertices [first, first + count), and their texture uvs when it is textured.
+void shadeVertices(FrameMeshes& fm, const MeshInstance& mesh, const Material& mat, size_t i,
+                   size_t first, size_t count) {
+    transformVertices(mesh.worldFromObject, fm.normalFromObject[i], fm.clipFromObject[i],
+                      &mesh.objectPositions[first], &mesh.objectNormals[first], count,
+                      &fm.meshes[i].shade[first]);
+    if (mat.mainTex) textureUvOf(mesh, *mat.mainTex, first, count, fm.meshes[i].textureUv.data());
+}
+
 // Whether a mesh of material `m` is drawn with an outline hull.
 bool drawsHull(const RenderOptions& options, const Material& m) {
     return options.outlines && m.enableOutline;
@@ -497,11 +506,7 @@ void prepareFrameMeshes(FrameMeshes& fm, const Scene& scene, const std::vector<M
         // are to be decoded: a textured mesh's are then done here, alongside the decoding.
         if (!mat.mainTex || !toDecode) {
             fm.shadeWhileProjected[i] = [&fm, &mesh, &mat, i](size_t first, size_t count) {
-                transformVertices(mesh.worldFromObject, fm.normalFromObject[i],
-                                  fm.clipFromObject[i], &mesh.objectPositions[first],
-                                  &mesh.objectNormals[first], count, &fm.meshes[i].shade[first]);
-                if (mat.mainTex)
-                    textureUvOf(mesh, *mat.mainTex, first, count, fm.meshes[i].textureUv.data());
+                shadeVertices(fm, mesh, mat, i, first, count);
             };
             continue;
         }
@@ -530,13 +535,7 @@ void prepareFrameMeshes(FrameMeshes& fm, const Scene& scene, const std::vector<M
         }
         const Block& block = blocks[b - textureTasks];
         const MeshInstance& mesh = scene.meshes[block.mesh];
-        transformVertices(mesh.worldFromObject, fm.normalFromObject[block.mesh],
-                          fm.clipFromObject[block.mesh], &mesh.objectPositions[block.first],
-                          &mesh.objectNormals[block.first], block.count,
-                          &fm.meshes[block.mesh].shade[block.first]);
-        if (const auto& tex = materials[mesh.materialSlot].mainTex)
-            textureUvOf(mesh, *tex, block.first, block.count,
-                        fm.meshes[block.mesh].textureUv.data());
+        shadeVertices(fm, mesh, materials[mesh.materialSlot], block.mesh, block.first, block.count);
     });
     // Outline hulls: their clip positions come in blocks as the rasterizer projects them.
     for (size_t i = 0; i < meshCount; ++i) {
