@@ -461,6 +461,51 @@ TEST(Renderer, OutputIsIdenticalForOneAndTwoThreads) {
     EXPECT_GT(lit, 1000);
     EXPECT_GT(dark, 100);
 
+    // Labels (what validate's per-region judgement reads): each pixel's material slot and
+    // band, the same for one and two threads. Outline colours no shading gives (red and blue
+    // 0, under an ambient of 0.1) tell the pixels a hull won, which the outline stage
+    // repaints after the toon pass shaded and labelled them.
+    {
+        auto outlined = mats;
+        const glm::vec3 outlineRgb[2] = {{0, 1, 0}, {0, 0.5f, 0}};
+        for (size_t k = 0; k < outlined.size(); ++k)
+            outlined[k].outlineColor = glm::vec4(outlineRgb[k], 1);
+        std::vector<uint32_t> labels1, labels2;
+        RenderOptions lo = o;
+        lo.labels = &labels1;
+        const Image img = Renderer(one).render(s, outlined, lo);
+        lo.labels = &labels2;
+        (void)Renderer(two).render(s, outlined, lo);
+        EXPECT_EQ(labels1, labels2);
+        ASSERT_EQ(labels1.size(), size_t(o.width) * o.height);
+        std::array<int, 2> outlinePixels{}, toonPixels{};
+        int mislabelled = 0;
+        for (size_t p = 0; p < labels1.size(); ++p) {
+            const float* c = &img.rgba[4 * p];
+            const uint32_t label = labels1[p];
+            if (label == 0) {
+                mislabelled += c[3] != 0;  // the background, alpha 0
+                continue;
+            }
+            const int slot = labelSlot(label);
+            ASSERT_TRUE(slot == 0 || slot == 1) << label;
+            const glm::vec3 rgb(c[0], c[1], c[2]);
+            const bool outlineColour = rgb == outlineRgb[0] || rgb == outlineRgb[1];
+            if (labelBand(label) == ToonBand::Outline) {
+                ++outlinePixels[slot];
+                mislabelled += rgb != outlineRgb[slot];
+            } else {
+                ++toonPixels[slot];
+                mislabelled += outlineColour || labelBand(label) > ToonBand::Rim;
+            }
+        }
+        EXPECT_EQ(mislabelled, 0);
+        const int sphereSlot = s.materialSlots[0].name == "A" ? 0 : 1;
+        EXPECT_GT(outlinePixels[sphereSlot], 200);
+        EXPECT_GT(toonPixels[0], 1000);
+        EXPECT_GT(toonPixels[1], 1000);
+    }
+
     // The 8-bit path (what `toonkit render` uses for .png) stores quantize8 of the same
     // pixels, without and with supersampling.
     for (int samples : {1, 4}) {

@@ -9,6 +9,7 @@
 #include <cmath>
 #include <filesystem>
 #include <glm/gtc/constants.hpp>
+#include <glm/gtc/matrix_transform.hpp>
 #include <random>
 #include <sstream>
 #include <tuple>
@@ -462,9 +463,26 @@ TEST(TextureRender, FlatLitQuadMatchesTheModelComputedDirectly) {
         o.width = 120;
         o.height = 120;
         const Image out = r.render(s, mats, o);
-        // The next frame finds the image kept, and its vertices and uvs are then computed
-        // as the main pass projects them: the same pixels.
-        EXPECT_EQ(r.render(s, mats, o).rgba, out.rgba) << "wrap " << toString(wrap);
+        // Later frames find the image kept, and their vertices and uvs are then computed as
+        // the main pass projects them. A frame in between, which decodes another image and so
+        // computes its vertices in the vertex phase, of the quad moved and its texture offset,
+        // leaves other vertices and uvs in the renderer's buffers: the last frame gives the
+        // first one's pixels only if it computed its own.
+        writeImage(dir / "d.png", checker(3, 3));
+        Scene moved = s;
+        moved.meshes[0].worldFromObject =
+            glm::translate(glm::mat4(1), glm::vec3(0.07f, -0.05f, 0)) * s.meshes[0].worldFromObject;
+        moved.materialSlots.resize(3, moved.materialSlots[0]);
+        moved.meshes[0].materialSlot = 1;
+        std::vector<Material> between3(3, mats[0]);
+        between3[1].mainTex->offset += glm::vec2(0.3f, 0.2f);
+        between3[2].mainTex->gltfImage = -1;
+        between3[2].mainTex->path = dir / "d.png";
+        const Image between = r.render(moved, between3, o);
+        EXPECT_NE(between.rgba, out.rgba) << "wrap " << toString(wrap);
+        RenderStats stats;
+        EXPECT_EQ(r.render(s, mats, o, &stats).rgba, out.rgba) << "wrap " << toString(wrap);
+        EXPECT_EQ(stats.textureMs, 0.0) << "decoded again, so not the kept path";
 
         auto texel = [&](int i, int j, int c) {
             auto wrapIndex = [](int k, int n, TextureWrap w) {
