@@ -578,4 +578,17 @@ TEST(TextureCacheAcrossFrames, DecodesOnceAgainOnChangeAndDropsWhatIsNotAsked) {
     cache.endFrame();  // kept() asked for it: still there
     EXPECT_NE(cache.kept(embedded, scene), nullptr);
     EXPECT_EQ(cache.decodes(), 6u);
+
+    // Two slots of one frame name the same file, which changes between their lookups: what
+    // the first was given stays valid until the frame ends (the sanitizer build reads it).
+    EXPECT_EQ(cache.get(file, scene).width, 8);
+    cache.endFrame();
+    const Texture* first = cache.kept(file, scene);
+    ASSERT_NE(first, nullptr);
+    writeImage(dir / "c.png", checker(3, 5));
+    EXPECT_EQ(cache.kept(file, scene), nullptr) << "changed since";
+    EXPECT_EQ(cache.get(file, scene).width, 3);
+    EXPECT_EQ(first->width, 8);
+    EXPECT_EQ(first->at(7, 1)[0], (20 + 7 * 30) * (1.0f / 255));  // checker(8, 2)'s texel
+    cache.endFrame();
 }

@@ -111,6 +111,9 @@ const Texture* TextureCache::find(const Key& k) {
     Entry& e = it->second;
     const bool same = k.image ? e.bytes == k.image->bytes : k.stamp.size != 0 && e.file == k.stamp;
     if (!same) {
+        // Another slot of this frame may hold it (same file, changed since): it lives on
+        // until the frame ends.
+        if (e.used) retired_.push_back(std::move(e.texture));
         textures_.erase(it);
         return nullptr;
     }
@@ -153,6 +156,7 @@ const Texture& TextureCache::get(const TextureRef& ref, const Scene& scene) {
 }
 
 void TextureCache::endFrame() {
+    retired_.clear();
     std::erase_if(textures_, [](const auto& kv) { return !kv.second.used; });
     for (auto& [key, e] : textures_) e.used = false;
 }

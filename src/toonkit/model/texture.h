@@ -116,6 +116,7 @@ class TextureCache {
         bool used = true;
     };
     std::map<std::string, Entry> textures_;
+    std::vector<std::unique_ptr<Texture>> retired_;  // replaced while this frame used them
     size_t decodes_ = 0;
 };
 
