@@ -10,7 +10,7 @@
 #     `povray --version`, 20 processes each (rusage of each child).
 #  4. Mesa's llvmpipe drawing the same three passes (build/bench/toonkit_gl_reference, when
 #     built) on both headline scenes, LP_NUM_THREADS = the core count, median of 10 frames;
-#     then three turns, each toonkit's welded, seamed and textured headlines (Google
+#     then five turns, each toonkit's welded, seamed and textured headlines (Google
 #     Benchmark, 3 repetitions) and llvmpipe's seamed one: the median of the turns' ratios
 #     (llvmpipe / seamed, seamed / welded, textured / welded) is the acceptance figure.
 #  5. The seamed headline scene through the exporters: POV-Ray and Blender (EEVEE) render it
@@ -19,11 +19,17 @@
 # Writes build/bench/report.md (the README's tables and the issue's acceptance ratios) and
 # build/bench/*.json. --quick: 2 repetitions, 3 CLI runs, no POV-Ray, Blender or turns.
 # TOONKIT_BENCH_REUSE=1 keeps the Google Benchmark results of the last run;
-# TOONKIT_BENCH_FILTER=regex runs only those benchmarks.
+# TOONKIT_BENCH_FILTER=regex runs only those benchmarks; TOONKIT_BENCH_TURNS=n, n paired
+# turns instead of 5.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 quick=0
 [[ ${1:-} == --quick ]] && quick=1
+turns=${TOONKIT_BENCH_TURNS:-5}
+[[ $turns =~ ^[1-9][0-9]*$ ]] || {
+  echo "toonkit bench: TOONKIT_BENCH_TURNS must be a positive integer, not '$turns'" >&2
+  exit 2
+}
 build=build
 out=$build/bench
 [[ -x $build/toonkit && -x $build/bench/toonkit_bench && -x $build/toonkit_gen_assets ]] || tools/build.sh
@@ -91,14 +97,15 @@ if [[ -x $build/bench/toonkit_gl_reference ]]; then
 else
   echo "toonkit bench: build/bench/toonkit_gl_reference not built (libegl-dev, libgles-dev), skipped" >&2
 fi
-# The acceptance's frame ratios again in turns, three times: the machine's speed drifts within
-# a run (by half, some hours), and the full runs above measure the frames minutes apart. A
+# The acceptance's frame ratios again in turns, five times: the machine's speed drifts within
+# a run (by half, some hours; the ratio moved between 9x and 16x within an hour), and the full
+# runs above measure the frames minutes apart. A
 # turn is toonkit's welded, seamed and textured headlines (Google Benchmark, one process),
 # then llvmpipe's seamed one.
 : >"$out/paired.jsonl"
 if ((!quick)); then
-  echo "toonkit bench: the headlines, 3 turns of toonkit and llvmpipe" >&2
-  for turn in 1 2 3; do
+  echo "toonkit bench: the headlines, $turns turns of toonkit and llvmpipe" >&2
+  for turn in $(seq "$turns"); do
     toonkit=$("$build/bench/toonkit_bench" --benchmark_filter='^BM_Headline(Seamed|Textured)?/threads:2/' \
       --benchmark_repetitions=3 --benchmark_report_aggregates_only=true --benchmark_format=json 2>/dev/null |
       python3 -c 'import json,sys; m={b["run_name"].split("/")[0]: b["real_time"] for b in json.load(sys.stdin)["benchmarks"] if b.get("aggregate_name") == "median"}; print(json.dumps({"toonkit_ms": m["BM_HeadlineSeamed"], "welded_ms": m["BM_Headline"], "textured_ms": m["BM_HeadlineTextured"]}))')
