@@ -32,6 +32,8 @@ MeshInstance instance(const MeshData& d, int slot, glm::mat4 m, const std::strin
     i.closed = isClosedSurface(i.objectPositions, i.indices);  // as the glTF loader finds them
     if (!i.closed) i.shadowIndices = shadowIndices(i.objectPositions, i.indices);
     i.clusters = buildTriangleClusters(i.objectPositions, i.indices);
+    i.runVertices = runVertexStretches(i.indices);
+    if (!i.shadowIndices.empty()) i.shadowRunVertices = runVertexStretches(i.shadowIndices);
     return i;
 }
 
@@ -235,7 +237,17 @@ void BM_ShadowPass2048(benchmark::State& state) {
                          m.closed || !m.shadowIndices.empty() ? Cull::Back : Cull::None,
                          false,
                          0,
-                         m.clusters});  // as the renderer draws it
+                         m.clusters,
+                         nullptr,
+                         0,
+                         false,
+                         {},
+                         nullptr,
+                         -1,
+                         m.shadowIndices.empty() ? std::span<const RunVertices>(m.runVertices)
+                                                 : std::span<const RunVertices>(
+                                                       m.shadowRunVertices)});  // as the renderer
+                                                                                // draws it
     DepthTarget target;
     for (auto _ : state) {
         target.reset(2048, 2048, false);

@@ -43,11 +43,20 @@ Outcome drawBothWays(Rasterizer& raster, const MeshData& mesh, const glm::mat4& 
                      Cull cull, bool mirrored, int W, int H) {
     const std::vector<TriangleCluster> clusters =
         buildTriangleClusters(mesh.positions, mesh.indices);
+    const std::vector<RunVertices> runVertices = runVertexStretches(mesh.indices);
     DrawCall d{mesh.positions, clipFromPosition, {}, mesh.indices, cull, mirrored, 0, {}};
     DepthTarget plain, culled;
     plain.reset(W, H, true);
     raster.draw(std::span<const DrawCall>(&d, 1), plain);
+    // The mesh elsewhere in between, so that a vertex the culled draw does not project again
+    // (it reads only vertices of runs it does not cull) holds a wrong position.
+    DrawCall moved = d;
+    moved.clipFromPosition = clipFromPosition * glm::translate(glm::mat4(1), glm::vec3(0.3f));
+    DepthTarget scratch;
+    scratch.reset(W, H, true);
+    raster.draw(std::span<const DrawCall>(&moved, 1), scratch);
     d.clusters = clusters;
+    d.runVertices = runVertices;
     culled.reset(W, H, true);
     const RasterStats st = raster.draw(std::span<const DrawCall>(&d, 1), culled);
     const bool same = std::equal(plain.id.begin(), plain.id.end(), culled.id.begin()) &&
@@ -91,6 +100,32 @@ TEST(Topology, ClusterBoundsHoldEveryTriangle) {
                         {1, 0, 0}, {0, 0, 0}, {0, -1, 0}, {1, 0, 0}};
     folded.indices = {0, 2, 1, 3, 5, 4, 6, 8, 7};  // up, towards +z, towards -z: a half-space apart
     EXPECT_LE(buildTriangleClusters(folded.positions, folded.indices)[0].cosSpread, 0.0f);
+}
+
+TEST(Topology, RunVertexStretchesHoldEveryIndex) {
+    const MeshData sphere = makeUvSphere(1.0f, 120, 60);
+    MeshData shuffled = sphere;  // indices in no order: the stretches may be wide, never short
+    std::mt19937 rng(7);
+    std::shuffle(shuffled.indices.begin(), shuffled.indices.end(), rng);
+    for (const MeshData* m : std::initializer_list<const MeshData*>{&sphere, &shuffled}) {
+        ThreadPool pool(2);
+        const auto runs = runVertexStretches(m->indices, &pool);
+        ASSERT_EQ(runs.size(), (m->indices.size() / 3 + kClusterTriangles - 1) / kClusterTriangles);
+        size_t covered = 0;
+        for (size_t k = 0; k < runs.size(); ++k) {
+            const RunVertices& c = runs[k];
+            for (size_t i = k * kClusterTriangles * 3;
+                 i < std::min(m->indices.size(), (k + 1) * kClusterTriangles * 3); ++i) {
+                const uint32_t v = m->indices[i];
+                EXPECT_TRUE((v >= c.first[0] && v <= c.last[0]) ||
+                            (v >= c.first[1] && v <= c.last[1]))
+                    << "run " << k << " index " << v;
+            }
+            for (int s = 0; s < 2; ++s) covered += c.last[s] - c.first[s] + 1;
+        }
+        // Along a UV sphere's rings a run reads two stretches of two rings: 2 × 33 vertices.
+        if (m == &sphere) EXPECT_LE(covered, runs.size() * 2 * 40);
+    }
 }
 
 TEST(Topology, LoadTimeTopologyOnThreadsIsTheSame) {
@@ -159,6 +194,43 @@ TEST(Raster, ClusterCullingNeverChangesAPixel) {
     // nothing to prove).
     EXPECT_GT(culled, triangles / 20)
         << culled << " of " << triangles << " triangles in " << cases << " cases";
+}
+
+TEST(Raster, VerticesThatOnlyCulledRunsReadAreNotProjected) {
+    ThreadPool pool(2);
+    Rasterizer raster(pool);
+    // Rings of 601 vertices: their far halves hold whole blocks of kNeedBlock.
+    const MeshData sphere = makeUvSphere(1.0f, 600, 100);
+    const auto clusters = buildTriangleClusters(sphere.positions, sphere.indices);
+    const int W = 200, H = 150;
+    const glm::mat4 clipFromPosition =
+        glm::perspective(0.8f, float(W) / H, 0.1f, 10.0f) *
+        glm::lookAt(glm::vec3(0.3f, 0.4f, 3.0f), glm::vec3(0.0f), glm::vec3(0, 1, 0));
+    std::vector<int> visits(sphere.positions.size(), 0);
+    const VertexBlockFn work = [&](size_t first, size_t count) {
+        for (size_t i = first; i < first + count; ++i) ++visits[i];
+    };
+    const auto runVertices = runVertexStretches(sphere.indices);
+    DrawCall d{sphere.positions, clipFromPosition, {}, sphere.indices, Cull::Back, false, 0,
+               clusters};
+    d.beforeProject = &work;
+    d.runVertices = runVertices;
+    DepthTarget target;
+    target.reset(W, H, true);
+    raster.draw(std::span<const DrawCall>(&d, 1), target);
+    EXPECT_LE(*std::max_element(visits.begin(), visits.end()), 1);
+    size_t missed = 0, runsDrawn = 0;
+    for (size_t k = 0; k < clusters.size(); ++k) {
+        if (Rasterizer::clusterCulled(d, k, W, H)) continue;
+        ++runsDrawn;
+        for (size_t i = k * kClusterTriangles * 3;
+             i < std::min(sphere.indices.size(), (k + 1) * kClusterTriangles * 3); ++i)
+            missed += visits[sphere.indices[i]] != 1;
+    }
+    EXPECT_EQ(missed, 0u);
+    EXPECT_GT(runsDrawn, clusters.size() / 4);
+    const size_t visited = std::count(visits.begin(), visits.end(), 1);
+    EXPECT_LT(visited, visits.size() * 3 / 4) << visited << " of " << visits.size();
 }
 
 TEST(Raster, ClusterCullingKeepsCullingModesApart) {

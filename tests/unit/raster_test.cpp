@@ -596,6 +596,57 @@ TEST(Renderer, ClosedMeshShadowCullingChangesNothing) {
     EXPECT_GT(shadowed, 500u);  // the ball's shadow on the ground and its own dark side
 }
 
+// The shadow pass draws shadowIndices where a mesh has them, which may read other vertices
+// than its indices do (a seamed sphere's welded seam). Here they read a copy of every vertex
+// that the indices never read: the shadow pass must take the vertices each run reads from
+// shadowRunVertices, or it would project none of those it draws. The same pixels as drawing
+// with every vertex projected, after a frame under another light.
+TEST(Renderer, ShadowRunsProjectTheVerticesTheirOwnIndicesRead) {
+    TempDir dir;
+    GltfDoc doc;
+    doc.meshes = {makeUvSphere(1, 96, 48), makePlane(6)};
+    doc.nodes = {{"S", 0, "A", {1, 0.5f, 0.2f, 1}, {0, 1, 0}},
+                 {"G", 1, "B", {0.3f, 0.6f, 0.3f, 1}}};
+    doc.camera = GltfDoc::CameraNode{{2.5f, 2.5f, 3.0f}, {0, 0.6f, 0}, 0.9f, 0.1f, 30.0f};
+    doc.light = GltfDoc::LightNode{glm::normalize(glm::vec3(0.3f, 1, 0.4f))};
+    writeGltf(dir / "s.gltf", doc, GltfContainer::Embedded);
+    Diagnostics diag;
+    Scene s = loadGltfScene(dir / "s.gltf", {}, diag);
+    const auto mats = bindMaterials(s, {}, diag);
+    MeshInstance& m = s.meshes[0];
+    const uint32_t n = static_cast<uint32_t>(m.objectPositions.size());
+    m.objectPositions.insert(m.objectPositions.end(), m.objectPositions.begin(),
+                             m.objectPositions.end());
+    m.objectNormals.insert(m.objectNormals.end(), m.objectNormals.begin(), m.objectNormals.end());
+    m.shadowIndices = m.indices;
+    for (uint32_t& v : m.shadowIndices) v += n;
+    m.runVertices = runVertexStretches(m.indices);
+    m.shadowRunVertices = runVertexStretches(m.shadowIndices);
+    RenderOptions o;
+    o.width = 160;
+    o.height = 120;
+    o.shadowMapSize = 512;
+    ThreadPool pool(2);
+    Scene allProjected = s;
+    for (MeshInstance& mesh : allProjected.meshes) {
+        mesh.runVertices.clear();
+        mesh.shadowRunVertices.clear();
+    }
+    const Image want = Renderer(pool).render(allProjected, mats, o);
+    Renderer r(pool);
+    Scene otherLight = s;
+    otherLight.light.towardsLight = glm::normalize(glm::vec3(-0.5f, 1, -0.3f));
+    (void)r.render(otherLight, mats, o);
+    EXPECT_EQ(r.render(s, mats, o).rgba, want.rgba);
+    // The sphere's shadow is on the ground: what the shadow pass draws shows.
+    RenderOptions unshadowed = o;
+    unshadowed.shadows = false;
+    const Image without = Renderer(pool).render(s, mats, unshadowed);
+    size_t changed = 0;
+    for (size_t i = 0; i < want.rgba.size(); ++i) changed += want.rgba[i] != without.rgba[i];
+    EXPECT_GT(changed, 300u);
+}
+
 TEST(Renderer, RefusesSillySizes) {
     RenderOptions o;
     o.width = 0;

@@ -188,7 +188,7 @@ uint64_t binRuns(BinContext& ctx) {
         if (!draw.clusters.empty() || !spheres.empty()) {
             const size_t k = t / kClusterTriangles;
             runEnd = std::min(end, (k + 1) * kClusterTriangles);
-            if (!draw.clusters.empty() && chunk.culler->culls(draw.clusters[k])) {
+            if (chunk.runCulled && chunk.runCulled[k]) {
                 clusterCulled += runEnd - t;
                 t = runEnd;
                 continue;

@@ -110,6 +110,14 @@ struct Rasterizer::ClusterCuller {
         if (!enabled || !(cluster.cosSpread > 0) || !(cluster.minDoubleArea > 0)) return false;
         const glm::dvec3 c(cluster.center);
         const double r = cluster.radius, extent = glm::length(c) + r;
+        // Every test must pass: the cone's first, which a run facing the camera fails.
+        const glm::dvec3 axis(cluster.axis);
+        const glm::dvec3 v = s * c + q;
+        const double along = cullDetSign * glm::dot(v, axis),
+                     across = glm::length(glm::cross(v, axis));
+        const double margin =
+            along * cluster.cosSpread - across * cluster.sinSpread - std::abs(s) * r;
+        if (!(margin > 0)) return false;
         for (const Plane& p : planes) {
             const double d = glm::dot(p.gradient, c) + p.offset;
             // Well inside, by more than the float error of a vertex's clip coordinates.
@@ -120,13 +128,6 @@ struct Rasterizer::ClusterCuller {
         const double w = glm::dot(row[3], c) + offset[3];
         const double wMin = w - r * rowLength[3], wMax = w + r * rowLength[3];
         if (!(wMin > 0)) return false;
-        const glm::dvec3 axis(cluster.axis);
-        const glm::dvec3 v = s * c + q;
-        const double along = cullDetSign * glm::dot(v, axis),
-                     across = glm::length(glm::cross(v, axis));
-        const double margin =
-            along * cluster.cosSpread - across * cluster.sinSpread - std::abs(s) * r;
-        if (!(margin > 0)) return false;
         const double area =
             16384.0 * width * height * cluster.minDoubleArea * margin / (wMax * wMax * wMax);
         constexpr double eps = 1.0 / (1 << 24);
@@ -157,7 +158,7 @@ struct Rasterizer::BinScratch {
 
 struct Rasterizer::Chunk {
     const DrawCall* draw = nullptr;
-    const ClusterCuller* culler = nullptr;
+    const uint8_t* runCulled = nullptr;  // the draw's Rasterizer::runCulled_, or null
     const ScreenVertex* screen = nullptr;
     size_t firstTriangle = 0, triangleCount = 0;
     std::vector<uint32_t> binOffsets;  // per band, into binned

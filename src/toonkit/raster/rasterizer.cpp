@@ -478,11 +478,12 @@ RasterStats Rasterizer::run(std::span<const DrawCall> draws, int width, int heig
     }
     RasterStats total;
     const auto t0 = Clock::now();
+    decideRuns(draws, width, height);
     projectAll(draws, width, height);
     const auto t1 = Clock::now();
     total.projectMs = ms(t0, t1);
     // Chunks in draw order, those of draws occludedByOthers after all the others.
-    const auto [all, first] = buildChunks(draws, width, height);
+    const auto [all, first] = buildChunks(draws);
     if (first == all.size()) {
         binChunks(all, width, height, bands, nullptr);
         const auto t2 = Clock::now();
@@ -530,9 +531,57 @@ void Rasterizer::reserve(int width, int height, bool staged, std::span<const siz
         if (screen_[d].size() < vertices[d]) screen_[d].resize(vertices[d]);
 }
 
+// Which runs of each draw its ClusterCuller proves culled, decided once a frame, in parallel:
+// binning skips them unread, and a vertex only they read is neither projected nor handed
+// to DrawCall::beforeProject (a sphere's far half, about half of its vertices).
+void Rasterizer::decideRuns(std::span<const DrawCall> draws, int width, int height) {
+    cullers_.clear();
+    cullers_.reserve(draws.size());
+    runCulled_.resize(draws.size());
+    neededBlocks_.resize(draws.size());
+    struct Block {
+        size_t draw, first, count;
+    };
+    constexpr size_t kRuns = 512;
+    std::vector<Block> blocks;
+    for (size_t d = 0; d < draws.size(); ++d) {
+        cullers_.emplace_back(draws[d], width, height);
+        runCulled_[d].clear();
+        neededBlocks_[d].clear();
+        if (!cullers_[d].enabled) continue;
+        const size_t runs = draws[d].clusters.size(), n = draws[d].vertices();
+        runCulled_[d].resize(runs);
+        if (draws[d].runVertices.size() == runs && n > 0)
+            neededBlocks_[d].assign((n + kNeedBlock - 1) / kNeedBlock, 0);
+        for (size_t first = 0; first < runs; first += kRuns)
+            blocks.push_back({d, first, std::min(kRuns, runs - first)});
+    }
+    pool_.parallelFor(blocks.size(), [&](size_t i, unsigned) {
+        const Block& b = blocks[i];
+        const DrawCall& draw = draws[b.draw];
+        const size_t n = draw.vertices();
+        uint8_t* needed = neededBlocks_[b.draw].empty() ? nullptr : neededBlocks_[b.draw].data();
+        for (size_t k = b.first; k < b.first + b.count; ++k) {
+            const bool culled = cullers_[b.draw].culls(draw.clusters[k]);
+            runCulled_[b.draw][k] = culled ? 1 : 0;
+            if (culled || !needed) continue;
+            // Runs of other blocks mark the same vertex blocks: the same byte, atomically.
+            const RunVertices& run = draw.runVertices[k];
+            for (int s = 0; s < 2; ++s) {
+                const size_t last = std::min<size_t>(run.last[s], n - 1);
+                for (size_t v = std::min<size_t>(run.first[s], n - 1) / kNeedBlock;
+                     v <= last / kNeedBlock; ++v)
+                    std::atomic_ref<uint8_t>(needed[v]).store(1, std::memory_order_relaxed);
+            }
+        }
+    });
+}
+
 // Every vertex projected once, in blocks across the threads: a draw's blocks with those of
 // the draws projected with it (DrawCall::projectWith), stretch by stretch of kStretch
 // vertices, each after its DrawCall::beforeProject, so that what they read stays in cache.
+// Of a draw whose runs decideRuns() decided, only the blocks of kNeedBlock vertices that a run
+// it did not cull reads.
 void Rasterizer::projectAll(std::span<const DrawCall> draws, int width, int height) {
     screen_.resize(draws.size());
     struct Block {
@@ -566,10 +615,23 @@ void Rasterizer::projectAll(std::span<const DrawCall> draws, int width, int heig
     pool_.parallelFor(blocks.size(), [&](size_t i, unsigned) {
         const Block& b = blocks[i];
         const DrawCall& draw = draws[b.draw];
+        const std::vector<uint8_t>& needed = neededBlocks_[b.draw];
         for (size_t first = b.first; first < b.first + b.count; first += kStretch) {
             const size_t count = std::min(kStretch, b.first + b.count - first);
-            if (draw.beforeProject) (*draw.beforeProject)(first, count);
-            projectVertices(draw, first, count, width, height, screen_[b.draw].data());
+            // The stretch's needed vertices, as ranges of whole blocks.
+            for (size_t a = first, end = first + count; a < end;) {
+                size_t e = end;
+                if (!needed.empty()) {
+                    while (a < end && !needed[a / kNeedBlock]) a += kNeedBlock;
+                    if (a >= end) break;
+                    e = a;
+                    while (e < end && needed[e / kNeedBlock]) e += kNeedBlock;
+                    e = std::min(e, end);
+                }
+                if (draw.beforeProject) (*draw.beforeProject)(a, e - a);
+                projectVertices(draw, a, e - a, width, height, screen_[b.draw].data());
+                a = e;
+            }
             for (size_t f : with[b.draw])
                 projectVertices(draws[f], first, count, width, height, screen_[f].data());
         }
@@ -579,13 +641,11 @@ void Rasterizer::projectAll(std::span<const DrawCall> draws, int width, int heig
 // Small chunks keep each chunk's bands few, so a band skips most references quickly.
 // Returns the draw's chunks and how many come before those of draws occludedByOthers.
 std::pair<std::span<Rasterizer::Chunk>, size_t> Rasterizer::buildChunks(
-    std::span<const DrawCall> draws, int width, int height) {
+    std::span<const DrawCall> draws) {
     size_t count = 0;
     for (const auto& d : draws)
         count += (d.indices.size() / 3 + kChunkTriangles - 1) / kChunkTriangles;
     if (chunks_.size() < count) chunks_.resize(count);
-    cullers_.clear();
-    for (const auto& d : draws) cullers_.emplace_back(d, width, height);
     size_t ci = 0, first = 0;
     for (const bool occluded : {false, true}) {
         for (size_t d = 0; d < draws.size(); ++d) {
@@ -594,7 +654,7 @@ std::pair<std::span<Rasterizer::Chunk>, size_t> Rasterizer::buildChunks(
             for (size_t start = 0; start < n; start += kChunkTriangles) {
                 Chunk& c = chunks_[ci++];
                 c.draw = &draws[d];
-                c.culler = &cullers_[d];
+                c.runCulled = runCulled_[d].empty() ? nullptr : runCulled_[d].data();
                 c.screen = screen_[d].data();
                 c.firstTriangle = start;
                 c.triangleCount = std::min(kChunkTriangles, n - start);

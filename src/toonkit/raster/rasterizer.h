@@ -107,6 +107,10 @@ struct DrawCall {
     // arrays (an outline hull's object): this draw's vertices are projected right after
     // that draw's same ones, on the same thread, while they are in cache. -1: on its own.
     int projectWith = -1;
+    // With `clusters`: runVertexStretches() of `indices`, the vertices each run reads. A
+    // vertex that only runs proven culled read is then neither projected nor handed to
+    // beforeProject. Empty: every vertex is.
+    std::span<const RunVertices> runVertices{};
 
     // The one source this draw gives (the rasterizer refuses a draw that gives two), and
     // how many vertices it has.
@@ -198,9 +202,10 @@ class Rasterizer {
         NoInitVector<float> depth;
         NoInitVector<uint32_t> ids;
     };
+    static constexpr size_t kNeedBlock = 64;  // vertices, a divisor of projectAll()'s stretches
+    void decideRuns(std::span<const DrawCall> draws, int width, int height);
     void projectAll(std::span<const DrawCall> draws, int width, int height);
-    std::pair<std::span<Chunk>, size_t> buildChunks(std::span<const DrawCall> draws, int width,
-                                                    int height);
+    std::pair<std::span<Chunk>, size_t> buildChunks(std::span<const DrawCall> draws);
     void binChunks(std::span<Chunk> chunks, int width, int height, int bands,
                    const CoarseDepth* coarse);
     template <bool OverFirstStage>
@@ -210,6 +215,10 @@ class Rasterizer {
     std::vector<NoInitVector<ScreenVertex>> screen_;  // per draw call
     std::vector<Chunk> chunks_;
     std::vector<ClusterCuller> cullers_;  // per draw call
+    // Per draw call, from decideRuns(): 1 for each run of kClusterTriangles the culler proves
+    // culled (empty: every run binned), and with DrawCall::runVertices, per block of
+    // kNeedBlock vertices, 1 where a run that is not reads one (empty: every vertex projected).
+    std::vector<std::vector<uint8_t>> runCulled_, neededBlocks_;
     std::vector<BinScratch> binScratch_;  // per thread
     std::vector<Scratch> scratch_;        // per thread, for drawBands
     NoInitVector<float> frameDepth_;      // the whole image's, for drawBands with occludedByOthers

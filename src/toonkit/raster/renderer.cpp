@@ -41,8 +41,10 @@ struct MeshFrame {
     struct ShadeVertex {
         float cx, cy, cw, p[3], n[3];
     };
-    NoInitVector<ShadeVertex> shade;  // written in full by the vertex pass
-    bool outline = false;             // drawn with an outline hull
+    // Written for every vertex a drawn triangle reads: the main pass's projection skips those
+    // that only runs proven culled read (DrawCall::runVertices).
+    NoInitVector<ShadeVertex> shade;
+    bool outline = false;  // drawn with an outline hull
     // The texture's uv per vertex (textureFromMeshUv() applied: affine, so interpolating
     // after it is the same), when the mesh's material has a _MainTex; written in full by the
     // vertex pass.
@@ -575,7 +577,12 @@ RasterStats drawShadowMap(const Scene& scene, const FrameSetup& frame, int size,
                          nullptr,
                          0,
                          false,
-                         {}});
+                         {},
+                         nullptr,
+                         -1,
+                         mesh.shadowIndices.empty()
+                             ? std::span<const RunVertices>(mesh.runVertices)
+                             : std::span<const RunVertices>(mesh.shadowRunVertices)});
     return raster.draw(draws, shadowMap);
 }
 
@@ -643,7 +650,9 @@ MainPassDraws mainPassDraws(const Scene& scene, const std::vector<Material>& mat
                              0,
                              false,
                              {},
-                             fm.shadeWhileProjected[i] ? &fm.shadeWhileProjected[i] : nullptr});
+                             fm.shadeWhileProjected[i] ? &fm.shadeWhileProjected[i] : nullptr,
+                             -1,
+                             scene.meshes[i].runVertices});
         add(i, false);
     }
     // Each hull is projected with its object, whose vertices it reads too.

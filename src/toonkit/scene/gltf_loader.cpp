@@ -353,6 +353,9 @@ class Loader {
                 "'" + objectName + "' (material '" + slotName + "')");
         if (!inst.closed) inst.shadowIndices = shadowIndices(inst.objectPositions, inst.indices);
         inst.clusters = buildTriangleClusters(inst.objectPositions, inst.indices, pool_);
+        inst.runVertices = runVertexStretches(inst.indices, pool_);
+        if (!inst.shadowIndices.empty())
+            inst.shadowRunVertices = runVertexStretches(inst.shadowIndices, pool_);
         if (!inst.indices.empty())
             scene.meshes.push_back(std::move(inst));
         else

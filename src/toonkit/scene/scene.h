@@ -46,6 +46,9 @@ struct MeshInstance {
     std::vector<uint32_t> shadowIndices;
     // buildTriangleClusters() of the mesh (empty: the rasterizer culls triangle by triangle).
     std::vector<TriangleCluster> clusters;
+    // runVertexStretches() of `indices`, and of `shadowIndices` when there are any (empty: a
+    // draw projects every vertex).
+    std::vector<RunVertices> runVertices, shadowRunVertices;
     size_t triangleCount() const { return indices.size() / 3; }
 };
 

@@ -279,4 +279,33 @@ std::vector<TriangleCluster> buildTriangleClusters(std::span<const glm::vec3> po
     return clusters;
 }
 
+std::vector<RunVertices> runVertexStretches(std::span<const uint32_t> indices, ThreadPool* pool) {
+    const size_t triangles = indices.size() / 3;
+    std::vector<RunVertices> runs((triangles + kClusterTriangles - 1) / kClusterTriangles);
+    // Those up to the middle of the run's range and those above it, each from its least to
+    // its greatest.
+    forBlocks(runs.size(), 1024, pool, [&](size_t first, size_t count) {
+        for (size_t k = first; k < first + count; ++k) {
+            const auto run = indices.subspan(
+                k * kClusterTriangles * 3,
+                std::min(triangles, (k + 1) * kClusterTriangles) * 3 - k * kClusterTriangles * 3);
+            uint32_t lo = UINT32_MAX, hi = 0;
+            for (uint32_t v : run) {
+                lo = std::min(lo, v);
+                hi = std::max(hi, v);
+            }
+            const uint32_t mid = lo + (hi - lo) / 2;
+            uint32_t lowHi = lo, highLo = hi;
+            for (uint32_t v : run) {
+                if (v <= mid)
+                    lowHi = std::max(lowHi, v);
+                else
+                    highLo = std::min(highLo, v);
+            }
+            runs[k] = {{lo, highLo}, {lowHi, hi}};
+        }
+    });
+    return runs;
+}
+
 }  // namespace toonkit

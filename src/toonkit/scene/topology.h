@@ -64,4 +64,14 @@ std::vector<TriangleCluster> buildTriangleClusters(std::span<const glm::vec3> po
                                                    std::span<const uint32_t> indices,
                                                    ThreadPool* pool = nullptr);
 
+// The vertices a run of kClusterTriangles reads: every index of its triangles within
+// [first[0], last[0]] or [first[1], last[1]] (a run along a UV sphere's ring reads two
+// stretches of two rings).
+struct RunVertices {
+    uint32_t first[2] = {0, 0}, last[2] = {0, 0};
+};
+// Per run of `indices`, the index buffer a draw reads (a mesh's, or its shadowIndices()).
+std::vector<RunVertices> runVertexStretches(std::span<const uint32_t> indices,
+                                            ThreadPool* pool = nullptr);
+
 }  // namespace toonkit
