@@ -395,6 +395,21 @@ Drawn drawBoth(Rasterizer& raster, std::span<const DrawCall> draws, int W, int H
         d.ids.assign(t.id.begin(), t.id.end());
         return d;
     }
+    // A frame before it, whose first stage was nearer everywhere: depth the rasterizer
+    // keeps between frames, which a draw occludedByOthers must not read where it lands.
+    {
+        const std::vector<glm::vec4> nearQuad = {
+            {-1, -1, -0.8f, 1}, {1, -1, -0.8f, 1}, {1, 1, -0.8f, 1}, {-1, 1, -0.8f, 1}};
+        const std::vector<glm::vec4> farQuad = {
+            {-1, -1, 0.5f, 1}, {1, -1, 0.5f, 1}, {1, 1, 0.5f, 1}, {-1, 1, 0.5f, 1}};
+        const std::vector<uint32_t> quad = {0, 1, 2, 0, 2, 3};
+        DrawCall first{{}, glm::mat4(1), nearQuad, quad, Cull::None, false, 1};
+        DrawCall over{{}, glm::mat4(1), farQuad, quad, Cull::None, false, 10};
+        over.occludedByOthers = true;
+        const DrawCall before[2] = {over, first};
+        const Rasterizer::BandSink none = [](const BandView&, unsigned) {};
+        raster.drawBands(before, W, H, none, &none);
+    }
     // Each band as the first stage leaves it, then the pixels the hull wins over it.
     d.depth.assign(static_cast<size_t>(W) * H, -1.0f);
     d.ids.assign(static_cast<size_t>(W) * H, ~0u);
