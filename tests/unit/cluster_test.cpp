@@ -233,6 +233,34 @@ TEST(Raster, VerticesThatOnlyCulledRunsReadAreNotProjected) {
     EXPECT_LT(visited, visits.size() * 3 / 4) << visited << " of " << visits.size();
 }
 
+// A draw's clusters and runVertices are one per run of kClusterTriangles: binning reads a run's
+// decision by its index, so a mismatch is a caller's bug, refused before anything is read.
+TEST(Raster, ClustersAndRunVerticesMustMatchTheRuns) {
+    ThreadPool pool(2);
+    Rasterizer raster(pool);
+    const MeshData sphere = makeUvSphere(1.0f, 64, 32);
+    const auto clusters = buildTriangleClusters(sphere.positions, sphere.indices);
+    const auto runVertices = runVertexStretches(sphere.indices);
+    ASSERT_GT(clusters.size(), 2u);
+    const glm::mat4 clip = glm::perspective(0.8f, 1.0f, 0.1f, 20.0f) *
+                           glm::lookAt(glm::vec3(0, 0.5f, 4), glm::vec3(0), glm::vec3(0, 1, 0));
+    DepthTarget target;
+    target.reset(64, 64, true);
+    auto drawWith = [&](std::span<const TriangleCluster> c, std::span<const RunVertices> r) {
+        DrawCall d{sphere.positions, clip, {}, sphere.indices, Cull::Back, false, 0, c};
+        d.runVertices = r;
+        raster.draw(std::span<const DrawCall>(&d, 1), target);
+    };
+    EXPECT_NO_THROW(drawWith(clusters, runVertices));
+    EXPECT_NO_THROW(drawWith(clusters, {}));
+    EXPECT_NO_THROW(drawWith({}, {}));
+    const std::span<const TriangleCluster> all(clusters);
+    EXPECT_THROW(drawWith(all.first(all.size() - 1), {}), std::logic_error);
+    const std::span<const RunVertices> runs(runVertices);
+    EXPECT_THROW(drawWith(clusters, runs.first(runs.size() - 1)), std::logic_error);
+    EXPECT_THROW(drawWith({}, runVertices), std::logic_error);
+}
+
 TEST(Raster, ClusterCullingKeepsCullingModesApart) {
     ThreadPool pool(2);
     Rasterizer raster(pool);

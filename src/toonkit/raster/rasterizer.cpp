@@ -476,6 +476,22 @@ RasterStats Rasterizer::run(std::span<const DrawCall> draws, int width, int heig
         if (next >= BandView::kUnchanged)
             throw std::logic_error("internal: ids reach BandView::kUnchanged");
     }
+    // Binning indexes a run's decision by its first triangle, and decideRuns() marks the
+    // vertices a run reads from runVertices: both need one entry per run.
+    for (size_t d = 0; d < draws.size(); ++d) {
+        const size_t runs =
+            (draws[d].indices.size() / 3 + kClusterTriangles - 1) / kClusterTriangles;
+        if (!draws[d].clusters.empty() && draws[d].clusters.size() != runs)
+            throw std::logic_error("internal: draw " + std::to_string(d) + " has " +
+                                   std::to_string(draws[d].clusters.size()) + " clusters for " +
+                                   std::to_string(runs) + " runs of triangles");
+        if (!draws[d].runVertices.empty() &&
+            draws[d].runVertices.size() != draws[d].clusters.size())
+            throw std::logic_error("internal: draw " + std::to_string(d) + " has " +
+                                   std::to_string(draws[d].runVertices.size()) +
+                                   " runVertices for " + std::to_string(draws[d].clusters.size()) +
+                                   " clusters");
+    }
     RasterStats total;
     const auto t0 = Clock::now();
     decideRuns(draws, width, height);
