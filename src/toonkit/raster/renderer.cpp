@@ -360,7 +360,30 @@ struct ShadowLookup {
             lit[i] = cosTheta <= 0 ? 0.0f : 1.0f;
         }
         const float* shadowDepth = map->depth.data();
-        for (int i = 0; i < n; ++i) __builtin_prefetch(&shadowDepth[std::max(texelIndex[i], 0)]);
+        int i = 0;
+#if defined(__AVX512F__)
+#pragma GCC diagnostic push
+#pragma GCC diagnostic ignored "-Wmaybe-uninitialized"  // GCC bug 105593, as in bin_avx512.cpp
+        // Neighbouring pixels mostly read the same line of 16 texels: one prefetch a line. The
+        // texels that start a line are compressed together; a branch a pixel, mispredicted,
+        // cost more than the prefetches it saved.
+        int starts[kShadeBatch + 16];
+        int m = 0;
+        __m512i previous = _mm512_set1_epi32(-1);
+        for (; i + 16 <= n; i += 16) {
+            const __m512i t =
+                _mm512_max_epi32(_mm512_loadu_si512(&texelIndex[i]), _mm512_setzero_si512());
+            const __m512i line = _mm512_srli_epi32(t, 4);
+            const __m512i before = _mm512_alignr_epi32(line, previous, 15);
+            const __mmask16 fresh = _mm512_cmpneq_epi32_mask(line, before);
+            _mm512_storeu_si512(&starts[m], _mm512_maskz_compress_epi32(fresh, t));
+            m += std::popcount(static_cast<unsigned>(fresh));
+            previous = line;
+        }
+#pragma GCC diagnostic pop
+        for (int k = 0; k < m; ++k) __builtin_prefetch(&shadowDepth[starts[k]]);
+#endif
+        for (; i < n; ++i) __builtin_prefetch(&shadowDepth[std::max(texelIndex[i], 0)]);
     }
 
     void resolve(const ShadowTexels& in, ShadeBatch& b) const {
