@@ -340,6 +340,9 @@ void rasterBand(std::span<const Rasterizer::Chunk> chunks, int band, int width, 
                 const BandBuffer& target, RasterStats& stats) {
     const int y0 = band * Rasterizer::kBandHeight,
               y1 = std::min(height, y0 + Rasterizer::kBandHeight) - 1;
+    // The fragments' counts in registers: counted in `stats`, each fragment's add would wait
+    // for the previous one's store.
+    uint64_t fragmentsTested = 0, fragmentsWritten = 0;
     for (const auto& c : chunks) {
         const DrawCall& draw = *c.draw;
         const uint32_t end = c.binOffsets[band + 1];
@@ -367,8 +370,8 @@ void rasterBand(std::span<const Rasterizer::Chunk> chunks, int band, int width, 
                     depthPasses<ByIdTies>(z, stored, id, ByIdTies ? target.ids[pixel] : 0);
                 target.depth[pixel] = pass ? z : stored;
                 if (target.ids) target.ids[pixel] = pass ? id : target.ids[pixel];
-                ++stats.fragmentsTested;
-                stats.fragmentsWritten += pass;
+                ++fragmentsTested;
+                fragmentsWritten += pass;
                 continue;
             }
             if (ref & kClipped) {
@@ -386,6 +389,8 @@ void rasterBand(std::span<const Rasterizer::Chunk> chunks, int band, int width, 
             scanRows<ByIdTies>(t, y0, y1, target, stats);
         }
     }
+    stats.fragmentsTested += fragmentsTested;
+    stats.fragmentsWritten += fragmentsWritten;
 }
 
 // CoarseDepth of the rows [y0, y0 + rows) of a band just drawn (y0 a multiple of the tile):
