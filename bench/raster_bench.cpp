@@ -29,11 +29,7 @@ MeshInstance instance(const MeshData& d, int slot, glm::mat4 m, const std::strin
     i.objectNormals = d.normals;
     i.indices = d.indices;
     i.worldFromObject = m;
-    i.closed = isClosedSurface(i.objectPositions, i.indices);  // as the glTF loader finds them
-    if (!i.closed) i.shadowIndices = shadowIndices(i.objectPositions, i.indices);
-    i.clusters = buildTriangleClusters(i.objectPositions, i.indices);
-    i.runVertices = runVertexStretches(i.indices);
-    if (!i.shadowIndices.empty()) i.shadowRunVertices = runVertexStretches(i.shadowIndices);
+    deriveTopology(i);  // as the glTF loader does
     return i;
 }
 
@@ -227,31 +223,9 @@ void BM_ShadowPass2048(benchmark::State& state) {
     ThreadPool pool(static_cast<unsigned>(state.range(0)));
     Rasterizer raster(pool);
     FrameSetup f = computeFrameSetup(bs.scene, 1920, 1080, 2048);
-    std::vector<DrawCall> draws;
-    for (const auto& m : bs.scene.meshes)
-        draws.push_back({m.objectPositions,
-                         f.lightClipFromWorld * m.worldFromObject,
-                         {},
-                         m.shadowIndices.empty() ? std::span<const uint32_t>(m.indices)
-                                                 : std::span<const uint32_t>(m.shadowIndices),
-                         m.closed || !m.shadowIndices.empty() ? Cull::Back : Cull::None,
-                         false,
-                         0,
-                         m.clusters,
-                         nullptr,
-                         0,
-                         false,
-                         {},
-                         nullptr,
-                         -1,
-                         m.shadowIndices.empty() ? std::span<const RunVertices>(m.runVertices)
-                                                 : std::span<const RunVertices>(
-                                                       m.shadowRunVertices)});  // as the renderer
-                                                                                // draws it
     DepthTarget target;
     for (auto _ : state) {
-        target.reset(2048, 2048, false);
-        raster.draw(draws, target);
+        drawShadowMap(bs.scene, f, 2048, raster, target);  // as the renderer draws it
         benchmark::DoNotOptimize(target.depth.data());
     }
     state.counters["triangles/s"] =

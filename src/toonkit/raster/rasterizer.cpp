@@ -572,7 +572,7 @@ void Rasterizer::decideRuns(std::span<const DrawCall> draws, int width, int heig
         if (!cullers_[d].enabled) continue;
         const size_t runs = draws[d].clusters.size(), n = draws[d].vertices();
         runCulled_[d].resize(runs);
-        if (draws[d].runVertices.size() == runs && n > 0)
+        if (!draws[d].runVertices.empty() && n > 0)  // one per run, run() checked
             neededBlocks_[d].assign((n + kNeedBlock - 1) / kNeedBlock, 0);
         for (size_t first = 0; first < runs; first += kRuns)
             blocks.push_back({d, first, std::min(kRuns, runs - first)});
@@ -597,6 +597,24 @@ void Rasterizer::decideRuns(std::span<const DrawCall> draws, int width, int heig
         }
     });
 }
+
+namespace {
+
+// The first stretch [a, e) of vertices from `from` on, before `end`, whose blocks of
+// kNeedBlock `needed` marks (all of them when it is empty); a == end when none is left.
+// `from` is a multiple of kNeedBlock.
+std::pair<size_t, size_t> neededRange(const std::vector<uint8_t>& needed, size_t from, size_t end,
+                                      size_t block) {
+    if (needed.empty()) return {from, end};
+    size_t a = from;
+    while (a < end && !needed[a / block]) a += block;
+    if (a >= end) return {end, end};
+    size_t e = a;
+    while (e < end && needed[e / block]) e += block;
+    return {a, std::min(e, end)};
+}
+
+}  // namespace
 
 // Every vertex projected once, in blocks across the threads: a draw's blocks with those of
 // the draws projected with it (DrawCall::projectWith), stretch by stretch of kStretch
@@ -639,19 +657,12 @@ void Rasterizer::projectAll(std::span<const DrawCall> draws, int width, int heig
         const std::vector<uint8_t>& needed = neededBlocks_[b.draw];
         for (size_t first = b.first; first < b.first + b.count; first += kStretch) {
             const size_t count = std::min(kStretch, b.first + b.count - first);
-            // The stretch's needed vertices, as ranges of whole blocks.
-            for (size_t a = first, end = first + count; a < end;) {
-                size_t e = end;
-                if (!needed.empty()) {
-                    while (a < end && !needed[a / kNeedBlock]) a += kNeedBlock;
-                    if (a >= end) break;
-                    e = a;
-                    while (e < end && needed[e / kNeedBlock]) e += kNeedBlock;
-                    e = std::min(e, end);
-                }
-                if (draw.beforeProject) (*draw.beforeProject)(a, e - a);
-                projectVertices(draw, a, e - a, width, height, screen_[b.draw].data());
-                a = e;
+            const size_t end = first + count;
+            for (auto r = neededRange(needed, first, end, kNeedBlock); r.first < end;
+                 r = neededRange(needed, r.second, end, kNeedBlock)) {
+                const size_t n = r.second - r.first;
+                if (draw.beforeProject) (*draw.beforeProject)(r.first, n);
+                projectVertices(draw, r.first, n, width, height, screen_[b.draw].data());
             }
             for (size_t f : with[b.draw])
                 projectVertices(draws[f], first, count, width, height, screen_[f].data());

@@ -581,6 +581,8 @@ void prepareFrameMeshes(FrameMeshes& fm, const Scene& scene, const std::vector<M
     }
 }
 
+}  // namespace
+
 // Every object casts, whatever its material says. A closed surface (or one closed by
 // welding its seams, shadowIndices) casts through its faces towards the light alone: the
 // others are never nearest to it.
@@ -608,6 +610,8 @@ RasterStats drawShadowMap(const Scene& scene, const FrameSetup& frame, int size,
                              : std::span<const RunVertices>(mesh.shadowRunVertices)});
     return raster.draw(draws, shadowMap);
 }
+
+namespace {
 
 // Which mesh, and whether its hull, a main-pass triangle id belongs to.
 struct DrawInfo {

@@ -65,6 +65,10 @@ struct RenderStats {
 glm::vec3 perspectiveBarycentrics(const glm::vec4& c0, const glm::vec4& c1, const glm::vec4& c2,
                                   glm::vec2 ndc);
 
+// The shadow pass of a frame: every mesh into a size × size depth map from the light.
+RasterStats drawShadowMap(const Scene& scene, const FrameSetup& frame, int size, Rasterizer& raster,
+                          DepthTarget& shadowMap);
+
 // Checks the options (sizes, samples) and throws a usage error naming the option.
 void validateRenderOptions(const RenderOptions& options);
 

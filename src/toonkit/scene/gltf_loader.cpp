@@ -343,7 +343,7 @@ class Loader {
             inst.materialSlot = static_cast<int>(scene.materialSlots.size());
             scene.materialSlots.push_back({slotName, baseColor, texture, alphaMode});
         }
-        inst.closed = isClosedSurface(inst.objectPositions, inst.indices, pool_);
+        deriveTopology(inst, pool_);
         // HBToon culls back faces; on a closed surface they are hidden anyway, on an open one
         // (a plane, a cloth, a shell with holes) a glTF viewer shows them.
         if (!inst.closed && prim.material >= 0 && model_.materials[prim.material].doubleSided)
@@ -351,11 +351,6 @@ class Loader {
                 "doubleSided is not honoured (HBToon culls back faces): the back of these "
                 "open surfaces is not drawn",
                 "'" + objectName + "' (material '" + slotName + "')");
-        if (!inst.closed) inst.shadowIndices = shadowIndices(inst.objectPositions, inst.indices);
-        inst.clusters = buildTriangleClusters(inst.objectPositions, inst.indices, pool_);
-        inst.runVertices = runVertexStretches(inst.indices, pool_);
-        if (!inst.shadowIndices.empty())
-            inst.shadowRunVertices = runVertexStretches(inst.shadowIndices, pool_);
         if (!inst.indices.empty())
             scene.meshes.push_back(std::move(inst));
         else

@@ -18,6 +18,16 @@ Bounds Scene::worldBounds() const {
     return b;
 }
 
+void deriveTopology(MeshInstance& m, ThreadPool* pool) {
+    m.closed = isClosedSurface(m.objectPositions, m.indices, pool);
+    m.shadowIndices =
+        m.closed ? std::vector<uint32_t>{} : shadowIndices(m.objectPositions, m.indices);
+    m.clusters = buildTriangleClusters(m.objectPositions, m.indices, pool);
+    m.runVertices = runVertexStretches(m.indices, pool);
+    m.shadowRunVertices = m.shadowIndices.empty() ? std::vector<RunVertices>{}
+                                                  : runVertexStretches(m.shadowIndices, pool);
+}
+
 size_t Scene::triangleCount() const {
     size_t n = 0;
     for (const auto& m : meshes) n += m.triangleCount();

@@ -52,6 +52,11 @@ struct MeshInstance {
     size_t triangleCount() const { return indices.size() / 3; }
 };
 
+// What drawing derives from a mesh's positions and indices, once, at load: `closed`,
+// `shadowIndices`, `clusters`, `runVertices` and `shadowRunVertices`; with a `pool`, across its
+// threads.
+void deriveTopology(MeshInstance& mesh, ThreadPool* pool = nullptr);
+
 struct MaterialSlot {
     std::string name;  // the glTF material's name ("" for primitives without one)
     glm::vec4 baseColor{1};
