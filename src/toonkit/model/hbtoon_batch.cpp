@@ -1,6 +1,8 @@
 #include "toonkit/model/hbtoon_batch.h"
 
+#include <bit>
 #include <cmath>
+#include <cstring>
 
 namespace toonkit {
 
@@ -76,6 +78,30 @@ constexpr ColorLoop kColorLoops[16] = {
     colorLoop<true, true, true, false>,    colorLoop<true, true, true, true>,
 };
 
+// hbtoonSpecular() of each base: where prepareMaterial()'s cut-offs or a base <= 0 decide it,
+// in a loop that vectorizes (a branch a pixel cost more than the rest of the shading); pow()
+// only for the pixels on a highlight's edge, found eight at a time.
+void specularTerms(const PreparedMaterial& pm, int n, const float* __restrict base,
+                   float* __restrict specular) {
+    const float zeroBelow = pm.specularBaseZero, oneAbove = pm.specularBaseOne;
+    const float notPositive = hbtoonSpecular(pm, 0.0f);  // pow() is not called for base <= 0
+    alignas(8) uint8_t edge[kShadeBatch + 8] = {};
+    for (int i = 0; i < n; ++i) {
+        const float b = base[i];
+        const bool positive = b > 0, zero = b<zeroBelow, one = b> oneAbove;
+        specular[i] = positive ? (zero ? 0.0f : 1.0f) : notPositive;
+        edge[i] = positive & !zero & !one;
+    }
+    for (int i = 0; i < n; i += 8) {
+        uint64_t word;
+        std::memcpy(&word, &edge[i], sizeof word);
+        for (; word != 0; word &= word - 1) {
+            const int k = i + std::countr_zero(word) / 8;
+            specular[k] = hbtoonSpecular(pm, base[k]);
+        }
+    }
+}
+
 }  // namespace
 
 void shadeHBToonBatch(const PreparedMaterial& pm, const ShadeBatchLight& light, ShadeBatch& bt) {
@@ -114,8 +140,7 @@ void shadeHBToonBatch(const PreparedMaterial& pm, const ShadeBatchLight& light, 
         vn[i] = vx * bt.nx[i] + vy * bt.ny[i] + vz * bt.nz[i];
     }
 
-    // The specular's pow(), only where the cut-offs of prepareMaterial() do not decide it.
-    for (int i = 0; i < n; ++i) specular[i] = hbtoonSpecular(pm, base[i]);
+    specularTerms(pm, n, base, specular);
 
     const float RI = m.rimIntensity;
     const bool spec = m.enableSpecular, rimOn = m.enableRim;
