@@ -7,6 +7,7 @@
 #include <glm/gtc/matrix_transform.hpp>
 #include <random>
 
+#include "toonkit/raster/binning.h"
 #include "toonkit/raster/rasterizer.h"
 #include "toonkit/scene/gltf_writer.h"
 #include "toonkit/scene/topology.h"
@@ -571,4 +572,46 @@ TEST(Raster, ThinRunsBehindAWallAreDroppedWhole) {
             EXPECT_GT(stripPixels, 500u);
         }
     }
+}
+
+// hidesRun()'s corner bounds, eight corners at once (AVX-512 builds), give what one corner at a
+// time gives: the same verdict and the same bits, for boxes in front of the eye, across it,
+// behind it, at the least w it accepts, and with non-finite corners or offsets.
+TEST(Raster, CornerBoundsAtOnceAreThoseOfOneByOne) {
+    std::mt19937 rng(11);
+    std::uniform_real_distribution<double> u(-1, 1);
+    const glm::dmat4 clipFromWorld(glm::perspective(0.9f, 16.0f / 9, 0.1f, 50.0f));
+    int accepted = 0, refused = 0;
+    for (int trial = 0; trial < 20000; ++trial) {
+        const double scale = trial % 3 == 0 ? 0.01 : trial % 3 == 1 ? 1.0 : 20.0;
+        const glm::dvec3 lo(u(rng) * 4, u(rng) * 4, -1 - 4 * (u(rng) + 0.9));
+        const glm::dvec3 size(std::abs(u(rng)) * scale, std::abs(u(rng)) * scale,
+                              std::abs(u(rng)) * scale);
+        glm::dvec4 base = clipFromWorld * glm::dvec4(lo, 1);
+        glm::dvec4 edge[3] = {clipFromWorld[0] * size.x, clipFromWorld[1] * size.y,
+                              clipFromWorld[2] * size.z};
+        if (trial % 4 == 3) {
+            // At the eye plane: the corners' w on either side of the least w accepted.
+            base = {u(rng), u(rng), u(rng) * 1e3, 0};
+            base.w = 1e-9 * (std::abs(base.x) + std::abs(base.y) + std::abs(base.z) * (1 + u(rng)));
+            for (glm::dvec4& e : edge) e = {u(rng) * 1e-3, u(rng) * 1e-3, u(rng) * 1e-3, 0};
+        }
+        if (trial % 37 == 0) edge[trial % 3][(trial / 37) % 4] = trial % 2 ? INFINITY : NAN;
+        const double offset = trial % 211 == 0 ? NAN : trial % 5 == 0 ? -0.01 : 0.0;
+        double lo1[2] = {7, 7}, hi1[2] = {7, 7}, near1 = 7, lo8[2] = {7, 7}, hi8[2] = {7, 7},
+               near8 = 7;
+        const bool one =
+            binning::cornerBoundsOneByOne(base, edge, offset, 1920, 1080, lo1, hi1, near1);
+        const bool eight = binning::cornerBounds(base, edge, offset, 1920, 1080, lo8, hi8, near8);
+        ASSERT_EQ(one, eight) << trial;
+        (one ? accepted : refused) += 1;
+        if (!one) continue;
+        for (int k = 0; k < 2; ++k) {
+            ASSERT_EQ(std::memcmp(&lo1[k], &lo8[k], sizeof(double)), 0) << trial;
+            ASSERT_EQ(std::memcmp(&hi1[k], &hi8[k], sizeof(double)), 0) << trial;
+        }
+        ASSERT_EQ(std::memcmp(&near1, &near8, sizeof(double)), 0) << trial;
+    }
+    EXPECT_GT(accepted, 5000);
+    EXPECT_GT(refused, 1000);
 }

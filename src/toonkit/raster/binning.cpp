@@ -5,6 +5,10 @@
 
 #include <bit>
 
+#if defined(__AVX512F__)
+#include <immintrin.h>
+#endif
+
 #include "toonkit/util/stream_copy.h"
 
 namespace toonkit::binning {
@@ -221,6 +225,74 @@ void gatherBands(const BinContext& ctx) {
 
 }  // namespace
 
+bool cornerBoundsOneByOne(const glm::dvec4& base, const glm::dvec4 edge[3], double clipZOffset,
+                          int width, int height, double lo[2], double hi[2], double& nearest) {
+    lo[0] = lo[1] = nearest = 1e300;
+    hi[0] = hi[1] = -1e300;
+    for (int i = 0; i < 8; ++i) {
+        glm::dvec4 p = base;
+        for (int k = 0; k < 3; ++k)
+            if (i & (1 << k)) p += edge[k];
+        if (!(p.w > 1e-9 * (std::abs(p.x) + std::abs(p.y) + std::abs(p.z)) + 1e-30)) return false;
+        const double invW = 1.0 / p.w;
+        const double sx = (p.x * invW * 0.5 + 0.5) * width, sy = (0.5 - p.y * invW * 0.5) * height;
+        const double z = (p.z + clipZOffset) * invW * 0.5 + 0.5;
+        if (!std::isfinite(sx) || !std::isfinite(sy) || !std::isfinite(z)) return false;
+        lo[0] = std::min(lo[0], sx);
+        hi[0] = std::max(hi[0], sx);
+        lo[1] = std::min(lo[1], sy);
+        hi[1] = std::max(hi[1], sy);
+        nearest = std::min(nearest, z);
+    }
+    return true;
+}
+
+bool cornerBounds(const glm::dvec4& base, const glm::dvec4 edge[3], double clipZOffset, int width,
+                  int height, double lo[2], double hi[2], double& nearest) {
+#if defined(__AVX512F__)
+#pragma GCC diagnostic push
+#pragma GCC diagnostic ignored "-Wmaybe-uninitialized"  // GCC bug 105593, as in bin_avx512.cpp
+    // The eight corners in the lanes of one register per coordinate: cornerBoundsOneByOne()'s
+    // operations lane by lane, so the same bounds (a quarter of the hull's binning went to
+    // that loop).
+    const __mmask8 has[3] = {0xaa, 0xcc, 0xf0};
+    __m512d c[4];
+    for (int j = 0; j < 4; ++j) {
+        c[j] = _mm512_set1_pd(base[j]);
+        for (int k = 0; k < 3; ++k)
+            c[j] = _mm512_mask_add_pd(c[j], has[k], c[j], _mm512_set1_pd(edge[k][j]));
+    }
+    const __m512d x = c[0], y = c[1], z = c[2], w = c[3];
+    const __m512d sumAbs =
+        _mm512_add_pd(_mm512_add_pd(_mm512_abs_pd(x), _mm512_abs_pd(y)), _mm512_abs_pd(z));
+    const __m512d least =
+        _mm512_add_pd(_mm512_mul_pd(_mm512_set1_pd(1e-9), sumAbs), _mm512_set1_pd(1e-30));
+    if (_mm512_cmp_pd_mask(w, least, _CMP_GT_OQ) != 0xff) return false;
+    const __m512d half = _mm512_set1_pd(0.5), invW = _mm512_div_pd(_mm512_set1_pd(1.0), w);
+    const __m512d sx = _mm512_mul_pd(
+        _mm512_add_pd(_mm512_mul_pd(_mm512_mul_pd(x, invW), half), half), _mm512_set1_pd(width));
+    const __m512d sy = _mm512_mul_pd(
+        _mm512_sub_pd(half, _mm512_mul_pd(_mm512_mul_pd(y, invW), half)), _mm512_set1_pd(height));
+    const __m512d sz = _mm512_add_pd(
+        _mm512_mul_pd(_mm512_mul_pd(_mm512_add_pd(z, _mm512_set1_pd(clipZOffset)), invW), half),
+        half);
+    // x - x is 0 exactly when x is finite.
+    auto finite = [](__m512d v) {
+        return _mm512_cmp_pd_mask(_mm512_sub_pd(v, v), _mm512_setzero_pd(), _CMP_EQ_OQ);
+    };
+    if ((finite(sx) & finite(sy) & finite(sz)) != 0xff) return false;
+    lo[0] = _mm512_reduce_min_pd(sx);
+    hi[0] = _mm512_reduce_max_pd(sx);
+    lo[1] = _mm512_reduce_min_pd(sy);
+    hi[1] = _mm512_reduce_max_pd(sy);
+    nearest = _mm512_reduce_min_pd(sz);
+    return true;
+#pragma GCC diagnostic pop
+#else
+    return cornerBoundsOneByOne(base, edge, clipZOffset, width, height, lo, hi, nearest);
+#endif
+}
+
 }  // namespace toonkit::binning
 
 namespace toonkit {
@@ -243,22 +315,9 @@ bool Rasterizer::CoarseDepth::hidesRun(const ClusterSpheres& spheres,
     const glm::dvec4 base = M * glm::dvec4(boxLo, 1.0);
     const glm::dvec4 edge[3] = {M[0] * (boxHi.x - boxLo.x), M[1] * (boxHi.y - boxLo.y),
                                 M[2] * (boxHi.z - boxLo.z)};
-    double lo[2] = {1e300, 1e300}, hi[2] = {-1e300, -1e300}, nearest = 1e300;
-    for (int i = 0; i < 8; ++i) {
-        glm::dvec4 p = base;
-        for (int k = 0; k < 3; ++k)
-            if (i & (1 << k)) p += edge[k];
-        if (!(p.w > 1e-9 * (std::abs(p.x) + std::abs(p.y) + std::abs(p.z)) + 1e-30)) return false;
-        const double invW = 1.0 / p.w;
-        const double sx = (p.x * invW * 0.5 + 0.5) * width, sy = (0.5 - p.y * invW * 0.5) * height;
-        const double z = (p.z + spheres.clipZOffset) * invW * 0.5 + 0.5;
-        if (!std::isfinite(sx) || !std::isfinite(sy) || !std::isfinite(z)) return false;
-        lo[0] = std::min(lo[0], sx);
-        hi[0] = std::max(hi[0], sx);
-        lo[1] = std::min(lo[1], sy);
-        hi[1] = std::max(hi[1], sy);
-        nearest = std::min(nearest, z);
-    }
+    double lo[2], hi[2], nearest;
+    if (!binning::cornerBounds(base, edge, spheres.clipZOffset, width, height, lo, hi, nearest))
+        return false;
     // Pixel centres (i + 0.5) within the box, a pixel wider on each side, clamped to the image
     // (before the conversion, which the box of a far-off run would overflow).
     auto pixel = [](double v, int size) {

@@ -203,6 +203,16 @@ namespace binning {
 
 using ScreenVertex = Rasterizer::ScreenVertex;
 
+// CoarseDepth::hidesRun()'s bounds on a box's eight corners, the corners base + the edges its
+// number has (bit k: edge k), in clip space: their window-space x and y extents and nearest
+// depth (clip z moved by clipZOffset). False when a corner is not in front of the eye or a
+// bound is not finite. cornerBounds() computes the eight at once where AVX-512 is built in,
+// with cornerBoundsOneByOne()'s results (tested).
+bool cornerBounds(const glm::dvec4& base, const glm::dvec4 edge[3], double clipZOffset, int width,
+                  int height, double lo[2], double hi[2], double& nearest);
+bool cornerBoundsOneByOne(const glm::dvec4& base, const glm::dvec4 edge[3], double clipZOffset,
+                          int width, int height, double lo[2], double hi[2], double& nearest);
+
 // Round half away from zero, as std::lround, without its libm call and errno handling.
 inline int32_t roundToInt(float v) { return static_cast<int32_t>(v + (v >= 0 ? 0.5f : -0.5f)); }
 
