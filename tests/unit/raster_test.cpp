@@ -2,7 +2,9 @@
 
 #include <algorithm>
 #include <array>
+#include <cstring>
 #include <fstream>
+#include <glm/gtc/matrix_inverse.hpp>
 #include <glm/gtc/matrix_transform.hpp>
 #include <random>
 #include <sstream>
@@ -11,6 +13,7 @@
 #include "toonkit/material/io.h"
 #include "toonkit/raster/rasterizer.h"
 #include "toonkit/raster/renderer.h"
+#include "toonkit/scene/frame.h"
 #include "toonkit/scene/gltf_writer.h"
 #include "toonkit/scene/topology.h"
 
@@ -547,6 +550,95 @@ TEST(Renderer, OutputIsIdenticalForOneAndTwoThreads) {
 
 // Closed meshes cast through their faces towards the light only (isClosedSurface): the
 // image is the one an uncull shadow pass gives.
+// Every toon pixel is the HBToon model of the triangle the rasterizer leaves there, with the
+// vertex transforms and the perspective-correct interpolation written out one pixel at a time
+// here: a sphere of pixel-sized triangles (pixels gathered across a batch, sixteen at a time
+// where AVX-512 is) and a ground (long runs), to the bit.
+TEST(Renderer, EveryToonPixelIsTheModelOfItsTriangle) {
+    TempDir dir;
+    GltfDoc d;
+    d.meshes = {makeUvSphere(1, 240, 140), makePlane(3)};
+    d.nodes = {{"S", 0, "A", {1, 0.5f, 0.2f, 1}, {0, 1, 0}}, {"G", 1, "B", {0.3f, 0.6f, 0.3f, 1}}};
+    d.camera = GltfDoc::CameraNode{{2, 2, 4}, {0, 0.8f, 0}, 0.8f, 0.1f, 30.0f};
+    d.light = GltfDoc::LightNode{glm::normalize(glm::vec3(0.4f, 1, 0.3f))};
+    writeGltf(dir / "s.gltf", d, GltfContainer::Embedded);
+    Diagnostics diag;
+    const Scene s = loadGltfScene(dir / "s.gltf", {}, diag);
+    auto mats = bindMaterials(s, {}, diag);
+    for (auto& m : mats) {
+        m.enableSpecular = m.enableRim = true;
+        m.specularIntensity = 3;
+        m.ambientColor = glm::vec4(0.1f, 0.1f, 0.1f, 1);
+    }
+    RenderOptions o;
+    o.width = 320;
+    o.height = 240;
+    o.shadows = false;
+    o.outlines = false;
+    ThreadPool pool(2);
+    const Image img = Renderer(pool).render(s, mats, o);
+
+    // The main pass's visibility: the same draws, drawn whole.
+    const FrameSetup f = computeFrameSetup(s, o.width, o.height, o.shadowMapSize);
+    std::vector<glm::mat4> clipFromObject;
+    std::vector<DrawCall> draws;
+    uint32_t idBase = 0;
+    for (const MeshInstance& m : s.meshes) {
+        clipFromObject.push_back(f.clipFromWorld * m.worldFromObject);
+        draws.push_back({m.objectPositions,
+                         clipFromObject.back(),
+                         {},
+                         m.indices,
+                         Cull::Back,
+                         glm::determinant(glm::mat3(m.worldFromObject)) < 0,
+                         idBase});
+        idBase += static_cast<uint32_t>(m.triangleCount());
+    }
+    DepthTarget visible;
+    visible.reset(o.width, o.height, true);
+    Rasterizer(pool).draw(draws, visible);
+
+    size_t checked[2] = {}, wrong = 0;
+    for (int y = 0; y < o.height; ++y)
+        for (int x = 0; x < o.width; ++x) {
+            const uint32_t id = visible.id[static_cast<size_t>(y) * o.width + x];
+            if (id == 0) continue;
+            const size_t mesh = id - 1 < draws[1].idBase ? 0 : 1;
+            const MeshInstance& m = s.meshes[mesh];
+            const uint32_t* tri = &m.indices[(id - 1 - draws[mesh].idBase) * 3];
+            const glm::mat3 N = glm::inverseTranspose(glm::mat3(m.worldFromObject));
+            glm::vec4 clip[3];
+            glm::vec3 world[3], normal[3];
+            for (int k = 0; k < 3; ++k) {
+                const glm::vec4 p(m.objectPositions[tri[k]], 1);
+                clip[k] = clipFromObject[mesh] * p;
+                world[k] = glm::vec3(m.worldFromObject * p);
+                const glm::vec3 n = N * m.objectNormals[tri[k]];
+                const float len = std::sqrt(n.x * n.x + n.y * n.y + n.z * n.z);
+                normal[k] = {n.x / len, n.y / len, n.z / len};
+            }
+            const glm::vec2 ndc(2.0f * (x + 0.5f) / o.width - 1.0f,
+                                1.0f - 2.0f * (y + 0.5f) / o.height);
+            const glm::vec3 b = perspectiveBarycentrics(clip[0], clip[1], clip[2], ndc);
+            ShadeInput in;
+            for (int a = 0; a < 3; ++a) {
+                in.worldPosition[a] = b[0] * world[0][a] + b[1] * world[1][a] + b[2] * world[2][a];
+                in.worldNormal[a] = b[0] * normal[0][a] + b[1] * normal[1][a] + b[2] * normal[2][a];
+            }
+            in.cameraPosition = f.shadingEye;
+            in.towardsLight = s.light.towardsLight;
+            in.lightColor = s.light.radiance();
+            const glm::vec4 want =
+                glm::clamp(shadeHBToon(mats[m.materialSlot], in), glm::vec4(0.0f), glm::vec4(1.0f));
+            const float* got = img.at(x, y);
+            wrong += std::memcmp(got, &want[0], 4 * sizeof(float)) != 0;
+            ++checked[mesh];
+        }
+    EXPECT_EQ(wrong, 0u);
+    EXPECT_GT(checked[0], 10000u);  // the sphere, ~1 px a triangle
+    EXPECT_GT(checked[1], 20000u);  // the ground
+}
+
 TEST(Renderer, ClosedMeshShadowCullingChangesNothing) {
     Scene s;
     MeshData sphere = makeUvSphere(1, 40, 24);

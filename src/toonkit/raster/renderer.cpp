@@ -178,6 +178,48 @@ struct ToonRowBatch {
             __builtin_prefetch(reinterpret_cast<const char*>(v) + sizeof(*v) - 1);
         }
     }
+#if defined(__AVX512F__)
+#pragma GCC diagnostic push
+#pragma GCC diagnostic ignored "-Wmaybe-uninitialized"  // GCC bug 105593, as in bin_avx512.cpp
+    // Pixels x … x + 15, none in a long run, of the triangles `keys` (indices into `indices`,
+    // three per triangle) of `mf`, as sixteen addPixel() calls would add them (room() >= 16).
+    void addSixteen(int x, const MeshFrame& mf, const uint32_t* indices, __m512i keys) {
+        const int i = shade.count;
+        shade.count += 16;
+        _mm512_storeu_si512(
+            &pixelX[i],
+            _mm512_add_epi32(_mm512_set1_epi32(x), _mm512_setr_epi32(0, 1, 2, 3, 4, 5, 6, 7, 8, 9,
+                                                                     10, 11, 12, 13, 14, 15)));
+        const __m512i at = _mm512_mullo_epi32(keys, _mm512_set1_epi32(3));
+        // Pointers, eight to a register: base + element × size.
+        auto pointers = [](const void* base, __m512i elements, int shift, int extra, void* out) {
+            const __m512i b = _mm512_set1_epi64(reinterpret_cast<int64_t>(base));
+            for (int h = 0; h < 2; ++h) {
+                const __m512i e = _mm512_cvtepu32_epi64(h ? _mm512_extracti64x4_epi64(elements, 1)
+                                                          : _mm512_castsi512_si256(elements));
+                __m512i bytes = _mm512_slli_epi64(e, shift);
+                if (extra) bytes = _mm512_add_epi64(bytes, _mm512_slli_epi64(e, extra));
+                _mm512_storeu_si512(static_cast<char*>(out) + 64 * h, _mm512_add_epi64(b, bytes));
+            }
+        };
+        pointers(indices, at, 2, 0, &triangle[i]);
+        const __m512i uv = _mm512_set1_epi64(reinterpret_cast<int64_t>(mf.textureUv.data()));
+        _mm512_storeu_si512(&textureUv[i], uv);
+        _mm512_storeu_si512(&textureUv[i + 8], uv);
+        static_assert(sizeof(MeshFrame::ShadeVertex) == 36);
+        for (int k = 0; k < 3; ++k) {
+            const __m512i v =
+                _mm512_i32gather_epi32(_mm512_add_epi32(at, _mm512_set1_epi32(k)), indices, 4);
+            pointers(mf.shade.data(), v, 5, 2, &vertex[k][i]);  // × 32 + × 4
+            for (int l = 0; l < 16; ++l) {
+                __builtin_prefetch(vertex[k][i + l]);
+                __builtin_prefetch(reinterpret_cast<const char*>(vertex[k][i + l]) +
+                                   sizeof(MeshFrame::ShadeVertex) - 1);
+            }
+        }
+    }
+#pragma GCC diagnostic pop
+#endif
     // Pixels x0 … x0 + count - 1 of it, a long run or the last piece of one split across
     // batches (count <= room()).
     void addRun(int x0, int count, const MeshFrame& mf, const uint32_t* idx) {
@@ -210,9 +252,45 @@ struct ToonRowBatch {
              [&](const Run& run) { interpolateRun(run, ndcY, width); });
     }
 
-    // The fields of the vertices of pixels [i, end) into `field`, four pixels at a time with
-    // 16-byte loads and a transpose where SSE is there.
+    // The fields of the vertices of pixels [i, end) into `field`, sixteen (AVX-512) or four
+    // (SSE) pixels at a time, with whole-vertex loads and a transpose.
     void gather(int i, int end) {
+#if defined(__AVX512F__)
+#pragma GCC diagnostic push
+#pragma GCC diagnostic ignored "-Wmaybe-uninitialized"  // GCC bug 105593, as in bin_avx512.cpp
+        // Sixteen pixels at a time where AVX-512 is: two vertices to a register (pixels l and
+        // l + 4 of each eight), an 8 × 8 transpose in each 256-bit half, and a 128-bit lane
+        // shuffle a field that puts the pixels in order.
+        for (; i + 16 <= end; i += 16)
+            for (int k = 0; k < 3; ++k) {
+                const float* const* v = reinterpret_cast<const float* const*>(&vertex[k][i]);
+                __m512 r[8];
+                for (int j = 0; j < 4; ++j)
+                    for (int h = 0; h < 2; ++h)
+                        r[4 * h + j] = _mm512_insertf32x8(
+                            _mm512_castps256_ps512(_mm256_loadu_ps(v[8 * h + j])),
+                            _mm256_loadu_ps(v[8 * h + j + 4]), 1);
+                __m512 u[8];
+                for (int h = 0; h < 2; ++h) {
+                    const __m512* q = &r[4 * h];
+                    const __m512 t0 = _mm512_unpacklo_ps(q[0], q[1]),
+                                 t1 = _mm512_unpackhi_ps(q[0], q[1]),
+                                 t2 = _mm512_unpacklo_ps(q[2], q[3]),
+                                 t3 = _mm512_unpackhi_ps(q[2], q[3]);
+                    u[4 * h + 0] = _mm512_shuffle_ps(t0, t2, 0x44);
+                    u[4 * h + 1] = _mm512_shuffle_ps(t0, t2, 0xee);
+                    u[4 * h + 2] = _mm512_shuffle_ps(t1, t3, 0x44);
+                    u[4 * h + 3] = _mm512_shuffle_ps(t1, t3, 0xee);
+                }
+                for (int f = 0; f < 4; ++f) {
+                    _mm512_storeu_ps(&field[f][k][i], _mm512_shuffle_f32x4(u[f], u[4 + f], 0x88));
+                    _mm512_storeu_ps(&field[f + 4][k][i],
+                                     _mm512_shuffle_f32x4(u[f], u[4 + f], 0xdd));
+                }
+                for (int l = 0; l < 16; ++l) field[8][k][i + l] = v[l][8];
+            }
+#pragma GCC diagnostic pop
+#endif
 #if defined(__SSE2__)
         for (; i + 4 <= end; i += 4)
             for (int k = 0; k < 3; ++k) {
@@ -823,6 +901,9 @@ struct MainPassShader {
     }
 
     static constexpr int kAhead = 24;
+    // The most triangles a draw may have for addSixteen(): three indices each, addressed by
+    // the gathers' signed 32-bit lanes.
+    static constexpr uint32_t kSixteenMax = (uint32_t(1) << 31) / 3;
     void row(int y, unsigned thread, const uint32_t* idRow) {
         const float ndcY = 1.0f - 2.0f * (y + 0.5f) / height;
         // The draw of the last id seen, and its mesh.
@@ -858,6 +939,35 @@ struct MainPassShader {
             batch = batch == &batches[0] ? &batches[1] : &batches[0];
         };
         for (int x = 0, end; x < width; x = end) {
+#if defined(__AVX512F__)
+            // Sixteen pixels of the current draw's triangles, none starting a long run: added
+            // together, as the loop below would add them one by one (most of a dense mesh's).
+            if (x + 19 <= width && !current->outline &&
+                current->idEnd - current->idBase < kSixteenMax &&
+                (slot == batchSlot || batch->count() == 0) && batch->room() >= 16) {
+                const __m512i ids = _mm512_loadu_si512(idRow + x);
+                const __m512i keys =
+                    _mm512_sub_epi32(ids, _mm512_set1_epi32(static_cast<int>(current->idBase + 1)));
+                const __mmask16 inDraw = _mm512_cmplt_epu32_mask(
+                    keys, _mm512_set1_epi32(static_cast<int>(current->idEnd - current->idBase)));
+                const __mmask16 runs =
+                    _mm512_cmpeq_epi32_mask(ids, _mm512_loadu_si512(idRow + x + 1)) &
+                    _mm512_cmpeq_epi32_mask(ids, _mm512_loadu_si512(idRow + x + 2)) &
+                    _mm512_cmpeq_epi32_mask(ids, _mm512_loadu_si512(idRow + x + 3));
+                if (inDraw == 0xffff && runs == 0) {
+                    for (int l = 0; l < 16 && x + kAhead + l < width; ++l) {
+                        const uint32_t ahead = idRow[x + kAhead + l] - 1 - current->idBase;
+                        if (ahead < current->idEnd - current->idBase)
+                            __builtin_prefetch(&indices[ahead * 3]);
+                    }
+                    batchSlot = slot;
+                    batch->addSixteen(x, *meshFrame, indices, keys);
+                    shaded += 16;
+                    end = x + 16;
+                    continue;
+                }
+            }
+#endif
             const uint32_t id = idRow[x];
             // The loads of a pixel are a dependent chain (id, indices, vertices): start the
             // indices of the pixel kAhead on, which addPixel() follows with its vertices.
