@@ -224,10 +224,19 @@ void BM_ShadowPass2048(benchmark::State& state) {
     Rasterizer raster(pool);
     FrameSetup f = computeFrameSetup(bs.scene, 1920, 1080, 2048);
     DepthTarget target;
+    double project = 0, bin = 0, rasterMs = 0;
     for (auto _ : state) {
-        drawShadowMap(bs.scene, f, 2048, raster, target);  // as the renderer draws it
+        const RasterStats st = drawShadowMap(bs.scene, f, 2048, raster, target);  // as rendered
         benchmark::DoNotOptimize(target.depth.data());
+        project += st.projectMs;
+        bin += st.binMs;
+        rasterMs += st.rasterMs;
     }
+    // The three phases: runs decided and vertices projected, triangles binned, bands drawn.
+    const double n = static_cast<double>(state.iterations());
+    state.counters["project_ms"] = project / n;
+    state.counters["bin_ms"] = bin / n;
+    state.counters["raster_ms"] = rasterMs / n;
     state.counters["triangles/s"] =
         benchmark::Counter(static_cast<double>(bs.scene.triangleCount()),
                            benchmark::Counter::kIsIterationInvariantRate);
