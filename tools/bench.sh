@@ -186,7 +186,7 @@ for key, label in names:
     one, two = agg.get(f"{key}/threads:1/real_time"), agg.get(f"{key}/threads:2/real_time")
     if not one or not two: continue
     med, mn = two["median"], two["min"]
-    passes = ", ".join(f"{n} {med[c]:.1f}" for c, n in [("vertex_ms", "vertices"), ("shadow_ms", "shadow"), ("main_ms", "main")] if c in med and med[c] > 0)
+    passes = ", ".join(f"{n} {med[c]:.1f}" for c, n in [("vertex_ms", "vertices"), ("shadow_ms", "shadow"), ("main_ms", "main"), ("project_ms", "project"), ("bin_ms", "bin"), ("raster_ms", "raster")] if c in med and med[c] > 0)
     lines.append(f"| {label} | {one['median']['real_time']:.1f} ({one['min']['real_time']:.1f}) ms | "
                  f"{med['real_time']:.1f} ({mn['real_time']:.1f}) ms | {passes or '–'} | "
                  f"{rate(med.get('triangles/s'))} | {rate(med.get('shaded_px/s'))} |")
