@@ -88,7 +88,9 @@ void specularTerms(const PreparedMaterial& pm, int n, const float* __restrict ba
     alignas(8) uint8_t edge[kShadeBatch + 8] = {};
     for (int i = 0; i < n; ++i) {
         const float b = base[i];
-        const bool positive = b > 0, zero = b<zeroBelow, one = b> oneAbove;
+        const bool positive = b > 0;
+        const bool zero = b < zeroBelow;
+        const bool one = b > oneAbove;
         specular[i] = positive ? (zero ? 0.0f : 1.0f) : notPositive;
         edge[i] = positive & !zero & !one;
     }

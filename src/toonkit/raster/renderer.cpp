@@ -165,6 +165,11 @@ struct ToonRowBatch {
     int room() const { return kShadeBatch - shade.count; }
     void clear() { shade.count = runCount = 0; }
 
+    // Both lines a vertex may straddle.
+    static void prefetchVertex(const MeshFrame::ShadeVertex* v) {
+        __builtin_prefetch(v);
+        __builtin_prefetch(reinterpret_cast<const char*>(v) + sizeof(*v) - 1);
+    }
     // Pixel x of the triangle `idx` of `mf`, outside a long run.
     void addPixel(int x, const MeshFrame& mf, const uint32_t* idx) {
         const int i = shade.count++;
@@ -174,8 +179,7 @@ struct ToonRowBatch {
         for (int k = 0; k < 3; ++k) {
             const MeshFrame::ShadeVertex* v = &mf.shade[idx[k]];
             vertex[k][i] = v;
-            __builtin_prefetch(v);
-            __builtin_prefetch(reinterpret_cast<const char*>(v) + sizeof(*v) - 1);
+            prefetchVertex(v);
         }
     }
 #if defined(__AVX512F__)
@@ -211,11 +215,7 @@ struct ToonRowBatch {
             const __m512i v =
                 _mm512_i32gather_epi32(_mm512_add_epi32(at, _mm512_set1_epi32(k)), indices, 4);
             pointers(mf.shade.data(), v, 5, 2, &vertex[k][i]);  // × 32 + × 4
-            for (int l = 0; l < 16; ++l) {
-                __builtin_prefetch(vertex[k][i + l]);
-                __builtin_prefetch(reinterpret_cast<const char*>(vertex[k][i + l]) +
-                                   sizeof(MeshFrame::ShadeVertex) - 1);
-            }
+            for (int l = 0; l < 16; ++l) prefetchVertex(vertex[k][i + l]);
         }
     }
 #pragma GCC diagnostic pop
@@ -938,6 +938,13 @@ struct MainPassShader {
             locatedSlot = batchSlot;
             batch = batch == &batches[0] ? &batches[1] : &batches[0];
         };
+        // The loads of a pixel are a dependent chain (id, indices, vertices): the indices of
+        // the pixel kAhead on are started early, and addPixel() follows with its vertices.
+        auto prefetchIndicesAhead = [&](int x) {
+            if (x + kAhead >= width) return;
+            const uint32_t ahead = idRow[x + kAhead] - 1 - current->idBase;
+            if (ahead < current->idEnd - current->idBase) __builtin_prefetch(&indices[ahead * 3]);
+        };
         for (int x = 0, end; x < width; x = end) {
 #if defined(__AVX512F__)
             // Sixteen pixels of the current draw's triangles, none starting a long run: added
@@ -955,6 +962,8 @@ struct MainPassShader {
                     _mm512_cmpeq_epi32_mask(ids, _mm512_loadu_si512(idRow + x + 2)) &
                     _mm512_cmpeq_epi32_mask(ids, _mm512_loadu_si512(idRow + x + 3));
                 if (inDraw == 0xffff && runs == 0) {
+                    // prefetchIndicesAhead() for the sixteen, written out: calling it here
+                    // measured 5% slower shading (its bound and captures not hoisted).
                     for (int l = 0; l < 16 && x + kAhead + l < width; ++l) {
                         const uint32_t ahead = idRow[x + kAhead + l] - 1 - current->idBase;
                         if (ahead < current->idEnd - current->idBase)
@@ -969,13 +978,7 @@ struct MainPassShader {
             }
 #endif
             const uint32_t id = idRow[x];
-            // The loads of a pixel are a dependent chain (id, indices, vertices): start the
-            // indices of the pixel kAhead on, which addPixel() follows with its vertices.
-            if (x + kAhead < width) {
-                const uint32_t ahead = idRow[x + kAhead] - 1 - current->idBase;
-                if (ahead < current->idEnd - current->idBase)
-                    __builtin_prefetch(&indices[ahead * 3]);
-            }
+            prefetchIndicesAhead(x);
             // Runs shorter than kLongRun go pixel by pixel: on a dense mesh their lengths are
             // a coin toss, and a branch each is not.
             end = x + 1;
