@@ -1,5 +1,8 @@
 // toonkit's rasterizer under Google Benchmark, at 1920×1080. Scenes are built in memory.
 //   build/bench/toonkit_bench --benchmark_repetitions=5 --benchmark_report_aggregates_only=true
+// With --scene FILE.glb [--material [NAME=]FILE]..., as toonkit_gl_reference takes them, it also
+// runs BM_SceneFile: that file, its camera and light and those materials, loaded as
+// `toonkit render` loads them, so that llvmpipe and toonkit can be timed on the same scene.
 // Each benchmark runs with 1 and 2 threads (the /threads:N suffix is toonkit's pool size).
 // A frame is Renderer::render8(), the 8-bit image `toonkit render -o x.png` writes: the float
 // image of render() (33 MB at 1080p, for EXR and TIFF output) costs a third more on one thread.
@@ -8,13 +11,16 @@
 #include <algorithm>
 #include <chrono>
 #include <glm/gtc/matrix_transform.hpp>
+#include <iostream>
 #include <map>
 #include <memory>
+#include <string>
 #include <tuple>
 #include <vector>
 
 #include "toonkit/raster/renderer.h"
 #include "toonkit/scene/gltf_writer.h"
+#include "toonkit/scene/scene.h"
 #include "toonkit/scene/topology.h"
 
 using namespace toonkit;
@@ -266,8 +272,6 @@ TOONKIT_BENCH(BM_ShadowPass2048);
 TOONKIT_BENCH(BM_Overlap_FrontToBack);
 TOONKIT_BENCH(BM_Overlap_BackToFront);
 
-BENCHMARK_MAIN();
-
 // --- issue 16: the headline frame with both materials textured (a 512² texture, repeated 4×
 // on the ground) against BM_Headline: within 1.3× is the target. The renderer decodes the
 // image in its first frame only (decoding_frame_ms is such a frame).
@@ -318,3 +322,60 @@ void BM_HeadlineTextured(benchmark::State& s) { run(s, headlineTextured(), {}); 
 }  // namespace
 
 TOONKIT_BENCH(BM_HeadlineTextured);
+
+namespace {
+
+// --scene and --material taken out of argv, the rest left for Google Benchmark.
+struct FileArgs {
+    std::string scene;
+    std::vector<std::string> materials;
+};
+FileArgs takeFileArgs(int& argc, char** argv) {
+    FileArgs out;
+    int kept = 1;
+    for (int i = 1; i < argc; ++i) {
+        const std::string a = argv[i];
+        if ((a == "--scene" || a == "--material") && i + 1 < argc) {
+            (a == "--scene" ? out.scene : out.materials.emplace_back()) = argv[++i];
+            continue;
+        }
+        if (a == "--scene" || a == "--material")
+            throw Error("toonkit_bench: " + a + " needs a value");
+        argv[kept++] = argv[i];
+    }
+    argc = kept;
+    if (out.scene.empty() && !out.materials.empty())
+        throw Error("toonkit_bench: --material needs --scene");
+    return out;
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+    BenchScene file;
+    try {
+        const FileArgs args = takeFileArgs(argc, argv);
+        if (!args.scene.empty()) {
+            Diagnostics diag;
+            file.scene = loadGltfScene(args.scene, {}, diag);
+            file.materials = bindMaterials(file.scene, parseMaterialBindings(args.materials), diag);
+            diag.print("toonkit_bench");
+            benchmark::RegisterBenchmark("BM_SceneFile",
+                                         [&file](benchmark::State& s) { run(s, file, {}); })
+                ->Arg(1)
+                ->Arg(2)
+                ->ArgName("threads")
+                ->Unit(benchmark::kMillisecond)
+                ->UseRealTime()
+                ->ComputeStatistics("min", minimum);
+        }
+    } catch (const std::exception& e) {
+        std::cerr << e.what() << "\n";
+        return 2;
+    }
+    benchmark::Initialize(&argc, argv);
+    if (benchmark::ReportUnrecognizedArguments(argc, argv)) return 1;
+    benchmark::RunSpecifiedBenchmarks();
+    benchmark::Shutdown();
+    return 0;
+}

@@ -10,9 +10,10 @@
 #     `povray --version`, 20 processes each (rusage of each child).
 #  4. Mesa's llvmpipe drawing the same three passes (build/bench/toonkit_gl_reference, when
 #     built) on both headline scenes, LP_NUM_THREADS = the core count, median of 10 frames;
-#     then five turns, each toonkit's welded, seamed and textured headlines (Google
-#     Benchmark, 3 repetitions) and llvmpipe's seamed one: the median of the turns' ratios
-#     (llvmpipe / seamed, seamed / welded, textured / welded) is the acceptance figure.
+#     then five turns, each toonkit's welded, seamed and textured headlines and the seamed
+#     .glb itself (Google Benchmark, 3 repetitions), then llvmpipe's seamed .glb: the median
+#     of the turns' ratios (llvmpipe / toonkit on the same .glb, seamed / welded, textured /
+#     welded) is the acceptance figure.
 #  5. The seamed headline scene through the exporters: POV-Ray and Blender (EEVEE) render it
 #     at 1920x1080; each whole process is timed, export included.
 #
@@ -37,17 +38,18 @@ mkdir -p "$out"
 reps=5 runs=7
 ((quick)) && reps=2 runs=3
 
+welded=$out/sphere_1m.glb seamed=$out/sphere_1m_seamed.glb
+[[ -f $welded && -f $seamed ]] || "$build/toonkit_gen_assets" --bench "$out"
+mats=(--material "Ball=assets/materials/ball.json" --material "Ground=assets/materials/ground.json")
+
 if [[ ${TOONKIT_BENCH_REUSE:-0} == 1 && -f $out/raster.json ]]; then
   echo "toonkit bench: reusing $out/raster.json" >&2
 else
   echo "toonkit bench: Google Benchmark, $reps repetitions (a few minutes)" >&2
-  "$build/bench/toonkit_bench" ${TOONKIT_BENCH_FILTER:+--benchmark_filter=$TOONKIT_BENCH_FILTER} --benchmark_repetitions=$reps --benchmark_report_aggregates_only=true \
+  "$build/bench/toonkit_bench" --scene "$seamed" "${mats[@]}" ${TOONKIT_BENCH_FILTER:+--benchmark_filter=$TOONKIT_BENCH_FILTER} --benchmark_repetitions=$reps --benchmark_report_aggregates_only=true \
     --benchmark_out="$out/raster.json" --benchmark_out_format=json >/dev/null
 fi
 
-welded=$out/sphere_1m.glb seamed=$out/sphere_1m_seamed.glb
-[[ -f $welded && -f $seamed ]] || "$build/toonkit_gen_assets" --bench "$out"
-mats=(--material "Ball=assets/materials/ball.json" --material "Ground=assets/materials/ground.json")
 size=(--width 1920 --height 1080)
 
 echo "toonkit bench: toonkit render, $runs processes per scene" >&2
@@ -100,15 +102,16 @@ fi
 # The acceptance's frame ratios again in turns, five times: the machine's speed drifts within
 # a run (by half, some hours; the ratio moved between 9x and 16x within an hour), and the full
 # runs above measure the frames minutes apart. A
-# turn is toonkit's welded, seamed and textured headlines (Google Benchmark, one process),
-# then llvmpipe's seamed one.
+# turn is toonkit's welded, seamed and textured headlines and the seamed .glb itself
+# (Google Benchmark, one process), then llvmpipe's seamed .glb.
 : >"$out/paired.jsonl"
 if ((!quick)); then
   echo "toonkit bench: the headlines, $turns turns of toonkit and llvmpipe" >&2
   for turn in $(seq "$turns"); do
-    toonkit=$("$build/bench/toonkit_bench" --benchmark_filter='^BM_Headline(Seamed|Textured)?/threads:2/' \
+    toonkit=$("$build/bench/toonkit_bench" --scene "$seamed" "${mats[@]}" \
+      --benchmark_filter='^BM_(Headline(Seamed|Textured)?|SceneFile)/threads:2/' \
       --benchmark_repetitions=3 --benchmark_report_aggregates_only=true --benchmark_format=json 2>/dev/null |
-      python3 -c 'import json,sys; m={b["run_name"].split("/")[0]: b["real_time"] for b in json.load(sys.stdin)["benchmarks"] if b.get("aggregate_name") == "median"}; print(json.dumps({"toonkit_ms": m["BM_HeadlineSeamed"], "welded_ms": m["BM_Headline"], "textured_ms": m["BM_HeadlineTextured"]}))')
+      python3 -c 'import json,sys; m={b["run_name"].split("/")[0]: b["real_time"] for b in json.load(sys.stdin)["benchmarks"] if b.get("aggregate_name") == "median"}; print(json.dumps({"file_ms": m["BM_SceneFile"], "toonkit_ms": m["BM_HeadlineSeamed"], "welded_ms": m["BM_Headline"], "textured_ms": m["BM_HeadlineTextured"]}))')
     llvmpipe_ms=null
     if [[ -x $build/bench/toonkit_gl_reference ]]; then
       llvmpipe_ms=$(LIBGL_ALWAYS_SOFTWARE=1 GALLIUM_DRIVER=llvmpipe LP_NUM_THREADS=$(nproc) \
@@ -164,6 +167,7 @@ for b in raster["benchmarks"]:
 
 names = [("BM_Headline", "headline: 1M-triangle sphere + ground, shadow + outline + toon"),
          ("BM_HeadlineSeamed", "the same sphere seamed as exporters write it"),
+         ("BM_SceneFile", "the seamed sphere's .glb, its camera and light, ball.json and ground.json (what llvmpipe draws)"),
          ("BM_HeadlineTextured", "the headline with both materials textured (512² PNG)"),
          ("BM_HeadlineSmoothOutline", "the seamed headline, its outline on smooth normals"),
          ("BM_NoShadowNoOutline", "the same without shadows and outline"),
@@ -251,10 +255,17 @@ def paired_ratio(num, den):
     values = sorted(p[num] / p[den] for p in turns)
     shown = ", ".join(f"{p[num]:.1f} / {p[den]:.1f} ms" for p in turns)
     return values[len(values) // 2], values[0], values[-1], shown, len(turns)
+# The acceptance: both renderers on the same file, with its camera and light and the same
+# materials (BM_SceneFile); the in-memory headline (BM_HeadlineSeamed, the README's history)
+# for comparison.
+file_turns = paired_ratio("llvmpipe_ms", "file_ms")
+if file_turns:
+    r, lo, hi, shown, n = file_turns
+    ratios.append((f"headline frame, seamed .glb: llvmpipe / toonkit on the same file, the median of {n} paired turns", f"{shown} (Google Benchmark's BM_SceneFile, llvmpipe's median of 10 frames)", f"{r:.1f}× ({lo:.1f}–{hi:.1f}×)", "≥ 12× (goal 24×)", r >= 12))
 gl_turns = paired_ratio("llvmpipe_ms", "toonkit_ms")
 if gl_turns:
     r, lo, hi, shown, n = gl_turns
-    ratios.append((f"headline frame, seamed: llvmpipe / toonkit, the median of {n} paired turns", f"{shown} (Google Benchmark, llvmpipe's median of 10 frames)", f"{r:.1f}× ({lo:.1f}–{hi:.1f}×)", "≥ 12× (goal 24×)", r >= 12))
+    ratios.append((f"headline frame, seamed: llvmpipe / toonkit's in-memory headline, the median of {n} paired turns", f"{shown} (Google Benchmark's BM_HeadlineSeamed, llvmpipe's median of 10 frames)", f"{r:.1f}× ({lo:.1f}–{hi:.1f}×)", "(for comparison)" if file_turns else "≥ 12× (goal 24×)", None if file_turns else r >= 12))
 if seamed_ms and "seamed" in gl:
     r = gl["seamed"]["median_ms"] / seamed_ms
     ratios.append(("headline frame, seamed: llvmpipe / toonkit" + (", the full runs above" if paired else ""), f"{gl['seamed']['median_ms']:.1f} / {seamed_ms:.1f} ms ({seamed_src})", f"{r:.1f}×", "(for comparison)" if paired else "≥ 12× (goal 24×)", None if paired else r >= 12))
