@@ -248,6 +248,38 @@ void BM_ShadowPass2048(benchmark::State& state) {
                            benchmark::Counter::kIsIterationInvariantRate);
 }
 
+// The load-time topology of the seamed headline sphere (deriveTopology(), as the glTF
+// loader runs it), part by part: closed-surface test, welded shadow indices, clusters and
+// each run's vertex stretches.
+void BM_DeriveTopology(benchmark::State& state) {
+    const BenchScene& bs = headline(1.0f, 3.8f, true);
+    ThreadPool pool(static_cast<unsigned>(state.range(0)));
+    MeshInstance m = bs.scene.meshes[0];
+    using Clock = std::chrono::steady_clock;
+    double parts[4] = {};
+    for (auto _ : state) {
+        const auto t0 = Clock::now();
+        m.closed = isClosedSurface(m.objectPositions, m.indices, &pool);
+        const auto t1 = Clock::now();
+        m.shadowIndices = shadowIndices(m.objectPositions, m.indices, &pool);
+        const auto t2 = Clock::now();
+        m.clusters = buildTriangleClusters(m.objectPositions, m.indices, &pool);
+        const auto t3 = Clock::now();
+        m.runVertices = runVertexStretches(m.indices, &pool);
+        m.shadowRunVertices = runVertexStretches(m.shadowIndices, &pool);
+        const auto t4 = Clock::now();
+        const Clock::time_point at[5] = {t0, t1, t2, t3, t4};
+        for (int k = 0; k < 4; ++k)
+            parts[k] += std::chrono::duration<double, std::milli>(at[k + 1] - at[k]).count();
+        benchmark::DoNotOptimize(m.clusters.data());
+    }
+    const double n = static_cast<double>(state.iterations());
+    state.counters["closed_ms"] = parts[0] / n;
+    state.counters["shadow_indices_ms"] = parts[1] / n;
+    state.counters["clusters_ms"] = parts[2] / n;
+    state.counters["run_vertices_ms"] = parts[3] / n;
+}
+
 }  // namespace
 
 double minimum(const std::vector<double>& v) {
@@ -269,6 +301,7 @@ TOONKIT_BENCH(BM_NoShadowNoOutline);
 TOONKIT_BENCH(BM_Tiny20px);
 TOONKIT_BENCH(BM_FullScreenFill);
 TOONKIT_BENCH(BM_ShadowPass2048);
+TOONKIT_BENCH(BM_DeriveTopology);
 TOONKIT_BENCH(BM_Overlap_FrontToBack);
 TOONKIT_BENCH(BM_Overlap_BackToFront);
 

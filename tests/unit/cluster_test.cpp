@@ -3,8 +3,10 @@
 #include <gtest/gtest.h>
 
 #include <algorithm>
+#include <cmath>
 #include <cstring>
 #include <glm/gtc/matrix_transform.hpp>
+#include <limits>
 #include <random>
 
 #include "toonkit/raster/binning.h"
@@ -129,6 +131,99 @@ TEST(Topology, RunVertexStretchesHoldEveryIndex) {
     }
 }
 
+// TriangleCluster's fields as its definition states them, a length at a time (the loader's
+// first version): buildTriangleClusters() must give these bits.
+std::vector<TriangleCluster> clustersByDefinition(const MeshData& m) {
+    const size_t triangles = m.indices.size() / 3;
+    std::vector<TriangleCluster> out((triangles + kClusterTriangles - 1) / kClusterTriangles);
+    auto at = [&](size_t t, int i) { return glm::dvec3(m.positions[m.indices[t * 3 + i]]); };
+    for (size_t k = 0; k < out.size(); ++k) {
+        const size_t first = k * kClusterTriangles,
+                     last = std::min(triangles, first + kClusterTriangles);
+        bool finite = true;
+        for (size_t i = first * 3; i < last * 3; ++i)
+            finite = finite && m.indices[i] < m.positions.size() &&
+                     std::isfinite(m.positions[m.indices[i]].x) &&
+                     std::isfinite(m.positions[m.indices[i]].y) &&
+                     std::isfinite(m.positions[m.indices[i]].z);
+        if (!finite) continue;
+        glm::dvec3 lo(std::numeric_limits<double>::max()), hi(-std::numeric_limits<double>::max());
+        glm::dvec3 normalSum(0);
+        double minArea = std::numeric_limits<double>::max(), maxEdge = 0, radius = 0;
+        for (size_t t = first; t < last; ++t) {
+            for (int i = 0; i < 3; ++i) {
+                lo = glm::min(lo, at(t, i));
+                hi = glm::max(hi, at(t, i));
+                maxEdge = std::max(maxEdge, glm::length(at(t, (i + 1) % 3) - at(t, i)));
+            }
+            const glm::dvec3 n = glm::cross(at(t, 1) - at(t, 0), at(t, 2) - at(t, 0));
+            minArea = std::min(minArea, glm::length(n));
+            if (glm::length(n) > 0) normalSum += n / glm::length(n);
+        }
+        const glm::dvec3 center = (lo + hi) * 0.5;
+        for (size_t t = first; t < last; ++t)
+            for (int i = 0; i < 3; ++i) radius = std::max(radius, glm::length(at(t, i) - center));
+        TriangleCluster& c = out[k];
+        c.center = glm::vec3(center);
+        c.boxMin = glm::vec3(lo - glm::abs(lo) * 1e-6 - 1e-30);
+        c.boxMax = glm::vec3(hi + glm::abs(hi) * 1e-6 + 1e-30);
+        c.radius = static_cast<float>(
+            (radius + glm::length(glm::dvec3(c.center) - center)) * (1 + 1e-5) + 1e-30);
+        c.maxEdge = static_cast<float>(maxEdge * (1 + 1e-5));
+        c.minDoubleArea = static_cast<float>(minArea * (1 - 1e-5));
+        if (!(minArea > 0) || !(glm::length(normalSum) > 0)) continue;
+        const glm::dvec3 axis = normalSum / glm::length(normalSum);
+        double cosSpread = 1;
+        for (size_t t = first; t < last; ++t) {
+            const glm::dvec3 n = glm::cross(at(t, 1) - at(t, 0), at(t, 2) - at(t, 0));
+            cosSpread = std::min(cosSpread, glm::dot(n, axis) / glm::length(n));
+        }
+        cosSpread -= 1e-6;
+        if (cosSpread <= 0) continue;
+        c.axis = glm::vec3(axis);
+        c.cosSpread = static_cast<float>(cosSpread * (1 - 1e-5));
+        c.sinSpread = static_cast<float>(
+            std::min(1.0, std::sqrt(1 - cosSpread * cosSpread) * (1 + 1e-5) + 1e-6));
+    }
+    return out;
+}
+
+TEST(Topology, ClustersAreTheirDefinitionBitForBit) {
+    std::vector<MeshData> meshes = {makeUvSphereSeamed(1.0f, 160, 90), makeGrid(40, 3.0f)};
+    // A triangle soup: random corners, some triangles degenerate (a repeated corner).
+    std::mt19937 rng(11);
+    std::uniform_real_distribution<float> u(-2, 2);
+    MeshData soup;
+    for (int i = 0; i < 900; ++i) soup.positions.push_back({u(rng), u(rng), u(rng)});
+    std::uniform_int_distribution<uint32_t> pick(0, 899);
+    for (int t = 0; t < 3000; ++t) {
+        const uint32_t a = pick(rng), b = pick(rng);
+        soup.indices.insert(soup.indices.end(), {a, b, t % 7 == 0 ? a : pick(rng)});
+    }
+    meshes.push_back(soup);
+    // Runs with a vertex that is not finite, and with an index out of range.
+    MeshData broken = soup;
+    broken.positions[broken.indices[5]].y = std::numeric_limits<float>::quiet_NaN();
+    broken.indices[3 * 200 + 1] = static_cast<uint32_t>(broken.positions.size());
+    meshes.push_back(broken);
+    ThreadPool pool(2);
+    for (size_t i = 0; i < meshes.size(); ++i) {
+        const auto expected = clustersByDefinition(meshes[i]);
+        const auto built = buildTriangleClusters(meshes[i].positions, meshes[i].indices, &pool);
+        ASSERT_EQ(built.size(), expected.size()) << "mesh " << i;
+        size_t cones = 0;
+        for (size_t k = 0; k < built.size(); ++k) {
+            EXPECT_EQ(std::memcmp(&built[k], &expected[k], sizeof(TriangleCluster)), 0)
+                << "mesh " << i << " cluster " << k;
+            cones += built[k].cosSpread > 0;
+        }
+        // The sphere and the grid have cones; the soup has none, and mesh 3 has runs with
+        // none of the bounds.
+        if (i < 2) EXPECT_EQ(cones, built.size()) << "mesh " << i;
+    }
+    EXPECT_EQ(buildTriangleClusters(meshes[3].positions, meshes[3].indices)[0].radius, 0.0f);
+}
+
 TEST(Topology, LoadTimeTopologyOnThreadsIsTheSame) {
     // Large enough for several blocks of each: 400 × 200 × 2 = 160,000 triangles.
     MeshData sphere = makeUvSphere(1.0f, 400, 200);
@@ -147,6 +242,21 @@ TEST(Topology, LoadTimeTopologyOnThreadsIsTheSame) {
     broken.indices.back() = static_cast<uint32_t>(broken.positions.size());
     EXPECT_FALSE(isClosedSurface(broken.positions, broken.indices, &pool));
     EXPECT_FALSE(isClosedSurface(broken.positions, broken.indices));
+    // The seam search and the welded indices, in blocks on threads as alone: the same edges in
+    // the same order, the same indices, and the same refusals (an index out of range, more
+    // open edges than the limit).
+    const MeshData seamed = makeUvSphereSeamed(1.0f, 400, 200);
+    const auto edges = seamEdges(seamed.positions, seamed.indices, 1u << 20);
+    ASSERT_FALSE(edges.empty());
+    EXPECT_EQ(seamEdges(seamed.positions, seamed.indices, 1u << 20, &pool), edges);
+    EXPECT_TRUE(seamEdges(seamed.positions, seamed.indices, edges.size() / 2 - 1, &pool).empty());
+    EXPECT_EQ(seamEdges(seamed.positions, seamed.indices, edges.size() / 2, &pool), edges);
+    const auto welded = shadowIndices(seamed.positions, seamed.indices);
+    ASSERT_EQ(welded.size(), seamed.indices.size());
+    EXPECT_EQ(shadowIndices(seamed.positions, seamed.indices, &pool), welded);
+    MeshData seamedBroken = seamed;
+    seamedBroken.indices.back() = static_cast<uint32_t>(seamedBroken.positions.size());
+    EXPECT_TRUE(seamEdges(seamedBroken.positions, seamedBroken.indices, 1u << 20, &pool).empty());
 }
 
 TEST(Raster, ClusterCullingNeverChangesAPixel) {

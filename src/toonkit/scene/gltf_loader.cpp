@@ -314,7 +314,8 @@ class Loader {
             const auto& a = inst.objectPositions[inst.indices[t]];
             const auto& b = inst.objectPositions[inst.indices[t + 1]];
             const auto& c = inst.objectPositions[inst.indices[t + 2]];
-            degenerate += glm::length(glm::cross(b - a, c - a)) == 0;
+            const glm::vec3 n = glm::cross(b - a, c - a);
+            degenerate += glm::dot(n, n) == 0;  // length() == 0, without the root
         }
         if (degenerate)
             diag_.note(path_ + ": " + label + " has " + std::to_string(degenerate) +

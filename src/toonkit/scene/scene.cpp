@@ -21,7 +21,7 @@ Bounds Scene::worldBounds() const {
 void deriveTopology(MeshInstance& m, ThreadPool* pool) {
     m.closed = isClosedSurface(m.objectPositions, m.indices, pool);
     m.shadowIndices =
-        m.closed ? std::vector<uint32_t>{} : shadowIndices(m.objectPositions, m.indices);
+        m.closed ? std::vector<uint32_t>{} : shadowIndices(m.objectPositions, m.indices, pool);
     m.clusters = buildTriangleClusters(m.objectPositions, m.indices, pool);
     m.runVertices = runVertexStretches(m.indices, pool);
     m.shadowRunVertices = m.shadowIndices.empty() ? std::vector<RunVertices>{}

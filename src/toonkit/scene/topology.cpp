@@ -72,31 +72,59 @@ bool isClosedSurface(std::span<const glm::vec3> positions, std::span<const uint3
 }
 
 std::vector<uint32_t> seamEdges(std::span<const glm::vec3> positions,
-                                std::span<const uint32_t> indices, size_t limit) {
-    const size_t triangles = indices.size() / 3;
+                                std::span<const uint32_t> indices, size_t limit, ThreadPool* pool) {
+    constexpr size_t kBlock = 1 << 16;
+    const size_t triangles = indices.size() / 3, n = positions.size();
     if (triangles < 4) return {};
-    for (uint32_t v : indices)
-        if (v >= positions.size()) return {};
-    std::vector<uint64_t> vertexHash(positions.size());
-    for (size_t v = 0; v < positions.size(); ++v) vertexHash[v] = positionHash(positions[v]);
+    // The largest index, a block at a time (a maximum vectorizes; an early exit does not).
+    std::vector<uint32_t> blockMax((indices.size() + kBlock - 1) / kBlock, 0);
+    forBlocks(indices.size(), kBlock, pool, [&](size_t first, size_t count) {
+        uint32_t m = 0;
+        for (size_t i = first; i < first + count; ++i) m = std::max(m, indices[i]);
+        blockMax[first / kBlock] = m;
+    });
+    for (uint32_t m : blockMax)
+        if (m >= n) return {};
+    std::vector<uint64_t> vertexHash(n), mixed(n);
+    forBlocks(n, kBlock, pool, [&](size_t first, size_t count) {
+        for (size_t v = first; v < first + count; ++v) {
+            vertexHash[v] = positionHash(positions[v]);
+            mixed[v] = mix(vertexHash[v]);
+        }
+    });
     // Per vertex, the hash sum of where its edges go less that of where its incoming edges
     // come from: a position is closed when the sum over its vertices is 0 (every edge out of
-    // it has a twin into it from the same position).
-    std::vector<uint64_t> mixed(positions.size());
-    for (size_t v = 0; v < positions.size(); ++v) mixed[v] = mix(vertexHash[v]);
-    std::vector<uint64_t> balance(positions.size(), 0);
-    for (size_t t = 0; t < triangles; ++t) {
-        // Edges a→b, b→c, c→a, each adding its end's mix at its start and taking its start's
-        // at its end.
-        const uint32_t a = indices[t * 3], b = indices[t * 3 + 1], c = indices[t * 3 + 2];
-        balance[a] += mixed[b] - mixed[c];
-        balance[b] += mixed[c] - mixed[a];
-        balance[c] += mixed[a] - mixed[b];
-    }
+    // it has a twin into it from the same position). Summed in parts of the triangles, each
+    // into its own array (a few threads' worth, for memory), then added up: integer sums, the
+    // same in any order.
+    const size_t parts = pool ? std::min<size_t>(pool->threadCount(), 4) : 1;
+    std::vector<std::vector<uint64_t>> partial(parts);
+    auto scatter = [&](size_t part, unsigned) {
+        std::vector<uint64_t>& balance = partial[part];
+        balance.assign(n, 0);
+        for (size_t t = triangles * part / parts; t < triangles * (part + 1) / parts; ++t) {
+            // Edges a→b, b→c, c→a, each adding its end's mix at its start and taking its
+            // start's at its end.
+            const uint32_t a = indices[t * 3], b = indices[t * 3 + 1], c = indices[t * 3 + 2];
+            balance[a] += mixed[b] - mixed[c];
+            balance[b] += mixed[c] - mixed[a];
+            balance[c] += mixed[a] - mixed[b];
+        }
+    };
+    if (parts > 1)
+        pool->parallelFor(parts, scatter);
+    else
+        scatter(0, 0);
+    std::vector<uint64_t>& balance = partial[0];
+    if (parts > 1)
+        forBlocks(n, kBlock, pool, [&](size_t first, size_t count) {
+            for (size_t p = 1; p < parts; ++p)
+                for (size_t v = first; v < first + count; ++v) balance[v] += partial[p][v];
+        });
     // Only vertices with a non-zero balance can make their position open: sum those by
     // position.
     std::vector<std::pair<uint64_t, uint32_t>> unbalanced;
-    for (uint32_t v = 0; v < positions.size(); ++v)
+    for (uint32_t v = 0; v < n; ++v)
         if (balance[v] != 0) unbalanced.push_back({vertexHash[v], v});
     if (unbalanced.empty()) return {};
     std::sort(unbalanced.begin(), unbalanced.end());
@@ -115,22 +143,32 @@ std::vector<uint32_t> seamEdges(std::span<const glm::vec3> positions,
     // A bit per slot of the hash's top 20 bits rejects almost every vertex before the search.
     std::vector<uint64_t> maybeOpen(1u << 14, 0);
     for (uint64_t h : openPositions) maybeOpen[h >> 50] |= uint64_t(1) << ((h >> 44) & 63);
-    auto isOpen = [&](uint32_t v) {
-        const uint64_t h = vertexHash[v];
-        return ((maybeOpen[h >> 50] >> ((h >> 44) & 63)) & 1) &&
-               std::binary_search(openPositions.begin(), openPositions.end(), h);
-    };
-    std::vector<uint8_t> open(positions.size());
-    for (uint32_t v = 0; v < positions.size(); ++v) open[v] = isOpen(v);
-    std::vector<uint32_t> edges;
-    for (size_t t = 0; t < triangles; ++t)
-        for (int e = 0; e < 3; ++e) {
-            const uint32_t a = indices[t * 3 + e], b = indices[t * 3 + (e + 1) % 3];
-            if (!(open[a] & open[b])) continue;
-            if (edges.size() / 2 >= limit) return {};
-            edges.push_back(a);
-            edges.push_back(b);
+    std::vector<uint8_t> open(n);
+    forBlocks(n, kBlock, pool, [&](size_t first, size_t count) {
+        for (size_t v = first; v < first + count; ++v) {
+            const uint64_t h = vertexHash[v];
+            open[v] = ((maybeOpen[h >> 50] >> ((h >> 44) & 63)) & 1) &&
+                      std::binary_search(openPositions.begin(), openPositions.end(), h);
         }
+    });
+    // The edges between open positions, block by block, then in triangle order.
+    std::vector<std::vector<uint32_t>> found((triangles + kBlock - 1) / kBlock);
+    forBlocks(triangles, kBlock, pool, [&](size_t first, size_t count) {
+        std::vector<uint32_t>& edges = found[first / kBlock];
+        for (size_t t = first; t < first + count && edges.size() / 2 <= limit; ++t) {
+            const uint32_t v[3] = {indices[t * 3], indices[t * 3 + 1], indices[t * 3 + 2]};
+            const uint8_t o[3] = {open[v[0]], open[v[1]], open[v[2]]};
+            if (!((o[0] & o[1]) | (o[1] & o[2]) | (o[2] & o[0]))) continue;
+            for (int e = 0; e < 3; ++e)
+                if (o[e] & o[(e + 1) % 3]) edges.insert(edges.end(), {v[e], v[(e + 1) % 3]});
+        }
+    });
+    size_t total = 0;
+    for (const auto& edges : found) total += edges.size() / 2;
+    if (total > limit) return {};
+    std::vector<uint32_t> edges;
+    edges.reserve(2 * total);
+    for (const auto& block : found) edges.insert(edges.end(), block.begin(), block.end());
     return edges;
 }
 
@@ -145,13 +183,25 @@ uint32_t rootOf(std::vector<uint32_t>& parent, uint32_t v) {
 }  // namespace
 
 std::vector<uint32_t> shadowIndices(std::span<const glm::vec3> positions,
-                                    std::span<const uint32_t> indices) {
-    const std::vector<uint32_t> edges = seamEdges(positions, indices, indices.size() / 12);
+                                    std::span<const uint32_t> indices, ThreadPool* pool) {
+    constexpr size_t kBlock = 1 << 16;
+    const std::vector<uint32_t> edges = seamEdges(positions, indices, indices.size() / 12, pool);
     if (edges.empty()) return {};
+    struct Box {
+        glm::vec3 lo{std::numeric_limits<float>::max()}, hi{-std::numeric_limits<float>::max()};
+    };
+    std::vector<Box> boxes((positions.size() + kBlock - 1) / kBlock);
+    forBlocks(positions.size(), kBlock, pool, [&](size_t first, size_t count) {
+        Box& b = boxes[first / kBlock];
+        for (size_t v = first; v < first + count; ++v) {
+            b.lo = glm::min(b.lo, positions[v]);
+            b.hi = glm::max(b.hi, positions[v]);
+        }
+    });
     glm::vec3 lo(std::numeric_limits<float>::max()), hi(-std::numeric_limits<float>::max());
-    for (const auto& p : positions) {
-        lo = glm::min(lo, p);
-        hi = glm::max(hi, p);
+    for (const Box& b : boxes) {
+        lo = glm::min(lo, b.lo);
+        hi = glm::max(hi, b.hi);
     }
     const float extent = std::max({hi.x - lo.x, hi.y - lo.y, hi.z - lo.z});
     if (!(extent > 0) || !std::isfinite(extent)) return {};
@@ -189,24 +239,30 @@ std::vector<uint32_t> shadowIndices(std::span<const glm::vec3> positions,
     std::sort(forward.begin(), forward.end());
     std::sort(backward.begin(), backward.end());
     if (forward != backward) return {};
-    std::vector<uint32_t> out(indices.begin(), indices.end());
-    for (uint32_t& v : out) v = welded(v);
+    std::vector<uint32_t> out(indices.size());
+    forBlocks(indices.size(), kBlock, pool, [&](size_t first, size_t count) {
+        for (size_t i = first; i < first + count; ++i) out[i] = welded(indices[i]);
+    });
     return out;
 }
 
 namespace {
 
-// Clusters [firstCluster, firstCluster + count) of buildTriangleClusters().
+// Clusters [firstCluster, firstCluster + count) of buildTriangleClusters(). The edges and the
+// radius are compared squared and rooted once (sqrt rounds monotonically, so the root of the
+// largest square is the largest root: the same bits), and each face's area is kept for the
+// cone's spread: a quarter less load time than a root per length (BM_DeriveTopology).
 void buildClusters(std::span<const glm::vec3> positions, std::span<const uint32_t> indices,
                    size_t firstCluster, size_t count, TriangleCluster* clusters) {
     const size_t triangles = indices.size() / 3;
     constexpr double kUp = 1 + 1e-5, kDown = 1 - 1e-5;
+    double area[kClusterTriangles];
     for (size_t k = firstCluster; k < firstCluster + count; ++k) {
         const size_t first = k * kClusterTriangles,
                      last = std::min(triangles, first + kClusterTriangles);
         glm::dvec3 lo(std::numeric_limits<double>::max()), hi(-std::numeric_limits<double>::max());
         glm::dvec3 normalSum(0);
-        double minArea = std::numeric_limits<double>::max(), maxEdge = 0;
+        double minArea = std::numeric_limits<double>::max(), maxEdge2 = 0;
         bool finite = true;
         for (size_t t = first; t < last; ++t) {
             glm::dvec3 p[3];
@@ -224,20 +280,24 @@ void buildClusters(std::span<const glm::vec3> positions, std::span<const uint32_
             }
             if (!finite) break;
             const glm::dvec3 n = glm::cross(p[1] - p[0], p[2] - p[0]);
-            const double area = glm::length(n);
-            minArea = std::min(minArea, area);
-            maxEdge = std::max({maxEdge, glm::length(p[1] - p[0]), glm::length(p[2] - p[1]),
-                                glm::length(p[0] - p[2])});
-            if (area > 0) normalSum += n / area;
+            const double a = glm::length(n);
+            area[t - first] = a;
+            minArea = std::min(minArea, a);
+            maxEdge2 =
+                std::max({maxEdge2, glm::dot(p[1] - p[0], p[1] - p[0]),
+                          glm::dot(p[2] - p[1], p[2] - p[1]), glm::dot(p[0] - p[2], p[0] - p[2])});
+            if (a > 0) normalSum += n / a;
         }
         TriangleCluster& c = clusters[k];
         if (!finite) continue;  // the default: no cone, never culled
         const glm::dvec3 center = (lo + hi) * 0.5;
-        double radius = 0;
+        double radius2 = 0;
         for (size_t t = first; t < last; ++t)
-            for (int i = 0; i < 3; ++i)
-                radius = std::max(radius,
-                                  glm::length(glm::dvec3(positions[indices[t * 3 + i]]) - center));
+            for (int i = 0; i < 3; ++i) {
+                const glm::dvec3 d = glm::dvec3(positions[indices[t * 3 + i]]) - center;
+                radius2 = std::max(radius2, glm::dot(d, d));
+            }
+        const double radius = std::sqrt(radius2);
         c.center = glm::vec3(center);
         // Rounded outwards to float.
         c.boxMin = glm::vec3(lo - glm::abs(lo) * 1e-6 - 1e-30);
@@ -245,7 +305,7 @@ void buildClusters(std::span<const glm::vec3> positions, std::span<const uint32_
         // The float centre moved from the exact one: the radius covers that too.
         c.radius =
             static_cast<float>((radius + glm::length(glm::dvec3(c.center) - center)) * kUp + 1e-30);
-        c.maxEdge = static_cast<float>(maxEdge * kUp);
+        c.maxEdge = static_cast<float>(std::sqrt(maxEdge2) * kUp);
         c.minDoubleArea = static_cast<float>(minArea * kDown);
         const double sumLength = glm::length(normalSum);
         if (!(minArea > 0) || !(sumLength > 0)) continue;
@@ -255,7 +315,7 @@ void buildClusters(std::span<const glm::vec3> positions, std::span<const uint32_
             const glm::dvec3 p0(positions[indices[t * 3]]), p1(positions[indices[t * 3 + 1]]),
                 p2(positions[indices[t * 3 + 2]]);
             const glm::dvec3 n = glm::cross(p1 - p0, p2 - p0);
-            cosSpread = std::min(cosSpread, glm::dot(n, axis) / glm::length(n));
+            cosSpread = std::min(cosSpread, glm::dot(n, axis) / area[t - first]);
         }
         cosSpread -= 1e-6;  // the float axis is not the double one
         if (cosSpread <= 0) continue;

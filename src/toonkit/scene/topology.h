@@ -10,8 +10,8 @@ namespace toonkit {
 
 class ThreadPool;
 
-// With a `pool`, isClosedSurface() and buildTriangleClusters() spread their work over its
-// threads, with the same results (sums of integers and independent runs, in any order).
+// With a `pool`, these functions spread their work over its threads, with the same results
+// (sums of integers, minima and maxima, and independent runs, in any order).
 
 // True when every edge has a twin running the other way between the same two positions
 // (vertices that share a position count as one, as across a UV seam): a closed,
@@ -29,7 +29,8 @@ bool isClosedSurface(std::span<const glm::vec3> positions, std::span<const uint3
 // twin among the other edges, so the surface is closed wherever these edges close up. O(n);
 // the few vertices with open edges are sorted.
 std::vector<uint32_t> seamEdges(std::span<const glm::vec3> positions,
-                                std::span<const uint32_t> indices, size_t limit);
+                                std::span<const uint32_t> indices, size_t limit,
+                                ThreadPool* pool = nullptr);
 
 // For a surface isClosedSurface() finds open only because the two sides of its seams are not
 // the same bits (a UV sphere whose last column is computed from u = 1, not copied from
@@ -40,7 +41,7 @@ std::vector<uint32_t> seamEdges(std::span<const glm::vec3> positions,
 // light leaks through a crack. Vertices move by at most the tolerance, far below a shadow
 // texel; shading never sees them.
 std::vector<uint32_t> shadowIndices(std::span<const glm::vec3> positions,
-                                    std::span<const uint32_t> indices);
+                                    std::span<const uint32_t> indices, ThreadPool* pool = nullptr);
 
 // Bounds of a run of kClusterTriangles consecutive triangles (cluster k holds triangles
 // [k · kClusterTriangles, (k + 1) · kClusterTriangles)), from which the rasterizer proves
