@@ -1,14 +1,17 @@
 #include <gtest/gtest.h>
 
+#include <cstring>
 #include <filesystem>
 #include <fstream>
 #include <glm/gtc/matrix_transform.hpp>
+#include <limits>
 #include <nlohmann/json.hpp>
 
 #include "test_paths.h"
 #include "toonkit/scene/gltf_writer.h"
 #include "toonkit/scene/scene.h"
 #include "toonkit/util/fileutil.h"
+#include "toonkit/util/threadpool.h"
 
 using namespace toonkit;
 
@@ -173,6 +176,59 @@ TEST(Gltf, ZeroLengthNormalsAreRepairedWithAWarning) {
     Scene s = load(dir / "s.gltf", diag);
     EXPECT_NEAR(glm::distance(s.meshes[0].objectNormals[2], glm::vec3(0, 1, 0)), 0, 1e-6f);
     EXPECT_TRUE(diag.contains("zero-length"));
+}
+
+// The loader's per-vertex work in blocks on a pool gives what one thread gives: a mesh of two
+// blocks' worth of vertices with normals of length 3 (normalized) and, in the second block,
+// one zero-length normal (repaired, with the warning).
+TEST(Gltf, LoadingOnAPoolGivesTheSameMesh) {
+    TempDir dir;
+    GltfDoc d = oneBox();
+    d.meshes = {makeUvSphere(1.0f, 300, 250)};
+    ASSERT_GT(d.meshes[0].positions.size(), 70001u);
+    for (auto& n : d.meshes[0].normals) n *= 3.0f;
+    d.meshes[0].normals[70000] = glm::vec3(0);
+    writeGltf(dir / "s.glb", d, GltfContainer::Glb);
+    ThreadPool pool(2);
+    Diagnostics alone, onPool;
+    const Scene a = load(dir / "s.glb", alone);
+    SceneLoadOptions o;
+    o.pool = &pool;
+    const Scene b = load(dir / "s.glb", onPool, o);
+    ASSERT_EQ(a.meshes.size(), 1u);
+    ASSERT_EQ(b.meshes.size(), 1u);
+    const MeshInstance &ma = a.meshes[0], &mb = b.meshes[0];
+    ASSERT_EQ(ma.objectNormals.size(), mb.objectNormals.size());
+    EXPECT_EQ(std::memcmp(ma.objectNormals.data(), mb.objectNormals.data(),
+                          ma.objectNormals.size() * sizeof(glm::vec3)),
+              0);
+    EXPECT_EQ(std::memcmp(ma.objectPositions.data(), mb.objectPositions.data(),
+                          ma.objectPositions.size() * sizeof(glm::vec3)),
+              0);
+    EXPECT_EQ(ma.indices, mb.indices);
+    EXPECT_NEAR(glm::length(mb.objectNormals[5]), 1.0f, 1e-6f);
+    EXPECT_NEAR(glm::length(mb.objectNormals[70000]), 1.0f, 1e-6f);
+    EXPECT_TRUE(alone.contains("1 zero-length normal"));
+    EXPECT_TRUE(onPool.contains("1 zero-length normal"));
+    // Without a zero normal, every one is normalized on the pool.
+    d.meshes[0].normals[70000] = glm::vec3(0, 3, 0);
+    writeGltf(dir / "t.glb", d, GltfContainer::Glb);
+    Diagnostics quiet;
+    const Scene c = load(dir / "t.glb", quiet, o);
+    EXPECT_FALSE(quiet.contains("zero-length"));
+    EXPECT_EQ(c.meshes[0].objectNormals[70000], glm::vec3(0, 1, 0));
+    EXPECT_EQ(c.meshes[0].objectNormals[5], ma.objectNormals[5]);
+}
+
+TEST(GltfErrors, NonFinitePositionIsRefusedNamingTheElement) {
+    TempDir dir;
+    GltfDoc d = oneBox();
+    d.meshes[0].positions[7].y = std::numeric_limits<float>::infinity();
+    writeGltf(dir / "s.gltf", d, GltfContainer::Embedded);
+    const std::string e = loadError(dir / "s.gltf");
+    EXPECT_NE(e.find("s.gltf"), std::string::npos) << e;
+    EXPECT_NE(e.find("POSITION (accessor"), std::string::npos) << e;
+    EXPECT_NE(e.find("element 7 is not finite"), std::string::npos) << e;
 }
 
 TEST(GltfErrors, MissingEmptyTruncatedAndGarbageFilesNameTheFile) {

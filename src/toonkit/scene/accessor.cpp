@@ -285,11 +285,16 @@ std::vector<float> AccessorReader::readFloats(int index, int type,
                                               const std::string& what) const {
     std::vector<float> plain;
     if (readPlain(index, type, componentTypes, what, TINYGLTF_COMPONENT_TYPE_FLOAT, plain)) {
-        for (size_t i = 0; i < plain.size(); ++i)
-            if (!std::isfinite(plain[i]))
-                fail(path_, what + " (accessor " + std::to_string(index) + ") element " +
-                                std::to_string(i / tinygltf::GetNumComponentsInType(type)) +
-                                " is not finite");
+        // x - x is 0 exactly when x is finite: a test that vectorizes, then the search for
+        // the element to name only when one is not.
+        bool finite = true;
+        for (const float x : plain) finite &= (x - x) == 0.0f;
+        if (!finite)
+            for (size_t i = 0; i < plain.size(); ++i)
+                if (!std::isfinite(plain[i]))
+                    fail(path_, what + " (accessor " + std::to_string(index) + ") element " +
+                                    std::to_string(i / tinygltf::GetNumComponentsInType(type)) +
+                                    " is not finite");
         return plain;
     }
     int ct;

@@ -5,6 +5,7 @@
 #define TINYGLTF_NO_EXTERNAL_IMAGE
 #include <tiny_gltf.h>
 
+#include <algorithm>
 #include <cctype>
 #include <cmath>
 #include <cstring>
@@ -23,6 +24,7 @@
 #include "toonkit/scene/topology.h"
 #include "toonkit/util/fileutil.h"
 #include "toonkit/util/text.h"
+#include "toonkit/util/threadpool.h"
 
 namespace toonkit {
 
@@ -211,8 +213,10 @@ class Loader {
                 reader_.readFloats(posIt->second, TINYGLTF_TYPE_VEC3,
                                    {kFloat, kByte, kUByte, kShort, kUShort}, label + " POSITION");
             positions.resize(f.size() / 3);
-            for (size_t i = 0; i < positions.size(); ++i)
-                positions[i] = glm::dvec3(f[3 * i], f[3 * i + 1], f[3 * i + 2]);
+            forBlocks(positions.size(), kBlock, pool_, [&](size_t first, size_t count) {
+                for (size_t i = first; i < first + count; ++i)
+                    positions[i] = glm::dvec3(f[3 * i], f[3 * i + 1], f[3 * i + 2]);
+            });
         }
         const size_t vertexCount = positions.size();
         auto nIt = prim.attributes.find("NORMAL");
@@ -224,8 +228,10 @@ class Loader {
                 fail(path_, label + ": NORMAL has " + std::to_string(f.size() / 3) +
                                 " elements, POSITION " + std::to_string(vertexCount));
             normals.resize(vertexCount);
-            for (size_t i = 0; i < vertexCount; ++i)
-                normals[i] = glm::dvec3(f[3 * i], f[3 * i + 1], f[3 * i + 2]);
+            forBlocks(vertexCount, kBlock, pool_, [&](size_t first, size_t count) {
+                for (size_t i = first; i < first + count; ++i)
+                    normals[i] = glm::dvec3(f[3 * i], f[3 * i + 1], f[3 * i + 2]);
+            });
         }
         std::vector<std::vector<glm::vec2>> texcoords = readTexcoords(prim, label, vertexCount);
         if (!prim.targets.empty()) {
@@ -247,11 +253,15 @@ class Loader {
         if (prim.indices >= 0) {
             raw = reader_.readUints(prim.indices, TINYGLTF_TYPE_SCALAR, {kUByte, kUShort, kUInt},
                                     label + " indices");
-            for (size_t i = 0; i < raw.size(); ++i)
-                if (raw[i] >= vertexCount)
-                    fail(path_, label + " index " + std::to_string(i) + " is " +
-                                    std::to_string(raw[i]) + ", but there are only " +
-                                    std::to_string(vertexCount) + " vertices");
+            // The largest index first (a maximum vectorizes), the one to name only if needed.
+            uint32_t largest = 0;
+            for (const uint32_t v : raw) largest = std::max(largest, v);
+            if (largest >= vertexCount)
+                for (size_t i = 0; i < raw.size(); ++i)
+                    if (raw[i] >= vertexCount)
+                        fail(path_, label + " index " + std::to_string(i) + " is " +
+                                        std::to_string(raw[i]) + ", but there are only " +
+                                        std::to_string(vertexCount) + " vertices");
         } else {
             raw.resize(vertexCount);
             for (uint32_t i = 0; i < vertexCount; ++i) raw[i] = i;
@@ -302,21 +312,31 @@ class Loader {
         }
         pendingWorld_.push_back(rebaseObject(positions, world));
         inst.objectPositions.resize(positions.size());
-        for (size_t i = 0; i < positions.size(); ++i)
-            inst.objectPositions[i] = glm::vec3(positions[i]);
         inst.objectNormals.resize(normals.size());
-        for (size_t i = 0; i < normals.size(); ++i) inst.objectNormals[i] = glm::vec3(normals[i]);
+        forBlocks(positions.size(), kBlock, pool_, [&](size_t first, size_t count) {
+            for (size_t i = first; i < first + count; ++i)
+                inst.objectPositions[i] = glm::vec3(positions[i]);
+            for (size_t i = first; i < std::min(first + count, normals.size()); ++i)
+                inst.objectNormals[i] = glm::vec3(normals[i]);
+        });
         inst.texcoords = std::move(texcoords);
         if (hasNormals) repairNormals(inst, label);
 
+        const size_t triangles = inst.indices.size() / 3;
+        std::vector<size_t> degenerateIn((triangles + kBlock - 1) / kBlock, 0);
+        forBlocks(triangles, kBlock, pool_, [&](size_t first, size_t count) {
+            size_t d = 0;
+            for (size_t t = first; t < first + count; ++t) {
+                const auto& a = inst.objectPositions[inst.indices[3 * t]];
+                const auto& b = inst.objectPositions[inst.indices[3 * t + 1]];
+                const auto& c = inst.objectPositions[inst.indices[3 * t + 2]];
+                const glm::vec3 n = glm::cross(b - a, c - a);
+                d += glm::dot(n, n) == 0;  // length() == 0, without the root
+            }
+            degenerateIn[first / kBlock] = d;
+        });
         size_t degenerate = 0;
-        for (size_t t = 0; t < inst.indices.size(); t += 3) {
-            const auto& a = inst.objectPositions[inst.indices[t]];
-            const auto& b = inst.objectPositions[inst.indices[t + 1]];
-            const auto& c = inst.objectPositions[inst.indices[t + 2]];
-            const glm::vec3 n = glm::cross(b - a, c - a);
-            degenerate += glm::dot(n, n) == 0;  // length() == 0, without the root
-        }
+        for (const size_t d : degenerateIn) degenerate += d;
         if (degenerate)
             diag_.note(path_ + ": " + label + " has " + std::to_string(degenerate) +
                        " degenerate triangle(s); they draw nothing");
@@ -424,7 +444,23 @@ class Loader {
             diag_.note(path_ + ": " + label + " has no NORMAL; computed smooth vertex normals");
             return;
         }
-        // Computed only when some normal needs it: a 1M-triangle mesh seldom does.
+        // Computed only when some normal needs it: a 1M-triangle mesh seldom does. Without
+        // one, they are normalized in blocks on the pool.
+        std::vector<uint8_t> blockNeedsRepair((n + kBlock - 1) / kBlock, 0);
+        forBlocks(n, kBlock, pool_, [&](size_t first, size_t count) {
+            bool all = true;
+            for (size_t i = first; i < first + count; ++i)
+                all &= glm::length(inst.objectNormals[i]) > 1e-12f;
+            blockNeedsRepair[first / kBlock] = !all;
+        });
+        if (std::find(blockNeedsRepair.begin(), blockNeedsRepair.end(), 1) ==
+            blockNeedsRepair.end()) {
+            forBlocks(n, kBlock, pool_, [&](size_t first, size_t count) {
+                for (size_t i = first; i < first + count; ++i)
+                    inst.objectNormals[i] /= glm::length(inst.objectNormals[i]);
+            });
+            return;
+        }
         std::vector<glm::vec3> computed;
         size_t repaired = 0;
         for (size_t i = 0; i < n; ++i) {
@@ -514,6 +550,7 @@ class Loader {
     std::vector<glm::dmat4> nodeWorld_;     // every node's world matrix, for the joints of skins
     std::vector<std::pair<std::string, std::vector<std::string>>> dropped_;
     ThreadPool* pool_ = nullptr;
+    static constexpr size_t kBlock = 1 << 16;  // vertices or triangles a task of pool_
     std::vector<std::string> posed_;
 
   private:
