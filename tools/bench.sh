@@ -174,6 +174,7 @@ names = [("BM_Headline", "headline: 1M-triangle sphere + ground, shadow + outlin
          ("BM_Tiny20px", "the sphere 20 px across (sub-pixel triangles)"),
          ("BM_FullScreenFill", "full-screen toon fill"),
          ("BM_ShadowPass2048", "2048² shadow pass alone (1M triangles)"),
+         ("BM_DeriveTopology", "the seamed sphere's load-time topology (`deriveTopology()`)"),
          ("BM_Overlap_FrontToBack", "10,000 overlapping 130 px triangles, front to back"),
          ("BM_Overlap_BackToFront", "the same, back to front")]
 def ms(a, key="real_time"): return a[key]
@@ -190,7 +191,7 @@ for key, label in names:
     one, two = agg.get(f"{key}/threads:1/real_time"), agg.get(f"{key}/threads:2/real_time")
     if not one or not two: continue
     med, mn = two["median"], two["min"]
-    passes = ", ".join(f"{n} {med[c]:.1f}" for c, n in [("vertex_ms", "vertices"), ("shadow_ms", "shadow"), ("main_ms", "main"), ("project_ms", "project"), ("bin_ms", "bin"), ("raster_ms", "raster")] if c in med and med[c] > 0)
+    passes = ", ".join(f"{n} {med[c]:.1f}" for c, n in [("vertex_ms", "vertices"), ("shadow_ms", "shadow"), ("main_ms", "main"), ("project_ms", "project"), ("bin_ms", "bin"), ("raster_ms", "raster"), ("closed_ms", "closed test"), ("shadow_indices_ms", "shadow indices"), ("clusters_ms", "clusters"), ("run_vertices_ms", "run stretches")] if c in med and med[c] > 0)
     lines.append(f"| {label} | {one['median']['real_time']:.1f} ({one['min']['real_time']:.1f}) ms | "
                  f"{med['real_time']:.1f} ({mn['real_time']:.1f}) ms | {passes or '–'} | "
                  f"{rate(med.get('triangles/s'))} | {rate(med.get('shaded_px/s'))} |")
