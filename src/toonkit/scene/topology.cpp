@@ -95,9 +95,14 @@ std::vector<uint32_t> seamEdges(std::span<const glm::vec3> positions,
     // Per vertex, the hash sum of where its edges go less that of where its incoming edges
     // come from: a position is closed when the sum over its vertices is 0 (every edge out of
     // it has a twin into it from the same position). Summed in parts of the triangles, each
-    // into its own array (a few threads' worth, for memory), then added up: integer sums, the
-    // same in any order.
-    const size_t parts = pool ? std::min<size_t>(pool->threadCount(), 4) : 1;
+    // into its own array, then added up: integer sums, the same in any order. A part a
+    // thread, at most four, and no more than 64 MiB of arrays beyond the first (a mesh of
+    // tens of millions of vertices is summed in one).
+    constexpr size_t kPartBytes = size_t(64) << 20;
+    const size_t parts =
+        pool ? std::min({size_t(pool->threadCount()), size_t(4),
+                         kPartBytes / (sizeof(uint64_t) * std::max<size_t>(n, 1)) + 1})
+             : 1;
     std::vector<std::vector<uint64_t>> partial(parts);
     auto scatter = [&](size_t part, unsigned) {
         std::vector<uint64_t>& balance = partial[part];
