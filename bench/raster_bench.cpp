@@ -311,6 +311,7 @@ TOONKIT_BENCH(BM_Overlap_BackToFront);
 #include <filesystem>
 
 #include "toonkit/image/image.h"
+#include "toonkit/model/texture.h"
 
 namespace {
 
@@ -352,9 +353,20 @@ const BenchScene& headlineTextured() {
 
 void BM_HeadlineTextured(benchmark::State& s) { run(s, headlineTextured(), {}); }
 
+// That scene's 512² PNG decoded into a Texture, as a textured frame's first decode does it (on
+// one thread, whatever the pool: the /threads:N suffix only keeps the table's shape).
+void BM_DecodeTexture(benchmark::State& state) {
+    const std::string path = headlineTextured().materials[0].mainTex->path;
+    for (auto _ : state) {
+        const Texture t = decodeTexture(path);
+        benchmark::DoNotOptimize(t.rgb.data());
+    }
+}
+
 }  // namespace
 
 TOONKIT_BENCH(BM_HeadlineTextured);
+TOONKIT_BENCH(BM_DecodeTexture);
 
 namespace {
 

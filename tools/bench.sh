@@ -175,6 +175,7 @@ names = [("BM_Headline", "headline: 1M-triangle sphere + ground, shadow + outlin
          ("BM_FullScreenFill", "full-screen toon fill"),
          ("BM_ShadowPass2048", "2048² shadow pass alone (1M triangles)"),
          ("BM_DeriveTopology", "the seamed sphere's load-time topology (`deriveTopology()`)"),
+         ("BM_DecodeTexture", "the textured headline's 512² PNG decoded into a texture (one thread)"),
          ("BM_Overlap_FrontToBack", "10,000 overlapping 130 px triangles, front to back"),
          ("BM_Overlap_BackToFront", "the same, back to front")]
 def ms(a, key="real_time"): return a[key]

@@ -5,6 +5,7 @@
 #include <png.h>
 #include <zlib.h>
 
+#include <cmath>
 #include <cstdio>
 #include <cstring>
 #include <fstream>
@@ -16,6 +17,7 @@
 #include "test_paths.h"
 #include "toonkit/image/image.h"
 #include "toonkit/image/oiio_module.h"
+#include "toonkit/model/texture.h"
 #include "toonkit/util/error.h"
 
 using namespace toonkit;
@@ -241,7 +243,60 @@ TEST(ImageIo, EveryKindOfPngReadsAsOpenImageIoReadsIt) {
         const std::vector<unsigned char> bytes = fileBytes(path);
         expectSameBits(readImageFromMemory(bytes.data(), bytes.size(), k.name), viaLibpng,
                        std::string(k.name) + " from memory");
+        // Kept as bytes where the samples are 8-bit (palettes and 1-4 bit grey are expanded
+        // to 8), as floats where they are 16: the same image either way, and so the same
+        // texture as decoding the floats would give.
+        for (const DecodedImage& d :
+             {readImageKeeping8Bit(path),
+              readImageFromMemoryKeeping8Bit(bytes.data(), bytes.size(), k.name)}) {
+            ASSERT_EQ(d.bytes.width > 0, k.bitDepth != 16) << k.name;
+            ASSERT_EQ(d.floats.width > 0, k.bitDepth == 16) << k.name;
+            if (d.floats.width > 0) {
+                expectSameBits(d.floats, viaLibpng, std::string(k.name) + " kept as floats");
+                continue;
+            }
+            Image scaled(d.bytes.width, d.bytes.height);
+            for (size_t i = 0; i < scaled.rgba.size(); ++i)
+                scaled.rgba[i] = float(d.bytes.rgba[i]) * (1.0f / 255.0f);
+            expectSameBits(scaled, viaLibpng, std::string(k.name) + " kept as bytes");
+        }
+        const Texture t = decodeTexture(path);
+        ASSERT_EQ(t.rgb.size(), size_t(23 * 17 * 3)) << k.name;
+        for (size_t i = 0; i < size_t(23 * 17); ++i)
+            for (int c = 0; c < 3; ++c)
+                ASSERT_EQ(std::memcmp(&t.rgb[i * 3 + c], &viaLibpng.rgba[i * 4 + c], 4), 0)
+                    << k.name << " texel " << i;
+        if (k.bitDepth != 16) {
+            ASSERT_EQ(t.rgbx8.size(), size_t(23 * 17 * 4)) << k.name;
+            for (size_t i = 0; i < size_t(23 * 17); ++i)
+                for (int c = 0; c < 4; ++c)
+                    ASSERT_EQ(t.rgbx8[i * 4 + c],
+                              c < 3 ? uint8_t(std::lrint(viaLibpng.rgba[i * 4 + c] * 255)) : 0)
+                        << k.name << " texel " << i;
+        }
     }
+}
+
+// Every byte value through the texture's byte path: its float is the byte × 1/255, and that
+// float's byte (the check the float path makes before keeping bytes) is the byte again.
+TEST(ImageIo, EveryByteValueIsTheSameTexelThroughTheBytePath) {
+    Image8 all(256, 1);
+    for (int x = 0; x < 256; ++x)
+        for (int c = 0; c < 4; ++c)
+            all.at(x, 0)[c] = uint8_t(c == 3 ? 255 - x : (x + 85 * c) % 256);
+    TempDir dir;
+    writeImage(dir / "all.png", all);
+    const Texture t = decodeTexture(dir / "all.png");
+    ASSERT_EQ(t.rgbx8.size(), size_t(256 * 4));
+    for (int x = 0; x < 256; ++x)
+        for (int c = 0; c < 3; ++c) {
+            const uint8_t b = all.at(x, 0)[c];
+            const float f = t.rgb[size_t(x) * 3 + c];
+            ASSERT_EQ(f, float(b) * (1.0f / 255.0f)) << x << " " << c;
+            ASSERT_EQ(std::lrint(f * 255.0f), long(b)) << x << " " << c;
+            ASSERT_EQ(float(std::lrint(f * 255.0f)) * (1.0f / 255.0f), f) << x << " " << c;
+            ASSERT_EQ(t.rgbx8[size_t(x) * 4 + c], b) << x << " " << c;
+        }
 }
 
 TEST(ImageIo, OtherFormatsGoThroughTheModuleFromFilesAndMemory) {

@@ -35,6 +35,20 @@ Image readImageFromMemory(const unsigned char* data, size_t size, const std::str
                                        : readImageWithOiio(data, size, name);
 }
 
+DecodedImage readImageKeeping8Bit(const std::string& path) {
+    std::error_code ec;
+    if (!std::filesystem::exists(path, ec)) fail(path, "no such file");
+    if (std::filesystem::is_directory(path, ec)) fail(path, "is a folder, not an image");
+    if (fileIsPng(path)) return readPngKeeping8Bit(path);
+    return {{}, readImageWithOiio(path)};
+}
+
+DecodedImage readImageFromMemoryKeeping8Bit(const unsigned char* data, size_t size,
+                                            const std::string& name) {
+    if (hasPngSignature(data, size)) return readPngKeeping8Bit(data, size, name);
+    return {{}, readImageWithOiio(data, size, name)};
+}
+
 bool isSupportedOutputImage(const std::string& path) {
     std::string ext = fileExtensionLower(path);
     return ext == ".png" || ext == ".tif" || ext == ".tiff" || ext == ".exr";

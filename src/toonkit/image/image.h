@@ -55,6 +55,18 @@ Image readImage(const std::string& path);
 // errors and its extension names a non-PNG format ("texture.jpg").
 Image readImageFromMemory(const unsigned char* data, size_t size, const std::string& name);
 
+// readImage()'s image with an 8-bit PNG's samples kept as bytes: `bytes`, RGBA, grey
+// replicated and alpha 255 where the file has none (readImage() gives these × 1/255); any
+// other image in `floats`, as readImage() gives it. The one that is not used has width 0.
+// For textures, which keep bytes: no float image between.
+struct DecodedImage {
+    Image8 bytes;
+    Image floats;
+};
+DecodedImage readImageKeeping8Bit(const std::string& path);
+DecodedImage readImageFromMemoryKeeping8Bit(const unsigned char* data, size_t size,
+                                            const std::string& name);
+
 // By extension: .png (8-bit RGBA), .tif/.tiff (16-bit RGBA), .exr (32-bit float RGBA).
 // Written to a temporary file, then renamed. A large PNG is deflated on `pool`'s threads
 // (without one, on a pool of every core).

@@ -47,7 +47,7 @@ void readFromMemory(png_structp png, png_bytep out, png_size_t count) {
 struct Decoded {
     png_uint_32 width = 0, height = 0;
     int channels = 0, bitDepth = 0;
-    std::vector<unsigned char> bytes;  // rows top to bottom, 16-bit samples big-endian
+    NoInitVector<unsigned char> bytes;  // rows top to bottom, 16-bit samples big-endian
     std::vector<png_bytep> rows;
 };
 
@@ -104,6 +104,28 @@ Image toImage(const Decoded& d) {
     return img;
 }
 
+// Phase 2 for 8-bit samples kept as bytes: RGBA, grey replicated and alpha 255 where the file
+// has none (toImage()'s values are these × 1/255).
+Image8 toImage8(const Decoded& d) {
+    const int nc = d.channels;
+    const size_t n = size_t(d.width) * d.height;
+    Image8 img(int(d.width), int(d.height));
+    uint8_t* __restrict out = img.rgba.data();
+    const unsigned char* __restrict in = d.bytes.data();
+    if (nc == 4) {  // the rows are the pixels, without padding
+        std::memcpy(out, in, n * 4);
+        return img;
+    }
+    for (size_t i = 0; i < n; ++i)
+        for (int c = 0; c < 4; ++c) {
+            // The sample each channel takes: grey's for r, g and b; alpha after the colours.
+            const int at = nc >= 3 ? c : (c < 3 ? 0 : 1);
+            const bool has = c < 3 || nc == 2 || nc == 4;
+            out[i * 4 + c] = has ? in[i * nc + at] : 255;
+        }
+    return img;
+}
+
 struct ReadStructs {
     png_structp png = nullptr;
     png_infop info = nullptr;
@@ -125,7 +147,10 @@ bool hasPngSignature(const unsigned char* bytes, size_t size) {
     return size >= 8 && png_sig_cmp(bytes, 0, 8) == 0;
 }
 
-Image readPng(const std::string& path) {
+namespace {
+
+// The file's or the bytes' samples, decoded; errors name `path` (or `name`).
+Decoded decodeFile(const std::string& path) {
     std::unique_ptr<FILE, FileCloser> file(std::fopen(path.c_str(), "rb"));
     if (!file) fail(path, std::string("cannot open: ") + std::strerror(errno));
     ReadStructs s;
@@ -134,10 +159,10 @@ Image readPng(const std::string& path) {
     Decoded decoded;
     if (!decode(s.png, s.info, decoded))
         fail(path, std::string("cannot read PNG: ") + s.error.text);
-    return toImage(decoded);
+    return decoded;
 }
 
-Image readPng(const unsigned char* data, size_t size, const std::string& name) {
+Decoded decodeMemory(const unsigned char* data, size_t size, const std::string& name) {
     ReadStructs s;
     if (!s.info) fail(name, "cannot read PNG: out of memory");
     MemorySource source{data, size, 0};
@@ -145,7 +170,30 @@ Image readPng(const unsigned char* data, size_t size, const std::string& name) {
     Decoded decoded;
     if (!decode(s.png, s.info, decoded))
         fail(name, std::string("cannot read PNG: ") + s.error.text);
-    return toImage(decoded);
+    return decoded;
+}
+
+DecodedImage keeping8Bit(const Decoded& d) {
+    DecodedImage out;
+    if (d.bitDepth == 8)
+        out.bytes = toImage8(d);
+    else
+        out.floats = toImage(d);
+    return out;
+}
+
+}  // namespace
+
+Image readPng(const std::string& path) { return toImage(decodeFile(path)); }
+
+Image readPng(const unsigned char* data, size_t size, const std::string& name) {
+    return toImage(decodeMemory(data, size, name));
+}
+
+DecodedImage readPngKeeping8Bit(const std::string& path) { return keeping8Bit(decodeFile(path)); }
+
+DecodedImage readPngKeeping8Bit(const unsigned char* data, size_t size, const std::string& name) {
+    return keeping8Bit(decodeMemory(data, size, name));
 }
 
 namespace {

@@ -20,6 +20,11 @@ bool hasPngSignature(const unsigned char* bytes, size_t size);
 Image readPng(const std::string& path);
 Image readPng(const unsigned char* data, size_t size, const std::string& name);
 
+// The same image with its 8-bit samples kept as bytes (DecodedImage), or for a 16-bit file
+// as readPng() gives it.
+DecodedImage readPngKeeping8Bit(const std::string& path);
+DecodedImage readPngKeeping8Bit(const unsigned char* data, size_t size, const std::string& name);
+
 // 8-bit RGBA to `tmp`; errors name `path`. Deflate level 6 and no row filter: flat toon colours
 // deflate well unfiltered, at half the size of level 3 with libpng's adaptive filters and in a
 // third of its time. An image of 2 MB or more is deflated in strips of ~1 MB of rows across

@@ -38,6 +38,29 @@ Texture fromImage(const Image& image) {
     return t;
 }
 
+// The same texels from an 8-bit image's bytes, with no float image between: fromImage() of
+// the bytes × 1/255 gives these floats and these bytes back (every value is exact).
+Texture fromBytes(const Image8& image) {
+    Texture t;
+    t.width = image.width;
+    t.height = image.height;
+    const size_t n = static_cast<size_t>(t.width) * t.height;
+    t.rgb.resize(n * 3);
+    t.rgbx8.resize(n * 4);
+    const uint8_t* __restrict in = image.rgba.data();
+    float* __restrict rgb = t.rgb.data();
+    uint8_t* __restrict bytes = t.rgbx8.data();
+    for (size_t i = 0; i < n; ++i)
+        for (int c = 0; c < 3; ++c) rgb[i * 3 + c] = float(in[i * 4 + c]) * (1.0f / 255.0f);
+    for (size_t i = 0; i < n; ++i)
+        for (int c = 0; c < 4; ++c) bytes[i * 4 + c] = c < 3 ? in[i * 4 + c] : 0;
+    return t;
+}
+
+Texture fromDecoded(const DecodedImage& d) {
+    return d.bytes.width > 0 ? fromBytes(d.bytes) : fromImage(d.floats);
+}
+
 }  // namespace
 
 std::span<const glm::vec2> meshTextureUvSet(const MeshInstance& mesh, const TextureRef& tex) {
@@ -61,14 +84,15 @@ std::string imageExtensionOfMime(const std::string& mimeType) {
     return "";
 }
 
-Texture decodeTexture(const std::string& path) { return fromImage(readImage(path)); }
+Texture decodeTexture(const std::string& path) { return fromDecoded(readImageKeeping8Bit(path)); }
 
 Texture decodeTexture(const std::string& bytes, const std::string& mimeType,
                       const std::string& name) {
     try {
         // The name's extension tells a non-PNG decoder the format.
-        return fromImage(readImageFromMemory(reinterpret_cast<const unsigned char*>(bytes.data()),
-                                             bytes.size(), name + imageExtensionOfMime(mimeType)));
+        return fromDecoded(
+            readImageFromMemoryKeeping8Bit(reinterpret_cast<const unsigned char*>(bytes.data()),
+                                           bytes.size(), name + imageExtensionOfMime(mimeType)));
     } catch (const Error& e) {
         throw Error(name + ": cannot decode the embedded image (" + mimeType + ")");
     }
