@@ -21,12 +21,17 @@ bool fileIsPng(const std::string& path) {
            hasPngSignature(signature, sizeof signature);
 }
 
-}  // namespace
-
-Image readImage(const std::string& path) {
+// A path readImage() can open, or the one-line reason it cannot.
+void requireImageFile(const std::string& path) {
     std::error_code ec;
     if (!std::filesystem::exists(path, ec)) fail(path, "no such file");
     if (std::filesystem::is_directory(path, ec)) fail(path, "is a folder, not an image");
+}
+
+}  // namespace
+
+Image readImage(const std::string& path) {
+    requireImageFile(path);
     return fileIsPng(path) ? readPng(path) : readImageWithOiio(path);
 }
 
@@ -36,9 +41,7 @@ Image readImageFromMemory(const unsigned char* data, size_t size, const std::str
 }
 
 DecodedImage readImageKeeping8Bit(const std::string& path) {
-    std::error_code ec;
-    if (!std::filesystem::exists(path, ec)) fail(path, "no such file");
-    if (std::filesystem::is_directory(path, ec)) fail(path, "is a folder, not an image");
+    requireImageFile(path);
     if (fileIsPng(path)) return readPngKeeping8Bit(path);
     return {{}, readImageWithOiio(path)};
 }

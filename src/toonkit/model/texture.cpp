@@ -50,10 +50,10 @@ Texture fromBytes(const Image8& image) {
     const uint8_t* __restrict in = image.rgba.data();
     float* __restrict rgb = t.rgb.data();
     uint8_t* __restrict bytes = t.rgbx8.data();
-    for (size_t i = 0; i < n; ++i)
+    for (size_t i = 0; i < n; ++i) {
         for (int c = 0; c < 3; ++c) rgb[i * 3 + c] = float(in[i * 4 + c]) * (1.0f / 255.0f);
-    for (size_t i = 0; i < n; ++i)
         for (int c = 0; c < 4; ++c) bytes[i * 4 + c] = c < 3 ? in[i * 4 + c] : 0;
+    }
     return t;
 }
 

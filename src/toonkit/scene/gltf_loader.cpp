@@ -444,35 +444,27 @@ class Loader {
             diag_.note(path_ + ": " + label + " has no NORMAL; computed smooth vertex normals");
             return;
         }
-        // Computed only when some normal needs it: a 1M-triangle mesh seldom does. Without
-        // one, they are normalized in blocks on the pool.
-        std::vector<uint8_t> blockNeedsRepair((n + kBlock - 1) / kBlock, 0);
+        // In blocks on the pool: every normal of non-zero length normalized, the others listed;
+        // those are replaced by computed ones, computed only when some normal needs it (a
+        // 1M-triangle mesh seldom does).
+        std::vector<std::vector<uint32_t>> zero((n + kBlock - 1) / kBlock);
         forBlocks(n, kBlock, pool_, [&](size_t first, size_t count) {
-            bool all = true;
-            for (size_t i = first; i < first + count; ++i)
-                all &= glm::length(inst.objectNormals[i]) > 1e-12f;
-            blockNeedsRepair[first / kBlock] = !all;
+            for (size_t i = first; i < first + count; ++i) {
+                const float len = glm::length(inst.objectNormals[i]);
+                if (len > 1e-12f)
+                    inst.objectNormals[i] /= len;
+                else
+                    zero[first / kBlock].push_back(static_cast<uint32_t>(i));
+            }
         });
-        if (std::find(blockNeedsRepair.begin(), blockNeedsRepair.end(), 1) ==
-            blockNeedsRepair.end()) {
-            forBlocks(n, kBlock, pool_, [&](size_t first, size_t count) {
-                for (size_t i = first; i < first + count; ++i)
-                    inst.objectNormals[i] /= glm::length(inst.objectNormals[i]);
-            });
-            return;
-        }
         std::vector<glm::vec3> computed;
         size_t repaired = 0;
-        for (size_t i = 0; i < n; ++i) {
-            float len = glm::length(inst.objectNormals[i]);
-            if (!(len > 1e-12f)) {
+        for (const auto& block : zero)
+            for (const uint32_t i : block) {
                 if (computed.empty()) computed = computedNormals(inst);
                 inst.objectNormals[i] = computed[i];
                 ++repaired;
-            } else {
-                inst.objectNormals[i] /= len;
             }
-        }
         if (repaired)
             diag_.warn(path_ + ": " + label + " has " + std::to_string(repaired) +
                        " zero-length normal(s); replaced by computed ones");
