@@ -14,6 +14,7 @@
 #include <iostream>
 #include <map>
 #include <memory>
+#include <random>
 #include <string>
 #include <tuple>
 #include <vector>
@@ -280,6 +281,33 @@ void BM_DeriveTopology(benchmark::State& state) {
     state.counters["run_vertices_ms"] = parts[3] / n;
 }
 
+// The seamed sphere's triangles in a scattered order, as Blender's exporter writes a UV sphere,
+// put in a local order (what deriveTopology() does first to such a mesh): the scatter test
+// and localOrder().
+void BM_LocalOrder(benchmark::State& state) {
+    const BenchScene& bs = headline(1.0f, 3.8f, true);
+    ThreadPool pool(static_cast<unsigned>(state.range(0)));
+    const MeshInstance& seamed = bs.scene.meshes[0];
+    std::vector<uint32_t> order(seamed.triangleCount());
+    for (uint32_t t = 0; t < order.size(); ++t) order[t] = t;
+    std::shuffle(order.begin(), order.end(), std::mt19937(19));
+    std::vector<uint32_t> scattered;
+    scattered.reserve(seamed.indices.size());
+    for (uint32_t t : order)
+        scattered.insert(scattered.end(), &seamed.indices[3 * t], &seamed.indices[3 * t + 3]);
+    using Clock = std::chrono::steady_clock;
+    double scatterMs = 0;
+    for (auto _ : state) {
+        const auto t0 = Clock::now();
+        const bool found = runsAreScattered(seamed.objectPositions, scattered, &pool);
+        scatterMs += std::chrono::duration<double, std::milli>(Clock::now() - t0).count();
+        if (!found) state.SkipWithError("the shuffled sphere is not found scattered");
+        const LocalOrder local = localOrder(seamed.objectPositions, scattered, &pool);
+        benchmark::DoNotOptimize(local.indices.data());
+    }
+    state.counters["scatter_test_ms"] = scatterMs / static_cast<double>(state.iterations());
+}
+
 }  // namespace
 
 double minimum(const std::vector<double>& v) {
@@ -302,6 +330,7 @@ TOONKIT_BENCH(BM_Tiny20px);
 TOONKIT_BENCH(BM_FullScreenFill);
 TOONKIT_BENCH(BM_ShadowPass2048);
 TOONKIT_BENCH(BM_DeriveTopology);
+TOONKIT_BENCH(BM_LocalOrder);
 TOONKIT_BENCH(BM_Overlap_FrontToBack);
 TOONKIT_BENCH(BM_Overlap_BackToFront);
 

@@ -21,6 +21,7 @@ add_executable(toonkit_tests
   unit/seam_test.cpp
   unit/texture_test.cpp
   unit/threadpool_test.cpp
+  unit/local_order_test.cpp
 )
 target_link_libraries(toonkit_tests PRIVATE toonkit_core GTest::gtest_main)
 # The meshopt tests compress their files with meshoptimizer's own encoders.

@@ -14,6 +14,9 @@
 #     .glb itself (Google Benchmark, 3 repetitions), then llvmpipe's seamed .glb: the median
 #     of the turns' ratios (llvmpipe / toonkit on the same .glb, seamed / welded, textured /
 #     welded) is the acceptance figure.
+#     Where Blender is installed, the same turns also time both on the headline as Blender's
+#     own exporter writes it (tools/blender_headline.py, made once): Blender's UV sphere, its
+#     triangle order and its seam.
 #  5. The seamed headline scene through the exporters: POV-Ray and Blender (EEVEE) render it
 #     at 1920x1080; each whole process is timed, export included.
 #
@@ -41,6 +44,19 @@ reps=5 runs=7
 welded=$out/sphere_1m.glb seamed=$out/sphere_1m_seamed.glb
 [[ -f $welded && -f $seamed ]] || "$build/toonkit_gen_assets" --bench "$out"
 mats=(--material "Ball=assets/materials/ball.json" --material "Ground=assets/materials/ground.json")
+# The headline as an artist's file is made: Blender's UV sphere and glTF exporter.
+blender_glb=$out/sphere_1m_blender.glb
+if [[ ! -f $blender_glb ]] && ((!quick)) && command -v blender >/dev/null; then
+  echo "toonkit bench: the headline as Blender writes it (tools/blender_headline.py, about 1.5 minutes, once)" >&2
+  if blender -b --factory-startup -P tools/blender_headline.py -- "$out/blender_headline.tmp.glb" >"$out/blender_headline.log" 2>&1 &&
+    [[ -s $out/blender_headline.tmp.glb ]]; then
+    mv "$out/blender_headline.tmp.glb" "$blender_glb"
+  else
+    echo "toonkit bench: Blender could not write it ($out/blender_headline.log), skipped" >&2
+  fi
+fi
+kinds=(welded seamed)
+[[ -f $blender_glb ]] && kinds+=(blender)
 
 if [[ ${TOONKIT_BENCH_REUSE:-0} == 1 && -f $out/raster.json ]]; then
   echo "toonkit bench: reusing $out/raster.json" >&2
@@ -54,8 +70,8 @@ size=(--width 1920 --height 1080)
 
 echo "toonkit bench: toonkit render, $runs processes per scene" >&2
 : >"$out/cli.jsonl"
-for kind in welded seamed; do
-  scene=${!kind}
+for kind in "${kinds[@]}"; do
+  scene=$(case $kind in welded) echo "$welded" ;; seamed) echo "$seamed" ;; blender) echo "$blender_glb" ;; esac)
   for i in $(seq "$runs"); do
     /usr/bin/time -f '{"elapsed_s": %e, "maxrss_kb": %M}' -o "$out/time.json" \
       "$build/toonkit" render "$scene" "${mats[@]}" "${size[@]}" --stats -o "$out/toonkit_$kind.png" >"$out/stats.json" 2>/dev/null
@@ -88,10 +104,11 @@ EOF2
 
 : >"$out/gl.jsonl"
 if [[ -x $build/bench/toonkit_gl_reference ]]; then
-  echo "toonkit bench: llvmpipe reference, welded and seamed" >&2
-  for kind in welded seamed; do
+  echo "toonkit bench: llvmpipe reference, ${kinds[*]}" >&2
+  for kind in "${kinds[@]}"; do
+    scene=$(case $kind in welded) echo "$welded" ;; seamed) echo "$seamed" ;; blender) echo "$blender_glb" ;; esac)
     LIBGL_ALWAYS_SOFTWARE=1 GALLIUM_DRIVER=llvmpipe LP_NUM_THREADS=$(nproc) \
-      "$build/bench/toonkit_gl_reference" "${!kind}" "${mats[@]}" "${size[@]}" --frames 10 \
+      "$build/bench/toonkit_gl_reference" "$scene" "${mats[@]}" "${size[@]}" --frames 10 \
       --png "$out/llvmpipe_$kind.png" 2>"$out/gl_$kind.log" |
       python3 -c 'import json,sys; a=json.loads(sys.stdin.read()); a["kind"]=sys.argv[1]; print(json.dumps(a))' "$kind" >>"$out/gl.jsonl" ||
       echo "toonkit bench: llvmpipe reference failed ($out/gl_$kind.log)" >&2
@@ -118,8 +135,21 @@ if ((!quick)); then
         "$build/bench/toonkit_gl_reference" "$seamed" "${mats[@]}" "${size[@]}" --frames 10 2>/dev/null |
         python3 -c 'import json,sys; print(json.loads(sys.stdin.read())["median_ms"])')
     fi
-    python3 -c 'import json,sys; a=json.loads(sys.argv[2]); a["turn"]=int(sys.argv[1]); a["llvmpipe_ms"]=json.loads(sys.argv[3]); print(json.dumps(a))' \
-      "$turn" "$toonkit" "$llvmpipe_ms" >>"$out/paired.jsonl"
+    # The Blender-written file: toonkit's frame of it, then llvmpipe's.
+    blender_ms=null llvmpipe_blender_ms=null
+    if [[ -f $blender_glb ]]; then
+      blender_ms=$("$build/bench/toonkit_bench" --scene "$blender_glb" "${mats[@]}" \
+        --benchmark_filter='^BM_SceneFile/threads:2/' \
+        --benchmark_repetitions=3 --benchmark_report_aggregates_only=true --benchmark_format=json 2>/dev/null |
+        python3 -c 'import json,sys; print([b["real_time"] for b in json.load(sys.stdin)["benchmarks"] if b.get("aggregate_name") == "median"][0])')
+      if [[ -x $build/bench/toonkit_gl_reference ]]; then
+        llvmpipe_blender_ms=$(LIBGL_ALWAYS_SOFTWARE=1 GALLIUM_DRIVER=llvmpipe LP_NUM_THREADS=$(nproc) \
+          "$build/bench/toonkit_gl_reference" "$blender_glb" "${mats[@]}" "${size[@]}" --frames 10 2>/dev/null |
+          python3 -c 'import json,sys; print(json.loads(sys.stdin.read())["median_ms"])')
+      fi
+    fi
+    python3 -c 'import json,sys; a=json.loads(sys.argv[2]); a["turn"]=int(sys.argv[1]); a["llvmpipe_ms"]=json.loads(sys.argv[3]); a["blender_file_ms"]=json.loads(sys.argv[4]); a["llvmpipe_blender_ms"]=json.loads(sys.argv[5]); print(json.dumps(a))' \
+      "$turn" "$toonkit" "$llvmpipe_ms" "$blender_ms" "$llvmpipe_blender_ms" >>"$out/paired.jsonl"
   done
 fi
 scene=$seamed
@@ -175,6 +205,7 @@ names = [("BM_Headline", "headline: 1M-triangle sphere + ground, shadow + outlin
          ("BM_FullScreenFill", "full-screen toon fill"),
          ("BM_ShadowPass2048", "2048² shadow pass alone (1M triangles)"),
          ("BM_DeriveTopology", "the seamed sphere's load-time topology (`deriveTopology()`)"),
+         ("BM_LocalOrder", "the seamed sphere's triangles shuffled, put in a local order at load (`localOrder()`, after the scatter test)"),
          ("BM_DecodeTexture", "the textured headline's 512² PNG decoded into a texture (one thread)"),
          ("BM_Overlap_FrontToBack", "10,000 overlapping 130 px triangles, front to back"),
          ("BM_Overlap_BackToFront", "the same, back to front")]
@@ -192,7 +223,7 @@ for key, label in names:
     one, two = agg.get(f"{key}/threads:1/real_time"), agg.get(f"{key}/threads:2/real_time")
     if not one or not two: continue
     med, mn = two["median"], two["min"]
-    passes = ", ".join(f"{n} {med[c]:.1f}" for c, n in [("vertex_ms", "vertices"), ("shadow_ms", "shadow"), ("main_ms", "main"), ("project_ms", "project"), ("bin_ms", "bin"), ("raster_ms", "raster"), ("closed_ms", "closed test"), ("shadow_indices_ms", "shadow indices"), ("clusters_ms", "clusters"), ("run_vertices_ms", "run stretches")] if c in med and med[c] > 0)
+    passes = ", ".join(f"{n} {med[c]:.1f}" for c, n in [("vertex_ms", "vertices"), ("shadow_ms", "shadow"), ("main_ms", "main"), ("project_ms", "project"), ("bin_ms", "bin"), ("raster_ms", "raster"), ("closed_ms", "closed test"), ("shadow_indices_ms", "shadow indices"), ("clusters_ms", "clusters"), ("run_vertices_ms", "run stretches"), ("scatter_test_ms", "scatter test")] if c in med and med[c] > 0)
     lines.append(f"| {label} | {one['median']['real_time']:.1f} ({one['min']['real_time']:.1f}) ms | "
                  f"{med['real_time']:.1f} ({mn['real_time']:.1f}) ms | {passes or '–'} | "
                  f"{rate(med.get('triangles/s'))} | {rate(med.get('shaded_px/s'))} |")
@@ -201,14 +232,15 @@ def median(rows, k): return statistics.median(r[k] for r in rows)
 def mm(rows, k):
     v = sorted(r[k] for r in rows)
     return f"{statistics.median(v):.1f} ({v[0]:.1f})"
-by_scene = {kind: [r for r in cli if r.get("scene") == kind] for kind in ("welded", "seamed")}
+by_scene = {kind: [r for r in cli if r.get("scene") == kind] for kind in ("welded", "seamed", "blender")}
+shown_kind = {"welded": "welded", "seamed": "seamed", "blender": "seamed, as Blender writes it"}
 lines.append(f"`toonkit render` of the headline scene as a .glb, {len(by_scene['welded'])} processes per scene, median (minimum):")
 lines.append("")
 lines.append("| scene | load_ms | render_ms | write_ms | vertex / shadow / main ms | whole process | peak RSS |")
 lines.append("| --- | --- | --- | --- | --- | --- | --- |")
 for kind, rows in by_scene.items():
     if not rows: continue
-    lines.append(f"| {kind} | {mm(rows, 'load_ms')} | {mm(rows, 'render_ms')} | {mm(rows, 'write_ms')} | "
+    lines.append(f"| {shown_kind[kind]} | {mm(rows, 'load_ms')} | {mm(rows, 'render_ms')} | {mm(rows, 'write_ms')} | "
                  f"{median(rows, 'vertex_ms'):.1f} / {median(rows, 'shadow_ms'):.1f} / {median(rows, 'main_ms'):.1f} | "
                  f"{mm(rows, 'elapsed_s')} s | {statistics.median(r['maxrss_kb'] for r in rows)/1024:.0f} MB |")
 lines.append("")
@@ -227,7 +259,7 @@ if gl:
     lines.append("| scene | frame | first frame | upload |")
     lines.append("| --- | --- | --- | --- |")
     for kind, g in gl.items():
-        lines.append(f"| {kind} | {g['median_ms']:.1f} ({g['min_ms']:.1f}) ms | {g['first_frame_ms']:.0f} ms | {g['upload_ms']:.0f} ms |")
+        lines.append(f"| {shown_kind[kind]} | {g['median_ms']:.1f} ({g['min_ms']:.1f}) ms | {g['first_frame_ms']:.0f} ms | {g['upload_ms']:.0f} ms |")
 if ext:
     lines.append("")
     lines.append("The seamed scene, whole process (export included) at 1920×1080:")
@@ -264,6 +296,10 @@ file_turns = paired_ratio("llvmpipe_ms", "file_ms")
 if file_turns:
     r, lo, hi, shown, n = file_turns
     ratios.append((f"headline frame, seamed .glb: llvmpipe / toonkit on the same file, the median of {n} paired turns", f"{shown} (Google Benchmark's BM_SceneFile, llvmpipe's median of 10 frames)", f"{r:.1f}× ({lo:.1f}–{hi:.1f}×)", "≥ 12× (goal 24×)", r >= 12))
+blender_turns = paired_ratio("llvmpipe_blender_ms", "blender_file_ms")
+if blender_turns:
+    r, lo, hi, shown, n = blender_turns
+    ratios.append((f"headline frame, the same scene as Blender's own UV sphere and glTF exporter write it: llvmpipe / toonkit on that file, the median of {n} paired turns", f"{shown} (Google Benchmark's BM_SceneFile, llvmpipe's median of 10 frames)", f"{r:.1f}× ({lo:.1f}–{hi:.1f}×)", "≥ 12× (goal 24×)", r >= 12))
 gl_turns = paired_ratio("llvmpipe_ms", "toonkit_ms")
 if gl_turns:
     r, lo, hi, shown, n = gl_turns

@@ -9,6 +9,7 @@ packages=(
   povray blender python3 time bubblewrap clang-format
   slurm-wlm munge  # tests/slurm: a single-node cluster for toonkit validate --slurm
   python3-jsonschema  # tests/e2e/plan.sh checks plans against schemas/plan.schema.json
+  python3-numpy  # Blender's glTF exporter needs it (tools/blender_headline.py, for tools/bench.sh)
 )
 missing=()
 for p in "${packages[@]}"; do

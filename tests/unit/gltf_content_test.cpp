@@ -1134,6 +1134,13 @@ TEST(GltfContent, DoubleSidedOpenSurfaceIsNamedClosedOneIsNot) {
             {"translation", {3, 0, 0}},
             {"mesh", d.mesh({{"POSITION", d.vec3(box.positions)}, {"NORMAL", d.vec3(box.normals)}},
                             d.indices(box.indices))}});
+    // A UV sphere as exporters write it: open only along its seam, closed once that is welded.
+    MeshData ball = makeUvSphereSeamed(1, 32, 16);
+    d.node(
+        {{"name", "Ball"},
+         {"translation", {-3, 0, 0}},
+         {"mesh", d.mesh({{"POSITION", d.vec3(ball.positions)}, {"NORMAL", d.vec3(ball.normals)}},
+                         d.indices(ball.indices))}});
     d.j["materials"][0]["doubleSided"] = true;
     Diagnostics diag;
     load(d.write(dir / "ds.gltf"), diag);
@@ -1143,6 +1150,7 @@ TEST(GltfContent, DoubleSidedOpenSurfaceIsNamedClosedOneIsNot) {
                       "these open surfaces is not drawn: 'Sheet' (material 'Toon')"))
         << all;
     EXPECT_EQ(all.find("'Crate'"), std::string::npos) << all;
+    EXPECT_EQ(all.find("'Ball'"), std::string::npos) << all;
 
     d.j["materials"][0]["doubleSided"] = false;
     Diagnostics single;

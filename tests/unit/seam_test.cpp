@@ -4,6 +4,7 @@
 // drawing every face gives.
 #include <gtest/gtest.h>
 
+#include <cmath>
 #include <cstring>
 #include <glm/gtc/matrix_transform.hpp>
 #include <random>
@@ -104,6 +105,17 @@ TEST(Topology, ShadowIndicesWeldTheSeamsOnly) {
     MeshData crackedOne = makeUvSphereSeamed(1, 64, 32);
     for (int r = 0; r < 31; ++r) crackedOne.positions[64 + r * 65 + 64].z += 0.01f;
     EXPECT_TRUE(shadowIndices(crackedOne.positions, crackedOne.indices).empty());
+    // Blender 3.4's own 708 × 708 UV sphere, as its glTF exporter writes it, leaves vertices of
+    // a few rings at the seam up to 1.5e-5 off their twins (of a radius of 1): welded, within
+    // 2^kWeldToleranceExponent of the extent. Eight times that is a gap, as a hundredth is.
+    for (const float off : {1.5e-5f, 8 * std::ldexp(2.0f, kWeldToleranceExponent)}) {
+        MeshData gapped = makeUvSphereSeamed(1, 64, 32);
+        for (int r = 5; r < 9; ++r) gapped.positions[64 + r * 65 + 64].z += off;
+        ASSERT_FALSE(isClosedSurface(gapped.positions, gapped.indices));
+        const std::vector<uint32_t> w = shadowIndices(gapped.positions, gapped.indices);
+        EXPECT_EQ(w.empty(), off > 1e-4f) << off;
+        if (!w.empty()) EXPECT_TRUE(isClosedSurface(gapped.positions, w)) << off;
+    }
 }
 
 TEST(Raster, WeldedSeamShadowMapIsTheOneEveryFaceGives) {

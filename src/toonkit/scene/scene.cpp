@@ -7,6 +7,7 @@
 
 #include "toonkit/material/io.h"
 #include "toonkit/util/text.h"
+#include "toonkit/util/threadpool.h"
 
 namespace toonkit {
 
@@ -18,7 +19,35 @@ Bounds Scene::worldBounds() const {
     return b;
 }
 
+namespace {
+
+// Each vertex's value at its new number; vertices no triangle reads are dropped.
+template <typename T>
+void renumber(std::vector<T>& values, const LocalOrder& order, ThreadPool* pool) {
+    if (values.size() != order.newVertexOf.size()) return;
+    std::vector<T> out(order.vertexCount);
+    forBlocks(values.size(), size_t{1} << 16, pool, [&](size_t first, size_t count) {
+        for (size_t v = first; v < first + count; ++v)
+            if (order.newVertexOf[v] != LocalOrder::kUnused) out[order.newVertexOf[v]] = values[v];
+    });
+    values = std::move(out);
+}
+
+// The mesh in localOrder(): every per-vertex array renumbered.
+bool reorderLocally(MeshInstance& m, ThreadPool* pool) {
+    LocalOrder order = localOrder(m.objectPositions, m.indices, pool);
+    if (order.indices.size() != m.indices.size()) return false;
+    m.indices = std::move(order.indices);
+    renumber(m.objectPositions, order, pool);
+    renumber(m.objectNormals, order, pool);
+    for (auto& set : m.texcoords) renumber(set, order, pool);
+    return true;
+}
+
+}  // namespace
+
 void deriveTopology(MeshInstance& m, ThreadPool* pool) {
+    m.reordered = runsAreScattered(m.objectPositions, m.indices, pool) && reorderLocally(m, pool);
     m.closed = isClosedSurface(m.objectPositions, m.indices, pool);
     m.shadowIndices =
         m.closed ? std::vector<uint32_t>{} : shadowIndices(m.objectPositions, m.indices, pool);

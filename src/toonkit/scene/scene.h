@@ -49,12 +49,18 @@ struct MeshInstance {
     // runVertexStretches() of `indices`, and of `shadowIndices` when there are any (empty: a
     // draw projects every vertex).
     std::vector<RunVertices> runVertices, shadowRunVertices;
+    // deriveTopology() found the triangles' order scattered (runsAreScattered()) and put the
+    // triangles and vertices in a local order (localOrder()).
+    bool reordered = false;
     size_t triangleCount() const { return indices.size() / 3; }
 };
 
 // What drawing derives from a mesh's positions and indices, once, at load: `closed`,
 // `shadowIndices`, `clusters`, `runVertices` and `shadowRunVertices`; with a `pool`, across its
-// threads.
+// threads. First, a mesh whose triangle order is scattered is put in a local order: the same
+// triangles, each with its corners in their order, and the same vertices, numbered anew (those
+// no triangle reads are dropped). Only which of two triangles of the mesh at exactly the same
+// depth wins a pixel can then change.
 void deriveTopology(MeshInstance& mesh, ThreadPool* pool = nullptr);
 
 struct MaterialSlot {

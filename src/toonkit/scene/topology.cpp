@@ -26,6 +26,30 @@ inline uint64_t positionHash(const glm::vec3& p) {
     return mix(mix(mix(x) ^ y) ^ z);
 }
 
+struct Box {
+    glm::vec3 lo{std::numeric_limits<float>::max()}, hi{-std::numeric_limits<float>::max()};
+    void extend(const glm::vec3& p) {
+        lo = glm::min(lo, p);
+        hi = glm::max(hi, p);
+    }
+    double halfDiagonal() const { return 0.5 * glm::length(glm::dvec3(hi) - glm::dvec3(lo)); }
+};
+
+// The bounds of positions [0, n), a block at a time on the pool.
+Box boundsOf(std::span<const glm::vec3> positions, ThreadPool* pool) {
+    constexpr size_t kBlock = 1 << 16;
+    std::vector<Box> blocks((positions.size() + kBlock - 1) / kBlock);
+    forBlocks(positions.size(), kBlock, pool, [&](size_t first, size_t count) {
+        for (size_t v = first; v < first + count; ++v) blocks[first / kBlock].extend(positions[v]);
+    });
+    Box all;
+    for (const Box& b : blocks) {
+        all.extend(b.lo);
+        all.extend(b.hi);
+    }
+    return all;
+}
+
 inline uint64_t edgeHash(uint64_t from, uint64_t to) {
     return mix(from * 0x9e3779b97f4a7c15ull + mix(to));
 }
@@ -192,25 +216,11 @@ std::vector<uint32_t> shadowIndices(std::span<const glm::vec3> positions,
     constexpr size_t kBlock = 1 << 16;
     const std::vector<uint32_t> edges = seamEdges(positions, indices, indices.size() / 12, pool);
     if (edges.empty()) return {};
-    struct Box {
-        glm::vec3 lo{std::numeric_limits<float>::max()}, hi{-std::numeric_limits<float>::max()};
-    };
-    std::vector<Box> boxes((positions.size() + kBlock - 1) / kBlock);
-    forBlocks(positions.size(), kBlock, pool, [&](size_t first, size_t count) {
-        Box& b = boxes[first / kBlock];
-        for (size_t v = first; v < first + count; ++v) {
-            b.lo = glm::min(b.lo, positions[v]);
-            b.hi = glm::max(b.hi, positions[v]);
-        }
-    });
-    glm::vec3 lo(std::numeric_limits<float>::max()), hi(-std::numeric_limits<float>::max());
-    for (const Box& b : boxes) {
-        lo = glm::min(lo, b.lo);
-        hi = glm::max(hi, b.hi);
-    }
+    const Box bounds = boundsOf(positions, pool);
+    const glm::vec3 lo = bounds.lo, hi = bounds.hi;
     const float extent = std::max({hi.x - lo.x, hi.y - lo.y, hi.z - lo.z});
     if (!(extent > 0) || !std::isfinite(extent)) return {};
-    const float tolerance = std::ldexp(extent, -18);
+    const float tolerance = std::ldexp(extent, kWeldToleranceExponent);
 
     // The open vertices, by x; each joins every later one within the tolerance (Chebyshev).
     std::vector<uint32_t> open(edges);
@@ -371,6 +381,123 @@ std::vector<RunVertices> runVertexStretches(std::span<const uint32_t> indices, T
         }
     });
     return runs;
+}
+
+}  // namespace toonkit
+
+namespace toonkit {
+
+bool runsAreScattered(std::span<const glm::vec3> positions, std::span<const uint32_t> indices,
+                      ThreadPool* pool) {
+    const size_t runs = indices.size() / 3 / kClusterTriangles;
+    if (runs < kScatterMinRuns) return false;
+    const double meshHalfDiagonal = boundsOf(positions, pool).halfDiagonal();
+    if (!(meshHalfDiagonal > 0) || !std::isfinite(meshHalfDiagonal)) return false;
+    const size_t samples = std::min(runs, kScatterSamples);
+    double sum = 0;
+    for (size_t s = 0; s < samples; ++s) {
+        const size_t first = s * runs / samples * kClusterTriangles * 3;
+        Box run;
+        for (size_t i = first; i < first + kClusterTriangles * 3; ++i) {
+            if (indices[i] >= positions.size()) return false;
+            run.extend(positions[indices[i]]);
+        }
+        sum += run.halfDiagonal();
+    }
+    return sum / static_cast<double>(samples) > 0.25 * meshHalfDiagonal;
+}
+
+namespace {
+
+// Ten bits of x spread to every third bit.
+inline uint32_t spreadBits(uint32_t x) {
+    x &= 0x3ff;
+    x = (x | (x << 16)) & 0x030000ff;
+    x = (x | (x << 8)) & 0x0300f00f;
+    x = (x | (x << 4)) & 0x030c30c3;
+    x = (x | (x << 2)) & 0x09249249;
+    return x;
+}
+
+// `keys` sorted by their bits [firstBit, firstBit + bits) (bits a multiple of kRadixBits), least
+// significant digit first: each pass counts a block's digits, then scatters each block to its own
+// offsets, so the sort is stable and the same on any number of threads.
+void radixSort(std::vector<uint64_t>& keys, int firstBit, int bits, ThreadPool* pool) {
+    constexpr int kRadixBits = 10;
+    constexpr size_t kBuckets = size_t{1} << kRadixBits, kBlock = 1 << 16;
+    const size_t n = keys.size(), blocks = (n + kBlock - 1) / kBlock;
+    std::vector<uint64_t> scratch(n);
+    std::vector<uint32_t> offsets(blocks * kBuckets);
+    for (int shift = firstBit; shift < firstBit + bits; shift += kRadixBits) {
+        forBlocks(n, kBlock, pool, [&](size_t first, size_t count) {
+            uint32_t* counts = &offsets[first / kBlock * kBuckets];
+            std::fill(counts, counts + kBuckets, 0u);
+            for (size_t i = first; i < first + count; ++i)
+                ++counts[(keys[i] >> shift) & (kBuckets - 1)];
+        });
+        uint32_t sum = 0;
+        for (size_t d = 0; d < kBuckets; ++d)
+            for (size_t b = 0; b < blocks; ++b) {
+                const uint32_t c = offsets[b * kBuckets + d];
+                offsets[b * kBuckets + d] = sum;
+                sum += c;
+            }
+        forBlocks(n, kBlock, pool, [&](size_t first, size_t count) {
+            uint32_t* next = &offsets[first / kBlock * kBuckets];
+            for (size_t i = first; i < first + count; ++i)
+                scratch[next[(keys[i] >> shift) & (kBuckets - 1)]++] = keys[i];
+        });
+        keys.swap(scratch);
+    }
+}
+
+}  // namespace
+
+LocalOrder localOrder(std::span<const glm::vec3> positions, std::span<const uint32_t> indices,
+                      ThreadPool* pool) {
+    LocalOrder out;
+    const size_t triangles = indices.size() / 3;
+    const Box bounds = boundsOf(positions, pool);
+    const float extent =
+        std::max({bounds.hi.x - bounds.lo.x, bounds.hi.y - bounds.lo.y, bounds.hi.z - bounds.lo.z});
+    if (!(extent > 0) || !std::isfinite(extent)) return out;
+    for (const uint32_t v : indices)
+        if (v >= positions.size()) return out;
+    // Each triangle's centroid on a 1024³ grid over the bounds, as a Morton code above its
+    // number: sorted, the triangles in Morton order, ties in their order.
+    constexpr size_t kBlock = 1 << 16;
+    const float scale = 1023.0f / extent;
+    std::vector<uint64_t> keys(triangles);
+    forBlocks(triangles, kBlock, pool, [&](size_t first, size_t count) {
+        for (size_t t = first; t < first + count; ++t) {
+            const glm::vec3 c = (positions[indices[3 * t]] + positions[indices[3 * t + 1]] +
+                                 positions[indices[3 * t + 2]]) *
+                                (1.0f / 3.0f);
+            const glm::vec3 q = glm::clamp((c - bounds.lo) * scale + 0.5f, 0.0f, 1023.0f);
+            const uint32_t code = spreadBits(static_cast<uint32_t>(q.x)) |
+                                  spreadBits(static_cast<uint32_t>(q.y)) << 1 |
+                                  spreadBits(static_cast<uint32_t>(q.z)) << 2;
+            keys[t] = uint64_t{code} << 32 | t;
+        }
+    });
+    radixSort(keys, 32, 30, pool);
+    // Vertices numbered in their order of first use.
+    out.indices.resize(indices.size());
+    forBlocks(triangles, kBlock, pool, [&](size_t first, size_t count) {
+        for (size_t i = first; i < first + count; ++i) {
+            const uint32_t* corner = &indices[3 * (keys[i] & 0xffffffffu)];
+            for (int k = 0; k < 3; ++k) out.indices[3 * i + k] = corner[k];
+        }
+    });
+    out.newVertexOf.assign(positions.size(), LocalOrder::kUnused);
+    uint32_t next = 0;
+    for (uint32_t& v : out.indices) {
+        uint32_t& renumbered = out.newVertexOf[v];
+        if (renumbered == LocalOrder::kUnused) renumbered = next++;
+        v = renumbered;
+    }
+    out.vertexCount = next;
+    return out;
 }
 
 }  // namespace toonkit

@@ -34,12 +34,14 @@ std::vector<uint32_t> seamEdges(std::span<const glm::vec3> positions,
 
 // For a surface isClosedSurface() finds open only because the two sides of its seams are not
 // the same bits (a UV sphere whose last column is computed from u = 1, not copied from
-// u = 0): `indices` with each vertex at an open position (seamEdges()) replaced by one
-// representative of the vertices within 2^-18 of the bounds' largest extent, when that makes
-// the surface closed; else none. The shadow pass draws these indices with faces away from
-// the light culled: the seam's sides then share their vertices, as on a welded mesh, and no
-// light leaks through a crack. Vertices move by at most the tolerance, far below a shadow
-// texel; shading never sees them.
+// u = 0; Blender's own 708 × 708 UV sphere, whose seam leaves vertices up to 1.5e-5 apart on a
+// sphere of radius 1): `indices` with each vertex at an open position (seamEdges()) replaced
+// by one representative of the vertices within 2^kWeldToleranceExponent of the bounds' largest
+// extent, when that makes the surface closed; else none. The shadow pass draws these indices with
+// faces away from the light culled: the seam's sides then share their vertices, as on a welded
+// mesh, and no light leaks through a crack. Vertices move by at most the tolerance, far below a
+// shadow texel; shading never sees them.
+constexpr int kWeldToleranceExponent = -15;  // 2^-15: 1/16 of a 2048² shadow map's texel
 std::vector<uint32_t> shadowIndices(std::span<const glm::vec3> positions,
                                     std::span<const uint32_t> indices, ThreadPool* pool = nullptr);
 
@@ -64,6 +66,30 @@ struct TriangleCluster {
 std::vector<TriangleCluster> buildTriangleClusters(std::span<const glm::vec3> positions,
                                                    std::span<const uint32_t> indices,
                                                    ThreadPool* pool = nullptr);
+
+// Whether the runs of kClusterTriangles consecutive triangles are scattered over the mesh, as
+// Blender's glTF exporter writes even its own UV sphere (each run's 64 triangles spread over
+// the whole sphere): no run can then be culled or hidden whole, and neighbouring pixels read
+// vertices far apart. Up to kScatterSamples runs are looked at, evenly spaced: scattered when
+// the half-diagonals of their vertices' boxes average more than a quarter of the mesh's. A
+// mesh of fewer than kScatterMinRuns runs never is.
+constexpr size_t kScatterSamples = 256, kScatterMinRuns = 256;
+bool runsAreScattered(std::span<const glm::vec3> positions, std::span<const uint32_t> indices,
+                      ThreadPool* pool = nullptr);
+
+// The same triangles in an order whose runs are compact: by the Morton order of their
+// centroids on a 1024³ grid over the mesh's bounds (as meshoptimizer's spatial sort orders
+// them, here in parallel: a third of its time), ties in their order, each triangle with its
+// corners in their order; and the vertices renumbered in their order of first use. Empty for
+// a mesh without extent or with an index out of range.
+struct LocalOrder {
+    std::vector<uint32_t> indices;      // the triangles in the new order, in new vertex numbers
+    std::vector<uint32_t> newVertexOf;  // per vertex: its new number (kUnused: no triangle's)
+    size_t vertexCount = 0;             // the vertices some triangle reads
+    static constexpr uint32_t kUnused = ~0u;
+};
+LocalOrder localOrder(std::span<const glm::vec3> positions, std::span<const uint32_t> indices,
+                      ThreadPool* pool = nullptr);
 
 // The vertices a run of kClusterTriangles reads: every index of its triangles within
 // [first[0], last[0]] or [first[1], last[1]] (a run along a UV sphere's ring reads two
