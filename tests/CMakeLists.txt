@@ -201,6 +201,9 @@ set_tests_properties(pipeline.validate_close_spheres PROPERTIES SKIP_RETURN_CODE
 add_test(NAME assets.gltf_validator
   COMMAND sh -c "if [ -d '${CMAKE_BINARY_DIR}/npm/node_modules/gltf-validator' ] && command -v node >/dev/null; then NODE_PATH='${CMAKE_BINARY_DIR}/npm/node_modules' node '${CMAKE_SOURCE_DIR}/tools/validate_gltf.js' ${ASSETS}/sphere_ground.gltf ${ASSETS}/lowpoly.gltf ${ASSETS}/scales.gltf; else echo 'SKIPPED: gltf-validator is not installed (npm install --prefix build/npm gltf-validator)'; exit 77; fi")
 set_tests_properties(assets.gltf_validator PROPERTIES SKIP_RETURN_CODE 77)
+add_test(NAME exporters.gltf_validator
+  COMMAND sh -c "if [ -d '${CMAKE_BINARY_DIR}/npm/node_modules/gltf-validator' ] && command -v node >/dev/null; then NODE_PATH='${CMAKE_BINARY_DIR}/npm/node_modules' node '${CMAKE_SOURCE_DIR}/tools/validate_gltf.js' ${CMAKE_CURRENT_SOURCE_DIR}/data/exporters/blender_uv_sphere_128x64.glb; else echo 'SKIPPED: gltf-validator is not installed (npm install --prefix build/npm gltf-validator)'; exit 77; fi")
+set_tests_properties(exporters.gltf_validator PROPERTIES SKIP_RETURN_CODE 77)
 
 # --- the outline options (hard-edged cube closed by smooth normals, world and screen widths) ---
 set(SCENE_OUTLINES ${ASSETS}/outlines.gltf --width 320 --height 240

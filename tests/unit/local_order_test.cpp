@@ -29,7 +29,8 @@ MeshData shuffled(MeshData m, unsigned seed) {
     std::iota(order.begin(), order.end(), 0u);
     std::shuffle(order.begin(), order.end(), std::mt19937(seed));
     std::vector<uint32_t> indices;
-    for (uint32_t t : order) indices.insert(indices.end(), &m.indices[3 * t], &m.indices[3 * t + 3]);
+    for (uint32_t t : order)
+        indices.insert(indices.end(), &m.indices[3 * t], &m.indices[3 * t + 3]);
     m.indices = std::move(indices);
     return m;
 }
@@ -75,7 +76,7 @@ TEST(Topology, ScatteredRunsAreFound) {
 
 TEST(Topology, LocalOrderKeepsEveryTriangleWithItsCorners) {
     MeshData m = shuffled(makeUvSphereSeamed(1, 256, 128), 3);  // the ring order, shuffled
-    m.positions.push_back(glm::vec3(0.1f, 0.2f, 0.3f));  // a vertex no triangle reads
+    m.positions.push_back(glm::vec3(0.1f, 0.2f, 0.3f));         // a vertex no triangle reads
     ThreadPool pool(2);
     const LocalOrder order = localOrder(m.positions, m.indices, &pool);
     const LocalOrder alone = localOrder(m.positions, m.indices);
@@ -131,7 +132,8 @@ TEST(Renderer, ScatteredMeshDrawsTheImageOfItsLocalOrder) {
     const MeshData sphere = shuffled(makeUvSphereSeamed(1, 256, 128), 4);
     const glm::mat4 lifted = glm::translate(glm::mat4(1), glm::vec3(0, 1.1f, 0));
     Scene s;
-    s.meshes = {instance(sphere, "ball", 0, lifted), instance(makePlane(6), "ground", 1, glm::mat4(1))};
+    s.meshes = {instance(sphere, "ball", 0, lifted),
+                instance(makePlane(6), "ground", 1, glm::mat4(1))};
     MeshInstance asInFile = s.meshes[0];
     ThreadPool pool(2);
     for (MeshInstance& m : s.meshes) deriveTopology(m, &pool);
@@ -200,9 +202,10 @@ TEST(Gltf, ScatteredMeshIsPutInALocalOrderKeepingEachVertexWhole) {
     ASSERT_EQ(s.meshes.size(), 1u);
     const MeshInstance& m = s.meshes[0];
     EXPECT_TRUE(m.reordered);
-    EXPECT_TRUE(diag.contains(
-        "scattered.gltf: mesh 0 'Mesh0' primitive 0: triangles and vertices put in a local order at load (the file's "
-        "order spreads each run of 64 triangles over the mesh)"));
+    EXPECT_TRUE(
+        diag.contains("scattered.gltf: mesh 0 'Mesh0' primitive 0: triangles and vertices put in a "
+                      "local order at load (the file's "
+                      "order spreads each run of 64 triangles over the mesh)"));
     EXPECT_FALSE(runsAreScattered(m.objectPositions, m.indices));
     // The same corners, each its position and uv together, triangle by triangle; and each
     // vertex its normal (unit length once loaded).
@@ -234,4 +237,57 @@ TEST(Gltf, ScatteredMeshIsPutInALocalOrderKeepingEachVertexWhole) {
                               normalOf.at(corner(m.objectPositions[v], m.texcoords[0][v]))),
                   1e-6f)
             << v;
+}
+
+// Blender's own UV sphere, written by its own glTF exporter (tests/data/exporters/README.md):
+// its runs spread from pole to pole. Loaded, they are compact, so runs are culled whole, and
+// the image is the one any order of its triangles gives.
+TEST(Gltf, BlenderWrittenSphereIsPutInALocalOrder) {
+    Diagnostics diag;
+    ThreadPool pool(2);
+    SceneLoadOptions o;
+    o.pool = &pool;
+    Scene s = loadGltfScene(testData("exporters/blender_uv_sphere_128x64.glb"), o, diag);
+    ASSERT_EQ(s.meshes.size(), 2u);
+    const MeshInstance& sphere = s.meshes[0];
+    ASSERT_EQ(sphere.name, "Sphere");
+    EXPECT_TRUE(sphere.reordered);
+    EXPECT_FALSE(s.meshes[1].reordered);  // the ground's two triangles
+    EXPECT_TRUE(
+        diag.contains("mesh 0 'Sphere' primitive 0: triangles and vertices put in a "
+                      "local order at load"));
+    EXPECT_TRUE(sphere.closed || !sphere.shadowIndices.empty());
+    EXPECT_FALSE(diag.contains("'Sphere' (material 'Ball')"));  // not named open for doubleSided
+
+    // The same triangles shuffled, with what deriveTopology() derives but the order.
+    Scene shuffledScene = s;
+    MeshInstance& m = shuffledScene.meshes[0];
+    MeshData d{m.objectPositions, m.objectNormals, m.indices, m.texcoords};
+    m.indices = shuffled(d, 6).indices;
+    m.closed = isClosedSurface(m.objectPositions, m.indices);
+    m.shadowIndices =
+        m.closed ? std::vector<uint32_t>{} : shadowIndices(m.objectPositions, m.indices);
+    m.clusters = buildTriangleClusters(m.objectPositions, m.indices);
+    m.runVertices = runVertexStretches(m.indices);
+    m.shadowRunVertices = runVertexStretches(m.shadowIndices);
+    Material ball;
+    ball.enableSpecular = true;
+    ball.enableRim = true;
+    ball.enableOutline = true;
+    ball.outlineSize = 0.03f;
+    const std::vector<Material> materials = bindMaterials(s, {}, diag);
+    std::vector<Material> mats = materials;
+    mats[s.meshes[0].materialSlot] = ball;
+    RenderOptions ro;
+    ro.width = 480;
+    ro.height = 270;
+    ro.shadowMapSize = 1024;
+    Renderer r(pool);
+    RenderStats loadedStats, shuffledStats;
+    const Image8 loaded = r.render8(s, mats, ro, &loadedStats);
+    const Image8 other = r.render8(shuffledScene, mats, ro, &shuffledStats);
+    EXPECT_EQ(loaded.rgba, other.rgba);
+    const uint64_t triangles = sphere.triangleCount();
+    EXPECT_GT(loadedStats.mainPass.trianglesClusterCulled, triangles / 3);
+    EXPECT_LT(shuffledStats.mainPass.trianglesClusterCulled, triangles / 20);
 }

@@ -73,7 +73,7 @@ std::vector<TriangleCluster> buildTriangleClusters(std::span<const glm::vec3> po
 // vertices far apart. Up to kScatterSamples runs are looked at, evenly spaced: scattered when
 // the half-diagonals of their vertices' boxes average more than a quarter of the mesh's. A
 // mesh of fewer than kScatterMinRuns runs never is.
-constexpr size_t kScatterSamples = 256, kScatterMinRuns = 256;
+constexpr size_t kScatterSamples = 256, kScatterMinRuns = 128;
 bool runsAreScattered(std::span<const glm::vec3> positions, std::span<const uint32_t> indices,
                       ThreadPool* pool = nullptr);
 
