@@ -229,9 +229,9 @@ for key, label in names:
                  f"{rate(med.get('triangles/s'))} | {rate(med.get('shaded_px/s'))} |")
 lines.append("")
 def median(rows, k): return statistics.median(r[k] for r in rows)
-def mm(rows, k):
+def mm(rows, k, digits=1):
     v = sorted(r[k] for r in rows)
-    return f"{statistics.median(v):.1f} ({v[0]:.1f})"
+    return f"{statistics.median(v):.{digits}f} ({v[0]:.{digits}f})"
 by_scene = {kind: [r for r in cli if r.get("scene") == kind] for kind in ("welded", "seamed", "blender")}
 shown_kind = {"welded": "welded", "seamed": "seamed", "blender": "seamed, as Blender writes it"}
 lines.append(f"`toonkit render` of the headline scene as a .glb, {len(by_scene['welded'])} processes per scene, median (minimum):")
@@ -242,7 +242,7 @@ for kind, rows in by_scene.items():
     if not rows: continue
     lines.append(f"| {shown_kind[kind]} | {mm(rows, 'load_ms')} | {mm(rows, 'render_ms')} | {mm(rows, 'write_ms')} | "
                  f"{median(rows, 'vertex_ms'):.1f} / {median(rows, 'shadow_ms'):.1f} / {median(rows, 'main_ms'):.1f} | "
-                 f"{mm(rows, 'elapsed_s')} s | {statistics.median(r['maxrss_kb'] for r in rows)/1024:.0f} MB |")
+                 f"{mm(rows, 'elapsed_s', 2)} s | {statistics.median(r['maxrss_kb'] for r in rows)/1024:.0f} MB |")
 lines.append("")
 lines.append("Start-up, 20 processes each, CPU time (user + system) and peak RSS, median (minimum):")
 lines.append("")
