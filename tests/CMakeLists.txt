@@ -196,6 +196,15 @@ add_test(NAME pipeline.validate_close_spheres
   COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/e2e/validate_pass.sh $<TARGET_FILE:toonkit>
           ${CMAKE_CURRENT_BINARY_DIR}/pipeline/validate_close -- ${SCENE_CLOSE} --width 320 --height 240)
 set_tests_properties(pipeline.validate_close_spheres PROPERTIES SKIP_RETURN_CODE 77 TIMEOUT 600)
+# Blender's own UV sphere as its glTF exporter writes it, put in a local order at load: the
+# reordered mesh is what both exporters write, and all three renderers still agree.
+add_test(NAME pipeline.validate_blender_written
+  COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/e2e/validate_pass.sh $<TARGET_FILE:toonkit>
+          ${CMAKE_CURRENT_BINARY_DIR}/pipeline/validate_blender_written --
+          ${CMAKE_CURRENT_SOURCE_DIR}/data/exporters/blender_uv_sphere_128x64.glb
+          --material Ball=${ASSETS}/materials/ball.json --material Ground=${ASSETS}/materials/ground.json
+          --width 480 --height 270)
+set_tests_properties(pipeline.validate_blender_written PROPERTIES SKIP_RETURN_CODE 77 TIMEOUT 600)
 
 # --- the bundled glTF files pass the Khronos glTF-Validator (npm package gltf-validator) ----
 add_test(NAME assets.gltf_validator
