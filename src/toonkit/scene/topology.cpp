@@ -383,10 +383,6 @@ std::vector<RunVertices> runVertexStretches(std::span<const uint32_t> indices, T
     return runs;
 }
 
-}  // namespace toonkit
-
-namespace toonkit {
-
 bool runsAreScattered(std::span<const glm::vec3> positions, std::span<const uint32_t> indices,
                       ThreadPool* pool) {
     const size_t runs = indices.size() / 3 / kClusterTriangles;
@@ -481,7 +477,6 @@ LocalOrder localOrder(std::span<const glm::vec3> positions, std::span<const uint
         }
     });
     radixSort(keys, 32, 30, pool);
-    // Vertices numbered in their order of first use.
     out.indices.resize(indices.size());
     forBlocks(triangles, kBlock, pool, [&](size_t first, size_t count) {
         for (size_t i = first; i < first + count; ++i) {
@@ -489,6 +484,7 @@ LocalOrder localOrder(std::span<const glm::vec3> positions, std::span<const uint
             for (int k = 0; k < 3; ++k) out.indices[3 * i + k] = corner[k];
         }
     });
+    // Vertices numbered in their order of first use (serial: the one part that is).
     out.newVertexOf.assign(positions.size(), LocalOrder::kUnused);
     uint32_t next = 0;
     for (uint32_t& v : out.indices) {

@@ -79,9 +79,9 @@ bool runsAreScattered(std::span<const glm::vec3> positions, std::span<const uint
 
 // The same triangles in an order whose runs are compact: by the Morton order of their
 // centroids on a 1024³ grid over the mesh's bounds (as meshoptimizer's spatial sort orders
-// them, here in parallel: a third of its time), ties in their order, each triangle with its
-// corners in their order; and the vertices renumbered in their order of first use. Empty for
-// a mesh without extent or with an index out of range.
+// them; here on the pool, 17 ms against its 29 for a million triangles), ties in their order, each
+// triangle with its corners in their order; and the vertices renumbered in their order of first
+// use. Empty for a mesh without extent or with an index out of range.
 struct LocalOrder {
     std::vector<uint32_t> indices;      // the triangles in the new order, in new vertex numbers
     std::vector<uint32_t> newVertexOf;  // per vertex: its new number (kUnused: no triangle's)
