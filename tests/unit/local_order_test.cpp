@@ -57,6 +57,48 @@ MeshInstance instance(const MeshData& d, const char* name, int slot, const glm::
     return m;
 }
 
+// What deriveTopology() derives, but the order: the mesh drawn in the order it has.
+void deriveKeepingTheOrder(MeshInstance& m) {
+    m.closed = isClosedSurface(m.objectPositions, m.indices);
+    m.shadowIndices =
+        m.closed ? std::vector<uint32_t>{} : shadowIndices(m.objectPositions, m.indices);
+    m.clusters = buildTriangleClusters(m.objectPositions, m.indices);
+    m.runVertices = runVertexStretches(m.indices);
+    m.shadowRunVertices = runVertexStretches(m.shadowIndices);
+}
+
+// The headline's ball material: outline, specular and rim on.
+Material outlinedBall() {
+    Material ball;
+    ball.shadowThreshold = 0.1f;
+    ball.enableSpecular = true;
+    ball.enableRim = true;
+    ball.enableOutline = true;
+    ball.outlineSize = 0.03f;
+    return ball;
+}
+
+// Scenes `local` (its mesh `ball` in a local order) and `asItWas` (the same mesh in another
+// order) draw the same bytes, and only the local order culls runs of `ball` whole: more than a
+// third of its triangles, against under a twentieth. Returns the local frame's stats.
+RenderStats expectSameImageOnlyLocalOrderCulls(const Scene& local, const Scene& asItWas,
+                                               size_t ball, const std::vector<Material>& materials,
+                                               int width, int height, ThreadPool& pool) {
+    RenderOptions o;
+    o.width = width;
+    o.height = height;
+    o.shadowMapSize = 1024;
+    Renderer r(pool);
+    RenderStats localStats, otherStats;
+    const Image8 image = r.render8(local, materials, o, &localStats);
+    const Image8 other = r.render8(asItWas, materials, o, &otherStats);
+    EXPECT_EQ(image.rgba, other.rgba);
+    const uint64_t triangles = local.meshes[ball].triangleCount();
+    EXPECT_GT(localStats.mainPass.trianglesClusterCulled, triangles / 3);
+    EXPECT_LT(otherStats.mainPass.trianglesClusterCulled, triangles / 20);
+    return localStats;
+}
+
 }  // namespace
 
 TEST(Topology, ScatteredRunsAreFound) {
@@ -141,12 +183,7 @@ TEST(Renderer, ScatteredMeshDrawsTheImageOfItsLocalOrder) {
     ASSERT_FALSE(s.meshes[1].reordered);
     ASSERT_EQ(s.meshes[0].indices.size(), asInFile.indices.size());
     EXPECT_NE(s.meshes[0].indices, asInFile.indices);
-    // The file's order, with what deriveTopology() derives but the order.
-    asInFile.closed = isClosedSurface(asInFile.objectPositions, asInFile.indices);
-    asInFile.shadowIndices = shadowIndices(asInFile.objectPositions, asInFile.indices);
-    asInFile.clusters = buildTriangleClusters(asInFile.objectPositions, asInFile.indices);
-    asInFile.runVertices = runVertexStretches(asInFile.indices);
-    asInFile.shadowRunVertices = runVertexStretches(asInFile.shadowIndices);
+    deriveKeepingTheOrder(asInFile);  // the file's order
     ASSERT_FALSE(asInFile.shadowIndices.empty());
     Scene file = s;
     file.meshes[0] = asInFile;
@@ -160,26 +197,9 @@ TEST(Renderer, ScatteredMeshDrawsTheImageOfItsLocalOrder) {
         scene->camera.zfar = 30;
         scene->light.towardsLight = glm::normalize(glm::vec3(0.5f, 0.8f, 0.2f));
     }
-    Material ball;
-    ball.shadowThreshold = 0.1f;
-    ball.enableSpecular = true;
-    ball.enableRim = true;
-    ball.enableOutline = true;
-    ball.outlineSize = 0.03f;
-    Material ground;
-    RenderOptions o;
-    o.width = 320;
-    o.height = 240;
-    o.shadowMapSize = 1024;
-    Renderer r(pool);
-    RenderStats localStats, fileStats;
-    const Image8 local = r.render8(s, {ball, ground}, o, &localStats);
-    const Image8 inFile = r.render8(file, {ball, ground}, o, &fileStats);
-    EXPECT_EQ(local.rgba, inFile.rgba);
-    const uint64_t triangles = sphere.indices.size() / 3;
-    EXPECT_GT(localStats.mainPass.trianglesClusterCulled, triangles / 3);
-    EXPECT_LT(fileStats.mainPass.trianglesClusterCulled, triangles / 20);
-    EXPECT_GT(localStats.shadowPass.trianglesClusterCulled, triangles / 4);
+    const RenderStats local = expectSameImageOnlyLocalOrderCulls(
+        s, file, 0, {outlinedBall(), Material{}}, 320, 240, pool);
+    EXPECT_GT(local.shadowPass.trianglesClusterCulled, sphere.indices.size() / 3 / 4);
 }
 
 // Through the loader: said in a note, and every vertex keeps its normal and uv.
@@ -264,30 +284,8 @@ TEST(Gltf, BlenderWrittenSphereIsPutInALocalOrder) {
     MeshInstance& m = shuffledScene.meshes[0];
     MeshData d{m.objectPositions, m.objectNormals, m.indices, m.texcoords};
     m.indices = shuffled(d, 6).indices;
-    m.closed = isClosedSurface(m.objectPositions, m.indices);
-    m.shadowIndices =
-        m.closed ? std::vector<uint32_t>{} : shadowIndices(m.objectPositions, m.indices);
-    m.clusters = buildTriangleClusters(m.objectPositions, m.indices);
-    m.runVertices = runVertexStretches(m.indices);
-    m.shadowRunVertices = runVertexStretches(m.shadowIndices);
-    Material ball;
-    ball.enableSpecular = true;
-    ball.enableRim = true;
-    ball.enableOutline = true;
-    ball.outlineSize = 0.03f;
-    const std::vector<Material> materials = bindMaterials(s, {}, diag);
-    std::vector<Material> mats = materials;
-    mats[s.meshes[0].materialSlot] = ball;
-    RenderOptions ro;
-    ro.width = 480;
-    ro.height = 270;
-    ro.shadowMapSize = 1024;
-    Renderer r(pool);
-    RenderStats loadedStats, shuffledStats;
-    const Image8 loaded = r.render8(s, mats, ro, &loadedStats);
-    const Image8 other = r.render8(shuffledScene, mats, ro, &shuffledStats);
-    EXPECT_EQ(loaded.rgba, other.rgba);
-    const uint64_t triangles = sphere.triangleCount();
-    EXPECT_GT(loadedStats.mainPass.trianglesClusterCulled, triangles / 3);
-    EXPECT_LT(shuffledStats.mainPass.trianglesClusterCulled, triangles / 20);
+    deriveKeepingTheOrder(m);
+    std::vector<Material> materials = bindMaterials(s, {}, diag);
+    materials[sphere.materialSlot] = outlinedBall();
+    expectSameImageOnlyLocalOrderCulls(s, shuffledScene, 0, materials, 480, 270, pool);
 }
