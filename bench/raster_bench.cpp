@@ -14,7 +14,6 @@
 #include <iostream>
 #include <map>
 #include <memory>
-#include <random>
 #include <string>
 #include <tuple>
 #include <vector>
@@ -288,13 +287,7 @@ void BM_LocalOrder(benchmark::State& state) {
     const BenchScene& bs = headline(1.0f, 3.8f, true);
     ThreadPool pool(static_cast<unsigned>(state.range(0)));
     const MeshInstance& seamed = bs.scene.meshes[0];
-    std::vector<uint32_t> order(seamed.triangleCount());
-    for (uint32_t t = 0; t < order.size(); ++t) order[t] = t;
-    std::shuffle(order.begin(), order.end(), std::mt19937(19));
-    std::vector<uint32_t> scattered;
-    scattered.reserve(seamed.indices.size());
-    for (uint32_t t : order)
-        scattered.insert(scattered.end(), &seamed.indices[3 * t], &seamed.indices[3 * t + 3]);
+    const std::vector<uint32_t> scattered = shuffledTriangles(seamed.indices, 19);
     using Clock = std::chrono::steady_clock;
     double scatterMs = 0;
     for (auto _ : state) {

@@ -56,7 +56,11 @@ if [[ ! -f $blender_glb ]] && ((!quick)) && command -v blender >/dev/null; then
   fi
 fi
 kinds=(welded seamed)
-[[ -f $blender_glb ]] && kinds+=(blender)
+declare -A file_of=([welded]=$welded [seamed]=$seamed)
+if [[ -f $blender_glb ]]; then
+  kinds+=(blender)
+  file_of[blender]=$blender_glb
+fi
 
 if [[ ${TOONKIT_BENCH_REUSE:-0} == 1 && -f $out/raster.json ]]; then
   echo "toonkit bench: reusing $out/raster.json" >&2
@@ -71,7 +75,7 @@ size=(--width 1920 --height 1080)
 echo "toonkit bench: toonkit render, $runs processes per scene" >&2
 : >"$out/cli.jsonl"
 for kind in "${kinds[@]}"; do
-  scene=$(case $kind in welded) echo "$welded" ;; seamed) echo "$seamed" ;; blender) echo "$blender_glb" ;; esac)
+  scene=${file_of[$kind]}
   for i in $(seq "$runs"); do
     /usr/bin/time -f '{"elapsed_s": %e, "maxrss_kb": %M}' -o "$out/time.json" \
       "$build/toonkit" render "$scene" "${mats[@]}" "${size[@]}" --stats -o "$out/toonkit_$kind.png" >"$out/stats.json" 2>/dev/null
@@ -106,7 +110,7 @@ EOF2
 if [[ -x $build/bench/toonkit_gl_reference ]]; then
   echo "toonkit bench: llvmpipe reference, ${kinds[*]}" >&2
   for kind in "${kinds[@]}"; do
-    scene=$(case $kind in welded) echo "$welded" ;; seamed) echo "$seamed" ;; blender) echo "$blender_glb" ;; esac)
+    scene=${file_of[$kind]}
     LIBGL_ALWAYS_SOFTWARE=1 GALLIUM_DRIVER=llvmpipe LP_NUM_THREADS=$(nproc) \
       "$build/bench/toonkit_gl_reference" "$scene" "${mats[@]}" "${size[@]}" --frames 10 \
       --png "$out/llvmpipe_$kind.png" 2>"$out/gl_$kind.log" |

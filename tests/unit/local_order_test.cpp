@@ -8,8 +8,6 @@
 #include <array>
 #include <glm/gtc/matrix_transform.hpp>
 #include <map>
-#include <numeric>
-#include <random>
 
 #include "gltf_doc.h"
 #include "test_paths.h"
@@ -25,13 +23,7 @@ namespace {
 
 // `m` with its triangles in a random order (each keeps its corners).
 MeshData shuffled(MeshData m, unsigned seed) {
-    std::vector<uint32_t> order(m.indices.size() / 3);
-    std::iota(order.begin(), order.end(), 0u);
-    std::shuffle(order.begin(), order.end(), std::mt19937(seed));
-    std::vector<uint32_t> indices;
-    for (uint32_t t : order)
-        indices.insert(indices.end(), &m.indices[3 * t], &m.indices[3 * t + 3]);
-    m.indices = std::move(indices);
+    m.indices = shuffledTriangles(m.indices, seed);
     return m;
 }
 

@@ -364,14 +364,24 @@ class Loader {
             inst.materialSlot = static_cast<int>(scene.materialSlots.size());
             scene.materialSlots.push_back({slotName, baseColor, texture, alphaMode});
         }
-        if (!inst.indices.empty()) {
+        deriveTopology(inst, pool_);
+        if (inst.reordered)
+            diag_.note(path_ + ": " + label +
+                       ": triangles and vertices put in a local order at load (the file's "
+                       "order spreads each run of 64 triangles over the mesh)");
+        // HBToon culls back faces; on a closed surface (or one closed once its seams are
+        // welded) they are hidden anyway, on an open one (a plane, a cloth, a shell with holes)
+        // a glTF viewer shows them.
+        if (!inst.closedForShadows() && prim.material >= 0 &&
+            model_.materials[prim.material].doubleSided)
+            drop(
+                "doubleSided is not honoured (HBToon culls back faces): the back of these "
+                "open surfaces is not drawn",
+                "'" + objectName + "' (material '" + slotName + "')");
+        if (!inst.indices.empty())
             scene.meshes.push_back(std::move(inst));
-            pendingTopology_.push_back(
-                {label, objectName, slotName,
-                 prim.material >= 0 && model_.materials[prim.material].doubleSided});
-        } else {
+        else
             pendingWorld_.pop_back();
-        }
     }
 
     // A texture's TEXCOORD set the primitive lacks: every vertex samples (0, 0), as GPUs
@@ -541,34 +551,7 @@ class Loader {
     static constexpr size_t kBlock = 1 << 16;  // vertices or triangles a task of pool_
     std::vector<std::string> posed_;
 
-    // deriveTopology() of every mesh, once the file's buffers are freed (its arrays then take
-    // their pages rather than fresh ones), and what it tells about each.
-    void deriveTopologies(Scene& scene) {
-        for (size_t m = 0; m < scene.meshes.size(); ++m) {
-            MeshInstance& inst = scene.meshes[m];
-            const PendingTopology& p = pendingTopology_[m];
-            deriveTopology(inst, pool_);
-            if (inst.reordered)
-                diag_.note(path_ + ": " + p.label +
-                           ": triangles and vertices put in a local order at load (the file's "
-                           "order spreads each run of 64 triangles over the mesh)");
-            // HBToon culls back faces; on a closed surface (or one closed once its seams are
-            // welded) they are hidden anyway, on an open one (a plane, a cloth, a shell with
-            // holes) a glTF viewer shows them.
-            if (p.doubleSided && !inst.closed && inst.shadowIndices.empty())
-                drop(
-                    "doubleSided is not honoured (HBToon culls back faces): the back of these "
-                    "open surfaces is not drawn",
-                    "'" + p.objectName + "' (material '" + p.slotName + "')");
-        }
-    }
-
   private:
-    struct PendingTopology {
-        std::string label, objectName, slotName;
-        bool doubleSided;
-    };
-    std::vector<PendingTopology> pendingTopology_;  // per scene.meshes entry
     const tinygltf::Model& model_;
     std::string path_;
     Diagnostics& diag_;
@@ -796,8 +779,6 @@ Scene loadGltfBytes(const std::string& bytesIn, std::string* releasableInput,
             if (!isChild[i]) roots.push_back(static_cast<int>(i));
     }
     for (int r : roots) loader.visit(scene, r, glm::dmat4(1), 0);
-    std::vector<tinygltf::Buffer>().swap(model.buffers);  // the meshes hold what they need
-    loader.deriveTopologies(scene);
     if (scene.meshes.empty()) {
         // Say what was there instead: a file of points or lines is not an empty file.
         std::string skipped;

@@ -5,6 +5,7 @@
 #include <glm/glm.hpp>
 #include <glm/gtc/quaternion.hpp>
 #include <optional>
+#include <span>
 #include <string>
 #include <vector>
 
@@ -31,6 +32,9 @@ MeshData makePlane(float halfSize);      // in XZ, facing +Y
 MeshData makeQuad(float half, glm::vec2 uv0, glm::vec2 uv1);
 MeshData makeIcosahedron(float radius);  // flat-shaded, 60 vertices
 MeshData makeTorus(float major, float minor, int segments, int sides);
+// `indices`' triangles in a random order (std::mt19937 from `seed`), each with its corners in
+// their order: a mesh scattered as Blender's glTF exporter writes even its own UV sphere.
+std::vector<uint32_t> shuffledTriangles(std::span<const uint32_t> indices, uint32_t seed);
 
 // A material's baseColorTexture: its image (an external file, a data URI or a bufferView),
 // sampler and KHR_texture_transform.

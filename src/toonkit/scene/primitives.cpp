@@ -1,5 +1,8 @@
+#include <algorithm>
 #include <cmath>
 #include <glm/gtc/constants.hpp>
+#include <numeric>
+#include <random>
 
 #include "toonkit/scene/gltf_writer.h"
 
@@ -157,6 +160,16 @@ MeshData makeTorus(float R, float r, int segments, int sides) {
             m.indices.insert(m.indices.end(), {a, c, d, a, d, b});
         }
     return m;
+}
+
+std::vector<uint32_t> shuffledTriangles(std::span<const uint32_t> indices, uint32_t seed) {
+    std::vector<uint32_t> order(indices.size() / 3);
+    std::iota(order.begin(), order.end(), 0u);
+    std::shuffle(order.begin(), order.end(), std::mt19937(seed));
+    std::vector<uint32_t> out;
+    out.reserve(order.size() * 3);
+    for (const uint32_t t : order) out.insert(out.end(), &indices[3 * t], &indices[3 * t + 3]);
+    return out;
 }
 
 }  // namespace toonkit

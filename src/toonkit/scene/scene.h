@@ -9,22 +9,11 @@
 #include <vector>
 
 #include "toonkit/material/material.h"
+#include "toonkit/scene/bounds.h"
 #include "toonkit/scene/topology.h"
 #include "toonkit/util/error.h"
 
 namespace toonkit {
-
-struct Bounds {
-    glm::vec3 lo{std::numeric_limits<float>::max()};
-    glm::vec3 hi{-std::numeric_limits<float>::max()};
-    void extend(const glm::vec3& p) {
-        lo = glm::min(lo, p);
-        hi = glm::max(hi, p);
-    }
-    bool empty() const { return lo.x > hi.x; }
-    glm::vec3 center() const { return (lo + hi) * 0.5f; }
-    float radius() const { return glm::length(hi - lo) * 0.5f; }
-};
 
 // One glTF primitive under one node.
 struct MeshInstance {
@@ -53,6 +42,9 @@ struct MeshInstance {
     // triangles and vertices in a local order (localOrder()).
     bool reordered = false;
     size_t triangleCount() const { return indices.size() / 3; }
+    // Closed, or closed once its seams are welded (shadowIndices): the shadow pass culls its
+    // faces away from the light, and its back faces are never seen.
+    bool closedForShadows() const { return closed || !shadowIndices.empty(); }
 };
 
 // What drawing derives from a mesh's positions and indices, once, at load: `closed`,

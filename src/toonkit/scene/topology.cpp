@@ -26,24 +26,15 @@ inline uint64_t positionHash(const glm::vec3& p) {
     return mix(mix(mix(x) ^ y) ^ z);
 }
 
-struct Box {
-    glm::vec3 lo{std::numeric_limits<float>::max()}, hi{-std::numeric_limits<float>::max()};
-    void extend(const glm::vec3& p) {
-        lo = glm::min(lo, p);
-        hi = glm::max(hi, p);
-    }
-    double halfDiagonal() const { return 0.5 * glm::length(glm::dvec3(hi) - glm::dvec3(lo)); }
-};
-
 // The bounds of positions [0, n), a block at a time on the pool.
-Box boundsOf(std::span<const glm::vec3> positions, ThreadPool* pool) {
+Bounds boundsOf(std::span<const glm::vec3> positions, ThreadPool* pool) {
     constexpr size_t kBlock = 1 << 16;
-    std::vector<Box> blocks((positions.size() + kBlock - 1) / kBlock);
+    std::vector<Bounds> blocks((positions.size() + kBlock - 1) / kBlock);
     forBlocks(positions.size(), kBlock, pool, [&](size_t first, size_t count) {
         for (size_t v = first; v < first + count; ++v) blocks[first / kBlock].extend(positions[v]);
     });
-    Box all;
-    for (const Box& b : blocks) {
+    Bounds all;
+    for (const Bounds& b : blocks) {
         all.extend(b.lo);
         all.extend(b.hi);
     }
@@ -216,7 +207,7 @@ std::vector<uint32_t> shadowIndices(std::span<const glm::vec3> positions,
     constexpr size_t kBlock = 1 << 16;
     const std::vector<uint32_t> edges = seamEdges(positions, indices, indices.size() / 12, pool);
     if (edges.empty()) return {};
-    const Box bounds = boundsOf(positions, pool);
+    const Bounds bounds = boundsOf(positions, pool);
     const glm::vec3 lo = bounds.lo, hi = bounds.hi;
     const float extent = std::max({hi.x - lo.x, hi.y - lo.y, hi.z - lo.z});
     if (!(extent > 0) || !std::isfinite(extent)) return {};
@@ -387,20 +378,20 @@ bool runsAreScattered(std::span<const glm::vec3> positions, std::span<const uint
                       ThreadPool* pool) {
     const size_t runs = indices.size() / 3 / kClusterTriangles;
     if (runs < kScatterMinRuns) return false;
-    const double meshHalfDiagonal = boundsOf(positions, pool).halfDiagonal();
-    if (!(meshHalfDiagonal > 0) || !std::isfinite(meshHalfDiagonal)) return false;
+    const double meshRadius = boundsOf(positions, pool).radius();
+    if (!(meshRadius > 0) || !std::isfinite(meshRadius)) return false;
     const size_t samples = std::min(runs, kScatterSamples);
     double sum = 0;
     for (size_t s = 0; s < samples; ++s) {
         const size_t first = s * runs / samples * kClusterTriangles * 3;
-        Box run;
+        Bounds run;
         for (size_t i = first; i < first + kClusterTriangles * 3; ++i) {
             if (indices[i] >= positions.size()) return false;
             run.extend(positions[indices[i]]);
         }
-        sum += run.halfDiagonal();
+        sum += run.radius();
     }
-    return sum / static_cast<double>(samples) > 0.25 * meshHalfDiagonal;
+    return sum / static_cast<double>(samples) > 0.25 * meshRadius;
 }
 
 namespace {
@@ -453,7 +444,7 @@ LocalOrder localOrder(std::span<const glm::vec3> positions, std::span<const uint
                       ThreadPool* pool) {
     LocalOrder out;
     const size_t triangles = indices.size() / 3;
-    const Box bounds = boundsOf(positions, pool);
+    const Bounds bounds = boundsOf(positions, pool);
     const float extent =
         std::max({bounds.hi.x - bounds.lo.x, bounds.hi.y - bounds.lo.y, bounds.hi.z - bounds.lo.z});
     if (!(extent > 0) || !std::isfinite(extent)) return out;

@@ -6,6 +6,8 @@
 #include <span>
 #include <vector>
 
+#include "toonkit/scene/bounds.h"
+
 namespace toonkit {
 
 class ThreadPool;
