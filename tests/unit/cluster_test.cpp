@@ -120,11 +120,13 @@ TEST(Topology, RunVertexStretchesHoldEveryIndex) {
             for (size_t i = k * kClusterTriangles * 3;
                  i < std::min(m->indices.size(), (k + 1) * kClusterTriangles * 3); ++i) {
                 const uint32_t v = m->indices[i];
-                EXPECT_TRUE((v >= c.first[0] && v <= c.last[0]) ||
-                            (v >= c.first[1] && v <= c.last[1]))
-                    << "run " << k << " index " << v;
+                bool held = false;
+                for (int s = 0; s < c.count; ++s) held |= v >= c.first[s] && v <= c.last[s];
+                EXPECT_TRUE(held) << "run " << k << " index " << v;
             }
-            for (int s = 0; s < 2; ++s) covered += c.last[s] - c.first[s] + 1;
+            ASSERT_GE(c.count, 1);
+            ASSERT_LE(c.count, RunVertices::kMaxStretches);
+            for (int s = 0; s < c.count; ++s) covered += c.last[s] - c.first[s] + 1;
         }
         // Along a UV sphere's rings a run reads two stretches of two rings: 2 × 33 vertices.
         if (m == &sphere) EXPECT_LE(covered, runs.size() * 2 * 40);

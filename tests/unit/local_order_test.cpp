@@ -281,3 +281,32 @@ TEST(Gltf, BlenderWrittenSphereIsPutInALocalOrder) {
     materials[sphere.materialSlot] = outlinedBall();
     expectSameImageOnlyLocalOrderCulls(s, shuffledScene, 0, materials, 480, 270, pool);
 }
+
+// A mesh put in a local order numbers each run's new vertices together, after those of the
+// runs before it, which it shares vertices with too: a run reads several stretches far apart,
+// and the rasterizer projects only the blocks of vertices that runs it cannot cull read
+// (DrawCall::runVertices). The stretches must not hold many more blocks than the runs read.
+TEST(Topology, RunVertexStretchesOfALocalOrderHoldLittleMoreThanTheyRead) {
+    const MeshData m = shuffled(makeUvSphereSeamed(1, 512, 256), 5);
+    ThreadPool pool(2);
+    const LocalOrder order = localOrder(m.positions, m.indices, &pool);
+    const auto runs = runVertexStretches(order.indices, &pool);
+    constexpr uint32_t kBlock = 64;  // Rasterizer::kNeedBlock
+    size_t read = 0, held = 0;
+    for (size_t k = 0; k < runs.size(); ++k) {
+        std::vector<uint32_t> blocks;
+        for (size_t i = k * kClusterTriangles * 3;
+             i < std::min(order.indices.size(), (k + 1) * kClusterTriangles * 3); ++i)
+            blocks.push_back(order.indices[i] / kBlock);
+        std::sort(blocks.begin(), blocks.end());
+        read += static_cast<size_t>(std::unique(blocks.begin(), blocks.end()) - blocks.begin());
+        std::vector<uint32_t> covered;
+        for (int s = 0; s < runs[k].count; ++s)
+            for (uint32_t b = runs[k].first[s] / kBlock; b <= runs[k].last[s] / kBlock; ++b)
+                covered.push_back(b);
+        std::sort(covered.begin(), covered.end());
+        held += static_cast<size_t>(std::unique(covered.begin(), covered.end()) - covered.begin());
+    }
+    // 1.06 here; two stretches, either side of each run's middle, held 1.85 times as many.
+    EXPECT_LE(4 * held, 5 * read) << held << " blocks held for " << read << " read";
+}

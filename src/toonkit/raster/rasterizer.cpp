@@ -588,7 +588,7 @@ void Rasterizer::decideRuns(std::span<const DrawCall> draws, int width, int heig
             if (culled || !needed) continue;
             // Runs of other blocks mark the same vertex blocks: the same byte, atomically.
             const RunVertices& run = draw.runVertices[k];
-            for (int s = 0; s < 2; ++s) {
+            for (int s = 0; s < run.count; ++s) {
                 const size_t last = std::min<size_t>(run.last[s], n - 1);
                 for (size_t v = std::min<size_t>(run.first[s], n - 1) / kNeedBlock;
                      v <= last / kNeedBlock; ++v)

@@ -345,31 +345,60 @@ std::vector<TriangleCluster> buildTriangleClusters(std::span<const glm::vec3> po
     return clusters;
 }
 
+namespace {
+
+// Splits [lo, hi] at its middle, each side's least and greatest index: the same loop for one
+// range or for several at once, branch-free so that it vectorizes.
+RunVertices stretchesOf(std::span<const uint32_t> run) {
+    uint32_t lo = UINT32_MAX, hi = 0;
+    for (uint32_t v : run) {
+        lo = std::min(lo, v);
+        hi = std::max(hi, v);
+    }
+    // Halves: those up to the middle and those above it.
+    const uint32_t mid = lo + (hi - lo) / 2;
+    uint32_t lowHi = lo, highLo = hi;
+    // (A mask keeps v or the reduction's identity: loops of min and max that vectorize.)
+    auto keep = [](bool in) { return 0u - static_cast<uint32_t>(in); };
+    for (uint32_t v : run) {
+        lowHi = std::max(lowHi, v & keep(v <= mid));
+        highLo = std::min(highLo, v | ~keep(v > mid));
+    }
+    // Quarters: each half split the same way at its own middle. Their outer ends are the
+    // halves'; an empty quarter's inner end stays its half's other end.
+    const uint32_t cut0 = lo + (lowHi - lo) / 2, cut2 = highLo + (hi - highLo) / 2;
+    uint32_t hi0 = lo, lo1 = lowHi, hi2 = highLo, lo3 = hi;
+    for (uint32_t v : run) {
+        hi0 = std::max(hi0, v & keep(v <= cut0));
+        lo1 = std::min(lo1, v | ~keep((v > cut0) & (v <= mid)));
+        hi2 = std::max(hi2, v & keep((v > mid) & (v <= cut2)));
+        lo3 = std::min(lo3, v | ~keep(v > cut2));
+    }
+    RunVertices out;
+    auto add = [&out](uint32_t first, uint32_t last) {
+        out.first[out.count] = first;
+        out.last[out.count] = last;
+        ++out.count;
+    };
+    add(lo, hi0);
+    if (lowHi > cut0) add(lo1, lowHi);
+    if (highLo > mid) {
+        if (highLo <= cut2) add(highLo, hi2);
+        if (hi > cut2) add(lo3, hi);
+    }
+    return out;
+}
+
+}  // namespace
+
 std::vector<RunVertices> runVertexStretches(std::span<const uint32_t> indices, ThreadPool* pool) {
     const size_t triangles = indices.size() / 3;
     std::vector<RunVertices> runs((triangles + kClusterTriangles - 1) / kClusterTriangles);
-    // Those up to the middle of the run's range and those above it, each from its least to
-    // its greatest.
     forBlocks(runs.size(), 1024, pool, [&](size_t first, size_t count) {
-        for (size_t k = first; k < first + count; ++k) {
-            const auto run = indices.subspan(
+        for (size_t k = first; k < first + count; ++k)
+            runs[k] = stretchesOf(indices.subspan(
                 k * kClusterTriangles * 3,
-                std::min(triangles, (k + 1) * kClusterTriangles) * 3 - k * kClusterTriangles * 3);
-            uint32_t lo = UINT32_MAX, hi = 0;
-            for (uint32_t v : run) {
-                lo = std::min(lo, v);
-                hi = std::max(hi, v);
-            }
-            const uint32_t mid = lo + (hi - lo) / 2;
-            uint32_t lowHi = lo, highLo = hi;
-            for (uint32_t v : run) {
-                if (v <= mid)
-                    lowHi = std::max(lowHi, v);
-                else
-                    highLo = std::min(highLo, v);
-            }
-            runs[k] = {{lo, highLo}, {lowHi, hi}};
-        }
+                std::min(triangles, (k + 1) * kClusterTriangles) * 3 - k * kClusterTriangles * 3));
     });
     return runs;
 }

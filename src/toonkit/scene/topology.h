@@ -93,13 +93,18 @@ struct LocalOrder {
 LocalOrder localOrder(std::span<const glm::vec3> positions, std::span<const uint32_t> indices,
                       ThreadPool* pool = nullptr);
 
-// The vertices a run of kClusterTriangles reads: every index of its triangles within
-// [first[0], last[0]] or [first[1], last[1]] (a run along a UV sphere's ring reads two
-// stretches of two rings).
+// The vertices a run of kClusterTriangles reads: every index of its triangles within one of
+// its `count` stretches [first[s], last[s]]. A run along a UV sphere's ring reads two, of two
+// rings; a run of a mesh put in a local order (localOrder()) reads its own new vertices and
+// those it shares with a few runs before it, numbered where those were.
 struct RunVertices {
-    uint32_t first[2] = {0, 0}, last[2] = {0, 0};
+    static constexpr int kMaxStretches = 4;
+    uint32_t first[kMaxStretches] = {}, last[kMaxStretches] = {};
+    int count = 0;
 };
-// Per run of `indices`, the index buffer a draw reads (a mesh's, or its shadowIndices()).
+// Per run of `indices`, the index buffer a draw reads (a mesh's, or its shadowIndices()):
+// its range split at its middle, each half's from its least index to its greatest, and each
+// half split so again.
 std::vector<RunVertices> runVertexStretches(std::span<const uint32_t> indices,
                                             ThreadPool* pool = nullptr);
 
