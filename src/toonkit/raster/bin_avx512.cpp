@@ -234,9 +234,12 @@ inline bool emitOneBand(BinContext& ctx, const Classes& c, const Candidates<16>&
     return true;
 }
 
-// The fast lanes ctx.coarse hides leave the fast path for nothing: first all of them at once, over
+// The fast lanes ctx.coarse hides leave the fast path for nothing, all of them at once: over
 // the union of their bounds and below their nearest depth (a hull's back half mostly lies wholly
-// behind its object, sixteen neighbours together); where that fails, lane by lane.
+// behind its object, sixteen neighbours together). Where that fails the batch is set up and
+// scanned all the same, and the bands' depth test drops what is hidden: testing the lanes one
+// by one as well dropped 2% of the headline hull's triangles and cost more than it saved (its
+// frame 15.9 against 15.8 ms in four paired turns).
 inline void dropOccluded(BinContext& ctx, const Lanes& v, Classes& c) {
     const __m512 nearest = _mm512_min_ps(_mm512_min_ps(v.Z[0], v.Z[1]), v.Z[2]);
     const __m512i x1 = _mm512_add_epi32(c.x0, c.lastX), y1 = _mm512_add_epi32(c.y0, c.lastY);
@@ -246,16 +249,7 @@ inline void dropOccluded(BinContext& ctx, const Lanes& v, Classes& c) {
             _mm512_mask_reduce_max_epi32(c.fast, y1))) {
         ctx.occluded += static_cast<unsigned>(std::popcount(static_cast<unsigned>(c.fast)));
         c.fast = 0;
-        return;
     }
-    alignas(64) float minZ[16];
-    alignas(64) int32_t x0[16], y0[16], lastX[16], lastY[16];
-    _mm512_store_ps(minZ, nearest);
-    _mm512_store_si512(x0, c.x0);
-    _mm512_store_si512(y0, c.y0);
-    _mm512_store_si512(lastX, c.lastX);
-    _mm512_store_si512(lastY, c.lastY);
-    c.fast &= static_cast<__mmask16>(~hiddenLanes<16>(ctx, c.fast, minZ, x0, y0, lastX, lastY));
 }
 
 }  // namespace
