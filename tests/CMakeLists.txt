@@ -32,7 +32,18 @@ endif()
 target_compile_definitions(toonkit_tests PRIVATE TOONKIT_TEST_DATA="${CMAKE_CURRENT_SOURCE_DIR}/data")
 target_include_directories(toonkit_tests PRIVATE unit)
 include(GoogleTest)
-gtest_discover_tests(toonkit_tests)
+if(TOONKIT_SANITIZE)
+  # The tests that dlopen() libtoonkit_oiio.so load OpenImageIO's ~260 libraries into the test
+  # process, whose thread-local blocks then outgrow the main thread's first vector of them.
+  # Debian 12's libasan (GCC 12) keeps its own record of those blocks through its
+  # __tls_get_addr interceptor, and its leak check read a stale entry of it at exit and crashed
+  # (ImageIo.OtherFormatsGoThroughTheModuleFromFilesAndMemory, 2026-12-25, after a change that
+  # only moved the binary's layout). Without the interceptor the leak check does not scan
+  # dynamic thread-local blocks: it can report more, never less.
+  gtest_discover_tests(toonkit_tests PROPERTIES ENVIRONMENT "ASAN_OPTIONS=intercept_tls_get_addr=0")
+else()
+  gtest_discover_tests(toonkit_tests)
+endif()
 
 # --- structure: src/toonkit's folders are layers (src/toonkit/CMakeLists.txt) -------------
 find_package(Python3 REQUIRED COMPONENTS Interpreter)
