@@ -269,8 +269,13 @@ inline void dropOccluded(BinContext& ctx, const Lanes& v, Classes& c) {
     _mm256_store_si256(reinterpret_cast<__m256i*>(y0), c.y0);
     _mm256_store_si256(reinterpret_cast<__m256i*>(lastX), c.lastX);
     _mm256_store_si256(reinterpret_cast<__m256i*>(lastY), c.lastY);
-    const unsigned hidden =
-        hiddenLanes<8>(ctx, static_cast<unsigned>(c.fastBits), minZ, x0, y0, lastX, lastY);
+    // binInside()'s test, lane by lane.
+    unsigned hidden = 0;
+    for (int l = 0; l < 8; ++l)
+        if ((c.fastBits >> l) & 1 &&
+            ctx.coarse->hides(minZ[l], x0[l], y0[l], x0[l] + lastX[l], y0[l] + lastY[l]))
+            hidden |= 1u << l;
+    ctx.occluded += static_cast<unsigned>(std::popcount(hidden));
     if (!hidden) return;
     const __m256i bit = _mm256_setr_epi32(1, 2, 4, 8, 16, 32, 64, 128);
     const __m256i hiddenMask =

@@ -413,20 +413,6 @@ void finishBatch(BinContext& ctx, size_t t, unsigned other, const Candidates<Lan
     }
 }
 
-// Of the fast lanes (bits of `fast`), those ctx.coarse hides (binInside()'s test), from each
-// lane's nearest vertex depth and pixel bounds.
-template <int Lanes>
-unsigned hiddenLanes(BinContext& ctx, unsigned fast, const float* minZ, const int32_t* x0,
-                     const int32_t* y0, const int32_t* lastX, const int32_t* lastY) {
-    unsigned hidden = 0;
-    for (int l = 0; l < Lanes; ++l)
-        if ((fast >> l) & 1 &&
-            ctx.coarse->hides(minZ[l], x0[l], y0[l], x0[l] + lastX[l], y0[l] + lastY[l]))
-            hidden |= 1u << l;
-    ctx.occluded += static_cast<unsigned>(std::popcount(hidden));
-    return hidden;
-}
-
 // Phase one for a chunk (binning.cpp): culls, clips, and lists every surviving triangle;
 // with `coarse`, not those it hides.
 void binChunk(Rasterizer::Chunk& chunk, Rasterizer::BinScratch& scratch, int width, int height,
