@@ -216,6 +216,16 @@ add_test(NAME pipeline.validate_blender_written
           --material Ball=${ASSETS}/materials/ball.json --material Ground=${ASSETS}/materials/ground.json
           --width 480 --height 270)
 set_tests_properties(pipeline.validate_blender_written PROPERTIES SKIP_RETURN_CODE 77 TIMEOUT 600)
+# A skinned, textured character someone else made (the Khronos Fox, tests/data/third_party),
+# posed by its Walk animation, with a toon material whose smooth screen-space outline closes
+# its flat-shaded faces: all three renderers agree.
+add_test(NAME pipeline.validate_fox
+  COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/e2e/validate_pass.sh $<TARGET_FILE:toonkit>
+          ${CMAKE_CURRENT_BINARY_DIR}/pipeline/validate_fox --
+          ${CMAKE_CURRENT_SOURCE_DIR}/data/third_party/Fox/Fox.glb --time 0.5 --animation Walk
+          --material fox_material=${CMAKE_CURRENT_SOURCE_DIR}/data/materials/fox_toon.json
+          --width 320 --height 240)
+set_tests_properties(pipeline.validate_fox PROPERTIES SKIP_RETURN_CODE 77 TIMEOUT 600)
 
 # --- the bundled glTF files pass the Khronos glTF-Validator (npm package gltf-validator) ----
 add_test(NAME assets.gltf_validator

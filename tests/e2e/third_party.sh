@@ -13,7 +13,8 @@
 #    a sampler's wrap mode changes it;
 #  - compressed meshes (EXT_meshopt_compression, Draco with KHR_mesh_quantization) are
 #    decoded and not called unused;
-#  - real behaviour: morph animation, mesh weights, skinning animation and the orthographic
+#  - real behaviour: morph animation, mesh weights, skinning animation (a skinned, textured
+#    character's named animations too) and the orthographic
 #    camera change the picture (toonkit diff exits 1, FAILURE), and BoxTextured's .glb and
 #    data-URI copies render the same (toonkit diff PASS).
 set -u
@@ -119,6 +120,37 @@ good cylinder blender_io_skinned_cylinder/03_skinned_cylinder.gltf
 good cylinder_t0 blender_io_skinned_cylinder/03_skinned_cylinder.gltf --time 0
 good cylinder_t1 blender_io_skinned_cylinder/03_skinned_cylinder.gltf --time 1
 differ cylinder_t0 cylinder_t1 "03_skinned_cylinder --time 0 vs --time 1"
+
+# A skinned and textured character (the Khronos Fox, as Bevy keeps it): no NORMAL, so flat
+# normals with a note; its texture used; its named animations pose it, each differently.
+good fox Fox/Fox.glb
+# Its texture is a few flat colours, so "textured" is judged against the same file without
+# its baseColorTexture (written here): the two must differ.
+mkdir -p "$out/fox_untextured"
+python3 -c 'import json, struct, sys
+d = open(sys.argv[1], "rb").read()
+n = struct.unpack_from("<I", d, 12)[0]
+g = json.loads(d[20:20 + n])
+del g["materials"][0]["pbrMetallicRoughness"]["baseColorTexture"]
+j = json.dumps(g).encode()
+j += b" " * (-len(j) % 4)
+rest = d[20 + n:]
+open(sys.argv[2], "wb").write(struct.pack("<4sII", b"glTF", 2, 20 + len(j) + len(rest)) +
+                              struct.pack("<I4s", len(j), b"JSON") + j + rest)' \
+  "$data/Fox/Fox.glb" "$out/fox_untextured/Fox.glb"
+"$toonkit" render "$out/fox_untextured/Fox.glb" -o "$out/fox_untextured.png" "${size[@]}" 2> "$out/fox_untextured.err"
+check "Fox without its texture renders" "[[ $? == 0 ]]"
+differ fox fox_untextured "Fox with its base colour texture vs without"
+check "fox: no warning that its base colour texture is unused" "! grep -qi 'baseColorTexture.*not used\|textures are not used:.*baseColor' '$out/fox.err'"
+check "fox: a note says it has no NORMAL" "grep -q \"no NORMAL\" '$out/fox.err'"
+check "fox: a note names its three animations" "grep -q '3 animation' '$out/fox.err'"
+good fox_walk Fox/Fox.glb --time 0.5 --animation Walk
+good fox_run Fox/Fox.glb --time 0.5 --animation Run
+differ fox fox_walk "Fox Walk at 0.5 s vs its stored pose"
+differ fox_walk fox_run "Fox Walk vs Run at 0.5 s"
+render fox_nosuch Fox/Fox.glb --time 0.5 --animation Trot
+check "fox: an animation it does not have is refused by name (exit $status)" \
+  "[[ $status != 0 ]] && grep -q 'Trot' '$out/fox_nosuch.err' && [[ ! -e '$out/fox_nosuch.png' ]]"
 
 # Textures in three containers (Khronos BoxTextured): used in each. The .glb (bufferView
 # image) and data-URI copies have the same sampler and must agree; the .gltf's own sampler is
