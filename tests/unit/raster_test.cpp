@@ -9,6 +9,7 @@
 #include <random>
 #include <sstream>
 
+#include "ball_scene.h"
 #include "test_paths.h"
 #include "toonkit/material/io.h"
 #include "toonkit/raster/rasterizer.h"
@@ -642,35 +643,13 @@ TEST(Renderer, EveryToonPixelIsTheModelOfItsTriangle) {
 TEST(Renderer, ClosedMeshShadowCullingChangesNothing) {
     Scene s;
     MeshData sphere = makeUvSphere(1, 40, 24);
-    auto instance = [](const MeshData& d, const char* name, const glm::mat4& worldFromObject) {
-        MeshInstance m;
-        m.name = name;
-        m.materialSlot = 0;
-        m.objectPositions = d.positions;
-        m.objectNormals = d.normals;
-        m.indices = d.indices;
-        m.worldFromObject = worldFromObject;
-        return m;
-    };
-    s.meshes = {instance(sphere, "ball", glm::translate(glm::mat4(1), glm::vec3(0, 1.1f, 0))),
-                instance(makePlane(6), "ground", glm::mat4(1))};
-    s.materialSlots = {{"m", glm::vec4(1)}};
-    s.camera.fromFile = true;
-    s.camera.worldFromCamera =
-        glm::inverse(glm::lookAt(glm::vec3(3, 2.5f, 4), glm::vec3(0, 0.8f, 0), glm::vec3(0, 1, 0)));
-    s.camera.yfov = 0.8f;
-    s.camera.znear = 0.1f;
-    s.camera.zfar = 30;
-    s.light.towardsLight = glm::normalize(glm::vec3(0.5f, 0.8f, 0.2f));
+    s.meshes = {meshInstance(sphere, "ball", glm::translate(glm::mat4(1), glm::vec3(0, 1.1f, 0))),
+                meshInstance(makePlane(6), "ground", glm::mat4(1))};
+    viewBallOverGround(s, {0.5f, 0.8f, 0.2f});
     EXPECT_TRUE(isClosedSurface(s.meshes[0].objectPositions, s.meshes[0].indices));
     EXPECT_FALSE(isClosedSurface(s.meshes[1].objectPositions, s.meshes[1].indices));
-    Material m;
-    m.shadowThreshold = 0.2f;
-    m.ambientColor = glm::vec4(0.1f, 0.1f, 0.1f, 1);
-    RenderOptions o;
-    o.width = 240;
-    o.height = 180;
-    o.shadowMapSize = 512;
+    const Material m = shadowTestMaterial();
+    const RenderOptions o = shadowTestOptions();
     ThreadPool pool(2);
     Renderer r(pool);
     s.meshes[0].closed = false;
@@ -739,6 +718,160 @@ TEST(Renderer, ShadowRunsProjectTheVerticesTheirOwnIndicesRead) {
     EXPECT_GT(changed, 300u);
 }
 
+namespace {
+
+// A ball over a ground, as the headline: every mesh derived as a loaded one is.
+Scene ballOverGround(float ballHeight, const glm::vec3& towardsLight, float tilt = 0.05f) {
+    Scene s;
+    s.meshes = {meshInstance(makeUvSphere(1, 48, 28), "ball",
+                             glm::translate(glm::mat4(1), glm::vec3(0.3f, ballHeight, 0)), true),
+                // Moved (and tilted), so that its plane is not simply y = 0 in either space.
+                meshInstance(makePlane(6), "ground",
+                             glm::rotate(glm::translate(glm::mat4(1), glm::vec3(0, -0.2f, 0)), tilt,
+                                         glm::vec3(0, 0, 1)),
+                             true)};
+    viewBallOverGround(s, towardsLight);
+    return s;
+}
+
+size_t shadowTrianglesDrawn(const Scene& s, const std::vector<Material>& mats,
+                            const RenderOptions& o, ThreadPool& pool, Image* image = nullptr) {
+    RenderStats st;
+    Image out = Renderer(pool).render(s, mats, o, &st);
+    if (image) *image = std::move(out);
+    return st.shadowPass.trianglesIn;
+}
+
+}  // namespace
+
+// A flat ground that everything else stands over casts nothing: the shadow pass leaves it out
+// and the bands of the map no caster reaches unwritten, and the image is the same, pixel for
+// pixel, as with the ground drawn into a map written whole.
+TEST(Renderer, AGroundThatShadowsNothingIsLeftOutOfTheShadowPass) {
+    ThreadPool pool(2);
+    const Material m = shadowTestMaterial();
+    const RenderOptions o = shadowTestOptions();
+    // Resting on a level ground (its lowest vertex on the plane), and above a tilted one.
+    for (const auto& [height, tilt] : {std::pair{0.8f, 0.0f}, std::pair{1.6f, 0.05f}}) {
+        const Scene s = ballOverGround(height, {0.5f, 0.8f, 0.2f}, tilt);
+        ASSERT_TRUE(s.meshes[1].objectPlane.has_value());
+        ASSERT_FALSE(s.meshes[0].objectPlane.has_value());
+        const size_t ball = s.meshes[0].triangleCount(), ground = s.meshes[1].triangleCount();
+        Image left;
+        EXPECT_EQ(shadowTrianglesDrawn(s, {m}, o, pool, &left), ball) << "height " << height;
+        Scene drawn = s;
+        drawn.meshes[1].objectPlane.reset();  // not known to be flat: drawn into the map
+        Image whole;
+        EXPECT_EQ(shadowTrianglesDrawn(drawn, {m}, o, pool, &whole), ball + ground);
+        EXPECT_EQ(left.rgba, whole.rgba) << "height " << height;
+        size_t shadowed = 0;
+        for (size_t i = 0; i < left.rgba.size(); i += 4)
+            shadowed += left.rgba[i] > 0.05f && left.rgba[i] < 0.15f;
+        EXPECT_GT(shadowed, 500u);  // the ball's shadow on the ground and its own dark side
+        // Without the ground most of the map is bands no caster reaches.
+        const FrameSetup frame = computeFrameSetup(s, o.width, o.height, o.shadowMapSize);
+        Rasterizer raster(pool);
+        DepthTarget map;
+        drawShadowMap(s, frame, o.shadowMapSize, raster, map);
+        const auto clear = std::count(map.clearBands.begin(), map.clearBands.end(), 1);
+        EXPECT_GT(clear, 0);
+        EXPECT_LT(clear, static_cast<long>(map.clearBands.size()));
+        drawShadowMap(drawn, frame, o.shadowMapSize, raster, map);
+        EXPECT_LT(std::count(map.clearBands.begin(), map.clearBands.end(), 1), clear / 4);
+    }
+}
+
+// A renderer's shadow map keeps its clear bands from frame to frame: a frame whose caster
+// moved to other bands is what a new renderer draws.
+TEST(Renderer, ShadowMapBandsKeptClearAcrossFramesChangeNothing) {
+    ThreadPool pool(2);
+    Material m;
+    m.shadowThreshold = 0.2f;
+    RenderOptions o;
+    o.width = 200;
+    o.height = 150;
+    o.shadowMapSize = 512;
+    const Scene first = ballOverGround(1.6f, {0.5f, 0.8f, 0.2f}, 0);
+    Scene moved = first;
+    moved.meshes[0].worldFromObject =
+        glm::translate(glm::mat4(1), glm::vec3(-1.2f, 1.2f, 1.5f));  // other rows of the map
+    Renderer kept(pool);
+    const Image a = kept.render(first, {m}, o);
+    const Image b = kept.render(moved, {m}, o);
+    EXPECT_EQ(b.rgba, Renderer(pool).render(moved, {m}, o).rgba);
+    EXPECT_EQ(kept.render(first, {m}, o).rgba, a.rgba);
+    EXPECT_NE(a.rgba, b.rgba);
+}
+
+// What a flat mesh may shadow keeps it in the shadow pass: a ball sunk through it, and a light
+// from below it (the ball is then on its dark side).
+TEST(Renderer, AGroundThatMayShadowSomethingStaysInTheShadowPass) {
+    ThreadPool pool(2);
+    RenderOptions o;
+    o.width = 120;
+    o.height = 90;
+    o.shadowMapSize = 256;
+    const Scene sunk = ballOverGround(0.5f, {0.5f, 0.8f, 0.2f});
+    const size_t all = sunk.meshes[0].triangleCount() + sunk.meshes[1].triangleCount();
+    EXPECT_EQ(shadowTrianglesDrawn(sunk, {Material{}}, o, pool), all);
+    const Scene under = ballOverGround(1.6f, {0.5f, -0.8f, 0.2f});
+    EXPECT_EQ(shadowTrianglesDrawn(under, {Material{}}, o, pool), all);
+    Scene grazing = ballOverGround(1.6f, {1, 0, 0});
+    grazing.meshes[1].worldFromObject = glm::mat4(1);  // the light exactly along the plane
+    EXPECT_EQ(shadowTrianglesDrawn(grazing, {Material{}}, o, pool), all);
+}
+
+// A target that keeps its clear bands: the first draw clears every band, and a later one
+// leaves alone the bands still clear (no triangle reaches them then either), clears a band a
+// triangle left, and draws the rest; each draw holds what a target drawn whole holds.
+TEST(Raster, ClearBandsAreNotRewritten) {
+    const int W = 64, H = 4 * Rasterizer::kBandHeight;
+    auto triangleAt = [&](float y) {
+        return std::vector<glm::vec4>{clipAt(10, y, 0.3f, W, H), clipAt(50, y + 4, 0.3f, W, H),
+                                      clipAt(20, y + 20, 0.5f, W, H)};
+    };
+    const std::vector<uint32_t> idx = {0, 1, 2};
+    ThreadPool pool(2);
+    Rasterizer r(pool);
+    DepthTarget kept;
+    kept.keepClearBands = true;
+    kept.reset(W, H, false);
+    std::fill(kept.depth.begin(), kept.depth.end(), -7.0f);  // what a fresh buffer may hold
+    auto drawBoth = [&](float y) {
+        const std::vector<glm::vec4> clip = triangleAt(y);
+        const DrawCall d{{}, glm::mat4(1.0f), clip, idx, Cull::None, false, 0};
+        DepthTarget whole;
+        whole.reset(W, H, false);
+        r.draw(std::span<const DrawCall>(&d, 1), whole);
+        kept.reset(W, H, false);
+        r.draw(std::span<const DrawCall>(&d, 1), kept);
+        EXPECT_TRUE(whole.clearBands.empty());
+        return whole;
+    };
+    EXPECT_EQ(drawBoth(40).depth, kept.depth);  // every band cleared, band 1 drawn
+    EXPECT_EQ(kept.clearBands, (std::vector<uint8_t>{1, 0, 1, 1}));
+    const size_t inBand3 = static_cast<size_t>(3 * Rasterizer::kBandHeight + 5) * W + 7;
+    kept.depth[inBand3] = -7.0f;  // a mark in a clear band: the next draw must not touch it
+    DepthTarget whole = drawBoth(40);
+    EXPECT_EQ(kept.depth[inBand3], -7.0f);
+    kept.depth[inBand3] = 1.0f;
+    EXPECT_EQ(whole.depth, kept.depth);
+    // The triangle moves to band 2: band 1 is cleared again, band 2 drawn.
+    EXPECT_EQ(drawBoth(72).depth, kept.depth);
+    EXPECT_EQ(kept.clearBands, (std::vector<uint8_t>{1, 1, 0, 1}));
+    // Another size: nothing is known to be clear.
+    kept.reset(W, H / 2, false);
+    EXPECT_TRUE(kept.clearBands.empty());
+    // Ids are always written whole: no band is ever left.
+    DepthTarget ids;
+    ids.keepClearBands = true;
+    ids.reset(W, H, true);
+    const std::vector<glm::vec4> clip = triangleAt(40);
+    const DrawCall d{{}, glm::mat4(1.0f), clip, idx, Cull::None, false, 0};
+    r.draw(std::span<const DrawCall>(&d, 1), ids);
+    EXPECT_TRUE(ids.clearBands.empty());
+}
+
 TEST(Renderer, RefusesSillySizes) {
     RenderOptions o;
     o.width = 0;
@@ -777,6 +910,47 @@ TEST(Renderer, MatThenJsonRendersTheSameImageAsTheMat) {
     ThreadPool pool(2);
     Renderer r(pool);
     EXPECT_EQ(r.render(s, fromMat, o).rgba, r.render(s, fromJson, o).rgba);
+}
+
+TEST(Topology, SupportingPlaneOfFlatMeshesOnly) {
+    auto planeOf = [](const MeshData& d) {
+        Bounds b;
+        for (const glm::vec3& p : d.positions) b.extend(p);
+        return supportingPlane(d.positions, d.indices, b);
+    };
+    // A grid tilted and moved: its plane, whichever way round.
+    const glm::mat4 place = glm::rotate(glm::translate(glm::mat4(1), glm::vec3(1, 2, 3)), 0.7f,
+                                        glm::normalize(glm::vec3(1, 0.2f, -0.4f)));
+    MeshData grid;
+    for (int j = 0; j <= 8; ++j)
+        for (int i = 0; i <= 8; ++i)
+            grid.positions.push_back(glm::vec3(place * glm::vec4(i - 4.0f, 0, j - 4.0f, 1)));
+    for (uint32_t j = 0; j < 8; ++j)
+        for (uint32_t i = 0; i < 8; ++i) {
+            const uint32_t a = j * 9 + i;
+            grid.indices.insert(grid.indices.end(), {a, a + 9, a + 10, a, a + 10, a + 1});
+        }
+    const auto plane = planeOf(grid);
+    ASSERT_TRUE(plane.has_value());
+    const glm::dvec3 want = glm::normalize(glm::dvec3(glm::mat3(place) * glm::vec3(0, 1, 0)));
+    EXPECT_NEAR(std::abs(glm::dot(glm::dvec3(*plane), want)), 1.0, 1e-6);
+    for (const glm::vec3& p : grid.positions)
+        EXPECT_NEAR(glm::dot(glm::dvec3(*plane), glm::dvec3(p)) + plane->w, 0.0, 1e-5);
+    // Not flat: a sphere, and the grid with one vertex lifted by 1e-4 of its extent.
+    EXPECT_FALSE(planeOf(makeUvSphere(1, 24, 12)).has_value());
+    MeshData lifted = grid;
+    lifted.positions[40] += glm::vec3(glm::mat3(place) * glm::vec3(0, 8e-4f, 0));
+    EXPECT_FALSE(planeOf(lifted).has_value());
+    // No triangle of non-zero area, or a vertex that is not finite: no plane.
+    MeshData line = grid;
+    for (auto& p : line.positions) p = glm::vec3(p.x, 0, 0);
+    EXPECT_FALSE(planeOf(line).has_value());
+    MeshData nan = grid;
+    nan.positions[7].y = std::numeric_limits<float>::quiet_NaN();
+    EXPECT_FALSE(planeOf(nan).has_value());
+    MeshData inf = grid;
+    inf.positions[7].y = std::numeric_limits<float>::infinity();
+    EXPECT_FALSE(planeOf(inf).has_value());
 }
 
 TEST(Topology, ClosedSurfaces) {

@@ -10,6 +10,7 @@
 #include <random>
 #include <set>
 
+#include "ball_scene.h"
 #include "toonkit/raster/rasterizer.h"
 #include "toonkit/raster/renderer.h"
 #include "toonkit/scene/gltf_writer.h"
@@ -153,13 +154,7 @@ TEST(Renderer, SeamedMeshShadowCullingChangesNothing) {
     Scene s;
     const MeshData sphere = makeUvSphereSeamed(1, 80, 48);
     auto instance = [](const MeshData& d, const char* name, const glm::mat4& worldFromObject) {
-        MeshInstance m;
-        m.name = name;
-        m.materialSlot = 0;
-        m.objectPositions = d.positions;
-        m.objectNormals = d.normals;
-        m.indices = d.indices;
-        m.worldFromObject = worldFromObject;
+        MeshInstance m = meshInstance(d, name, worldFromObject);
         m.closed = isClosedSurface(d.positions, d.indices);
         if (!m.closed) m.shadowIndices = shadowIndices(d.positions, d.indices);
         return m;
@@ -169,21 +164,9 @@ TEST(Renderer, SeamedMeshShadowCullingChangesNothing) {
     EXPECT_FALSE(s.meshes[0].closed);
     EXPECT_FALSE(s.meshes[0].shadowIndices.empty());
     EXPECT_TRUE(s.meshes[1].shadowIndices.empty());
-    s.materialSlots = {{"m", glm::vec4(1)}};
-    s.camera.fromFile = true;
-    s.camera.worldFromCamera =
-        glm::inverse(glm::lookAt(glm::vec3(3, 2.5f, 4), glm::vec3(0, 0.8f, 0), glm::vec3(0, 1, 0)));
-    s.camera.yfov = 0.8f;
-    s.camera.znear = 0.1f;
-    s.camera.zfar = 30;
-    s.light.towardsLight = glm::normalize(glm::vec3(0.5f, 0.8f, 0.2f));
-    Material m;
-    m.shadowThreshold = 0.2f;
-    m.ambientColor = glm::vec4(0.1f, 0.1f, 0.1f, 1);
-    RenderOptions o;
-    o.width = 240;
-    o.height = 180;
-    o.shadowMapSize = 512;
+    viewBallOverGround(s, {0.5f, 0.8f, 0.2f});
+    const Material m = shadowTestMaterial();
+    const RenderOptions o = shadowTestOptions();
     ThreadPool pool(2);
     Renderer r(pool);
     RenderStats culledStats, allStats;

@@ -18,6 +18,7 @@
 namespace toonkit {
 
 void DepthTarget::reset(int w, int h, bool ids) {
+    if (w != width || h != height) clearBands.clear();
     width = w;
     height = h;
     writeIds = ids;
@@ -622,7 +623,9 @@ std::pair<size_t, size_t> neededRange(const std::vector<uint8_t>& needed, size_t
 // Of a draw whose runs decideRuns() decided, only the blocks of kNeedBlock vertices that a run
 // it did not cull reads.
 void Rasterizer::projectAll(std::span<const DrawCall> draws, int width, int height) {
-    screen_.resize(draws.size());
+    // Never shrunk: a pass of fewer draws keeps the buffers reserve() sized and a previous
+    // frame faulted in for another pass of more.
+    if (screen_.size() < draws.size()) screen_.resize(draws.size());
     struct Block {
         size_t draw, first, count;
     };
@@ -721,6 +724,9 @@ void Rasterizer::rasterizeBands(std::span<const Chunk> chunks, int width, int he
     const size_t bandPixels = static_cast<size_t>(kBandHeight) * width;
     if (staged && !target) frameDepth_.resize(static_cast<size_t>(width) * height);
     const bool keepIds = !target || target->writeIds;
+    const bool keepClear = !OverFirstStage && target && target->keepClearBands && !keepIds;
+    if (target && (!keepClear || target->clearBands.size() != static_cast<size_t>(bands)))
+        target->clearBands.assign(keepClear ? static_cast<size_t>(bands) : 0, 0);
     scratch_.resize(pool_.threadCount());
     for (auto& sc : scratch_) {
         sc.depth.resize(bandPixels);
@@ -732,6 +738,13 @@ void Rasterizer::rasterizeBands(std::span<const Chunk> chunks, int width, int he
                   rows = std::min(kBandHeight, height - y0);
         const size_t offset = static_cast<size_t>(y0) * width,
                      pixels = static_cast<size_t>(rows) * width;
+        if (keepClear) {
+            const bool empty = std::all_of(chunks.begin(), chunks.end(), [&](const Chunk& c) {
+                return c.binOffsets[band] == c.binOffsets[band + 1];
+            });
+            if (empty && target->clearBands[band]) return;  // still all 1 from the last draw
+            target->clearBands[band] = empty;
+        }
         // Where the band's depth and ids end up (nowhere when only `sink` sees them).
         float* outDepth = nullptr;
         uint32_t* outIds = nullptr;

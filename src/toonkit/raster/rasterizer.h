@@ -44,6 +44,12 @@ struct DepthTarget {
     NoInitVector<float> depth;  // window depth in [0, 1]; 1 = far plane / empty
     NoInitVector<uint32_t> id;  // 0 = empty; else DrawCall::idBase + triangle index + 1
     bool writeIds = true;
+    // Without ids: per band of kBandHeight rows, 1 where the last draw() left every depth at
+    // 1 (no triangle reached it); the next draw() need not clear such a band again. A shadow
+    // map of a character over a ground that casts nothing is mostly such bands, rewritten
+    // every frame for nothing. Kept while the size is.
+    bool keepClearBands = false;
+    std::vector<uint8_t> clearBands;
     // Sizes the buffers without clearing them: Rasterizer::draw() clears each band of rows
     // on the thread that draws it.
     void reset(int w, int h, bool ids);

@@ -661,14 +661,65 @@ void prepareFrameMeshes(FrameMeshes& fm, const Scene& scene, const std::vector<M
 
 }  // namespace
 
-// Every object casts, whatever its material says. A closed surface (or one closed by
-// welding its seams, shadowIndices) casts through its faces towards the light alone: the
-// others are never nearest to it.
+namespace {
+
+// Whether flat mesh `g` (MeshInstance::objectPlane) shadows nothing: every other mesh lies on
+// the light's side of its plane, within a hundredth of a texel (far below the shadow bias, so
+// that a caster resting on it still counts). Flat, it cannot shadow itself. Each other mesh
+// is tested in its own space, where a world plane's value at a point is its world distance:
+// its box, else each of its runs' boxes (a ball resting on a tilted ground).
+bool castsNothing(const Scene& scene, size_t g, const FrameSetup& frame) {
+    const MeshInstance& flat = scene.meshes[g];
+    if (!flat.objectPlane) return false;
+    // A plane maps by the inverse transpose of its points' matrix.
+    glm::dvec4 plane =
+        glm::transpose(glm::inverse(glm::dmat4(flat.worldFromObject))) * *flat.objectPlane;
+    const double length = glm::length(glm::dvec3(plane));
+    if (!(length > 0) || !std::isfinite(length)) return false;
+    plane /= length;
+    const double towards = glm::dot(glm::dvec3(plane), glm::dvec3(scene.light.towardsLight));
+    if (!(std::abs(towards) >= 1e-6)) return false;  // edge-on to the light: not worth proving
+    if (towards < 0) plane = -plane;
+    const double tolerance = 0.01 * frame.shadowTexelWorld;
+    // The least of the plane's values over box [lo, hi] of a space the plane is given in.
+    auto least = [](const glm::dvec4& p, const glm::vec3& lo, const glm::vec3& hi) {
+        const glm::dvec3 mid = (glm::dvec3(lo) + glm::dvec3(hi)) * 0.5,
+                         half = (glm::dvec3(hi) - glm::dvec3(lo)) * 0.5;
+        return glm::dot(glm::dvec3(p), mid) + p.w - glm::dot(glm::abs(glm::dvec3(p)), half);
+    };
+    for (size_t m = 0; m < scene.meshes.size(); ++m) {
+        const MeshInstance& other = scene.meshes[m];
+        if (m == g || other.objectPositions.empty()) continue;
+        if (other.objectBounds.empty()) return false;  // not derived: unknown
+        const glm::dvec4 inOther = glm::transpose(glm::dmat4(other.worldFromObject)) * plane;
+        if (least(inOther, other.objectBounds.lo, other.objectBounds.hi) >= -tolerance) continue;
+        if (other.clusters.empty()) return false;
+        for (const TriangleCluster& c : other.clusters)
+            if (!(c.radius > 0) || !(least(inOther, c.boxMin, c.boxMax) >= -tolerance))
+                return false;
+    }
+    return true;
+}
+
+}  // namespace
+
+// Every object casts, whatever its material says, but a flat one that every other lies on
+// the light's side of (a ground under what stands on it), which can shadow nothing. A closed
+// surface (or one closed by welding its seams, shadowIndices) casts through its faces
+// towards the light alone: the others are never nearest to it. The bands of the map no
+// caster reaches, already clear from the last frame, are not written again
+// (DepthTarget::keepClearBands).
 RasterStats drawShadowMap(const Scene& scene, const FrameSetup& frame, int size, Rasterizer& raster,
                           DepthTarget& shadowMap) {
     shadowMap.reset(size, size, false);
+    shadowMap.keepClearBands = true;
     std::vector<DrawCall> draws;
-    for (const MeshInstance& mesh : scene.meshes)
+    for (size_t i = 0; i < scene.meshes.size(); ++i) {
+        const MeshInstance& mesh = scene.meshes[i];
+        if (castsNothing(scene, i, frame)) {
+            draws.emplace_back();  // nothing to draw; mesh d stays draw d (Renderer::reserve())
+            continue;
+        }
         draws.push_back({mesh.objectPositions,
                          frame.lightClipFromWorld * mesh.worldFromObject,
                          {},
@@ -686,6 +737,7 @@ RasterStats drawShadowMap(const Scene& scene, const FrameSetup& frame, int size,
                          mesh.shadowIndices.empty()
                              ? std::span<const RunVertices>(mesh.runVertices)
                              : std::span<const RunVertices>(mesh.shadowRunVertices)});
+    }
     return raster.draw(draws, shadowMap);
 }
 

@@ -55,6 +55,9 @@ void deriveTopology(MeshInstance& m, ThreadPool* pool) {
     m.runVertices = runVertexStretches(m.indices, pool);
     m.shadowRunVertices = m.shadowIndices.empty() ? std::vector<RunVertices>{}
                                                   : runVertexStretches(m.shadowIndices, pool);
+    m.objectBounds = {};
+    for (const glm::vec3& p : m.objectPositions) m.objectBounds.extend(p);
+    m.objectPlane = supportingPlane(m.objectPositions, m.indices, m.objectBounds);
 }
 
 size_t Scene::triangleCount() const {

@@ -38,6 +38,11 @@ struct MeshInstance {
     // runVertexStretches() of `indices`, and of `shadowIndices` when there are any (empty: a
     // draw projects every vertex).
     std::vector<RunVertices> runVertices, shadowRunVertices;
+    // supportingPlane() of the mesh, when it is flat: the shadow pass leaves out a flat mesh
+    // that every other mesh lies on the light's side of (drawShadowMap()). The box of
+    // `objectPositions` (empty: unknown). Both from deriveTopology().
+    std::optional<glm::dvec4> objectPlane;
+    Bounds objectBounds;
     // deriveTopology() found the triangles' order scattered (runsAreScattered()) and put the
     // triangles and vertices in a local order (localOrder()).
     bool reordered = false;

@@ -516,4 +516,48 @@ LocalOrder localOrder(std::span<const glm::vec3> positions, std::span<const uint
     return out;
 }
 
+std::optional<glm::dvec4> supportingPlane(std::span<const glm::vec3> positions,
+                                          std::span<const uint32_t> indices, const Bounds& bounds) {
+    if (bounds.empty()) return {};
+    const double extent =
+        std::max({double(bounds.hi.x) - bounds.lo.x, double(bounds.hi.y) - bounds.lo.y,
+                  double(bounds.hi.z) - bounds.lo.z});
+    if (!std::isfinite(extent)) return {};
+    auto normalOf = [&](size_t t) {
+        const glm::dvec3 a(positions[indices[t]]), b(positions[indices[t + 1]]),
+            c(positions[indices[t + 2]]);
+        return glm::cross(b - a, c - a);
+    };
+    // Every vertex within `tolerance` of the plane through vertex `at` with unit `normal`
+    // (a NaN distance is not within it).
+    auto allWithin = [&](const glm::dvec3& normal, const glm::dvec3& at, double tolerance) {
+        const double d = -glm::dot(normal, at);
+        return std::all_of(positions.begin(), positions.end(), [&](const glm::vec3& p) {
+            return std::abs(glm::dot(normal, glm::dvec3(p)) + d) <= tolerance;
+        });
+    };
+    // A curved mesh fails against its first triangle's plane within a few vertices; only a
+    // flat one pays for finding its largest triangle, the best conditioned normal it has.
+    size_t first = indices.size(), largest = indices.size();
+    double largestArea = 0;
+    for (size_t t = 0; t + 2 < indices.size(); t += 3) {
+        const glm::dvec3 n = normalOf(t);
+        const double area2 = glm::dot(n, n);
+        if (!(area2 > 0)) continue;
+        if (first == indices.size()) {
+            first = t;
+            if (!allWithin(n / std::sqrt(area2), positions[indices[t]], 1e-3 * extent)) return {};
+        }
+        if (area2 > largestArea) {
+            largestArea = area2;
+            largest = t;
+        }
+    }
+    if (largest == indices.size()) return {};
+    const glm::dvec3 normal = normalOf(largest) / std::sqrt(largestArea);
+    const glm::dvec3 at(positions[indices[largest]]);
+    if (!allWithin(normal, at, 1e-6 * extent)) return {};
+    return glm::dvec4(normal, -glm::dot(normal, at));
+}
+
 }  // namespace toonkit

@@ -3,6 +3,7 @@
 
 #include <cstdint>
 #include <glm/glm.hpp>
+#include <optional>
 #include <span>
 #include <vector>
 
@@ -107,5 +108,13 @@ struct RunVertices {
 // half split so again.
 std::vector<RunVertices> runVertexStretches(std::span<const uint32_t> indices,
                                             ThreadPool* pool = nullptr);
+
+// The plane every vertex of a flat mesh (a ground, a wall, a card) lies on, as (n, d) with
+// |n| = 1 and n·p + d = 0, or nothing: no triangle of non-zero area, a vertex not finite, or
+// one farther from the plane of the largest triangle than 1e-6 of the mesh's extent (the
+// largest side of `bounds`, the box of `positions`). Such a mesh cannot shadow itself, and
+// casts nothing on what lies on the light's side of it.
+std::optional<glm::dvec4> supportingPlane(std::span<const glm::vec3> positions,
+                                          std::span<const uint32_t> indices, const Bounds& bounds);
 
 }  // namespace toonkit
