@@ -55,8 +55,7 @@ void deriveTopology(MeshInstance& m, ThreadPool* pool) {
     m.runVertices = runVertexStretches(m.indices, pool);
     m.shadowRunVertices = m.shadowIndices.empty() ? std::vector<RunVertices>{}
                                                   : runVertexStretches(m.shadowIndices, pool);
-    m.objectBounds = {};
-    for (const glm::vec3& p : m.objectPositions) m.objectBounds.extend(p);
+    m.objectBounds = boundsOfRuns(m.clusters);
     m.objectPlane = supportingPlane(m.objectPositions, m.indices, m.objectBounds);
 }
 

@@ -39,8 +39,9 @@ struct MeshInstance {
     // draw projects every vertex).
     std::vector<RunVertices> runVertices, shadowRunVertices;
     // supportingPlane() of the mesh, when it is flat: the shadow pass leaves out a flat mesh
-    // that every other mesh lies on the light's side of (drawShadowMap()). The box of
-    // `objectPositions` (empty: unknown). Both from deriveTopology().
+    // that every other mesh lies on the light's side of (drawShadowMap()). boundsOfRuns() of
+    // `clusters`, a box of every vertex a triangle reads (empty: unknown). Both from
+    // deriveTopology().
     std::optional<glm::dvec4> objectPlane;
     Bounds objectBounds;
     // deriveTopology() found the triangles' order scattered (runsAreScattered()) and put the

@@ -516,6 +516,16 @@ LocalOrder localOrder(std::span<const glm::vec3> positions, std::span<const uint
     return out;
 }
 
+Bounds boundsOfRuns(std::span<const TriangleCluster> clusters) {
+    Bounds b;
+    for (const TriangleCluster& c : clusters) {
+        if (!(c.radius > 0)) return {};
+        b.extend(c.boxMin);
+        b.extend(c.boxMax);
+    }
+    return b;
+}
+
 std::optional<glm::dvec4> supportingPlane(std::span<const glm::vec3> positions,
                                           std::span<const uint32_t> indices, const Bounds& bounds) {
     if (bounds.empty()) return {};
@@ -538,16 +548,15 @@ std::optional<glm::dvec4> supportingPlane(std::span<const glm::vec3> positions,
     };
     // A curved mesh fails against its first triangle's plane within a few vertices; only a
     // flat one pays for finding its largest triangle, the best conditioned normal it has.
-    size_t first = indices.size(), largest = indices.size();
+    size_t largest = indices.size();
     double largestArea = 0;
     for (size_t t = 0; t + 2 < indices.size(); t += 3) {
         const glm::dvec3 n = normalOf(t);
         const double area2 = glm::dot(n, n);
         if (!(area2 > 0)) continue;
-        if (first == indices.size()) {
-            first = t;
-            if (!allWithin(n / std::sqrt(area2), positions[indices[t]], 1e-3 * extent)) return {};
-        }
+        if (largest == indices.size() &&
+            !allWithin(n / std::sqrt(area2), positions[indices[t]], 1e-3 * extent))
+            return {};
         if (area2 > largestArea) {
             largestArea = area2;
             largest = t;

@@ -109,10 +109,14 @@ struct RunVertices {
 std::vector<RunVertices> runVertexStretches(std::span<const uint32_t> indices,
                                             ThreadPool* pool = nullptr);
 
+// The union of the runs' boxes, which holds every vertex a triangle reads; empty when there
+// are none, or when a run has no bounds (a vertex not finite).
+Bounds boundsOfRuns(std::span<const TriangleCluster> clusters);
+
 // The plane every vertex of a flat mesh (a ground, a wall, a card) lies on, as (n, d) with
 // |n| = 1 and n·p + d = 0, or nothing: no triangle of non-zero area, a vertex not finite, or
 // one farther from the plane of the largest triangle than 1e-6 of the mesh's extent (the
-// largest side of `bounds`, the box of `positions`). Such a mesh cannot shadow itself, and
+// largest side of `bounds`, a box of `positions`). Such a mesh cannot shadow itself, and
 // casts nothing on what lies on the light's side of it.
 std::optional<glm::dvec4> supportingPlane(std::span<const glm::vec3> positions,
                                           std::span<const uint32_t> indices, const Bounds& bounds);
