@@ -141,6 +141,7 @@ open(sys.argv[2], "wb").write(struct.pack("<4sII", b"glTF", 2, 20 + len(j) + len
 "$toonkit" render "$out/fox_untextured/Fox.glb" -o "$out/fox_untextured.png" "${size[@]}" 2> "$out/fox_untextured.err"
 check "Fox without its texture renders" "[[ $? == 0 ]]"
 differ fox fox_untextured "Fox with its base colour texture vs without"
+warns fox 'mipmapped minFilter' "its sampler's mipmaps"
 check "fox: no warning that its base colour texture is unused" "! grep -qi 'baseColorTexture.*not used\|textures are not used:.*baseColor' '$out/fox.err'"
 check "fox: a note says it has no NORMAL" "grep -q \"no NORMAL\" '$out/fox.err'"
 check "fox: a note names its three animations" "grep -q '3 animation' '$out/fox.err'"
@@ -158,7 +159,10 @@ check "fox: an animation it does not have is refused by name (exit $status)" \
 good box BoxTextured/BoxTextured.gltf
 good box_glb BoxTextured-Binary/BoxTextured.glb
 good box_embedded BoxTextured-Embedded/BoxTextured.gltf
-for n in box box_glb box_embedded; do textured $n; done
+for n in box box_glb box_embedded; do
+  textured $n
+  warns $n 'mipmapped minFilter' "its sampler's mipmaps (NEAREST_MIPMAP_LINEAR)"
+done
 same box_glb box_embedded "BoxTextured .glb vs data URIs"
 differ box box_glb "BoxTextured mirrored-repeat sampler vs repeat"
 

@@ -1189,6 +1189,17 @@ TEST(GltfContent, NearestMagFilterOfTheBaseColourTextureIsNamed) {
     Diagnostics linear;
     load(d.write(dir / "l.gltf"), linear);
     EXPECT_FALSE(linear.contains("NEAREST")) << allMessages(linear);
+    EXPECT_FALSE(linear.contains("minFilter")) << allMessages(linear);
+
+    // Blender's exporter and the Khronos Fox ask for mipmaps (LINEAR_MIPMAP_LINEAR, 9987).
+    d.j["samplers"][0]["minFilter"] = 9987;
+    Diagnostics mipmapped;
+    load(d.write(dir / "m.gltf"), mipmapped);
+    EXPECT_TRUE(
+        mipmapped.contains("the sampler's mipmapped minFilter is not used (toonkit "
+                           "samples the full-size texture bilinearly): material 'Toon' "
+                           "(texture 0)"))
+        << allMessages(mipmapped);
 }
 
 // Blender-IO's 24_gpu_instancing said "EXT_mesh_gpu_instancing is not used: the whole file";

@@ -635,15 +635,25 @@ void warnUnusedFeatures(const tinygltf::Model& model, const std::string& path,
             add("emissiveFactor is not used (HBToon has no emission term)",
                 "material " + name + " (" + factor.str() + ")");
         }
-        // toonkit samples bilinearly; a pixel-art texture asks for NEAREST magnification.
+        // toonkit samples the full-size image bilinearly: a pixel-art texture asks for NEAREST
+        // magnification, and Blender's exporter (among others) for mipmaps when minified.
         const int baseTex = pbr.baseColorTexture.index;
         if (baseTex >= 0 && baseTex < static_cast<int>(model.textures.size())) {
             const int sampler = model.textures[baseTex].sampler;
-            if (sampler >= 0 && sampler < static_cast<int>(model.samplers.size()) &&
-                model.samplers[sampler].magFilter == TINYGLTF_TEXTURE_FILTER_NEAREST)
-                add("the sampler's magFilter NEAREST is not used (toonkit samples textures "
-                    "bilinearly)",
-                    "material " + name + " (texture " + std::to_string(baseTex) + ")");
+            const std::string texture =
+                "material " + name + " (texture " + std::to_string(baseTex) + ")";
+            if (sampler >= 0 && sampler < static_cast<int>(model.samplers.size())) {
+                const tinygltf::Sampler& s = model.samplers[sampler];
+                if (s.magFilter == TINYGLTF_TEXTURE_FILTER_NEAREST)
+                    add("the sampler's magFilter NEAREST is not used (toonkit samples textures "
+                        "bilinearly)",
+                        texture);
+                if (s.minFilter >= TINYGLTF_TEXTURE_FILTER_NEAREST_MIPMAP_NEAREST &&
+                    s.minFilter <= TINYGLTF_TEXTURE_FILTER_LINEAR_MIPMAP_LINEAR)
+                    add("the sampler's mipmapped minFilter is not used (toonkit samples the "
+                        "full-size texture bilinearly)",
+                        texture);
+            }
         }
         if (mat.alphaMode == "MASK" || mat.alphaMode == "BLEND")
             add("alphaMode MASK and BLEND are drawn opaque (toonkit ignores texture and colour "
