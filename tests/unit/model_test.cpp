@@ -434,8 +434,8 @@ TEST(HBToon, BatchGivesTheSameBitsAsTheScalarModel) {
             ASSERT_EQ(batch.b[i], t.color.b) << trial << " " << i;
             ASSERT_EQ(batch.a[i], t.color.a) << trial << " " << i;
             ASSERT_EQ(batch.diffuse[i], t.diffuse);
-            ASSERT_EQ(batch.specular[i], t.specular);
-            ASSERT_EQ(batch.rim[i], t.rim);
+            ASSERT_EQ(batch.specular[i], m.enableSpecular ? t.specular : 0.0f);
+            ASSERT_EQ(batch.rim[i], m.enableRim ? t.rim : 0.0f);
             ToonBand band = t.diffuse > 0.5f ? ToonBand::Lit : ToonBand::Shadow;
             if (m.enableRim && t.rim >= 0.5f * m.rimIntensity && t.rim > 0) band = ToonBand::Rim;
             if (m.enableSpecular && t.specular >= 0.5f) band = ToonBand::Specular;

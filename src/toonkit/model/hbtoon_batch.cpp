@@ -1,5 +1,6 @@
 #include "toonkit/model/hbtoon_batch.h"
 
+#include <algorithm>
 #include <bit>
 #include <cmath>
 #include <cstring>
@@ -32,7 +33,8 @@ void colorLoop(const Material& m, const glm::vec3& LC, int n, const float* __res
     float* __restrict outR = bt.r, * __restrict outG = bt.g, * __restrict outB = bt.b, * __restrict outA = bt.a;
     for (int i = 0; i < n; ++i) {
         const float li = diffuse[i];
-        const float rim = smoothstepLane((1 - RA) - RS, (1 - RA) + RS, 1 - vn[i]) * li * RI;
+        float rim = 0.0f;
+        if constexpr (Rim) rim = smoothstepLane((1 - RA) - RS, (1 - RA) + RS, 1 - vn[i]) * li * RI;
         float r = C.r, g = C.g, b = C.b, a = C.a;
         if constexpr (Textured) {
             // albedo = _Color × _MainTex(uv) (as shadeHBToonTerms: C × (t, 1)).
@@ -104,55 +106,68 @@ void specularTerms(const PreparedMaterial& pm, int n, const float* __restrict ba
     }
 }
 
-}  // namespace
-
-void shadeHBToonBatch(const PreparedMaterial& pm, const ShadeBatchLight& light, ShadeBatch& bt) {
-    const Material& m = *pm.material;
+// The terms a batch needs: li always, the view vector only for the specular (through H)
+// and the rim (through V·N), which a material without them never reads (most grounds).
+template <bool Specular, bool Rim>
+void termsLoop(const Material& m, const ShadeBatchLight& light, ShadeBatch& bt) {
     const int n = bt.count;
     const float Lx = light.towardsLight.x, Ly = light.towardsLight.y, Lz = light.towardsLight.z;
     const float Cx = light.cameraPosition.x, Cy = light.cameraPosition.y,
                 Cz = light.cameraPosition.z;
     const float T = m.shadowThreshold, S = m.shadowSmoothness;
-    const bool receives = m.receiveShadows;
     float* __restrict diffuse = bt.diffuse;
-    float* __restrict specular = bt.specular;
-    float* __restrict rimTerm = bt.rim;
     float* __restrict base = bt.scratchBase;
     float* __restrict vn = bt.scratchVN;
-    if (!receives)
-        for (int i = 0; i < n; ++i)
-            bt.shadow[i] = 1.0f;  // nl × 1 is nl: the same bits as not multiplying
-
     for (int i = 0; i < n; ++i) {
-        float vx = Cx - bt.px[i], vy = Cy - bt.py[i], vz = Cz - bt.pz[i];
-        const float invV = 1.0f / std::sqrt(vx * vx + vy * vy + vz * vz);
-        vx *= invV;
-        vy *= invV;
-        vz *= invV;
         const float nl = bt.nx[i] * Lx + bt.ny[i] * Ly + bt.nz[i] * Lz;
         const float d = nl * bt.shadow[i];
         const float li = smoothstepLane(T - S, T + S, d);
-        float hx = Lx + vx, hy = Ly + vy, hz = Lz + vz;
-        const float invH = 1.0f / std::sqrt(hx * hx + hy * hy + hz * hz);
-        hx *= invH;
-        hy *= invH;
-        hz *= invH;
         diffuse[i] = li;
-        base[i] = (bt.nx[i] * hx + bt.ny[i] * hy + bt.nz[i] * hz) * li;
-        vn[i] = vx * bt.nx[i] + vy * bt.ny[i] + vz * bt.nz[i];
+        if constexpr (Specular || Rim) {
+            float vx = Cx - bt.px[i], vy = Cy - bt.py[i], vz = Cz - bt.pz[i];
+            const float invV = 1.0f / std::sqrt(vx * vx + vy * vy + vz * vz);
+            vx *= invV;
+            vy *= invV;
+            vz *= invV;
+            if constexpr (Specular) {
+                float hx = Lx + vx, hy = Ly + vy, hz = Lz + vz;
+                const float invH = 1.0f / std::sqrt(hx * hx + hy * hy + hz * hz);
+                hx *= invH;
+                hy *= invH;
+                hz *= invH;
+                base[i] = (bt.nx[i] * hx + bt.ny[i] * hy + bt.nz[i] * hz) * li;
+            }
+            if constexpr (Rim) vn[i] = vx * bt.nx[i] + vy * bt.ny[i] + vz * bt.nz[i];
+        }
     }
+}
+using TermsLoop = void (*)(const Material&, const ShadeBatchLight&, ShadeBatch&);
+constexpr TermsLoop kTermsLoops[4] = {termsLoop<false, false>, termsLoop<false, true>,
+                                      termsLoop<true, false>, termsLoop<true, true>};
 
-    specularTerms(pm, n, base, specular);
+}  // namespace
+
+void shadeHBToonBatch(const PreparedMaterial& pm, const ShadeBatchLight& light, ShadeBatch& bt) {
+    const Material& m = *pm.material;
+    const int n = bt.count;
+    const bool spec = m.enableSpecular, rimOn = m.enableRim;
+    if (!m.receiveShadows)
+        for (int i = 0; i < n; ++i)
+            bt.shadow[i] = 1.0f;  // nl × 1 is nl: the same bits as not multiplying
+    kTermsLoops[(spec ? 2 : 0) + (rimOn ? 1 : 0)](m, light, bt);
+    if (spec)
+        specularTerms(pm, n, bt.scratchBase, bt.specular);
+    else
+        std::fill_n(bt.specular, n, 0.0f);
 
     const float RI = m.rimIntensity;
-    const bool spec = m.enableSpecular, rimOn = m.enableRim;
     const ColorLoop loop = kColorLoops[(bt.textured ? 8 : 0) + (m.enableShadows ? 4 : 0) +
                                        (spec ? 2 : 0) + (rimOn ? 1 : 0)];
-    loop(m, light.lightColor, n, diffuse, vn, specular, rimTerm, bt);
+    loop(m, light.lightColor, n, bt.diffuse, bt.scratchVN, bt.specular, bt.rim, bt);
     for (int i = 0; i < n; ++i) {
-        uint32_t band = diffuse[i] > 0.5f ? uint32_t(ToonBand::Lit) : uint32_t(ToonBand::Shadow);
-        if (rimOn && rimTerm[i] >= 0.5f * RI && rimTerm[i] > 0) band = uint32_t(ToonBand::Rim);
-        if (spec && specular[i] >= 0.5f) band = uint32_t(ToonBand::Specular);
+        uint32_t band = bt.diffuse[i] > 0.5f ? uint32_t(ToonBand::Lit) : uint32_t(ToonBand::Shadow);
+        if (rimOn && bt.rim[i] >= 0.5f * RI && bt.rim[i] > 0) band = uint32_t(ToonBand::Rim);
+        if (spec && bt.specular[i] >= 0.5f) band = uint32_t(ToonBand::Specular);
         bt.band[i] = band;
     }
 }

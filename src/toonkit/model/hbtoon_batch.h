@@ -25,8 +25,9 @@ struct ShadeBatch {
     // Outputs: the final (unclamped) colour and the toon band (a ToonBand value).
     float r[kShadeBatch], g[kShadeBatch], b[kShadeBatch], a[kShadeBatch];
     uint32_t band[kShadeBatch];
-    float diffuse[kShadeBatch], specular[kShadeBatch],
-        rim[kShadeBatch];  // li, si, ri as ShadeTerms has them
+    // li, si, ri as ShadeTerms has them; si and ri are 0 where the material's toggle leaves
+    // them out of the colour (they are not computed).
+    float diffuse[kShadeBatch], specular[kShadeBatch], rim[kShadeBatch];
     float scratchBase[kShadeBatch], scratchVN[kShadeBatch];
 };
 
