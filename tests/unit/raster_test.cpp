@@ -872,6 +872,99 @@ TEST(Raster, ClearBandsAreNotRewritten) {
     EXPECT_TRUE(ids.clearBands.empty());
 }
 
+// After a draw into a target that keeps its clear bands, reachedLo and reachedHi give, per
+// kReachRows rows, the first and last columns where a depth is below 1, as a scan of the
+// depths finds them; holdsOne() follows from them, and is false for a target without them.
+TEST(Raster, ReachedColumnsAreWhereADepthIsBelowOne) {
+    const int W = 100, H = 4 * Rasterizer::kBandHeight;  // a width that is no multiple of 8
+    ThreadPool pool(2);
+    Rasterizer r(pool);
+    DepthTarget map;
+    map.keepClearBands = true;
+    const std::vector<uint32_t> idx = {0, 1, 2, 3, 4, 5};
+    auto check = [&](const std::vector<glm::vec4>& clip) {
+        const DrawCall d{{}, glm::mat4(1.0f), clip, idx, Cull::None, false, 0};
+        map.reset(W, H, false);
+        r.draw(std::span<const DrawCall>(&d, 1), map);
+        const int groups = H / DepthTarget::kReachRows;
+        EXPECT_EQ(map.reachedLo.size(), static_cast<size_t>(groups));
+        EXPECT_EQ(map.reachedHi.size(), static_cast<size_t>(groups));
+        if (map.reachedLo.size() != static_cast<size_t>(groups) ||
+            map.reachedHi.size() != static_cast<size_t>(groups))
+            return -1;
+        int reachedGroups = 0;
+        for (int g = 0; g < groups; ++g) {
+            int lo = W, hi = -1;
+            for (int y = g * DepthTarget::kReachRows; y < (g + 1) * DepthTarget::kReachRows; ++y)
+                for (int x = 0; x < W; ++x)
+                    if (map.depth[static_cast<size_t>(y) * W + x] < 1.0f) {
+                        lo = std::min(lo, x);
+                        hi = std::max(hi, x);
+                    }
+            if (hi < 0) {
+                EXPECT_GT(map.reachedLo[g], map.reachedHi[g]) << "rows group " << g;
+                EXPECT_TRUE(map.holdsOne(0, W - 1, g * DepthTarget::kReachRows,
+                                         (g + 1) * DepthTarget::kReachRows - 1));
+                continue;
+            }
+            ++reachedGroups;
+            EXPECT_EQ(map.reachedLo[g], lo) << "rows group " << g;
+            EXPECT_EQ(map.reachedHi[g], hi) << "rows group " << g;
+            const int y = g * DepthTarget::kReachRows;
+            EXPECT_FALSE(map.holdsOne(lo, lo, y, y));
+            EXPECT_FALSE(map.holdsOne(0, W - 1, y - 40, y + 3));
+            if (lo > 0) EXPECT_TRUE(map.holdsOne(0, lo - 1, y, y + 1));
+            if (hi < W - 1) EXPECT_TRUE(map.holdsOne(hi + 1, W - 1, y, y + 1));
+        }
+        return reachedGroups;
+    };
+    // Two triangles: one from the left edge to x = 38, one up to the right edge, over rows
+    // 20 to 75; then moved to rows 70 to 120, so that rows drawn before are clear again.
+    auto two = [&](float y0, float y1) {
+        return std::vector<glm::vec4>{
+            clipAt(0.2f, y0, 0.3f, W, H),  clipAt(38, y0 + 9, 0.4f, W, H),
+            clipAt(5, y1, 0.5f, W, H),     clipAt(60, y0 + 30, 0.3f, W, H),
+            clipAt(99.8f, y0, 0.6f, W, H), clipAt(99.5f, y1, 0.2f, W, H)};
+    };
+    EXPECT_EQ(check(two(20, 75)), 4);
+    EXPECT_EQ(check(two(70, 120)), 4);
+    EXPECT_EQ(check(two(70, 120)), 4);  // with the bands clear from the last draw left alone
+    // Without clear bands kept, nothing is known.
+    DepthTarget whole;
+    whole.reset(W, H, false);
+    const std::vector<glm::vec4> clip = two(20, 75);
+    const DrawCall d{{}, glm::mat4(1.0f), clip, idx, Cull::None, false, 0};
+    r.draw(std::span<const DrawCall>(&d, 1), whole);
+    EXPECT_TRUE(whole.reachedLo.empty());
+    EXPECT_FALSE(whole.holdsOne(0, 0, 0, 0));
+}
+
+// Pixels whose batch faces the light and looks only where no caster reached are lit without a
+// lookup (most of a ground, once the ground is left out of the map), and the image is the one
+// lookups give: the same as with the ground drawn into the map, where none is proven lit.
+TEST(Renderer, PixelsAwayFromEveryCasterAreProvenLitWithoutALookup) {
+    ThreadPool pool(2);
+    const Material m = shadowTestMaterial();
+    const RenderOptions o = shadowTestOptions();
+    const Scene s = ballOverGround(0.8f, {0.5f, 0.8f, 0.2f}, 0);
+    RenderStats st;
+    const Image proven = Renderer(pool).render(s, {m}, o, &st);
+    EXPECT_GT(st.provenLitPixels, st.shadedPixels / 10);  // the ball covers most of the frame
+    EXPECT_LT(st.provenLitPixels, st.shadedPixels);
+    Scene drawn = s;
+    drawn.meshes[1].objectPlane.reset();  // drawn into the map, whose texels it then all reaches
+    RenderStats looked;
+    const Image lookedUp = Renderer(pool).render(drawn, {m}, o, &looked);
+    EXPECT_LT(looked.provenLitPixels, st.provenLitPixels / 10);
+    EXPECT_EQ(proven.rgba, lookedUp.rgba);
+    // A material that receives no shadows is not looked up at all, nor counted.
+    Material unshadowed = m;
+    unshadowed.receiveShadows = false;
+    RenderStats none;
+    (void)Renderer(pool).render(s, {unshadowed}, o, &none);
+    EXPECT_EQ(none.provenLitPixels, 0u);
+}
+
 TEST(Renderer, RefusesSillySizes) {
     RenderOptions o;
     o.width = 0;

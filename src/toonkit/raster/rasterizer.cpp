@@ -29,9 +29,55 @@ void DepthTarget::reset(int w, int h, bool ids) {
         id.clear();
 }
 
+bool DepthTarget::holdsOne(int x0, int x1, int y0, int y1) const {
+    if (reachedLo.empty()) return false;
+    const int last = static_cast<int>(reachedLo.size()) - 1;
+    for (int r = std::max(y0, 0) / kReachRows; r <= std::min(y1 / kReachRows, last); ++r)
+        if (reachedLo[r] <= reachedHi[r] && x0 <= reachedHi[r] && x1 >= reachedLo[r]) return false;
+    return true;
+}
+
 namespace {
 
 using binning::SetupTriangle;
+
+// The first and last columns of `rows` rows of `width` depths where a depth is below 1, into
+// lo and hi (lo > hi: none), scanning each row from both ends.
+void columnsBelowOne(const float* depth, int rows, int width, int& lo, int& hi) {
+    lo = std::numeric_limits<int>::max();
+    hi = -1;
+    for (int r = 0; r < rows; ++r) {
+        const float* row = depth + static_cast<size_t>(r) * width;
+        int x = 0;
+#if defined(__AVX2__)
+        const __m256 one = _mm256_set1_ps(1.0f);
+        for (; x + 8 <= width; x += 8) {
+            const unsigned below = static_cast<unsigned>(
+                _mm256_movemask_ps(_mm256_cmp_ps(_mm256_loadu_ps(row + x), one, _CMP_LT_OQ)));
+            if (below) {
+                x += std::countr_zero(below);
+                break;
+            }
+        }
+#endif
+        while (x < width && !(row[x] < 1.0f)) ++x;
+        if (x == width) continue;
+        lo = std::min(lo, x);
+        int e = width - 1;
+#if defined(__AVX2__)
+        for (; e - 7 > x; e -= 8) {
+            const unsigned below = static_cast<unsigned>(
+                _mm256_movemask_ps(_mm256_cmp_ps(_mm256_loadu_ps(row + e - 7), one, _CMP_LT_OQ)));
+            if (below) {
+                e -= std::countl_zero(below << 24);
+                break;
+            }
+        }
+#endif
+        while (!(row[e] < 1.0f)) --e;
+        hi = std::max(hi, e);
+    }
+}
 
 // The largest float below 1: what a staged frame's empty pixels hold (rasterizeBands()).
 constexpr float kBelowOne = 0x1.fffffep-1f;
@@ -727,6 +773,13 @@ void Rasterizer::rasterizeBands(std::span<const Chunk> chunks, int width, int he
     const bool keepClear = !OverFirstStage && target && target->keepClearBands && !keepIds;
     if (target && (!keepClear || target->clearBands.size() != static_cast<size_t>(bands)))
         target->clearBands.assign(keepClear ? static_cast<size_t>(bands) : 0, 0);
+    static_assert(kBandHeight % DepthTarget::kReachRows == 0);
+    constexpr int kReachPerBand = kBandHeight / DepthTarget::kReachRows;
+    if (target) {
+        const size_t reach = keepClear ? static_cast<size_t>(bands) * kReachPerBand : 0;
+        target->reachedLo.assign(reach, std::numeric_limits<int>::max());
+        target->reachedHi.assign(reach, -1);
+    }
     scratch_.resize(pool_.threadCount());
     for (auto& sc : scratch_) {
         sc.depth.resize(bandPixels);
@@ -779,6 +832,14 @@ void Rasterizer::rasterizeBands(std::span<const Chunk> chunks, int width, int he
             rasterBand<false>(chunks, static_cast<int>(band), width, height,
                               BandBuffer{depth, ids, width, y0}, local);
         if (farthestOut) farthestPerTile(depth, y0, rows, width, farthestOut, tilesX);
+        if (keepClear)
+            for (int k = 0; k < kReachPerBand && k * DepthTarget::kReachRows < rows; ++k) {
+                const size_t r = band * kReachPerBand + static_cast<size_t>(k);
+                columnsBelowOne(
+                    depth + static_cast<size_t>(k) * DepthTarget::kReachRows * width,
+                    std::min(DepthTarget::kReachRows, rows - k * DepthTarget::kReachRows), width,
+                    target->reachedLo[r], target->reachedHi[r]);
+            }
         if (sink && (!OverFirstStage || local.fragmentsWritten))
             (*sink)(BandView{y0, rows, width, depth, ids}, thread);
         if (!OverFirstStage && outDepth) {

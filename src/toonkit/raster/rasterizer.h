@@ -50,6 +50,13 @@ struct DepthTarget {
     // every frame for nothing. Kept while the size is.
     bool keepClearBands = false;
     std::vector<uint8_t> clearBands;
+    // With keepClearBands, per kReachRows rows: the columns [reachedLo, reachedHi] where the
+    // last draw() left a depth below 1 (lo > hi: none). Every other depth is 1.
+    static constexpr int kReachRows = 16;
+    std::vector<int> reachedLo, reachedHi;
+    // Whether, as far as reachedLo and reachedHi tell, every depth in columns [x0, x1] of
+    // rows [y0, y1] (within the target) is 1. False without them.
+    bool holdsOne(int x0, int x1, int y0, int y1) const;
     // Sizes the buffers without clearing them: Rasterizer::draw() clears each band of rows
     // on the thread that draws it.
     void reset(int w, int h, bool ids);

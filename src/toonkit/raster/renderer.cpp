@@ -133,6 +133,7 @@ inline void barycentricsLane(float ax, float ay, float aw, float bx, float by, f
 struct ShadowTexels {
     int texel[kShadeBatch];  // -1: outside the map
     float depth[kShadeBatch], lit[kShadeBatch];
+    bool allLit = false;  // proven lit without reading the map: texel, depth and lit unset
 };
 
 // The toon pixels of one row that share a material, gathered for shadeHBToonBatch(): the
@@ -398,9 +399,13 @@ struct ShadowLookup {
     glm::vec3 L;
 
     // Where each pixel of the batch looks in the map, and its depth there; the texels are
-    // prefetched, for resolve() to read after other work (they miss the cache, mostly).
+    // prefetched, for resolve() to read after other work (they miss the cache, mostly). A
+    // batch whose pixels all face the light and look at texels no caster reached (a ground
+    // away from the shadows), or off the map, in front of its far plane, is lit as reading
+    // the map would find, and is not looked up.
     void locate(const ShadeBatch& b, ShadowTexels& out) const {
         const int n = b.count;
+        out.allLit = false;
         if (!map) return;
         const glm::mat4& M = frame.lightClipFromWorld;
         // Locals and restrict pointers: what the vectorizer needs to see that nothing aliases.
@@ -416,6 +421,53 @@ struct ShadowLookup {
         float* __restrict lit = out.lit;
         const float* __restrict bnx = b.nx, * __restrict bny = b.ny, * __restrict bnz = b.nz;
         const float* __restrict bpx = b.px, * __restrict bpy = b.py, * __restrict bpz = b.pz;
+        // First the proof, without a store: the box of the texels the pixels look at, whether
+        // every pixel faces the light (N·L above a millionth of |N|'s 1-norm, so that N·L / |N|
+        // cannot round to 0) and whether every pixel on the map lies in front of its far plane
+        // (clip z <= 1: then depth <= 1, the bias below being positive).
+        constexpr int kNone = std::numeric_limits<int>::max();
+        int uLo = kNone, uHi = -1, vLo = kNone, vHi = -1, facing = 1, nearer = 1;
+        // A batch on a caster or in its shadow mostly fails at its first or last pixel.
+        auto mayBeLit = [&](int i) {
+            const float nx = bnx[i], ny = bny[i], nz = bnz[i];
+            const float px = bpx[i], py = bpy[i], pz = bpz[i];
+            const float cx = (m00 * px + m10 * py) + (m20 * pz + m30 * 1.0f);
+            const float cy = (m01 * px + m11 * py) + (m21 * pz + m31 * 1.0f);
+            const float fu = std::floor((cx * 0.5f + 0.5f) * S),
+                        fv = std::floor((0.5f - cy * 0.5f) * S);
+            if (!(nx * Lx + ny * Ly + nz * Lz > 0)) return false;
+            if (!((fu >= 0) & (fv >= 0) & (fu < S) & (fv < S))) return true;
+            const int iu = static_cast<int>(fu), iv = static_cast<int>(fv);
+            return map->holdsOne(iu, iu, iv, iv);
+        };
+        if (n == 0 || !mayBeLit(0) || !mayBeLit(n - 1)) facing = 0;
+        if (facing)
+            for (int i = 0; i < n; ++i) {
+                const float nx = bnx[i], ny = bny[i], nz = bnz[i];
+                const float px = bpx[i], py = bpy[i], pz = bpz[i];
+                const float cx = (m00 * px + m10 * py) + (m20 * pz + m30 * 1.0f);
+                const float cy = (m01 * px + m11 * py) + (m21 * pz + m31 * 1.0f);
+                const float cz = (m02 * px + m12 * py) + (m22 * pz + m32 * 1.0f);
+                const float fu = std::floor((cx * 0.5f + 0.5f) * S),
+                            fv = std::floor((0.5f - cy * 0.5f) * S);
+                const bool inside = (fu >= 0) & (fv >= 0) & (fu < S) & (fv < S);
+                facing &= nx * Lx + ny * Ly + nz * Lz >
+                          1e-6f * (std::abs(nx) + std::abs(ny) + std::abs(nz));
+                nearer &= !inside | (cz <= 1.0f);
+                // Selected by a mask: GCC 12 vectorizes no min or max of a ?:.
+                const int in = -static_cast<int>(inside);
+                const int iu = static_cast<int>(inside ? fu : 0.0f),
+                          iv = static_cast<int>(inside ? fv : 0.0f);
+                uLo = std::min(uLo, (iu & in) | (kNone & ~in));
+                uHi = std::max(uHi, (iu & in) | ~in);
+                vLo = std::min(vLo, (iv & in) | (kNone & ~in));
+                vHi = std::max(vHi, (iv & in) | ~in);
+            }
+        if (facing && nearer && texel > 0 && range > 0 &&
+            (uLo > uHi || map->holdsOne(uLo, uHi, vLo, vHi))) {
+            out.allLit = true;
+            return;
+        }
         for (int i = 0; i < n; ++i) {
             const float nx = bnx[i], ny = bny[i], nz = bnz[i];
             const float len = std::sqrt(nx * nx + ny * ny + nz * nz);
@@ -466,7 +518,7 @@ struct ShadowLookup {
 
     void resolve(const ShadowTexels& in, ShadeBatch& b) const {
         const int n = b.count;
-        if (!map) {
+        if (!map || in.allLit) {
             for (int i = 0; i < n; ++i) b.shadow[i] = 1.0f;
             return;
         }
@@ -930,6 +982,7 @@ struct MainPassShader {
     std::vector<uint32_t>* labels;             // per pixel, when asked for
     int width, height;
     std::vector<uint64_t> shadedPerRow;
+    std::vector<uint64_t> provenLitPerRow;  // of them, lit without reading the shadow map
 
     // The draw of triangle id `key` + 1.
     const DrawInfo& drawOf(uint32_t key) const {
@@ -963,7 +1016,8 @@ struct MainPassShader {
         const MeshFrame* meshFrame = &fm.meshes[current->mesh];
         const uint32_t* indices = scene.meshes[current->mesh].indices.data();
         int slot = scene.meshes[current->mesh].materialSlot;
-        uint64_t shaded = 0;  // counted locally: neighbouring rows' counters share cache lines
+        // Counted locally: neighbouring rows' counters share cache lines.
+        uint64_t shaded = 0, provenLit = 0;
         uint32_t* labelRow = labels ? labels->data() + static_cast<size_t>(y) * width : nullptr;
         // Two batches in turn: one filling, and one located whose shadow texels are on their
         // way while the next fills and is located in turn.
@@ -974,6 +1028,8 @@ struct MainPassShader {
         auto finish = [&] {
             if (!located) return;
             finishBatch(*located, locatedSlot);
+            if (materials[locatedSlot].receiveShadows && located->shadowAt.allLit)
+                provenLit += static_cast<uint64_t>(located->count());
             sink.put(y, thread, *located);
             if (labelRow)
                 for (int i = 0; i < located->count(); ++i)
@@ -1077,6 +1133,7 @@ struct MainPassShader {
         finish();
         sink.endRow(y, thread);
         shadedPerRow[y] = shaded;
+        provenLitPerRow[y] = provenLit;
     }
 
     // A batch's pixels interpolated, textured, and located in the shadow map; then, once the
@@ -1251,6 +1308,7 @@ void Renderer::renderInto(const Scene& scene, const std::vector<Material>& mater
         ss == 1 ? options.labels : nullptr,
         W,
         H,
+        std::vector<uint64_t>(H, 0),
         std::vector<uint64_t>(H, 0)};
     for (const Material& m : materials) {
         shader.prepared.push_back(prepareMaterial(m));
@@ -1277,6 +1335,7 @@ void Renderer::renderInto(const Scene& scene, const std::vector<Material>& mater
     stats.mainMs = msSince(tm);
     for (double t : shadeCpuMs) stats.shadeCpuMs += t;
     for (auto n : shader.shadedPerRow) stats.shadedPixels += n;
+    for (auto n : shader.provenLitPerRow) stats.provenLitPixels += n;
 
     auto tr = Clock::now();
     if (floatOut && ss == 1)

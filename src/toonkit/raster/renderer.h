@@ -57,6 +57,9 @@ struct RenderStats {
     double renderMs() const { return vertexMs + shadowMs + mainMs + resolveMs; }
     RasterStats shadowPass, mainPass;
     uint64_t shadedPixels = 0;  // by HBToon (an outline may cover a few of them afterwards)
+    // Of those that receive shadows, the pixels proven lit without a shadow-map lookup: their
+    // batch faces the light and looks only at texels no caster reached (DepthTarget::holdsOne).
+    uint64_t provenLitPixels = 0;
 };
 
 // Perspective-correct barycentrics of the point at `ndc` in the triangle given by its clip
