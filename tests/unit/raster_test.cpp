@@ -965,6 +965,52 @@ TEST(Renderer, PixelsAwayFromEveryCasterAreProvenLitWithoutALookup) {
     EXPECT_EQ(none.provenLitPixels, 0u);
 }
 
+// A material without texture, specular or rim lights every pixel of li = 1 and shadow 1 in one
+// colour: long runs proven so are filled with it unshaded. The image and the labels are those
+// of shading every pixel, which a rim of intensity 0 and colour 0 forces (the same colours and
+// bands), with N·L of the ground just above and just below T + S, light from two sides, a
+// ball resting on a level ground and one over a tilted ground, and four samples a pixel (the
+// float frame).
+TEST(Renderer, UniformlyLitRunsAreTheShadedColourAndBand) {
+    ThreadPool pool(2);
+    for (const glm::vec3& towards : {glm::vec3(0.5f, 0.8f, 0.2f), glm::vec3(-0.7f, 0.5f, 0.4f)})
+        for (const auto& [height, tilt] : {std::pair{0.8f, 0.0f}, std::pair{1.6f, 0.05f}}) {
+            const Scene s = ballOverGround(height, towards, tilt);
+            // The ground's N·L, as every one of its pixels has it within rounding.
+            const glm::vec3 up =
+                glm::normalize(glm::mat3(s.meshes[1].worldFromObject) * glm::vec3(0, 1, 0));
+            const float nl = glm::dot(up, glm::normalize(towards));
+            for (const float margin : {1e-4f, -1e-4f, 0.3f})
+                for (const int samples : {1, 4}) {
+                    Material m = shadowTestMaterial();
+                    m.shadowSmoothness = 0.01f;
+                    m.shadowThreshold = nl - m.shadowSmoothness - margin;
+                    Material shaded = m;
+                    shaded.enableRim = true;  // adds 0 to every colour and never wins a band
+                    shaded.rimIntensity = 0;
+                    shaded.rimColor = glm::vec4(0);
+                    RenderOptions o = shadowTestOptions();
+                    o.samples = samples;
+                    std::vector<uint32_t> labels, shadedLabels;
+                    o.labels = &labels;
+                    RenderStats st, full;
+                    const Image uniform = Renderer(pool).render(s, {m}, o, &st);
+                    o.labels = &shadedLabels;
+                    const Image each = Renderer(pool).render(s, {shaded}, o, &full);
+                    const std::string what =
+                        "light " + std::to_string(towards.x) + " tilt " + std::to_string(tilt) +
+                        " margin " + std::to_string(margin) + " samples " + std::to_string(samples);
+                    EXPECT_EQ(uniform.rgba, each.rgba) << what;
+                    EXPECT_EQ(labels, shadedLabels) << what;
+                    EXPECT_EQ(full.uniformPixels, 0u) << what;
+                    if (margin > 0)
+                        EXPECT_GT(st.uniformPixels, st.shadedPixels / 10) << what;
+                    else
+                        EXPECT_EQ(st.uniformPixels, 0u) << what;  // li < 1 on the ground
+                }
+        }
+}
+
 TEST(Renderer, RefusesSillySizes) {
     RenderOptions o;
     o.width = 0;

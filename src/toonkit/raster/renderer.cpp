@@ -966,6 +966,157 @@ inline int runEnd(const uint32_t* ids, int from, int width, uint32_t id) {
     return x;
 }
 
+// A material whose lit pixels all take one colour: untextured, without specular or rim. Where
+// N·L × shadow >= T + S its li is exactly 1, and its colour and band are those below.
+struct UniformLit {
+    bool possible = false;
+    float threshold = 0;  // T + S, as the shading computes it
+    PixelSink::Constant color;
+
+    UniformLit(const PreparedMaterial& pm, const ShadeBatchLight& light, bool textured) {
+        const Material& m = *pm.material;
+        const float lo = m.shadowThreshold - m.shadowSmoothness,
+                    hi = m.shadowThreshold + m.shadowSmoothness;
+        threshold = hi;
+        possible = !textured && !m.enableSpecular && !m.enableRim && hi - lo > 0 &&
+                   std::isfinite(hi) && std::isfinite(lo);
+        if (!possible) return;
+        // One pixel whose N·L is past T + S: the colour shadeHBToonBatch() gives them all.
+        ShadeBatch one;
+        one.count = 1;
+        const float scale = std::max(1.0f, 2 * std::abs(hi));
+        one.nx[0] = light.towardsLight.x * scale;
+        one.ny[0] = light.towardsLight.y * scale;
+        one.nz[0] = light.towardsLight.z * scale;
+        one.px[0] = one.py[0] = one.pz[0] = 0;
+        one.shadow[0] = 1;
+        shadeHBToonBatch(pm, light, one);
+        possible = one.diffuse[0] == 1.0f && one.band[0] == uint32_t(ToonBand::Lit);
+        color = PixelSink::constant(
+            glm::clamp(glm::vec4(one.r[0], one.g[0], one.b[0], one.a[0]), 0.0f, 1.0f));
+    }
+};
+
+// Whether every pixel of a run of one triangle, pixels x0 … x1 of the row at ndcY, shades as
+// UniformLit gives: N·L >= `threshold` (T + S, so li = 1) and, with `shadow`, shadow 1 as
+// ShadowLookup::locate() would prove it. What interpolate() and locate() compute in float is
+// bounded in double: a pixel's exact barycentrics, and so its position, normal, N·L and light
+// clip position, are ratios of affine functions of its ndc x with one denominator that keeps
+// its sign along the run, so monotonic, their extremes at the run's ends; each float result
+// lies within a few units of rounding of the magnitudes it combines (8 allowed for the
+// barycentrics' products and sums, 3 or 4 for each interpolation and dot product).
+enum class RunProof {
+    Lit,          // every pixel: li = 1 and shadow 1
+    NotProven,    // nor would any part of the run be
+    NearCasters,  // its texels come near where a caster drew: a part of it may yet be proven
+};
+RunProof runIsUniformLit(const MeshFrame::ShadeVertex* const vertex[3], int x0, int x1, int width,
+                         float ndcY, const glm::vec3& towardsLight, float threshold,
+                         const ShadowLookup* shadow) {
+    constexpr double u = 0x1p-24;
+    const float ndcX[2] = {2.0f * (x0 + 0.5f) / width - 1.0f, 2.0f * (x1 + 0.5f) / width - 1.0f};
+    // k_j = ndcX A_j + ndcY B_j + C_j, as barycentricsLane() pairs the vertices; T*: the
+    // magnitudes its products combine.
+    double A[3], B[3], C[3], TA[3], TB[3], TC[3];
+    for (int j = 0; j < 3; ++j) {
+        const MeshFrame::ShadeVertex& b = *vertex[(j + 1) % 3];
+        const MeshFrame::ShadeVertex& q = *vertex[(j + 2) % 3];
+        const double bx = b.cx, by = b.cy, bw = b.cw, qx = q.cx, qy = q.cy, qw = q.cw;
+        A[j] = by * qw - qy * bw;
+        B[j] = bw * qx - qw * bx;
+        C[j] = bx * qy - qx * by;
+        TA[j] = std::abs(by * qw) + std::abs(qy * bw);
+        TB[j] = std::abs(bw * qx) + std::abs(qw * bx);
+        TC[j] = std::abs(bx * qy) + std::abs(qx * by);
+    }
+    const double X = std::max(std::abs(double(ndcX[0])), std::abs(double(ndcX[1]))),
+                 Y = std::abs(double(ndcY));
+    double E[3], k[2][3], s[2], kMax = 0;
+    for (int j = 0; j < 3; ++j) E[j] = 8 * u * (X * TA[j] + Y * TB[j] + TC[j]);
+    for (int e = 0; e < 2; ++e) {
+        s[e] = 0;
+        for (int j = 0; j < 3; ++j) {
+            k[e][j] = double(ndcX[e]) * A[j] + double(ndcY) * B[j] + C[j];
+            s[e] += k[e][j];
+            kMax = std::max(kMax, std::abs(k[e][j]) + E[j]);
+        }
+    }
+    const double Es = E[0] + E[1] + E[2] + 6 * u * kMax;
+    const double sMin = std::min(std::abs(s[0]), std::abs(s[1]));
+    if (!((s[0] > 0) == (s[1] > 0) && sMin > 4 * Es && std::isfinite(sMin + kMax)))
+        return RunProof::NotProven;
+    // The barycentrics at the ends, and how far a pixel's float ones may lie from the exact.
+    double bc[2][3], bMax[3], dB[3];
+    for (int j = 0; j < 3; ++j) {
+        bMax[j] = 0;
+        for (int e = 0; e < 2; ++e) {
+            bc[e][j] = k[e][j] / s[e];
+            bMax[j] = std::max(bMax[j], std::abs(bc[e][j]));
+        }
+        dB[j] = 1.01 * (E[j] + bMax[j] * Es) / (sMin - Es) + 2 * u * bMax[j];
+    }
+    // A field of the ShadeVertex (3 + a: position, 6 + a: normal) at both ends, and the bound on
+    // how far a pixel's float value lies from the exact one.
+    auto interpolated = [&](int f, double(&at)[2], double& err) {
+        err = 0;
+        for (int e = 0; e < 2; ++e) at[e] = 0;
+        for (int j = 0; j < 3; ++j) {
+            const double v = (&vertex[j]->cx)[f];
+            for (int e = 0; e < 2; ++e) at[e] += bc[e][j] * v;
+            err += (dB[j] + 3 * u * (bMax[j] + dB[j])) * std::abs(v);
+        }
+    };
+    double p[3][2], pErr[3], n[3][2], nErr[3];
+    for (int a = 0; a < 3; ++a) {
+        interpolated(3 + a, p[a], pErr[a]);
+        interpolated(6 + a, n[a], nErr[a]);
+    }
+    // w · v + offset over the run, v within err of a value between its two ends.
+    auto range = [&](const glm::dvec3& w, double offset, const double(&v)[3][2],
+                     const double(&err)[3], double& lo, double& hi) {
+        double mag = std::abs(offset), slack = 0;
+        for (int a = 0; a < 3; ++a) {
+            mag += std::abs(w[a]) * (std::max(std::abs(v[a][0]), std::abs(v[a][1])) + err[a]);
+            slack += std::abs(w[a]) * err[a];
+        }
+        slack += 4 * u * mag;
+        const double r0 = w.x * v[0][0] + w.y * v[1][0] + w.z * v[2][0] + offset,
+                     r1 = w.x * v[0][1] + w.y * v[1][1] + w.z * v[2][1] + offset;
+        lo = std::min(r0, r1) - slack;
+        hi = std::max(r0, r1) + slack;
+    };
+    double nlLo, nlHi;
+    range(glm::dvec3(towardsLight), 0, n, nErr, nlLo, nlHi);
+    if (!(nlLo >= threshold)) return RunProof::NotProven;
+    if (!shadow) return RunProof::Lit;
+    // locate()'s proof: facing the light by more than 1e-6 of |N|'s 1-norm, in front of the
+    // map's far plane, and looking off the map or at texels no caster reached.
+    const ShadowLookup& sl = *shadow;
+    double l1 = 0;
+    for (int a = 0; a < 3; ++a) l1 += std::max(std::abs(n[a][0]), std::abs(n[a][1])) + nErr[a];
+    const glm::mat4& M = sl.frame.lightClipFromWorld;
+    double cxLo, cxHi, cyLo, cyHi, czLo, czHi;
+    range({M[0][0], M[1][0], M[2][0]}, M[3][0], p, pErr, cxLo, cxHi);
+    range({M[0][1], M[1][1], M[2][1]}, M[3][1], p, pErr, cyLo, cyHi);
+    range({M[0][2], M[1][2], M[2][2]}, M[3][2], p, pErr, czLo, czHi);
+    if (!(nlLo > 1.001e-6 * l1 && czHi <= 1 && sl.frame.shadowTexelWorld > 0 &&
+          sl.frame.shadowDepthRange > 0))
+        return RunProof::NotProven;
+    // Texels, a whole texel wider on each side than the rounding of u and v could reach.
+    const double S = sl.size;
+    const double uLo = std::floor((cxLo * 0.5 + 0.5) * S) - 1,
+                 uHi = std::floor((cxHi * 0.5 + 0.5) * S) + 1,
+                 vLo = std::floor((0.5 - cyHi * 0.5) * S) - 1,
+                 vHi = std::floor((0.5 - cyLo * 0.5) * S) + 1;
+    if (!std::isfinite(uLo + uHi + vLo + vHi)) return RunProof::NotProven;
+    if (uHi < 0 || vHi < 0 || uLo >= S || vLo >= S) return RunProof::Lit;  // off the map
+    return sl.map->holdsOne(
+               static_cast<int>(std::max(uLo, 0.0)), static_cast<int>(std::min(uHi, S - 1)),
+               static_cast<int>(std::max(vLo, 0.0)), static_cast<int>(std::min(vHi, S - 1)))
+               ? RunProof::Lit
+               : RunProof::NearCasters;
+}
+
 // Shades the main pass's pixels row by row as the rasterizer completes each band: the
 // background, an outline hull's colour, or HBToon in batches of one material.
 struct MainPassShader {
@@ -974,6 +1125,7 @@ struct MainPassShader {
     const FrameMeshes& fm;
     const std::vector<DrawInfo>& infos;
     std::vector<PreparedMaterial> prepared;
+    std::vector<UniformLit> uniform;  // per material slot
     ShadeBatchLight light;
     ShadowLookup shadowLookup;
     PixelSink& sink;
@@ -983,6 +1135,7 @@ struct MainPassShader {
     int width, height;
     std::vector<uint64_t> shadedPerRow;
     std::vector<uint64_t> provenLitPerRow;  // of them, lit without reading the shadow map
+    std::vector<uint64_t> uniformPerRow;    // of them, given UniformLit's colour unshaded
 
     // The draw of triangle id `key` + 1.
     const DrawInfo& drawOf(uint32_t key) const {
@@ -1006,6 +1159,8 @@ struct MainPassShader {
     }
 
     static constexpr int kAhead = 24;
+    // The shortest run runIsUniformLit() is tried on: a few hundred operations in double.
+    static constexpr int kUniformRun = 16;
     // The most triangles a draw may have for addSixteen(): three indices each, addressed by
     // the gathers' signed 32-bit lanes.
     static constexpr uint32_t kSixteenMax = (uint32_t(1) << 31) / 3;
@@ -1017,7 +1172,7 @@ struct MainPassShader {
         const uint32_t* indices = scene.meshes[current->mesh].indices.data();
         int slot = scene.meshes[current->mesh].materialSlot;
         // Counted locally: neighbouring rows' counters share cache lines.
-        uint64_t shaded = 0, provenLit = 0;
+        uint64_t shaded = 0, provenLit = 0, uniformLit = 0;
         uint32_t* labelRow = labels ? labels->data() + static_cast<size_t>(y) * width : nullptr;
         // Two batches in turn: one filling, and one located whose shadow texels are on their
         // way while the next fills and is located in turn.
@@ -1112,28 +1267,68 @@ struct MainPassShader {
                 continue;
             }
             shaded += static_cast<uint64_t>(count);
-            if (slot != batchSlot) {
-                flush();
-                batchSlot = slot;
-            }
             const uint32_t* idx = &indices[(key - current->idBase) * 3];
+            // Pixels [from, to) of this triangle into the batch, as runs.
+            auto batchRun = [&](int from, int to) {
+                if (slot != batchSlot) {
+                    flush();
+                    batchSlot = slot;
+                }
+                while (from < to) {
+                    if (batch->room() < ToonRowBatch::kLongRun) flush();
+                    const int take = std::min(to - from, batch->room());
+                    batch->addRun(from, take, *meshFrame, idx);
+                    from += take;
+                }
+            };
+            // A long run of a material that lights uniformly: one colour where proven lit, in
+            // pieces halved near the casters down to kUniformRun pixels.
+            if (count >= kUniformRun && uniform[slot].possible) {
+                const MeshFrame::ShadeVertex* const v[3] = {&meshFrame->shade[idx[0]],
+                                                            &meshFrame->shade[idx[1]],
+                                                            &meshFrame->shade[idx[2]]};
+                const bool receives = materials[slot].receiveShadows && shadowLookup.map;
+                std::pair<int, int> pieces[32];  // halving 16384 pixels takes at most 11 levels
+                int open = 0;
+                pieces[open++] = {x, end};
+                while (open > 0) {
+                    const auto [a, b] = pieces[--open];
+                    const RunProof proof = runIsUniformLit(
+                        v, a, b - 1, width, ndcY, light.towardsLight, uniform[slot].threshold,
+                        receives ? &shadowLookup : nullptr);
+                    if (proof == RunProof::Lit) {
+                        sink.put(a, b - a, y, thread, uniform[slot].color);
+                        if (labelRow)
+                            std::fill_n(labelRow + a, b - a, pixelLabel(slot, ToonBand::Lit));
+                        if (receives) provenLit += static_cast<uint64_t>(b - a);
+                        uniformLit += static_cast<uint64_t>(b - a);
+                    } else if (proof == RunProof::NearCasters && b - a >= 2 * kUniformRun) {
+                        const int mid = a + (b - a) / 2;
+                        pieces[open++] = {mid, b};
+                        pieces[open++] = {a, mid};
+                    } else {
+                        batchRun(a, b);
+                    }
+                }
+                continue;
+            }
             if (count < ToonRowBatch::kLongRun) {
+                if (slot != batchSlot) {
+                    flush();
+                    batchSlot = slot;
+                }
                 if (batch->room() == 0) flush();
                 batch->addPixel(x, *meshFrame, idx);
                 continue;
             }
-            for (int from = x; from < end;) {
-                if (batch->room() < ToonRowBatch::kLongRun) flush();
-                const int take = std::min(end - from, batch->room());
-                batch->addRun(from, take, *meshFrame, idx);
-                from += take;
-            }
+            batchRun(x, end);
         }
         flush();
         finish();
         sink.endRow(y, thread);
         shadedPerRow[y] = shaded;
         provenLitPerRow[y] = provenLit;
+        uniformPerRow[y] = uniformLit;
     }
 
     // A batch's pixels interpolated, textured, and located in the shadow map; then, once the
@@ -1299,6 +1494,7 @@ void Renderer::renderInto(const Scene& scene, const std::vector<Material>& mater
         fm,
         pass.infos,
         {},
+        {},
         {frame.shadingEye, scene.light.towardsLight, scene.light.radiance()},
         {options.shadows ? &shadowMap : nullptr, frame, options.shadowMapSize,
          scene.light.towardsLight},
@@ -1309,9 +1505,13 @@ void Renderer::renderInto(const Scene& scene, const std::vector<Material>& mater
         W,
         H,
         std::vector<uint64_t>(H, 0),
+        std::vector<uint64_t>(H, 0),
         std::vector<uint64_t>(H, 0)};
     for (const Material& m : materials) {
         shader.prepared.push_back(prepareMaterial(m));
+        const size_t slot = shader.prepared.size() - 1;
+        shader.uniform.emplace_back(shader.prepared.back(), shader.light,
+                                    fm.slotTexture[slot] != nullptr);
         shader.outline.push_back(PixelSink::constant(glm::clamp(m.outlineColor, 0.0f, 1.0f)));
     }
     if (shader.labels) shader.labels->assign(static_cast<size_t>(W) * H, 0u);
@@ -1336,6 +1536,7 @@ void Renderer::renderInto(const Scene& scene, const std::vector<Material>& mater
     for (double t : shadeCpuMs) stats.shadeCpuMs += t;
     for (auto n : shader.shadedPerRow) stats.shadedPixels += n;
     for (auto n : shader.provenLitPerRow) stats.provenLitPixels += n;
+    for (auto n : shader.uniformPerRow) stats.uniformPixels += n;
 
     auto tr = Clock::now();
     if (floatOut && ss == 1)

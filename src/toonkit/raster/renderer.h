@@ -60,6 +60,10 @@ struct RenderStats {
     // Of those that receive shadows, the pixels proven lit without a shadow-map lookup: their
     // batch faces the light and looks only at texels no caster reached (DepthTarget::holdsOne).
     uint64_t provenLitPixels = 0;
+    // Of those shaded, the pixels of long runs given their material's one lit colour unshaded:
+    // untextured, without specular or rim, proven fully lit (li = 1) and, where it receives
+    // shadows, proven lit as above.
+    uint64_t uniformPixels = 0;
 };
 
 // Perspective-correct barycentrics of the point at `ndc` in the triangle given by its clip
