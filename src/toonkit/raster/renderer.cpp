@@ -1288,27 +1288,45 @@ struct MainPassShader {
                                                             &meshFrame->shade[idx[1]],
                                                             &meshFrame->shade[idx[2]]};
                 const bool receives = materials[slot].receiveShadows && shadowLookup.map;
-                std::pair<int, int> pieces[32];  // halving 16384 pixels takes at most 11 levels
-                int open = 0;
-                pieces[open++] = {x, end};
-                while (open > 0) {
-                    const auto [a, b] = pieces[--open];
-                    const RunProof proof = runIsUniformLit(
-                        v, a, b - 1, width, ndcY, light.towardsLight, uniform[slot].threshold,
-                        receives ? &shadowLookup : nullptr);
-                    if (proof == RunProof::Lit) {
-                        sink.put(a, b - a, y, thread, uniform[slot].color);
-                        if (labelRow)
-                            std::fill_n(labelRow + a, b - a, pixelLabel(slot, ToonBand::Lit));
-                        if (receives) provenLit += static_cast<uint64_t>(b - a);
-                        uniformLit += static_cast<uint64_t>(b - a);
-                    } else if (proof == RunProof::NearCasters && b - a >= 2 * kUniformRun) {
-                        const int mid = a + (b - a) / 2;
-                        pieces[open++] = {mid, b};
-                        pieces[open++] = {a, mid};
+                auto prove = [&](int a, int b) {
+                    return runIsUniformLit(v, a, b - 1, width, ndcY, light.towardsLight,
+                                           uniform[slot].threshold,
+                                           receives ? &shadowLookup : nullptr);
+                };
+                auto fill = [&](int a, int b) {
+                    sink.put(a, b - a, y, thread, uniform[slot].color);
+                    if (labelRow) std::fill_n(labelRow + a, b - a, pixelLabel(slot, ToonBand::Lit));
+                    if (receives) provenLit += static_cast<uint64_t>(b - a);
+                    uniformLit += static_cast<uint64_t>(b - a);
+                };
+                // A piece near the casters is halved, both halves tried, and a half that fails
+                // halved again only while the other is proven: where the casters reached along
+                // the whole run (a ground drawn into the map), three proofs are all it costs.
+                RunProof proof = prove(x, end);
+                int a = x, b = end;
+                while (proof == RunProof::NearCasters && b - a >= 2 * kUniformRun) {
+                    const int mid = a + (b - a) / 2;
+                    const RunProof left = prove(a, mid), right = prove(mid, b);
+                    if (left == RunProof::Lit) fill(a, mid);
+                    if (right == RunProof::Lit) fill(mid, b);
+                    if (left == RunProof::Lit && right != RunProof::Lit) {
+                        a = mid;
+                        proof = right;
+                    } else if (right == RunProof::Lit && left != RunProof::Lit) {
+                        b = mid;
+                        proof = left;
                     } else {
-                        batchRun(a, b);
+                        if (left != RunProof::Lit) batchRun(a, mid);
+                        if (right != RunProof::Lit) batchRun(mid, b);
+                        a = b;  // done
+                        break;
                     }
+                }
+                if (a < b) {
+                    if (proof == RunProof::Lit)
+                        fill(a, b);
+                    else
+                        batchRun(a, b);
                 }
                 continue;
             }
