@@ -88,18 +88,41 @@ FrameSetup computeFrameSetup(const Scene& scene, int width, int height, int shad
     return f;
 }
 
+namespace {
+
+// Whether W only scales x, y and z by positive factors and moves them: each world coordinate
+// is then (W[a][a] × x + 0) + (0 + W[3][a]) in glm's order, which rounding keeps monotonic in
+// the object coordinate, so the world box is W of the object box's two corners.
+bool scalesAndMoves(const glm::mat4& W) {
+    for (int c = 0; c < 3; ++c)
+        for (int r = 0; r < 4; ++r)
+            if (r != c && W[c][r] != 0) return false;
+    return W[0][0] > 0 && W[1][1] > 0 && W[2][2] > 0 && W[3][3] == 1 &&
+           std::isfinite(W[3][0] + W[3][1] + W[3][2] + W[0][0] + W[1][1] + W[2][2]);
+}
+
+}  // namespace
+
 // Scene::worldBounds() in blocks across the threads: min and max are exact, so the same
-// bounds whatever the blocks.
+// bounds whatever the blocks. A mesh that is only scaled and moved, with its vertices' box
+// known, takes it from that box's corners, transformed as its vertices are.
 Bounds parallelWorldBounds(const Scene& scene, ThreadPool& pool) {
     struct Block {
         size_t mesh, first, count;
     };
     std::vector<Block> blocks;
+    Bounds boxed;
     constexpr size_t kBlock = 65536;
-    for (size_t i = 0; i < scene.meshes.size(); ++i)
-        for (size_t first = 0, n = scene.meshes[i].objectPositions.size(); first < n;
-             first += kBlock)
+    for (size_t i = 0; i < scene.meshes.size(); ++i) {
+        const MeshInstance& m = scene.meshes[i];
+        if (!m.objectVertexBounds.empty() && scalesAndMoves(m.worldFromObject)) {
+            for (const glm::vec3& p : {m.objectVertexBounds.lo, m.objectVertexBounds.hi})
+                boxed.extend(glm::vec3(m.worldFromObject * glm::vec4(p, 1)));
+            continue;
+        }
+        for (size_t first = 0, n = m.objectPositions.size(); first < n; first += kBlock)
             blocks.push_back({i, first, std::min(kBlock, n - first)});
+    }
     std::vector<Bounds> partial(blocks.size());
     pool.parallelFor(blocks.size(), [&](size_t b, unsigned) {
         const MeshInstance& m = scene.meshes[blocks[b].mesh];
@@ -141,7 +164,7 @@ Bounds parallelWorldBounds(const Scene& scene, ThreadPool& pool) {
             partial[b].hi = glm::max(partial[b].hi, glm::vec3(hi[0][i], hi[1][i], hi[2][i]));
         }
     });
-    Bounds all;
+    Bounds all = boxed;
     for (const Bounds& p : partial) {
         all.lo = glm::min(all.lo, p.lo);
         all.hi = glm::max(all.hi, p.hi);

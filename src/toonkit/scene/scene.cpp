@@ -44,6 +44,23 @@ bool reorderLocally(MeshInstance& m, ThreadPool* pool) {
     return true;
 }
 
+// The box of `positions`, in blocks across the pool: min and max are exact, so the same box
+// whatever the blocks.
+Bounds vertexBounds(const std::vector<glm::vec3>& positions, ThreadPool* pool) {
+    constexpr size_t kBlock = size_t{1} << 16;
+    std::vector<Bounds> partial((positions.size() + kBlock - 1) / kBlock);
+    forBlocks(positions.size(), kBlock, pool, [&](size_t first, size_t count) {
+        Bounds& b = partial[first / kBlock];
+        for (size_t i = first; i < first + count; ++i) b.extend(positions[i]);
+    });
+    Bounds all;
+    for (const Bounds& b : partial) {
+        all.lo = glm::min(all.lo, b.lo);
+        all.hi = glm::max(all.hi, b.hi);
+    }
+    return all;
+}
+
 }  // namespace
 
 void deriveTopology(MeshInstance& m, ThreadPool* pool) {
@@ -56,6 +73,7 @@ void deriveTopology(MeshInstance& m, ThreadPool* pool) {
     m.shadowRunVertices = m.shadowIndices.empty() ? std::vector<RunVertices>{}
                                                   : runVertexStretches(m.shadowIndices, pool);
     m.objectBounds = boundsOfRuns(m.clusters);
+    m.objectVertexBounds = vertexBounds(m.objectPositions, pool);
     m.objectPlane = supportingPlane(m.objectPositions, m.indices, m.objectBounds);
 }
 

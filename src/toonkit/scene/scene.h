@@ -44,6 +44,10 @@ struct MeshInstance {
     // deriveTopology().
     std::optional<glm::dvec4> objectPlane;
     Bounds objectBounds;
+    // Every vertex's box, those no triangle reads included, from deriveTopology() (empty:
+    // unknown): a frame's world bounds come from it under a transform that only scales (by
+    // positive factors) and moves (parallelWorldBounds()).
+    Bounds objectVertexBounds;
     // deriveTopology() found the triangles' order scattered (runsAreScattered()) and put the
     // triangles and vertices in a local order (localOrder()).
     bool reordered = false;
