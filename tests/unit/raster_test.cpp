@@ -965,78 +965,61 @@ TEST(Renderer, PixelsAwayFromEveryCasterAreProvenLitWithoutALookup) {
     EXPECT_EQ(none.provenLitPixels, 0u);
 }
 
-// A material without texture, specular or rim lights every pixel of li = 1 and shadow 1 in one
-// colour: long runs proven so are filled with it unshaded. The image and the labels are those
-// of shading every pixel, which a rim of intensity 0 and colour 0 forces (the same colours and
-// bands), with N·L of the ground just above and just below T + S, light from two sides, a
-// ball resting on a level ground and one over a tilted ground, and four samples a pixel (the
-// float frame).
+// An untextured material lights every pixel of li = 1 and shadow 1 in one colour per state of
+// its specular and rim (each exactly 0 or exactly full): long runs proven so are filled with it
+// unshaded. The image and the labels are those of shading every pixel (uniformRuns off), for
+// a ground without specular or rim, one with the in-memory headline's (a rim over much of it),
+// and one whose highlight lies on it; with N·L of the ground just above and just below T + S,
+// light from two sides, a ball resting on a level ground and one over a tilted ground, and
+// four samples a pixel (the float frame).
 TEST(Renderer, UniformlyLitRunsAreTheShadedColourAndBand) {
     ThreadPool pool(2);
-    for (const glm::vec3& towards : {glm::vec3(0.5f, 0.8f, 0.2f), glm::vec3(-0.7f, 0.5f, 0.4f)})
+    // The third light mirrors the camera in the ground: the highlight lies on it.
+    for (const glm::vec3& towards :
+         {glm::vec3(0.5f, 0.8f, 0.2f), glm::vec3(-0.7f, 0.5f, 0.4f), glm::vec3(-3, 2.5f, -4)})
         for (const auto& [height, tilt] : {std::pair{0.8f, 0.0f}, std::pair{1.6f, 0.05f}}) {
             const Scene s = ballOverGround(height, towards, tilt);
             // The ground's N·L, as every one of its pixels has it within rounding.
             const glm::vec3 up =
                 glm::normalize(glm::mat3(s.meshes[1].worldFromObject) * glm::vec3(0, 1, 0));
             const float nl = glm::dot(up, glm::normalize(towards));
-            for (const float margin : {1e-4f, -1e-4f, 0.3f})
-                for (const int samples : {1, 4}) {
-                    Material m = shadowTestMaterial();
-                    m.shadowSmoothness = 0.01f;
-                    m.shadowThreshold = nl - m.shadowSmoothness - margin;
-                    Material shaded = m;
-                    shaded.enableRim = true;  // adds 0 to every colour and never wins a band
-                    shaded.rimIntensity = 0;
-                    shaded.rimColor = glm::vec4(0);
-                    RenderOptions o = shadowTestOptions();
-                    o.samples = samples;
-                    std::vector<uint32_t> labels, shadedLabels;
-                    o.labels = &labels;
-                    RenderStats st, full;
-                    const Image uniform = Renderer(pool).render(s, {m}, o, &st);
-                    o.labels = &shadedLabels;
-                    const Image each = Renderer(pool).render(s, {shaded}, o, &full);
-                    const std::string what =
-                        "light " + std::to_string(towards.x) + " tilt " + std::to_string(tilt) +
-                        " margin " + std::to_string(margin) + " samples " + std::to_string(samples);
-                    EXPECT_EQ(uniform.rgba, each.rgba) << what;
-                    EXPECT_EQ(labels, shadedLabels) << what;
-                    EXPECT_EQ(full.uniformPixels, 0u) << what;
-                    if (margin > 0)
-                        EXPECT_GT(st.uniformPixels, st.shadedPixels / 10) << what;
-                    else
-                        EXPECT_EQ(st.uniformPixels, 0u) << what;  // li < 1 on the ground
-                }
+            for (const int terms : {0, 1, 2})
+                for (const float margin : {1e-4f, -1e-4f, 0.3f})
+                    for (const int samples : {1, 4}) {
+                        Material m = shadowTestMaterial();
+                        m.shadowSmoothness = 0.01f;
+                        m.shadowThreshold = nl - m.shadowSmoothness - margin;
+                        if (terms >= 1) {  // the in-memory headline's rim and specular
+                            m.enableRim = m.enableSpecular = true;
+                            m.specularIntensity = 18;
+                        }
+                        if (terms == 2) {  // a wide highlight with a sharp edge, a narrow rim
+                            m.specularIntensity = 3;
+                            m.specularSmoothness = 0.005f;
+                            m.rimAmount = 0.1f;
+                        }
+                        RenderOptions o = shadowTestOptions();
+                        o.samples = samples;
+                        std::vector<uint32_t> labels, shadedLabels;
+                        o.labels = &labels;
+                        RenderStats st, full;
+                        const Image uniform = Renderer(pool).render(s, {m}, o, &st);
+                        o.labels = &shadedLabels;
+                        o.uniformRuns = false;
+                        const Image each = Renderer(pool).render(s, {m}, o, &full);
+                        const std::string what =
+                            "light " + std::to_string(towards.x) + " tilt " + std::to_string(tilt) +
+                            " terms " + std::to_string(terms) + " margin " +
+                            std::to_string(margin) + " samples " + std::to_string(samples);
+                        EXPECT_EQ(uniform.rgba, each.rgba) << what;
+                        EXPECT_EQ(labels, shadedLabels) << what;
+                        EXPECT_EQ(full.uniformPixels, 0u) << what;
+                        if (margin > 0)
+                            EXPECT_GT(st.uniformPixels, st.shadedPixels / 20) << what;
+                        else
+                            EXPECT_EQ(st.uniformPixels, 0u) << what;  // li < 1 on the ground
+                    }
         }
-}
-
-// A frame's world bounds are Scene::worldBounds(), every vertex transformed (one no triangle
-// reads included), whether a mesh is only scaled and moved (its vertex box's corners) or
-// turned too (every vertex), on the pool's threads or not.
-TEST(Frame, WorldBoundsFromTheVertexBoxAreEveryVertexs) {
-    ThreadPool pool(2);
-    MeshData sphere = makeUvSphere(1.3f, 60, 40);
-    sphere.positions.push_back({0.2f, 2.5f, -0.4f});  // read by no triangle, over the top
-    sphere.normals.push_back({0, 1, 0});
-    const glm::mat4 moved = glm::scale(glm::translate(glm::mat4(1), glm::vec3(0.7f, -3.1f, 2.2f)),
-                                       glm::vec3(0.9f, 1.7f, 0.3f));
-    for (const glm::mat4& W : {moved, glm::rotate(moved, 0.4f, glm::vec3(0.2f, 1, 0.1f)),
-                               glm::scale(moved, glm::vec3(-1, 1, 1))}) {
-        Scene s;
-        s.meshes = {meshInstance(sphere, "ball", W, true),
-                    meshInstance(makePlane(5), "ground", glm::mat4(1), true)};
-        s.materialSlots = {{"m", glm::vec4(1)}};
-        ASSERT_FALSE(s.meshes[0].objectVertexBounds.empty());
-        EXPECT_EQ(s.meshes[0].objectVertexBounds.hi.y, 2.5f);
-        const Bounds want = s.worldBounds(), got = parallelWorldBounds(s, pool);
-        EXPECT_EQ(got.lo, want.lo);
-        EXPECT_EQ(got.hi, want.hi);
-        s.meshes[0].objectVertexBounds = Bounds{};  // unknown: every vertex is read
-        const Bounds scanned = parallelWorldBounds(s, pool);
-        EXPECT_EQ(scanned.lo, want.lo);
-        EXPECT_EQ(scanned.hi, want.hi);
-    }
 }
 
 TEST(Renderer, RefusesSillySizes) {

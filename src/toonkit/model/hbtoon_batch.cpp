@@ -159,7 +159,14 @@ void shadeHBToonBatch(const PreparedMaterial& pm, const ShadeBatchLight& light, 
         specularTerms(pm, n, bt.scratchBase, bt.specular);
     else
         std::fill_n(bt.specular, n, 0.0f);
+    shadeHBToonFromTerms(pm, light, bt);
+}
 
+void shadeHBToonFromTerms(const PreparedMaterial& pm, const ShadeBatchLight& light,
+                          ShadeBatch& bt) {
+    const Material& m = *pm.material;
+    const int n = bt.count;
+    const bool spec = m.enableSpecular, rimOn = m.enableRim;
     const float RI = m.rimIntensity;
     const ColorLoop loop = kColorLoops[(bt.textured ? 8 : 0) + (m.enableShadows ? 4 : 0) +
                                        (spec ? 2 : 0) + (rimOn ? 1 : 0)];

@@ -38,5 +38,9 @@ struct ShadeBatchLight {
 // Shades batch.count pixels; `shadow` is read only when the material receives shadows
 // (and set to 1 otherwise).
 void shadeHBToonBatch(const PreparedMaterial& pm, const ShadeBatchLight& light, ShadeBatch& batch);
+// Its last stage: the colours and bands from `diffuse`, `specular` and `scratchVN` (V·N, which
+// the rim is computed from), for pixels whose terms are known (and the texels, when textured).
+void shadeHBToonFromTerms(const PreparedMaterial& pm, const ShadeBatchLight& light,
+                          ShadeBatch& batch);
 
 }  // namespace toonkit

@@ -966,34 +966,55 @@ inline int runEnd(const uint32_t* ids, int from, int width, uint32_t id) {
     return x;
 }
 
-// A material whose lit pixels all take one colour: untextured, without specular or rim. Where
-// N·L × shadow >= T + S its li is exactly 1, and its colour and band are those below.
+// An untextured material's lit pixels take one of a few colours: where N·L × shadow >= T + S
+// its li is exactly 1, and where its specular and rim, if it has them, are each exactly 0 or
+// exactly full, the colour and band are those of the state below.
 struct UniformLit {
+    // The specular's states: si = 0 (N·H in (0, the cut-off below)), 1 (N·H above the other),
+    // or N·H <= 0; the rim's: 0 (1 - V·N <= rimLo), or full (1 - V·N >= rimHi).
+    static constexpr int kSpecularStates = 3, kRimStates = 2;
     bool possible = false;
+    bool specular = false, rim = false;
     float threshold = 0;  // T + S, as the shading computes it
-    PixelSink::Constant color;
+    float specularZeroBelow = 0, specularOneAbove = 0;
+    float rimLo = 0, rimHi = 0;  // the rim smoothstep's edges, as the shading computes them
+    glm::vec3 camera{0}, towardsLight{0};
+    PixelSink::Constant color[kSpecularStates][kRimStates];
+    uint32_t band[kSpecularStates][kRimStates] = {};
 
     UniformLit(const PreparedMaterial& pm, const ShadeBatchLight& light, bool textured) {
         const Material& m = *pm.material;
         const float lo = m.shadowThreshold - m.shadowSmoothness,
                     hi = m.shadowThreshold + m.shadowSmoothness;
         threshold = hi;
-        possible = !textured && !m.enableSpecular && !m.enableRim && hi - lo > 0 &&
-                   std::isfinite(hi) && std::isfinite(lo);
+        specular = m.enableSpecular;
+        rim = m.enableRim;
+        specularZeroBelow = pm.specularBaseZero;
+        specularOneAbove = pm.specularBaseOne;
+        const float RA = m.rimAmount, RS = m.rimSmoothness;
+        rimLo = (1 - RA) - RS;
+        rimHi = (1 - RA) + RS;
+        camera = light.cameraPosition;
+        towardsLight = light.towardsLight;
+        possible = !textured && hi - lo > 0 && std::isfinite(hi) && std::isfinite(lo) &&
+                   (!rim || (rimHi - rimLo > 0 && std::isfinite(rimLo + rimHi)));
         if (!possible) return;
-        // One pixel whose N·L is past T + S: the colour shadeHBToonBatch() gives them all.
-        ShadeBatch one;
-        one.count = 1;
-        const float scale = std::max(1.0f, 2 * std::abs(hi));
-        one.nx[0] = light.towardsLight.x * scale;
-        one.ny[0] = light.towardsLight.y * scale;
-        one.nz[0] = light.towardsLight.z * scale;
-        one.px[0] = one.py[0] = one.pz[0] = 0;
-        one.shadow[0] = 1;
-        shadeHBToonBatch(pm, light, one);
-        possible = one.diffuse[0] == 1.0f && one.band[0] == uint32_t(ToonBand::Lit);
-        color = PixelSink::constant(
-            glm::clamp(glm::vec4(one.r[0], one.g[0], one.b[0], one.a[0]), 0.0f, 1.0f));
+        // One pixel per state, its terms as such pixels have them: li 1, si 0, 1 or the value
+        // of N·H <= 0, and a V·N past either edge of the rim.
+        const float si[kSpecularStates] = {0.0f, 1.0f, hbtoonSpecular(pm, 0.0f)};
+        const float vn[kRimStates] = {1 - (rimLo - 1), 1 - (rimHi + 1)};
+        for (int sState = 0; sState < kSpecularStates; ++sState)
+            for (int rState = 0; rState < kRimStates; ++rState) {
+                ShadeBatch one;
+                one.count = 1;
+                one.diffuse[0] = 1;
+                one.specular[0] = specular ? si[sState] : 0.0f;
+                one.scratchVN[0] = vn[rState];
+                shadeHBToonFromTerms(pm, light, one);
+                color[sState][rState] = PixelSink::constant(
+                    glm::clamp(glm::vec4(one.r[0], one.g[0], one.b[0], one.a[0]), 0.0f, 1.0f));
+                band[sState][rState] = one.band[0];
+            }
     }
 };
 
@@ -1005,14 +1026,122 @@ struct UniformLit {
 // its sign along the run, so monotonic, their extremes at the run's ends; each float result
 // lies within a few units of rounding of the magnitudes it combines (8 allowed for the
 // barycentrics' products and sums, 3 or 4 for each interpolation and dot product).
+// The specular's and the rim's states (UniformLit) over a run, from its pixels' positions p
+// and normals n (each component within err of a value between its ends' exact ones) and
+// N·L's range: the view vector V = (C - p) / |C - p| and H = (L + V) / |L + V| bounded as
+// intervals (|C - p| over the segment between the ends' exact positions), and the float
+// normalizations' rounding bounded on top.
+enum class RunProof;
+RunProof viewTermStates(const UniformLit& ul, const double (&p)[3][2], const double (&pErr)[3],
+                        const double (&n)[3][2], const double (&nErr)[3], double nlLo, double nlHi,
+                        int& specularState, int& rimState);
+
 enum class RunProof {
-    Lit,          // every pixel: li = 1 and shadow 1
-    NotProven,    // nor would any part of the run be
-    NearCasters,  // its texels come near where a caster drew: a part of it may yet be proven
+    Lit,        // every pixel: li = 1, shadow 1, and the specular's and the rim's `state`
+    NotProven,  // nor would any part of the run be
+    Mixed,      // near where a caster drew, or across a highlight's or a rim's edge: a part of
+                // the run may yet be proven
 };
+RunProof viewTermStates(const UniformLit& ul, const double (&p)[3][2], const double (&pErr)[3],
+                        const double (&n)[3][2], const double (&nErr)[3], double nlLo, double nlHi,
+                        int& specularState, int& rimState) {
+    constexpr double u = 0x1p-24;
+    // d = C - p at the ends (exact positions), and each float component's error.
+    const glm::dvec3 C(ul.camera);
+    double d[3][2], dErr[3], dMax1 = 0, dErrSum = 0;
+    for (int a = 0; a < 3; ++a) {
+        for (int e = 0; e < 2; ++e) d[a][e] = C[a] - p[a][e];
+        const double mag = std::max(std::abs(d[a][0]), std::abs(d[a][1]));
+        dErr[a] = pErr[a] + 2 * u * (std::abs(C[a]) + mag + pErr[a]);
+        dMax1 += mag;
+        dErrSum += dErr[a];
+    }
+    // |d| over the segment: largest at an end, smallest at the point nearest C.
+    const glm::dvec3 d0(d[0][0], d[1][0], d[2][0]), d1(d[0][1], d[1][1], d[2][1]);
+    const glm::dvec3 step = d1 - d0;
+    const double len2 = glm::dot(step, step);
+    const double t = len2 > 0 ? std::clamp(-glm::dot(d0, step) / len2, 0.0, 1.0) : 0.0;
+    const double dMin = glm::length(d0 + t * step) * (1 - 1e-12),
+                 dMax = std::max(glm::length(d0), glm::length(d1)) * (1 + 1e-12);
+    if (!(dMin > 1e3 * dErrSum && std::isfinite(dMax))) return RunProof::NotProven;
+    // How far a float V (d, its squares summed, sqrt, reciprocal, products) lies from the
+    // exact unit d / |d|, per component.
+    const double vErr = 2 * dErrSum / dMin + 8 * u;
+    // w · V over the run, as an interval of the exact value: w0 · d is monotonic along the run
+    // (d is a ratio of affine functions of ndc x), w - w0 is at most wSpread, |d| in
+    // [dMin, dMax]; then the float dot product's error, w within wErr of the exact.
+    auto dotV = [&](const double(&w)[3][2], const double(&wErr)[3], double& lo, double& hi) {
+        double n0 = 0, n1 = 0, spread = 0, w1 = 0, errSum = 0;
+        for (int a = 0; a < 3; ++a) {
+            n0 += w[a][0] * d[a][0];
+            n1 += w[a][0] * d[a][1];
+            spread += (std::abs(w[a][1] - w[a][0]) + 2 * wErr[a]) *
+                      std::max(std::abs(d[a][0]), std::abs(d[a][1]));
+            w1 += std::max(std::abs(w[a][0]), std::abs(w[a][1])) + wErr[a];
+            errSum += wErr[a];
+        }
+        const double numLo = std::min(n0, n1) - spread - 4 * u * w1 * dMax1,
+                     numHi = std::max(n0, n1) + spread + 4 * u * w1 * dMax1;
+        lo = numLo >= 0 ? numLo / dMax : numLo / dMin;
+        hi = numHi >= 0 ? numHi / dMin : numHi / dMax;
+        const double slack = w1 * vErr + (1 + vErr) * errSum + 4 * u * w1 * (1 + vErr);
+        lo -= slack;
+        hi += slack;
+    };
+    if (ul.rim) {
+        double vnLo, vnHi;
+        dotV(n, nErr, vnLo, vnHi);
+        // fl(1 - vn) against the smoothstep's edges, a few units of rounding to spare.
+        if ((1 - vnLo) + 4 * u <= ul.rimLo)
+            rimState = 0;
+        else if ((1 - vnHi) - 4 * u >= ul.rimHi)
+            rimState = 1;
+        else
+            return RunProof::Mixed;
+    }
+    if (ul.specular) {
+        // H = (L + V) / |L + V|; |L + V|² = |L|² + 2 L·V + 1, and N·H = (N·L + N·V) / |L + V|.
+        const glm::dvec3 L(ul.towardsLight);
+        const double Lends[3][2] = {{L.x, L.x}, {L.y, L.y}, {L.z, L.z}};
+        const double zero[3] = {0, 0, 0};
+        double lvLo, lvHi, nvLo, nvHi;
+        dotV(Lends, zero, lvLo, lvHi);
+        dotV(n, nErr, nvLo, nvHi);
+        const double L2 = glm::dot(L, L);
+        const double hMin = std::sqrt(std::max(0.0, L2 + 1 + 2 * lvLo)),
+                     hMax = std::sqrt(L2 + 1 + 2 * lvHi);
+        if (!(hMin > 0.1)) return RunProof::NotProven;
+        // The float H's error per component: L + V rounded, then normalized as V is.
+        const double hErr = 2 * (vErr + 2 * u * (1 + 1 + vErr)) * 3 / hMin + 8 * u;
+        const double numLo = nlLo + nvLo, numHi = nlHi + nvHi;
+        double bLo = numLo >= 0 ? numLo / hMax : numLo / hMin;
+        double bHi = numHi >= 0 ? numHi / hMin : numHi / hMax;
+        double n1 = 0, nErrSum = 0;
+        for (int a = 0; a < 3; ++a) {
+            n1 += std::max(std::abs(n[a][0]), std::abs(n[a][1])) + nErr[a];
+            nErrSum += nErr[a];
+        }
+        const double slack = n1 * hErr + (1 + hErr) * nErrSum + 4 * u * n1 * (1 + hErr);
+        bLo -= slack;
+        bHi += slack;
+        // base = N·H × li, li exactly 1; specularTerms()'s cases.
+        if (bLo > 0 && bHi < ul.specularZeroBelow)
+            specularState = 0;
+        else if (bLo > ul.specularOneAbove && bLo > ul.specularZeroBelow)
+            specularState = 1;
+        else if (bHi <= 0)
+            specularState = 2;
+        else
+            return RunProof::Mixed;
+    }
+    return RunProof::Lit;
+}
+
 RunProof runIsUniformLit(const MeshFrame::ShadeVertex* const vertex[3], int x0, int x1, int width,
-                         float ndcY, const glm::vec3& towardsLight, float threshold,
-                         const ShadowLookup* shadow) {
+                         float ndcY, const UniformLit& ul, const ShadowLookup* shadow,
+                         int& specularState, int& rimState) {
+    const glm::vec3& towardsLight = ul.towardsLight;
+    const float threshold = ul.threshold;
     constexpr double u = 0x1p-24;
     const float ndcX[2] = {2.0f * (x0 + 0.5f) / width - 1.0f, 2.0f * (x1 + 0.5f) / width - 1.0f};
     // k_j = ndcX A_j + ndcY B_j + C_j, as barycentricsLane() pairs the vertices; T*: the
@@ -1088,6 +1217,12 @@ RunProof runIsUniformLit(const MeshFrame::ShadeVertex* const vertex[3], int x0, 
     double nlLo, nlHi;
     range(glm::dvec3(towardsLight), 0, n, nErr, nlLo, nlHi);
     if (!(nlLo >= threshold)) return RunProof::NotProven;
+    specularState = rimState = 0;
+    if (ul.specular || ul.rim) {
+        const RunProof view =
+            viewTermStates(ul, p, pErr, n, nErr, nlLo, nlHi, specularState, rimState);
+        if (view != RunProof::Lit) return view;
+    }
     if (!shadow) return RunProof::Lit;
     // locate()'s proof: facing the light by more than 1e-6 of |N|'s 1-norm, in front of the
     // map's far plane, and looking off the map or at texels no caster reached.
@@ -1114,7 +1249,7 @@ RunProof runIsUniformLit(const MeshFrame::ShadeVertex* const vertex[3], int x0, 
                static_cast<int>(std::max(uLo, 0.0)), static_cast<int>(std::min(uHi, S - 1)),
                static_cast<int>(std::max(vLo, 0.0)), static_cast<int>(std::min(vHi, S - 1)))
                ? RunProof::Lit
-               : RunProof::NearCasters;
+               : RunProof::Mixed;
 }
 
 // Shades the main pass's pixels row by row as the rasterizer completes each band: the
@@ -1126,6 +1261,7 @@ struct MainPassShader {
     const std::vector<DrawInfo>& infos;
     std::vector<PreparedMaterial> prepared;
     std::vector<UniformLit> uniform;  // per material slot
+    bool uniformRuns;                 // RenderOptions::uniformRuns
     ShadeBatchLight light;
     ShadowLookup shadowLookup;
     PixelSink& sink;
@@ -1283,48 +1419,62 @@ struct MainPassShader {
             };
             // A long run of a material that lights uniformly: one colour where proven lit, in
             // pieces halved near the casters down to kUniformRun pixels.
-            if (count >= kUniformRun && uniform[slot].possible) {
+            if (count >= kUniformRun && uniform[slot].possible && uniformRuns) {
                 const MeshFrame::ShadeVertex* const v[3] = {&meshFrame->shade[idx[0]],
                                                             &meshFrame->shade[idx[1]],
                                                             &meshFrame->shade[idx[2]]};
                 const bool receives = materials[slot].receiveShadows && shadowLookup.map;
-                auto prove = [&](int a, int b) {
-                    return runIsUniformLit(v, a, b - 1, width, ndcY, light.towardsLight,
-                                           uniform[slot].threshold,
-                                           receives ? &shadowLookup : nullptr);
+                // Each piece's proof, with the state its colour is of.
+                struct Piece {
+                    RunProof proof;
+                    int specular = 0, rim = 0;
                 };
-                auto fill = [&](int a, int b) {
-                    sink.put(a, b - a, y, thread, uniform[slot].color);
-                    if (labelRow) std::fill_n(labelRow + a, b - a, pixelLabel(slot, ToonBand::Lit));
+                auto prove = [&](int a, int b) {
+                    Piece piece;
+                    piece.proof = runIsUniformLit(v, a, b - 1, width, ndcY, uniform[slot],
+                                                  receives ? &shadowLookup : nullptr,
+                                                  piece.specular, piece.rim);
+                    return piece;
+                };
+                auto fill = [&](int a, int b, const Piece& piece) {
+                    sink.put(a, b - a, y, thread, uniform[slot].color[piece.specular][piece.rim]);
+                    if (labelRow)
+                        std::fill_n(
+                            labelRow + a, b - a,
+                            pixelLabel(slot, static_cast<ToonBand>(
+                                                 uniform[slot].band[piece.specular][piece.rim])));
                     if (receives) provenLit += static_cast<uint64_t>(b - a);
                     uniformLit += static_cast<uint64_t>(b - a);
                 };
-                // A piece near the casters is halved, both halves tried, and a half that fails
-                // halved again only while the other is proven: where the casters reached along
-                // the whole run (a ground drawn into the map), three proofs are all it costs.
-                RunProof proof = prove(x, end);
+                // A piece near the casters, or across a highlight's or a rim's edge, is halved,
+                // both halves tried, and a half that fails halved again only while the other
+                // is proven: where the casters reached along the whole run (a ground drawn
+                // into the map), three proofs are all it costs.
+                Piece piece = prove(x, end);
                 int a = x, b = end;
-                while (proof == RunProof::NearCasters && b - a >= 2 * kUniformRun) {
+                while (piece.proof == RunProof::Mixed && b - a >= 2 * kUniformRun) {
                     const int mid = a + (b - a) / 2;
-                    const RunProof left = prove(a, mid), right = prove(mid, b);
-                    if (left == RunProof::Lit) fill(a, mid);
-                    if (right == RunProof::Lit) fill(mid, b);
-                    if (left == RunProof::Lit && right != RunProof::Lit) {
+                    const Piece left = prove(a, mid), right = prove(mid, b);
+                    const bool leftLit = left.proof == RunProof::Lit,
+                               rightLit = right.proof == RunProof::Lit;
+                    if (leftLit) fill(a, mid, left);
+                    if (rightLit) fill(mid, b, right);
+                    if (leftLit && !rightLit) {
                         a = mid;
-                        proof = right;
-                    } else if (right == RunProof::Lit && left != RunProof::Lit) {
+                        piece = right;
+                    } else if (rightLit && !leftLit) {
                         b = mid;
-                        proof = left;
+                        piece = left;
                     } else {
-                        if (left != RunProof::Lit) batchRun(a, mid);
-                        if (right != RunProof::Lit) batchRun(mid, b);
+                        if (!leftLit) batchRun(a, mid);
+                        if (!rightLit) batchRun(mid, b);
                         a = b;  // done
                         break;
                     }
                 }
                 if (a < b) {
-                    if (proof == RunProof::Lit)
-                        fill(a, b);
+                    if (piece.proof == RunProof::Lit)
+                        fill(a, b, piece);
                     else
                         batchRun(a, b);
                 }
@@ -1513,6 +1663,7 @@ void Renderer::renderInto(const Scene& scene, const std::vector<Material>& mater
         pass.infos,
         {},
         {},
+        options.uniformRuns,
         {frame.shadingEye, scene.light.towardsLight, scene.light.radiance()},
         {options.shadows ? &shadowMap : nullptr, frame, options.shadowMapSize,
          scene.light.towardsLight},

@@ -24,6 +24,9 @@ struct RenderOptions {
     int shadowMapSize = kDefaultShadowMapSize;
     bool shadows = true;   // off: s = 1 everywhere and no shadow pass (benchmarks)
     bool outlines = true;  // off: no outline pass (benchmarks)
+    // Off: every pixel of a long run proven uniformly lit is shaded all the same, rather than
+    // given its state's colour (tests and A/Bs; the image is the same).
+    bool uniformRuns = true;
     // When set (and samples == 1): per pixel, which material and which toon band it shows,
     // as pixelLabel() encodes it. For the validation report's per-region colour differences.
     std::vector<uint32_t>* labels = nullptr;
