@@ -1022,6 +1022,34 @@ TEST(Renderer, UniformlyLitRunsAreTheShadedColourAndBand) {
         }
 }
 
+// A frame's world bounds are Scene::worldBounds(), every vertex transformed (one no triangle
+// reads included), whether a mesh is only scaled and moved (its vertex box's corners) or
+// turned too (every vertex), on the pool's threads or not.
+TEST(Frame, WorldBoundsFromTheVertexBoxAreEveryVertexs) {
+    ThreadPool pool(2);
+    MeshData sphere = makeUvSphere(1.3f, 60, 40);
+    sphere.positions.push_back({0.2f, 2.5f, -0.4f});  // read by no triangle, over the top
+    sphere.normals.push_back({0, 1, 0});
+    const glm::mat4 moved = glm::scale(glm::translate(glm::mat4(1), glm::vec3(0.7f, -3.1f, 2.2f)),
+                                       glm::vec3(0.9f, 1.7f, 0.3f));
+    for (const glm::mat4& W : {moved, glm::rotate(moved, 0.4f, glm::vec3(0.2f, 1, 0.1f)),
+                               glm::scale(moved, glm::vec3(-1, 1, 1))}) {
+        Scene s;
+        s.meshes = {meshInstance(sphere, "ball", W, true),
+                    meshInstance(makePlane(5), "ground", glm::mat4(1), true)};
+        s.materialSlots = {{"m", glm::vec4(1)}};
+        ASSERT_FALSE(s.meshes[0].objectVertexBounds.empty());
+        EXPECT_EQ(s.meshes[0].objectVertexBounds.hi.y, 2.5f);
+        const Bounds want = s.worldBounds(), got = parallelWorldBounds(s, pool);
+        EXPECT_EQ(got.lo, want.lo);
+        EXPECT_EQ(got.hi, want.hi);
+        s.meshes[0].objectVertexBounds = Bounds{};  // unknown: every vertex is read
+        const Bounds scanned = parallelWorldBounds(s, pool);
+        EXPECT_EQ(scanned.lo, want.lo);
+        EXPECT_EQ(scanned.hi, want.hi);
+    }
+}
+
 TEST(Renderer, RefusesSillySizes) {
     RenderOptions o;
     o.width = 0;
