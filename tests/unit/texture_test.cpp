@@ -159,6 +159,7 @@ TEST(TextureSampler, BatchIsTheScalarSamplerBitForBit) {
                                   {64, 2, false},
                                   {1, 1, true},
                                   {5, 3, true},
+                                  {32, 8, true},  // powers of two: Repeat by a mask
                                   {33, 17, true}}) {
         Texture t;
         if (eightBit) {  // a PNG, decoded as the renderer decodes it: its bytes are kept too

@@ -253,6 +253,13 @@ void wrapPairs(const int* i, int count, int n, TextureWrap w, int* lo, int* hi) 
             }
             return;
         case TextureWrap::Repeat: {
+            if ((n & (n - 1)) == 0) {  // a power of two: the floored remainder is a mask
+                for (int k = 0; k < count; ++k) {
+                    lo[k] = i[k] & (n - 1);
+                    hi[k] = (i[k] + 1) & (n - 1);
+                }
+                return;
+            }
             const double dn = n;
             for (int k = 0; k < count; ++k) {
                 int m = i[k] - n * static_cast<int>(std::floor(i[k] / dn));
