@@ -67,9 +67,18 @@ TEST(Subprocess, HangIsStoppedAtTheTimeoutWithItsChildren) {
     std::ifstream in(pidFile);
     pid_t child = 0;
     ASSERT_TRUE(in >> child) << "the child wrote no pid";
+    // Killed, the child is reparented to PID 1, which may take its time to reap it: a zombie
+    // (state Z in /proc) is not running any more, though kill(pid, 0) still finds it.
+    auto zombie = [](pid_t pid) {
+        std::ifstream stat("/proc/" + std::to_string(pid) + "/stat");
+        std::string line;
+        if (!std::getline(stat, line)) return false;
+        const size_t close = line.rfind(')');
+        return close != std::string::npos && close + 2 < line.size() && line[close + 2] == 'Z';
+    };
     bool gone = false;
     for (int i = 0; i < 100 && !gone; ++i) {
-        gone = kill(child, 0) != 0;
+        gone = kill(child, 0) != 0 || zombie(child);
         if (!gone) std::this_thread::sleep_for(std::chrono::milliseconds(20));
     }
     EXPECT_TRUE(gone) << "child " << child << " of the timed-out process is still running";
