@@ -393,6 +393,9 @@ struct ToonRowBatch {
 // would speckle a band past the terminator. A slope-scaled depth bias (no normal offset,
 // which would light a band past the terminator) keeps grazing lit surfaces free of acne.
 struct ShadowLookup {
+    // A pixel is proven to face the light when N·L exceeds this much of |N|'s 1-norm: then
+    // N·L / |N| cannot round to 0.
+    static constexpr float kFacingMargin = 1e-6f;
     const DepthTarget* map;  // null: no shadow pass, everything lit
     const FrameSetup& frame;
     int size;
@@ -422,9 +425,8 @@ struct ShadowLookup {
         const float* __restrict bnx = b.nx, * __restrict bny = b.ny, * __restrict bnz = b.nz;
         const float* __restrict bpx = b.px, * __restrict bpy = b.py, * __restrict bpz = b.pz;
         // First the proof, without a store: the box of the texels the pixels look at, whether
-        // every pixel faces the light (N·L above a millionth of |N|'s 1-norm, so that N·L / |N|
-        // cannot round to 0) and whether every pixel on the map lies in front of its far plane
-        // (clip z <= 1: then depth <= 1, the bias below being positive).
+        // every pixel faces the light (kFacingMargin) and whether every pixel on the map lies in
+        // front of its far plane (clip z <= 1: then depth <= 1, the bias below being positive).
         constexpr int kNone = std::numeric_limits<int>::max();
         int uLo = kNone, uHi = -1, vLo = kNone, vHi = -1, facing = 1, nearer = 1;
         // A batch on a caster or in its shadow mostly fails at its first or last pixel.
@@ -452,7 +454,7 @@ struct ShadowLookup {
                             fv = std::floor((0.5f - cy * 0.5f) * S);
                 const bool inside = (fu >= 0) & (fv >= 0) & (fu < S) & (fv < S);
                 facing &= nx * Lx + ny * Ly + nz * Lz >
-                          1e-6f * (std::abs(nx) + std::abs(ny) + std::abs(nz));
+                          kFacingMargin * (std::abs(nx) + std::abs(ny) + std::abs(nz));
                 nearer &= !inside | (cz <= 1.0f);
                 // Selected by a mask: GCC 12 vectorizes no min or max of a ?:.
                 const int in = -static_cast<int>(inside);
@@ -1018,30 +1020,19 @@ struct UniformLit {
     }
 };
 
-// Whether every pixel of a run of one triangle, pixels x0 … x1 of the row at ndcY, shades as
-// UniformLit gives: N·L >= `threshold` (T + S, so li = 1) and, with `shadow`, shadow 1 as
-// ShadowLookup::locate() would prove it. What interpolate() and locate() compute in float is
-// bounded in double: a pixel's exact barycentrics, and so its position, normal, N·L and light
-// clip position, are ratios of affine functions of its ndc x with one denominator that keeps
-// its sign along the run, so monotonic, their extremes at the run's ends; each float result
-// lies within a few units of rounding of the magnitudes it combines (8 allowed for the
-// barycentrics' products and sums, 3 or 4 for each interpolation and dot product).
-// The specular's and the rim's states (UniformLit) over a run, from its pixels' positions p
-// and normals n (each component within err of a value between its ends' exact ones) and
-// N·L's range: the view vector V = (C - p) / |C - p| and H = (L + V) / |L + V| bounded as
-// intervals (|C - p| over the segment between the ends' exact positions), and the float
-// normalizations' rounding bounded on top.
-enum class RunProof;
-RunProof viewTermStates(const UniformLit& ul, const double (&p)[3][2], const double (&pErr)[3],
-                        const double (&n)[3][2], const double (&nErr)[3], double nlLo, double nlHi,
-                        int& specularState, int& rimState);
-
+// What runIsUniformLit() proves of a run.
 enum class RunProof {
     Lit,        // every pixel: li = 1, shadow 1, and the specular's and the rim's `state`
     NotProven,  // nor would any part of the run be
     Mixed,      // near where a caster drew, or across a highlight's or a rim's edge: a part of
                 // the run may yet be proven
 };
+
+// The specular's and the rim's states (UniformLit) over a run, from its pixels' positions p
+// and normals n (each component within err of a value between its ends' exact ones) and
+// N·L's range: the view vector V = (C - p) / |C - p| and H = (L + V) / |L + V| bounded as
+// intervals (|C - p| over the segment between the ends' exact positions), and the float
+// normalizations' rounding bounded on top.
 RunProof viewTermStates(const UniformLit& ul, const double (&p)[3][2], const double (&pErr)[3],
                         const double (&n)[3][2], const double (&nErr)[3], double nlLo, double nlHi,
                         int& specularState, int& rimState) {
@@ -1137,6 +1128,15 @@ RunProof viewTermStates(const UniformLit& ul, const double (&p)[3][2], const dou
     return RunProof::Lit;
 }
 
+// Whether every pixel of a run of one triangle, pixels x0 … x1 of the row at ndcY, shades as
+// UniformLit gives: N·L >= T + S (so li = 1), the specular and rim in one state each
+// (viewTermStates()) and, with `shadow`, shadow 1 as ShadowLookup::locate() would prove it. What
+// interpolate() and locate() compute in float is bounded in double: a pixel's exact barycentrics,
+// and so its position, normal, N·L and light clip position, are ratios of affine functions of its
+// ndc x with one denominator that keeps its sign along the run, so monotonic, their extremes at the
+// run's ends; each float result lies within a few units of rounding of the magnitudes it combines
+// (8 allowed for the barycentrics' products and sums, 3 or 4 for each interpolation and dot
+// product).
 RunProof runIsUniformLit(const MeshFrame::ShadeVertex* const vertex[3], int x0, int x1, int width,
                          float ndcY, const UniformLit& ul, const ShadowLookup* shadow,
                          int& specularState, int& rimState) {
@@ -1234,8 +1234,9 @@ RunProof runIsUniformLit(const MeshFrame::ShadeVertex* const vertex[3], int x0, 
     range({M[0][0], M[1][0], M[2][0]}, M[3][0], p, pErr, cxLo, cxHi);
     range({M[0][1], M[1][1], M[2][1]}, M[3][1], p, pErr, cyLo, cyHi);
     range({M[0][2], M[1][2], M[2][2]}, M[3][2], p, pErr, czLo, czHi);
-    if (!(nlLo > 1.001e-6 * l1 && czHi <= 1 && sl.frame.shadowTexelWorld > 0 &&
-          sl.frame.shadowDepthRange > 0))
+    // (The margin a little over locate()'s, for the rounding of its float product.)
+    if (!(nlLo > 1.001 * ShadowLookup::kFacingMargin * l1 && czHi <= 1 &&
+          sl.frame.shadowTexelWorld > 0 && sl.frame.shadowDepthRange > 0))
         return RunProof::NotProven;
     // Texels, a whole texel wider on each side than the rounding of u and v could reach.
     const double S = sl.size;
@@ -1269,9 +1270,12 @@ struct MainPassShader {
     std::vector<PixelSink::Constant> outline;  // per material slot
     std::vector<uint32_t>* labels;             // per pixel, when asked for
     int width, height;
-    std::vector<uint64_t> shadedPerRow;
-    std::vector<uint64_t> provenLitPerRow;  // of them, lit without reading the shadow map
-    std::vector<uint64_t> uniformPerRow;    // of them, given UniformLit's colour unshaded
+    // Per row, the pixels shaded, those of them lit without reading the shadow map, and those
+    // given UniformLit's colour unshaded (RenderStats).
+    struct RowCounts {
+        uint64_t shaded = 0, provenLit = 0, uniform = 0;
+    };
+    std::vector<RowCounts> perRow;
 
     // The draw of triangle id `key` + 1.
     const DrawInfo& drawOf(uint32_t key) const {
@@ -1417,67 +1421,10 @@ struct MainPassShader {
                     from += take;
                 }
             };
-            // A long run of a material that lights uniformly: one colour where proven lit, in
-            // pieces halved near the casters down to kUniformRun pixels.
+            // A long run of a material that lights uniformly: its state's colour where proven.
             if (count >= kUniformRun && uniform[slot].possible && uniformRuns) {
-                const MeshFrame::ShadeVertex* const v[3] = {&meshFrame->shade[idx[0]],
-                                                            &meshFrame->shade[idx[1]],
-                                                            &meshFrame->shade[idx[2]]};
-                const bool receives = materials[slot].receiveShadows && shadowLookup.map;
-                // Each piece's proof, with the state its colour is of.
-                struct Piece {
-                    RunProof proof;
-                    int specular = 0, rim = 0;
-                };
-                auto prove = [&](int a, int b) {
-                    Piece piece;
-                    piece.proof = runIsUniformLit(v, a, b - 1, width, ndcY, uniform[slot],
-                                                  receives ? &shadowLookup : nullptr,
-                                                  piece.specular, piece.rim);
-                    return piece;
-                };
-                auto fill = [&](int a, int b, const Piece& piece) {
-                    sink.put(a, b - a, y, thread, uniform[slot].color[piece.specular][piece.rim]);
-                    if (labelRow)
-                        std::fill_n(
-                            labelRow + a, b - a,
-                            pixelLabel(slot, static_cast<ToonBand>(
-                                                 uniform[slot].band[piece.specular][piece.rim])));
-                    if (receives) provenLit += static_cast<uint64_t>(b - a);
-                    uniformLit += static_cast<uint64_t>(b - a);
-                };
-                // A piece near the casters, or across a highlight's or a rim's edge, is halved,
-                // both halves tried, and a half that fails halved again only while the other
-                // is proven: where the casters reached along the whole run (a ground drawn
-                // into the map), three proofs are all it costs.
-                Piece piece = prove(x, end);
-                int a = x, b = end;
-                while (piece.proof == RunProof::Mixed && b - a >= 2 * kUniformRun) {
-                    const int mid = a + (b - a) / 2;
-                    const Piece left = prove(a, mid), right = prove(mid, b);
-                    const bool leftLit = left.proof == RunProof::Lit,
-                               rightLit = right.proof == RunProof::Lit;
-                    if (leftLit) fill(a, mid, left);
-                    if (rightLit) fill(mid, b, right);
-                    if (leftLit && !rightLit) {
-                        a = mid;
-                        piece = right;
-                    } else if (rightLit && !leftLit) {
-                        b = mid;
-                        piece = left;
-                    } else {
-                        if (!leftLit) batchRun(a, mid);
-                        if (!rightLit) batchRun(mid, b);
-                        a = b;  // done
-                        break;
-                    }
-                }
-                if (a < b) {
-                    if (piece.proof == RunProof::Lit)
-                        fill(a, b, piece);
-                    else
-                        batchRun(a, b);
-                }
+                uniformRun(x, end, y, thread, ndcY, slot, *meshFrame, idx, labelRow, provenLit,
+                           uniformLit, batchRun);
                 continue;
             }
             if (count < ToonRowBatch::kLongRun) {
@@ -1494,9 +1441,71 @@ struct MainPassShader {
         flush();
         finish();
         sink.endRow(y, thread);
-        shadedPerRow[y] = shaded;
-        provenLitPerRow[y] = provenLit;
-        uniformPerRow[y] = uniformLit;
+        perRow[y] = {shaded, provenLit, uniformLit};
+    }
+
+    // Pixels [x0, x1) of row y, a long run of triangle `idx` of a UniformLit material: filled
+    // with their state's colour where runIsUniformLit() proves it, counted in provenLit and
+    // uniformLit; the rest handed to toBatch(from, to). A piece near the casters, or across a
+    // highlight's or a rim's edge, is halved, both halves tried, and a half that fails halved
+    // again only while the other is proven, down to kUniformRun pixels: where the casters
+    // reached along the whole run (a ground drawn into the map), three proofs are all it costs.
+    template <typename ToBatch>
+    void uniformRun(int x0, int x1, int y, unsigned thread, float ndcY, int slot,
+                    const MeshFrame& mf, const uint32_t* idx, uint32_t* labelRow,
+                    uint64_t& provenLit, uint64_t& uniformLit, const ToBatch& toBatch) const {
+        const MeshFrame::ShadeVertex* const v[3] = {&mf.shade[idx[0]], &mf.shade[idx[1]],
+                                                    &mf.shade[idx[2]]};
+        const bool receives = materials[slot].receiveShadows && shadowLookup.map;
+        // Each piece's proof, with the state its colour is of.
+        struct Piece {
+            RunProof proof;
+            int specular = 0, rim = 0;
+        };
+        auto prove = [&](int from, int to) {
+            Piece piece;
+            piece.proof =
+                runIsUniformLit(v, from, to - 1, width, ndcY, uniform[slot],
+                                receives ? &shadowLookup : nullptr, piece.specular, piece.rim);
+            return piece;
+        };
+        auto fill = [&](int a, int b, const Piece& piece) {
+            sink.put(a, b - a, y, thread, uniform[slot].color[piece.specular][piece.rim]);
+            if (labelRow)
+                std::fill_n(labelRow + a, b - a,
+                            pixelLabel(slot, static_cast<ToonBand>(
+                                                 uniform[slot].band[piece.specular][piece.rim])));
+            if (receives) provenLit += static_cast<uint64_t>(b - a);
+            uniformLit += static_cast<uint64_t>(b - a);
+        };
+        Piece piece = prove(x0, x1);
+        int a = x0, b = x1;
+        while (piece.proof == RunProof::Mixed && b - a >= 2 * kUniformRun) {
+            const int mid = a + (b - a) / 2;
+            const Piece left = prove(a, mid), right = prove(mid, b);
+            const bool leftLit = left.proof == RunProof::Lit,
+                       rightLit = right.proof == RunProof::Lit;
+            if (leftLit) fill(a, mid, left);
+            if (rightLit) fill(mid, b, right);
+            if (leftLit && !rightLit) {
+                a = mid;
+                piece = right;
+            } else if (rightLit && !leftLit) {
+                b = mid;
+                piece = left;
+            } else {
+                if (!leftLit) toBatch(a, mid);
+                if (!rightLit) toBatch(mid, b);
+                a = b;  // done
+                break;
+            }
+        }
+        if (a < b) {
+            if (piece.proof == RunProof::Lit)
+                fill(a, b, piece);
+            else
+                toBatch(a, b);
+        }
     }
 
     // A batch's pixels interpolated, textured, and located in the shadow map; then, once the
@@ -1673,9 +1682,7 @@ void Renderer::renderInto(const Scene& scene, const std::vector<Material>& mater
         ss == 1 ? options.labels : nullptr,
         W,
         H,
-        std::vector<uint64_t>(H, 0),
-        std::vector<uint64_t>(H, 0),
-        std::vector<uint64_t>(H, 0)};
+        std::vector<MainPassShader::RowCounts>(H)};
     for (const Material& m : materials) {
         shader.prepared.push_back(prepareMaterial(m));
         const size_t slot = shader.prepared.size() - 1;
@@ -1703,9 +1710,11 @@ void Renderer::renderInto(const Scene& scene, const std::vector<Material>& mater
         &over);
     stats.mainMs = msSince(tm);
     for (double t : shadeCpuMs) stats.shadeCpuMs += t;
-    for (auto n : shader.shadedPerRow) stats.shadedPixels += n;
-    for (auto n : shader.provenLitPerRow) stats.provenLitPixels += n;
-    for (auto n : shader.uniformPerRow) stats.uniformPixels += n;
+    for (const MainPassShader::RowCounts& c : shader.perRow) {
+        stats.shadedPixels += c.shaded;
+        stats.provenLitPixels += c.provenLit;
+        stats.uniformPixels += c.uniform;
+    }
 
     auto tr = Clock::now();
     if (floatOut && ss == 1)

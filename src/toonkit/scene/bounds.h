@@ -13,6 +13,10 @@ struct Bounds {
         lo = glm::min(lo, p);
         hi = glm::max(hi, p);
     }
+    void extend(const Bounds& b) {
+        lo = glm::min(lo, b.lo);
+        hi = glm::max(hi, b.hi);
+    }
     bool empty() const { return lo.x > hi.x; }
     glm::vec3 center() const { return (lo + hi) * 0.5f; }
     float radius() const { return glm::length(hi - lo) * 0.5f; }

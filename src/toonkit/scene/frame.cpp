@@ -111,7 +111,7 @@ Bounds parallelWorldBounds(const Scene& scene, ThreadPool& pool) {
         size_t mesh, first, count;
     };
     std::vector<Block> blocks;
-    Bounds boxed;
+    Bounds boxed;  // of the meshes taken from their boxes, then of every block
     constexpr size_t kBlock = 65536;
     for (size_t i = 0; i < scene.meshes.size(); ++i) {
         const MeshInstance& m = scene.meshes[i];
@@ -164,12 +164,8 @@ Bounds parallelWorldBounds(const Scene& scene, ThreadPool& pool) {
             partial[b].hi = glm::max(partial[b].hi, glm::vec3(hi[0][i], hi[1][i], hi[2][i]));
         }
     });
-    Bounds all = boxed;
-    for (const Bounds& p : partial) {
-        all.lo = glm::min(all.lo, p.lo);
-        all.hi = glm::max(all.hi, p.hi);
-    }
-    return all;
+    for (const Bounds& p : partial) boxed.extend(p);
+    return boxed;
 }
 
 }  // namespace toonkit

@@ -54,10 +54,7 @@ Bounds vertexBounds(const std::vector<glm::vec3>& positions, ThreadPool* pool) {
         for (size_t i = first; i < first + count; ++i) b.extend(positions[i]);
     });
     Bounds all;
-    for (const Bounds& b : partial) {
-        all.lo = glm::min(all.lo, b.lo);
-        all.hi = glm::max(all.hi, b.hi);
-    }
+    for (const Bounds& b : partial) all.extend(b);
     return all;
 }
 
